@@ -1,0 +1,1 @@
+"""Subcommands of ``rodsim``: one module each (see :mod:`rodsim.cli_common`)."""

@@ -1,0 +1,1 @@
+"""Subcommands of ``rodvision``: one module each (see :mod:`rodsim.cli_common`)."""
