@@ -1,0 +1,78 @@
+"""``rodsim sweep``: build and measure many piles over a range of aspect ratios, in parallel."""
+
+import argparse
+import os
+
+
+DESCRIPTION = """\
+Build every pile of an aspect-ratio sweep as an independent task, measure it with
+rodvision.measures, and write the piles, their measures and a summary under --out:
+
+  OUT/alpha_0010/pile_00/pile.csv, pile.json, measures/, done.json
+  OUT/sweep.json    root seed, parameters, status of every pile
+  OUT/summary.csv   one row per pile (alpha, pile, seed, status, times, measures)
+
+By default the piles are built on a local Dask cluster with one worker per core;
+--jobs 1 builds them one after the other in this process, and --scheduler (or the
+DASK_SCHEDULER_ADDRESS variable) sends the same tasks to an existing Dask cluster
+whose workers see the --out folder. Seeds are spawned from one root seed, so a sweep
+is reproducible whatever the number of workers.
+
+The sweep is resumable: run the same command again and piles already done are kept,
+so a killed sweep picks up where it stopped. A failed pile is reported and the others
+go on; the exit code is then 1.
+"""
+
+EPILOG = """\
+example (the paper's sweep: 7 aspect ratios x 5 piles):
+  rodsim sweep --alpha 10,20,50,100,200,500,1000 --piles 5 --seed 1 --out sweep/
+"""
+
+
+def add_parser(subparsers):
+    """Add the ``sweep`` subcommand."""
+    parser = subparsers.add_parser(
+        "sweep", help="build and measure piles over a range of aspect ratios (resumable, parallel)",
+        description=DESCRIPTION, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--alpha", required=True, type=_alpha_list, metavar="A,B,...",
+                        help="comma-separated aspect ratios L/D, e.g. 10,20,50")
+    parser.add_argument("--piles", type=int, default=5, metavar="N", help="piles per aspect ratio (default 5)")
+    parser.add_argument("--out", required=True, metavar="DIR", help="sweep folder (created; reused to resume)")
+    parser.add_argument("--seed", type=int, default=None, metavar="ROOT",
+                        help="root seed of all piles (default: the folder's previous one, else random and recorded)")
+    parser.add_argument("--jobs", type=int, default=None, metavar="N",
+                        help="worker processes of the local cluster (default: this machine's cores; 1: serial)")
+    parser.add_argument("--scheduler", default=None, metavar="ADDR",
+                        help="existing Dask scheduler, e.g. tcp://host:8786 (default: $DASK_SCHEDULER_ADDRESS)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    piles = parser.add_argument_group("pile options (passed to every pile, as in `rodsim pile`)")
+    piles.add_argument("--shape", default=None, help="rod shape (default: the simulator's, rectangle)")
+    piles.add_argument("--width-d", type=float, default=None, metavar="W", help="box width in rod diameters")
+    piles.add_argument("--height-d", type=float, default=None, metavar="H", help="pile height in rod diameters")
+    piles.add_argument("--n-rods", type=int, default=None, metavar="N", help="number of rods poured")
+    parser.set_defaults(func=run)
+
+
+def run(args):
+    """Run the sweep; return 0 if every pile is done, 1 if any failed."""
+    from rodsim.sweep import SUMMARY_FILE, run_sweep
+
+    pile_options = {name: getattr(args, name) for name in ("shape", "width_d", "height_d", "n_rods")
+                    if getattr(args, name) is not None}
+    jobs = args.jobs if args.jobs is not None else len(os.sched_getaffinity(0))
+    summary = run_sweep(args.out, args.alpha, args.piles, args.seed, pile_options=pile_options, jobs=jobs,
+                        scheduler=args.scheduler, progress=not args.no_progress)
+    counts = summary["status"].value_counts()
+    print(f"{len(summary)} piles: {counts.get('done', 0)} built, {counts.get('skipped', 0)} already done, "
+          f"{counts.get('failed', 0)} failed; summary in {os.path.join(args.out, SUMMARY_FILE)}")
+    for failed in summary[summary["status"] == "failed"].itertuples():
+        print(f"failed: alpha {failed.alpha:g} pile {failed.pile}: {failed.error}")
+    return 1 if counts.get("failed", 0) else 0
+
+
+def _alpha_list(text):
+    """Parse ``10,20,50`` into a list of floats."""
+    try:
+        return [float(part) for part in text.split(",") if part.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a comma-separated list of numbers: {text!r}") from None
