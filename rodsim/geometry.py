@@ -1,0 +1,275 @@
+"""Exact geometry of two-dimensional rods: distance, overlap, floor and walls.
+
+Every function here is a numba kernel (``@njit(cache=True)``) so that the Monte-Carlo simulator
+and the pile measures share one definition of a rod. Units are rod diameters D; angles are in
+**radians** (the rod table holds degrees: convert with ``numpy.deg2rad``).
+
+A rod is given by its centre ``(x, y)``, its angle ``theta`` counter-clockwise from horizontal,
+its ``length`` (tip to tip, for every shape) and its ``diameter``. Two shapes:
+
+``rectangle`` (code 0)
+    a ``length`` x ``diameter`` rectangle: the 2-D shadow of a cut cylinder.
+``spherocylinder`` (code 1)
+    a straight part ``length - diameter`` long capped by two half discs of radius
+    ``diameter / 2`` (the set of points within ``diameter / 2`` of the axis segment). A
+    spherocylinder with ``length == diameter`` is a disc.
+
+Distances are exact: for rectangles the closest distance between two separated convex polygons
+is attained at a corner of one of them, so it is the smallest of the eight corner-to-rectangle
+distances (each in closed form); overlap is the separating-axis test. For spherocylinders the
+gap is the distance between the axis segments minus the two radii.
+"""
+
+import numpy as np
+from numba import njit
+
+from rodsim.errors import InputError
+
+SHAPES = {"rectangle": 0, "spherocylinder": 1}
+RECTANGLE = SHAPES["rectangle"]
+SPHEROCYLINDER = SHAPES["spherocylinder"]
+
+
+def shape_code(name):
+    """Return the kernel code of a shape name (see :data:`SHAPES`).
+
+    Raises
+    ------
+    InputError
+        ``name`` is not one of the known shapes.
+    """
+    if name not in SHAPES:
+        raise InputError(f"shape: unknown rod shape {name!r}; choose one of {', '.join(SHAPES)}")
+    return SHAPES[name]
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+@njit(cache=True)
+def axis_half_length(length, diameter, shape):
+    """Half length of the part of the rod's axis that the shape is built on.
+
+    The rectangle is built on its full length; the spherocylinder on its straight part
+    (``length - diameter``, never negative).
+    """
+    if shape == RECTANGLE:
+        return 0.5 * length
+    return 0.5 * max(length - diameter, 0.0)
+
+
+@njit(cache=True)
+def bounding_radius(length, diameter, shape):
+    """Radius of the smallest disc about the centre that holds the rod."""
+    if shape == RECTANGLE:
+        return 0.5 * np.hypot(length, diameter)
+    return 0.5 * max(length, diameter)
+
+
+@njit(cache=True)
+def half_extents(theta, length, diameter, shape):
+    """Half width and half height of the rod's axis-aligned bounding box (exact).
+
+    Returns
+    -------
+    (float, float)
+        ``(hx, hy)``: the rod spans ``x - hx .. x + hx`` and ``y - hy .. y + hy``.
+    """
+    c = abs(np.cos(theta))
+    s = abs(np.sin(theta))
+    if shape == RECTANGLE:
+        hl = 0.5 * length
+        hd = 0.5 * diameter
+        return c * hl + s * hd, s * hl + c * hd
+    ha = axis_half_length(length, diameter, shape)
+    r = 0.5 * diameter
+    return c * ha + r, s * ha + r
+
+
+@njit(cache=True)
+def lowest_point(y, theta, length, diameter, shape):
+    """Height of the rod's lowest point (the floor is y = 0)."""
+    return y - half_extents(theta, length, diameter, shape)[1]
+
+
+@njit(cache=True)
+def point_segment_distance(px, py, ax, ay, bx, by):
+    """Distance from point ``p`` to the segment ``a``-``b`` (which may be a single point)."""
+    ux = bx - ax
+    uy = by - ay
+    length2 = ux * ux + uy * uy
+    t = 0.0
+    if length2 > 0.0:
+        t = min(max(((px - ax) * ux + (py - ay) * uy) / length2, 0.0), 1.0)
+    return np.hypot(px - ax - t * ux, py - ay - t * uy)
+
+
+@njit(cache=True)
+def segment_distance(ax, ay, bx, by, cx, cy, dx, dy):
+    """Distance between segments ``a``-``b`` and ``c``-``d``; 0.0 when they cross or touch."""
+    abx = bx - ax
+    aby = by - ay
+    cdx = dx - cx
+    cdy = dy - cy
+    o1 = abx * (cy - ay) - aby * (cx - ax)
+    o2 = abx * (dy - ay) - aby * (dx - ax)
+    o3 = cdx * (ay - cy) - cdy * (ax - cx)
+    o4 = cdx * (by - cy) - cdy * (bx - cx)
+    # A proper crossing: each segment has the other's ends strictly on opposite sides. Signs
+    # within rounding noise of zero (nearly collinear segments) are not trusted; the
+    # endpoint distances below are then exact to that noise.
+    noise = 1e-12 * (abx * abx + aby * aby + cdx * cdx + cdy * cdy + (cx - ax) ** 2 + (cy - ay) ** 2)
+    if o1 * o2 < 0.0 and o3 * o4 < 0.0 and min(min(abs(o1), abs(o2)), min(abs(o3), abs(o4))) > noise:
+        return 0.0
+    return min(
+        min(point_segment_distance(ax, ay, cx, cy, dx, dy), point_segment_distance(bx, by, cx, cy, dx, dy)),
+        min(point_segment_distance(cx, cy, ax, ay, bx, by), point_segment_distance(dx, dy, ax, ay, bx, by)),
+    )
+
+
+@njit(cache=True)
+def axis_distance(x1, y1, theta1, half1, x2, y2, theta2, half2):
+    """Distance between two rod axes given as centre, angle and half length."""
+    c1 = np.cos(theta1) * half1
+    s1 = np.sin(theta1) * half1
+    c2 = np.cos(theta2) * half2
+    s2 = np.sin(theta2) * half2
+    return segment_distance(x1 - c1, y1 - s1, x1 + c1, y1 + s1, x2 - c2, y2 - s2, x2 + c2, y2 + s2)
+
+
+@njit(cache=True)
+def _corners_to_rectangle_distance2(xa, ya, ca, sa, hla, hda, xb, yb, cb, sb, hlb, hdb):
+    """Smallest squared distance from a corner of rectangle A to the filled rectangle B."""
+    best = np.inf
+    for k in range(4):
+        su = 1.0 if k < 2 else -1.0
+        sv = 1.0 if k % 2 == 0 else -1.0
+        px = xa + su * hla * ca - sv * hda * sa - xb
+        py = ya + su * hla * sa + sv * hda * ca - yb
+        du = max(abs(px * cb + py * sb) - hlb, 0.0)
+        dv = max(abs(py * cb - px * sb) - hdb, 0.0)
+        best = min(best, du * du + dv * dv)
+    return best
+
+
+@njit(cache=True)
+def _rectangle_separation(x1, y1, c1, s1, hl1, hd1, x2, y2, c2, s2, hl2, hd2):
+    """Separating-axis margin of two rectangles.
+
+    Returns the largest, over the four edge normals, of (distance between the projected
+    centres) - (sum of projected half widths): positive means separated, zero touching and
+    negative overlapping.
+    """
+    dx = x2 - x1
+    dy = y2 - y1
+    cos_rel = abs(c1 * c2 + s1 * s2)
+    sin_rel = abs(c1 * s2 - s1 * c2)
+    m1 = abs(dx * c1 + dy * s1) - (hl1 + cos_rel * hl2 + sin_rel * hd2)
+    m2 = abs(dy * c1 - dx * s1) - (hd1 + sin_rel * hl2 + cos_rel * hd2)
+    m3 = abs(dx * c2 + dy * s2) - (hl2 + cos_rel * hl1 + sin_rel * hd1)
+    m4 = abs(dy * c2 - dx * s2) - (hd2 + sin_rel * hl1 + cos_rel * hd1)
+    return max(max(m1, m2), max(m3, m4))
+
+
+# --------------------------------------------------------------------------- public kernels
+
+
+@njit(cache=True)
+def rod_gap(x1, y1, theta1, length1, diameter1, x2, y2, theta2, length2, diameter2, shape):
+    """Exact closest distance between two rods, 0.0 when they touch or overlap.
+
+    Parameters
+    ----------
+    x1, y1, theta1, length1, diameter1 : float
+        First rod: centre (D), angle (radians), length tip to tip (D), diameter (D).
+    x2, y2, theta2, length2, diameter2 : float
+        Second rod, likewise.
+    shape : int
+        Shape code from :data:`SHAPES` (both rods have the same shape).
+
+    Returns
+    -------
+    float
+        The gap in D.
+    """
+    if shape == RECTANGLE:
+        c1 = np.cos(theta1)
+        s1 = np.sin(theta1)
+        c2 = np.cos(theta2)
+        s2 = np.sin(theta2)
+        hl1 = 0.5 * length1
+        hd1 = 0.5 * diameter1
+        hl2 = 0.5 * length2
+        hd2 = 0.5 * diameter2
+        if _rectangle_separation(x1, y1, c1, s1, hl1, hd1, x2, y2, c2, s2, hl2, hd2) <= 0.0:
+            return 0.0
+        d2 = min(
+            _corners_to_rectangle_distance2(x1, y1, c1, s1, hl1, hd1, x2, y2, c2, s2, hl2, hd2),
+            _corners_to_rectangle_distance2(x2, y2, c2, s2, hl2, hd2, x1, y1, c1, s1, hl1, hd1),
+        )
+        return np.sqrt(d2)
+    half1 = axis_half_length(length1, diameter1, shape)
+    half2 = axis_half_length(length2, diameter2, shape)
+    axes = axis_distance(x1, y1, theta1, half1, x2, y2, theta2, half2)
+    return max(axes - 0.5 * (diameter1 + diameter2), 0.0)
+
+
+@njit(cache=True)
+def rods_overlap(x1, y1, theta1, length1, diameter1, x2, y2, theta2, length2, diameter2, shape):
+    """True when two rods strictly overlap (share interior); touching is not overlap.
+
+    Arguments as for :func:`rod_gap`.
+    """
+    if shape == RECTANGLE:
+        return (
+            _rectangle_separation(
+                x1, y1, np.cos(theta1), np.sin(theta1), 0.5 * length1, 0.5 * diameter1,
+                x2, y2, np.cos(theta2), np.sin(theta2), 0.5 * length2, 0.5 * diameter2,
+            )
+            < 0.0
+        )
+    half1 = axis_half_length(length1, diameter1, shape)
+    half2 = axis_half_length(length2, diameter2, shape)
+    return axis_distance(x1, y1, theta1, half1, x2, y2, theta2, half2) < 0.5 * (diameter1 + diameter2)
+
+
+@njit(cache=True)
+def rod_gaps(x, y, theta, length, diameter, shape, pairs):
+    """Gaps of many rod pairs at once.
+
+    Parameters
+    ----------
+    x, y, theta, length, diameter : ndarray
+        Per-rod values (D; ``theta`` in radians).
+    shape : int
+        Shape code from :data:`SHAPES`.
+    pairs : ndarray of int, shape (M, 2)
+        Indices of the two rods of each pair.
+
+    Returns
+    -------
+    ndarray, shape (M,)
+        ``rod_gap`` of each pair.
+    """
+    gaps = np.empty(pairs.shape[0])
+    for k in range(pairs.shape[0]):
+        i = pairs[k, 0]
+        j = pairs[k, 1]
+        gaps[k] = rod_gap(
+            x[i], y[i], theta[i], length[i], diameter[i], x[j], y[j], theta[j], length[j], diameter[j], shape
+        )
+    return gaps
+
+
+@njit(cache=True)
+def box_clearance(x, y, theta, length, diameter, shape, box_width, periodic):
+    """Distance from a rod to the floor and, unless ``periodic``, the side walls.
+
+    Negative when the rod crosses the floor or a wall. The walls stand at ``x = 0`` and
+    ``x = box_width``; with periodic sides only the floor counts.
+    """
+    hx, hy = half_extents(theta, length, diameter, shape)
+    clearance = y - hy
+    if not periodic:
+        clearance = min(clearance, min(x - hx, box_width - x - hx))
+    return clearance
