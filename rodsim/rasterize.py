@@ -1,0 +1,200 @@
+"""Pixel-integrated rasterisation of rods and cell edges (the numba kernel of the renderer).
+
+Every pixel is integrated over its area. The outline of a rod and the straight cell edges are
+integrated analytically (the exact box filter of a straight edge: the pixel's coverage); the bright
+line along a rod's axis, smooth and zero at the rims, by regular supersampling. What is accumulated
+is each rod's *absorbance* (1 - transmission) averaged over the pixel. Rods of a real pile never
+overlap, so summing the absorbance of the rods that share a pixel is exact there; where a
+hand-built table has overlapping rods the sum is clipped so that transmission stays >= 0.
+"""
+
+import numpy as np
+from numba import njit
+
+END_FADE_DIAMETERS = 1.0
+"""The bright line fades in over this many rod diameters from each cut end."""
+
+
+def subsamples_per_side(px_per_d):
+    """Supersampling grid (n x n per pixel) fine enough for the bright line at this scale.
+
+    The samples are at most D/16 apart and at least 4 x 4 per pixel.
+    """
+    return max(4, int(np.ceil(16.0 / px_per_d)))
+
+
+@njit(cache=True)
+def _profile_at(profile, impact):
+    """Linear interpolation of a profile sampled uniformly on 0 <= impact <= 1."""
+    position = impact * (profile.size - 1)
+    k = int(position)
+    if k >= profile.size - 1:
+        return profile[profile.size - 1]
+    weight = position - k
+    return profile[k] * (1.0 - weight) + profile[k + 1] * weight
+
+
+@njit(cache=True)
+def _step_coverage(distance_px, outer_px, inner_px):
+    """Exact fraction of a pixel inside a straight edge at signed distance ``distance_px``.
+
+    ``outer_px`` and ``inner_px`` are the half-widths ``(a + b) / 2`` and ``(a - b) / 2`` of the
+    pixel's projection on the edge normal (a >= b: the normal's components, in absolute value).
+    """
+    if distance_px >= outer_px:
+        return 1.0
+    if distance_px <= -outer_px:
+        return 0.0
+    slope_width = outer_px - inner_px  # = b
+    if slope_width < 1e-6:
+        return distance_px / (2.0 * outer_px) + 0.5
+    if distance_px < -inner_px:
+        t = distance_px + outer_px
+        return t * t / (2.0 * (outer_px + inner_px) * slope_width)
+    if distance_px <= inner_px:
+        return (distance_px + 0.5 * (outer_px + inner_px)) / (outer_px + inner_px)
+    t = outer_px - distance_px
+    return 1.0 - t * t / (2.0 * (outer_px + inner_px) * slope_width)
+
+
+@njit(cache=True)
+def _projection_half_widths(normal_x, normal_y):
+    """Half-widths (outer, inner) of the unit pixel's projection onto a unit normal."""
+    a, b = abs(normal_x), abs(normal_y)
+    if b > a:
+        a, b = b, a
+    return 0.5 * (a + b), 0.5 * (a - b)
+
+
+@njit(cache=True)
+def _slab_coverage(centre_px, half_width_px, outer_px, inner_px):
+    """Exact fraction of a pixel inside the slab |s| < half_width (pixel centre at s = centre_px)."""
+    return (_step_coverage(half_width_px - centre_px, outer_px, inner_px)
+            + _step_coverage(half_width_px + centre_px, outer_px, inner_px) - 1.0)
+
+
+@njit(cache=True)
+def _body_coverage(u0, v0, half_length, radius, core_half_length, round_caps, outer_px, inner_px):
+    """Fraction of the pixel centred at local (u0, v0) inside the rod outline.
+
+    Exact along straight sides; at a rectangle's corners the product of the two slab coverages,
+    at a spherocylinder's caps the box filter of the tangent edge (both within a few per cent).
+    """
+    if round_caps:
+        beyond_core = abs(u0) - core_half_length
+        if beyond_core > 0.0:
+            distance = np.sqrt(beyond_core * beyond_core + v0 * v0)
+            if distance == 0.0:
+                return 1.0
+            cap_outer, cap_inner = _projection_half_widths(beyond_core / distance, v0 / distance)
+            return _step_coverage(radius - distance, cap_outer, cap_inner)
+        return _slab_coverage(v0, radius, outer_px, inner_px)
+    return (_slab_coverage(u0, half_length, outer_px, inner_px)
+            * _slab_coverage(v0, radius, outer_px, inner_px))
+
+
+@njit(cache=True)
+def _line_brightness(u, v, half_length, radius, core_half_length, round_caps, fade_px, profile):
+    """Lens acceptance times end fade at local point (u, v); 0 outside the rod."""
+    along = abs(u)
+    beyond_core = along - core_half_length
+    if round_caps and beyond_core > 0.0:
+        distance = np.sqrt(beyond_core * beyond_core + v * v)
+    else:
+        distance = abs(v)
+    if distance >= radius or along >= half_length:
+        return 0.0
+    fade = min((half_length - along) / fade_px, 1.0)
+    return fade * fade * (3.0 - 2.0 * fade) * _profile_at(profile, distance / radius)
+
+
+@njit(cache=True)
+def add_rods(absorbance, x_px, y_px, angle_deg, length_px, diameter_px, round_caps, rim_contrast,
+             line_contrast, profile, subsamples):
+    """Add the pixel-averaged absorbance of every rod to ``absorbance`` (rows = y_px, in place).
+
+    The dark body of a rod is integrated over each pixel analytically (its coverage); the bright
+    line, smooth and zero at the rims, by ``subsamples x subsamples`` supersampling.
+
+    Parameters
+    ----------
+    absorbance : numpy.ndarray
+        2-D float32 image, modified in place.
+    x_px, y_px, angle_deg, length_px, diameter_px : numpy.ndarray
+        Rods in image coordinates (pixel origin at the centre of the top-left pixel, y down;
+        angle counter-clockwise as seen).
+    round_caps : bool
+        Spherocylinders (tip-to-tip length ``length_px``) instead of rectangles.
+    rim_contrast : float
+        Absorbance of the dark parts of a rod (1: black rims).
+    line_contrast : float
+        Fraction of the rim absorbance that the bright line gives back on the axis.
+    profile : numpy.ndarray
+        Lens acceptance across the rod, sampled on 0 <= b <= 1 (see rodsim.optics.line_profile).
+    subsamples : int
+        Supersampling grid per pixel side for the bright line.
+    """
+    rows, cols = absorbance.shape
+    offsets = (np.arange(subsamples) + 0.5) / subsamples - 0.5
+    weight = 1.0 / (subsamples * subsamples)
+    for i in range(x_px.size):
+        theta = np.deg2rad(angle_deg[i])
+        axis_x, axis_y = np.cos(theta), -np.sin(theta)  # along the rod, in pixels (y down)
+        across_x, across_y = -axis_y, axis_x
+        outer_px, inner_px = _projection_half_widths(axis_x, axis_y)
+        half_length = 0.5 * length_px[i]
+        radius = 0.5 * diameter_px[i]
+        core_half_length = half_length - radius if round_caps else half_length
+        fade_px = END_FADE_DIAMETERS * diameter_px[i]
+        reach_x = abs(axis_x) * half_length + abs(across_x) * radius + 1.0
+        reach_y = abs(axis_y) * half_length + abs(across_y) * radius + 1.0
+        col_first = max(0, int(np.floor(x_px[i] - reach_x)))
+        col_last = min(cols - 1, int(np.ceil(x_px[i] + reach_x)))
+        row_first = max(0, int(np.floor(y_px[i] - reach_y)))
+        row_last = min(rows - 1, int(np.ceil(y_px[i] + reach_y)))
+        for row in range(row_first, row_last + 1):
+            dy = row - y_px[i]
+            for col in range(col_first, col_last + 1):
+                dx = col - x_px[i]
+                u0 = dx * axis_x + dy * axis_y
+                v0 = dx * across_x + dy * across_y
+                if abs(u0) > half_length + 0.75 or abs(v0) > radius + 0.75:
+                    continue  # the whole pixel (half-diagonal < 0.75) misses the rod
+                body = _body_coverage(u0, v0, half_length, radius, core_half_length, round_caps, outer_px, inner_px)
+                if body <= 0.0:
+                    continue
+                line = 0.0
+                if line_contrast > 0.0:
+                    for oy in offsets:
+                        for ox in offsets:
+                            line += _line_brightness(u0 + ox * axis_x + oy * axis_y, v0 + ox * across_x + oy * across_y,
+                                                     half_length, radius, core_half_length, round_caps, fade_px, profile)
+                absorbance[row, col] += rim_contrast * (body - line_contrast * line * weight)
+
+
+def box_filtered_step(distance_px, normal_angle_rad):
+    """Exact fraction of each pixel on the positive side of a straight edge.
+
+    Parameters
+    ----------
+    distance_px : numpy.ndarray
+        Signed distance of each pixel centre from the edge, positive inside.
+    normal_angle_rad : float
+        Angle of the edge normal to the pixel axes.
+
+    Returns
+    -------
+    numpy.ndarray
+        float32 coverage in [0, 1], of the shape of ``distance_px``.
+    """
+    outer_px, inner_px = _projection_half_widths(np.cos(normal_angle_rad), np.sin(normal_angle_rad))
+    distance_px = np.asarray(distance_px, dtype=np.float64)
+    return _step_coverage_map(distance_px.ravel(), outer_px, inner_px).reshape(distance_px.shape)
+
+
+@njit(cache=True)
+def _step_coverage_map(distance_px, outer_px, inner_px):
+    coverage = np.empty(distance_px.size, dtype=np.float32)
+    for k in range(distance_px.size):
+        coverage[k] = _step_coverage(distance_px[k], outer_px, inner_px)
+    return coverage

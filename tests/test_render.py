@@ -1,0 +1,220 @@
+"""The photo renderer: geometry of the truth, the look of the rods, reproducibility, bad input."""
+
+import numpy as np
+import pandas as pd
+import pytest
+import shapely
+from scipy.ndimage import map_coordinates
+
+from rodsim import optics
+from rodsim.errors import InputError
+from rodsim.render import CONDITIONS, TOP_MARGIN_D, WALL_D, render_photo, write_photo
+
+
+def _rods(x, y, angle_deg, length=12.0, diameter=1.0):
+    x = np.atleast_1d(np.asarray(x, dtype=float))
+    return pd.DataFrame({"x": x, "y": np.broadcast_to(y, x.shape), "angle_deg": np.broadcast_to(angle_deg, x.shape),
+                         "length": np.broadcast_to(length, x.shape), "diameter": np.broadcast_to(diameter, x.shape)})
+
+
+def _separated_rods(seed, n_side=5, length=12.0):
+    """Rods on a grid, one per cell of side length + 2 D, random angles and sub-pixel offsets."""
+    rng = np.random.default_rng(seed)
+    pitch = length + 2.0
+    centres = (np.arange(n_side) + 0.5) * pitch
+    x, y = (grid.ravel() for grid in np.meshgrid(centres, centres))
+    x = x + rng.uniform(-0.5, 0.5, x.size)
+    return _rods(x, y + 1.0, rng.uniform(-89.9, 90.0, x.size), length), n_side * pitch
+
+
+def _darkness(photo):
+    """Background level minus image, as float (0 on clear background)."""
+    background = optics.BACKGROUND_LEVEL * (2 ** photo.meta["bit_depth"] - 1)
+    return background - photo.image.astype(float)
+
+
+def _principal_axis(weights):
+    """Weighted centroid (x_px, y_px) and principal-axis angle (deg, counter-clockwise as seen)."""
+    y_px, x_px = np.indices(weights.shape, dtype=float)
+    total = weights.sum()
+    cx, cy = (weights * x_px).sum() / total, (weights * y_px).sum() / total
+    dx, dy = x_px - cx, -(y_px - cy)  # dy up, so the angle is counter-clockwise as seen
+    cov = np.array([[(weights * dx * dx).sum(), (weights * dx * dy).sum()],
+                    [(weights * dx * dy).sum(), (weights * dy * dy).sum()]]) / total
+    evals, evecs = np.linalg.eigh(cov)
+    major = evecs[:, np.argmax(evals)]
+    angle = np.rad2deg(np.arctan2(major[1], major[0]))
+    return cx, cy, (angle + 90.0) % 180.0 - 90.0
+
+
+def _angle_difference_deg(a, b):
+    return abs((a - b + 90.0) % 180.0 - 90.0)
+
+
+@pytest.mark.parametrize("px_per_d", [2.0, 5.0, 8.0])
+def test_image_size_follows_from_the_box_and_the_scale(px_per_d):
+    table = _rods([10.0, 30.0], 0.5, 0.0)
+    photo = render_photo(table, px_per_d, box_width_d=40.0)
+    height_d = 1.0 + WALL_D + TOP_MARGIN_D  # top of the flat rods is y = 1
+    assert photo.image.shape == (round(height_d * px_per_d), round((40.0 + 2 * WALL_D) * px_per_d))
+    assert photo.image.dtype == np.uint8
+
+
+def test_walls_and_floor_are_dark_bands_and_the_cell_is_bright():
+    photo = render_photo(_rods([20.0], 5.0, 90.0), 5.0, box_width_d=40.0)
+    column = lambda x_d: int(round(photo.frame.pile_to_pixel_xy(x_d, 10.0)[0]))  # noqa: E731
+    row = lambda y_d: int(round(photo.frame.pile_to_pixel_xy(5.0, y_d)[1]))  # noqa: E731
+    background = optics.BACKGROUND_LEVEL * 255
+    clear = photo.image[row(10.0), column(5.0)]
+    assert abs(clear - background) <= 1
+    for dark in (photo.image[row(10.0), column(-1.0)], photo.image[row(10.0), column(41.0)],
+                 photo.image[row(-1.0), column(5.0)]):
+        assert dark < 0.1 * background
+
+
+@pytest.mark.parametrize("shape", ["rectangle", "spherocylinder"])
+@pytest.mark.parametrize("angle_deg, x, y", [(0.0, 10.0, 6.0), (31.7, 10.23, 6.61), (-72.4, 9.87, 7.38), (90.0, 10.41, 6.5)])
+def test_single_rod_centroid_and_axis_are_where_the_truth_says(shape, angle_deg, x, y):
+    photo = render_photo(_rods([x], y, angle_deg), 6.0, box_width_d=20.0, shape=shape)
+    darkness = _darkness(photo)
+    rows, cols = photo.image.shape
+    frame_x, frame_y = photo.frame.pile_to_pixel_xy([0.0, 20.0], [0.0, 0.0])
+    cell = np.zeros_like(darkness, dtype=bool)
+    cell[: int(frame_y[0]) - 1, int(np.ceil(frame_x[0])) + 1 : int(frame_x[1]) - 1] = True
+    cx, cy, axis_deg = _principal_axis(np.where(cell, darkness, 0.0))
+    truth = photo.truth.iloc[0]
+    assert abs(cx - truth.x_px) < 0.02 and abs(cy - truth.y_px) < 0.02
+    assert _angle_difference_deg(axis_deg, truth.angle_deg) < 0.05
+
+
+def test_rod_darkness_integrates_to_the_rod_area_from_shapely():
+    """A uniformly black rod (no bright line) removes exactly its area of light."""
+    table = _rods([10.3, 25.1], [6.2, 5.7], [23.0, -61.0], length=[12.0, 9.0])
+    for shape in ("rectangle", "spherocylinder"):
+        photo = render_photo(table, 7.0, box_width_d=36.0, shape=shape, rim_contrast=1.0, line_contrast=0.0,
+                             bit_depth=16)
+        darkness = _darkness(photo) / (optics.BACKGROUND_LEVEL * 65535)
+        for rod in photo.truth.itertuples():
+            outline = _outline_px(rod, shape)
+            x0, y0, x1, y1 = (int(v) for v in np.round(outline.bounds))
+            window = darkness[y0 - 2 : y1 + 3, x0 - 2 : x1 + 3].sum()
+            assert window == pytest.approx(outline.area, rel=2e-3)
+
+
+def test_edge_pixels_are_covered_as_shapely_says():
+    table = _rods([10.37], 6.21, 17.3)
+    photo = render_photo(table, 6.0, box_width_d=22.0, rim_contrast=1.0, line_contrast=0.0, bit_depth=16)
+    darkness = _darkness(photo) / (optics.BACKGROUND_LEVEL * 65535)
+    outline = _outline_px(photo.truth.iloc[0], "rectangle")
+    x0, y0, x1, y1 = (int(v) for v in np.round(outline.bounds))
+    rows, cols = np.mgrid[y0 - 1 : y1 + 2, x0 - 1 : x1 + 2]
+    pixels = shapely.box(cols.ravel() - 0.5, rows.ravel() - 0.5, cols.ravel() + 0.5, rows.ravel() + 0.5)
+    coverage = shapely.area(shapely.intersection(pixels, outline))
+    rendered = darkness[rows.ravel(), cols.ravel()]
+    partial = (coverage > 0.02) & (coverage < 0.98)
+    assert partial.sum() > 50
+    assert np.max(np.abs(rendered - coverage)) < 0.02
+
+
+def _outline_px(rod, shape):
+    """The rod outline in pixel coordinates, built with shapely (independent of the renderer)."""
+    theta = np.deg2rad(rod.angle_deg)
+    axis = np.array([np.cos(theta), -np.sin(theta)])
+    centre = np.array([rod.x_px, rod.y_px])
+    radius = rod.diameter_px / 2
+    core = rod.length_px / 2 - (radius if shape == "spherocylinder" else 0.0)
+    segment = shapely.LineString([centre - core * axis, centre + core * axis])
+    return segment.buffer(radius, cap_style="round" if shape == "spherocylinder" else "flat", quad_segs=64)
+
+
+@pytest.mark.parametrize("px_per_d", [3.0, 5.0, 10.0])
+@pytest.mark.parametrize("condition", ["clean", "typical"])
+def test_truth_axis_lies_on_the_bright_line(px_per_d, condition):
+    """Sampled along each truth axis the photo is brighter than along the rims."""
+    table, box_d = _separated_rods(seed=int(px_per_d))
+    photo = render_photo(table, px_per_d, box_width_d=box_d, seed=3, **CONDITIONS[condition])
+    image = photo.image.astype(float)
+    brighter = []
+    for rod in photo.truth.itertuples():
+        theta = np.deg2rad(rod.angle_deg)
+        axis = np.array([np.cos(theta), -np.sin(theta)])
+        across = np.array([-axis[1], axis[0]])
+        along = np.linspace(-0.35, 0.35, 40) * rod.length_px
+        centre = np.array([rod.x_px, rod.y_px]) + along[:, None] * axis
+
+        def mean_at(offset_d):
+            points = centre + offset_d * rod.diameter_px * across
+            return map_coordinates(image, [points[:, 1], points[:, 0]], order=1).mean()
+
+        brighter.append(mean_at(0.0) > max(mean_at(0.38), mean_at(-0.38)) + 5)
+    assert np.mean(brighter) == 1.0
+
+
+def test_bright_line_covers_the_middle_third_of_the_width():
+    photo = render_photo(_rods([10.0], 5.0, 0.0), 30.0, box_width_d=20.0)
+    rod = photo.truth.iloc[0]
+    column = int(round(rod.x_px))
+    rows = np.arange(int(rod.y_px - rod.diameter_px), int(rod.y_px + rod.diameter_px) + 1)
+    profile = photo.image[rows, column].astype(float)
+    inside = np.abs(rows - rod.y_px) < rod.diameter_px / 2
+    rim_level = profile[inside].min()
+    half = (profile[inside].max() + rim_level) / 2
+    bright_width_d = np.count_nonzero(inside & (profile > half)) / rod.diameter_px
+    assert bright_width_d == pytest.approx(1 / 3, abs=0.07)
+    assert rim_level < 0.2 * optics.BACKGROUND_LEVEL * 255
+
+
+def test_camera_rotation_turns_the_truth_and_the_rods_together():
+    table = _rods([9.6], 9.3, 12.0)
+    photo = render_photo(table, 6.0, box_width_d=20.0, rotation_deg=4.0)
+    truth = photo.truth.iloc[0]
+    assert truth.angle_deg == pytest.approx(16.0) and truth.angle_pile_deg == pytest.approx(12.0)
+    rod = np.hypot(*np.subtract(np.indices(photo.image.shape)[::-1], np.array([truth.x_px, truth.y_px])[:, None, None]))
+    darkness = np.where(rod < 0.6 * truth.length_px, _darkness(photo), 0.0)
+    cx, cy, axis_deg = _principal_axis(darkness)
+    assert abs(cx - truth.x_px) < 0.02 and abs(cy - truth.y_px) < 0.02
+    assert _angle_difference_deg(axis_deg, truth.angle_deg) < 0.05
+
+
+def test_same_seed_same_bytes_and_another_seed_other_noise(tmp_path):
+    table, box_d = _separated_rods(seed=1, n_side=2)
+    first = render_photo(table, 5.0, box_width_d=box_d, seed=7, **CONDITIONS["hard"])
+    again = render_photo(table, 5.0, box_width_d=box_d, seed=7, **CONDITIONS["hard"])
+    other = render_photo(table, 5.0, box_width_d=box_d, seed=8, **CONDITIONS["hard"])
+    assert np.array_equal(first.image, again.image) and not np.array_equal(first.image, other.image)
+    write_photo(first, tmp_path / "a.png")
+    write_photo(again, tmp_path / "b.png")
+    for suffix in (".png", ".truth.csv", ".render.json"):
+        assert (tmp_path / f"a{suffix}").read_bytes() == (tmp_path / f"b{suffix}").read_bytes()
+
+
+def test_written_photo_reads_back_as_the_image_and_truth(tmp_path):
+    import cv2
+
+    from rodsim.rodtable import read_rod_table
+
+    table, box_d = _separated_rods(seed=2, n_side=2)
+    for bit_depth, quality in ((8, 80), (16, None)):
+        photo = render_photo(table, 5.0, box_width_d=box_d, bit_depth=bit_depth, jpeg_quality=quality, photon_noise=0.02)
+        paths = write_photo(photo, tmp_path / f"photo{bit_depth}.png")
+        assert np.array_equal(cv2.imread(str(paths["image"]), cv2.IMREAD_UNCHANGED), photo.image)
+        back = read_rod_table(paths["truth"], require_pixels=True)
+        np.testing.assert_allclose(back[["x_px", "y_px", "angle_deg"]], photo.truth[["x_px", "y_px", "angle_deg"]])
+    assert photo.image.dtype == np.uint16
+
+
+@pytest.mark.parametrize("kwargs, name", [
+    ({"px_per_d": 1.0}, "px_per_d"), ({"px_per_d": 31.0}, "px_per_d"), ({"blur_d": -0.1}, "blur_d"),
+    ({"bit_depth": 12}, "bit_depth"), ({"jpeg_quality": 101}, "jpeg_quality"),
+    ({"jpeg_quality": 90, "bit_depth": 16}, "jpeg_quality"), ({"shape": "ellipse"}, "shape"),
+    ({"gradient": 1.0}, "gradient"), ({"rotation_deg": 60.0}, "rotation_deg"), ({"px_per_d": "5"}, "px_per_d"),
+])
+def test_nonsense_parameters_raise_one_line_errors_naming_them(kwargs, name):
+    with pytest.raises(InputError, match=f"^{name}: ") as info:
+        render_photo(_rods([5.0], 1.0, 0.0), **{"px_per_d": 5.0, **kwargs})
+    assert "\n" not in str(info.value)
+
+
+def test_malformed_table_raises_input_error():
+    with pytest.raises(InputError, match="angle_deg"):
+        render_photo(pd.DataFrame({"x": [1.0], "y": [1.0], "length": [12.0], "diameter": [1.0]}))
