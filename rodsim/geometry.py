@@ -75,8 +75,14 @@ def half_extents(theta, length, diameter, shape):
     (float, float)
         ``(hx, hy)``: the rod spans ``x - hx .. x + hx`` and ``y - hy .. y + hy``.
     """
-    c = abs(np.cos(theta))
-    s = abs(np.sin(theta))
+    return half_extents_cs(np.cos(theta), np.sin(theta), length, diameter, shape)
+
+
+@njit(cache=True)
+def half_extents_cs(c, s, length, diameter, shape):
+    """:func:`half_extents` with the angle given by its cosine and sine."""
+    c = abs(c)
+    s = abs(s)
     if shape == RECTANGLE:
         hl = 0.5 * length
         hd = 0.5 * diameter
@@ -128,16 +134,6 @@ def segment_distance(ax, ay, bx, by, cx, cy, dx, dy):
 
 
 @njit(cache=True)
-def axis_distance(x1, y1, theta1, half1, x2, y2, theta2, half2):
-    """Distance between two rod axes given as centre, angle and half length."""
-    c1 = np.cos(theta1) * half1
-    s1 = np.sin(theta1) * half1
-    c2 = np.cos(theta2) * half2
-    s2 = np.sin(theta2) * half2
-    return segment_distance(x1 - c1, y1 - s1, x1 + c1, y1 + s1, x2 - c2, y2 - s2, x2 + c2, y2 + s2)
-
-
-@njit(cache=True)
 def _corners_to_rectangle_distance2(xa, ya, ca, sa, hla, hda, xb, yb, cb, sb, hlb, hdb):
     """Smallest squared distance from a corner of rectangle A to the filled rectangle B."""
     best = np.inf
@@ -175,6 +171,48 @@ def _rectangle_separation(x1, y1, c1, s1, hl1, hd1, x2, y2, c2, s2, hl2, hd2):
 
 
 @njit(cache=True)
+def rod_gap_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2, diameter2, shape):
+    """:func:`rod_gap` with each angle given by its cosine and sine (the simulator keeps those)."""
+    if shape == RECTANGLE:
+        hl1 = 0.5 * length1
+        hd1 = 0.5 * diameter1
+        hl2 = 0.5 * length2
+        hd2 = 0.5 * diameter2
+        if _rectangle_separation(x1, y1, c1, s1, hl1, hd1, x2, y2, c2, s2, hl2, hd2) <= 0.0:
+            return 0.0
+        d2 = min(
+            _corners_to_rectangle_distance2(x1, y1, c1, s1, hl1, hd1, x2, y2, c2, s2, hl2, hd2),
+            _corners_to_rectangle_distance2(x2, y2, c2, s2, hl2, hd2, x1, y1, c1, s1, hl1, hd1),
+        )
+        return np.sqrt(d2)
+    return max(_axis_distance_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2, diameter2, shape)
+               - 0.5 * (diameter1 + diameter2), 0.0)
+
+
+@njit(cache=True)
+def rods_overlap_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2, diameter2, shape):
+    """:func:`rods_overlap` with each angle given by its cosine and sine."""
+    if shape == RECTANGLE:
+        margin = _rectangle_separation(
+            x1, y1, c1, s1, 0.5 * length1, 0.5 * diameter1, x2, y2, c2, s2, 0.5 * length2, 0.5 * diameter2
+        )
+        return margin < 0.0
+    axes = _axis_distance_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2, diameter2, shape)
+    return axes < 0.5 * (diameter1 + diameter2)
+
+
+@njit(cache=True)
+def _axis_distance_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2, diameter2, shape):
+    """Distance between the axis segments that two spherocylinders are built on."""
+    h1 = axis_half_length(length1, diameter1, shape)
+    h2 = axis_half_length(length2, diameter2, shape)
+    return segment_distance(
+        x1 - c1 * h1, y1 - s1 * h1, x1 + c1 * h1, y1 + s1 * h1,
+        x2 - c2 * h2, y2 - s2 * h2, x2 + c2 * h2, y2 + s2 * h2,
+    )
+
+
+@njit(cache=True)
 def rod_gap(x1, y1, theta1, length1, diameter1, x2, y2, theta2, length2, diameter2, shape):
     """Exact closest distance between two rods, 0.0 when they touch or overlap.
 
@@ -192,26 +230,10 @@ def rod_gap(x1, y1, theta1, length1, diameter1, x2, y2, theta2, length2, diamete
     float
         The gap in D.
     """
-    if shape == RECTANGLE:
-        c1 = np.cos(theta1)
-        s1 = np.sin(theta1)
-        c2 = np.cos(theta2)
-        s2 = np.sin(theta2)
-        hl1 = 0.5 * length1
-        hd1 = 0.5 * diameter1
-        hl2 = 0.5 * length2
-        hd2 = 0.5 * diameter2
-        if _rectangle_separation(x1, y1, c1, s1, hl1, hd1, x2, y2, c2, s2, hl2, hd2) <= 0.0:
-            return 0.0
-        d2 = min(
-            _corners_to_rectangle_distance2(x1, y1, c1, s1, hl1, hd1, x2, y2, c2, s2, hl2, hd2),
-            _corners_to_rectangle_distance2(x2, y2, c2, s2, hl2, hd2, x1, y1, c1, s1, hl1, hd1),
-        )
-        return np.sqrt(d2)
-    half1 = axis_half_length(length1, diameter1, shape)
-    half2 = axis_half_length(length2, diameter2, shape)
-    axes = axis_distance(x1, y1, theta1, half1, x2, y2, theta2, half2)
-    return max(axes - 0.5 * (diameter1 + diameter2), 0.0)
+    return rod_gap_cs(
+        x1, y1, np.cos(theta1), np.sin(theta1), length1, diameter1,
+        x2, y2, np.cos(theta2), np.sin(theta2), length2, diameter2, shape,
+    )
 
 
 @njit(cache=True)
@@ -220,17 +242,10 @@ def rods_overlap(x1, y1, theta1, length1, diameter1, x2, y2, theta2, length2, di
 
     Arguments as for :func:`rod_gap`.
     """
-    if shape == RECTANGLE:
-        return (
-            _rectangle_separation(
-                x1, y1, np.cos(theta1), np.sin(theta1), 0.5 * length1, 0.5 * diameter1,
-                x2, y2, np.cos(theta2), np.sin(theta2), 0.5 * length2, 0.5 * diameter2,
-            )
-            < 0.0
-        )
-    half1 = axis_half_length(length1, diameter1, shape)
-    half2 = axis_half_length(length2, diameter2, shape)
-    return axis_distance(x1, y1, theta1, half1, x2, y2, theta2, half2) < 0.5 * (diameter1 + diameter2)
+    return rods_overlap_cs(
+        x1, y1, np.cos(theta1), np.sin(theta1), length1, diameter1,
+        x2, y2, np.cos(theta2), np.sin(theta2), length2, diameter2, shape,
+    )
 
 
 @njit(cache=True)
@@ -269,6 +284,12 @@ def box_clearance(x, y, theta, length, diameter, shape, box_width, periodic):
     ``x = box_width``; with periodic sides only the floor counts.
     """
     hx, hy = half_extents(theta, length, diameter, shape)
+    return box_clearance_extents(x, y, hx, hy, box_width, periodic)
+
+
+@njit(cache=True)
+def box_clearance_extents(x, y, hx, hy, box_width, periodic):
+    """:func:`box_clearance` of a rod given by its centre and bounding-box half extents."""
     clearance = y - hy
     if not periodic:
         clearance = min(clearance, min(x - hx, box_width - x - hx))
