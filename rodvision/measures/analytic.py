@@ -1,0 +1,117 @@
+"""The analytic Q~(r) of a pile whose rods take every non-overlapping orientation equally.
+
+A fixed rod lies along the x axis with its centre at the origin. A second, equal rod has its
+centre at distance r in direction phi and any angle theta that does not overlap the first
+(the allowed set, a union of intervals in general). With every allowed (phi, theta) equally
+likely,
+
+    Q~(r) = integral dphi integral_allowed cos(2 theta) dtheta / integral dphi integral_allowed dtheta.
+
+The overlap test is :func:`rodsim.geometry.rod_gap` (gap 0 means touching or overlapping), on a
+theta grid whose cells that change from allowed to not are bisected to the exact interval
+ends, so the integral over each interval is exact: (sin 2b - sin 2a) / 2.
+"""
+
+import numpy as np
+from numba import njit
+
+from rodsim.errors import InputError
+from rodsim.geometry import bounding_radius, rod_gap
+from rodvision.measures.rods import check_shape
+
+
+@njit(cache=True)
+def _gaps_to_fixed_rod(x, y, theta, length, diameter, shape):
+    gaps = np.empty(x.size)
+    for k in range(x.size):
+        gaps[k] = rod_gap(0.0, 0.0, 0.0, length, diameter, x[k], y[k], theta[k], length, diameter, shape)
+    return gaps
+
+
+def touching_range(alpha=None, shape="rectangle"):
+    """Closest approach and largest touching separation of two rod centres, in L.
+
+    Returns
+    -------
+    (float, float)
+        ``(r_min_L, r_max_L)``: 0 and 1 for zero width; for finite width 1 / alpha and the
+        longest centre distance at which two rods can still touch (rectangle
+        sqrt(1 + 1 / alpha^2), corner to corner; spherocylinder 1, tip to tip).
+    """
+    if alpha is None:
+        return 0.0, 1.0
+    return 1.0 / alpha, 2.0 * bounding_radius(1.0, 1.0 / alpha, check_shape(shape))
+
+
+def analytic_correlation(r_over_L, alpha=None, shape="rectangle", n_phi=48, n_theta=512, bisections=40):
+    """Q~(r) for rods that take all allowed orientations with equal probability.
+
+    Parameters
+    ----------
+    r_over_L : array_like
+        Centre separations in rod lengths L.
+    alpha : float, optional
+        Aspect ratio L / D; ``None`` for rods of zero width (segments).
+    shape : {"rectangle", "spherocylinder"}
+        Rod shape when ``alpha`` is given.
+    n_phi : int
+        Directions phi over a quarter turn (the problem is mirror symmetric in both axes).
+    n_theta : int
+        Grid of second-rod angles over a half turn (even, so theta = 0 is on it); cells where
+        the allowed state changes are bisected ``bisections`` times.
+
+    Returns
+    -------
+    numpy.ndarray
+        Q~ at each r: tends to 1 as r falls to the closest approach (0, or D = L / alpha), is
+        exactly 0 from the largest touching separation on (see :func:`touching_range`) and NaN
+        below the closest approach, where no orientation is allowed.
+    """
+    if alpha is not None and (not np.isfinite(alpha) or alpha < 1):
+        raise InputError(f"alpha: must be a number of at least 1 (or None for zero width), got {alpha!r}")
+    if int(n_phi) != n_phi or n_phi < 1 or int(n_theta) != n_theta or n_theta < 4 or n_theta % 2:
+        raise InputError("n_phi, n_theta: need a positive integer and an even integer of at least 4")
+    r = np.atleast_1d(np.asarray(r_over_L, dtype=float))
+    if not np.isfinite(r).all() or (r < 0).any():
+        raise InputError("r_over_L: separations must be finite and non-negative")
+    code = check_shape("spherocylinder" if alpha is None else shape)
+    diameter = 0.0 if alpha is None else 1.0 / alpha
+    r_min, r_max = touching_range(alpha, shape)
+    result = np.zeros(r.shape)
+    result[r < r_min] = np.nan
+    active = np.flatnonzero((r >= r_min) & (r < r_max))
+    if active.size == 0:
+        return result
+
+    def allowed(r_values, phi, theta):
+        gaps = _gaps_to_fixed_rod(r_values * np.cos(phi), r_values * np.sin(phi), theta, 1.0, diameter, code)
+        return gaps > 0.0
+
+    phi = (np.arange(n_phi) + 0.5) * (0.5 * np.pi / n_phi)
+    theta = -0.5 * np.pi + np.arange(n_theta + 1) * (np.pi / n_theta)  # cyclic: last = first + pi
+    rr, pp, tt = np.meshgrid(r[active], phi, theta[:-1], indexing="ij")
+    state = allowed(rr.ravel(), pp.ravel(), tt.ravel()).reshape(rr.shape)
+    state = np.concatenate([state, state[..., :1]], axis=-1)  # theta + pi is the same rod
+    lo, hi = state[..., :-1], state[..., 1:]
+    theta_lo = np.broadcast_to(theta[:-1], lo.shape)
+    theta_hi = np.broadcast_to(theta[1:], lo.shape)
+    # Fully allowed cells, then the allowed part of each cell whose state changes.
+    integral = np.where(lo & hi, 0.5 * (np.sin(2 * theta_hi) - np.sin(2 * theta_lo)), 0.0).sum(axis=(1, 2))
+    measure = np.where(lo & hi, theta_hi - theta_lo, 0.0).sum(axis=(1, 2))
+    change = np.nonzero(lo != hi)
+    if change[0].size:
+        a, b = theta_lo[change].copy(), theta_hi[change].copy()
+        leaving = lo[change]  # allowed at a, not at b
+        r_cell, phi_cell = r[active][change[0]], phi[change[1]]
+        for _ in range(bisections):
+            mid = 0.5 * (a + b)
+            same_as_a = allowed(r_cell, phi_cell, mid) == leaving
+            a, b = np.where(same_as_a, mid, a), np.where(same_as_a, b, mid)
+        end = 0.5 * (a + b)
+        start_part = np.where(leaving, theta_lo[change], end)
+        stop_part = np.where(leaving, end, theta_hi[change])
+        np.add.at(integral, change[0], 0.5 * (np.sin(2 * stop_part) - np.sin(2 * start_part)))
+        np.add.at(measure, change[0], stop_part - start_part)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        result[active] = np.where(measure > 0, integral / measure, np.nan)
+    return result

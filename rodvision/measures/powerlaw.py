@@ -1,0 +1,202 @@
+"""Continuous power-law fit of a sample, after Clauset, Shalizi & Newman (SIAM Rev. 51, 661, 2009).
+
+The model is the density p(x) = (beta - 1) / x_min (x / x_min)^(-beta) for x >= x_min, so
+``exponent`` is beta, the exponent of the density V(A) (the CCDF falls as x^(1 - beta)).
+x_min minimises the Kolmogorov-Smirnov distance between the tail and its fitted model; the
+bootstrap p-value is the semi-parametric one of Clauset et al. section 4.1; the likelihood
+ratio tests against a lognormal and an exponential tail are Vuong's (section 5.1).
+"""
+
+from dataclasses import asdict, dataclass
+
+import numba
+import numpy as np
+from scipy import optimize, special, stats
+from tqdm import tqdm
+
+from rodsim.errors import InputError
+
+
+@dataclass(frozen=True)
+class PowerLawFit:
+    """The result of :func:`fit_power_law`.
+
+    ``lr_lognormal`` and ``lr_exponential`` are Vuong's log-likelihood ratio R (positive favours
+    the power law) and ``p_lognormal``, ``p_exponential`` the significance of its sign.
+    """
+
+    exponent: float
+    exponent_err: float
+    xmin: float
+    n_tail: int
+    n_total: int
+    ks_distance: float
+    ks_pvalue: float
+    n_bootstrap: int
+    seed: int
+    lr_lognormal: float
+    p_lognormal: float
+    lr_exponential: float
+    p_exponential: float
+
+    def to_dict(self, prefix=""):
+        """The fields as a plain dict, each key prefixed (e.g. ``"void_"``)."""
+        return {f"{prefix}{key}": value for key, value in asdict(self).items()}
+
+
+@numba.njit(cache=True)
+def _ks_scan(sorted_x, log_x, min_tail):
+    """For each distinct x_min leaving at least ``min_tail`` points: the MLE beta and the KS
+    distance of the tail; return (best index, beta, KS) for the smallest KS distance."""
+    n = sorted_x.size
+    suffix_log = np.zeros(n + 1)
+    for i in range(n - 1, -1, -1):
+        suffix_log[i] = suffix_log[i + 1] + log_x[i]
+    best_k, best_beta, best_d = -1, np.nan, np.inf
+    for k in range(n - min_tail + 1):
+        if k > 0 and sorted_x[k] == sorted_x[k - 1]:
+            continue
+        n_tail = n - k
+        log_sum = suffix_log[k] - n_tail * log_x[k]
+        if log_sum <= 0.0:
+            continue
+        beta = 1.0 + n_tail / log_sum
+        distance = 0.0
+        for i in range(k, n):
+            model_cdf = 1.0 - np.exp((1.0 - beta) * (log_x[i] - log_x[k]))
+            below = (i - k) / n_tail
+            above = (i - k + 1.0) / n_tail
+            distance = max(distance, abs(model_cdf - below), abs(above - model_cdf))
+            if distance >= best_d:
+                break
+        if distance < best_d:
+            best_k, best_beta, best_d = k, beta, distance
+    return best_k, best_beta, best_d
+
+
+def _fit_tail(sorted_x, min_tail):
+    """(x_min, beta, KS distance, n_tail) of the best x_min of an ascending sample."""
+    k, beta, distance = _ks_scan(sorted_x, np.log(sorted_x), min_tail)
+    if k < 0:
+        return np.nan, np.nan, np.nan, 0
+    return sorted_x[k], beta, distance, sorted_x.size - k
+
+
+def _bootstrap_pvalue(sorted_x, xmin, beta, ks_distance, n_tail, n_bootstrap, min_tail, rng, progress):
+    """Fraction of synthetic samples (power-law tail above x_min, the data below) whose own best
+    fit is at least as far, by KS distance, as the data's."""
+    if n_bootstrap == 0:
+        return np.nan
+    body = sorted_x[sorted_x < xmin]
+    n = sorted_x.size
+    exceed = 0
+    for _ in tqdm(range(n_bootstrap), desc="power-law bootstrap", disable=not progress, leave=False):
+        n_synthetic_tail = rng.binomial(n, n_tail / n)
+        tail = xmin * (1.0 - rng.random(n_synthetic_tail)) ** (-1.0 / (beta - 1.0))
+        sample = np.concatenate([tail, rng.choice(body, n - n_synthetic_tail)]) if body.size else tail
+        if sample.size < min_tail:
+            continue
+        exceed += _fit_tail(np.sort(sample), min_tail)[2] >= ks_distance
+    return exceed / n_bootstrap
+
+
+def _vuong(log_like_a, log_like_b):
+    """Vuong's ratio R = sum(l_a - l_b) and the two-sided p-value of its sign."""
+    difference = log_like_a - log_like_b
+    spread = difference.std()
+    ratio = float(difference.sum())
+    if spread == 0:
+        return ratio, 1.0
+    return ratio, float(special.erfc(abs(ratio) / (np.sqrt(2.0 * difference.size) * spread)))
+
+
+def _lognormal_log_like(tail, xmin):
+    """Per-point log-likelihood of the maximum-likelihood lognormal truncated at x_min."""
+    log_tail = np.log(tail)
+
+    def log_like(params):
+        mu, sigma = params[0], np.exp(params[1])
+        log_survival = stats.norm.logsf((np.log(xmin) - mu) / sigma)
+        return stats.norm.logpdf(log_tail, mu, sigma) - log_tail - log_survival
+
+    start = np.array([log_tail.mean(), np.log(max(log_tail.std(), 1e-3))])
+    best = optimize.minimize(lambda p: -log_like(p).sum(), start, method="Nelder-Mead",
+                             options={"xatol": 1e-8, "fatol": 1e-10, "maxiter": 4000})
+    return log_like(best.x)
+
+
+def power_law_log_like(tail, xmin, beta):
+    """Per-point log-likelihood of the continuous power law of exponent beta above x_min."""
+    return np.log((beta - 1.0) / xmin) - beta * np.log(tail / xmin)
+
+
+def fit_power_law(values, xmin=None, n_bootstrap=200, seed=0, min_tail=10, progress=False):
+    """Maximum-likelihood continuous power-law fit of a positive sample (e.g. void areas).
+
+    Parameters
+    ----------
+    values : array_like
+        The sample; positive and finite (any unit: x_min comes back in the same one).
+    xmin : float, optional
+        Fix the lower end of the tail instead of choosing it by the KS distance.
+    n_bootstrap : int
+        Synthetic samples for the goodness-of-fit p-value (0 skips it: ``ks_pvalue`` NaN).
+    seed : int
+        Seed of the bootstrap's random generator.
+    min_tail : int
+        Fewest points a candidate tail may hold.
+    progress : bool
+        Show a progress bar over the bootstrap.
+
+    Returns
+    -------
+    PowerLawFit
+        ``exponent`` beta of the density, ``exponent_err`` = (beta - 1) / sqrt(n_tail),
+        ``ks_pvalue`` (a power law is ruled out when it is small, say < 0.1), and the
+        likelihood-ratio tests.
+
+    Raises
+    ------
+    InputError
+        The sample has a non-positive or non-finite value, or fewer than ``min_tail`` points
+        in its tail; or a parameter is nonsense.
+    """
+    values = np.asarray(values, dtype=float).ravel()
+    if int(min_tail) != min_tail or min_tail < 2:
+        raise InputError(f"min_tail: must be an integer of at least 2, got {min_tail!r}")
+    if int(n_bootstrap) != n_bootstrap or n_bootstrap < 0:
+        raise InputError(f"n_bootstrap: must be a non-negative integer, got {n_bootstrap!r}")
+    if not np.isfinite(values).all() or (values <= 0).any():
+        raise InputError("values: a power-law sample must be positive and finite")
+    sorted_x = np.sort(values)
+    if xmin is None:
+        xmin, beta, ks_distance, n_tail = _fit_tail(sorted_x, int(min_tail))
+    else:
+        tail = sorted_x[sorted_x >= xmin]
+        n_tail = tail.size
+        beta = 1.0 + n_tail / np.log(tail / xmin).sum() if n_tail else np.nan
+        ks_distance = _ks_scan(tail, np.log(tail), n_tail)[2] if n_tail else np.nan
+    if n_tail < min_tail or not np.isfinite(beta):
+        raise InputError(f"values: need at least {min_tail} distinct-tailed points for a power-law fit, got {n_tail}")
+    tail = sorted_x[sorted_x >= xmin]
+    rng = np.random.default_rng(seed)
+    p_value = _bootstrap_pvalue(sorted_x, xmin, beta, ks_distance, n_tail, int(n_bootstrap), int(min_tail), rng, progress)
+    power_law = power_law_log_like(tail, xmin, beta)
+    exponential = np.log(1.0 / (tail - xmin).mean()) - (tail - xmin) / (tail - xmin).mean()
+    lr_lognormal, p_lognormal = _vuong(power_law, _lognormal_log_like(tail, xmin))
+    lr_exponential, p_exponential = _vuong(power_law, exponential)
+    return PowerLawFit(
+        exponent=float(beta),
+        exponent_err=float((beta - 1.0) / np.sqrt(n_tail)),
+        xmin=float(xmin),
+        n_tail=int(n_tail),
+        n_total=int(values.size),
+        ks_distance=float(ks_distance),
+        ks_pvalue=float(p_value),
+        n_bootstrap=int(n_bootstrap),
+        seed=int(seed),
+        lr_lognormal=lr_lognormal,
+        p_lognormal=p_lognormal,
+        lr_exponential=lr_exponential,
+        p_exponential=p_exponential,
+    )

@@ -1,0 +1,119 @@
+"""Rod-table columns as arrays, and rod outlines as shapely polygons.
+
+Every measure starts here, so that all of them read a rod table the same way: centres
+``x``, ``y`` in rod diameters D (y up, floor at y = 0, left wall at x = 0), ``angle_deg`` in
+(-90, 90] counter-clockwise from horizontal, ``length`` tip to tip and ``diameter`` in D.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from numba import njit
+
+from rodsim.errors import InputError
+from rodsim.geometry import half_extents, shape_code
+from rodsim.rodtable import validate_rod_table
+
+
+@dataclass(frozen=True)
+class RodArrays:
+    """The columns of a rod table as float arrays (D and radians)."""
+
+    x: np.ndarray
+    y: np.ndarray
+    theta_rad: np.ndarray
+    length: np.ndarray
+    diameter: np.ndarray
+
+    @property
+    def n(self):
+        """Number of rods."""
+        return self.x.size
+
+    @property
+    def mean_length(self):
+        """Mean rod length L, in D (the length unit of the ``_L`` measures)."""
+        return float(self.length.mean())
+
+
+def rod_arrays(table, source="rod table"):
+    """Validate a rod table and return its columns as :class:`RodArrays`.
+
+    Raises
+    ------
+    InputError
+        The table breaks the rod-table contract or has no rows.
+    """
+    table = validate_rod_table(table, source=source)
+    if table.empty:
+        raise InputError(f"{source}: rod table has no rows")
+    return RodArrays(
+        x=table["x"].to_numpy(float),
+        y=table["y"].to_numpy(float),
+        theta_rad=np.deg2rad(table["angle_deg"].to_numpy(float)),
+        length=table["length"].to_numpy(float),
+        diameter=table["diameter"].to_numpy(float),
+    )
+
+
+def check_shape(shape):
+    """Return the :mod:`rodsim.geometry` kernel code of a shape name; InputError if unknown."""
+    return shape_code(shape)
+
+
+def rod_polygons(rods, shape="rectangle", grow_d=0.0, quad_segs=4):
+    """Outlines of the rods as shapely polygons, each grown by ``grow_d`` (D) on every side.
+
+    Parameters
+    ----------
+    rods : RodArrays
+    shape : {"rectangle", "spherocylinder"}
+        A rectangle ``length`` x ``diameter``, or a stadium of that tip-to-tip length.
+    grow_d : float
+        Outward growth (a Minkowski sum with a disc of this radius), in D.
+    quad_segs : int
+        Segments per quarter circle for the round parts.
+
+    Returns
+    -------
+    numpy.ndarray of shapely.Polygon
+    """
+    check_shape(shape)
+    cos_t, sin_t = np.cos(rods.theta_rad), np.sin(rods.theta_rad)
+    if shape == "spherocylinder":
+        half_axis = 0.5 * (rods.length - rods.diameter)
+        ends = np.stack(
+            [
+                np.stack([rods.x - half_axis * cos_t, rods.y - half_axis * sin_t], axis=1),
+                np.stack([rods.x + half_axis * cos_t, rods.y + half_axis * sin_t], axis=1),
+            ],
+            axis=1,
+        )
+        axes = shapely.linestrings(ends)
+        return shapely.buffer(axes, 0.5 * rods.diameter + grow_d, quad_segs=quad_segs)
+    half_l, half_d = 0.5 * rods.length, 0.5 * rods.diameter
+    corner_signs = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], dtype=float)
+    along = corner_signs[None, :, 0] * half_l[:, None]
+    across = corner_signs[None, :, 1] * half_d[:, None]
+    corners_x = rods.x[:, None] + along * cos_t[:, None] - across * sin_t[:, None]
+    corners_y = rods.y[:, None] + along * sin_t[:, None] + across * cos_t[:, None]
+    polygons = shapely.polygons(np.stack([corners_x, corners_y], axis=2))
+    if grow_d > 0:
+        polygons = shapely.buffer(polygons, grow_d, quad_segs=quad_segs)
+    return polygons
+
+
+@njit(cache=True)
+def _half_extents_of_all(theta, length, diameter, shape):
+    half_x = np.empty(theta.size)
+    half_y = np.empty(theta.size)
+    for k in range(theta.size):
+        half_x[k], half_y[k] = half_extents(theta[k], length[k], diameter[k], shape)
+    return half_x, half_y
+
+
+def rod_extents(rods, shape="rectangle"):
+    """Axis-aligned bounds of each rod: ``(x_min, x_max, y_min, y_max)`` arrays, in D."""
+    half_x, half_y = _half_extents_of_all(rods.theta_rad, rods.length, rods.diameter, check_shape(shape))
+    return rods.x - half_x, rods.x + half_x, rods.y - half_y, rods.y + half_y

@@ -1,0 +1,205 @@
+"""Voids: connected empty regions enclosed by rods, from a rod table or from a photo.
+
+One definition for both routes: the empty space is opened by a disc of radius g = gap_tol_d / 2
+(a morphological opening), so a gap between rods narrower than the tolerance does not join two
+voids, and a void is a connected part of that opened space which is not open to the free
+surface, a wall or the edge of the picture. From a rod table the opening is exact at any alpha
+(shapely): the holes of the union of the rods each grown by g, each hole grown back by g. From a
+photo it is the same on the pixel grid: the bright background eroded by a disc of radius g,
+labelled, the labels that reach outside the pile mask dropped, and the rest dilated back.
+"""
+
+import cv2
+import numpy as np
+import pandas as pd
+import shapely
+
+from rodsim.errors import InputError
+from rodsim.frame import ImageFrame
+from rodvision.measures.rods import rod_arrays, rod_polygons
+
+VOID_COLUMNS = ("area_d2", "area_L2", "x", "y")
+_SLIVER_AREA_D2 = 1e-9  # holes this small are round-off of the polygon union, not voids
+
+
+def _check_tolerance(gap_tol_d):
+    if gap_tol_d is None or not np.isfinite(gap_tol_d) or gap_tol_d < 0:
+        raise InputError(f"gap_tol_d: must be a non-negative number of D, got {gap_tol_d!r}")
+
+
+def _void_table(area_d2, x, y, length_d):
+    order = np.argsort(-np.asarray(area_d2), kind="stable")
+    return pd.DataFrame(
+        {
+            "area_d2": np.asarray(area_d2, float)[order],
+            "area_L2": np.asarray(area_d2, float)[order] / length_d**2,
+            "x": np.asarray(x, float)[order],
+            "y": np.asarray(y, float)[order],
+        },
+        columns=list(VOID_COLUMNS),
+    )
+
+
+def voids_from_table(table, gap_tol_d, shape="rectangle", quad_segs=4):
+    """The voids of a rod table, exactly (polygon geometry, no raster).
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        A rod table (D).
+    gap_tol_d : float
+        Gap tolerance in D: rods closer than this close a void.
+    shape : {"rectangle", "spherocylinder"}
+    quad_segs : int
+        Segments per quarter circle of the round corners of the grown rods.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row a void, largest first: ``area_d2`` (D^2), ``area_L2`` (in L^2, L the mean rod
+        length), ``x``, ``y`` (centroid, D).
+    """
+    _check_tolerance(gap_tol_d)
+    rods = rod_arrays(table)
+    grow = 0.5 * gap_tol_d
+    union = shapely.union_all(rod_polygons(rods, shape, grow_d=grow, quad_segs=quad_segs))
+    parts = shapely.get_parts(union)
+    rings = [ring for part in parts for ring in part.interiors]
+    holes = shapely.polygons(rings) if rings else np.empty(0, dtype=object)
+    holes = holes[shapely.area(holes) > _SLIVER_AREA_D2] if len(holes) else holes
+    voids = shapely.buffer(holes, grow, quad_segs=quad_segs) if grow > 0 else holes
+    centroids = shapely.centroid(voids)
+    return _void_table(shapely.area(voids), shapely.get_x(centroids), shapely.get_y(centroids), rods.mean_length)
+
+
+def _disc(radius_px):
+    return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius_px + 1, 2 * radius_px + 1))
+
+
+def background_mask(image, pile_mask, threshold=None):
+    """Bright background pixels of a backlit photo (Otsu threshold over the pile mask by default).
+
+    Parameters
+    ----------
+    image : numpy.ndarray
+        Grey (H, W) or colour (H, W, 3) photo, any numeric type.
+    pile_mask : numpy.ndarray of bool
+        (H, W): pixels inside the pile region.
+    threshold : float, optional
+        Grey level above which a pixel is background, in the image's units.
+    """
+    image = np.asarray(image)
+    if image.ndim == 3:
+        image = image.mean(axis=2)
+    if image.ndim != 2:
+        raise InputError(f"image: expected a grey or colour picture, got shape {image.shape}")
+    if pile_mask.shape != image.shape:
+        raise InputError(f"pile_mask: shape {pile_mask.shape} differs from the image's {image.shape}")
+    if threshold is None:
+        from skimage.filters import threshold_otsu
+
+        inside = image[pile_mask]
+        if inside.size == 0 or inside.min() == inside.max():
+            raise InputError("image: the pile region is empty or uniform, no rods to separate")
+        threshold = threshold_otsu(inside)
+    return image > threshold
+
+
+def voids_from_image(image, pile_mask, px_per_d, gap_tol_d, length_d, frame=None, threshold=None):
+    """The voids of a backlit photo: segmented bright background enclosed inside the pile.
+
+    The rods' thin bright axial line is narrower than the tolerance on any usable photo, so the
+    opening removes it with every other sub-tolerance sliver.
+
+    Parameters
+    ----------
+    image : numpy.ndarray
+        Grey or colour photo: background bright, rods dark.
+    pile_mask : numpy.ndarray of bool
+        (H, W): the pile region; background connected to pixels outside it is open, not a void.
+    px_per_d : float
+        Image scale, pixels per rod diameter D.
+    gap_tol_d : float
+        Gap tolerance in D (at least about 2 / px_per_d to be resolved).
+    length_d : float
+        Rod length L in D, the unit of ``area_L2``.
+    frame : rodsim.frame.ImageFrame, optional
+        Where the pile sits in the image, for centroids in pile coordinates; by default the
+        pile origin is at the bottom-left pixel centre.
+    threshold : float, optional
+        See :func:`background_mask`.
+
+    Returns
+    -------
+    pandas.DataFrame
+        As :func:`voids_from_table` (``area_d2``, ``area_L2``, ``x``, ``y``).
+    """
+    _check_tolerance(gap_tol_d)
+    if not np.isfinite(px_per_d) or px_per_d <= 0:
+        raise InputError(f"px_per_d: must be a positive number, got {px_per_d!r}")
+    pile_mask = np.asarray(pile_mask, dtype=bool)
+    background = background_mask(image, pile_mask, threshold).astype(np.uint8)
+    radius_px = int(round(0.5 * gap_tol_d * px_per_d))
+    eroded = cv2.erode(background, _disc(radius_px)) if radius_px else background
+    n_labels, labels = cv2.connectedComponents(eroded, connectivity=4, ltype=cv2.CV_32S)
+    open_labels = np.unique(labels[~pile_mask])
+    edge = np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]])
+    is_void = np.ones(n_labels, dtype=bool)
+    is_void[0] = False
+    is_void[open_labels] = False
+    is_void[edge] = False
+    labels = np.where(is_void[labels], labels, 0).astype(np.float32)
+    if radius_px:
+        labels = cv2.dilate(labels, _disc(radius_px))
+    flat = labels.ravel().astype(np.int64)
+    area_px = np.bincount(flat, minlength=n_labels)
+    rows, cols = np.divmod(np.arange(flat.size), labels.shape[1])
+    keep = np.flatnonzero(is_void & (area_px > 0))
+    x_px = np.bincount(flat, weights=cols, minlength=n_labels)[keep] / area_px[keep]
+    y_px = np.bincount(flat, weights=rows, minlength=n_labels)[keep] / area_px[keep]
+    if frame is None:
+        frame = ImageFrame(px_per_d=px_per_d, origin_x_px=0.0, origin_y_px=labels.shape[0] - 1.0)
+    x, y = frame.pixel_to_pile_xy(x_px, y_px)
+    return _void_table(area_px[keep] / px_per_d**2, x, y, length_d)
+
+
+def void_distribution(area_L2, bins_per_decade=5):
+    """V(A): the void-size distribution in logarithmic bins, as a percentage of all voids.
+
+    Parameters
+    ----------
+    area_L2 : array_like
+        Void areas in L^2.
+    bins_per_decade : int
+        Logarithmic bins per factor of 10 in area; bin edges are powers of 10^(1/bins_per_decade).
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``area_L2`` (geometric bin centre), ``area_lo_L2``, ``area_hi_L2``, ``count``,
+        ``percent`` (of all voids), ``V_percent_per_L2`` (the density V(A): percent per unit
+        area in L^2, the quantity that falls as A^-beta). Empty when there are no voids.
+    """
+    if int(bins_per_decade) != bins_per_decade or bins_per_decade < 1:
+        raise InputError(f"bins_per_decade: must be a positive integer, got {bins_per_decade!r}")
+    area_L2 = np.asarray(area_L2, dtype=float)
+    area_L2 = area_L2[area_L2 > 0]
+    columns = ["area_L2", "area_lo_L2", "area_hi_L2", "count", "percent", "V_percent_per_L2"]
+    if area_L2.size == 0:
+        return pd.DataFrame(columns=columns)
+    log_lo = np.floor(np.log10(area_L2.min()) * bins_per_decade)
+    log_hi = np.floor(np.log10(area_L2.max()) * bins_per_decade) + 1
+    edges = 10.0 ** (np.arange(log_lo, log_hi + 1) / bins_per_decade)
+    counts = np.histogram(area_L2, bins=edges)[0]
+    percent = 100.0 * counts / area_L2.size
+    return pd.DataFrame(
+        {
+            "area_L2": np.sqrt(edges[:-1] * edges[1:]),
+            "area_lo_L2": edges[:-1],
+            "area_hi_L2": edges[1:],
+            "count": counts,
+            "percent": percent,
+            "V_percent_per_L2": percent / np.diff(edges),
+        },
+        columns=columns,
+    )
