@@ -11,6 +11,8 @@ hand-built table has overlapping rods the sum is clipped so that transmission st
 import numpy as np
 from numba import njit
 
+from rodsim.geometry import SPHEROCYLINDER, axis_half_length
+
 END_FADE_DIAMETERS = 1.0
 """The bright line fades in over this many rod diameters from each cut end."""
 
@@ -109,7 +111,7 @@ def _line_brightness(u, v, half_length, radius, core_half_length, round_caps, fa
 
 
 @njit(cache=True)
-def add_rods(absorbance, x_px, y_px, angle_deg, length_px, diameter_px, round_caps, rim_contrast,
+def add_rods(absorbance, x_px, y_px, angle_deg, length_px, diameter_px, shape, rim_contrast,
              line_contrast, profile, subsamples):
     """Add the pixel-averaged absorbance of every rod to ``absorbance`` (rows = y_px, in place).
 
@@ -123,8 +125,8 @@ def add_rods(absorbance, x_px, y_px, angle_deg, length_px, diameter_px, round_ca
     x_px, y_px, angle_deg, length_px, diameter_px : numpy.ndarray
         Rods in image coordinates (pixel origin at the centre of the top-left pixel, y down;
         angle counter-clockwise as seen).
-    round_caps : bool
-        Spherocylinders (tip-to-tip length ``length_px``) instead of rectangles.
+    shape : int
+        Shape code of :data:`rodsim.geometry.SHAPES` (``length_px`` is tip to tip for both).
     rim_contrast : float
         Absorbance of the dark parts of a rod (1: black rims).
     line_contrast : float
@@ -135,6 +137,7 @@ def add_rods(absorbance, x_px, y_px, angle_deg, length_px, diameter_px, round_ca
         Supersampling grid per pixel side for the bright line.
     """
     rows, cols = absorbance.shape
+    round_caps = shape == SPHEROCYLINDER
     offsets = (np.arange(subsamples) + 0.5) / subsamples - 0.5
     weight = 1.0 / (subsamples * subsamples)
     for i in range(x_px.size):
@@ -144,7 +147,7 @@ def add_rods(absorbance, x_px, y_px, angle_deg, length_px, diameter_px, round_ca
         outer_px, inner_px = _projection_half_widths(axis_x, axis_y)
         half_length = 0.5 * length_px[i]
         radius = 0.5 * diameter_px[i]
-        core_half_length = half_length - radius if round_caps else half_length
+        core_half_length = axis_half_length(length_px[i], diameter_px[i], shape)
         fade_px = END_FADE_DIAMETERS * diameter_px[i]
         reach_x = abs(axis_x) * half_length + abs(across_x) * radius + 1.0
         reach_y = abs(axis_y) * half_length + abs(across_y) * radius + 1.0

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from rodsim import optics, rasterize
+from rodsim import geometry, optics, rasterize
 from rodsim.errors import InputError
 from rodsim.files import atomic_output, write_json
 from rodsim.frame import ImageFrame
@@ -36,7 +36,6 @@ TOP_MARGIN_D = 6.0
 WALL_TRANSMISSION = 0.05
 """Fraction of the back light that the walls and floor pass (they show as dark bands)."""
 
-SHAPES = ("rectangle", "spherocylinder")
 PX_PER_D_RANGE = (2.0, 30.0)
 MAX_IMAGE_PX = 60_000_000
 
@@ -228,8 +227,7 @@ def _checked_settings(**settings):
             raise InputError(f"{name}: must be a number, got {value!r}")
         if not is_valid(value):
             raise InputError(f"{name}: must be {allowed}, got {value!r}")
-    if settings["shape"] not in SHAPES:
-        raise InputError(f"shape: must be one of {', '.join(SHAPES)}, got {settings['shape']!r}")
+    geometry.shape_code(settings["shape"])
     if settings["bit_depth"] not in (8, 16):
         raise InputError(f"bit_depth: must be 8 or 16, got {settings['bit_depth']!r}")
     quality = settings["jpeg_quality"]
@@ -244,13 +242,11 @@ def _checked_settings(**settings):
 
 
 def _rod_half_extents_d(table, shape):
-    """Half-extents in x and y of each rod's outline (D)."""
-    theta = np.deg2rad(table["angle_deg"].to_numpy())
-    radius = 0.5 * table["diameter"].to_numpy()
-    core = 0.5 * table["length"].to_numpy() - (radius if shape == "spherocylinder" else 0.0)
-    if shape == "spherocylinder":
-        return np.abs(np.cos(theta)) * core + radius, np.abs(np.sin(theta)) * core + radius
-    return np.abs(np.cos(theta)) * core + np.abs(np.sin(theta)) * radius, np.abs(np.sin(theta)) * core + np.abs(np.cos(theta)) * radius
+    """Half-extents in x and y of each rod's outline (D), from :func:`rodsim.geometry.half_extents`."""
+    code = geometry.shape_code(shape)
+    extents = [geometry.half_extents(theta, length, diameter, code) for theta, length, diameter in
+               zip(np.deg2rad(table["angle_deg"].to_numpy()), table["length"].to_numpy(), table["diameter"].to_numpy())]
+    return np.array(extents).reshape(-1, 2).T
 
 
 def _cell_bounds_d(table, box_width_d, shape):
@@ -291,7 +287,7 @@ def _transmission(truth, frame, shape_px, cell, settings):
     rasterize.add_rods(
         absorbance,
         *(truth[name].to_numpy(dtype=np.float64) for name in ("x_px", "y_px", "angle_deg", "length_px", "diameter_px")),
-        settings["shape"] == "spherocylinder", float(settings["rim_contrast"]), float(settings["line_contrast"]),
+        geometry.shape_code(settings["shape"]), float(settings["rim_contrast"]), float(settings["line_contrast"]),
         optics.line_profile(), rasterize.subsamples_per_side(frame.px_per_d),
     )
     rods_pass = np.clip(1.0 - absorbance, 0.0, 1.0)
