@@ -17,6 +17,7 @@ from rodsim.errors import InputError
 LUMA_WEIGHTS_RGB = (0.299, 0.587, 0.114)
 MAX_PIXELS = 250_000_000  # 2 GB as float64: far above any camera, far below a crash
 FORMATS = "PNG, JPEG or TIFF"
+TIFF_MAGIC = (b"II*\x00", b"MM\x00*", b"II+\x00", b"MM\x00+")  # classic and BigTIFF, both byte orders
 
 
 @dataclass(frozen=True)
@@ -108,7 +109,7 @@ def _refuse_huge_header(path, max_pixels):
 
 
 def _decode(path):
-    """Decode with OpenCV, falling back to scikit-image (TIFF variants OpenCV cannot read).
+    """Decode with OpenCV, falling back to scikit-image for TIFF variants OpenCV cannot read.
 
     Returns the array and the order of its colour channels (``"BGR"`` or ``"RGB"``).
     """
@@ -122,6 +123,10 @@ def _decode(path):
         cv2.utils.logging.setLogLevel(log_level)
     if raw is not None:
         return raw, "BGR"
+    with open(path, "rb") as file:
+        magic = file.read(4)
+    if magic not in TIFF_MAGIC:
+        raise InputError(f"{path}: not a readable {FORMATS} image (OpenCV cannot decode it)")
     try:
         from skimage import io
 

@@ -1,0 +1,357 @@
+"""Photo in, rod table and pile measures out: one photo, or a batch with a summary.
+
+:func:`analyze_photo` loads a photo (:mod:`rodvision.imageio`), finds the cell
+(:mod:`rodvision.pile_region`), detects the rods inside it (:func:`rodvision.detect.detect_rods`,
+which also calibrates the rod diameter and length unless they are given), adds the pile
+columns through the photo's :class:`~rodsim.frame.ImageFrame` (origin at the floor at the left
+wall, y up, in calibrated diameters D) and measures the pile
+(:func:`rodvision.measures.measure_pile`).
+
+:func:`analyze_batch` does that for many photos (serially, or on Dask through
+:func:`rodsim.tasks.map_tasks`) and writes, per photo ``P`` in the output folder,
+``P.rods.csv``, ``P.overlay.png`` and ``P.voids.csv``, and for the batch ``summary.csv`` and
+``summary.json``. A photo that fails leaves none of its files behind (stale ones from an earlier
+run are removed) and is listed with its one-line reason.
+"""
+
+import functools
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from rodsim.errors import InputError
+from rodsim.files import atomic_output, write_json
+from rodsim.rodtable import PILE_COLUMNS, PIXEL_COLUMNS, write_rod_table
+
+OUTPUT_SUFFIXES = (".rods.csv", ".overlay.png", ".voids.csv")
+PHOTO_SUFFIXES = (".png", ".jpg", ".jpeg", ".tif", ".tiff")
+
+
+@dataclass
+class PhotoAnalysis:
+    """Everything :func:`analyze_photo` found in one photo.
+
+    Attributes
+    ----------
+    path : pathlib.Path
+    image : numpy.ndarray
+        The grey photo in [0, 1].
+    photo_info : dict
+        How the photo was read (bit depth, original shape, colour conversion).
+    rods : pandas.DataFrame
+        One row a rod: pile columns ``x``, ``y``, ``angle_deg``, ``length``, ``diameter`` (D),
+        pixel columns ``x_px``, ``y_px``, ``length_px``, ``diameter_px``, then ``score`` and any
+        other column of the detector.
+    region : rodvision.pile_region.PileRegion
+    diameter_px, length_px : float
+        The calibration used.
+    diameter_source, length_source : {"auto", "given"}
+    calibration : dict
+        The detector's calibration details.
+    measures : rodvision.measures.PileMeasures
+    """
+
+    path: Path
+    image: np.ndarray
+    photo_info: dict
+    rods: pd.DataFrame
+    region: object
+    diameter_px: float
+    length_px: float
+    diameter_source: str
+    length_source: str
+    calibration: dict
+    measures: object
+
+
+def _checked_size_px(value, name):
+    """A given size in pixels must be a positive finite number (None: calibrate from the photo)."""
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) or not (
+        math.isfinite(value) and value > 0
+    ):
+        raise InputError(f"{name}: must be a positive number of pixels, got {value!r}")
+    return float(value)
+
+
+def analyze_photo(path, *, diameter_px=None, length_px=None):
+    """Find the rods in one photo and measure the pile.
+
+    Parameters
+    ----------
+    path : str or Path
+        A PNG, JPEG or TIFF photo of a backlit pile.
+    diameter_px, length_px : float, optional
+        Rod diameter and length in pixels; each one not given is calibrated from the photo.
+
+    Returns
+    -------
+    PhotoAnalysis
+
+    Raises
+    ------
+    InputError
+        The file is not a readable photo, a size is not a positive number, or no rods are found;
+        the message names the file or the parameter.
+    """
+    from rodvision.detect import detect_rods
+    from rodvision.imageio import load_photo
+    from rodvision.pile_region import find_cell, find_pile_region
+
+    diameter_px = _checked_size_px(diameter_px, "diameter_px")
+    length_px = _checked_size_px(length_px, "length_px")
+    photo = load_photo(path)
+    cell = find_cell(photo.image)
+    detection = detect_rods(photo.image, diameter_px=diameter_px, length_px=length_px, mask=cell.interior_mask())
+    if len(detection.rods) == 0:
+        raise InputError(f"{photo.path}: no rods found in the photo")
+    region = find_pile_region(photo.image, detection.diameter_px, cell)
+    rods = _with_pile_columns(detection.rods, region.frame)
+    return PhotoAnalysis(
+        path=photo.path,
+        image=photo.image,
+        photo_info=photo.to_dict(),
+        rods=rods,
+        region=region,
+        diameter_px=float(detection.diameter_px),
+        length_px=float(detection.length_px),
+        diameter_source="auto" if diameter_px is None else "given",
+        length_source="auto" if length_px is None else "given",
+        calibration=dict(detection.calibration),
+        measures=_measure(rods, region.box_width_d),
+    )
+
+
+def _with_pile_columns(detected, frame):
+    """The detected rods with pile columns added, contract columns first."""
+    rods = frame.add_pile_columns(detected)
+    first = list(PILE_COLUMNS) + list(PIXEL_COLUMNS)
+    return rods[first + [name for name in rods.columns if name not in first]].reset_index(drop=True)
+
+
+def _measure(rods, box_width_d):
+    """The pile measures of a rod table in its box."""
+    from rodvision.measures import measure_pile
+
+    return measure_pile(rods, box_width_d=box_width_d)
+
+
+def _plain(value):
+    """A summary value as a plain float, int, bool or str (NaN stays NaN)."""
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def summary_row(analysis):
+    """One summary row (a flat dict) for a photo: calibration, cell, rod count and measures."""
+    cell = analysis.region.cell
+    info = analysis.photo_info
+    row = {
+        "file": str(analysis.path),
+        "status": "ok",
+        "error": "",
+        "n_rods": len(analysis.rods),
+        "diameter_px": analysis.diameter_px,
+        "diameter_source": analysis.diameter_source,
+        "length_px": analysis.length_px,
+        "length_source": analysis.length_source,
+        "px_per_d": analysis.region.frame.px_per_d,
+        "aspect_ratio": analysis.length_px / analysis.diameter_px,
+        "box_width_d": analysis.region.box_width_d,
+        "left_wall_found": cell.found["left_wall"],
+        "right_wall_found": cell.found["right_wall"],
+        "floor_found": cell.found["floor"],
+        "image_width_px": cell.shape_px[1],
+        "image_height_px": cell.shape_px[0],
+        "bit_depth": info["bit_depth"],
+        "color_conversion": info["color_conversion"],
+        "mean_score": float(analysis.rods["score"].mean()) if "score" in analysis.rods else float("nan"),
+    }
+    for key, value in analysis.calibration.items():
+        if np.isscalar(value):
+            row[f"calibration_{key}"] = _plain(value)
+    for key, value in analysis.measures.scalars.items():
+        if np.isscalar(value):
+            row.setdefault(key, _plain(value))
+    return row
+
+
+def output_paths(out_dir, photo_path):
+    """The per-photo output files: dict ``rods``, ``overlay``, ``voids`` -> Path."""
+    stem = Path(photo_path).stem
+    return {name: Path(out_dir) / f"{stem}{suffix}" for name, suffix in zip(("rods", "overlay", "voids"), OUTPUT_SUFFIXES)}
+
+
+def write_photo_outputs(analysis, out_dir):
+    """Write ``P.rods.csv``, ``P.voids.csv`` and ``P.overlay.png``.
+
+    Everything is computed before the first file is written, and each file is written
+    atomically.
+    """
+    from rodvision.overlay import draw_overlay, write_overlay
+
+    paths = output_paths(out_dir, analysis.path)
+    canvas = draw_overlay(analysis.image, analysis.rods, analysis.region.cell)
+    write_rod_table(analysis.rods, paths["rods"])
+    with atomic_output(paths["voids"]) as tmp:
+        analysis.measures.voids.to_csv(tmp, index=False, float_format="%.10g")
+    write_overlay(paths["overlay"], canvas)
+    return paths
+
+
+def _analyze_and_write(path, out_dir, diameter_px, length_px):
+    """The batch task for one photo: analyse, write its files, return its summary row.
+
+    On any failure the photo's output files (stale ones included) are removed before the error
+    goes on, so the folder never holds results that this run did not produce.
+    """
+    try:
+        analysis = analyze_photo(path, diameter_px=diameter_px, length_px=length_px)
+        write_photo_outputs(analysis, out_dir)
+        return summary_row(analysis)
+    except BaseException:
+        for stale in output_paths(out_dir, path).values():
+            stale.unlink(missing_ok=True)
+        raise
+
+
+def expand_photo_paths(paths):
+    """Expand folders into the photos they hold (sorted); keep files as given, in order.
+
+    Raises
+    ------
+    InputError
+        No paths are given, or two photos would write the same output files.
+    """
+    expanded = []
+    for path in map(Path, paths):
+        if path.is_dir():
+            expanded.extend(sorted(p for p in path.iterdir() if p.suffix.lower() in PHOTO_SUFFIXES))
+        else:
+            expanded.append(path)
+    if not expanded:
+        raise InputError("photos: no photo files given")
+    first_with_stem = {}
+    for path in expanded:
+        other = first_with_stem.setdefault(path.stem, path)
+        if other != path:
+            raise InputError(f"photos: {other} and {path} would write the same output files {path.stem}.*")
+    return expanded
+
+
+@dataclass
+class BatchSummary:
+    """The outcome of :func:`analyze_batch`.
+
+    Attributes
+    ----------
+    rows : list of dict
+        One summary row per photo, in the order given (failed photos have ``status`` "failed"
+        and their reason in ``error``).
+    failures : list of dict
+        ``file`` and ``error`` (one line) of each photo that failed.
+    """
+
+    rows: list
+    failures: list
+
+    @property
+    def n_failed(self):
+        """Number of photos that failed."""
+        return len(self.failures)
+
+
+def _one_line_reason(path, error):
+    """The failure of a task as one line naming the file."""
+    prefix = f"{InputError.__name__}: "
+    if error.startswith(prefix):
+        return error[len(prefix) :]  # an InputError already names its file
+    return f"{path}: {error}"
+
+
+def _json_ready(value):
+    """NaN and infinities become None: JSON has no such numbers."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def analyze_batch(paths, out_dir, *, diameter_px=None, length_px=None, jobs=1, scheduler=None, progress=True, on_failure=None):
+    """Analyse many photos and write their files and the batch summary.
+
+    Parameters
+    ----------
+    paths : iterable of str or Path
+        Photo files, or folders of photos.
+    out_dir : str or Path
+        Output folder (created if needed).
+    diameter_px, length_px : float, optional
+        Override the calibration for every photo.
+    jobs : int
+        Worker processes (1: serial, in this process).
+    scheduler : str, optional
+        Address of an existing Dask scheduler (or set ``DASK_SCHEDULER_ADDRESS``).
+    progress : bool
+        Show a progress bar across the batch.
+    on_failure : callable, optional
+        Called with the one-line reason of each failure as it happens.
+
+    Returns
+    -------
+    BatchSummary
+
+    Raises
+    ------
+    InputError
+        No photos, clashing output names, a bad size or a bad ``jobs`` / scheduler.
+    """
+    from rodsim.tasks import map_tasks
+
+    paths = expand_photo_paths(paths)
+    diameter_px = _checked_size_px(diameter_px, "diameter_px")
+    length_px = _checked_size_px(length_px, "length_px")
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    task = functools.partial(_analyze_and_write, out_dir=out_dir, diameter_px=diameter_px, length_px=length_px)
+    rows_by_path, failures_by_path = {}, {}
+    for path, row, error in map_tasks(task, paths, jobs=jobs, scheduler=scheduler, desc="photos", progress=progress):
+        if error is None:
+            rows_by_path[path] = row
+            continue
+        reason = _one_line_reason(path, error)
+        failures_by_path[path] = {"file": str(path), "error": reason}
+        rows_by_path[path] = {"file": str(path), "status": "failed", "error": reason}
+        if on_failure is not None:
+            on_failure(reason)
+    summary = BatchSummary(
+        rows=[rows_by_path[path] for path in paths],
+        failures=[failures_by_path[path] for path in paths if path in failures_by_path],
+    )
+    settings = {"diameter_px": diameter_px, "length_px": length_px, "jobs": jobs, "scheduler": scheduler}
+    _write_summary(out_dir, summary, settings)
+    return summary
+
+
+def _write_summary(out_dir, summary, settings):
+    """Write ``summary.csv`` (one row per photo) and ``summary.json`` (rows, failures, settings)."""
+    from rodsim import __version__
+
+    table = pd.DataFrame(summary.rows)
+    with atomic_output(out_dir / "summary.csv") as tmp:
+        table.to_csv(tmp, index=False, float_format="%.10g")
+    write_json(
+        out_dir / "summary.json",
+        {
+            "version": __version__,
+            "settings": settings,
+            "n_photos": len(summary.rows),
+            "n_failed": summary.n_failed,
+            "photos": [{key: _json_ready(_plain(value)) for key, value in row.items()} for row in summary.rows],
+            "failures": summary.failures,
+        },
+    )

@@ -1,0 +1,76 @@
+"""``rodvision analyze``: find every rod in photos of 2-D rod piles and measure the piles."""
+
+import sys
+
+HELP = "find the rods in photos of rod piles; write rod tables, overlays and a batch summary"
+
+DESCRIPTION = """\
+Find every rod in backlit photos of a two-dimensional rod pile (PNG, JPEG or TIFF; 8- or 16-bit;
+grey, or colour turned into grey with the BT.601 luma weights) and measure each pile.
+
+The rod diameter and length in pixels are calibrated from each photo unless given; the cell's
+walls and floor are found in the photo, and pile coordinates are in rod diameters D with the
+origin at the floor at the left wall and y up.
+
+For each photo P it writes, in the output folder:
+  P.rods.csv     one row a rod: x, y, angle_deg, length, diameter (D), x_px, y_px, length_px,
+                 diameter_px (pixels), score (how sure the detector is)
+  P.overlay.png  the rods drawn on the photo, coloured by angle
+  P.voids.csv    one row a void of the pile
+and for the batch summary.csv (one row per photo) and summary.json (the same, the settings and
+the failures). A photo that cannot be read, or holds no rods, gets a one-line error on stderr;
+the others go on and the exit code is 1.
+"""
+
+EPILOG = """\
+examples:
+  rodvision analyze photos/*.png --out results/
+  rodvision analyze photos/ --out results/ --diameter-px 5.2 --length-px 62 --jobs 2
+"""
+
+
+def add_parser(subparsers):
+    """Add the ``analyze`` subcommand."""
+    import argparse
+
+    parser = subparsers.add_parser(
+        "analyze", help=HELP, description=DESCRIPTION, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("photos", nargs="+", metavar="PHOTO", help="photo files, or folders of photos")
+    parser.add_argument("--out", default="results", metavar="DIR", help="output folder (default: %(default)s)")
+    parser.add_argument(
+        "--diameter-px", type=float, default=None, metavar="PX", help="rod diameter in pixels (default: calibrated per photo)"
+    )
+    parser.add_argument(
+        "--length-px", type=float, default=None, metavar="PX", help="rod length in pixels, tip to tip (default: calibrated per photo)"
+    )
+    parser.add_argument("--jobs", type=int, default=1, metavar="N", help="worker processes (default: 1, serial)")
+    parser.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="run on an existing Dask cluster, e.g. tcp://host:8786 (default: $DASK_SCHEDULER_ADDRESS if set)",
+    )
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.set_defaults(func=run)
+
+
+def run(args):
+    """Analyse the photos; return 0 if all succeeded, 1 if any failed."""
+    from tqdm import tqdm
+
+    from rodvision.analyze import analyze_batch
+
+    summary = analyze_batch(
+        args.photos,
+        args.out,
+        diameter_px=args.diameter_px,
+        length_px=args.length_px,
+        jobs=args.jobs,
+        scheduler=args.scheduler,
+        progress=not args.quiet,
+        on_failure=lambda reason: tqdm.write(f"rodvision analyze: error: {reason}", file=sys.stderr),
+    )
+    n_ok = len(summary.rows) - summary.n_failed
+    print(f"{n_ok} of {len(summary.rows)} photos analysed; summary in {args.out}/summary.csv", file=sys.stderr)
+    return 1 if summary.n_failed else 0
