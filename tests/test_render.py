@@ -218,3 +218,48 @@ def test_nonsense_parameters_raise_one_line_errors_naming_them(kwargs, name):
 def test_malformed_table_raises_input_error():
     with pytest.raises(InputError, match="angle_deg"):
         render_photo(pd.DataFrame({"x": [1.0], "y": [1.0], "length": [12.0], "diameter": [1.0]}))
+
+
+def _run_rodsim(argv):
+    from rodsim.cli_common import run_cli
+
+    return run_cli("rodsim", "test", "rodsim.commands", argv)
+
+
+def test_cli_takes_the_cell_from_the_pile_json_and_writes_photo_and_truth(tmp_path):
+    import json
+
+    from rodsim.rodtable import read_rod_table, write_rod_table
+
+    table, _ = _separated_rods(seed=4, n_side=2)
+    write_rod_table(table, tmp_path / "pile.csv")
+    (tmp_path / "pile.json").write_text(json.dumps({"box_width": 50.0, "shape": "spherocylinder"}))
+    out = tmp_path / "photos" / "photo.png"
+    assert _run_rodsim(["render", str(tmp_path / "pile.csv"), "--px-per-d", "4", "--condition", "typical",
+                        "--jpeg-quality", "90", "--out", str(out)]) == 0
+    meta = json.loads((tmp_path / "photos" / "photo.render.json").read_text())
+    assert meta["image_width_px"] == round((50.0 + 2 * WALL_D) * 4)
+    assert meta["shape"] == "spherocylinder" and meta["jpeg_quality"] == 90 and meta["photon_noise"] == 0.03
+    truth = read_rod_table(tmp_path / "photos" / "photo.truth.csv", require_pixels=True)
+    assert np.allclose(truth["x_px"], (table["x"] + WALL_D) * 4 - 0.5)
+
+
+def test_cli_condition_names_are_the_presets():
+    from rodsim.commands.render import CONDITION_NAMES
+
+    assert tuple(CONDITIONS) == CONDITION_NAMES
+
+
+@pytest.mark.parametrize("content, argv, message", [
+    (None, [], "no such file"),
+    ("x,y\n1,2\n", [], "missing column"),
+    ("x,y,angle_deg,length,diameter\n1,2,0,12,1\n", ["--px-per-d", "1"], "px_per_d"),
+])
+def test_cli_bad_input_gives_a_one_line_error(tmp_path, capsys, content, argv, message):
+    table = tmp_path / "pile.csv"
+    if content is not None:
+        table.write_text(content)
+    assert _run_rodsim(["render", str(table), "--out", str(tmp_path / "photo.png"), *argv]) == 2
+    error = capsys.readouterr().err
+    assert message in error and error.count("\n") == 1
+    assert not (tmp_path / "photo.png").exists()
