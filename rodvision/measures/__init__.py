@@ -80,6 +80,8 @@ class PileMeasures:
     def write(self, out_dir):
         """Write ``measures.json``, one ``<curve>.csv`` per curve and ``voids.csv`` into ``out_dir``.
 
+        In ``measures.json`` a measure that could not be computed (NaN) is ``null``.
+
         Returns
         -------
         list of Path
@@ -92,8 +94,15 @@ class PileMeasures:
             with atomic_output(path) as tmp:
                 frame.to_csv(tmp, index=False, float_format="%.10g")
             written.append(path)
-        write_json(out_dir / "measures.json", self.scalars)
+        write_json(out_dir / "measures.json", {key: _json_value(value) for key, value in self.scalars.items()})
         return [out_dir / "measures.json", *written]
+
+
+def _json_value(value):
+    """NaN and infinities as JSON null (strict JSON has no NaN)."""
+    if isinstance(value, (float, np.floating)) and not np.isfinite(value):
+        return None
+    return value
 
 
 def _void_fit(area_L2, n_bootstrap, seed, min_tail, progress):

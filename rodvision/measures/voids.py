@@ -6,7 +6,9 @@ voids, and a void is a connected part of that opened space which is not open to 
 surface, a wall or the edge of the picture. From a rod table the opening is exact at any alpha
 (shapely): the holes of the union of the rods each grown by g, each hole grown back by g. From a
 photo it is the same on the pixel grid: the bright background eroded by a disc of radius g,
-labelled, the labels that reach outside the pile mask dropped, and the rest dilated back.
+labelled, the labels that reach outside the pile mask dropped, and the rest dilated back; the
+disc is at least wide enough to remove the rods' bright axial line, so on a photo the
+tolerance is at least about a third of D.
 """
 
 import cv2
@@ -20,6 +22,7 @@ from rodvision.measures.rods import rod_arrays, rod_polygons
 
 VOID_COLUMNS = ("area_d2", "area_L2", "x", "y")
 _SLIVER_AREA_D2 = 1e-9  # holes this small are round-off of the polygon union, not voids
+LINE_WIDTH_D = 1.0 / 3.0  # the bright axial line of a backlit rod covers the middle third
 
 
 def _check_tolerance(gap_tol_d):
@@ -105,22 +108,41 @@ def background_mask(image, pile_mask, threshold=None):
     return image > threshold
 
 
-def voids_from_image(image, pile_mask, px_per_d, gap_tol_d, length_d, frame=None, threshold=None):
+def opening_radius_px(px_per_d, gap_tol_d, line_width_d=LINE_WIDTH_D):
+    """Radius (pixels) of the disc that opens a photo's background in :func:`voids_from_image`.
+
+    The larger of half the gap tolerance and what removes the rods' bright axial line (a line
+    ``line_width_d`` wide needs a disc wider than itself). The tolerance the photo route really
+    applies is therefore ``2 * radius / px_per_d`` D: give that to :func:`voids_from_table` to
+    compare the routes.
+    """
+    _check_tolerance(gap_tol_d)
+    if not np.isfinite(px_per_d) or px_per_d <= 0:
+        raise InputError(f"px_per_d: must be a positive number, got {px_per_d!r}")
+    if not np.isfinite(line_width_d) or line_width_d < 0:
+        raise InputError(f"line_width_d: must be a non-negative number of D, got {line_width_d!r}")
+    tolerance_px = int(np.floor(0.5 * gap_tol_d * px_per_d + 0.5))
+    line_px = int(np.floor(0.5 * line_width_d * px_per_d)) + 1 if line_width_d > 0 else 0
+    return max(tolerance_px, line_px)
+
+
+def voids_from_image(image, pile_mask, px_per_d, gap_tol_d, length_d, frame=None, threshold=None,
+                     line_width_d=LINE_WIDTH_D):
     """The voids of a backlit photo: segmented bright background enclosed inside the pile.
 
-    The rods' thin bright axial line is narrower than the tolerance on any usable photo, so the
-    opening removes it with every other sub-tolerance sliver.
+    Everything outside ``pile_mask`` counts as open space (as beyond the walls, the floor and
+    the free surface in :func:`voids_from_table`), so background connected to it is no void.
 
     Parameters
     ----------
     image : numpy.ndarray
         Grey or colour photo: background bright, rods dark.
     pile_mask : numpy.ndarray of bool
-        (H, W): the pile region; background connected to pixels outside it is open, not a void.
+        (H, W): the pile region (inside the walls, above the floor).
     px_per_d : float
         Image scale, pixels per rod diameter D.
     gap_tol_d : float
-        Gap tolerance in D (at least about 2 / px_per_d to be resolved).
+        Gap tolerance in D; the applied one may be larger (see :func:`opening_radius_px`).
     length_d : float
         Rod length L in D, the unit of ``area_L2``.
     frame : rodsim.frame.ImageFrame, optional
@@ -128,26 +150,24 @@ def voids_from_image(image, pile_mask, px_per_d, gap_tol_d, length_d, frame=None
         pile origin is at the bottom-left pixel centre.
     threshold : float, optional
         See :func:`background_mask`.
+    line_width_d : float
+        Width of the rods' bright axial line, in D (the middle third, as in the reference photos).
 
     Returns
     -------
     pandas.DataFrame
-        As :func:`voids_from_table` (``area_d2``, ``area_L2``, ``x``, ``y``).
+        As :func:`voids_from_table` (``area_d2``, ``area_L2``, ``x``, ``y``); ``attrs["gap_tol_d"]``
+        holds the tolerance applied.
     """
-    _check_tolerance(gap_tol_d)
-    if not np.isfinite(px_per_d) or px_per_d <= 0:
-        raise InputError(f"px_per_d: must be a positive number, got {px_per_d!r}")
+    radius_px = opening_radius_px(px_per_d, gap_tol_d, line_width_d)
     pile_mask = np.asarray(pile_mask, dtype=bool)
-    background = background_mask(image, pile_mask, threshold).astype(np.uint8)
-    radius_px = int(round(0.5 * gap_tol_d * px_per_d))
-    eroded = cv2.erode(background, _disc(radius_px)) if radius_px else background
+    background = (background_mask(image, pile_mask, threshold) | ~pile_mask).astype(np.uint8)
+    eroded = cv2.erode(background, _disc(radius_px), borderValue=1) if radius_px else background
     n_labels, labels = cv2.connectedComponents(eroded, connectivity=4, ltype=cv2.CV_32S)
-    open_labels = np.unique(labels[~pile_mask])
-    edge = np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]])
     is_void = np.ones(n_labels, dtype=bool)
     is_void[0] = False
-    is_void[open_labels] = False
-    is_void[edge] = False
+    is_void[labels[~pile_mask]] = False
+    is_void[np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]])] = False
     labels = np.where(is_void[labels], labels, 0).astype(np.float32)
     if radius_px:
         labels = cv2.dilate(labels, _disc(radius_px))
@@ -160,7 +180,9 @@ def voids_from_image(image, pile_mask, px_per_d, gap_tol_d, length_d, frame=None
     if frame is None:
         frame = ImageFrame(px_per_d=px_per_d, origin_x_px=0.0, origin_y_px=labels.shape[0] - 1.0)
     x, y = frame.pixel_to_pile_xy(x_px, y_px)
-    return _void_table(area_px[keep] / px_per_d**2, x, y, length_d)
+    voids = _void_table(area_px[keep] / px_per_d**2, x, y, length_d)
+    voids.attrs["gap_tol_d"] = 2.0 * radius_px / px_per_d
+    return voids
 
 
 def void_distribution(area_L2, bins_per_decade=5):
