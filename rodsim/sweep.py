@@ -156,7 +156,6 @@ def build_and_measure(task):
         measures (:attr:`rodvision.measures.PileMeasures.scalars`).
     """
     from rodsim.pile import build_pile, write_pile
-    from rodvision.measures import measure_pile
 
     pile_dir = Path(task.pile_dir)
     (pile_dir / DONE_FILE).unlink(missing_ok=True)
@@ -165,7 +164,7 @@ def build_and_measure(task):
     build_time_s = time.perf_counter() - start_s
     write_pile(pile, pile_dir / PILE_FILE)
     start_s = time.perf_counter()
-    measures = measure_pile(pile.table, box_width_d=pile_box_width_d(pile.meta))
+    measures = measure_simulated(pile.table, pile.meta)
     measure_time_s = time.perf_counter() - start_s
     measures.write(pile_dir / MEASURES_DIR)
     row = {
@@ -181,12 +180,25 @@ def build_and_measure(task):
     return row
 
 
-def pile_box_width_d(meta):
-    """The width of a pile's box in D, from its parameters, or None if they do not say."""
-    for key in ("width_d", "box_width_d"):
-        if meta.get(key) is not None:
-            return float(meta[key])
-    return None
+def measure_simulated(table, meta):
+    """:func:`rodvision.measures.measure_pile` of a simulated pile, with its box and rod shape.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        The pile's rod table.
+    meta : dict
+        Its parameters (``pile.json``): ``box_width`` (D) and ``shape`` are used when present.
+
+    Returns
+    -------
+    rodvision.measures.PileMeasures
+    """
+    from rodvision.measures import measure_pile
+
+    box_width_d = meta.get("box_width")
+    return measure_pile(table, box_width_d=None if box_width_d is None else float(box_width_d),
+                        shape=meta.get("shape", "rectangle"))
 
 
 def run_sweep(out_dir, alphas, piles=5, root_seed=None, *, pile_options=None, jobs=1, scheduler=None,

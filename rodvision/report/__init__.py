@@ -1,0 +1,182 @@
+"""The simulation-versus-experiment report: the paper's figures and numbers, with ours.
+
+:func:`build_report` reads a ``rodvision analyze`` results folder and a ``rodsim sweep`` folder
+(either may be missing), measures every pile with :func:`rodvision.measures.measure_pile`, and
+writes into ``out_dir``:
+
+- ``report.html``: one self-contained page (figures embedded as PNG; opens offline);
+- ``figN_<name>.png`` and ``.pdf``: each figure;
+- ``comparison.csv``: the table of the paper's numbers beside ours, with verdicts.
+"""
+
+import platform
+import time
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from rodsim.errors import InputError
+from rodsim.files import atomic_output
+from rodvision.report import figures as report_figures
+from rodvision.report import html
+from rodvision.report.inputs import load_experiment, load_simulation
+from rodvision.report.table import comparison_table, pooled_void_fit
+
+REPORT_FILE = "report.html"
+TABLE_FILE = "comparison.csv"
+PAPER = "K. Stokely, A. Diacou and S. V. Franklin, Two-dimensional packing in prolate granular materials, " \
+        "Phys. Rev. E 67, 051302 (2003)"
+VERSIONED = ("rodpiles", "numpy", "scipy", "pandas", "numba", "shapely", "opencv-python-headless", "matplotlib",
+             "dask")
+
+
+def build_report(experiment_dir, simulation_dir, out_dir, *, jobs=1, scheduler=None, progress=True):
+    """Measure both inputs and write the report, its figures and its table into ``out_dir``.
+
+    Parameters
+    ----------
+    experiment_dir : str or Path or None
+        A ``rodvision analyze`` results folder (``*.rods.csv``), or None.
+    simulation_dir : str or Path or None
+        A ``rodsim sweep`` folder, or None.
+    out_dir : str or Path
+        Created if needed.
+    jobs, scheduler :
+        Where the piles are measured, as in :func:`rodsim.tasks.map_tasks`.
+    progress : bool
+        Progress bars while measuring.
+
+    Returns
+    -------
+    Path
+        The HTML report.
+
+    Raises
+    ------
+    InputError
+        A given folder does not exist, or neither input holds a single usable pile.
+    """
+    out_dir = Path(out_dir)
+    experiment = load_experiment(experiment_dir, jobs, scheduler, progress)
+    simulation = load_simulation(simulation_dir, jobs, scheduler, progress)
+    if not experiment.samples and not simulation.samples:
+        raise InputError("nothing to report: " + "; ".join(experiment.problems + simulation.problems))
+    alpha_sim = report_figures.comparison_alpha(simulation, experiment)
+    rows = comparison_table(experiment, simulation, alpha_sim)
+    beside = simulation.at_alpha(alpha_sim) if alpha_sim is not None else []
+    void_fits = {"experiment": pooled_void_fit(experiment.samples), "simulation": pooled_void_fit(beside)}
+    drawn = [
+        report_figures.figure_angle_distribution(experiment, simulation, alpha_sim),
+        report_figures.figure_order_vs_height(experiment, simulation, alpha_sim),
+        report_figures.figure_void_distribution(experiment, simulation, alpha_sim, void_fits),
+        report_figures.figure_orientational_correlation(experiment, simulation, alpha_sim),
+        report_figures.figure_normalised_correlation(experiment, simulation),
+        report_figures.figure_contact_and_order(experiment, simulation),
+        report_figures.figure_number_density(experiment, simulation,
+                                             next(row.ours for row in rows if row.paper.key == "rcm_constant")),
+    ]
+    blocks = _run_description(experiment, simulation, alpha_sim)
+    blocks += _missing(experiment, simulation)
+    blocks += [html.heading("The paper's numbers beside ours"), _table_html(rows), html.paragraph(
+        "Uncertainties are one standard error: over photos or piles, or a bootstrap over them where the number "
+        "comes from all of them together. A verdict 'agrees' means the difference is within two combined "
+        "standard errors (ours and the paper's, in quadrature); where neither is known it only gives the "
+        "difference.")]
+    blocks.append(html.heading("Figures"))
+    for report_figure in drawn:
+        if report_figure is not None:
+            blocks.append(_save_figure(report_figure, out_dir))
+    _write_table_csv(rows, out_dir / TABLE_FILE)
+    report_path = out_dir / REPORT_FILE
+    with atomic_output(report_path) as tmp:
+        tmp.write_text(html.page("Two-dimensional rod piles: simulation and experiment against the paper", blocks),
+                       encoding="utf-8")
+    return report_path
+
+
+def _save_figure(report_figure, out_dir):
+    """Write a figure as PNG and PDF and return its HTML block (the PNG embedded)."""
+    for suffix in (".png", ".pdf"):
+        with atomic_output(out_dir / f"{report_figure.stem}{suffix}") as tmp:
+            report_figure.figure.savefig(tmp)
+    png_bytes = (out_dir / f"{report_figure.stem}.png").read_bytes()
+    caption = f"{report_figure.title} (paper {report_figure.paper_figure}). {report_figure.caption}"
+    return html.figure(report_figure.stem, png_bytes, caption)
+
+
+def _format(estimate):
+    if not estimate.is_measured:
+        return "—"
+    if not np.isfinite(estimate.error):
+        return f"{estimate.value:.3g}"
+    return f"{estimate.value:.3g} ± {estimate.error:.2g}"
+
+
+def _table_html(rows):
+    header = ("quantity", "paper", "where in the paper", "ours", "uncertainty from", "ours from", "verdict")
+    cells, classes = [], []
+    for row in rows:
+        paper = f"{row.paper.value:.3g}" + (f" ± {row.paper.error:g}" if row.paper.error is not None else "")
+        verdict_class = row.verdict.split(" ")[0] if row.verdict.split(" ")[0] in ("agrees", "differs") else "unknown"
+        cells.append((row.paper.quantity, paper, row.paper.where, _format(row.ours), row.ours.method, row.basis,
+                      row.verdict))
+        classes.append(("", "", "", "", "", "", verdict_class))
+    return html.table(header, cells, classes)
+
+
+def _write_table_csv(rows, path):
+    table = pd.DataFrame([{
+        "key": row.paper.key, "quantity": row.paper.quantity, "paper_value": row.paper.value,
+        "paper_error": row.paper.error, "ours_value": row.ours.value, "ours_error": row.ours.error,
+        "ours_n": row.ours.n, "uncertainty_from": row.ours.method, "ours_from": row.basis, "verdict": row.verdict,
+    } for row in rows])
+    with atomic_output(path) as tmp:
+        table.to_csv(tmp, index=False, float_format="%.6g")
+
+
+def _run_description(experiment, simulation, alpha_sim):
+    """The 'what was run' section: inputs, counts, parameters and versions."""
+    blocks = [html.heading("What was run"), html.paragraph(f"Reference: {PAPER}.")]
+    if experiment.samples:
+        n_rods = [sample.measures.scalars["n_rods"] for sample in experiment.samples]
+        blocks.append(html.paragraph(
+            f"Experiment: {len(experiment.samples)} photos from {experiment.folder} (rod tables of rodvision analyze), "
+            f"{sum(n_rods)} rods in all ({min(n_rods)}–{max(n_rods)} a photo), aspect ratio α ≈ "
+            f"{', '.join(f'{alpha:g}' for alpha in experiment.alphas)} (median rod length / diameter)."))
+    if simulation.samples:
+        info = simulation.info
+        blocks.append(html.paragraph(
+            f"Simulation: {len(simulation.samples)} piles from {simulation.folder} (rodsim sweep, root seed "
+            f"{info.get('root_seed', 'unknown')}, pile options {info.get('pile_options', {}) or 'defaults'}); "
+            f"the piles beside the experiment are those at α = {alpha_sim:g}."))
+        per_alpha = [(f"{alpha:g}", len(simulation.at_alpha(alpha)),
+                      f"{np.mean([s.measures.scalars['n_rods'] for s in simulation.at_alpha(alpha)]):.0f}")
+                     for alpha in simulation.alphas]
+        blocks.append(html.table(("α", "piles", "mean rods per pile"), per_alpha))
+    first = (experiment.samples or simulation.samples)[0].measures.scalars
+    blocks.append(html.paragraph(
+        "Measures: rodvision.measures.measure_pile on every rod table, with "
+        + ", ".join(f"{key} = {first[key]}" for key in ("shape", "margin_L", "angle_bins", "dh_L", "r_max_L", "dr_L",
+                                                       "void_bins_per_decade") if key in first)
+        + f"; gap tolerance for contacts and voids {first.get('gap_tol_d', 'default')} D (simulation default)."))
+    blocks.append(html.paragraph(
+        f"Built {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} with Python {platform.python_version()}, "
+        + ", ".join(f"{name} {_version(name)}" for name in VERSIONED) + "."))
+    return blocks
+
+
+def _missing(experiment, simulation):
+    """The section on inputs that were missing or files that were skipped (empty if none)."""
+    problems = [f"{source.kind}: {problem}" for source in (experiment, simulation) for problem in source.problems]
+    if not problems:
+        return []
+    return [html.heading("Missing or skipped inputs")] + [html.paragraph(problem, "missing") for problem in problems]
+
+
+def _version(name):
+    try:
+        return version(name)
+    except PackageNotFoundError:
+        return "not installed"

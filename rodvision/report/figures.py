@@ -1,0 +1,291 @@
+"""The paper's figures, redrawn with our experiment and simulation.
+
+Each ``figure_*`` function takes the two :class:`~rodvision.report.inputs.Source` objects and the
+aspect ratio of the simulated piles to set beside the experiment, and returns a
+:class:`ReportFigure` (None when neither input has what the figure needs). Markers follow the
+paper: experiment as filled circles, simulation as asterisks.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from rodvision.report.curves import CORRELATION_THRESHOLD, mean_curve, pooled_void_areas_L2
+
+EXPERIMENT_STYLE = {"marker": "o", "color": "black", "linestyle": "none", "markersize": 4}
+SIMULATION_STYLE = {"marker": "*", "color": "tab:red", "linestyle": "none", "markersize": 6}
+FIGURE_SIZE_IN = (6.0, 4.2)
+
+
+@dataclass(frozen=True)
+class ReportFigure:
+    """A figure of the report: a file stem, its paper counterpart, a caption and the drawing."""
+
+    stem: str
+    paper_figure: str
+    title: str
+    caption: str
+    figure: Figure
+
+
+def comparison_alpha(simulation, experiment):
+    """The simulated aspect ratio to set beside the experiment: the one closest to it in log alpha.
+
+    Without an experiment: 20 if simulated (the paper's Fig. 5), else the smallest. None when
+    there is no simulation.
+    """
+    alphas = simulation.alphas
+    if not alphas:
+        return None
+    target = experiment.alphas[len(experiment.alphas) // 2] if experiment.alphas else 20.0
+    return min(alphas, key=lambda alpha: abs(np.log(alpha / target)))
+
+
+def _new_figure(rows=1):
+    figure = Figure(figsize=(FIGURE_SIZE_IN[0], FIGURE_SIZE_IN[1] * (1 + 0.55 * (rows - 1))), dpi=150,
+                    layout="constrained")
+    axes = figure.subplots(rows, 1, sharex=True, squeeze=False)[:, 0]
+    return figure, axes
+
+
+def _errorbar(axes, curve, x, style, label):
+    """Plot a :func:`mean_curve` with standard-error bars (none where they are unknown)."""
+    error = curve["error"].fillna(0.0).to_numpy(float)
+    axes.errorbar(curve[x], curve["mean"], yerr=error, label=label, capsize=2, elinewidth=0.8, **style)
+
+
+def _labels(experiment, simulation, alpha_sim):
+    """Legend labels with sample counts."""
+    n_sim = len(simulation.at_alpha(alpha_sim)) if alpha_sim is not None else 0
+    exp_alpha = experiment.alphas[len(experiment.alphas) // 2] if experiment.alphas else None
+    exp_label = f"experiment (α ≈ {exp_alpha:g}, {len(experiment.samples)} photos)" if exp_alpha else None
+    sim_label = f"simulation (α = {alpha_sim:g}, {n_sim} piles)" if alpha_sim is not None else None
+    return exp_label, sim_label
+
+
+def _side_by_side(experiment, simulation, alpha_sim, curve, x, y):
+    """Mean curves of the experiment and of the comparison piles, with legend labels."""
+    exp_label, sim_label = _labels(experiment, simulation, alpha_sim)
+    pairs = []
+    if experiment.samples:
+        pairs.append((mean_curve(experiment.samples, curve, x, y), EXPERIMENT_STYLE, exp_label))
+    if alpha_sim is not None:
+        pairs.append((mean_curve(simulation.at_alpha(alpha_sim), curve, x, y), SIMULATION_STYLE, sim_label))
+    return pairs
+
+
+def figure_angle_distribution(experiment, simulation, alpha_sim):
+    """Paper Fig. 3: P(theta) of experiment and simulation."""
+    pairs = _side_by_side(experiment, simulation, alpha_sim, "angle_distribution", "theta_deg", "P_per_rad")
+    if not pairs:
+        return None
+    figure, (axes,) = _new_figure()
+    for curve, style, label in pairs:
+        _errorbar(axes, curve, "theta_deg", style, label)
+    axes.axhline(1 / np.pi, color="grey", linewidth=0.8, linestyle=":", label="isotropic, 1/π")
+    axes.set_xlabel("rod angle θ from horizontal (degrees)")
+    axes.set_ylabel("P(θ) (per radian)")
+    axes.set_xlim(-90, 90)
+    axes.set_xticks(np.arange(-90, 91, 30))
+    axes.legend(fontsize=8)
+    caption = ("Angular distribution P(θ) of rods, normalised to 1 over the half turn, mean over piles (photos) "
+               "with standard-error bars. θ = 0 is horizontal. Paper: both peak at θ = 0, the simulation more "
+               "strongly.")
+    return ReportFigure("fig1_angle_distribution", "Fig. 3", "Angular distribution P(θ)", caption, figure)
+
+
+def figure_order_vs_height(experiment, simulation, alpha_sim):
+    """Paper Fig. 4: Q_h(h) against h / L."""
+    pairs = _side_by_side(experiment, simulation, alpha_sim, "order_vs_height", "h_L", "Q_h")
+    if not pairs:
+        return None
+    figure, (axes,) = _new_figure()
+    for curve, style, label in pairs:
+        _errorbar(axes, curve, "h_L", style, label)
+    axes.axhline(0.0, color="grey", linewidth=0.8, linestyle=":")
+    axes.axvline(1.0, color="grey", linewidth=0.8, linestyle="--", label="h = L")
+    axes.set_xlabel("height of rod centre h / L")
+    axes.set_ylabel("order parameter Q_h(h) = ⟨cos 2θ⟩ at height h")
+    axes.set_ylim(-1.05, 1.05)
+    axes.legend(fontsize=8)
+    caption = ("Orientational order Q_h of rods whose centres lie at height h, against h / L, mean over piles "
+               "(photos) with standard-error bars. Paper: Q_h = 1 on the floor in the experiment and settles "
+               "to its bulk value within one rod length.")
+    return ReportFigure("fig2_order_vs_height", "Fig. 4", "Order parameter against height", caption, figure)
+
+
+def figure_void_distribution(experiment, simulation, alpha_sim, void_fits):
+    """Paper Fig. 5: V(A) against A / L^2, log-log, with the fitted power laws.
+
+    ``void_fits`` maps ``"experiment"`` / ``"simulation"`` to the
+    :class:`~rodvision.measures.powerlaw.PowerLawFit` of the pooled voids (or None).
+    """
+    from rodvision.measures.voids import void_distribution
+
+    groups = [("experiment", experiment.samples, EXPERIMENT_STYLE),
+              ("simulation", simulation.at_alpha(alpha_sim) if alpha_sim is not None else [], SIMULATION_STYLE)]
+    exp_label, sim_label = _labels(experiment, simulation, alpha_sim)
+    labels = {"experiment": exp_label, "simulation": sim_label}
+    figure, (axes,) = _new_figure()
+    drawn = False
+    for kind, samples, style in groups:
+        areas_L2 = pooled_void_areas_L2(samples)
+        if areas_L2.size == 0:
+            continue
+        distribution = void_distribution(areas_L2)
+        shown = distribution[distribution["count"] > 0]
+        axes.plot(shown["area_L2"], shown["V_percent_per_L2"], label=f"{labels[kind]}, {areas_L2.size} voids", **style)
+        fit = void_fits.get(kind)
+        if fit is not None:
+            area = np.geomspace(fit.xmin, areas_L2.max(), 50)
+            # the fitted density above x_min, as percent of all voids per unit A / L^2
+            density = 100.0 * fit.n_tail / fit.n_total * (fit.exponent - 1.0) / fit.xmin * (area / fit.xmin) ** (-fit.exponent)
+            axes.plot(area, density, color=style["color"], linewidth=1.0,
+                      label=f"power law fit, β = {fit.exponent:.2f} ± {fit.exponent_err:.2f} (A ≥ {fit.xmin:.2g} L²)")
+        drawn = True
+    if not drawn:
+        return None
+    axes.set_xscale("log")
+    axes.set_yscale("log")
+    axes.set_xlabel("void area A / L²")
+    axes.set_ylabel("V(A) (% of voids per unit A / L²)")
+    axes.legend(fontsize=7)
+    caption = ("Void distribution function V(A): voids of all piles (photos) pooled, in logarithmic bins, as a "
+               "percentage of all voids per unit area in L². Lines: maximum-likelihood power-law fits of the "
+               "pooled void areas above the fitted lower cut-off (Clauset et al.). Paper: the experiment falls "
+               "as A^−2.37±0.05; the simulation (α = 20) falls similarly but not as a power law.")
+    return ReportFigure("fig3_void_distribution", "Fig. 5", "Void distribution V(A)", caption, figure)
+
+
+def figure_orientational_correlation(experiment, simulation, alpha_sim):
+    """Paper Fig. 6: Q~(r / L) of experiment and simulation with the analytic uniform-angle curve."""
+    from rodvision.measures.analytic import analytic_correlation
+
+    pairs = _side_by_side(experiment, simulation, alpha_sim, "orientational_correlation", "r_L", "Q_tilde")
+    if not pairs:
+        return None
+    figure, (axes,) = _new_figure()
+    for curve, style, label in pairs:
+        _errorbar(axes, curve, "r_L", style, label)
+    alpha_line = experiment.alphas[len(experiment.alphas) // 2] if experiment.alphas else alpha_sim
+    r_L = np.linspace(0.0, float(max(curve["r_L"].max() for curve, _, _ in pairs)), 121)
+    axes.plot(r_L, analytic_correlation(r_L, alpha_line), color="tab:blue", linewidth=1.2,
+              label=f"all allowed angles equally likely (α = {alpha_line:g})")
+    for r_dashed in (0.5, 1.0):
+        axes.axvline(r_dashed, color="grey", linewidth=0.8, linestyle="--")
+    axes.axhline(0.0, color="grey", linewidth=0.8, linestyle=":")
+    axes.set_xlabel("centre separation r / L")
+    axes.set_ylabel("Q̃(r) = ⟨cos 2Δθ⟩")
+    axes.legend(fontsize=8)
+    caption = ("Orientational correlation Q̃ of rod pairs whose centres are r apart, against r / L, mean over "
+               "piles (photos) with standard-error bars. Line: the analytic Q̃ of rods taking every "
+               "non-overlapping angle with equal probability. Dashed: r / L = 0.5 and 1, where the paper sees "
+               "enhanced alignment. Paper: both settle within two rod lengths, at Q̃∞ = 0.16 (experiment) and "
+               "0.53 (simulation).")
+    return ReportFigure("fig4_orientational_correlation", "Fig. 6", "Orientational correlation Q̃(r / L)", caption,
+                        figure)
+
+
+def figure_normalised_correlation(experiment, simulation):
+    """Paper Fig. 7: normalised Q~ for every simulated aspect ratio and the experiment."""
+    curves = [(alpha, mean_curve(simulation.at_alpha(alpha), "orientational_correlation", "r_L",
+                                 "Q_tilde_normalised")) for alpha in simulation.alphas]
+    if not curves and not experiment.samples:
+        return None
+    figure, (axes,) = _new_figure()
+    colours = _alpha_colours(simulation.alphas)
+    for alpha, curve in curves:
+        axes.plot(curve["r_L"], curve["mean"], marker="*", markersize=4, linewidth=0.8, color=colours[alpha],
+                  label=f"simulation α = {alpha:g} ({len(simulation.at_alpha(alpha))} piles)")
+    if experiment.samples:
+        curve = mean_curve(experiment.samples, "orientational_correlation", "r_L", "Q_tilde_normalised")
+        exp_label, _ = _labels(experiment, simulation, None)
+        _errorbar(axes, curve, "r_L", EXPERIMENT_STYLE, exp_label)
+    axes.axhline(0.0, color="grey", linewidth=0.8, linestyle=":")
+    axes.axhline(CORRELATION_THRESHOLD, color="grey", linewidth=0.8, linestyle="--",
+                 label=f"{CORRELATION_THRESHOLD:g}: read-off of the correlation length")
+    axes.set_xlabel("centre separation r / L")
+    axes.set_ylabel("(Q̃ − Q̃∞) / (1 − Q̃∞)")
+    axes.legend(fontsize=7)
+    caption = ("Orientational correlation normalised by its asymptote Q̃∞ (computed from each pile's P(θ)), for "
+               "every simulated aspect ratio and the experiment; mean over piles (photos). The correlation length "
+               "of the table is where the curve last falls below the dashed line. Paper: all curves lie close "
+               "together and reach 0 within two rod lengths.")
+    return ReportFigure("fig5_normalised_correlation", "Fig. 7", "Normalised orientational correlation", caption,
+                        figure)
+
+
+def figure_contact_and_order(experiment, simulation):
+    """Paper Fig. 8: contact number (top) and Q (bottom) against alpha."""
+    if not simulation.samples and not experiment.samples:
+        return None
+    figure, (top, bottom) = _new_figure(rows=2)
+    for axes, key, label in ((top, "contact_number", "contact number ⟨c⟩"), (bottom, "Q", "order parameter Q")):
+        for source, style in ((simulation, SIMULATION_STYLE), (experiment, EXPERIMENT_STYLE)):
+            points = _scalar_by_alpha(source, key)
+            if points:
+                alpha, mean, error = np.array(points).T
+                unit = "piles" if source.kind == "simulation" else "photos"
+                axes.errorbar(alpha, mean, yerr=np.nan_to_num(error), capsize=2, label=f"{source.kind} (mean over {unit})",
+                              **style)
+        axes.set_ylabel(label)
+        axes.legend(fontsize=8)
+    top.axhline(3.2, color="grey", linewidth=0.8, linestyle="--")
+    top.text(top.get_xlim()[1] if simulation.samples else 1, 3.2, "paper 3.2 ", fontsize=7, ha="right", va="bottom")
+    bottom.axhline(0.3, color="grey", linewidth=0.8, linestyle="--")
+    bottom.set_xscale("log")
+    bottom.set_xlabel("aspect ratio α = L / D")
+    caption = ("Top: contact number ⟨c⟩ (mean contacts per rod) against aspect ratio. Bottom: order parameter "
+               "Q = ⟨cos 2θ⟩ against aspect ratio. Points: mean over piles (photos) with standard-error bars. "
+               "Dashed: the paper's asymptotes, ⟨c⟩ ≈ 3.2 from α = 50 and Q ≈ 0.3.")
+    return ReportFigure("fig6_contact_and_order_vs_alpha", "Fig. 8", "Contact number and order against α", caption,
+                        figure)
+
+
+def figure_number_density(experiment, simulation, rcm_constant):
+    """Paper Fig. 9: N(L) L^2 against L with the random contact model's prediction.
+
+    ``rcm_constant`` is our C = pi <c> (an :class:`~rodvision.report.stats.Estimate`) or None.
+    """
+    points = {source.kind: _scalar_by_alpha(source, "number_density_L2") for source in (simulation, experiment)}
+    if not any(points.values()):
+        return None
+    figure, (axes,) = _new_figure()
+    for source, style in ((simulation, SIMULATION_STYLE), (experiment, EXPERIMENT_STYLE)):
+        if points[source.kind]:
+            alpha, mean, error = np.array(points[source.kind]).T
+            axes.errorbar(alpha, mean, yerr=np.nan_to_num(error), capsize=2, label=source.kind, **style)
+    axes.axhline(10.0, color="grey", linewidth=1.0, linestyle="--", label="random contact model, paper: C = 10")
+    if rcm_constant is not None and rcm_constant.is_measured:
+        axes.axhline(rcm_constant.value, color="tab:blue", linewidth=1.0,
+                     label=f"random contact model, our ⟨c⟩: C = π⟨c⟩ = {rcm_constant.value:.1f}")
+    axes.set_xscale("log")
+    axes.set_xlabel("rod length L (in rod diameters D, = α)")
+    axes.set_ylabel("number density × L², N(L) L²")
+    axes.legend(fontsize=8)
+    caption = ("Number density N (rod centres per unit area in the bulk of the pile) times L², against rod "
+               "length L, mean over piles with standard-error bars. Lines: the random contact model "
+               "N = 2⟨c⟩ / A_excl with A_excl = (2/π) L², i.e. N L² = π⟨c⟩. Paper: N L² tends to a constant at "
+               "large L, above the model's C = 10.")
+    return ReportFigure("fig7_number_density", "Fig. 9", "Number density against rod length", caption, figure)
+
+
+def _scalar_by_alpha(source, key):
+    """``(alpha, mean, standard error)`` of one scalar measure for each alpha of a source."""
+    from rodvision.report.stats import mean_estimate
+
+    points = []
+    for alpha in source.alphas:
+        estimate = mean_estimate([sample.measures.scalars.get(key, np.nan) for sample in source.at_alpha(alpha)])
+        if estimate.is_measured:
+            points.append((alpha, estimate.value, estimate.error))
+    return points
+
+
+def _alpha_colours(alphas):
+    """A colour per aspect ratio, from short (light) to long (dark)."""
+    from matplotlib import colormaps
+
+    cmap = colormaps["viridis"]
+    return {alpha: cmap(0.9 * i / max(len(alphas) - 1, 1)) for i, alpha in enumerate(alphas)}

@@ -1,0 +1,174 @@
+"""Read the report's two inputs and measure every pile in them with :mod:`rodvision.measures`.
+
+- the experiment: a ``rodvision analyze`` results folder, one ``P.rods.csv`` rod table per photo;
+- the simulation: a ``rodsim sweep`` folder, one ``alpha_*/pile_*/pile.csv`` per finished pile.
+
+Both are measured by the same :func:`rodvision.measures.measure_pile`, so experiment and
+simulation are compared through one implementation of every measure.
+"""
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from rodsim.errors import InputError
+from rodsim.files import read_json
+from rodsim.tasks import map_tasks
+
+EXPERIMENT_GLOB = "*.rods.csv"
+SIMULATION_GLOB = "alpha_*/pile_*/done.json"
+
+
+@dataclass(frozen=True)
+class Sample:
+    """One measured pile: a photo or a simulated pile.
+
+    Attributes
+    ----------
+    name : str
+        The photo's stem, or the pile's folder relative to the sweep (``alpha_0010/pile_00``).
+    alpha : float
+        Aspect ratio: the median of length / diameter over the rods.
+    measures : rodvision.measures.PileMeasures
+    """
+
+    name: str
+    alpha: float
+    measures: object
+
+
+@dataclass(frozen=True)
+class Source:
+    """The experiment or the simulation, as read: its samples and what went wrong.
+
+    Attributes
+    ----------
+    kind : str
+        ``"experiment"`` or ``"simulation"``.
+    folder : Path or None
+        Where it was read from; None when the input was not given.
+    samples : tuple of Sample
+        Sorted by alpha, then name.
+    info : dict
+        ``summary.json`` of the results folder or ``sweep.json`` of the sweep ({} if absent).
+    problems : tuple of str
+        One line per file that could not be used, or why the input is missing.
+    """
+
+    kind: str
+    folder: Path | None
+    samples: tuple = ()
+    info: dict = field(default_factory=dict)
+    problems: tuple = ()
+
+    @property
+    def alphas(self):
+        """The distinct aspect ratios, ascending."""
+        return sorted({sample.alpha for sample in self.samples})
+
+    def at_alpha(self, alpha):
+        """The samples of one aspect ratio."""
+        return [sample for sample in self.samples if sample.alpha == alpha]
+
+    def with_alpha(self, predicate):
+        """The samples whose alpha satisfies ``predicate``."""
+        return [sample for sample in self.samples if predicate(sample.alpha)]
+
+
+def measure_photo(rods_csv):
+    """Measure the rod table of one photo (``P.rods.csv``) and return its :class:`Sample`."""
+    from rodsim.rodtable import read_rod_table
+    from rodvision.measures import measure_pile
+
+    rods_csv = Path(rods_csv)
+    table = read_rod_table(rods_csv)
+    return Sample(rods_csv.name[: -len(".rods.csv")], _alpha(table), measure_pile(table))
+
+
+def measure_simulated_pile(pile_dir):
+    """Measure one finished pile of a sweep (``pile.csv`` and ``pile.json``) as a :class:`Sample`.
+
+    Its box width and rod shape come from its ``pile.json``, as in the sweep itself.
+    """
+    from rodsim.rodtable import read_pile_meta, read_rod_table
+    from rodsim.sweep import PILE_FILE, measure_simulated
+
+    pile_csv = Path(pile_dir) / PILE_FILE
+    table = read_rod_table(pile_csv)
+    meta = read_pile_meta(pile_csv) or {}
+    name = f"{Path(pile_dir).parent.name}/{Path(pile_dir).name}"
+    return Sample(name, _alpha(table), measure_simulated(table, meta))
+
+
+def load_experiment(results_dir, jobs=1, scheduler=None, progress=True):
+    """Measure every photo's rod table in a ``rodvision analyze`` results folder.
+
+    Parameters
+    ----------
+    results_dir : str or Path or None
+        The folder; None when the report has no experiment.
+    jobs, scheduler :
+        Where the measuring runs, as in :func:`rodsim.tasks.map_tasks`.
+
+    Returns
+    -------
+    Source
+
+    Raises
+    ------
+    InputError
+        ``results_dir`` is given but is not a folder.
+    """
+    if results_dir is None:
+        return Source("experiment", None, problems=("no experiment given (--experiment)",))
+    results_dir = _folder(results_dir, "--experiment")
+    info_file = results_dir / "summary.json"
+    info = read_json(info_file) if info_file.is_file() else {}
+    paths = sorted(results_dir.glob(EXPERIMENT_GLOB))
+    return _measure_all("experiment", results_dir, info, paths, measure_photo, f"no {EXPERIMENT_GLOB} in {results_dir}",
+                        jobs, scheduler, progress)
+
+
+def load_simulation(sweep_dir, jobs=1, scheduler=None, progress=True):
+    """Measure every finished pile (one with a ``done.json``) of a ``rodsim sweep`` folder.
+
+    Parameters and return as for :func:`load_experiment`.
+    """
+    if sweep_dir is None:
+        return Source("simulation", None, problems=("no simulation given (--simulation)",))
+    sweep_dir = _folder(sweep_dir, "--simulation")
+    info_file = sweep_dir / "sweep.json"
+    info = read_json(info_file) if info_file.is_file() else {}
+    pile_dirs = sorted(done.parent for done in sweep_dir.glob(SIMULATION_GLOB))
+    return _measure_all("simulation", sweep_dir, info, pile_dirs, measure_simulated_pile,
+                        f"no finished pile ({SIMULATION_GLOB}) in {sweep_dir}", jobs, scheduler, progress)
+
+
+def _measure_all(kind, folder, info, paths, measure, none_found, jobs, scheduler, progress):
+    """Measure each path with ``measure`` through map_tasks; collect samples and problems."""
+    if not paths:
+        return Source(kind, folder, info=info, problems=(none_found,))
+    samples, problems = [], []
+    for path, sample, error in map_tasks(measure, [str(path) for path in paths], jobs=jobs, scheduler=scheduler,
+                                         desc=f"measuring {kind}", progress=progress):
+        if error is None:
+            samples.append(sample)
+        else:
+            problems.append(f"{path}: skipped ({error})")
+    samples.sort(key=lambda sample: (sample.alpha, sample.name))
+    return Source(kind, folder, tuple(samples), info, tuple(sorted(problems)))
+
+
+def _alpha(table):
+    """Aspect ratio of a rod table: the median of length / diameter, rounded to 3 significant digits."""
+    ratio = float(np.median(table["length"] / table["diameter"]))
+    return float(f"{ratio:.3g}")
+
+
+def _folder(path, option):
+    """The folder ``path``, or an InputError naming ``option``."""
+    path = Path(path)
+    if not path.is_dir():
+        raise InputError(f"{option} {path}: no such folder")
+    return path

@@ -1,0 +1,116 @@
+"""Our estimate of every number the paper quotes, with its uncertainty and a verdict."""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from rodvision.report.curves import correlation_length_L, mean_curve, pooled_void_areas_L2
+from rodvision.report.paper import PAPER_NUMBERS, verdict
+from rodvision.report.stats import Estimate, bootstrap_estimate, mean_estimate
+
+LONG_RODS_ALPHA = 50.0  # the paper's <c> is constant from alpha = 50 on
+LARGE_ALPHA = 100.0  # piles counted for the asymptote of Q
+SHORT_RODS_ALPHA = 2.0  # the paper's <c> = 4.5 is the alpha -> 1 limit; compare only piles this short
+VOID_FIT_BOOTSTRAP = 100  # resamples of the photos (piles) for the pooled void exponent's error
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """One row of the report's table: the paper's number, ours, and the verdict."""
+
+    paper: object  # rodvision.report.paper.PaperNumber
+    ours: Estimate
+    basis: str  # which samples ours rests on, in words
+    verdict: str
+
+
+def pooled_void_fit(samples, n_bootstrap=0):
+    """The power-law fit of all voids of ``samples`` pooled, or None with too few voids.
+
+    Returns
+    -------
+    rodvision.measures.PowerLawFit or None
+    """
+    from rodsim.errors import InputError
+    from rodvision.measures import fit_power_law
+
+    areas_L2 = pooled_void_areas_L2(samples)
+    try:
+        return fit_power_law(areas_L2, n_bootstrap=n_bootstrap)
+    except InputError:
+        return None
+
+
+def _pooled_void_exponent(samples):
+    fit = pooled_void_fit(samples)
+    return np.nan if fit is None else fit.exponent
+
+
+def _correlation_length(samples):
+    return correlation_length_L(mean_curve(samples, "orientational_correlation", "r_L", "Q_tilde_normalised"))
+
+
+def _scalar(samples, key, unit):
+    return mean_estimate([sample.measures.scalars.get(key, np.nan) for sample in samples], unit)
+
+
+def _alphas_text(samples):
+    alphas = sorted({sample.alpha for sample in samples})
+    return ", ".join(f"{alpha:g}" for alpha in alphas) if alphas else "none"
+
+
+def our_estimates(experiment, simulation, alpha_sim):
+    """Our estimate of each paper number, keyed as :data:`PAPER_NUMBERS`.
+
+    Parameters
+    ----------
+    experiment, simulation : rodvision.report.inputs.Source
+    alpha_sim : float or None
+        The simulated aspect ratio set beside the experiment (see ``comparison_alpha``).
+
+    Returns
+    -------
+    dict
+        key -> (Estimate, basis in words).
+    """
+    photos = list(experiment.samples)
+    beside = simulation.at_alpha(alpha_sim) if alpha_sim is not None else []
+    long_rods = simulation.with_alpha(lambda alpha: alpha >= LONG_RODS_ALPHA)
+    large = simulation.with_alpha(lambda alpha: alpha >= LARGE_ALPHA)
+    short = simulation.with_alpha(lambda alpha: alpha <= SHORT_RODS_ALPHA)
+    largest = simulation.at_alpha(simulation.alphas[-1]) if simulation.alphas else []
+    photos_text = f"{len(photos)} photos (α ≈ {_alphas_text(photos)})"
+    contact_long = _scalar(long_rods, "contact_number", "piles")
+    return {
+        "packing_fraction_exp": (_scalar(photos, "packing_fraction", "photos"), photos_text + ", bulk window"),
+        "Q_exp": (_scalar(photos, "Q", "photos"), photos_text),
+        "void_exponent_exp": (bootstrap_estimate(photos, _pooled_void_exponent, "photos", VOID_FIT_BOOTSTRAP),
+                              photos_text + ", voids pooled, maximum-likelihood fit"),
+        "Q_inf_exp": (_scalar(photos, "Q_inf", "photos"), photos_text),
+        "Q_inf_sim": (_scalar(beside, "Q_inf", "piles"), f"{len(beside)} piles at α = {_alphas_text(beside)}"),
+        "contact_number_long": (contact_long, f"{len(long_rods)} piles, α = {_alphas_text(long_rods)}"),
+        "contact_number_short": (_scalar(short, "contact_number", "piles"),
+                                 f"{len(short)} piles with α ≤ {SHORT_RODS_ALPHA:g}"
+                                 + ("" if short else f" (sweep's smallest α: {_alphas_text(simulation.samples[:1])})")),
+        "Q_asymptote_sim": (_scalar(large, "Q", "piles"), f"{len(large)} piles, α = {_alphas_text(large)}"),
+        "correlation_length_exp": (bootstrap_estimate(photos, _correlation_length, "photos"),
+                                   photos_text + f", normalised Q̃ below {0.1:g}"),
+        "correlation_length_sim": (bootstrap_estimate(list(simulation.samples), _correlation_length, "piles"),
+                                   f"{len(simulation.samples)} piles, α = {_alphas_text(simulation.samples)}"),
+        "rcm_constant": (Estimate(np.pi * contact_long.value, np.pi * contact_long.error, contact_long.n,
+                                  contact_long.method),
+                         f"π × ⟨c⟩ of {len(long_rods)} piles, α = {_alphas_text(long_rods)}"),
+        "number_density_L2_large": (_scalar(largest, "number_density_L2", "piles"),
+                                    f"{len(largest)} piles at α = {_alphas_text(largest)}"),
+    }
+
+
+def comparison_table(experiment, simulation, alpha_sim):
+    """Every paper number beside ours, in the order of :data:`PAPER_NUMBERS`.
+
+    Returns
+    -------
+    list of Comparison
+    """
+    ours = our_estimates(experiment, simulation, alpha_sim)
+    return [Comparison(paper, *ours[paper.key], verdict(ours[paper.key][0], paper)) for paper in PAPER_NUMBERS]
