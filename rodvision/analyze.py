@@ -50,7 +50,8 @@ class PhotoAnalysis:
         The calibration used.
     diameter_source, length_source : {"auto", "given"}
     calibration : dict
-        The detector's calibration details.
+        The detector's calibration details (``diameter`` and ``length``, each with its
+        ``spread_px``).
     measures : rodvision.measures.PileMeasures
     """
 
@@ -98,15 +99,13 @@ def analyze_photo(path, *, diameter_px=None, length_px=None):
         The file is not a readable photo, a size is not a positive number, or no rods are found;
         the message names the file or the parameter.
     """
-    from rodvision.detect import detect_rods
     from rodvision.imageio import load_photo
-    from rodvision.pile_region import find_cell, find_pile_region
+    from rodvision.pile_region import find_pile_region
 
     diameter_px = _checked_size_px(diameter_px, "diameter_px")
     length_px = _checked_size_px(length_px, "length_px")
     photo = load_photo(path)
-    cell = find_cell(photo.image)
-    detection = detect_rods(photo.image, diameter_px=diameter_px, length_px=length_px, mask=cell.interior_mask())
+    cell, detection = detect_in_photo(photo.image, diameter_px=diameter_px, length_px=length_px)
     if len(detection.rods) == 0:
         raise InputError(f"{photo.path}: no rods found in the photo")
     region = find_pile_region(photo.image, detection.diameter_px, cell)
@@ -124,6 +123,20 @@ def analyze_photo(path, *, diameter_px=None, length_px=None):
         calibration=dict(detection.calibration),
         measures=_measure(rods, region.box_width_d),
     )
+
+
+def detect_in_photo(image, *, diameter_px=None, length_px=None):
+    """The detection step of :func:`analyze_photo`: find the cell, then the rods inside it.
+
+    Returns
+    -------
+    (rodvision.pile_region.Cell, rodvision.detect.Detection)
+    """
+    from rodvision.detect import detect_rods
+    from rodvision.pile_region import find_cell
+
+    cell = find_cell(image)
+    return cell, detect_rods(image, diameter_px=diameter_px, length_px=length_px, mask=cell.interior_mask())
 
 
 def _with_pile_columns(detected, frame):
@@ -172,9 +185,8 @@ def summary_row(analysis):
         "color_conversion": info["color_conversion"],
         "mean_score": float(analysis.rods["score"].mean()) if "score" in analysis.rods else float("nan"),
     }
-    for key, value in analysis.calibration.items():
-        if np.isscalar(value):
-            row[f"calibration_{key}"] = _plain(value)
+    for name in ("diameter", "length"):
+        row[f"{name}_spread_px"] = _plain(analysis.calibration.get(name, {}).get("spread_px", float("nan")))
     for key, value in analysis.measures.scalars.items():
         if np.isscalar(value):
             row.setdefault(key, _plain(value))

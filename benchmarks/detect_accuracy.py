@@ -1,0 +1,175 @@
+"""Accuracy of rod detection on rendered photos: rodvision against OpenCV's line segment detector.
+
+Photos of piles at several aspect ratios are rendered at 3, 5, 8 and 12 pixels per D under three
+imaging conditions (``rodsim.render.CONDITIONS``: clean; typical = noise 3 %, blur 0.3 D, 30 %
+illumination gradient, JPEG 85; hard = noise 4 %, blur 0.3 D, 50 % gradient, JPEG 75, weak
+bright line). On the same photos, inside the same cell mask, this script runs
+
+- rodvision: the detector as ``rodvision analyze`` runs it (diameter and length calibrated from
+  each photo, or with ``--given-size`` the true ones),
+- the baseline: ``cv2.createLineSegmentDetector().detect``, each segment taken as a rod,
+
+matches each to the truth one to one (:func:`rodvision.matching.match_rods`: centre within
+0.75 D across and 0.25 L along the truth rod, angle within 5 degrees, Hungarian assignment) and
+prints per condition and scale, pooled over the photos: precision, recall, F1, angle RMSE
+(degrees), centre RMSE (D), median absolute relative length error, and the error of
+Q = <cos 2 theta> (pooled, and the worst photo), with the targets of issue 4.
+
+Run::
+
+    /work/venv/bin/python benchmarks/detect_accuracy.py          # small piles, a few minutes
+    /work/venv/bin/python benchmarks/detect_accuracy.py --full   # the whole grid
+
+Piles come from ``rodsim.pile.build_pile`` when it exists; otherwise from random non-overlapping
+rods dropped into the box (the script says which).
+"""
+
+import argparse
+import time
+
+import numpy as np
+import pandas as pd
+
+from rodsim.geometry import RECTANGLE, rod_gap
+from rodsim.render import CONDITIONS, render_photo
+from rodsim.rodtable import normalize_angle_deg
+from rodvision.analyze import detect_in_photo
+from rodvision.matching import detection_scores
+
+SCALES_PX_PER_D = (3, 5, 8, 12)
+DEFAULT = {"alphas": (8, 20, 40), "seeds": (1,), "rods_per_pile": 100}
+FULL = {"alphas": (8, 12, 20, 30, 40), "seeds": (1, 2, 3), "rods_per_pile": 250}
+BOX_WIDTH_L = 4.0  # box width in rod lengths
+
+TARGETS = "targets: F1 >= 0.995 clean (>= 5 px/D; angle RMSE <= 0.3 deg, centre RMSE <= 0.1 D, length error <= 2 %), " \
+    ">= 0.97 typical, >= 0.95 hard, >= 0.9 at 3 px/D; |Q error| <= 0.01 everywhere"
+
+
+def random_pile(alpha, seed, width_d, n_rods, max_tries=200_000):
+    """Random non-overlapping rods in a box (a stand-in until the simulator's piles exist).
+
+    Rods are dropped at random positions and angles, filling the box from the floor up to the
+    height that ``n_rods`` rods need at a packing fraction of about 0.3; a rod that would overlap
+    one already placed (:func:`rodsim.geometry.rod_gap`) or cross a wall is drawn again.
+    """
+    rng = np.random.default_rng(seed)
+    height_d = n_rods * alpha / (0.3 * width_d)
+    placed = []
+    for _ in range(max_tries):
+        if len(placed) == n_rods:
+            break
+        theta = rng.uniform(-np.pi / 2, np.pi / 2)
+        half_x = 0.5 * alpha * abs(np.cos(theta)) + 0.5 * abs(np.sin(theta))
+        half_y = 0.5 * alpha * abs(np.sin(theta)) + 0.5 * abs(np.cos(theta))
+        if 2 * half_x >= width_d or 2 * half_y >= height_d:
+            continue
+        x = rng.uniform(half_x, width_d - half_x)
+        y = rng.uniform(half_y, height_d - half_y)
+        if all(rod_gap(x, y, theta, alpha, 1.0, px, py, pt, alpha, 1.0, RECTANGLE) > 0.0 for px, py, pt in placed):
+            placed.append((x, y, theta))
+    x, y, theta = np.array(placed).T
+    return pd.DataFrame(
+        {"x": x, "y": y, "angle_deg": normalize_angle_deg(np.rad2deg(theta)), "length": float(alpha), "diameter": 1.0}
+    )
+
+
+def make_pile(alpha, seed, width_d, n_rods):
+    """A pile from the simulator if it is there, else random rods; and the name of the source."""
+    try:
+        from rodsim.pile import build_pile
+    except ImportError:
+        return random_pile(alpha, seed, width_d, n_rods), "random non-overlapping rods"
+    pile = build_pile(alpha, seed, width_d=width_d, n_rods=n_rods)
+    return getattr(pile, "table", pile), "rodsim.pile.build_pile"
+
+
+def lsd_rods(image_u8, mask, diameter_px):
+    """The baseline: OpenCV's line segment detector, each segment centred inside the mask as a rod."""
+    import cv2
+
+    lines = cv2.createLineSegmentDetector().detect(image_u8)[0]
+    if lines is None:
+        return pd.DataFrame(columns=["x_px", "y_px", "angle_deg", "length_px", "diameter_px"])
+    x0, y0, x1, y1 = lines.reshape(-1, 4).T.astype(float)
+    rods = pd.DataFrame(
+        {
+            "x_px": 0.5 * (x0 + x1),
+            "y_px": 0.5 * (y0 + y1),
+            "angle_deg": normalize_angle_deg(np.rad2deg(np.arctan2(-(y1 - y0), x1 - x0))),
+            "length_px": np.hypot(x1 - x0, y1 - y0),
+            "diameter_px": float(diameter_px),
+        }
+    )
+    rows = np.clip(np.round(rods["y_px"]).astype(int), 0, mask.shape[0] - 1)
+    cols = np.clip(np.round(rods["x_px"]).astype(int), 0, mask.shape[1] - 1)
+    return rods[mask[rows, cols]].reset_index(drop=True)
+
+
+def _pooled(pairs):
+    """Scores pooled over photos: their tables side by side, far apart, in one matching."""
+    shift_px = 1e7
+    detected = pd.concat([det.assign(x_px=det["x_px"] + k * shift_px) for k, (det, _) in enumerate(pairs)])
+    truth = pd.concat([tru.assign(x_px=tru["x_px"] + k * shift_px) for k, (_, tru) in enumerate(pairs)])
+    pooled = detection_scores(detected.reset_index(drop=True), truth.reset_index(drop=True))
+    pooled["worst_q_error"] = max((abs(detection_scores(det, tru)["q_error"]) for det, tru in pairs), default=np.nan)
+    return pooled
+
+
+def run_grid(grid, conditions, given_size=False):
+    """Render, detect and score every photo of the grid; return one row per (condition, scale, method)."""
+    rows, photos = [], {}
+    source = None
+    for alpha in grid["alphas"]:
+        for seed in grid["seeds"]:
+            table, source = make_pile(alpha, seed, BOX_WIDTH_L * alpha, grid["rods_per_pile"])
+            for scale in SCALES_PX_PER_D:
+                for condition in conditions:
+                    photo = render_photo(table, scale, box_width_d=BOX_WIDTH_L * alpha, **CONDITIONS[condition], seed=seed)
+                    image = photo.image.astype(np.float64) / np.iinfo(photo.image.dtype).max
+                    started = time.perf_counter()
+                    sizes = {"diameter_px": scale, "length_px": scale * alpha} if given_size else {}
+                    cell, detection = detect_in_photo(image, **sizes)
+                    ours_s = time.perf_counter() - started
+                    started = time.perf_counter()
+                    baseline = lsd_rods(photo.image, cell.interior_mask(), scale)
+                    lsd_s = time.perf_counter() - started
+                    entry = photos.setdefault((condition, scale), {"rodvision": [], "LSD": [], "time": [0.0, 0.0]})
+                    entry["rodvision"].append((detection.rods, photo.truth))
+                    entry["LSD"].append((baseline, photo.truth))
+                    entry["time"][0] += ours_s
+                    entry["time"][1] += lsd_s
+    for (condition, scale), entry in photos.items():
+        for method in ("rodvision", "LSD"):
+            scores = _pooled(entry[method])
+            rows.append({"condition": condition, "px_per_d": scale, "method": method, **scores})
+        rows[-2]["time_s"], rows[-1]["time_s"] = entry["time"]
+    return pd.DataFrame(rows), source
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--full", action="store_true", help="the whole grid (alpha 8 to 40, three seeds, bigger piles)")
+    parser.add_argument("--conditions", nargs="+", default=list(CONDITIONS), choices=list(CONDITIONS))
+    parser.add_argument("--given-size", action="store_true",
+                        help="give rodvision the true rod diameter and length instead of calibrating them")
+    args = parser.parse_args(argv)
+    grid = FULL if args.full else DEFAULT
+    started = time.perf_counter()
+    table, source = run_grid(grid, args.conditions, args.given_size)
+    columns = ["condition", "px_per_d", "method", "n_truth", "n_detected", "precision", "recall", "f1",
+               "angle_rmse_deg", "centre_rmse_d", "median_abs_length_error", "q_error", "worst_q_error", "time_s"]
+    print(f"piles: {source}; alpha {list(grid['alphas'])}, seeds {list(grid['seeds'])}, "
+          f"{grid['rods_per_pile']} rods each, box {BOX_WIDTH_L:g} L wide; rod size "
+          f"{'given' if args.given_size else 'calibrated from each photo'}")
+    print(TARGETS)
+    with pd.option_context("display.width", 200, "display.max_columns", 30, "display.float_format", "{:.4f}".format):
+        print(table[columns].sort_values(["condition", "px_per_d", "method"], ascending=[True, True, False]).to_string(index=False))
+    ours = table[table["method"] == "rodvision"]
+    lsd = table[table["method"] == "LSD"]
+    print(f"mean F1: rodvision {ours['f1'].mean():.3f}, LSD {lsd['f1'].mean():.3f}; "
+          f"detection time rodvision / LSD = {ours['time_s'].sum() / lsd['time_s'].sum():.2f}; "
+          f"wall time {time.perf_counter() - started:.0f} s")
+
+
+if __name__ == "__main__":
+    main()
