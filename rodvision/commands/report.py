@@ -1,0 +1,54 @@
+"""``rodvision report``: the paper's figures and numbers, with our experiment and simulation."""
+
+import argparse
+
+DESCRIPTION = """\
+Measure every rod table of an experiment (the output folder of `rodvision analyze`:
+one P.rods.csv per photo) and of a simulation (the folder of `rodsim sweep`), and
+write, into --out:
+
+  report.html      one self-contained page (opens offline): what was run, the table of
+                   every number the paper quotes beside ours (with uncertainty and a
+                   verdict), and the paper's figures redrawn with our data
+  figN_*.png/.pdf  each figure
+  comparison.csv   the table, for other tools
+
+Either input may be left out; the report then shows what there is and says what is
+missing. Reference: Stokely, Diacou & Franklin, Phys. Rev. E 67, 051302 (2003).
+"""
+
+EPILOG = """\
+example:
+  rodvision analyze sample_images/*.png --out results/
+  rodsim sweep --alpha 10,20 --piles 2 --seed 1 --out sweep/
+  rodvision report --experiment results/ --simulation sweep/ --out report/
+"""
+
+
+def add_parser(subparsers):
+    """Add the ``report`` subcommand."""
+    parser = subparsers.add_parser(
+        "report", help="write the simulation-versus-experiment report (HTML, figures, table)",
+        description=DESCRIPTION, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--experiment", metavar="DIR", help="results folder of `rodvision analyze`")
+    parser.add_argument("--simulation", metavar="DIR", help="sweep folder of `rodsim sweep`")
+    parser.add_argument("--out", required=True, metavar="DIR", help="report folder (created)")
+    parser.add_argument("--jobs", type=int, default=1, metavar="N",
+                        help="worker processes for measuring the piles (default 1: in this process)")
+    parser.add_argument("--scheduler", default=None, metavar="ADDR",
+                        help="existing Dask scheduler, e.g. tcp://host:8786 (default: $DASK_SCHEDULER_ADDRESS)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bars")
+    parser.set_defaults(func=run)
+
+
+def run(args):
+    """Build the report and print where it is; return 0."""
+    from rodsim.errors import InputError
+    from rodvision.report import build_report
+
+    if args.experiment is None and args.simulation is None:
+        raise InputError("give --experiment DIR, --simulation DIR or both")
+    report_path = build_report(args.experiment, args.simulation, args.out, jobs=args.jobs,
+                               scheduler=args.scheduler, progress=not args.no_progress)
+    print(f"report: {report_path}")
+    return 0
