@@ -1,0 +1,249 @@
+"""Find every rod in a backlit photo: centre, angle and length with sub-pixel accuracy.
+
+The stages, each in its own module:
+
+1. :mod:`rodvision.ridges`: divide out the illumination, run a Hessian ridge filter at a scale
+   set by the rod diameter D, and keep the centres of bright lines flanked by dark rims, by
+   hysteresis on ridge strength relative to the image noise.
+2. :mod:`rodvision.segments`: group those points into straight segments by direction.
+3. :mod:`rodvision.refine`: chain collinear fragments, cut each line into rods where its
+   strength fades (rod ends), using the length prior for rods that touch end to end, and fit
+   each rod by least squares.
+4. here: score each rod, drop weak fragments and duplicates.
+
+Pixel coordinates: origin at the centre of the top-left pixel, y down; ``angle_deg`` in
+(-90, 90], counter-clockwise as seen (a rod rising to the right has a positive angle).
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+from scipy.spatial import cKDTree
+
+from rodsim.errors import InputError
+from rodvision import refine, ridges, segments
+
+ROD_COLUMNS = ("x_px", "y_px", "angle_deg", "length_px", "diameter_px", "score")
+
+#: Hysteresis on ridge strength, in units of the strength white noise alone gives.
+LOW_NOISE_UNITS = 3.0
+HIGH_NOISE_UNITS = 7.0
+#: A line's centre must be brighter than the smoothed image D/3 either side by this many
+#: noise standard deviations (of the smoothed image).
+FLANK_NOISE_UNITS = 2.0
+#: Illumination is estimated over blocks of this many diameters (at least).
+BACKGROUND_BLOCK_D = 8.0
+#: Rods shorter than this fraction of the length prior are fragments, not rods.
+MIN_LENGTH_FRACTION = 0.4
+#: Without a length prior, lines shorter than this many diameters are not kept.
+MIN_LENGTH_D = 3.0
+#: Two parallel lines closer than this (diameters) cannot both be rods' lines.
+EXCLUSION_D = 0.8
+#: Rods scoring below this are dropped.
+MIN_SCORE = 0.2
+
+
+@dataclass
+class Detection:
+    """The rods found in one photo.
+
+    Attributes
+    ----------
+    rods : pandas.DataFrame
+        One row a rod: ``x_px``, ``y_px`` (centre), ``angle_deg``, ``length_px`` (tip to tip),
+        ``diameter_px``, ``score`` (0..1, how sure the detector is).
+    diameter_px, length_px : float
+        The rod size used.
+    calibration : dict
+        ``diameter`` and ``length``: each a dict with ``source`` ("auto" or "given"),
+        ``value_px`` and ``spread_px`` (the estimate's spread; 0 when given).
+    """
+
+    rods: pd.DataFrame
+    diameter_px: float
+    length_px: float
+    calibration: dict = field(default_factory=dict)
+
+
+def detect_rods(image, *, diameter_px=None, length_px=None, mask=None):
+    """Find the rods in a backlit photo.
+
+    Parameters
+    ----------
+    image : numpy.ndarray
+        2-D photo, background bright (any float or integer scale; the illumination is divided
+        out here).
+    diameter_px, length_px : float, optional
+        Rod diameter and tip-to-tip length in pixels. Estimated from the photo when not given
+        (:func:`rodvision.calibrate.estimate_rod_size_px`).
+    mask : numpy.ndarray of bool, optional
+        Where to look (the pile region); rods are reported only where their line lies in it.
+
+    Returns
+    -------
+    Detection
+
+    Raises
+    ------
+    InputError
+        The image is not a 2-D numeric array, or a size or the mask makes no sense.
+    """
+    image = _checked_image(image)
+    mask = _checked_mask(mask, image.shape)
+    _check_size("diameter_px", diameter_px)
+    _check_size("length_px", length_px)
+    if diameter_px is not None and length_px is not None and length_px < diameter_px:
+        raise InputError(f"length_px: must be at least diameter_px, got {length_px!r} < {diameter_px!r}")
+    calibration = {}
+    if diameter_px is None or length_px is None:
+        from rodvision.calibrate import estimate_rod_size_px
+
+        auto_d, auto_l, info = estimate_rod_size_px(image, mask=mask, diameter_px=diameter_px)
+        calibration["diameter"] = info["diameter"] if diameter_px is None else _given(diameter_px)
+        calibration["length"] = info["length"] if length_px is None else _given(length_px)
+        diameter_px = auto_d if diameter_px is None else float(diameter_px)
+        length_px = auto_l if length_px is None else float(length_px)
+    else:
+        calibration = {"diameter": _given(diameter_px), "length": _given(length_px)}
+    rods = find_rods(image, float(diameter_px), float(length_px), mask)
+    return Detection(rods=rods, diameter_px=float(diameter_px), length_px=float(length_px), calibration=calibration)
+
+
+def find_rods(image, diameter_px, length_px=None, mask=None):
+    """The detector proper, for a known rod size (``length_px`` None: no length prior).
+
+    Returns the rod table of :class:`Detection` (``score`` included), plus a ``fill`` column.
+    """
+    candidates = rod_candidates(image, diameter_px, length_px, mask)
+    return _finish(candidates, diameter_px, length_px)
+
+
+def rod_candidates(image, diameter_px, length_px=None, mask=None):
+    """Every line the detector sees, before scoring (see :func:`rodvision.refine.rods_from_chains`)."""
+    normalised = ridges.normalise_illumination(image, max(BACKGROUND_BLOCK_D * diameter_px, (length_px or 0.0)))
+    sigma_px = ridges.ridge_sigma_px(diameter_px)
+    field_ = ridges.ridge_field(normalised, sigma_px)
+    noise = ridges.noise_sigma(normalised)
+    unit = ridges.noise_strength(noise, sigma_px)
+    smoothed_noise = noise / (2.0 * np.sqrt(np.pi) * sigma_px)
+    points = ridges.ridge_points(
+        field_, LOW_NOISE_UNITS * unit, HIGH_NOISE_UNITS * unit, diameter_px / 3.0,
+        FLANK_NOISE_UNITS * smoothed_noise, mask,
+    )
+    point_segment = segments.group_ridge_points(points, normalised.shape, diameter_px)
+    segs = segments.fit_segments(points, point_segment)
+    chain_of_segment = np.full(int(point_segment.max()) + 1 if point_segment.size else 0, -1)
+    chain_of_segment[segs["label"].to_numpy()] = refine.chain_segments(segs, diameter_px)
+    point_chain = np.where(point_segment >= 0, chain_of_segment[np.maximum(point_segment, 0)], -1)
+    return refine.rods_from_chains(field_, points, point_chain, diameter_px, length_px)
+
+
+def _finish(candidates, diameter_px, length_px):
+    """Score candidates, drop fragments, weak lines and duplicates; return the rod table."""
+    rods = candidates.copy()
+    min_length_px = MIN_LENGTH_FRACTION * length_px if length_px else MIN_LENGTH_D * diameter_px
+    rods = rods[rods["length_px"] >= min_length_px]
+    if rods.empty:
+        return pd.DataFrame(columns=list(ROD_COLUMNS) + ["fill"], dtype=float)
+    cut = slit_level_cut(rods["line_level"].to_numpy())
+    rods = rods[rods["line_level"] <= cut]
+    if rods.empty:
+        return pd.DataFrame(columns=list(ROD_COLUMNS) + ["fill"], dtype=float)
+    reference = float(np.percentile(rods["strength"], 75))
+    contrast = np.clip(rods["strength"] / (0.5 * reference), 0.0, 1.0)
+    if length_px:
+        length_fit = np.exp(-0.5 * ((rods["length_px"] / length_px - 1.0) / 0.35) ** 2)
+        length_fit = np.where(rods["length_px"] > length_px, np.maximum(length_fit, 0.5), length_fit)
+    else:
+        length_fit = 1.0
+    rod_level = float(np.percentile(rods["line_level"], 25))
+    brightness_fit = np.clip(1.0 - (rods["line_level"] - rod_level) / max(cut - rod_level, 1e-3), 0.0, 1.0)
+    rods["score"] = np.clip(contrast * rods["fill"] * length_fit * np.sqrt(brightness_fit), 0.0, 1.0)
+    rods["diameter_px"] = diameter_px
+    rods = rods[rods["score"] >= MIN_SCORE]
+    rods = _drop_overlaps(rods, diameter_px)
+    return rods[list(ROD_COLUMNS) + ["fill"]].reset_index(drop=True)
+
+
+def slit_level_cut(line_level):
+    """Brightness above which a line is a slit of background between two rods, not a rod's line.
+
+    A rod's line, seen through the rod, is dimmer than the clear background (1 after the
+    illumination is divided out) and about equally bright on every rod; a slit is the
+    background itself. The cut is Otsu's threshold between the two groups, kept between a little
+    above the rods' level (the lower quartile of all lines) and halfway from it to the background.
+    """
+    from skimage.filters import threshold_otsu
+
+    rod_level = float(np.percentile(line_level, 25))
+    low, high = rod_level + 0.05, 0.5 * (rod_level + 1.0)
+    if len(line_level) < 4 or np.ptp(line_level) < 1e-6:
+        return high
+    return float(np.clip(threshold_otsu(line_level), low, max(low, high)))
+
+
+def _drop_overlaps(rods, diameter_px):
+    """Keep, among lines that would make overlapping rods, the best-scoring one.
+
+    Two lines closer than ``EXCLUSION_D`` diameters across each other (within 10 degrees of
+    parallel) over a common stretch of at least a third of the shorter cannot both be rods:
+    rods do not overlap. This removes a rod found twice, and a slit between two rods.
+    """
+    rods = rods.sort_values("score", ascending=False).reset_index(drop=True)
+    x, y = rods["x_px"].to_numpy(), rods["y_px"].to_numpy()
+    theta = np.deg2rad(rods["angle_deg"].to_numpy())
+    ux, uy = np.cos(theta), -np.sin(theta)
+    half = 0.5 * rods["length_px"].to_numpy()
+    pairs = cKDTree(np.column_stack([x, y])).query_pairs(2.0 * half.max() + diameter_px, output_type="ndarray")
+    if len(pairs) == 0:
+        return rods
+    i, j = pairs.min(axis=1), pairs.max(axis=1)  # i scores higher
+    parallel = np.abs(ux[i] * ux[j] + uy[i] * uy[j]) >= np.cos(np.deg2rad(10.0))
+    dx, dy = x[j] - x[i], y[j] - y[i]
+    along = dx * ux[i] + dy * uy[i]
+    across = np.abs(-dx * uy[i] + dy * ux[i])
+    common = np.minimum(along + half[j], half[i]) - np.maximum(along - half[j], -half[i])
+    clash = parallel & (across < EXCLUSION_D * diameter_px) & (common >= np.minimum(half[i], half[j]) * 2.0 / 3.0)
+    drop = np.zeros(len(rods), bool)
+    order = np.lexsort((j[clash], i[clash]))
+    for a, b in zip(i[clash][order], j[clash][order]):
+        if not drop[a]:
+            drop[b] = True
+    return rods[~drop]
+
+
+def _given(value_px):
+    return {"source": "given", "value_px": float(value_px), "spread_px": 0.0}
+
+
+def _check_size(name, value):
+    if value is None:
+        return
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise InputError(f"{name}: must be a number of pixels, got {value!r}")
+    if not np.isfinite(value) or value <= 0:
+        raise InputError(f"{name}: must be a positive number of pixels, got {value!r}")
+
+
+def _checked_image(image):
+    array = np.asarray(image)
+    if array.ndim != 2:
+        raise InputError(f"image: must be a 2-D array (grey photo), got {array.ndim} dimension(s)")
+    if array.dtype.kind not in "uif" or array.size == 0:
+        raise InputError(f"image: must be a non-empty numeric array, got dtype {array.dtype}")
+    array = array.astype(np.float32)
+    if not np.isfinite(array).all():
+        raise InputError("image: contains NaN or infinite values")
+    if min(array.shape) < 8:
+        raise InputError(f"image: too small ({array.shape[1]} x {array.shape[0]} pixels)")
+    return array
+
+
+def _checked_mask(mask, shape):
+    if mask is None:
+        return None
+    mask = np.asarray(mask)
+    if mask.shape != shape:
+        raise InputError(f"mask: shape {mask.shape} does not match the image {shape}")
+    return mask.astype(bool)

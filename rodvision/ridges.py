@@ -1,0 +1,190 @@
+"""The bright axial line of each rod as a ridge: illumination removal and a Hessian ridge filter.
+
+A backlit rod shows dark rims and a bright line along its axis (the middle third of its width).
+This module turns a photo into *ridge points*: pixels on the centre of a bright line, each with a
+sub-pixel position across the line (Steger's method: the zero of the first derivative along the
+line's normal), the line's direction, and its strength (minus the Hessian's most negative
+eigenvalue). Thresholds work on ridge strength relative to the image noise, never on intensity,
+so an illumination gradient does not break lines apart.
+"""
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from scipy.ndimage import map_coordinates
+
+#: Standard deviation of the Gaussian of the ridge filter, in rod diameters.
+RIDGE_SIGMA_D = 0.2
+#: Smallest Gaussian the filter uses, in pixels (below this the derivatives are pixel noise).
+MIN_SIGMA_PX = 0.6
+
+
+#: Offset stored where the image is not curved like a ridge (no centre nearby).
+_NO_CENTRE_PX = 10.0
+
+
+def ridge_sigma_px(diameter_px):
+    """Scale of the ridge filter (pixels) for rods of diameter ``diameter_px``."""
+    return max(RIDGE_SIGMA_D * diameter_px, MIN_SIGMA_PX)
+
+
+def normalise_illumination(image, scale_px):
+    """Divide the photo by a smooth estimate of its bright background.
+
+    The background is the 90th percentile of blocks about ``scale_px`` wide (so that rods, which
+    are darker than the background, barely move it), interpolated smoothly over the image.
+
+    Parameters
+    ----------
+    image : numpy.ndarray
+        2-D float photo, background bright.
+    scale_px : float
+        Block size; several rod diameters, so that every block holds some background or line.
+
+    Returns
+    -------
+    numpy.ndarray
+        float32 image, about 1 on the background.
+    """
+    image = np.asarray(image, dtype=np.float32)
+    height, width = image.shape
+    block = int(max(8, round(scale_px)))
+    n_y, n_x = max(1, height // block), max(1, width // block)
+    trimmed = image[: n_y * block, : n_x * block].reshape(n_y, block, n_x, block)
+    level = np.percentile(trimmed.transpose(0, 2, 1, 3).reshape(n_y, n_x, -1), 90, axis=2)
+    level = cv2.medianBlur(level.astype(np.float32), 3) if min(n_y, n_x) >= 3 else level.astype(np.float32)
+    floor = max(float(np.median(level)) * 0.05, 1e-6)
+    level = np.maximum(level, floor)
+    background = cv2.resize(level, (width, height), interpolation=cv2.INTER_LINEAR)
+    background = cv2.GaussianBlur(background, (0, 0), block / 2)
+    return image / background
+
+
+def noise_sigma(image):
+    """Robust estimate of the pixel noise of an image (MAD of neighbour differences)."""
+    diff = np.diff(np.asarray(image, dtype=np.float32), axis=1).ravel()
+    return float(1.4826 * np.median(np.abs(diff - np.median(diff))) / np.sqrt(2.0))
+
+
+@dataclass(frozen=True)
+class RidgeField:
+    """The ridge filter's output over an image.
+
+    Attributes
+    ----------
+    strength : numpy.ndarray
+        Minus the most negative Hessian eigenvalue where positive (bright ridges), else 0.
+    normal_x, normal_y : numpy.ndarray
+        Unit normal across the line at each pixel (pixel axes, y down).
+    offset_px : numpy.ndarray
+        Signed sub-pixel offset of the line centre from the pixel centre along the normal
+        (a large value where the image does not curve like a ridge).
+    smoothed : numpy.ndarray
+        The image smoothed at the filter's scale.
+    sigma_px : float
+        The filter's scale.
+    """
+
+    strength: np.ndarray
+    normal_x: np.ndarray
+    normal_y: np.ndarray
+    offset_px: np.ndarray
+    smoothed: np.ndarray
+    sigma_px: float
+
+
+def ridge_field(image, sigma_px):
+    """Hessian ridge filter at scale ``sigma_px`` (see :class:`RidgeField`)."""
+    smoothed = cv2.GaussianBlur(np.asarray(image, dtype=np.float32), (0, 0), sigma_px)
+    gx = cv2.Sobel(smoothed, cv2.CV_32F, 1, 0, ksize=1, scale=0.5)
+    gy = cv2.Sobel(smoothed, cv2.CV_32F, 0, 1, ksize=1, scale=0.5)
+    hxx = cv2.Sobel(smoothed, cv2.CV_32F, 2, 0, ksize=1)
+    hyy = cv2.Sobel(smoothed, cv2.CV_32F, 0, 2, ksize=1)
+    hxy = cv2.Sobel(gx, cv2.CV_32F, 0, 1, ksize=1, scale=0.5)
+    half_trace = 0.5 * (hxx + hyy)
+    root = np.sqrt(0.25 * (hxx - hyy) ** 2 + hxy**2)
+    lam = half_trace - root  # the most negative eigenvalue
+    # Eigenvector of lam: (hxy, lam - hxx), or (lam - hyy, hxy); pick the better conditioned.
+    ax, ay = hxy, lam - hxx
+    bx, by = lam - hyy, hxy
+    use_b = (bx * bx + by * by) > (ax * ax + ay * ay)
+    nx = np.where(use_b, bx, ax)
+    ny = np.where(use_b, by, ay)
+    norm = np.sqrt(nx * nx + ny * ny)
+    flat = norm < 1e-12
+    nx = np.where(flat, 1.0, nx / np.where(flat, 1.0, norm)).astype(np.float32)
+    ny = np.where(flat, 0.0, ny / np.where(flat, 1.0, norm)).astype(np.float32)
+    strength = np.maximum(-lam, 0.0).astype(np.float32)
+    slope = gx * nx + gy * ny
+    curved = lam < 0
+    offset = np.full(lam.shape, np.float32(_NO_CENTRE_PX))
+    offset[curved] = -slope[curved] / lam[curved]
+    return RidgeField(strength, nx, ny, offset, smoothed, float(sigma_px))
+
+
+def _flank_drop(field, rows, cols, flank_px):
+    """How much darker the smoothed image is ``flank_px`` either side of a point's sub-pixel
+    centre, along the normal, than at that centre (the lesser of the two sides)."""
+    nx, ny = field.normal_x[rows, cols], field.normal_y[rows, cols]
+    offset = field.offset_px[rows, cols]
+    centre_y, centre_x = rows + offset * ny, cols + offset * nx
+    values = [
+        map_coordinates(field.smoothed, [centre_y + step * ny, centre_x + step * nx], order=1, mode="nearest")
+        for step in (0.0, -flank_px, flank_px)
+    ]
+    return values[0] - np.maximum(values[1], values[2])
+
+
+def noise_strength(noise, sigma_px):
+    """Standard deviation of the ridge strength that white noise of ``noise`` alone gives.
+
+    Uses the variance of a second Gaussian derivative of white noise, 3 / (16 pi sigma^6).
+    """
+    return noise * np.sqrt(3.0 / (16.0 * np.pi * sigma_px**6))
+
+
+def ridge_points(field, low, high, flank_px, min_drop, mask=None):
+    """Ridge-centre pixels kept by hysteresis on ridge strength.
+
+    A pixel is a ridge centre when the line through its sub-pixel centre crosses the pixel's
+    square (so a line leaves an unbroken 8-connected chain of centres) and the smoothed image ``flank_px`` away on both sides
+    along the normal is darker than the centre by at least ``min_drop`` (a rod's line has dark
+    rims on both sides; the bright side of a rod's edge has them on one side only). Centres with
+    strength above ``low`` are kept if their 8-connected group reaches ``high``.
+
+    Returns
+    -------
+    dict of numpy.ndarray
+        ``row``, ``col`` (pixel), ``x_px``, ``y_px`` (sub-pixel centre), ``direction_deg``
+        (line direction as seen, in (-90, 90]), ``strength``.
+    """
+    offset = field.offset_px
+    dx, dy = offset * field.normal_x, offset * field.normal_y
+    crosses = np.abs(offset) <= 0.5 * (np.abs(field.normal_x) + np.abs(field.normal_y))
+    centre = crosses & (field.strength > low)
+    if mask is not None:
+        centre &= mask
+    rows, cols = np.nonzero(centre)
+    drop = _flank_drop(field, rows, cols, flank_px)
+    centre[rows[drop < min_drop], cols[drop < min_drop]] = False
+    n_labels, labels = cv2.connectedComponents(centre.astype(np.uint8), connectivity=8)
+    rows, cols = np.nonzero(centre)
+    label = labels[rows, cols]
+    peak = np.zeros(n_labels, np.float32)
+    np.maximum.at(peak, label, field.strength[rows, cols])
+    keep = peak[label] >= high
+    rows, cols = rows[keep], cols[keep]
+    nx, ny = field.normal_x[rows, cols], field.normal_y[rows, cols]
+    # The line runs perpendicular to the normal: (-ny, nx) in pixels; angle as seen has y up.
+    direction_deg = np.rad2deg(np.arctan2(-nx, -ny))
+    direction_deg = np.mod(direction_deg + 90.0, 180.0) - 90.0
+    direction_deg = np.where(direction_deg == -90.0, 90.0, direction_deg)
+    return {
+        "row": rows,
+        "col": cols,
+        "x_px": cols + dx[rows, cols],
+        "y_px": rows + dy[rows, cols],
+        "direction_deg": direction_deg,
+        "strength": field.strength[rows, cols],
+    }

@@ -1,0 +1,176 @@
+"""Group ridge points into straight line segments and fit each by least squares.
+
+Grouping is region growing (as in LSD's line-support regions): from the strongest free ridge
+point, neighbouring points join a segment while their direction agrees with the segment's and
+their sub-pixel centre lies close to the segment's fitted line. Where two rods touch at an angle
+their ridges meet, but the direction test keeps them apart.
+"""
+
+import numba
+import numpy as np
+import pandas as pd
+
+#: Largest direction difference between a point and its segment, degrees.
+DIRECTION_TOL_DEG = 20.0
+
+
+@numba.njit(cache=True)
+def _grow_regions(rows, cols, x_px, y_px, direction_rad, order, shape, reach_px, max_offset_px, tol_rad, min_spread_px2):
+    """Label ridge points by region growing; returns a segment label per point (-1: none)."""
+    height, width = shape
+    n = rows.size
+    index = -np.ones((height, width), np.int64)
+    for k in range(n):
+        index[rows[k], cols[k]] = k
+    label = -np.ones(n, np.int64)
+    queue = np.empty(n, np.int64)
+    n_labels = 0
+    cos_tol = np.cos(tol_rad)
+    for seed in order:
+        if label[seed] >= 0:
+            continue
+        label[seed] = n_labels
+        head, tail = 0, 1
+        queue[0] = seed
+        # Running moments of the segment's points, and the sum of their doubled direction
+        # vectors; the axis comes from the moments once the segment is a few pixels long.
+        s0 = 1.0
+        sx, sy = x_px[seed], y_px[seed]
+        sxx, syy, sxy = sx * sx, sy * sy, sx * sy
+        c2, s2 = np.cos(2.0 * direction_rad[seed]), np.sin(2.0 * direction_rad[seed])
+        ux, uy = np.cos(direction_rad[seed]), -np.sin(direction_rad[seed])
+        while head < tail:
+            k = queue[head]
+            head += 1
+            for dr in range(-reach_px, reach_px + 1):
+                r = rows[k] + dr
+                if r < 0 or r >= height:
+                    continue
+                for dc in range(-reach_px, reach_px + 1):
+                    c = cols[k] + dc
+                    if c < 0 or c >= width:
+                        continue
+                    j = index[r, c]
+                    if j < 0 or label[j] >= 0:
+                        continue
+                    vx, vy = np.cos(direction_rad[j]), -np.sin(direction_rad[j])
+                    if abs(vx * ux + vy * uy) < cos_tol:
+                        continue
+                    offset = abs((x_px[j] - sx / s0) * uy - (y_px[j] - sy / s0) * ux)
+                    if offset > max_offset_px:
+                        continue
+                    label[j] = n_labels
+                    queue[tail] = j
+                    tail += 1
+                    s0 += 1.0
+                    sx += x_px[j]
+                    sy += y_px[j]
+                    sxx += x_px[j] * x_px[j]
+                    syy += y_px[j] * y_px[j]
+                    sxy += x_px[j] * y_px[j]
+                    c2 += np.cos(2.0 * direction_rad[j])
+                    s2 += np.sin(2.0 * direction_rad[j])
+                    cxx = sxx / s0 - (sx / s0) ** 2
+                    cyy = syy / s0 - (sy / s0) ** 2
+                    cxy = sxy / s0 - (sx / s0) * (sy / s0)
+                    if cxx + cyy > min_spread_px2:
+                        theta = 0.5 * np.arctan2(2.0 * cxy, cxx - cyy)
+                        ux, uy = np.cos(theta), np.sin(theta)
+                    else:
+                        theta = 0.5 * np.arctan2(s2, c2)
+                        ux, uy = np.cos(theta), -np.sin(theta)
+        n_labels += 1
+    return label
+
+
+def group_ridge_points(points, shape, diameter_px):
+    """Label ridge points by the straight segment they belong to.
+
+    Parameters
+    ----------
+    points : dict of numpy.ndarray
+        As returned by :func:`rodvision.ridges.ridge_points`.
+    shape : tuple of int
+        Image shape.
+    diameter_px : float
+        Rod diameter; sets how far from its line a point may lie and how far apart points of one
+        segment may be.
+
+    Returns
+    -------
+    numpy.ndarray
+        Segment label of each point.
+    """
+    order = np.argsort(-points["strength"], kind="stable")
+    reach_px = 1 if diameter_px < 6 else 2
+    max_offset_px = max(0.8, 0.15 * diameter_px)
+    return _grow_regions(
+        points["row"].astype(np.int64),
+        points["col"].astype(np.int64),
+        points["x_px"].astype(np.float64),
+        points["y_px"].astype(np.float64),
+        np.deg2rad(points["direction_deg"]).astype(np.float64),
+        order.astype(np.int64),
+        tuple(int(v) for v in shape),
+        reach_px,
+        max_offset_px,
+        np.deg2rad(DIRECTION_TOL_DEG),
+        max(4.0, diameter_px**2 / 4.0),
+    )
+
+
+def fit_segments(points, label, min_points=3):
+    """Fit a straight line to each labelled group of points, weighted by ridge strength.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row a segment: ``label`` (as in ``label``), ``x_px``, ``y_px`` (midpoint of the points' extent along the fitted
+        axis, not their centroid), ``angle_deg``, ``extent_px`` (span of the points along the
+        axis), ``n_points``, ``residual_px`` (rms distance of the points from the line),
+        ``strength`` (median ridge strength).
+    """
+    keep = label >= 0
+    label = label[keep]
+    x, y, w = points["x_px"][keep], points["y_px"][keep], points["strength"][keep].astype(float)
+    n_labels = int(label.max()) + 1 if label.size else 0
+    count = np.bincount(label, minlength=n_labels)
+    weight = np.bincount(label, w, n_labels)
+    weight = np.where(weight > 0, weight, 1.0)
+    mx = np.bincount(label, w * x, n_labels) / weight
+    my = np.bincount(label, w * y, n_labels) / weight
+    dx, dy = x - mx[label], y - my[label]
+    cxx = np.bincount(label, w * dx * dx, n_labels) / weight
+    cyy = np.bincount(label, w * dy * dy, n_labels) / weight
+    cxy = np.bincount(label, w * dx * dy, n_labels) / weight
+    theta = 0.5 * np.arctan2(2.0 * cxy, cxx - cyy)  # axis direction in pixel axes (y down)
+    ux, uy = np.cos(theta), np.sin(theta)
+    along = dx * ux[label] + dy * uy[label]
+    across = -dx * uy[label] + dy * ux[label]
+    s_min = np.full(n_labels, np.inf)
+    s_max = np.full(n_labels, -np.inf)
+    np.minimum.at(s_min, label, along)
+    np.maximum.at(s_max, label, along)
+    residual = np.sqrt(np.bincount(label, across * across, n_labels) / np.maximum(count, 1))
+    strength = pd.Series(w).groupby(label).median().reindex(range(n_labels)).to_numpy()
+    mid = 0.5 * (s_min + s_max)
+    table = pd.DataFrame(
+        {
+            "label": np.arange(n_labels),
+            "x_px": mx + mid * ux,
+            "y_px": my + mid * uy,
+            "angle_deg": _angle_as_seen_deg(ux, uy),
+            "extent_px": s_max - s_min,
+            "n_points": count,
+            "residual_px": residual,
+            "strength": strength,
+        }
+    )
+    return table[table["n_points"] >= min_points].reset_index(drop=True)
+
+
+def _angle_as_seen_deg(ux, uy):
+    """Angle as seen, in (-90, 90], of pixel-axis direction vectors (y down)."""
+    angle = np.rad2deg(np.arctan2(-np.asarray(uy), np.asarray(ux)))
+    angle = np.mod(angle + 90.0, 180.0) - 90.0
+    return np.where(angle == -90.0, 90.0, angle)
