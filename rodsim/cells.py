@@ -1,0 +1,143 @@
+"""A cell list for the simulator: which rods can a moving rod possibly touch?
+
+The box is cut into square-ish cells at least as wide as the reach of one move (the largest
+centre distance at which two rods can touch, ``2 * bounding_radius``, plus the longest move,
+``max_step``). Every rod the moving rod can touch during a move then has its centre in the 3 x 3
+block of cells around the moving rod's starting cell. Because the pile's number density falls
+as 1/L^2, a block holds about the same number of rods whatever the aspect ratio.
+
+Cells are numbered ``row * n_cols + col``, rows counted up from the floor. Each cell holds at
+most ``capacity`` rods (:func:`cell_capacity` bounds it by area, since rods never overlap).
+"""
+
+from collections import namedtuple
+
+import numpy as np
+from numba import njit
+
+Cells = namedtuple("Cells", "width_x width_y n_cols n_rows counts members rod_cell rod_slot")
+Cells.__doc__ = """The cell list: cell sizes (D), grid shape, and the member arrays.
+
+counts[c] rods live in cell c, listed in members[c, :counts[c]]; rod i lives in cell rod_cell[i]
+at position rod_slot[i] of that list (-1 for rods not in the list yet).
+"""
+
+
+def cell_capacity(cell_width_x, cell_width_y, rod_radius, rod_area, n_rods):
+    """Most rods whose centres can lie in one cell without overlapping (an area bound)."""
+    reach_area = (cell_width_x + 2 * rod_radius) * (cell_width_y + 2 * rod_radius)
+    return int(min(n_rods, np.ceil(reach_area / rod_area) + 1))
+
+
+def make_cells(x, y, n_placed, box_width, y_top, min_width, rod_radius, rod_area, periodic):
+    """Build the cell list of the first ``n_placed`` rods.
+
+    Parameters
+    ----------
+    x, y : ndarray
+        Rod centres (D); the arrays may be longer than ``n_placed`` (room for rods to come).
+    n_placed : int
+        Rods 0 .. n_placed - 1 go into the list.
+    box_width : float
+        The box spans 0 .. box_width in x.
+    y_top : float
+        No rod centre will lie higher than this while the list is in use.
+    min_width : float
+        The smallest allowed cell width (D).
+    rod_radius, rod_area : float
+        Bounding radius and area of one rod, for the capacity bound.
+    periodic : bool
+        Periodic sides (then the box must be at least three cells wide).
+    """
+    n_cols = max(1, int(box_width // min_width))
+    width_x = box_width / n_cols
+    n_rows = int(y_top // min_width) + 1
+    capacity = cell_capacity(width_x, min_width, rod_radius, rod_area, x.size)
+    cells = Cells(
+        width_x, float(min_width), n_cols, n_rows,
+        np.zeros(n_cols * n_rows, dtype=np.int64),
+        np.empty((n_cols * n_rows, capacity), dtype=np.int64),
+        np.full(x.size, -1, dtype=np.int64),
+        np.full(x.size, -1, dtype=np.int64),
+    )
+    fill_cells(x, y, n_placed, cells)
+    return cells
+
+
+@njit(cache=True)
+def fill_cells(x, y, n_placed, cells):
+    """Put rods 0 .. n_placed - 1 into an empty cell list."""
+    for i in range(n_placed):
+        insert_rod(i, cell_of(x[i], y[i], cells), cells)
+
+
+@njit(cache=True)
+def cell_of(x, y, cells):
+    """Index of the cell holding the point (x, y); points outside are clamped to the edge cells."""
+    col = min(max(int(np.floor(x / cells.width_x)), 0), cells.n_cols - 1)
+    row = min(max(int(np.floor(y / cells.width_y)), 0), cells.n_rows - 1)
+    return row * cells.n_cols + col
+
+
+@njit(cache=True)
+def insert_rod(i, cell, cells):
+    """Put rod ``i`` into ``cell``."""
+    slot = cells.counts[cell]
+    if slot >= cells.members.shape[1]:
+        raise RuntimeError("cell list capacity exceeded (rods overlap?)")
+    cells.members[cell, slot] = i
+    cells.counts[cell] = slot + 1
+    cells.rod_cell[i] = cell
+    cells.rod_slot[i] = slot
+
+
+@njit(cache=True)
+def remove_rod(i, cells):
+    """Take rod ``i`` out of its cell (the cell's last member fills its slot)."""
+    cell = cells.rod_cell[i]
+    slot = cells.rod_slot[i]
+    last = cells.counts[cell] - 1
+    moved = cells.members[cell, last]
+    cells.members[cell, slot] = moved
+    cells.rod_slot[moved] = slot
+    cells.counts[cell] = last
+    cells.rod_cell[i] = -1
+    cells.rod_slot[i] = -1
+
+
+@njit(cache=True)
+def move_rod(i, x, y, cells):
+    """Update the cell of rod ``i`` after its centre moved to (x, y)."""
+    cell = cell_of(x, y, cells)
+    if cell != cells.rod_cell[i]:
+        remove_rod(i, cells)
+        insert_rod(i, cell, cells)
+
+
+@njit(cache=True)
+def block_cells(cell, cells, periodic, out):
+    """Write the distinct cells of the 3 x 3 block around ``cell`` into ``out``; return how many.
+
+    With periodic sides the block wraps around in x; otherwise it stops at the walls.
+    """
+    col = cell % cells.n_cols
+    row = cell // cells.n_cols
+    count = 0
+    for drow in range(-1, 2):
+        r = row + drow
+        if r < 0 or r >= cells.n_rows:
+            continue
+        for dcol in range(-1, 2):
+            c = col + dcol
+            if periodic:
+                c = c % cells.n_cols
+            elif c < 0 or c >= cells.n_cols:
+                continue
+            index = r * cells.n_cols + c
+            seen = False
+            for k in range(count):
+                seen = seen or out[k] == index
+            if not seen:
+                out[count] = index
+                count += 1
+    return count

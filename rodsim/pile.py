@@ -1,0 +1,313 @@
+"""Build a rod pile by pouring groups of rods and letting each settle (the paper's method).
+
+The public API is :func:`build_pile` (returns a :class:`Pile`) and :func:`write_pile`.
+
+Pouring. Each group of rods is placed at random positions and orientations, overlapping
+nothing, in a pour zone that starts above the highest point of the pile; the zone is tall
+enough that the group covers at most a tenth of its area (and at most 2 rods per L^2). The
+group then settles under the Monte-Carlo moves of :mod:`rodsim.settle`.
+
+Which rods move. The new group and every rod of the pile whose top lies above
+``(lowest column top) - 1 L``. Rods deeper than that settled under the same criterion while
+they were near the surface, and rods poured above them can only block them further (no move
+ever raises a centre), so they are left alone.
+
+When a group has settled. The default energy window is ``WINDOW_PER_ROD = 10`` attempted
+moves per rod that can move: the paper's 5000 moves for piles of about 500 moving rods, "each
+particle unable to move for, on average, 10 attempted moves". A group has settled when the
+sum of the centre heights of the moving rods has dropped by less than ``energy_tol`` (D per
+moving rod) over the last window, or after ``MAX_WINDOWS`` windows (recorded per group).
+
+When the pile is done. When the pile is at least ``height_d`` high across the box (the lowest
+of the column tops, columns one rod length wide, reaches it), or when ``n_rods`` rods have been
+poured (the last group is cut short to fit).
+"""
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from rodsim import __version__
+from rodsim.cells import make_cells
+from rodsim.errors import InputError
+from rodsim.files import write_json
+from rodsim.geometry import bounding_radius, shape_code
+from rodsim.rodtable import normalize_angle_deg, write_rod_table
+from rodsim.settle import NEAR_D, Box, Rods, place_rods, settle
+
+WINDOW_PER_ROD = 10
+MAX_WINDOWS = 200
+ACTIVE_DEPTH_L = 1.0
+PLACEMENT_GAP_D = NEAR_D
+PLACEMENT_TRIES = 10_000
+
+
+@dataclass
+class Pile:
+    """A finished pile.
+
+    Attributes
+    ----------
+    table : pandas.DataFrame
+        The rod table: ``x``, ``y`` (centre, D; walls at x = 0 and ``box_width``, floor y = 0),
+        ``angle_deg`` in (-90, 90], ``length``, ``diameter`` (D).
+    meta : dict
+        Exactly what ``pile.json`` holds: every parameter, the seed, ``box_width`` (D), move
+        counts, wall time, per-group settling figures and the package version.
+    """
+
+    table: pd.DataFrame
+    meta: dict
+
+
+def _positive(name, value, allow_none=True):
+    if value is None and allow_none:
+        return None
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{name}: expected a number, got {value!r}") from None
+    if not np.isfinite(number) or number <= 0:
+        raise InputError(f"{name}: must be a positive number, got {value!r}")
+    return number
+
+
+def _positive_int(name, value):
+    if value is None:
+        return None
+    if isinstance(value, bool) or not float(value).is_integer() or value < 1:
+        raise InputError(f"{name}: must be a positive whole number, got {value!r}")
+    return int(value)
+
+
+def _column_tops(rods, n, box, column_width):
+    """Highest rod top over each column of the box (0 where a column is empty)."""
+    n_columns = max(1, int(np.ceil(box.width / column_width)))
+    tops = np.zeros(n_columns)
+    left = rods.x[:n] - rods.hx[:n]
+    right = rods.x[:n] + rods.hx[:n]
+    top = rods.y[:n] + rods.hy[:n]
+    first = np.floor(left / column_width).astype(np.int64)
+    last = np.floor(right / column_width).astype(np.int64)
+    for offset in range(int((last - first).max(initial=0)) + 1):
+        column = first + offset
+        keep = column <= last
+        column = column[keep] % n_columns if box.periodic else np.clip(column[keep], 0, n_columns - 1)
+        np.maximum.at(tops, column, top[keep])
+    return tops
+
+
+def _grow(rods, size):
+    """Rod arrays with room for ``size`` rods (values copied)."""
+    grown = []
+    for values in rods:
+        bigger = np.zeros(size)
+        bigger[: values.size] = values
+        grown.append(bigger)
+    return Rods(*grown)
+
+
+def _group_seeds(seed, group):
+    """Two 32-bit seeds (placement, settling) for one group, derived from the pile's seed."""
+    placement, settling = np.random.SeedSequence([seed, group]).generate_state(2)
+    return int(placement), int(settling)
+
+
+def build_pile(
+    alpha,
+    seed=0,
+    *,
+    shape="rectangle",
+    width_d=None,
+    height_d=None,
+    n_rods=None,
+    max_step_d=None,
+    window=None,
+    energy_tol=1e-3,
+    group_size=None,
+    lattice_d=None,
+    periodic=False,
+    progress=False,
+):
+    """Pour and settle a pile of rods of aspect ratio ``alpha`` (diameter 1, length ``alpha``).
+
+    Parameters
+    ----------
+    alpha : float
+        Aspect ratio L/D, at least 1.
+    seed : int
+        Random seed; the same parameters and seed give the same pile bit for bit.
+    shape : {"rectangle", "spherocylinder"}
+        Rod shape.
+    width_d : float, optional
+        Box width in D (default 10 L).
+    height_d : float, optional
+        Stop once the pile is this high across the box (default 7 L when ``n_rods`` is not given).
+    n_rods : int, optional
+        Stop after pouring this many rods.
+    max_step_d : float, optional
+        Longest distance any point of a rod may travel in one move, in D (default L/6).
+    window : int, optional
+        Energy window in attempted moves (default ``10`` per rod that can move, see module doc).
+    energy_tol : float
+        Settled when the centre heights dropped by less than this (D per moving rod) over the window.
+    group_size : int, optional
+        Rods poured per group (default 5 per rod length of box width: about one layer).
+    lattice_d : float, optional
+        Lattice spacing (D): snap centres to lattice nodes as in the paper (default: continuous).
+    periodic : bool
+        Periodic side boundaries instead of walls.
+    progress : bool
+        Show a tqdm progress bar.
+
+    Returns
+    -------
+    Pile
+
+    Raises
+    ------
+    InputError
+        A nonsense parameter (the message names it).
+    """
+    started = time.perf_counter()
+    alpha = _positive("alpha", alpha, allow_none=False)
+    if alpha < 1:
+        raise InputError(f"alpha: the aspect ratio must be at least 1, got {alpha:g}")
+    code = shape_code(shape)
+    length, diameter = alpha, 1.0
+    width = _positive("width_d", width_d) or 10.0 * length
+    if n_rods is None:
+        height = _positive("height_d", height_d) or 7.0 * length
+    else:
+        height = _positive("height_d", height_d)
+    n_rods = _positive_int("n_rods", n_rods)
+    max_step = _positive("max_step_d", max_step_d) or length / 6.0
+    window = _positive_int("window", window)
+    if not (np.isfinite(energy_tol) and energy_tol >= 0):
+        raise InputError(f"energy_tol: must be zero or positive, got {energy_tol!r}")
+    group_size = _positive_int("group_size", group_size) or max(1, int(round(5 * width / length)))
+    lattice = _positive("lattice_d", lattice_d) or 0.0
+    if lattice > max_step:
+        raise InputError(f"lattice_d: a lattice of {lattice:g} D is coarser than the longest move ({max_step:g} D)")
+    if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or seed < 0:
+        raise InputError(f"seed: must be a whole number >= 0, got {seed!r}")
+
+    radius = bounding_radius(length, diameter, code)
+    cell_width = 2 * radius + max_step + 1.5 * lattice + 4 * NEAR_D
+    if width <= length and not periodic:
+        raise InputError(f"width_d: a box {width:g} D wide is too narrow for one rod {length:g} D long lying flat")
+    if periodic and width < 3 * cell_width:
+        raise InputError(f"width_d: a periodic box must be at least {3 * cell_width:.4g} D wide (3 cells), got {width:g}")
+    box = Box(length, diameter, code, width, bool(periodic), radius, lattice, max_step)
+    rod_area = length * diameter * np.pi / 4  # a lower bound for both shapes
+    placement_density = min(0.1 / (length * diameter), 2.0 / length**2)
+
+    rods = _grow(Rods(*[np.zeros(0)] * 7), n_rods or 4 * group_size)
+    n_placed = 0
+    groups = []
+    attempted_total = accepted_total = 0
+    surface = 0.0
+    stopped_because = "n_rods"
+    bar = _progress_bar(progress, n_rods, height)
+    while True:
+        count = group_size if n_rods is None else min(group_size, n_rods - n_placed)
+        if count <= 0:
+            break
+        if n_placed + count > rods.x.size:
+            rods = _grow(rods, 2 * (n_placed + count))
+        pile_top = float((rods.y[:n_placed] + rods.hy[:n_placed]).max(initial=0.0))
+        y_low = pile_top + radius + PLACEMENT_GAP_D
+        y_high = y_low + max(count / (placement_density * width), 2 * radius)
+        cells = make_cells(rods.x, rods.y, n_placed, width, y_high, cell_width, radius, rod_area, box.periodic)
+        place_seed, settle_seed = _group_seeds(seed, len(groups))
+        placed = place_rods(n_placed, count, y_low, y_high, PLACEMENT_GAP_D, PLACEMENT_TRIES, rods, box, cells, place_seed)
+        if placed < count:
+            raise RuntimeError(f"could not place group {len(groups)}: only {placed} of {count} rods fitted the pour zone")
+        tops_before = _column_tops(rods, n_placed, box, length) if n_placed else np.zeros(1)
+        n_placed += count
+        top = rods.y[:n_placed] + rods.hy[:n_placed]
+        active = np.flatnonzero(top >= tops_before.min() - ACTIVE_DEPTH_L * length).astype(np.int64)
+        group_window = window or WINDOW_PER_ROD * active.size
+        attempted, accepted, drop, by_window = settle(
+            active, rods, box, cells, group_window, energy_tol * active.size, MAX_WINDOWS * group_window, settle_seed
+        )
+        attempted_total += attempted
+        accepted_total += accepted
+        surface = float(_column_tops(rods, n_placed, box, length).min())
+        groups.append(
+            {
+                "group": len(groups),
+                "rods_poured": count,
+                "moving_rods": int(active.size),
+                "window": int(group_window),
+                "attempted_moves": int(attempted),
+                "accepted_moves": int(accepted),
+                "energy_drop_d": float(drop),
+                "settled_by": "energy_window" if by_window else "max_attempts",
+                "surface_min_d": surface,
+            }
+        )
+        bar.update(count if n_rods else 0)
+        if not n_rods:
+            bar.update(0)
+            bar.set_postfix_str(f"surface {surface:.0f}/{height:.0f} D")
+        if height is not None and surface >= height:
+            stopped_because = "height"
+            break
+    bar.close()
+
+    table = pd.DataFrame(
+        {
+            "x": rods.x[:n_placed],
+            "y": rods.y[:n_placed],
+            "angle_deg": normalize_angle_deg(np.rad2deg(rods.theta[:n_placed])),
+            "length": length,
+            "diameter": diameter,
+        }
+    )
+    meta = {
+        "alpha": alpha,
+        "seed": int(seed),
+        "shape": shape,
+        "width_d": width,
+        "height_d": height,
+        "n_rods": n_rods,
+        "max_step_d": max_step,
+        "window": window,
+        "window_per_moving_rod": WINDOW_PER_ROD if window is None else None,
+        "energy_tol": energy_tol,
+        "group_size": group_size,
+        "lattice_d": lattice or None,
+        "periodic": bool(periodic),
+        "box_width": width,
+        "rod_length": length,
+        "rod_diameter": diameter,
+        "rods": n_placed,
+        "stopped_because": stopped_because,
+        "surface_min_d": surface,
+        "attempted_moves": int(attempted_total),
+        "accepted_moves": int(accepted_total),
+        "wall_time_s": time.perf_counter() - started,
+        "groups": groups,
+        "version": __version__,
+    }
+    return Pile(table=table, meta=meta)
+
+
+def _progress_bar(enabled, n_rods, height):
+    from tqdm import tqdm
+
+    if n_rods:
+        return tqdm(total=n_rods, unit="rod", desc="pouring", disable=not enabled)
+    return tqdm(unit="rod", desc=f"pouring to {height:.0f} D", disable=not enabled)
+
+
+def write_pile(pile, csv_path):
+    """Write the pile's rod table to ``csv_path`` and its meta to the JSON beside it, atomically."""
+    from pathlib import Path
+
+    csv_path = Path(csv_path)
+    write_rod_table(pile.table, csv_path)
+    write_json(csv_path.with_suffix(".json"), pile.meta)
