@@ -249,10 +249,9 @@ def build_pile(
                 "surface_min_d": surface,
             }
         )
-        bar.update(count if n_rods else 0)
-        if not n_rods:
-            bar.update(0)
-            bar.set_postfix_str(f"surface {surface:.0f}/{height:.0f} D")
+        bar.update(count)
+        if n_rods is None:
+            bar.set_postfix_str(f"surface {surface:.0f} of {height:.0f} D")
         if height is not None and surface >= height:
             stopped_because = "height"
             break
