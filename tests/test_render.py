@@ -263,3 +263,59 @@ def test_cli_bad_input_gives_a_one_line_error(tmp_path, capsys, content, argv, m
     error = capsys.readouterr().err
     assert message in error and error.count("\n") == 1
     assert not (tmp_path / "photo.png").exists()
+
+
+def _clear_cell_photo(**options):
+    """A 60 D x ~20 D cell holding one short rod in a corner, 16-bit so that counts are fine."""
+    return render_photo(_rods([1.0], 14.0, 90.0, length=2.0), 6.0, box_width_d=60.0, bit_depth=16, **options)
+
+
+def _pixel_of(photo, x_d, y_d):
+    column, row = photo.frame.pile_to_pixel_xy(x_d, y_d)
+    return int(round(float(row))), int(round(float(column)))
+
+
+def test_noise_levels_are_fractions_of_the_background_level():
+    photo = _clear_cell_photo(photon_noise=0.03, read_noise=0.0, seed=5)
+    background = optics.BACKGROUND_LEVEL * 65535
+    (r0, c0), (r1, c1) = _pixel_of(photo, 10.0, 12.0), _pixel_of(photo, 50.0, 2.0)
+    clear = photo.image[r0:r1, c0:c1].astype(float)
+    assert clear.std() / background == pytest.approx(0.03, rel=0.03)
+    wall = photo.image[r0:r1, 1 : int(WALL_D * 6) - 2].astype(float)  # left wall passes WALL_TRANSMISSION
+    from rodsim.render import WALL_TRANSMISSION
+    assert wall.std() / background == pytest.approx(0.03 * np.sqrt(WALL_TRANSMISSION), rel=0.05)
+    read = _clear_cell_photo(read_noise=0.02, seed=5).image[r0:r1, 1 : int(WALL_D * 6) - 2].astype(float)
+    assert read.std() / background == pytest.approx(0.02, rel=0.05)
+
+
+def test_illumination_gradient_and_vignetting_follow_their_definitions():
+    flat = _clear_cell_photo()
+    graded = _clear_cell_photo(gradient=0.3).image.astype(float)
+    vignetted = _clear_cell_photo(vignetting=0.2).image.astype(float)
+    rows, cols = flat.image.shape
+    row, left = _pixel_of(flat, 5.0, 8.0)
+    right = _pixel_of(flat, 55.0, 8.0)[1]
+    gradient_light = lambda c: 1.0 - 0.3 * c / (cols - 1)  # noqa: E731  light falls towards +x
+    assert graded[row, right] / graded[row, left] == pytest.approx(gradient_light(right) / gradient_light(left), abs=1e-4)
+    centre_row, centre_col = (rows - 1) / 2, (cols - 1) / 2
+    corner_sq = centre_row**2 + centre_col**2
+    vignette_light = lambda r, c: 1.0 - 0.2 * ((r - centre_row) ** 2 + (c - centre_col) ** 2) / corner_sq  # noqa: E731
+    brightest = vignette_light(np.floor(centre_row), np.floor(centre_col))  # the image is normalised to its best-lit pixel
+    for c in (left, right, cols // 2):
+        ratio = vignetted[row, c] / flat.image[row, c]
+        assert ratio == pytest.approx(vignette_light(row, c) / brightest, abs=1e-4)
+
+
+def test_blur_is_a_gaussian_of_the_given_full_width_at_half_maximum():
+    photo = _clear_cell_photo(blur_d=1.0)  # 6 px FWHM, sigma 2.55 px
+    row = _pixel_of(photo, 30.0, 10.0)[0]
+    edge = photo.image[row, : int(2 * WALL_D * 6)].astype(float)  # across the left wall's inner edge
+    spread = np.diff(edge)
+    positions = np.arange(spread.size)
+    mean = (spread * positions).sum() / spread.sum()
+    variance = (spread * (positions - mean) ** 2).sum() / spread.sum()
+    sigma_px = 1.0 * 6.0 / optics.FWHM_PER_SIGMA
+    # The wall edge lies on a pixel boundary (WALL_D * 6 px from the image edge), so before the
+    # blur it is a clean one-pixel step and the spread of the blurred edge is the PSF's alone.
+    assert photo.frame.origin_x_px == pytest.approx(WALL_D * 6 - 0.5)
+    assert variance == pytest.approx(sigma_px**2, rel=0.01)
