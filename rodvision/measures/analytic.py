@@ -55,7 +55,8 @@ def analytic_correlation(r_over_L, alpha=None, shape="rectangle", n_phi=48, n_th
     shape : {"rectangle", "spherocylinder"}
         Rod shape when ``alpha`` is given.
     n_phi : int
-        Directions phi over a quarter turn (the problem is mirror symmetric in both axes).
+        Intervals of the trapezoid rule in phi over a quarter turn (the problem is mirror
+        symmetric in both axes; the ends 0 and pi/2 are on the grid).
     n_theta : int
         Grid of second-rod angles over a half turn (even, so theta = 0 is on it); cells where
         the allowed state changes are bisected ``bisections`` times.
@@ -87,7 +88,9 @@ def analytic_correlation(r_over_L, alpha=None, shape="rectangle", n_phi=48, n_th
         gaps = _gaps_to_fixed_rod(r_values * np.cos(phi), r_values * np.sin(phi), theta, 1.0, diameter, code)
         return gaps > 0.0
 
-    phi = (np.arange(n_phi) + 0.5) * (0.5 * np.pi / n_phi)
+    phi = np.arange(n_phi + 1) * (0.5 * np.pi / n_phi)  # trapezoid rule, ends at 0 and pi/2
+    phi_weight = np.ones(n_phi + 1)
+    phi_weight[[0, -1]] = 0.5
     theta = -0.5 * np.pi + np.arange(n_theta + 1) * (np.pi / n_theta)  # cyclic: last = first + pi
     rr, pp, tt = np.meshgrid(r[active], phi, theta[:-1], indexing="ij")
     state = allowed(rr.ravel(), pp.ravel(), tt.ravel()).reshape(rr.shape)
@@ -96,8 +99,8 @@ def analytic_correlation(r_over_L, alpha=None, shape="rectangle", n_phi=48, n_th
     theta_lo = np.broadcast_to(theta[:-1], lo.shape)
     theta_hi = np.broadcast_to(theta[1:], lo.shape)
     # Fully allowed cells, then the allowed part of each cell whose state changes.
-    integral = np.where(lo & hi, 0.5 * (np.sin(2 * theta_hi) - np.sin(2 * theta_lo)), 0.0).sum(axis=(1, 2))
-    measure = np.where(lo & hi, theta_hi - theta_lo, 0.0).sum(axis=(1, 2))
+    integral = np.where(lo & hi, 0.5 * (np.sin(2 * theta_hi) - np.sin(2 * theta_lo)), 0.0).sum(axis=2)
+    measure = np.where(lo & hi, theta_hi - theta_lo, 0.0).sum(axis=2)
     change = np.nonzero(lo != hi)
     if change[0].size:
         a, b = theta_lo[change].copy(), theta_hi[change].copy()
@@ -110,8 +113,9 @@ def analytic_correlation(r_over_L, alpha=None, shape="rectangle", n_phi=48, n_th
         end = 0.5 * (a + b)
         start_part = np.where(leaving, theta_lo[change], end)
         stop_part = np.where(leaving, end, theta_hi[change])
-        np.add.at(integral, change[0], 0.5 * (np.sin(2 * stop_part) - np.sin(2 * start_part)))
-        np.add.at(measure, change[0], stop_part - start_part)
+        np.add.at(integral, change[:2], 0.5 * (np.sin(2 * stop_part) - np.sin(2 * start_part)))
+        np.add.at(measure, change[:2], stop_part - start_part)
+    integral, measure = integral @ phi_weight, measure @ phi_weight
     with np.errstate(invalid="ignore", divide="ignore"):
         result[active] = np.where(measure > 0, integral / measure, np.nan)
     return result

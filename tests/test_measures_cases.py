@@ -1,0 +1,107 @@
+"""Hand-built rod tables with known answers, shared by the measure tests (and checked here)."""
+
+import numpy as np
+import pandas as pd
+import shapely
+from scipy.spatial import cKDTree
+
+from rodsim.geometry import rod_gaps, shape_code
+from rodvision.measures.rods import rod_arrays, rod_polygons
+
+
+def rod_table(x, y, angle_deg, length, diameter=1.0):
+    """A rod table from columns (scalars broadcast)."""
+    x, y, angle_deg, length, diameter = np.broadcast_arrays(
+        *(np.asarray(v, dtype=float) for v in (x, y, angle_deg, length, diameter))
+    )
+    return pd.DataFrame({"x": x, "y": y, "angle_deg": angle_deg, "length": length, "diameter": diameter})
+
+
+def brick(n_rows=12, n_per_row=8, length=12.0, row_gap_d=0.02, tip_gap_d=0.01):
+    """Horizontal rods laid like bricks: rows ``1 + row_gap_d`` apart, even rows of ``n_per_row``
+    rods and odd rows of ``n_per_row - 1`` shifted by half a period, tips ``tip_gap_d`` apart.
+
+    Returns
+    -------
+    (pandas.DataFrame, float, int)
+        The table, the box width (D) and the exact number of pairs closer than any tolerance
+        between ``max(row_gap_d, tip_gap_d)`` and the diagonal gaps.
+    """
+    period = length + tip_gap_d
+    xs, ys = [], []
+    for row in range(n_rows):
+        count = n_per_row if row % 2 == 0 else n_per_row - 1
+        x0 = 0.5 * length + (0.5 * period if row % 2 else 0.0)
+        xs.append(x0 + period * np.arange(count))
+        ys.append(np.full(count, 0.5 + row * (1.0 + row_gap_d)))
+    table = rod_table(np.concatenate(xs), np.concatenate(ys), 0.0, length)
+    n_even, n_odd = (n_rows + 1) // 2, n_rows // 2
+    in_row = n_even * (n_per_row - 1) + n_odd * (n_per_row - 2)
+    between_rows = (n_rows - 1) * 2 * (n_per_row - 1)
+    return table, n_per_row * period - tip_gap_d, in_row + between_rows
+
+
+def cage(centre_x=30.0, centre_y=20.0, half_width=6.0, half_height=4.0, junction_gap_d=0.0, tilt_deg=0.0):
+    """Four unit-diameter rods enclosing one rectangular void 2 half_width x 2 half_height (D^2).
+
+    The horizontal rods are 2 half_width + 2 long; the vertical ones stand between them,
+    ``junction_gap_d`` short of touching at each end. The whole cage is turned by ``tilt_deg``.
+    """
+    local_x = np.array([0.0, 0.0, -half_width - 0.5, half_width + 0.5])
+    local_y = np.array([-half_height - 0.5, half_height + 0.5, 0.0, 0.0])
+    turn = np.deg2rad(tilt_deg)
+    x = centre_x + local_x * np.cos(turn) - local_y * np.sin(turn)
+    y = centre_y + local_x * np.sin(turn) + local_y * np.cos(turn)
+    angles = (np.array([0.0, 0.0, 90.0, 90.0]) + tilt_deg + 90.0) % 180.0 - 90.0
+    angles[angles == -90.0] = 90.0
+    lengths = [2 * half_width + 2, 2 * half_width + 2, 2 * half_height - 2 * junction_gap_d, 2 * half_height - 2 * junction_gap_d]
+    return rod_table(x, y, angles, lengths)
+
+
+def ideal_gas(n=3000, length=12.0, width=400.0, height=400.0, seed=0):
+    """Rods with independent uniform centres and angles (overlaps allowed): an isotropic pile."""
+    rng = np.random.default_rng(seed)
+    return rod_table(rng.uniform(0, width, n), rng.uniform(0, height, n), rng.uniform(-90, 90, n), length)
+
+
+def random_sequential(n=400, length=12.0, width=120.0, height=120.0, seed=0, shape="rectangle", batch=400):
+    """Non-overlapping rods with random centres and angles added one batch at a time (RSA)."""
+    rng = np.random.default_rng(seed)
+    code = shape_code(shape)
+    accepted = np.empty((0, 3))
+    reach = np.hypot(length, 1.0)
+    for _ in range(200):
+        if len(accepted) >= n:
+            break
+        new = np.column_stack([rng.uniform(0, width, batch), rng.uniform(0, height, batch), rng.uniform(-np.pi / 2, np.pi / 2, batch)])
+        both = np.vstack([accepted, new])
+        pairs = cKDTree(both[:, :2]).query_pairs(reach, output_type="ndarray")
+        pairs = pairs[pairs[:, 1] >= len(accepted)]
+        ones = np.ones(len(both))
+        gaps = rod_gaps(both[:, 0], both[:, 1], both[:, 2], length * ones, ones, code, np.ascontiguousarray(pairs, dtype=np.int64))
+        rejected = np.unique(pairs[gaps <= 0.0, 1])
+        keep = np.setdiff1d(np.arange(len(accepted), len(both)), rejected)
+        accepted = np.vstack([accepted, both[keep]])
+    accepted = accepted[:n]
+    return rod_table(accepted[:, 0], accepted[:, 1], np.rad2deg(accepted[:, 2]), length)
+
+
+def shapely_gaps(table, shape="rectangle"):
+    """All pairwise rod distances by shapely (an independent reference), as an (n, n) array."""
+    polygons = rod_polygons(rod_arrays(table), shape, quad_segs=64)
+    return shapely.distance(polygons[:, None], polygons[None, :])
+
+
+def test_cases_do_not_overlap():
+    for table in (brick()[0], cage(), random_sequential(n=150, seed=3)):
+        gaps = shapely_gaps(table)
+        np.fill_diagonal(gaps, np.inf)
+        assert gaps.min() >= 0.0
+        polygons = rod_polygons(rod_arrays(table))
+        assert np.isclose(shapely.union_all(polygons).area, np.sum(shapely.area(polygons)), rtol=1e-12)
+
+
+def test_brick_contact_formula_matches_shapely():
+    table, _, n_contacts = brick(n_rows=5, n_per_row=4)
+    gaps = shapely_gaps(table)
+    assert np.count_nonzero(np.triu(gaps < 0.05, k=1)) == n_contacts
