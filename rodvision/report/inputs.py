@@ -76,14 +76,21 @@ class Source:
         return [sample for sample in self.samples if predicate(sample.alpha)]
 
 
-def measure_photo(rods_csv):
-    """Measure the rod table of one photo (``P.rods.csv``) and return its :class:`Sample`."""
+def measure_photo(photo):
+    """Measure the rod table of one photo and return its :class:`Sample`.
+
+    Parameters
+    ----------
+    photo : (str, float or None)
+        The ``P.rods.csv`` path and the photo's box width in D (from ``summary.json``, as
+        ``rodvision analyze`` measured it), or None for the rods' extent.
+    """
     from rodsim.rodtable import read_rod_table
     from rodvision.measures import measure_pile
 
-    rods_csv = Path(rods_csv)
+    rods_csv, box_width_d = Path(photo[0]), photo[1]
     table = read_rod_table(rods_csv)
-    return Sample(rods_csv.name[: -len(".rods.csv")], _alpha(table), measure_pile(table))
+    return Sample(rods_csv.name[: -len(".rods.csv")], _alpha(table), measure_pile(table, box_width_d=box_width_d))
 
 
 def measure_simulated_pile(pile_dir):
@@ -125,9 +132,14 @@ def load_experiment(results_dir, jobs=1, scheduler=None, progress=True):
     results_dir = _folder(results_dir, "--experiment")
     info_file = results_dir / "summary.json"
     info = read_json(info_file) if info_file.is_file() else {}
-    paths = sorted(results_dir.glob(EXPERIMENT_GLOB))
-    return _measure_all("experiment", results_dir, info, paths, measure_photo, f"no {EXPERIMENT_GLOB} in {results_dir}",
-                        jobs, scheduler, progress)
+    photos = {Path(row["file"]).stem: row for row in info.get("photos", []) if "file" in row}
+    items = [(str(path), _finite_or_none(photos.get(path.name[: -len(".rods.csv")], {}).get("box_width_d")))
+             for path in sorted(results_dir.glob(EXPERIMENT_GLOB))]
+    failed = tuple(f"{row['file']}: failed in rodvision analyze ({row.get('error', '')})"
+                   for row in photos.values() if row.get("status") == "failed")
+    source = _measure_all("experiment", results_dir, info, items, measure_photo,
+                          f"no {EXPERIMENT_GLOB} in {results_dir}", jobs, scheduler, progress)
+    return Source(source.kind, source.folder, source.samples, source.info, failed + source.problems)
 
 
 def load_simulation(sweep_dir, jobs=1, scheduler=None, progress=True):
@@ -140,22 +152,22 @@ def load_simulation(sweep_dir, jobs=1, scheduler=None, progress=True):
     sweep_dir = _folder(sweep_dir, "--simulation")
     info_file = sweep_dir / "sweep.json"
     info = read_json(info_file) if info_file.is_file() else {}
-    pile_dirs = sorted(done.parent for done in sweep_dir.glob(SIMULATION_GLOB))
+    pile_dirs = [str(done.parent) for done in sorted(sweep_dir.glob(SIMULATION_GLOB))]
     return _measure_all("simulation", sweep_dir, info, pile_dirs, measure_simulated_pile,
                         f"no finished pile ({SIMULATION_GLOB}) in {sweep_dir}", jobs, scheduler, progress)
 
 
-def _measure_all(kind, folder, info, paths, measure, none_found, jobs, scheduler, progress):
-    """Measure each path with ``measure`` through map_tasks; collect samples and problems."""
-    if not paths:
+def _measure_all(kind, folder, info, items, measure, none_found, jobs, scheduler, progress):
+    """Measure each item with ``measure`` through map_tasks; collect samples and problems."""
+    if not items:
         return Source(kind, folder, info=info, problems=(none_found,))
     samples, problems = [], []
-    for path, sample, error in map_tasks(measure, [str(path) for path in paths], jobs=jobs, scheduler=scheduler,
-                                         desc=f"measuring {kind}", progress=progress):
+    for item, sample, error in map_tasks(measure, items, jobs=jobs, scheduler=scheduler, desc=f"measuring {kind}",
+                                         progress=progress):
         if error is None:
             samples.append(sample)
         else:
-            problems.append(f"{path}: skipped ({error})")
+            problems.append(f"{item[0] if isinstance(item, tuple) else item}: skipped ({error})")
     samples.sort(key=lambda sample: (sample.alpha, sample.name))
     return Source(kind, folder, tuple(samples), info, tuple(sorted(problems)))
 
@@ -164,6 +176,15 @@ def _alpha(table):
     """Aspect ratio of a rod table: the median of length / diameter, rounded to 3 significant digits."""
     ratio = float(np.median(table["length"] / table["diameter"]))
     return float(f"{ratio:.3g}")
+
+
+def _finite_or_none(value):
+    """``value`` as a float if it is a finite number, else None."""
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        return None
+    return value if np.isfinite(value) else None
 
 
 def _folder(path, option):

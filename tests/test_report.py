@@ -1,0 +1,236 @@
+"""rodvision report: builds from small inputs, every figure and the table present, valid HTML; the
+numbers in the table are the measures of the inputs; verdicts and uncertainties are right."""
+
+import base64
+import json
+from html.parser import HTMLParser
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from rodsim.errors import InputError
+from rodsim.files import write_json
+from rodsim.rodtable import write_rod_table
+from rodsim.sweep import DONE_FILE, PILE_FILE, PileTask, pile_dir_name
+from rodvision.commands.report import run as run_report_command
+from rodvision.report import REPORT_FILE, TABLE_FILE, build_report
+from rodvision.report.curves import correlation_length_L
+from rodvision.report.paper import AGREEMENT_SIGMA, PAPER_NUMBERS, PaperNumber, verdict
+from rodvision.report.stats import Estimate, bootstrap_estimate, mean_estimate
+
+FIGURE_STEMS = (
+    "fig1_angle_distribution", "fig2_order_vs_height", "fig3_void_distribution", "fig4_orientational_correlation",
+    "fig5_normalised_correlation", "fig6_contact_and_order_vs_alpha", "fig7_number_density",
+)
+SIM_ALPHAS = (10.0, 20.0)
+
+
+def random_rod_table(alpha, seed, n_rods=160, width_L=6.0, height_L=4.0):
+    """Rods of one length scattered over a box (they may cross: enough for the report's plumbing)."""
+    rng = np.random.default_rng(seed)
+    return pd.DataFrame({
+        "x": rng.uniform(0, width_L * alpha, n_rods),
+        "y": rng.uniform(0, height_L * alpha, n_rods),
+        "angle_deg": np.clip(rng.normal(0.0, 35.0, n_rods), -89.9, 90.0),
+        "length": float(alpha),
+        "diameter": 1.0,
+    })
+
+
+def write_results(folder, n_photos=3, alpha=12.0):
+    """A `rodvision analyze`-like folder: P.rods.csv per photo and a summary.json with box widths."""
+    tables = {}
+    for i in range(n_photos):
+        table = random_rod_table(alpha, 100 + i)
+        write_rod_table(table, folder / f"photo{i}.rods.csv")
+        tables[f"photo{i}"] = table
+    write_json(folder / "summary.json", {"photos": [{"file": f"photos/{stem}.png", "status": "ok",
+                                                     "box_width_d": 6.0 * alpha} for stem in tables]
+                                         + [{"file": "photos/broken.png", "status": "failed", "error": "unreadable"}]})
+    return tables
+
+
+def write_finished_sweep(folder, piles=2):
+    """A `rodsim sweep`-like folder of finished piles (pile.csv, pile.json, done.json marker)."""
+    tables = {}
+    for alpha in SIM_ALPHAS:
+        for index in range(piles):
+            task = PileTask(alpha, index, seed=index, pile_dir=str(folder / pile_dir_name(alpha, index)))
+            table = random_rod_table(alpha, int(alpha) * 10 + index)
+            write_rod_table(table, f"{task.pile_dir}/{PILE_FILE}")
+            write_json(f"{task.pile_dir}/pile.json", {"alpha": alpha, "box_width": 6.0 * alpha, "shape": "rectangle"})
+            write_json(f"{task.pile_dir}/{DONE_FILE}", {"task": task.identity(), "row": {"alpha": alpha}})
+            tables[(alpha, index)] = table
+    write_json(folder / "sweep.json", {"root_seed": 1, "alphas": list(SIM_ALPHAS), "piles": piles, "pile_options": {}})
+    return tables
+
+
+class ReportParser(HTMLParser):
+    """Collect figure ids, embedded images and table rows of the report."""
+
+    def __init__(self):
+        super().__init__()
+        self.figure_ids, self.images, self.rows, self.open_tags = [], [], 0, []
+        self.text = []
+
+    def handle_starttag(self, tag, attrs):
+        attrs = dict(attrs)
+        if tag not in ("img", "meta"):
+            self.open_tags.append(tag)
+        if tag == "figure":
+            self.figure_ids.append(attrs["id"])
+        if tag == "img":
+            self.images.append(attrs["src"])
+        if tag == "tr":
+            self.rows += 1
+
+    def handle_endtag(self, tag):
+        assert self.open_tags and self.open_tags[-1] == tag, f"</{tag}> closes <{self.open_tags[-1:]}>"
+        self.open_tags.pop()
+
+    def handle_data(self, data):
+        self.text.append(data)
+
+
+def parse(path):
+    parser = ReportParser()
+    parser.feed(path.read_text(encoding="utf-8"))
+    parser.close()
+    assert parser.open_tags == []
+    return parser
+
+
+@pytest.fixture(scope="module")
+def full_report(tmp_path_factory):
+    root = tmp_path_factory.mktemp("report")
+    photo_tables = write_results(root / "results")
+    pile_tables = write_finished_sweep(root / "sweep")
+    report_path = build_report(root / "results", root / "sweep", root / "out", progress=False)
+    return report_path, photo_tables, pile_tables
+
+
+def test_report_has_every_figure_embedded_and_as_files(full_report):
+    report_path, _, _ = full_report
+    parsed = parse(report_path)
+    assert parsed.figure_ids == list(FIGURE_STEMS)
+    assert len(parsed.images) == len(FIGURE_STEMS)
+    for src in parsed.images:
+        assert src.startswith("data:image/png;base64,")
+        assert base64.b64decode(src.split(",", 1)[1])[:8] == b"\x89PNG\r\n\x1a\n"
+    for stem in FIGURE_STEMS:
+        assert (report_path.parent / f"{stem}.png").read_bytes()[:4] == b"\x89PNG"
+        assert (report_path.parent / f"{stem}.pdf").read_bytes()[:5] == b"%PDF-"
+
+
+def test_report_table_has_every_paper_number(full_report):
+    report_path, _, _ = full_report
+    parsed = parse(report_path)
+    text = " ".join(parsed.text)
+    for number in PAPER_NUMBERS:
+        assert number.quantity in text
+    table = pd.read_csv(report_path.parent / TABLE_FILE)
+    assert list(table["key"]) == [number.key for number in PAPER_NUMBERS]
+    assert table["verdict"].notna().all()
+
+
+def test_report_says_what_was_run_and_what_was_skipped(full_report):
+    report_path, photo_tables, pile_tables = full_report
+    text = " ".join(parse(report_path).text)
+    assert f"Experiment: {len(photo_tables)} photos" in text
+    assert f"Simulation: {len(pile_tables)} piles" in text
+    assert "root seed 1" in text
+    assert "photos/broken.png: failed in rodvision analyze (unreadable)" in text
+
+
+def test_table_numbers_are_the_measures_of_the_inputs(full_report):
+    report_path, photo_tables, pile_tables = full_report
+    table = pd.read_csv(report_path.parent / TABLE_FILE).set_index("key")
+    # Q computed here directly from the angles, independently of rodvision.measures
+    q_photos = [np.cos(2 * np.deg2rad(t["angle_deg"])).mean() for t in photo_tables.values()]
+    assert table.loc["Q_exp", "ours_value"] == pytest.approx(np.mean(q_photos), abs=1e-6)
+    assert table.loc["Q_exp", "ours_error"] == pytest.approx(np.std(q_photos, ddof=1) / np.sqrt(len(q_photos)), rel=1e-4)
+    assert table.loc["Q_exp", "ours_n"] == len(photo_tables)
+    # no pile reaches alpha 50 or 100: those numbers are reported as not measured, not invented
+    for key in ("contact_number_long", "Q_asymptote_sim", "rcm_constant", "contact_number_short"):
+        assert table.loc[key, "verdict"] == "not measured"
+    # Q~_inf of the simulation comes from the piles beside the experiment (alpha 10 is closest to 12)
+    assert "α = 10" in table.loc["Q_inf_sim", "ours_from"]
+
+
+def test_report_without_experiment_says_so(tmp_path):
+    write_finished_sweep(tmp_path / "sweep", piles=1)
+    report_path = build_report(None, tmp_path / "sweep", tmp_path / "out", progress=False)
+    parsed = parse(report_path)
+    assert "no experiment given (--experiment)" in " ".join(parsed.text)
+    assert "fig5_normalised_correlation" in parsed.figure_ids
+    table = pd.read_csv(tmp_path / "out" / TABLE_FILE).set_index("key")
+    assert table.loc["Q_exp", "verdict"] == "not measured"
+
+
+def test_report_command_refuses_missing_inputs(tmp_path):
+    class Args:
+        experiment, simulation, out, jobs, scheduler, no_progress = None, None, str(tmp_path / "out"), 1, None, True
+
+    with pytest.raises(InputError, match="give --experiment"):
+        run_report_command(Args())
+    with pytest.raises(InputError, match="no such folder"):
+        build_report(tmp_path / "nowhere", None, tmp_path / "out", progress=False)
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(InputError, match="nothing to report"):
+        build_report(tmp_path / "empty", None, tmp_path / "out", progress=False)
+    assert not (tmp_path / "out" / REPORT_FILE).exists()
+
+
+def test_corrupt_rod_table_is_skipped_and_named(tmp_path):
+    write_results(tmp_path / "results", n_photos=2)
+    (tmp_path / "results" / "bad.rods.csv").write_text("x,y\n1,2\n")
+    report_path = build_report(tmp_path / "results", None, tmp_path / "out", progress=False)
+    text = " ".join(parse(report_path).text)
+    assert "bad.rods.csv" in text and "missing column" in text
+
+
+@pytest.mark.parametrize(
+    "ours, paper, expected",
+    [
+        (Estimate(0.70, 0.01, 5, ""), PaperNumber("k", "q", 0.68, 0.03, ""), "agrees (0.6 σ)"),
+        (Estimate(0.80, 0.04, 5, ""), PaperNumber("k", "q", 0.68, 0.03, ""), "differs by +0.12 (2.4 σ)"),
+        (Estimate(3.0, float("nan"), 1, ""), PaperNumber("k", "q", 3.2, None, ""), "differs by -0.2 (uncertainty unknown)"),
+        (Estimate(float("nan"), float("nan"), 0, ""), PaperNumber("k", "q", 3.2, None, ""), "not measured"),
+    ],
+)
+def test_verdict(ours, paper, expected):
+    assert verdict(ours, paper) == expected
+
+
+def test_agreement_threshold_is_two_combined_sigma():
+    paper = PaperNumber("k", "q", 1.0, 0.3, "")
+    just_inside = Estimate(1.0 + 0.999 * AGREEMENT_SIGMA * 0.5, 0.4, 3, "")
+    just_outside = Estimate(1.0 + 1.001 * AGREEMENT_SIGMA * 0.5, 0.4, 3, "")
+    assert verdict(just_inside, paper).startswith("agrees")
+    assert verdict(just_outside, paper).startswith("differs")
+
+
+def test_mean_estimate_is_mean_and_standard_error():
+    estimate = mean_estimate([1.0, 2.0, 3.0, np.nan, 6.0], "piles")
+    assert estimate.value == 3.0
+    assert estimate.error == pytest.approx(np.std([1, 2, 3, 6], ddof=1) / 2.0)
+    assert estimate.n == 4 and estimate.method == "standard error over 4 piles"
+    single = mean_estimate([2.5], "photos", own_errors=[0.1])
+    assert (single.value, single.error, single.n) == (2.5, 0.1, 1)
+
+
+def test_bootstrap_error_of_a_mean_matches_the_standard_error():
+    values = list(np.random.default_rng(3).normal(0.0, 1.0, 40))
+    estimate = bootstrap_estimate(values, np.mean, "piles", n_boot=2000, seed=1)
+    assert estimate.value == pytest.approx(np.mean(values))
+    assert estimate.error == pytest.approx(np.std(values, ddof=1) / np.sqrt(len(values)), rel=0.1)
+
+
+def test_correlation_length_is_the_last_crossing_of_the_threshold():
+    r_L = np.arange(0.05, 3.0, 0.1)
+    curve = pd.DataFrame({"r_L": r_L, "mean": np.exp(-r_L / 0.5)})  # falls below 0.1 at 0.5 ln 10
+    assert correlation_length_L(curve, 0.1) == pytest.approx(0.5 * np.log(10), abs=0.01)
+    bumpy = pd.DataFrame({"r_L": r_L, "mean": np.where(r_L < 1.5, 0.05, 0.0) + np.where(np.isclose(r_L, 1.25), 0.5, 0)})
+    assert 1.25 < correlation_length_L(bumpy, 0.1) < 1.35
+    assert np.isnan(correlation_length_L(pd.DataFrame({"r_L": r_L, "mean": np.ones_like(r_L)}), 0.1))
