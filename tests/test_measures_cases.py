@@ -87,9 +87,20 @@ def random_sequential(n=400, length=12.0, width=120.0, height=120.0, seed=0, sha
 
 
 def shapely_gaps(table, shape="rectangle"):
-    """All pairwise rod distances by shapely (an independent reference), as an (n, n) array."""
-    polygons = rod_polygons(rod_arrays(table), shape, quad_segs=64)
-    return shapely.distance(polygons[:, None], polygons[None, :])
+    """All pairwise rod gaps by shapely (an independent reference), as an (n, n) array.
+
+    Rectangles: the distance between the polygons. Spherocylinders: the distance between the
+    axis segments less one diameter (exact, unlike a polygonised outline).
+    """
+    rods = rod_arrays(table)
+    if shape == "rectangle":
+        outlines = rod_polygons(rods, shape)
+        return shapely.distance(outlines[:, None], outlines[None, :])
+    half = 0.5 * (rods.length - rods.diameter)
+    dx, dy = half * np.cos(rods.theta_rad), half * np.sin(rods.theta_rad)
+    axes = shapely.linestrings(np.stack([np.column_stack([rods.x - dx, rods.y - dy]), np.column_stack([rods.x + dx, rods.y + dy])], axis=1))
+    reach = 0.5 * (rods.diameter[:, None] + rods.diameter[None, :])
+    return np.clip(shapely.distance(axes[:, None], axes[None, :]) - reach, 0.0, None)
 
 
 def test_cases_do_not_overlap():

@@ -10,14 +10,14 @@ from rodvision.measures.rods import check_shape, rod_arrays
 
 
 def contacts(table, gap_tol_d, shape="rectangle"):
-    """All pairs of rods whose exact gap (:func:`rodsim.geometry.rod_gap`) is below the tolerance.
+    """All pairs of rods whose exact gap (:func:`rodsim.geometry.rod_gap`) is within the tolerance.
 
     Parameters
     ----------
     table : pandas.DataFrame
         A rod table (D).
     gap_tol_d : float
-        Gap tolerance in D: a pair with gap < ``gap_tol_d`` touches (overlapping rods, gap 0,
+        Gap tolerance in D: a pair with gap <= ``gap_tol_d`` touches (overlapping rods, gap 0,
         always do). Simulated piles need a small one, photos one of a pixel or two.
     shape : {"rectangle", "spherocylinder"}
 
@@ -34,7 +34,7 @@ def contacts(table, gap_tol_d, shape="rectangle"):
     pairs = cKDTree(np.column_stack([rods.x, rods.y])).query_pairs(reach, output_type="ndarray")
     pairs = np.ascontiguousarray(pairs, dtype=np.int64).reshape(-1, 2)
     gaps = rod_gaps(rods.x, rods.y, rods.theta_rad, rods.length, rods.diameter, code, pairs)
-    touching = gaps < gap_tol_d
+    touching = gaps <= gap_tol_d
     order = np.lexsort((pairs[touching, 1], pairs[touching, 0]))
     return pd.DataFrame(
         {"i": pairs[touching, 0][order], "j": pairs[touching, 1][order], "gap_d": gaps[touching][order]}
