@@ -6,8 +6,8 @@ import pandas as pd
 CORRELATION_THRESHOLD = 0.1  # normalised Q~ below this counts as having reached its asymptote
 
 
-def mean_curve(samples, curve, x, y):
-    """The mean over samples of one measured curve, bin by bin, with its standard error.
+def curve_matrix(samples, curve, x, y):
+    """Every sample's curve on one grid: the union of their bins.
 
     Parameters
     ----------
@@ -19,17 +19,41 @@ def mean_curve(samples, curve, x, y):
 
     Returns
     -------
-    pandas.DataFrame
-        ``x`` (the bin), ``mean``, ``error`` (standard error over samples; NaN from one sample)
-        and ``n`` (samples with a value in that bin), ordered by ``x``.
+    (numpy.ndarray, numpy.ndarray)
+        The bins (ascending) and an array of shape (samples, bins) of ``y``, NaN where a sample
+        has no value in a bin.
     """
     frames = [sample.measures.curves[curve][[x, y]] for sample in samples]
-    if not frames:
-        return pd.DataFrame(columns=[x, "mean", "error", "n"])
-    values = pd.concat(frames, ignore_index=True).dropna(subset=[y])
-    values[x] = values[x].round(9)  # bins computed alike in every sample; guard against round-off
-    grouped = values.groupby(x)[y]
-    return pd.DataFrame({"mean": grouped.mean(), "error": grouped.sem(), "n": grouped.count()}).reset_index()
+    # bins are computed alike in every sample; rounding guards against round-off
+    grid = np.unique(np.concatenate([frame[x].to_numpy(float).round(9) for frame in frames])) if frames else np.empty(0)
+    rows = np.full((len(frames), grid.size), np.nan)
+    for row, frame in zip(rows, frames):
+        row[np.searchsorted(grid, frame[x].to_numpy(float).round(9))] = frame[y].to_numpy(float)
+    return grid, rows
+
+
+def summarise_rows(x, grid, rows):
+    """Mean over the rows of a :func:`curve_matrix`, bin by bin, with its standard error.
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``x`` (the bin), ``mean``, ``error`` (standard error over samples; NaN from one sample)
+        and ``n`` (samples with a value in that bin); bins without any value are left out.
+    """
+    rows = np.atleast_2d(np.asarray(rows, dtype=float))
+    n = np.isfinite(rows).sum(axis=0)
+    keep = n > 0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = np.nansum(rows, axis=0)[keep] / n[keep]
+        spread = np.sqrt(np.nansum((rows[:, keep] - mean) ** 2, axis=0) / (n[keep] - 1))
+    return pd.DataFrame({x: grid[keep], "mean": mean, "error": np.where(n[keep] > 1, spread / np.sqrt(n[keep]), np.nan),
+                         "n": n[keep]})
+
+
+def mean_curve(samples, curve, x, y):
+    """The mean over samples of one measured curve, bin by bin: :func:`summarise_rows` of :func:`curve_matrix`."""
+    return summarise_rows(x, *curve_matrix(samples, curve, x, y))
 
 
 def pooled_void_areas_L2(samples):

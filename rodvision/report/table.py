@@ -4,14 +4,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rodvision.report.curves import correlation_length_L, mean_curve, pooled_void_areas_L2
+from rodvision.report.curves import (CORRELATION_THRESHOLD, correlation_length_L, curve_matrix,
+                                     pooled_void_areas_L2, summarise_rows)
 from rodvision.report.paper import PAPER_NUMBERS, verdict
 from rodvision.report.stats import Estimate, bootstrap_estimate, mean_estimate
 
 LONG_RODS_ALPHA = 50.0  # the paper's <c> is constant from alpha = 50 on
 LARGE_ALPHA = 100.0  # piles counted for the asymptote of Q
 SHORT_RODS_ALPHA = 2.0  # the paper's <c> = 4.5 is the alpha -> 1 limit; compare only piles this short
-VOID_FIT_BOOTSTRAP = 100  # resamples of the photos (piles) for the pooled void exponent's error
+VOID_FIT_BOOTSTRAP = 50  # resamples of the photos (piles) for the pooled void exponent's error
 
 
 @dataclass(frozen=True)
@@ -46,8 +47,11 @@ def _pooled_void_exponent(samples):
     return np.nan if fit is None else fit.exponent
 
 
-def _correlation_length(samples):
-    return correlation_length_L(mean_curve(samples, "orientational_correlation", "r_L", "Q_tilde_normalised"))
+def _correlation_length(samples, unit):
+    """The correlation length of the samples' mean normalised Q~, bootstrapped over the samples."""
+    grid, rows = curve_matrix(samples, "orientational_correlation", "r_L", "Q_tilde_normalised")
+    return bootstrap_estimate(list(rows), lambda resampled: correlation_length_L(summarise_rows("r_L", grid, resampled)),
+                              unit)
 
 
 def _scalar(samples, key, unit):
@@ -93,9 +97,9 @@ def our_estimates(experiment, simulation, alpha_sim):
                                  f"{len(short)} piles with α ≤ {SHORT_RODS_ALPHA:g}"
                                  + ("" if short else f" (sweep's smallest α: {_alphas_text(simulation.samples[:1])})")),
         "Q_asymptote_sim": (_scalar(large, "Q", "piles"), f"{len(large)} piles, α = {_alphas_text(large)}"),
-        "correlation_length_exp": (bootstrap_estimate(photos, _correlation_length, "photos"),
-                                   photos_text + f", normalised Q̃ below {0.1:g}"),
-        "correlation_length_sim": (bootstrap_estimate(list(simulation.samples), _correlation_length, "piles"),
+        "correlation_length_exp": (_correlation_length(photos, "photos"),
+                                   photos_text + f", normalised Q̃ below {CORRELATION_THRESHOLD:g}"),
+        "correlation_length_sim": (_correlation_length(list(simulation.samples), "piles"),
                                    f"{len(simulation.samples)} piles, α = {_alphas_text(simulation.samples)}"),
         "rcm_constant": (Estimate(np.pi * contact_long.value, np.pi * contact_long.error, contact_long.n,
                                   contact_long.method),
