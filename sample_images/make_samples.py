@@ -11,8 +11,10 @@ The piles come from the simulator, ``rodsim.pile.build_pile``:
   aspect ratio 12 in a cell 28 rod lengths wide (their 53 cm cell of 19 mm rods);
 - ``alpha40``: a larger aspect ratio in a cell of the same width in D.
 
-The photos run from clean to hard with the named conditions of ``rodsim.render.CONDITIONS``
-(the ones the detector's accuracy benchmark uses), at 5 pixels per D so that files stay small.
+The ``alpha12`` photos run from clean to hard with the named conditions of
+``rodsim.render.CONDITIONS`` (the ones the detector's accuracy benchmark uses); the ``alpha40``
+photo is "typical" seen through a camera turned by 1.5 degrees, with 20 % vignetting. All are at
+5 pixels per D so that the files stay small (noise is what costs: about 1 MB per noisy photo).
 """
 
 import argparse
@@ -24,7 +26,7 @@ MAX_TOTAL_BYTES = 5_000_000
 
 PILES = {
     "alpha12": {"alpha": 12, "seed": 1, "width_d": 28 * 12, "n_rods": 2000},
-    "alpha40": {"alpha": 40, "seed": 2, "width_d": 28 * 12, "n_rods": 300},
+    "alpha40": {"alpha": 40, "seed": 2, "width_d": 28 * 12, "n_rods": 200},
 }
 """Arguments of rodsim.pile.build_pile for each pile."""
 
@@ -33,8 +35,7 @@ SAMPLES = (
     ("alpha12_clean", "alpha12", "clean", {"seed": 10}),
     ("alpha12_typical", "alpha12", "typical", {"seed": 11}),
     ("alpha12_hard", "alpha12", "hard", {"seed": 12}),
-    ("alpha12_typical_turned", "alpha12", "typical", {"seed": 13, "rotation_deg": 1.5, "vignetting": 0.2}),
-    ("alpha40_typical", "alpha40", "typical", {"seed": 14}),
+    ("alpha40_typical_turned", "alpha40", "typical", {"seed": 13, "rotation_deg": 1.5, "vignetting": 0.2}),
 )
 
 
@@ -47,7 +48,7 @@ def build_piles(names):
         print(f"building pile {name}: build_pile({', '.join(f'{k}={v}' for k, v in PILES[name].items())}) ...",
               flush=True)
         options = dict(PILES[name])
-        piles[name] = build_pile(options.pop("alpha"), options.pop("seed"), **options)
+        piles[name] = build_pile(options.pop("alpha"), options.pop("seed"), progress=True, **options)
     return piles
 
 
