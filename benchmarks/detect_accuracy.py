@@ -20,8 +20,7 @@ Run::
     /work/venv/bin/python benchmarks/detect_accuracy.py          # small piles, a few minutes
     /work/venv/bin/python benchmarks/detect_accuracy.py --full   # the whole grid
 
-Piles come from ``rodsim.pile.build_pile`` when it exists; otherwise from random non-overlapping
-rods dropped into the box (the script says which).
+Piles are poured and settled by ``rodsim.pile.build_pile`` in a box 4 rod lengths wide.
 """
 
 import argparse
@@ -30,7 +29,7 @@ import time
 import numpy as np
 import pandas as pd
 
-from rodsim.geometry import RECTANGLE, rod_gap
+from rodsim.pile import build_pile
 from rodsim.render import CONDITIONS, render_photo
 from rodsim.rodtable import normalize_angle_deg
 from rodvision.analyze import detect_in_photo
@@ -43,44 +42,6 @@ BOX_WIDTH_L = 4.0  # box width in rod lengths
 
 TARGETS = "targets: F1 >= 0.995 clean (>= 5 px/D; angle RMSE <= 0.3 deg, centre RMSE <= 0.1 D, length error <= 2 %), " \
     ">= 0.97 typical, >= 0.95 hard, >= 0.9 at 3 px/D; |Q error| <= 0.01 everywhere"
-
-
-def random_pile(alpha, seed, width_d, n_rods, max_tries=200_000):
-    """Random non-overlapping rods in a box (a stand-in until the simulator's piles exist).
-
-    Rods are dropped at random positions and angles, filling the box from the floor up to the
-    height that ``n_rods`` rods need at a packing fraction of about 0.3; a rod that would overlap
-    one already placed (:func:`rodsim.geometry.rod_gap`) or cross a wall is drawn again.
-    """
-    rng = np.random.default_rng(seed)
-    height_d = n_rods * alpha / (0.3 * width_d)
-    placed = []
-    for _ in range(max_tries):
-        if len(placed) == n_rods:
-            break
-        theta = rng.uniform(-np.pi / 2, np.pi / 2)
-        half_x = 0.5 * alpha * abs(np.cos(theta)) + 0.5 * abs(np.sin(theta))
-        half_y = 0.5 * alpha * abs(np.sin(theta)) + 0.5 * abs(np.cos(theta))
-        if 2 * half_x >= width_d or 2 * half_y >= height_d:
-            continue
-        x = rng.uniform(half_x, width_d - half_x)
-        y = rng.uniform(half_y, height_d - half_y)
-        if all(rod_gap(x, y, theta, alpha, 1.0, px, py, pt, alpha, 1.0, RECTANGLE) > 0.0 for px, py, pt in placed):
-            placed.append((x, y, theta))
-    x, y, theta = np.array(placed).T
-    return pd.DataFrame(
-        {"x": x, "y": y, "angle_deg": normalize_angle_deg(np.rad2deg(theta)), "length": float(alpha), "diameter": 1.0}
-    )
-
-
-def make_pile(alpha, seed, width_d, n_rods):
-    """A pile from the simulator if it is there, else random rods; and the name of the source."""
-    try:
-        from rodsim.pile import build_pile
-    except ImportError:
-        return random_pile(alpha, seed, width_d, n_rods), "random non-overlapping rods"
-    pile = build_pile(alpha, seed, width_d=width_d, n_rods=n_rods)
-    return getattr(pile, "table", pile), "rodsim.pile.build_pile"
 
 
 def lsd_rods(image_u8, mask, diameter_px):
@@ -118,13 +79,12 @@ def _pooled(pairs):
 def run_grid(grid, conditions, given_size=False):
     """Render, detect and score every photo of the grid; return one row per (condition, scale, method)."""
     rows, photos = [], {}
-    source = None
     for alpha in grid["alphas"]:
         for seed in grid["seeds"]:
-            table, source = make_pile(alpha, seed, BOX_WIDTH_L * alpha, grid["rods_per_pile"])
+            pile = build_pile(alpha, seed, width_d=BOX_WIDTH_L * alpha, n_rods=grid["rods_per_pile"])
             for scale in SCALES_PX_PER_D:
                 for condition in conditions:
-                    photo = render_photo(table, scale, box_width_d=BOX_WIDTH_L * alpha, **CONDITIONS[condition], seed=seed)
+                    photo = render_photo(pile.table, scale, box_width_d=pile.meta["box_width"], **CONDITIONS[condition], seed=seed)
                     image = photo.image.astype(np.float64) / np.iinfo(photo.image.dtype).max
                     started = time.perf_counter()
                     sizes = {"diameter_px": scale, "length_px": scale * alpha} if given_size else {}
@@ -143,7 +103,7 @@ def run_grid(grid, conditions, given_size=False):
             scores = _pooled(entry[method])
             rows.append({"condition": condition, "px_per_d": scale, "method": method, **scores})
         rows[-2]["time_s"], rows[-1]["time_s"] = entry["time"]
-    return pd.DataFrame(rows), source
+    return pd.DataFrame(rows)
 
 
 def main(argv=None):
@@ -155,10 +115,10 @@ def main(argv=None):
     args = parser.parse_args(argv)
     grid = FULL if args.full else DEFAULT
     started = time.perf_counter()
-    table, source = run_grid(grid, args.conditions, args.given_size)
+    table = run_grid(grid, args.conditions, args.given_size)
     columns = ["condition", "px_per_d", "method", "n_truth", "n_detected", "precision", "recall", "f1",
                "angle_rmse_deg", "centre_rmse_d", "median_abs_length_error", "q_error", "worst_q_error", "time_s"]
-    print(f"piles: {source}; alpha {list(grid['alphas'])}, seeds {list(grid['seeds'])}, "
+    print(f"piles: rodsim.pile.build_pile; alpha {list(grid['alphas'])}, seeds {list(grid['seeds'])}, "
           f"{grid['rods_per_pile']} rods each, box {BOX_WIDTH_L:g} L wide; rod size "
           f"{'given' if args.given_size else 'calibrated from each photo'}")
     print(TARGETS)

@@ -128,15 +128,20 @@ def analyze_photo(path, *, diameter_px=None, length_px=None):
 def detect_in_photo(image, *, diameter_px=None, length_px=None):
     """The detection step of :func:`analyze_photo`: find the cell, then the rods inside it.
 
+    The detector sees the photo with the outside of the cell mirrored in from the inside
+    (:func:`rodvision.pile_region.mirror_outside_cell`), so that the edges of the wall and floor
+    bands are not taken for bright lines, and looks only inside the cell.
+
     Returns
     -------
     (rodvision.pile_region.Cell, rodvision.detect.Detection)
     """
     from rodvision.detect import detect_rods
-    from rodvision.pile_region import find_cell
+    from rodvision.pile_region import find_cell, mirror_outside_cell
 
     cell = find_cell(image)
-    return cell, detect_rods(image, diameter_px=diameter_px, length_px=length_px, mask=cell.interior_mask())
+    mirrored = mirror_outside_cell(image, cell)
+    return cell, detect_rods(mirrored, diameter_px=diameter_px, length_px=length_px, mask=cell.interior_mask())
 
 
 def _with_pile_columns(detected, frame):

@@ -195,6 +195,23 @@ def find_cell(image):
     return Cell(left_x_px=left, right_x_px=right, floor_y_px=floor, shape_px=(rows, cols), found=found)
 
 
+def mirror_outside_cell(image, cell):
+    """The photo with everything outside the cell replaced by the cell's mirror image.
+
+    Each wall and the floor becomes a mirror: a pixel at some distance beyond it takes the value
+    of the pixel at that distance inside. The edge of a dark band, which a ridge filter would
+    take for the side of a bright line, disappears, while the illumination, the noise and the
+    rods touching the walls look as they do elsewhere. The cell's interior is unchanged.
+    """
+    image = np.asarray(image)
+    rows, cols = cell.shape_px
+    first_col = min(max(int(np.ceil(cell.left_x_px)), 0), cols - 1)
+    last_col = max(min(int(np.floor(cell.right_x_px)), cols - 1), first_col)
+    last_row = min(max(int(np.floor(cell.floor_y_px)), 0), rows - 1)
+    inside = image[: last_row + 1, first_col : last_col + 1]
+    return np.pad(inside, ((0, rows - 1 - last_row), (first_col, cols - 1 - last_col)), mode="symmetric")
+
+
 def rod_pixels(image, cell, diameter_px):
     """Boolean image of the pixels inside the cell that belong to rods (see the module notes)."""
     import cv2

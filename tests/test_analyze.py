@@ -1,0 +1,192 @@
+"""The photo pipeline around the detector: the cell in the photo, overlays, and `rodvision analyze` end to end."""
+
+import json
+
+import cv2
+import numpy as np
+import pandas as pd
+import pytest
+
+from rodsim.errors import InputError
+from rodsim.geometry import RECTANGLE, half_extents
+from rodsim.render import CONDITIONS, render_photo, write_photo
+from rodsim.rodtable import read_rod_table
+from rodvision.analyze import analyze_batch, analyze_photo
+from rodvision.cli import main
+from rodvision.matching import match_rods
+from rodvision.overlay import angle_colours_bgr, draw_overlay
+from rodvision.pile_region import find_cell, find_pile_region
+
+ALPHA = 10.0
+BOX_WIDTH_D = 50.0
+
+
+def _lattice_pile(seed=0):
+    """Eight rods of aspect ratio 10 at random angles on a 12 D lattice (their discs never meet)."""
+    rng = np.random.default_rng(seed)
+    x, y = np.meshgrid([6.5, 18.5, 30.5, 42.5], [6.0, 18.0])
+    return pd.DataFrame(
+        {"x": x.ravel(), "y": y.ravel(), "angle_deg": rng.uniform(-89.0, 90.0, 8), "length": ALPHA, "diameter": 1.0}
+    )
+
+
+def _top_of_rods_d(table):
+    theta = np.deg2rad(table["angle_deg"].to_numpy())
+    return max(y + half_extents(t, ALPHA, 1.0, RECTANGLE)[1] for y, t in zip(table["y"], theta))
+
+
+def _render(px_per_d, condition="clean", table=None, seed=1):
+    table = _lattice_pile() if table is None else table
+    return render_photo(table, px_per_d, box_width_d=BOX_WIDTH_D, **CONDITIONS[condition], seed=seed)
+
+
+def _unit(image):
+    return image.astype(np.float64) / np.iinfo(image.dtype).max
+
+
+# --------------------------------------------------------------------------- the cell and the pile
+
+
+@pytest.mark.parametrize("px_per_d", [3, 5, 12])
+@pytest.mark.parametrize("condition", ["clean", "typical", "hard"])
+def test_walls_and_floor_are_found_within_half_a_pixel(px_per_d, condition):
+    photo = _render(px_per_d, condition)
+    region = find_pile_region(_unit(photo.image), float(px_per_d))
+    frame = photo.frame
+    assert all(region.cell.found.values())
+    assert region.cell.left_x_px == pytest.approx(frame.origin_x_px, abs=0.5)
+    assert region.cell.right_x_px == pytest.approx(frame.origin_x_px + BOX_WIDTH_D * px_per_d, abs=0.5)
+    assert region.cell.floor_y_px == pytest.approx(frame.origin_y_px, abs=0.5)
+    assert region.box_width_d == pytest.approx(BOX_WIDTH_D, abs=1.0 / px_per_d)
+    # pile coordinates of the truth rods' pixel centres come back as their pile positions
+    x_d, y_d = region.frame.pixel_to_pile_xy(photo.truth["x_px"], photo.truth["y_px"])
+    np.testing.assert_allclose(x_d, photo.truth["x"], atol=0.5 / px_per_d)
+    np.testing.assert_allclose(y_d, photo.truth["y"], atol=0.5 / px_per_d)
+
+
+@pytest.mark.parametrize("px_per_d", [4, 8])
+def test_free_surface_is_the_top_of_the_rods_and_the_mask_holds_them(px_per_d):
+    photo = _render(px_per_d, "typical")
+    region = find_pile_region(_unit(photo.image), float(px_per_d))
+    top_y_px = photo.frame.origin_y_px - _top_of_rods_d(photo.truth) * px_per_d
+    assert np.nanmin(region.surface_y_px) == pytest.approx(top_y_px, abs=0.5 * px_per_d)
+    rows = np.round(photo.truth["y_px"]).astype(int)
+    cols = np.round(photo.truth["x_px"]).astype(int)
+    assert region.pile_mask[rows, cols].all()
+    assert not region.pile_mask[: int(top_y_px) - px_per_d].any()  # clear cell above the pile
+    assert not region.pile_mask[int(region.cell.floor_y_px) + 1 :].any()  # the floor band
+
+
+def test_a_photo_cropped_inside_the_cell_reports_no_walls():
+    photo = _render(5)
+    inside = photo.image[:, 20:-20]  # the walls are 2 D = 10 px wide
+    cell = find_cell(_unit(inside))
+    assert cell.found == {"left_wall": False, "right_wall": False, "floor": True}
+    assert (cell.left_x_px, cell.right_x_px) == (-0.5, inside.shape[1] - 0.5)
+
+
+# --------------------------------------------------------------------------- overlays
+
+
+def test_overlay_draws_each_rod_in_its_angle_colour_along_its_axis():
+    image = np.full((60, 100), 0.8)
+    rods = pd.DataFrame(
+        {"x_px": [30.0, 70.0], "y_px": [30.0, 30.0], "angle_deg": [0.0, 90.0], "length_px": [40.0, 40.0], "diameter_px": [6.0, 6.0]}
+    )
+    canvas = draw_overlay(image, rods)
+    colours = angle_colours_bgr([0.0, 90.0])
+    assert canvas.shape == (60, 100, 3) and canvas.dtype == np.uint8
+    np.testing.assert_array_equal(canvas[30, 20], colours[0])  # on the horizontal rod, left of its centre
+    np.testing.assert_array_equal(canvas[45, 70], colours[1])  # on the vertical rod, below its centre
+    assert (canvas[55, 5] == round(0.8 * 255 * 0.6)).all()  # the dimmed photo elsewhere
+    assert not np.array_equal(colours[0], angle_colours_bgr([45.0])[0])
+    np.testing.assert_array_equal(angle_colours_bgr([-89.9])[0], angle_colours_bgr([90.0])[0])
+
+
+# --------------------------------------------------------------------------- analyze, end to end
+
+
+@pytest.fixture(scope="module")
+def photo_folder(tmp_path_factory):
+    """A clean rendered photo, an empty cell, a text file, an empty file; and the truth."""
+    folder = tmp_path_factory.mktemp("photos")
+    photo = _render(8)
+    write_photo(photo, folder / "pile.png")
+    empty = photo.image.copy()  # the same cell with its rods taken out: clear background inside
+    empty[find_cell(_unit(empty)).interior_mask()] = np.median(photo.image[:5])
+    cv2.imwrite(str(folder / "empty_cell.png"), empty)
+    (folder / "notes.png").write_text("not a photo\n")
+    (folder / "zero.png").write_bytes(b"")
+    return folder, photo
+
+
+def test_analyze_photo_gives_pile_columns_that_agree_with_the_truth(photo_folder):
+    folder, photo = photo_folder
+    analysis = analyze_photo(folder / "pile.png", diameter_px=8.0, length_px=80.0)
+    matching = match_rods(analysis.rods, photo.truth)
+    assert matching.n_matched >= 7
+    found = analysis.rods.iloc[matching.detected_index]
+    truth = photo.truth.iloc[matching.truth_index]
+    for name in ("x", "y"):
+        np.testing.assert_allclose(found[name], truth[name], atol=0.25)
+    np.testing.assert_allclose(found["length"], found["length_px"] / 8.0)
+    np.testing.assert_allclose(found["diameter"], 1.0)
+    assert (analysis.diameter_source, analysis.length_source) == ("given", "given")
+    assert analysis.measures.scalars["n_rods"] == len(analysis.rods)
+
+
+def test_cli_batch_writes_outputs_lists_failures_and_exits_non_zero(photo_folder, tmp_path, capsys):
+    folder, photo = photo_folder
+    out = tmp_path / "results"
+    out.mkdir()
+    (out / "notes.rods.csv").write_text("stale from an earlier run\n")
+    names = ["pile.png", "empty_cell.png", "notes.png", "zero.png", "missing.png"]
+    with pytest.raises(SystemExit) as exit_info:
+        main(["analyze", *(str(folder / name) for name in names), "--out", str(out), "--diameter-px", "8", "--length-px", "80"])
+    assert exit_info.value.code == 1
+    errors = [line for line in capsys.readouterr().err.splitlines() if "error:" in line]
+    for name, reason in [("empty_cell.png", "no rods"), ("notes.png", "not a readable"), ("zero.png", "empty"), ("missing.png", "no such file")]:
+        assert any(name in line and reason in line for line in errors), (name, errors)
+
+    rods = read_rod_table(out / "pile.rods.csv", require_pixels=True)
+    assert "score" in rods and len(rods) >= 7
+    assert (out / "pile.overlay.png").is_file() and (out / "pile.voids.csv").is_file()
+    assert cv2.imread(str(out / "pile.overlay.png")).shape[:2] == photo.image.shape
+    assert sorted(path.name for path in out.iterdir()) == sorted(
+        ["pile.rods.csv", "pile.overlay.png", "pile.voids.csv", "summary.csv", "summary.json"]
+    )  # nothing from the failures, not even the stale file, and no temporary files
+
+    summary = pd.read_csv(out / "summary.csv")
+    assert summary["file"].tolist() == [str(folder / name) for name in names]
+    assert summary["status"].tolist() == ["ok", "failed", "failed", "failed", "failed"]
+    ok = summary.iloc[0]
+    assert (ok["n_rods"], ok["diameter_px"], ok["diameter_source"], ok["length_source"]) == (len(rods), 8.0, "given", "given")
+    assert ok["box_width_d"] == pytest.approx(BOX_WIDTH_D, abs=0.1)
+    for column in ("packing_fraction", "Q", "void_exponent", "px_per_d", "length_px"):
+        assert column in summary.columns
+
+    report = json.loads((out / "summary.json").read_text())
+    assert report["n_photos"] == 5 and report["n_failed"] == 4
+    assert [failure["file"] for failure in report["failures"]] == [str(folder / name) for name in names[1:]]
+    assert all("\n" not in failure["error"] for failure in report["failures"])
+    assert report["settings"]["diameter_px"] == 8.0
+
+
+def test_batch_refuses_nonsense_parameters_and_clashing_names(photo_folder, tmp_path):
+    folder, _ = photo_folder
+    with pytest.raises(InputError, match="diameter_px: must be a positive number"):
+        analyze_batch([folder / "pile.png"], tmp_path, diameter_px=-3.0, progress=False)
+    twin = tmp_path / "twin"
+    twin.mkdir()
+    (twin / "pile.png").write_bytes((folder / "pile.png").read_bytes())
+    with pytest.raises(InputError, match="would write the same output files pile"):
+        analyze_batch([folder / "pile.png", twin / "pile.png"], tmp_path / "out", progress=False)
+
+
+def test_help_is_quick_to_reach_and_names_the_outputs(capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main(["analyze", "--help"])
+    assert exit_info.value.code == 0
+    text = capsys.readouterr().out
+    for phrase in ("--diameter-px", "--length-px", "--jobs", "P.rods.csv", "P.overlay.png", "summary.json"):
+        assert phrase in text
