@@ -127,10 +127,16 @@ def _outline_px(rod, shape):
     return segment.buffer(radius, cap_style="round" if shape == "spherocylinder" else "flat", quad_segs=64)
 
 
-@pytest.mark.parametrize("px_per_d", [3.0, 5.0, 10.0])
-@pytest.mark.parametrize("condition", ["clean", "typical"])
-def test_truth_axis_lies_on_the_bright_line(px_per_d, condition):
-    """Sampled along each truth axis the photo is brighter than along the rims."""
+@pytest.mark.parametrize("condition, px_per_d", [
+    *((condition, px_per_d) for condition in ("clean", "typical") for px_per_d in (3.0, 5.0, 10.0)),
+    ("hard", 5.0), ("hard", 10.0),  # at 3 px/D the hard line (1 px, weak, JPEG 75) is lost in the noise
+])
+def test_truth_axis_lies_on_the_bright_line(condition, px_per_d):
+    """Sampled along each truth axis the photo is brighter than along the dark flanks (0.3 D off it).
+
+    0.3 D lies between the bright line (|offset| < D/6) and the rim (D/2), where the blur does not
+    yet bring in the background.
+    """
     table, box_d = _separated_rods(seed=int(px_per_d))
     photo = render_photo(table, px_per_d, box_width_d=box_d, seed=3, **CONDITIONS[condition])
     image = photo.image.astype(float)
@@ -146,7 +152,7 @@ def test_truth_axis_lies_on_the_bright_line(px_per_d, condition):
             points = centre + offset_d * rod.diameter_px * across
             return map_coordinates(image, [points[:, 1], points[:, 0]], order=1).mean()
 
-        brighter.append(mean_at(0.0) > max(mean_at(0.38), mean_at(-0.38)) + 5)
+        brighter.append(mean_at(0.0) > max(mean_at(0.3), mean_at(-0.3)) + 5)
     assert np.mean(brighter) == 1.0
 
 
