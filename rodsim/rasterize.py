@@ -111,6 +111,17 @@ def _line_brightness(u, v, half_length, radius, core_half_length, round_caps, fa
 
 
 @njit(cache=True)
+def _band_dx(dy, direction_x, direction_y, reach):
+    """Range of dx with |dx * direction_x + dy * direction_y| <= reach (empty: lo > hi)."""
+    offset = dy * direction_y
+    if abs(direction_x) < 1e-12:
+        return (-np.inf, np.inf) if abs(offset) <= reach else (np.inf, -np.inf)
+    a = (-reach - offset) / direction_x
+    b = (reach - offset) / direction_x
+    return min(a, b), max(a, b)
+
+
+@njit(cache=True)
 def add_rods(absorbance, x_px, y_px, angle_deg, length_px, diameter_px, shape, rim_contrast,
              line_contrast, profile, subsamples):
     """Add the pixel-averaged absorbance of every rod to ``absorbance`` (rows = y_px, in place).
@@ -155,14 +166,20 @@ def add_rods(absorbance, x_px, y_px, angle_deg, length_px, diameter_px, shape, r
         col_last = min(cols - 1, int(np.ceil(x_px[i] + reach_x)))
         row_first = max(0, int(np.floor(y_px[i] - reach_y)))
         row_last = min(rows - 1, int(np.ceil(y_px[i] + reach_y)))
+        reach_u, reach_v = half_length + 0.75, radius + 0.75  # pixels farther (half-diagonal < 0.75) miss the rod
         for row in range(row_first, row_last + 1):
             dy = row - y_px[i]
-            for col in range(col_first, col_last + 1):
+            lo_u, hi_u = _band_dx(dy, axis_x, axis_y, reach_u)
+            lo_v, hi_v = _band_dx(dy, across_x, across_y, reach_v)
+            lo, hi = max(lo_u, lo_v), min(hi_u, hi_v)
+            if lo > hi:
+                continue  # this row misses the rod (then lo or hi is infinite)
+            first = max(col_first, int(np.ceil(x_px[i] + lo)))
+            last = min(col_last, int(np.floor(x_px[i] + hi)))
+            for col in range(first, last + 1):
                 dx = col - x_px[i]
                 u0 = dx * axis_x + dy * axis_y
                 v0 = dx * across_x + dy * across_y
-                if abs(u0) > half_length + 0.75 or abs(v0) > radius + 0.75:
-                    continue  # the whole pixel (half-diagonal < 0.75) misses the rod
                 body = _body_coverage(u0, v0, half_length, radius, core_half_length, round_caps, outer_px, inner_px)
                 if body <= 0.0:
                     continue
