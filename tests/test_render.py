@@ -325,3 +325,16 @@ def test_blur_is_a_gaussian_of_the_given_full_width_at_half_maximum():
     # blur it is a clean one-pixel step and the spread of the blurred edge is the PSF's alone.
     assert photo.frame.origin_x_px == pytest.approx(WALL_D * 6 - 0.5)
     assert variance == pytest.approx(sigma_px**2, rel=0.01)
+
+
+@pytest.mark.parametrize("shape", ["rectangle", "spherocylinder"])
+def test_bright_line_fades_near_the_cut_ends(shape):
+    photo = render_photo(_rods([10.0], 5.0, 0.0), 20.0, box_width_d=20.0, shape=shape)
+    rod = photo.truth.iloc[0]
+    row = int(round(rod.y_px))
+    along_d = lambda u_d: photo.image[row, int(round(rod.x_px + u_d * rod.diameter_px))]  # noqa: E731
+    middle, near_tip, tip = along_d(0.0), along_d(5.5), along_d(5.9)
+    assert middle > near_tip > tip
+    assert near_tip - tip > 0.1 * (middle - tip)
+    for u_d in (2.0, 3.0, 4.5):  # full brightness from one diameter in from the tip
+        assert along_d(u_d) == middle
