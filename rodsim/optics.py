@@ -9,8 +9,10 @@ rod (small deflection) is bright and its rims (large deflection) are dark. The s
 is set so that the bright line covers the middle third of the width, as in the reference photos.
 
 The camera chain turns the rods' transmission map into the recorded image: optical blur
-(Gaussian point-spread function, given by its full width at half maximum), illumination (linear gradient and vignetting), photon and read
-noise, quantisation to 8 or 16 bits, and optionally a JPEG round trip.
+(Gaussian point-spread function, given by its full width at half maximum), illumination
+(linear gradient and vignetting), photon and read noise, quantisation to 8 or 16 bits, and
+optionally a JPEG round trip. The blur acts on the pixel-integrated image (a discrete Gaussian),
+which keeps every centroid and axis and is exact for features wider than a pixel.
 
 Noise is given as Gaussian standard deviations in units of the background level: with
 ``photon_noise=0.03`` a pixel of the clear background has a 3 % standard deviation, and a pixel

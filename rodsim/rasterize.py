@@ -187,8 +187,9 @@ def add_rods(absorbance, x_px, y_px, angle_deg, length_px, diameter_px, shape, r
                 if line_contrast > 0.0:
                     for oy in offsets:
                         for ox in offsets:
-                            line += _line_brightness(u0 + ox * axis_x + oy * axis_y, v0 + ox * across_x + oy * across_y,
-                                                     half_length, radius, core_half_length, round_caps, fade_px, profile)
+                            u, v = u0 + ox * axis_x + oy * axis_y, v0 + ox * across_x + oy * across_y
+                            line += _line_brightness(u, v, half_length, radius, core_half_length, round_caps,
+                                                     fade_px, profile)
                 absorbance[row, col] += rim_contrast * (body - line_contrast * line * weight)
 
 

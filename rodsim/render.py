@@ -202,7 +202,7 @@ def write_photo(photo, png_path):
 
 
 _NUMBER_RANGES = {
-    "px_per_d": (lambda v: PX_PER_D_RANGE[0] <= v <= PX_PER_D_RANGE[1], f"in [{PX_PER_D_RANGE[0]:g}, {PX_PER_D_RANGE[1]:g}]"),
+    "px_per_d": (lambda v: PX_PER_D_RANGE[0] <= v <= PX_PER_D_RANGE[1], "in [{:g}, {:g}]".format(*PX_PER_D_RANGE)),
     "box_width_d": (lambda v: v > 0, "positive"),
     "blur_d": (lambda v: 0 <= v <= 10, "in [0, 10]"),
     "photon_noise": (lambda v: 0 <= v <= 1, "in [0, 1]"),

@@ -2,7 +2,8 @@
 
 import argparse
 
-CONDITION_NAMES = ("clean", "typical", "hard")  # the keys of rodsim.render.CONDITIONS (not imported: --help stays quick)
+CONDITION_NAMES = ("clean", "typical", "hard")
+"""The keys of rodsim.render.CONDITIONS (not imported here, so that --help stays quick)."""
 BOX_WIDTH_KEYS = ("box_width", "box_width_d", "width_d")
 """Keys of the pile's JSON that may hold the cell width in D, in order of preference."""
 
@@ -57,7 +58,8 @@ def add_parser(subparsers):
     parser.add_argument("table", metavar="TABLE.csv", help="rod table (x, y, angle_deg, length, diameter in D)")
     parser.add_argument("--out", metavar="PHOTO.png", default=None,
                         help="photo to write (default: the table's name with .png)")
-    parser.add_argument("--px-per-d", type=float, default=5.0, metavar="S", help="scale, pixels per D, 2 to 30 (default 5)")
+    parser.add_argument("--px-per-d", type=float, default=5.0, metavar="S",
+                        help="scale, pixels per D, 2 to 30 (default 5)")
     parser.add_argument("--condition", choices=CONDITION_NAMES, default="clean",
                         help="named imaging settings to start from (default clean)")
     parser.add_argument("--box-width-d", type=float, default=None, metavar="W",
