@@ -1,7 +1,9 @@
 """From straight ridge segments to rods: chain collinear fragments, cut at the rods' ends, fit.
 
-A rod's bright line fades in over about one diameter from each cut end (its half-brightness
-point lies ``LINE_END_INSET_D`` inside the tip). Segments that lie on one line with small gaps
+A rod's bright line fades in over about one diameter from each cut end, and the ridge strength
+along it reaches half its plateau ``LINE_END_INSET_D`` diameters plus ``LINE_END_INSET_PX``
+pixels inside each tip (measured on rods rendered by :mod:`rodsim.render` at 5 to 12 px/D; a
+camera with other optics may need other values). Segments that lie on one line with small gaps
 are chained; along each chain the ridge strength is sampled and cut into *runs* where it stays
 above half its plateau, so that two rods lying end to end (whose lines both fade at the joint)
 come apart, while a fragment broken by noise (a shallow dip) stays whole. A run much longer than
@@ -17,8 +19,10 @@ from scipy.spatial import cKDTree
 
 from rodvision.segments import _angle_as_seen_deg
 
-#: Where the bright line reaches half its brightness, inside each tip, in rod diameters.
-LINE_END_INSET_D = 0.5
+#: Where the ridge strength along a rod reaches half its plateau, inside each tip:
+#: ``LINE_END_INSET_D * D + LINE_END_INSET_PX``.
+LINE_END_INSET_D = 0.665
+LINE_END_INSET_PX = 0.65
 #: Chaining: largest angle between two fragments of one line, degrees.
 CHAIN_ANGLE_TOL_DEG = 4.0
 #: Chaining: largest lateral offset between two fragments of one line, in diameters.
@@ -162,7 +166,7 @@ def rods_from_chains(field, points, point_chain, diameter_px, length_px=None):
     np.minimum.at(s_min, chain, along)
     np.maximum.at(s_max, chain, along)
     margin = 1.5 * diameter_px
-    inset_px = LINE_END_INSET_D * diameter_px
+    inset_px = LINE_END_INSET_D * diameter_px + LINE_END_INSET_PX
     run_prior = None if length_px is None else (length_px - 2.0 * inset_px) / PROFILE_STEP_PX
     order = np.argsort(chain, kind="stable")
     bounds = np.searchsorted(chain[order], np.arange(n_chains + 1))

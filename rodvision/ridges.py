@@ -15,7 +15,7 @@ import numpy as np
 from scipy.ndimage import map_coordinates
 
 #: Standard deviation of the Gaussian of the ridge filter, in rod diameters.
-RIDGE_SIGMA_D = 0.2
+RIDGE_SIGMA_D = 0.1
 #: Smallest Gaussian the filter uses, in pixels (below this the derivatives are pixel noise).
 MIN_SIGMA_PX = 0.6
 
@@ -61,10 +61,17 @@ def normalise_illumination(image, scale_px):
     return image / background
 
 
+#: Smallest pixel noise assumed, as a fraction of the background (8-bit quantisation, and
+#: so that thresholds never fall to zero on a noise-free image).
+MIN_NOISE = 0.005
+
+
 def noise_sigma(image):
-    """Robust estimate of the pixel noise of an image (MAD of neighbour differences)."""
+    """Robust estimate of the pixel noise of an image (MAD of neighbour differences), at least
+    ``MIN_NOISE``."""
     diff = np.diff(np.asarray(image, dtype=np.float32), axis=1).ravel()
-    return float(1.4826 * np.median(np.abs(diff - np.median(diff))) / np.sqrt(2.0))
+    mad = float(np.median(np.abs(diff - np.median(diff))))
+    return max(1.4826 * mad / np.sqrt(2.0), MIN_NOISE)
 
 
 @dataclass(frozen=True)
