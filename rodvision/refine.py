@@ -21,7 +21,7 @@ from rodvision.segments import _angle_as_seen_deg
 
 #: Where the ridge strength along a rod reaches half its plateau, inside each tip:
 #: ``LINE_END_INSET_D * D + LINE_END_INSET_PX``.
-LINE_END_INSET_D = 0.665
+LINE_END_INSET_D = 0.455
 LINE_END_INSET_PX = 0.65
 #: Chaining: largest angle between two fragments of one line, degrees.
 CHAIN_ANGLE_TOL_DEG = 4.0
