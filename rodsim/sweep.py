@@ -252,6 +252,8 @@ def run_sweep(out_dir, alphas, piles=5, root_seed=None, *, pile_options=None, jo
             to_run.append(task)
         else:
             rows[task.key] = {**row, "status": "skipped"}
+    # Longest first: build time grows with alpha, so the last tasks to finish are short ones.
+    to_run.sort(key=lambda task: -task.alpha)
     write_json(out_dir / SWEEP_FILE, {**parameters, "state": "running", "tasks": _task_records(tasks, rows, out_dir)})
     start_s = time.perf_counter()
     for task, row, error in map_tasks(build_and_measure, to_run, jobs=jobs, scheduler=scheduler, desc="piles",
