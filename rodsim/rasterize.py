@@ -1,8 +1,10 @@
 """Pixel-integrated rasterisation of rods and cell edges (the numba kernel of the renderer).
 
-Every pixel is integrated over its area. The outline of a rod and the straight cell edges are
-integrated analytically (the exact box filter of a straight edge: the pixel's coverage); the bright
-line along a rod's axis, smooth and zero at the rims, by regular supersampling. What is accumulated
+Every pixel is integrated over its area. A pixel on a rod's outline is clipped to the rod's
+straight part exactly (polygon clipping, so sides and corners are exact); round caps add strips
+across the cap, each cut exactly by the circle; the straight cell edges have the exact box filter
+of a half-plane; the bright line along a rod's axis, smooth and zero at the rims, is integrated by
+regular supersampling. What is accumulated
 is each rod's *absorbance* (1 - transmission) averaged over the pixel. Rods of a real pile never
 overlap, so summing the absorbance of the rods that share a pixel is exact there; where a
 hand-built table has overlapping rods the sum is clipped so that transmission stays >= 0.
@@ -15,6 +17,9 @@ from rodsim.geometry import SPHEROCYLINDER, axis_half_length
 
 END_FADE_DIAMETERS = 1.0
 """The bright line fades in over this many rod diameters from each cut end."""
+
+CAP_STRIPS = 32
+"""A pixel on a round cap is integrated across the cap in this many strips, each cut exactly."""
 
 
 def subsamples_per_side(px_per_d):
@@ -69,30 +74,109 @@ def _projection_half_widths(normal_x, normal_y):
 
 
 @njit(cache=True)
-def _slab_coverage(centre_px, half_width_px, outer_px, inner_px):
-    """Exact fraction of a pixel inside the slab |s| < half_width (pixel centre at s = centre_px)."""
-    return (_step_coverage(half_width_px - centre_px, outer_px, inner_px)
-            + _step_coverage(half_width_px + centre_px, outer_px, inner_px) - 1.0)
+def _clip_polygon(us, vs, count, normal_u, normal_v, limit):
+    """Clip a convex polygon (vertex arrays, ``count`` used) to the half-plane n . p <= limit."""
+    out_u = np.empty(us.size)
+    out_v = np.empty(vs.size)
+    kept = 0
+    for k in range(count):
+        j = (k + 1) % count
+        side_k = normal_u * us[k] + normal_v * vs[k] - limit
+        side_j = normal_u * us[j] + normal_v * vs[j] - limit
+        if side_k <= 0.0:
+            out_u[kept], out_v[kept] = us[k], vs[k]
+            kept += 1
+        if (side_k < 0.0 < side_j) or (side_j < 0.0 < side_k):
+            weight = side_k / (side_k - side_j)
+            out_u[kept] = us[k] + weight * (us[j] - us[k])
+            out_v[kept] = vs[k] + weight * (vs[j] - vs[k])
+            kept += 1
+    return out_u, out_v, kept
 
 
 @njit(cache=True)
-def _body_coverage(u0, v0, half_length, radius, core_half_length, round_caps, outer_px, inner_px):
+def _polygon_area(us, vs, count):
+    """Area of a simple polygon (shoelace formula)."""
+    twice = 0.0
+    for k in range(count):
+        j = (k + 1) % count
+        twice += us[k] * vs[j] - us[j] * vs[k]
+    return 0.5 * abs(twice)
+
+
+@njit(cache=True)
+def _v_range_at(us, vs, count, u):
+    """Lowest and highest v of a convex polygon on the line at abscissa u."""
+    lo, hi = np.inf, -np.inf
+    for k in range(count):
+        j = (k + 1) % count
+        if (us[k] - u) * (us[j] - u) <= 0.0 and us[k] != us[j]:
+            v = vs[k] + (u - us[k]) / (us[j] - us[k]) * (vs[j] - vs[k])
+            lo, hi = min(lo, v), max(hi, v)
+    return lo, hi
+
+
+@njit(cache=True)
+def _cap_area(us, vs, count, core_half_length, radius, side, strips):
+    """Area of a pixel polygon inside the round cap beyond u = side * core_half_length.
+
+    The polygon is clipped to the cap's half-plane exactly; across the cap it is integrated in
+    ``strips`` strips perpendicular to the axis (equal steps of the angle on the circle), each cut
+    exactly by the polygon and the circle.
+    """
+    cap_u, cap_v, kept = _clip_polygon(us, vs, count, -side, 0.0, -core_half_length)
+    if kept < 3:
+        return 0.0
+    start, stop = np.inf, -np.inf
+    for k in range(kept):
+        start, stop = min(start, side * cap_u[k]), max(stop, side * cap_u[k])
+    stop = min(stop, core_half_length + radius)
+    if stop <= start:
+        return 0.0
+    # u = core + radius sin(phi): smooth at the tip, where the chord has a square-root edge.
+    phi_start = np.arcsin(min((start - core_half_length) / radius, 1.0))
+    phi_stop = np.arcsin(min((stop - core_half_length) / radius, 1.0))
+    step = (phi_stop - phi_start) / strips
+    area = 0.0
+    for k in range(strips):
+        phi = phi_start + (k + 0.5) * step
+        lo, hi = _v_range_at(cap_u, cap_v, kept, side * (core_half_length + radius * np.sin(phi)))
+        half_chord = radius * np.cos(phi)
+        area += max(0.0, min(hi, half_chord) - max(lo, -half_chord)) * radius * np.cos(phi) * step
+    return area
+
+
+@njit(cache=True)
+def _body_coverage(u0, v0, half_length, radius, core_half_length, round_caps, step_x, step_y, strips):
     """Fraction of the pixel centred at local (u0, v0) inside the rod outline.
 
-    Exact along straight sides; at a rectangle's corners the product of the two slab coverages,
-    at a spherocylinder's caps the box filter of the tangent edge (both within a few per cent).
+    Pixels well inside count 1. Otherwise the pixel square (in the rod's local coordinates) is
+    clipped to the straight part of the rod, which is exact; a spherocylinder adds its two caps
+    (see :func:`_cap_area`). ``step_x`` and ``step_y`` are the local (u, v) steps of one pixel
+    along the image x and y axes.
     """
     if round_caps:
-        beyond_core = abs(u0) - core_half_length
-        if beyond_core > 0.0:
-            distance = np.sqrt(beyond_core * beyond_core + v0 * v0)
-            if distance == 0.0:
-                return 1.0
-            cap_outer, cap_inner = _projection_half_widths(beyond_core / distance, v0 / distance)
-            return _step_coverage(radius - distance, cap_outer, cap_inner)
-        return _slab_coverage(v0, radius, outer_px, inner_px)
-    return (_slab_coverage(u0, half_length, outer_px, inner_px)
-            * _slab_coverage(v0, radius, outer_px, inner_px))
+        beyond_core = max(abs(u0) - core_half_length, 0.0)
+        if np.sqrt(beyond_core * beyond_core + v0 * v0) + 0.7072 <= radius:
+            return 1.0  # the pixel's half-diagonal is < 0.7072
+    elif abs(u0) + 0.7072 <= half_length and abs(v0) + 0.7072 <= radius:
+        return 1.0
+    us = np.empty(8)
+    vs = np.empty(8)
+    for k, (sx, sy) in enumerate(((-0.5, -0.5), (0.5, -0.5), (0.5, 0.5), (-0.5, 0.5))):
+        us[k] = u0 + sx * step_x[0] + sy * step_y[0]
+        vs[k] = v0 + sx * step_x[1] + sy * step_y[1]
+    straight_u, straight_v, kept = us, vs, 4
+    for normal_u, normal_v, limit in ((1.0, 0.0, core_half_length), (-1.0, 0.0, core_half_length),
+                                      (0.0, 1.0, radius), (0.0, -1.0, radius)):
+        straight_u, straight_v, kept = _clip_polygon(straight_u, straight_v, kept, normal_u, normal_v, limit)
+        if kept < 3:
+            break
+    area = _polygon_area(straight_u, straight_v, kept) if kept >= 3 else 0.0
+    if round_caps:
+        area += _cap_area(us, vs, 4, core_half_length, radius, 1.0, strips)
+        area += _cap_area(us, vs, 4, core_half_length, radius, -1.0, strips)
+    return area
 
 
 @njit(cache=True)
@@ -155,7 +239,8 @@ def add_rods(absorbance, x_px, y_px, angle_deg, length_px, diameter_px, shape, r
         theta = np.deg2rad(angle_deg[i])
         axis_x, axis_y = np.cos(theta), -np.sin(theta)  # along the rod, in pixels (y down)
         across_x, across_y = -axis_y, axis_x
-        outer_px, inner_px = _projection_half_widths(axis_x, axis_y)
+        step_x = (axis_x, across_x)  # local (u, v) change per pixel along the image x axis
+        step_y = (axis_y, across_y)
         half_length = 0.5 * length_px[i]
         radius = 0.5 * diameter_px[i]
         core_half_length = axis_half_length(length_px[i], diameter_px[i], shape)
@@ -180,7 +265,8 @@ def add_rods(absorbance, x_px, y_px, angle_deg, length_px, diameter_px, shape, r
                 dx = col - x_px[i]
                 u0 = dx * axis_x + dy * axis_y
                 v0 = dx * across_x + dy * across_y
-                body = _body_coverage(u0, v0, half_length, radius, core_half_length, round_caps, outer_px, inner_px)
+                body = _body_coverage(u0, v0, half_length, radius, core_half_length, round_caps, step_x, step_y,
+                                      CAP_STRIPS)
                 if body <= 0.0:
                     continue
                 line = 0.0

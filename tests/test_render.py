@@ -101,19 +101,23 @@ def test_rod_darkness_integrates_to_the_rod_area_from_shapely():
             assert window == pytest.approx(outline.area, rel=2e-3)
 
 
-def test_edge_pixels_are_covered_as_shapely_says():
-    table = _rods([10.37], 6.21, 17.3)
-    photo = render_photo(table, 6.0, box_width_d=22.0, rim_contrast=1.0, line_contrast=0.0, bit_depth=16)
+@pytest.mark.parametrize("shape, tolerance", [("rectangle", 1e-4), ("spherocylinder", 3e-3)])
+@pytest.mark.parametrize("px_per_d", [2.0, 6.0])
+@pytest.mark.parametrize("angle_deg", [0.0, 17.3, 45.0, -63.0, 90.0])
+def test_edge_pixels_are_covered_as_shapely_says(shape, tolerance, px_per_d, angle_deg):
+    """Each pixel's darkness of a black rod is its area of overlap with the outline (shapely)."""
+    table = _rods([10.37], 9.21, angle_deg)
+    photo = render_photo(table, px_per_d, box_width_d=22.0, shape=shape, rim_contrast=1.0, line_contrast=0.0,
+                         bit_depth=16)
     darkness = _darkness(photo) / (optics.BACKGROUND_LEVEL * 65535)
-    outline = _outline_px(photo.truth.iloc[0], "rectangle")
+    outline = _outline_px(photo.truth.iloc[0], shape)
     x0, y0, x1, y1 = (int(v) for v in np.round(outline.bounds))
     rows, cols = np.mgrid[y0 - 1 : y1 + 2, x0 - 1 : x1 + 2]
     pixels = shapely.box(cols.ravel() - 0.5, rows.ravel() - 0.5, cols.ravel() + 0.5, rows.ravel() + 0.5)
     coverage = shapely.area(shapely.intersection(pixels, outline))
     rendered = darkness[rows.ravel(), cols.ravel()]
-    partial = (coverage > 0.02) & (coverage < 0.98)
-    assert partial.sum() > 50
-    assert np.max(np.abs(rendered - coverage)) < 0.02
+    assert np.count_nonzero((coverage > 0.02) & (coverage < 0.98)) >= 4  # the test sees partial pixels
+    assert np.max(np.abs(rendered - coverage)) < tolerance
 
 
 def _outline_px(rod, shape):
@@ -124,7 +128,7 @@ def _outline_px(rod, shape):
     radius = rod.diameter_px / 2
     core = rod.length_px / 2 - (radius if shape == "spherocylinder" else 0.0)
     segment = shapely.LineString([centre - core * axis, centre + core * axis])
-    return segment.buffer(radius, cap_style="round" if shape == "spherocylinder" else "flat", quad_segs=64)
+    return segment.buffer(radius, cap_style="round" if shape == "spherocylinder" else "flat", quad_segs=256)
 
 
 @pytest.mark.parametrize("condition, px_per_d", [
