@@ -1,13 +1,18 @@
 """Pixel-integrated rasterisation of rods and cell edges (the numba kernel of the renderer).
 
-Every pixel is integrated over its area. A pixel on a rod's outline is clipped to the rod's
-straight part exactly (polygon clipping, so sides and corners are exact); round caps add strips
-across the cap, each cut exactly by the circle; the straight cell edges have the exact box filter
-of a half-plane; the bright line along a rod's axis, smooth and zero at the rims, is integrated by
-regular supersampling. What is accumulated
-is each rod's *absorbance* (1 - transmission) averaged over the pixel. Rods of a real pile never
-overlap, so summing the absorbance of the rods that share a pixel is exact there; where a
-hand-built table has overlapping rods the sum is clipped so that transmission stays >= 0.
+Every pixel is integrated over its area:
+
+- a pixel on a rod's outline is clipped to the rod's straight part exactly (polygon clipping, so
+  sides and corners are exact); round caps add strips across the cap, each cut exactly by the
+  circle (error below 0.002 of a pixel);
+- the straight cell edges have the exact box filter of a half-plane;
+- the bright line along a rod's axis, smooth and zero at the rims, is integrated by regular
+  supersampling.
+
+What is accumulated is each rod's *absorbance* (1 - transmission) averaged over the pixel. Rods of
+a real pile never overlap, so summing the absorbance of the rods that share a pixel is exact
+there; where a hand-built table has overlapping rods the sum is clipped so that transmission
+stays >= 0.
 """
 
 import numpy as np
