@@ -77,13 +77,7 @@ def draw_overlay(image, rods, cell=None):
     shift = 4  # sub-pixel drawing: coordinates in 1/16 pixel
     scale = 1 << shift
     if cell is not None:
-        rows, cols = canvas.shape[:2]
-        edges = [
-            ((cell.left_x_px, 0), (cell.left_x_px, cell.floor_y_px)),
-            ((cell.right_x_px, 0), (cell.right_x_px, cell.floor_y_px)),
-            ((cell.left_x_px, cell.floor_y_px), (cell.right_x_px, cell.floor_y_px)),
-        ]
-        for start, end in edges:
+        for start, end in cell.edges_px():
             p0 = tuple(int(round(v * scale)) for v in start)
             p1 = tuple(int(round(v * scale)) for v in end)
             cv2.line(canvas, p0, p1, (255, 255, 255), 1, cv2.LINE_AA, shift)

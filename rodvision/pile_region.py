@@ -10,12 +10,16 @@ left wall is the left-most band in the left half, the right wall the right-most 
 half and the floor the lowest in the bottom half; a side with no band is taken at the image edge
 and reported as not found.
 
+A turned camera tilts the walls and the floor. So each edge is also found in strips (rows for
+the walls, columns for the floor) and a straight line is fitted through the strips' edge
+points: the walls' slope dx/dy and the floor's slope -dy/dx are each tan(rotation). If the
+cell leans, the photo is turned level by that angle and the edges are measured again there.
+
 The free surface is the top envelope of the rods: in each column between the walls, the highest
 pixel that belongs to a rod (the photo, freed of its illumination and smoothed over half a
 diameter, darker than 3/4 of the background), after dropping specks smaller than a rod's
 cross-section.
 
-The camera is taken as level (no rotation is estimated).
 """
 
 from dataclasses import dataclass
@@ -33,34 +37,74 @@ ROD_DARKNESS = 0.75
 """A smoothed pixel darker than this fraction of the background belongs to a rod."""
 
 
+STRIP_PX = 64
+"""Height (walls) or width (floor) of the strips in which the edges are found again, in pixels."""
+MIN_ROTATION_DEG = 0.02
+"""A smaller tilt is not turned out before the edges are measured (it moves them < 0.2 px per 600 px)."""
+
+
 @dataclass(frozen=True)
 class Cell:
-    """The inner edges of the cell in pixels (origin at the centre of the top-left pixel).
+    """The cell in a photo: its origin, width and tilt, in pixels.
 
     Attributes
     ----------
-    left_x_px, right_x_px : float
-        Inner edges of the left and right walls.
-    floor_y_px : float
-        Top edge of the floor (y down).
+    origin_x_px, origin_y_px : float
+        Pixel position of the floor at the left wall (origin at the centre of the top-left
+        pixel, y down).
+    width_px : float
+        Distance between the walls, in pixels.
+    rotation_deg : float
+        Camera rotation: the cell appears turned counter-clockwise by this angle, as seen.
     shape_px : tuple of int
         Image (rows, columns).
     found : dict
         ``left_wall``, ``right_wall``, ``floor``: whether each was seen (else it is the image edge).
     """
 
-    left_x_px: float
-    right_x_px: float
-    floor_y_px: float
+    origin_x_px: float
+    origin_y_px: float
+    width_px: float
+    rotation_deg: float
     shape_px: tuple
     found: dict
 
+    def frame(self, px_per_d=1.0):
+        """The :class:`~rodsim.frame.ImageFrame` of the cell at a scale (default: pile units of pixels)."""
+        return ImageFrame(
+            px_per_d=float(px_per_d), origin_x_px=self.origin_x_px, origin_y_px=self.origin_y_px, rotation_deg=self.rotation_deg
+        )
+
+    def cell_xy_px(self, rows=slice(None), cols=slice(None)):
+        """Cell coordinates in pixels (x from the left wall, y up from the floor) of an image block.
+
+        float32 arrays of the block's shape; as :meth:`ImageFrame.pixel_to_pile_xy` at 1 px per D.
+        """
+        row_index = np.arange(self.shape_px[0], dtype=np.float32)[rows]
+        col_index = np.arange(self.shape_px[1], dtype=np.float32)[cols]
+        rho = np.deg2rad(self.rotation_deg)
+        cos, sin = np.float32(np.cos(rho)), np.float32(np.sin(rho))
+        turned_x = col_index[None, :] - np.float32(self.origin_x_px)
+        turned_y = np.float32(self.origin_y_px) - row_index[:, None]
+        return turned_x * cos + turned_y * sin, turned_y * cos - turned_x * sin
+
+    def floor_y_px(self, x_px):
+        """Pixel row of the floor line at pixel columns ``x_px``."""
+        return self.origin_y_px - (np.asarray(x_px, dtype=float) - self.origin_x_px) * np.tan(np.deg2rad(self.rotation_deg))
+
     def interior_mask(self):
         """Boolean image: pixels whose centre lies between the walls and above the floor."""
-        rows, cols = self.shape_px
-        inside_x = (np.arange(cols) > self.left_x_px) & (np.arange(cols) < self.right_x_px)
-        above_floor = np.arange(rows) < self.floor_y_px
-        return above_floor[:, None] & inside_x[None, :]
+        x_px, y_px = self.cell_xy_px()
+        return (x_px > 0) & (x_px < self.width_px) & (y_px > 0)
+
+    def edges_px(self):
+        """The three edges as pixel segments, each ((x0, y0), (x1, y1)): left wall, right wall, floor."""
+        frame = self.frame()
+        height = float(self.shape_px[0] + self.shape_px[1])  # walls run off the top of the image
+        corners = {"floor_left": (0.0, 0.0), "floor_right": (self.width_px, 0.0), "top_left": (0.0, height),
+                   "top_right": (self.width_px, height)}
+        px = {name: tuple(float(v) for v in frame.pile_to_pixel_xy(*xy)) for name, xy in corners.items()}
+        return [(px["floor_left"], px["top_left"]), (px["floor_right"], px["top_right"]), (px["floor_left"], px["floor_right"])]
 
 
 @dataclass(frozen=True)
@@ -88,15 +132,15 @@ class PileRegion:
     box_width_d: float
 
     def to_dict(self):
-        """Plain values for summaries: the edges, what was found, the frame and the box width."""
+        """Plain values for summaries: the cell in pixels, what was found and the box width in D."""
         cell = self.cell
         return {
-            "left_wall_x_px": cell.left_x_px,
-            "right_wall_x_px": cell.right_x_px,
-            "floor_y_px": cell.floor_y_px,
-            **{f"{name}_found": value for name, value in cell.found.items()},
             "box_width_d": self.box_width_d,
-            "frame": self.frame.to_dict(),
+            "cell_origin_x_px": cell.origin_x_px,
+            "cell_origin_y_px": cell.origin_y_px,
+            "cell_width_px": cell.width_px,
+            "rotation_deg": cell.rotation_deg,
+            **{f"{name}_found": value for name, value in cell.found.items()},
         }
 
 
@@ -163,8 +207,67 @@ def _band_edges(profile):
     return first_edge, last_edge
 
 
+def _strip_edges(image, axis, first, last):
+    """Edge points of the bands in strips across ``image``.
+
+    For ``axis=0`` the strips are bands of rows (from row ``first`` to ``last``) and the edges
+    are the walls' (returned as lists of (row, column) for the first-side and last-side band);
+    for ``axis=1`` the strips are bands of columns and the edge is the floor's (last side).
+    """
+    first_points, last_points = [], []
+    for start in range(int(first), int(last) + 1 - STRIP_PX // 2, STRIP_PX):
+        stop = min(start + STRIP_PX, int(last) + 1)
+        block = image[start:stop] if axis == 0 else image[:, start:stop]
+        centre = 0.5 * (start + stop - 1)
+        first_edge, last_edge = _band_edges(np.percentile(block, BAND_QUANTILE, axis=axis))
+        if first_edge is not None:
+            first_points.append((centre, first_edge))
+        if last_edge is not None:
+            last_points.append((centre, last_edge))
+    return first_points, last_points
+
+
+def _level_cell_edges(image):
+    """Edges of the cell in a (nearly) level photo, and the tilt that remains.
+
+    Returns the left wall x, the right wall x, the floor y (pixels, from whole-image profiles),
+    the ``found`` dict, and the rotation in degrees from the slopes of lines through the edges
+    found in strips (their mean over the edges seen).
+    """
+    rows, cols = image.shape
+    left, right = _band_edges(np.percentile(image, BAND_QUANTILE, axis=0))
+    found = {"left_wall": left is not None, "right_wall": right is not None}
+    left = -0.5 if left is None else left
+    right = cols - 0.5 if right is None else right
+    between_walls = image[:, int(np.ceil(left)) : int(np.floor(right)) + 1]
+    _, floor = _band_edges(np.percentile(between_walls, BAND_QUANTILE, axis=1))
+    found["floor"] = floor is not None
+    floor = rows - 0.5 if floor is None else floor
+    left_points, right_points = _strip_edges(image, 0, 0, floor - 1)
+    _, floor_points = _strip_edges(image, 1, np.ceil(left), np.floor(right))
+    # a wall x = x0 + s y and the floor y = y0 + f x of a cell turned by rho have s = -f = tan(rho)
+    edges = ((left_points, 1.0, "left_wall"), (right_points, 1.0, "right_wall"), (floor_points, -1.0, "floor"))
+    slopes = [sign * _fit_slope(points) for points, sign, name in edges if found[name] and len(points) >= 3]
+    rotation_deg = float(np.rad2deg(np.arctan(np.mean(slopes)))) if slopes else 0.0
+    return left, right, floor, found, rotation_deg
+
+
+def _fit_slope(points):
+    """Slope of a least-squares line through (along, position) points, refitted without outliers (> 3 px)."""
+    along, position = np.asarray(points, dtype=float).T
+    slope, intercept = np.polyfit(along, position, 1)
+    keep = np.abs(position - (intercept + slope * along)) <= 3.0
+    if keep.sum() >= 3:
+        slope, intercept = np.polyfit(along[keep], position[keep], 1)
+    return float(slope)
+
+
 def find_cell(image):
-    """Find the side walls and the floor of the cell in a photo.
+    """Find the side walls and the floor of the cell in a photo, and the camera's tilt.
+
+    The edges are first found on the photo as it is; if the walls and floor lean, the photo is
+    turned level by the tilt their strips show and the edges are found again there, where the
+    whole-image profiles are sharp; the origin is then turned back into the photo's pixels.
 
     Parameters
     ----------
@@ -180,36 +283,65 @@ def find_cell(image):
     InputError
         The image is not 2-D or is too small to hold a cell.
     """
+    import cv2
+
     image = np.asarray(image, dtype=np.float32)
     if image.ndim != 2 or min(image.shape) < 4:
         raise InputError(f"image: expected a 2-D photo at least 4 x 4 pixels, got shape {image.shape}")
     rows, cols = image.shape
-    left, right = _band_edges(np.percentile(image, BAND_QUANTILE, axis=0))
-    found = {"left_wall": left is not None, "right_wall": right is not None}
-    left = -0.5 if left is None else left
-    right = cols - 0.5 if right is None else right
-    between_walls = image[:, int(np.ceil(left)) : int(np.floor(right)) + 1]
-    _, floor = _band_edges(np.percentile(between_walls, BAND_QUANTILE, axis=1))
-    found["floor"] = floor is not None
-    floor = rows - 0.5 if floor is None else floor
-    return Cell(left_x_px=left, right_x_px=right, floor_y_px=floor, shape_px=(rows, cols), found=found)
+    left, right, floor, found, rotation_deg = _level_cell_edges(image)
+    origin = (left, floor)
+    if abs(rotation_deg) > MIN_ROTATION_DEG:
+        # cv2 turns counter-clockwise as seen for a positive angle, about pixel centres
+        to_level = cv2.getRotationMatrix2D(((cols - 1) / 2.0, (rows - 1) / 2.0), -rotation_deg, 1.0)
+        level = cv2.warpAffine(image, to_level, (cols, rows), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        left, right, floor, found, residual_deg = _level_cell_edges(level)
+        origin = cv2.invertAffineTransform(to_level) @ np.array([left, floor, 1.0])
+        rotation_deg += residual_deg
+    return Cell(
+        origin_x_px=float(origin[0]),
+        origin_y_px=float(origin[1]),
+        width_px=float(right - left),
+        rotation_deg=float(rotation_deg),
+        shape_px=(rows, cols),
+        found=found,
+    )
 
 
 def mirror_outside_cell(image, cell):
     """The photo with everything outside the cell replaced by the cell's mirror image.
 
-    Each wall and the floor becomes a mirror: a pixel at some distance beyond it takes the value
-    of the pixel at that distance inside. The edge of a dark band, which a ridge filter would
-    take for the side of a bright line, disappears, while the illumination, the noise and the
-    rods touching the walls look as they do elsewhere. The cell's interior is unchanged.
+    Each wall and the floor becomes a mirror: a pixel at some distance beyond it takes the
+    (interpolated) value at that distance inside. The edge of a dark band, which a ridge filter
+    would take for the side of a bright line, disappears, while the illumination, the noise and
+    the rods touching the walls look as they do elsewhere. The cell's interior is unchanged.
+    Only the strips that hold the outside are remapped, so the memory cost stays small.
     """
-    image = np.asarray(image)
+    import cv2
+
+    image = np.asarray(image, dtype=np.float32)
+    out = image.copy()
     rows, cols = cell.shape_px
-    first_col = min(max(int(np.ceil(cell.left_x_px)), 0), cols - 1)
-    last_col = max(min(int(np.floor(cell.right_x_px)), cols - 1), first_col)
-    last_row = min(max(int(np.floor(cell.floor_y_px)), 0), rows - 1)
-    inside = image[: last_row + 1, first_col : last_col + 1]
-    return np.pad(inside, ((0, rows - 1 - last_row), (first_col, cols - 1 - last_col)), mode="symmetric")
+    frame = cell.frame()
+    (l0, l1), (r0, r1), (f0, f1) = cell.edges_px()
+    left_stop = int(np.clip(np.ceil(max(l0[0], l1[0], -0.5)) + 2, 0, cols))
+    right_start = int(np.clip(np.floor(min(r0[0], r1[0], cols - 0.5)) - 1, 0, cols))
+    floor_start = int(np.clip(np.floor(min(f0[1], f1[1], rows - 0.5)) - 1, 0, rows))
+    blocks = [(slice(0, rows), slice(0, left_stop)), (slice(0, rows), slice(right_start, cols)),
+              (slice(floor_start, rows), slice(0, cols))]
+    for rows_block, cols_block in blocks:
+        x_px, y_px = cell.cell_xy_px(rows_block, cols_block)
+        outside = (x_px < 0) | (x_px > cell.width_px) | (y_px < 0)
+        if not outside.any():
+            continue
+        x_px = np.where(x_px < 0, -x_px, np.where(x_px > cell.width_px, 2 * cell.width_px - x_px, x_px))
+        y_px = np.abs(y_px)
+        map_x, map_y = frame.pile_to_pixel_xy(x_px, y_px)
+        mirrored = cv2.remap(image, map_x.astype(np.float32), map_y.astype(np.float32), cv2.INTER_LINEAR,
+                             borderMode=cv2.BORDER_REFLECT)
+        block = out[rows_block, cols_block]
+        block[outside] = mirrored[outside]
+    return out
 
 
 def rod_pixels(image, cell, diameter_px):
@@ -267,10 +399,15 @@ def find_pile_region(image, diameter_px, cell=None):
     rows, cols = cell.shape_px
     has_rod = rods.any(axis=0)
     top_row = np.where(has_rod, np.argmax(rods, axis=0), np.inf).astype(float)
-    inside_x = cell.interior_mask().any(axis=0)
-    surface_y_px = np.where(inside_x, np.minimum(top_row - 0.5, cell.floor_y_px), np.nan)
+    interior = cell.interior_mask()
+    floor_y_px = cell.floor_y_px(np.arange(cols))
+    surface_y_px = np.where(interior.any(axis=0), np.minimum(top_row - 0.5, floor_y_px), np.nan)
     row_index = np.arange(rows)[:, None]
-    pile_mask = cell.interior_mask() & (row_index >= np.nan_to_num(surface_y_px, nan=np.inf)[None, :])
-    frame = ImageFrame(px_per_d=float(diameter_px), origin_x_px=cell.left_x_px, origin_y_px=cell.floor_y_px)
-    box_width_d = (cell.right_x_px - cell.left_x_px) / diameter_px
-    return PileRegion(cell=cell, frame=frame, surface_y_px=surface_y_px, pile_mask=pile_mask, box_width_d=box_width_d)
+    pile_mask = interior & (row_index >= np.nan_to_num(surface_y_px, nan=np.inf)[None, :])
+    return PileRegion(
+        cell=cell,
+        frame=cell.frame(diameter_px),
+        surface_y_px=surface_y_px,
+        pile_mask=pile_mask,
+        box_width_d=cell.width_px / diameter_px,
+    )

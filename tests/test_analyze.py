@@ -35,9 +35,11 @@ def _top_of_rods_d(table):
     return max(y + half_extents(t, ALPHA, 1.0, RECTANGLE)[1] for y, t in zip(table["y"], theta))
 
 
-def _render(px_per_d, condition="clean", table=None, seed=1):
+def _render(px_per_d, condition="clean", table=None, seed=1, rotation_deg=0.0):
     table = _lattice_pile() if table is None else table
-    return render_photo(table, px_per_d, box_width_d=BOX_WIDTH_D, **CONDITIONS[condition], seed=seed)
+    return render_photo(
+        table, px_per_d, box_width_d=BOX_WIDTH_D, **CONDITIONS[condition], seed=seed, rotation_deg=rotation_deg
+    )
 
 
 def _unit(image):
@@ -51,17 +53,31 @@ def _unit(image):
 @pytest.mark.parametrize("condition", ["clean", "typical", "hard"])
 def test_walls_and_floor_are_found_within_half_a_pixel(px_per_d, condition):
     photo = _render(px_per_d, condition)
+    _assert_cell_matches_the_render(photo, px_per_d, tolerance_px=0.5, rotation_tolerance_deg=0.05)
+
+
+@pytest.mark.parametrize("rotation_deg", [-3.0, 1.5])
+@pytest.mark.parametrize("condition", ["clean", "hard"])
+def test_a_turned_camera_is_found_and_taken_out(rotation_deg, condition):
+    photo = _render(6, condition, rotation_deg=rotation_deg)
+    cell = _assert_cell_matches_the_render(photo, 6, tolerance_px=1.0, rotation_tolerance_deg=0.1)
+    assert cell.rotation_deg == pytest.approx(rotation_deg, abs=0.1)
+
+
+def _assert_cell_matches_the_render(photo, px_per_d, tolerance_px, rotation_tolerance_deg):
     region = find_pile_region(_unit(photo.image), float(px_per_d))
-    frame = photo.frame
-    assert all(region.cell.found.values())
-    assert region.cell.left_x_px == pytest.approx(frame.origin_x_px, abs=0.5)
-    assert region.cell.right_x_px == pytest.approx(frame.origin_x_px + BOX_WIDTH_D * px_per_d, abs=0.5)
-    assert region.cell.floor_y_px == pytest.approx(frame.origin_y_px, abs=0.5)
-    assert region.box_width_d == pytest.approx(BOX_WIDTH_D, abs=1.0 / px_per_d)
+    frame, cell = photo.frame, region.cell
+    assert all(cell.found.values())
+    assert cell.origin_x_px == pytest.approx(frame.origin_x_px, abs=tolerance_px)
+    assert cell.origin_y_px == pytest.approx(frame.origin_y_px, abs=tolerance_px)
+    assert cell.width_px == pytest.approx(BOX_WIDTH_D * px_per_d, abs=tolerance_px)
+    assert cell.rotation_deg == pytest.approx(frame.rotation_deg, abs=rotation_tolerance_deg)
+    assert region.box_width_d == pytest.approx(BOX_WIDTH_D, abs=tolerance_px / px_per_d)
     # pile coordinates of the truth rods' pixel centres come back as their pile positions
     x_d, y_d = region.frame.pixel_to_pile_xy(photo.truth["x_px"], photo.truth["y_px"])
-    np.testing.assert_allclose(x_d, photo.truth["x"], atol=0.5 / px_per_d)
-    np.testing.assert_allclose(y_d, photo.truth["y"], atol=0.5 / px_per_d)
+    np.testing.assert_allclose(x_d, photo.truth["x"], atol=tolerance_px / px_per_d)
+    np.testing.assert_allclose(y_d, photo.truth["y"], atol=tolerance_px / px_per_d)
+    return cell
 
 
 @pytest.mark.parametrize("px_per_d", [4, 8])
@@ -74,7 +90,7 @@ def test_free_surface_is_the_top_of_the_rods_and_the_mask_holds_them(px_per_d):
     cols = np.round(photo.truth["x_px"]).astype(int)
     assert region.pile_mask[rows, cols].all()
     assert not region.pile_mask[: int(top_y_px) - px_per_d].any()  # clear cell above the pile
-    assert not region.pile_mask[int(region.cell.floor_y_px) + 1 :].any()  # the floor band
+    assert not region.pile_mask[int(region.cell.origin_y_px) + 1 :].any()  # the floor band
 
 
 def test_a_photo_cropped_inside_the_cell_reports_no_walls():
@@ -82,7 +98,7 @@ def test_a_photo_cropped_inside_the_cell_reports_no_walls():
     inside = photo.image[:, 20:-20]  # the walls are 2 D = 10 px wide
     cell = find_cell(_unit(inside))
     assert cell.found == {"left_wall": False, "right_wall": False, "floor": True}
-    assert (cell.left_x_px, cell.right_x_px) == (-0.5, inside.shape[1] - 0.5)
+    assert (cell.origin_x_px, cell.width_px) == (-0.5, inside.shape[1]) and cell.rotation_deg == pytest.approx(0.0, abs=1e-9)
 
 
 # --------------------------------------------------------------------------- overlays
