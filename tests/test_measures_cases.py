@@ -12,7 +12,7 @@ from rodvision.measures.rods import rod_arrays, rod_polygons
 def rod_table(x, y, angle_deg, length, diameter=1.0):
     """A rod table from columns (scalars broadcast)."""
     x, y, angle_deg, length, diameter = np.broadcast_arrays(
-        *(np.asarray(v, dtype=float) for v in (x, y, angle_deg, length, diameter))
+        *(np.atleast_1d(np.asarray(v, dtype=float)) for v in (x, y, angle_deg, length, diameter))
     )
     return pd.DataFrame({"x": x, "y": y, "angle_deg": angle_deg, "length": length, "diameter": diameter})
 

@@ -43,7 +43,7 @@ def touching_range(alpha=None, shape="rectangle"):
     return 1.0 / alpha, 2.0 * bounding_radius(1.0, 1.0 / alpha, check_shape(shape))
 
 
-def analytic_correlation(r_over_L, alpha=None, shape="rectangle", n_phi=48, n_theta=512, bisections=40):
+def analytic_correlation(r_over_L, alpha=None, shape="rectangle", n_phi=48, n_theta=256, bisections=40):
     """Q~(r) for rods that take all allowed orientations with equal probability.
 
     Parameters

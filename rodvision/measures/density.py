@@ -6,6 +6,7 @@ Units: areas in D^2, number densities in rods per D^2 (times L^2 for ``N L^2``).
 import numpy as np
 import shapely
 
+from rodvision.measures.contacts import contacts
 from rodvision.measures.rods import check_shape, rod_arrays, rod_polygons
 
 
@@ -23,15 +24,20 @@ def packing_fraction(table, region, shape="rectangle"):
     Returns
     -------
     float
-        phi in [0, 1]; the rods' union is used so overlapping detections do not count twice.
-        NaN when the region has no area.
+        phi in [0, 1]; NaN when the region has no area. Rods that touch or overlap others (gap 0,
+        common in detected tables) are merged by a polygon union so that no area counts twice;
+        the others simply add their clipped areas.
     """
     if region.area <= 0:
         return float("nan")
     polygons = rod_polygons(rod_arrays(table), shape)
-    candidates = polygons[shapely.intersects(polygons, region)]
-    covered = shapely.union_all(shapely.intersection(candidates, region))
-    return float(covered.area / region.area)
+    inside = shapely.intersects(polygons, region)
+    touching = contacts(table, 0.0, shape)
+    merged = np.zeros(len(polygons), dtype=bool)
+    merged[touching["i"]] = merged[touching["j"]] = True
+    clipped_alone = shapely.intersection(polygons[inside & ~merged], region)
+    clipped_merged = shapely.union_all(shapely.intersection(polygons[inside & merged], region))
+    return float((shapely.area(clipped_alone).sum() + clipped_merged.area) / region.area)
 
 
 def number_density(table, window):

@@ -45,32 +45,43 @@ class PowerLawFit:
 
 
 @numba.njit(cache=True)
+def _tail_ks(log_x, suffix_log, k, best_d):
+    """MLE beta of the tail from index k of an ascending sample, and its KS distance; the
+    distance is only computed until it reaches ``best_d`` (then that tail cannot win)."""
+    n_tail = log_x.size - k
+    log_sum = suffix_log[k] - n_tail * log_x[k]
+    if log_sum <= 0.0:
+        return np.nan, np.inf
+    beta = 1.0 + n_tail / log_sum
+    distance = 0.0
+    for i in range(k, log_x.size):
+        model_cdf = 1.0 - np.exp((1.0 - beta) * (log_x[i] - log_x[k]))
+        distance = max(distance, abs(model_cdf - (i - k) / n_tail), abs((i - k + 1.0) / n_tail - model_cdf))
+        if distance >= best_d:
+            return beta, np.inf
+    return beta, distance
+
+
+@numba.njit(cache=True)
 def _ks_scan(sorted_x, log_x, min_tail):
     """For each distinct x_min leaving at least ``min_tail`` points: the MLE beta and the KS
-    distance of the tail; return (best index, beta, KS) for the smallest KS distance."""
+    distance of the tail; return (best index, beta, KS) for the smallest KS distance.
+
+    A coarse pass over every 16th candidate first finds a good distance, so that the full pass
+    can abandon most tails after a few points; the minimum found is the same.
+    """
     n = sorted_x.size
     suffix_log = np.zeros(n + 1)
     for i in range(n - 1, -1, -1):
         suffix_log[i] = suffix_log[i + 1] + log_x[i]
     best_k, best_beta, best_d = -1, np.nan, np.inf
-    for k in range(n - min_tail + 1):
-        if k > 0 and sorted_x[k] == sorted_x[k - 1]:
-            continue
-        n_tail = n - k
-        log_sum = suffix_log[k] - n_tail * log_x[k]
-        if log_sum <= 0.0:
-            continue
-        beta = 1.0 + n_tail / log_sum
-        distance = 0.0
-        for i in range(k, n):
-            model_cdf = 1.0 - np.exp((1.0 - beta) * (log_x[i] - log_x[k]))
-            below = (i - k) / n_tail
-            above = (i - k + 1.0) / n_tail
-            distance = max(distance, abs(model_cdf - below), abs(above - model_cdf))
-            if distance >= best_d:
-                break
-        if distance < best_d:
-            best_k, best_beta, best_d = k, beta, distance
+    for stride in (16, 1):
+        for k in range(0, n - min_tail + 1, stride):
+            if k > 0 and sorted_x[k] == sorted_x[k - 1]:
+                continue
+            beta, distance = _tail_ks(log_x, suffix_log, k, best_d)
+            if distance < best_d:
+                best_k, best_beta, best_d = k, beta, distance
     return best_k, best_beta, best_d
 
 

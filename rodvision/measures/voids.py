@@ -8,7 +8,7 @@ surface, a wall or the edge of the picture. From a rod table the opening is exac
 photo it is the same on the pixel grid: the bright background eroded by a disc of radius g,
 labelled, the labels that reach outside the pile mask dropped, and the rest dilated back; the
 disc is at least wide enough to remove the rods' bright axial line, so on a photo the
-tolerance is at least about a third of D.
+tolerance is at least about half of D (see :func:`opening_radius_px`).
 """
 
 import cv2
@@ -43,6 +43,19 @@ def _void_table(area_d2, x, y, length_d):
     )
 
 
+def _enclosed_regions(parts):
+    """The holes of a union of polygons (its parts), less any part that lies inside a hole."""
+    rings = [ring for part in parts for ring in part.interiors]
+    if not rings:
+        return np.empty(0, dtype=object)
+    holes = shapely.polygons(rings)
+    part_index, hole_index = shapely.STRtree(holes).query(shapely.point_on_surface(parts), predicate="within")
+    for hole in np.unique(hole_index):
+        islands = shapely.polygons(shapely.get_exterior_ring(parts[part_index[hole_index == hole]]))
+        holes[hole] = shapely.difference(holes[hole], shapely.union_all(islands))
+    return holes[shapely.area(holes) > _SLIVER_AREA_D2]
+
+
 def voids_from_table(table, gap_tol_d, shape="rectangle", quad_segs=4):
     """The voids of a rod table, exactly (polygon geometry, no raster).
 
@@ -66,17 +79,10 @@ def voids_from_table(table, gap_tol_d, shape="rectangle", quad_segs=4):
     rods = rod_arrays(table)
     grow = 0.5 * gap_tol_d
     union = shapely.union_all(rod_polygons(rods, shape, grow_d=grow, quad_segs=quad_segs))
-    parts = shapely.get_parts(union)
-    rings = [ring for part in parts for ring in part.interiors]
-    holes = shapely.polygons(rings) if rings else np.empty(0, dtype=object)
-    holes = holes[shapely.area(holes) > _SLIVER_AREA_D2] if len(holes) else holes
+    holes = _enclosed_regions(shapely.get_parts(union))
     voids = shapely.buffer(holes, grow, quad_segs=quad_segs) if grow > 0 else holes
     centroids = shapely.centroid(voids)
     return _void_table(shapely.area(voids), shapely.get_x(centroids), shapely.get_y(centroids), rods.mean_length)
-
-
-def _disc(radius_px):
-    return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius_px + 1, 2 * radius_px + 1))
 
 
 def background_mask(image, pile_mask, threshold=None):
@@ -111,19 +117,19 @@ def background_mask(image, pile_mask, threshold=None):
 def opening_radius_px(px_per_d, gap_tol_d, line_width_d=LINE_WIDTH_D):
     """Radius (pixels) of the disc that opens a photo's background in :func:`voids_from_image`.
 
-    The larger of half the gap tolerance and what removes the rods' bright axial line (a line
-    ``line_width_d`` wide needs a disc wider than itself). The tolerance the photo route really
-    applies is therefore ``2 * radius / px_per_d`` D: give that to :func:`voids_from_table` to
-    compare the routes.
+    The larger of half the gap tolerance and what removes the rods' bright axial line: a line
+    w pixels wide shows as a bright strip up to about w + 2 pixels wide once its edges are
+    anti-aliased, so the radius is at least w / 2 + 1 pixels (a tolerance of 0.73 D at
+    5 pixels per D, 0.53 D at 10). The tolerance the photo route applies is
+    ``2 * radius / px_per_d`` D: give that to :func:`voids_from_table` to compare the routes.
     """
     _check_tolerance(gap_tol_d)
     if not np.isfinite(px_per_d) or px_per_d <= 0:
         raise InputError(f"px_per_d: must be a positive number, got {px_per_d!r}")
     if not np.isfinite(line_width_d) or line_width_d < 0:
         raise InputError(f"line_width_d: must be a non-negative number of D, got {line_width_d!r}")
-    tolerance_px = int(np.floor(0.5 * gap_tol_d * px_per_d + 0.5))
-    line_px = int(np.floor(0.5 * line_width_d * px_per_d)) + 1 if line_width_d > 0 else 0
-    return max(tolerance_px, line_px)
+    line_px = 0.5 * line_width_d * px_per_d + 1.0 if line_width_d > 0 else 0.0
+    return max(0.5 * gap_tol_d * px_per_d, line_px)
 
 
 def voids_from_image(image, pile_mask, px_per_d, gap_tol_d, length_d, frame=None, threshold=None,
@@ -132,13 +138,15 @@ def voids_from_image(image, pile_mask, px_per_d, gap_tol_d, length_d, frame=None
 
     Everything outside ``pile_mask`` counts as open space (as beyond the walls, the floor and
     the free surface in :func:`voids_from_table`), so background connected to it is no void.
+    The opening uses exact Euclidean distances (a pixel's edge lies half a pixel beyond its
+    centre), so its disc is round at any radius, not a pixel stencil.
 
     Parameters
     ----------
     image : numpy.ndarray
         Grey or colour photo: background bright, rods dark.
     pile_mask : numpy.ndarray of bool
-        (H, W): the pile region (inside the walls, above the floor).
+        (H, W): the pile region (inside the walls, above the floor), e.g. :func:`cell_mask`.
     px_per_d : float
         Image scale, pixels per rod diameter D.
     gap_tol_d : float
@@ -156,22 +164,34 @@ def voids_from_image(image, pile_mask, px_per_d, gap_tol_d, length_d, frame=None
     Returns
     -------
     pandas.DataFrame
-        As :func:`voids_from_table` (``area_d2``, ``area_L2``, ``x``, ``y``); ``attrs["gap_tol_d"]``
-        holds the tolerance applied.
+        As :func:`voids_from_table` (``area_d2``, ``area_L2``, ``x``, ``y``);
+        ``attrs["gap_tol_d"]`` holds the tolerance applied.
     """
     radius_px = opening_radius_px(px_per_d, gap_tol_d, line_width_d)
     pile_mask = np.asarray(pile_mask, dtype=bool)
     background = (background_mask(image, pile_mask, threshold) | ~pile_mask).astype(np.uint8)
-    eroded = cv2.erode(background, _disc(radius_px), borderValue=1) if radius_px else background
-    n_labels, labels = cv2.connectedComponents(eroded, connectivity=4, ltype=cv2.CV_32S)
+    reach_px = radius_px + 0.5  # from a pixel centre to the far edge of the disc about it
+    core = (cv2.distanceTransform(background, cv2.DIST_L2, cv2.DIST_MASK_PRECISE) > reach_px).astype(np.uint8)
+    n_labels, labels = cv2.connectedComponents(core, connectivity=4, ltype=cv2.CV_32S)
     is_void = np.ones(n_labels, dtype=bool)
     is_void[0] = False
     is_void[labels[~pile_mask]] = False
     is_void[np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]])] = False
-    labels = np.where(is_void[labels], labels, 0).astype(np.float32)
-    if radius_px:
-        labels = cv2.dilate(labels, _disc(radius_px))
-    flat = labels.ravel().astype(np.int64)
+    void_core = is_void[labels]
+    applied = {"gap_tol_d": 2.0 * radius_px / px_per_d}
+    if not void_core.any():
+        voids = _void_table([], [], [], length_d)
+        voids.attrs.update(applied)
+        return voids
+    # Grow each core back by the disc: every pixel within reach takes its nearest core's label.
+    distance, nearest = cv2.distanceTransformWithLabels(
+        (~void_core).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_5, labelType=cv2.DIST_LABEL_PIXEL
+    )
+    core_labels = labels.ravel()[np.flatnonzero(void_core.ravel())]
+    # One pixel more than the disc, within the background: the discrete core stops up to a
+    # pixel short of the true one, and the background's own edge bounds the void anyway.
+    grown = (distance.ravel() <= reach_px + 1.0) & (background.ravel() > 0)
+    flat = np.where(grown, core_labels[nearest.ravel() - 1], 0)
     area_px = np.bincount(flat, minlength=n_labels)
     rows, cols = np.divmod(np.arange(flat.size), labels.shape[1])
     keep = np.flatnonzero(is_void & (area_px > 0))
@@ -181,8 +201,17 @@ def voids_from_image(image, pile_mask, px_per_d, gap_tol_d, length_d, frame=None
         frame = ImageFrame(px_per_d=px_per_d, origin_x_px=0.0, origin_y_px=labels.shape[0] - 1.0)
     x, y = frame.pixel_to_pile_xy(x_px, y_px)
     voids = _void_table(area_px[keep] / px_per_d**2, x, y, length_d)
-    voids.attrs["gap_tol_d"] = 2.0 * radius_px / px_per_d
+    voids.attrs.update(applied)
     return voids
+
+
+def cell_mask(image_shape, frame, box_width_d, top_d=None):
+    """Pixels whose centres lie inside the cell: walls at x = 0 and ``box_width_d``, above the
+    floor y = 0 and, if given, below ``top_d`` (all D), for an image of ``image_shape``."""
+    rows, cols = np.mgrid[0 : image_shape[0], 0 : image_shape[1]]
+    x, y = frame.pixel_to_pile_xy(cols, rows)
+    inside = (x >= 0) & (x <= box_width_d) & (y >= 0)
+    return inside & (y <= top_d) if top_d is not None else inside
 
 
 def void_distribution(area_L2, bins_per_decade=5):
