@@ -234,3 +234,28 @@ def test_correlation_length_is_the_last_crossing_of_the_threshold():
     bumpy = pd.DataFrame({"r_L": r_L, "mean": np.where(r_L < 1.5, 0.05, 0.0) + np.where(np.isclose(r_L, 1.25), 0.5, 0)})
     assert 1.25 < correlation_length_L(bumpy, 0.1) < 1.35
     assert np.isnan(correlation_length_L(pd.DataFrame({"r_L": r_L, "mean": np.ones_like(r_L)}), 0.1))
+
+
+def test_photos_of_similar_alpha_form_one_set_and_the_set_nearest_12_is_the_experiment(tmp_path):
+    folder = tmp_path / "results"
+    tables = {"a": random_rod_table(11.8, 1), "b": random_rod_table(12.3, 2), "c": random_rod_table(40.0, 3)}
+    for stem, table in tables.items():
+        write_rod_table(table, folder / f"{stem}.rods.csv")
+    from rodvision.report.inputs import load_experiment
+    from rodvision.report.selection import select
+
+    experiment = load_experiment(folder, progress=False)
+    assert experiment.alphas == [12.1, 40.0]  # 11.8 and 12.3 are one set, labelled by their median (12.05)
+    selection = select(experiment, load_experiment(None))
+    assert selection.exp_alpha == 12.1 and sorted(s.name for s in selection.exp_samples) == ["a", "b"]
+    build_report(folder, None, tmp_path / "out", progress=False)
+    table = pd.read_csv(tmp_path / "out" / TABLE_FILE).set_index("key")
+    q_near_12 = [np.cos(2 * np.deg2rad(tables[stem]["angle_deg"])).mean() for stem in ("a", "b")]
+    assert table.loc["Q_exp", "ours_value"] == pytest.approx(np.mean(q_near_12), abs=1e-6)
+
+
+def test_upper_bound_agrees_below_and_differs_above():
+    bound = PaperNumber("k", "q", 2.0, None, "", upper_bound=True)
+    assert verdict(Estimate(0.6, 0.2, 5, ""), bound) == "agrees (below the bound)"
+    assert verdict(Estimate(2.1, 0.1, 5, ""), bound) == "agrees (1.0 σ)"
+    assert verdict(Estimate(2.9, 0.1, 5, ""), bound) == "differs by +0.9 (9.0 σ)"

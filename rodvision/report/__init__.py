@@ -22,6 +22,7 @@ from rodsim.files import atomic_output
 from rodvision.report import figures as report_figures
 from rodvision.report import html
 from rodvision.report.inputs import load_experiment, load_simulation
+from rodvision.report.selection import select
 from rodvision.report.table import comparison_table, pooled_void_fit
 
 REPORT_FILE = "report.html"
@@ -63,21 +64,20 @@ def build_report(experiment_dir, simulation_dir, out_dir, *, jobs=1, scheduler=N
     simulation = load_simulation(simulation_dir, jobs, scheduler, progress)
     if not experiment.samples and not simulation.samples:
         raise InputError("nothing to report: " + "; ".join(experiment.problems + simulation.problems))
-    alpha_sim = report_figures.comparison_alpha(simulation, experiment)
-    rows = comparison_table(experiment, simulation, alpha_sim)
-    beside = simulation.at_alpha(alpha_sim) if alpha_sim is not None else []
-    void_fits = {"experiment": pooled_void_fit(experiment.samples), "simulation": pooled_void_fit(beside)}
+    selection = select(experiment, simulation)
+    rows = comparison_table(selection)
+    void_fits = {"experiment": pooled_void_fit(selection.exp_samples),
+                 "simulation": pooled_void_fit(selection.sim_samples)}
     drawn = [
-        report_figures.figure_angle_distribution(experiment, simulation, alpha_sim),
-        report_figures.figure_order_vs_height(experiment, simulation, alpha_sim),
-        report_figures.figure_void_distribution(experiment, simulation, alpha_sim, void_fits),
-        report_figures.figure_orientational_correlation(experiment, simulation, alpha_sim),
-        report_figures.figure_normalised_correlation(experiment, simulation),
-        report_figures.figure_contact_and_order(experiment, simulation),
-        report_figures.figure_number_density(experiment, simulation,
-                                             next(row.ours for row in rows if row.paper.key == "rcm_constant")),
+        report_figures.figure_angle_distribution(selection),
+        report_figures.figure_order_vs_height(selection),
+        report_figures.figure_void_distribution(selection, void_fits),
+        report_figures.figure_orientational_correlation(selection),
+        report_figures.figure_normalised_correlation(selection),
+        report_figures.figure_contact_and_order(selection),
+        report_figures.figure_number_density(selection, next(row.ours for row in rows if row.paper.key == "rcm_constant")),
     ]
-    blocks = _run_description(experiment, simulation, alpha_sim)
+    blocks = _run_description(selection)
     blocks += _missing(experiment, simulation)
     blocks += [html.heading("The paper's numbers beside ours"), _table_html(rows), html.paragraph(
         "Uncertainties are one standard error: over photos or piles, or a bootstrap over them where the number "
@@ -136,15 +136,18 @@ def _write_table_csv(rows, path):
         table.to_csv(tmp, index=False, float_format="%.6g")
 
 
-def _run_description(experiment, simulation, alpha_sim):
+def _run_description(selection):
     """The 'what was run' section: inputs, counts, parameters and versions."""
+    experiment, simulation, alpha_sim = selection.experiment, selection.simulation, selection.sim_alpha
     blocks = [html.heading("What was run"), html.paragraph(f"Reference: {PAPER}.")]
     if experiment.samples:
         n_rods = [sample.measures.scalars["n_rods"] for sample in experiment.samples]
+        counts = ", ".join(f"{len(experiment.at_alpha(alpha))} at α ≈ {alpha:g}" for alpha in experiment.alphas)
         blocks.append(html.paragraph(
             f"Experiment: {len(experiment.samples)} photos from {experiment.folder} (rod tables of rodvision analyze), "
-            f"{sum(n_rods)} rods in all ({min(n_rods)}–{max(n_rods)} a photo), aspect ratio α ≈ "
-            f"{', '.join(f'{alpha:g}' for alpha in experiment.alphas)} (median rod length / diameter)."))
+            f"{sum(n_rods)} rods in all ({min(n_rods)}–{max(n_rods)} a photo); {counts} (α: median rod length / "
+            f"diameter). The photos at α ≈ {selection.exp_alpha:g} are the experiment of the figures and the table; "
+            "the others appear in the figures against α."))
     if simulation.samples:
         info = simulation.info
         blocks.append(html.paragraph(
@@ -158,13 +161,24 @@ def _run_description(experiment, simulation, alpha_sim):
     first = (experiment.samples or simulation.samples)[0].measures.scalars
     blocks.append(html.paragraph(
         "Measures: rodvision.measures.measure_pile on every rod table, with "
-        + ", ".join(f"{key} = {first[key]}" for key in ("shape", "margin_L", "angle_bins", "dh_L", "r_max_L", "dr_L",
+        + ", ".join(f"{key} = {first[key]}" for key in ("margin_L", "angle_bins", "dh_L", "r_max_L", "dr_L",
                                                        "void_bins_per_decade") if key in first)
-        + f"; gap tolerance for contacts and voids {first.get('gap_tol_d', 'default')} D (simulation default)."))
+        + "; gap tolerance for contacts and voids " + _gap_tolerances(experiment, simulation) + "."))
     blocks.append(html.paragraph(
         f"Built {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} with Python {platform.python_version()}, "
         + ", ".join(f"{name} {_version(name)}" for name in VERSIONED) + "."))
     return blocks
+
+
+def _gap_tolerances(experiment, simulation):
+    """The gap tolerances used, in words: a range per input."""
+    parts = []
+    for source in (experiment, simulation):
+        tolerances = [sample.measures.scalars["gap_tol_d"] for sample in source.samples]
+        if tolerances:
+            low, high = min(tolerances), max(tolerances)
+            parts.append(f"{source.kind} {low:.3g} D" if low == high else f"{source.kind} {low:.3g}–{high:.3g} D")
+    return ", ".join(parts)
 
 
 def _missing(experiment, simulation):

@@ -1,8 +1,8 @@
 """The paper's figures, redrawn with our experiment and simulation.
 
-Each ``figure_*`` function takes the two :class:`~rodvision.report.inputs.Source` objects and the
-aspect ratio of the simulated piles to set beside the experiment, and returns a
-:class:`ReportFigure` (None when neither input has what the figure needs). Markers follow the
+Each ``figure_*`` function takes the report's :class:`~rodvision.report.selection.Selection` (the
+two inputs, and the photos and piles set side by side) and returns a :class:`ReportFigure`
+(None when neither input has what the figure needs). Markers follow the
 paper: experiment as filled circles, simulation as asterisks.
 """
 
@@ -29,19 +29,6 @@ class ReportFigure:
     figure: Figure
 
 
-def comparison_alpha(simulation, experiment):
-    """The simulated aspect ratio to set beside the experiment: the one closest to it in log alpha.
-
-    Without an experiment: 20 if simulated (the paper's Fig. 5), else the smallest. None when
-    there is no simulation.
-    """
-    alphas = simulation.alphas
-    if not alphas:
-        return None
-    target = experiment.alphas[len(experiment.alphas) // 2] if experiment.alphas else 20.0
-    return min(alphas, key=lambda alpha: abs(np.log(alpha / target)))
-
-
 def _new_figure(rows=1):
     figure = Figure(figsize=(FIGURE_SIZE_IN[0], FIGURE_SIZE_IN[1] * (1 + 0.55 * (rows - 1))), dpi=150,
                     layout="constrained")
@@ -55,29 +42,30 @@ def _errorbar(axes, curve, x, style, label):
     axes.errorbar(curve[x], curve["mean"], yerr=error, label=label, capsize=2, elinewidth=0.8, **style)
 
 
-def _labels(experiment, simulation, alpha_sim):
-    """Legend labels with sample counts."""
-    n_sim = len(simulation.at_alpha(alpha_sim)) if alpha_sim is not None else 0
-    exp_alpha = experiment.alphas[len(experiment.alphas) // 2] if experiment.alphas else None
-    exp_label = f"experiment (α ≈ {exp_alpha:g}, {len(experiment.samples)} photos)" if exp_alpha else None
-    sim_label = f"simulation (α = {alpha_sim:g}, {n_sim} piles)" if alpha_sim is not None else None
+def _labels(selection):
+    """Legend labels of the photos and piles side by side, with their counts."""
+    exp_label = sim_label = None
+    if selection.exp_alpha is not None:
+        exp_label = f"experiment (α ≈ {selection.exp_alpha:g}, {len(selection.exp_samples)} photos)"
+    if selection.sim_alpha is not None:
+        sim_label = f"simulation (α = {selection.sim_alpha:g}, {len(selection.sim_samples)} piles)"
     return exp_label, sim_label
 
 
-def _side_by_side(experiment, simulation, alpha_sim, curve, x, y):
-    """Mean curves of the experiment and of the comparison piles, with legend labels."""
-    exp_label, sim_label = _labels(experiment, simulation, alpha_sim)
+def _side_by_side(selection, curve, x, y):
+    """Mean curves of the photos and of the piles side by side, with their styles and labels."""
+    exp_label, sim_label = _labels(selection)
     pairs = []
-    if experiment.samples:
-        pairs.append((mean_curve(experiment.samples, curve, x, y), EXPERIMENT_STYLE, exp_label))
-    if alpha_sim is not None:
-        pairs.append((mean_curve(simulation.at_alpha(alpha_sim), curve, x, y), SIMULATION_STYLE, sim_label))
+    if selection.exp_samples:
+        pairs.append((mean_curve(selection.exp_samples, curve, x, y), EXPERIMENT_STYLE, exp_label))
+    if selection.sim_samples:
+        pairs.append((mean_curve(selection.sim_samples, curve, x, y), SIMULATION_STYLE, sim_label))
     return pairs
 
 
-def figure_angle_distribution(experiment, simulation, alpha_sim):
+def figure_angle_distribution(selection):
     """Paper Fig. 3: P(theta) of experiment and simulation."""
-    pairs = _side_by_side(experiment, simulation, alpha_sim, "angle_distribution", "theta_deg", "P_per_rad")
+    pairs = _side_by_side(selection, "angle_distribution", "theta_deg", "P_per_rad")
     if not pairs:
         return None
     figure, (axes,) = _new_figure()
@@ -95,9 +83,9 @@ def figure_angle_distribution(experiment, simulation, alpha_sim):
     return ReportFigure("fig1_angle_distribution", "Fig. 3", "Angular distribution P(θ)", caption, figure)
 
 
-def figure_order_vs_height(experiment, simulation, alpha_sim):
+def figure_order_vs_height(selection):
     """Paper Fig. 4: Q_h(h) against h / L."""
-    pairs = _side_by_side(experiment, simulation, alpha_sim, "order_vs_height", "h_L", "Q_h")
+    pairs = _side_by_side(selection, "order_vs_height", "h_L", "Q_h")
     if not pairs:
         return None
     figure, (axes,) = _new_figure()
@@ -115,7 +103,7 @@ def figure_order_vs_height(experiment, simulation, alpha_sim):
     return ReportFigure("fig2_order_vs_height", "Fig. 4", "Order parameter against height", caption, figure)
 
 
-def figure_void_distribution(experiment, simulation, alpha_sim, void_fits):
+def figure_void_distribution(selection, void_fits):
     """Paper Fig. 5: V(A) against A / L^2, log-log, with the fitted power laws.
 
     ``void_fits`` maps ``"experiment"`` / ``"simulation"`` to the
@@ -123,9 +111,9 @@ def figure_void_distribution(experiment, simulation, alpha_sim, void_fits):
     """
     from rodvision.measures.voids import void_distribution
 
-    groups = [("experiment", experiment.samples, EXPERIMENT_STYLE),
-              ("simulation", simulation.at_alpha(alpha_sim) if alpha_sim is not None else [], SIMULATION_STYLE)]
-    exp_label, sim_label = _labels(experiment, simulation, alpha_sim)
+    groups = [("experiment", selection.exp_samples, EXPERIMENT_STYLE),
+              ("simulation", selection.sim_samples, SIMULATION_STYLE)]
+    exp_label, sim_label = _labels(selection)
     labels = {"experiment": exp_label, "simulation": sim_label}
     figure, (axes,) = _new_figure()
     drawn = False
@@ -158,17 +146,17 @@ def figure_void_distribution(experiment, simulation, alpha_sim, void_fits):
     return ReportFigure("fig3_void_distribution", "Fig. 5", "Void distribution V(A)", caption, figure)
 
 
-def figure_orientational_correlation(experiment, simulation, alpha_sim):
+def figure_orientational_correlation(selection):
     """Paper Fig. 6: Q~(r / L) of experiment and simulation with the analytic uniform-angle curve."""
     from rodvision.measures.analytic import analytic_correlation
 
-    pairs = _side_by_side(experiment, simulation, alpha_sim, "orientational_correlation", "r_L", "Q_tilde")
+    pairs = _side_by_side(selection, "orientational_correlation", "r_L", "Q_tilde")
     if not pairs:
         return None
     figure, (axes,) = _new_figure()
     for curve, style, label in pairs:
         _errorbar(axes, curve, "r_L", style, label)
-    alpha_line = experiment.alphas[len(experiment.alphas) // 2] if experiment.alphas else alpha_sim
+    alpha_line = selection.exp_alpha if selection.exp_alpha is not None else selection.sim_alpha
     r_L = np.linspace(0.0, float(max(curve["r_L"].max() for curve, _, _ in pairs)), 121)
     axes.plot(r_L, analytic_correlation(r_L, alpha_line), color="tab:blue", linewidth=1.2,
               label=f"all allowed angles equally likely (α = {alpha_line:g})")
@@ -187,21 +175,21 @@ def figure_orientational_correlation(experiment, simulation, alpha_sim):
                         figure)
 
 
-def figure_normalised_correlation(experiment, simulation):
+def figure_normalised_correlation(selection):
     """Paper Fig. 7: normalised Q~ for every simulated aspect ratio and the experiment."""
+    simulation = selection.simulation
     curves = [(alpha, mean_curve(simulation.at_alpha(alpha), "orientational_correlation", "r_L",
                                  "Q_tilde_normalised")) for alpha in simulation.alphas]
-    if not curves and not experiment.samples:
+    if not curves and not selection.exp_samples:
         return None
     figure, (axes,) = _new_figure()
     colours = _alpha_colours(simulation.alphas)
     for alpha, curve in curves:
         axes.plot(curve["r_L"], curve["mean"], marker="*", markersize=4, linewidth=0.8, color=colours[alpha],
                   label=f"simulation α = {alpha:g} ({len(simulation.at_alpha(alpha))} piles)")
-    if experiment.samples:
-        curve = mean_curve(experiment.samples, "orientational_correlation", "r_L", "Q_tilde_normalised")
-        exp_label, _ = _labels(experiment, simulation, None)
-        _errorbar(axes, curve, "r_L", EXPERIMENT_STYLE, exp_label)
+    if selection.exp_samples:
+        curve = mean_curve(selection.exp_samples, "orientational_correlation", "r_L", "Q_tilde_normalised")
+        _errorbar(axes, curve, "r_L", EXPERIMENT_STYLE, _labels(selection)[0])
     axes.axhline(0.0, color="grey", linewidth=0.8, linestyle=":")
     axes.axhline(CORRELATION_THRESHOLD, color="grey", linewidth=0.8, linestyle="--",
                  label=f"{CORRELATION_THRESHOLD:g}: read-off of the correlation length")
@@ -216,59 +204,74 @@ def figure_normalised_correlation(experiment, simulation):
                         figure)
 
 
-def figure_contact_and_order(experiment, simulation):
-    """Paper Fig. 8: contact number (top) and Q (bottom) against alpha."""
-    if not simulation.samples and not experiment.samples:
-        return None
+def figure_contact_and_order(selection):
+    """Paper Fig. 8: contact number (top) and Q (bottom) against alpha; photos at their alphas."""
+    experiment, simulation = selection.experiment, selection.simulation
     figure, (top, bottom) = _new_figure(rows=2)
-    for axes, key, label in ((top, "contact_number", "contact number ⟨c⟩"), (bottom, "Q", "order parameter Q")):
+    panels = ((top, "contact_number", "contact number ⟨c⟩", 3.2, "paper: asymptote ⟨c⟩ ≈ 3.2 from α = 50"),
+              (bottom, "Q", "order parameter Q", 0.3, "paper: asymptote Q ≈ 0.3"))
+    for axes, key, label, paper_value, paper_label in panels:
         for source, style in ((simulation, SIMULATION_STYLE), (experiment, EXPERIMENT_STYLE)):
-            points = _scalar_by_alpha(source, key)
-            if points:
-                alpha, mean, error = np.array(points).T
-                unit = "piles" if source.kind == "simulation" else "photos"
-                axes.errorbar(alpha, mean, yerr=np.nan_to_num(error), capsize=2, label=f"{source.kind} (mean over {unit})",
-                              **style)
+            _scalar_points(axes, source, key, style)
+        axes.axhline(paper_value, color="grey", linewidth=0.8, linestyle="--", label=paper_label)
         axes.set_ylabel(label)
         axes.legend(fontsize=8)
-    top.axhline(3.2, color="grey", linewidth=0.8, linestyle="--")
-    top.text(top.get_xlim()[1] if simulation.samples else 1, 3.2, "paper 3.2 ", fontsize=7, ha="right", va="bottom")
-    bottom.axhline(0.3, color="grey", linewidth=0.8, linestyle="--")
-    bottom.set_xscale("log")
+    _alpha_axis(bottom, experiment.alphas + simulation.alphas)
     bottom.set_xlabel("aspect ratio α = L / D")
-    caption = ("Top: contact number ⟨c⟩ (mean contacts per rod) against aspect ratio. Bottom: order parameter "
-               "Q = ⟨cos 2θ⟩ against aspect ratio. Points: mean over piles (photos) with standard-error bars. "
-               "Dashed: the paper's asymptotes, ⟨c⟩ ≈ 3.2 from α = 50 and Q ≈ 0.3.")
+    caption = ("Top: contact number ⟨c⟩ (mean number of rods touching a rod in the bulk) against aspect ratio. "
+               "Bottom: order parameter Q = ⟨cos 2θ⟩ against aspect ratio. Points: mean over piles (photos) with "
+               "standard-error bars. Dashed: the paper's asymptotes.")
     return ReportFigure("fig6_contact_and_order_vs_alpha", "Fig. 8", "Contact number and order against α", caption,
                         figure)
 
 
-def figure_number_density(experiment, simulation, rcm_constant):
+def figure_number_density(selection, rcm_constant):
     """Paper Fig. 9: N(L) L^2 against L with the random contact model's prediction.
 
     ``rcm_constant`` is our C = pi <c> (an :class:`~rodvision.report.stats.Estimate`) or None.
     """
-    points = {source.kind: _scalar_by_alpha(source, "number_density_L2") for source in (simulation, experiment)}
-    if not any(points.values()):
+    experiment, simulation = selection.experiment, selection.simulation
+    if not (experiment.samples or simulation.samples):
         return None
     figure, (axes,) = _new_figure()
     for source, style in ((simulation, SIMULATION_STYLE), (experiment, EXPERIMENT_STYLE)):
-        if points[source.kind]:
-            alpha, mean, error = np.array(points[source.kind]).T
-            axes.errorbar(alpha, mean, yerr=np.nan_to_num(error), capsize=2, label=source.kind, **style)
+        _scalar_points(axes, source, "number_density_L2", style)
     axes.axhline(10.0, color="grey", linewidth=1.0, linestyle="--", label="random contact model, paper: C = 10")
     if rcm_constant is not None and rcm_constant.is_measured:
         axes.axhline(rcm_constant.value, color="tab:blue", linewidth=1.0,
-                     label=f"random contact model, our ⟨c⟩: C = π⟨c⟩ = {rcm_constant.value:.1f}")
-    axes.set_xscale("log")
-    axes.set_xlabel("rod length L (in rod diameters D, = α)")
+                     label=f"random contact model with our ⟨c⟩ (α ≥ 50): C = π⟨c⟩ = {rcm_constant.value:.1f}")
+    _alpha_axis(axes, experiment.alphas + simulation.alphas)
+    axes.set_xlabel("rod length L (in rod diameters D, so L = α)")
     axes.set_ylabel("number density × L², N(L) L²")
     axes.legend(fontsize=8)
     caption = ("Number density N (rod centres per unit area in the bulk of the pile) times L², against rod "
-               "length L, mean over piles with standard-error bars. Lines: the random contact model "
+               "length L, mean over piles (photos) with standard-error bars. Lines: the random contact model "
                "N = 2⟨c⟩ / A_excl with A_excl = (2/π) L², i.e. N L² = π⟨c⟩. Paper: N L² tends to a constant at "
                "large L, above the model's C = 10.")
     return ReportFigure("fig7_number_density", "Fig. 9", "Number density against rod length", caption, figure)
+
+
+def _scalar_points(axes, source, key, style):
+    """Plot one scalar measure of a source against alpha: mean over samples with standard errors."""
+    points = _scalar_by_alpha(source, key)
+    if points:
+        alpha, mean, error = np.array(points).T
+        unit = "piles" if source.kind == "simulation" else "photos"
+        axes.errorbar(alpha, mean, yerr=np.nan_to_num(error), capsize=2, label=f"{source.kind} (mean over {unit})",
+                      **style)
+
+
+def _alpha_axis(axes, alphas):
+    """A logarithmic alpha axis ticked at the aspect ratios shown, in plain numbers."""
+    from matplotlib.ticker import FixedLocator, NullLocator
+
+    axes.set_xscale("log")
+    if alphas:
+        ticks = sorted(set(alphas))
+        axes.xaxis.set_major_locator(FixedLocator(ticks))
+        axes.xaxis.set_minor_locator(NullLocator())
+        axes.set_xticklabels([f"{tick:g}" for tick in ticks])
+        axes.set_xlim(min(ticks) / 1.3, max(ticks) * 1.3)
 
 
 def _scalar_by_alpha(source, key):

@@ -17,6 +17,7 @@ from rodsim.files import read_json
 from rodsim.tasks import map_tasks
 
 EXPERIMENT_GLOB = "*.rods.csv"
+PHOTO_ALPHA_TOLERANCE = 0.2  # photos whose measured aspect ratios differ by less than 20 % are one set
 SIMULATION_GLOB = "alpha_*/pile_*/done.json"
 
 
@@ -139,7 +140,7 @@ def load_experiment(results_dir, jobs=1, scheduler=None, progress=True):
                    for row in photos.values() if row.get("status") == "failed")
     source = _measure_all("experiment", results_dir, info, items, measure_photo,
                           f"no {EXPERIMENT_GLOB} in {results_dir}", jobs, scheduler, progress)
-    return Source(source.kind, source.folder, source.samples, source.info, failed + source.problems)
+    return Source(source.kind, source.folder, _grouped_by_alpha(source.samples), source.info, failed + source.problems)
 
 
 def load_simulation(sweep_dir, jobs=1, scheduler=None, progress=True):
@@ -170,6 +171,20 @@ def _measure_all(kind, folder, info, items, measure, none_found, jobs, scheduler
             problems.append(f"{item[0] if isinstance(item, tuple) else item}: skipped ({error})")
     samples.sort(key=lambda sample: (sample.alpha, sample.name))
     return Source(kind, folder, tuple(samples), info, tuple(sorted(problems)))
+
+
+def _grouped_by_alpha(samples):
+    """Photos with the alpha of their set: runs of measured alphas within the tolerance of the
+    smallest of the run share the run's median (a photo's measured alpha scatters by a few %)."""
+    grouped, run = [], []
+    for sample in sorted(samples, key=lambda sample: sample.alpha) + [None]:
+        if run and (sample is None or sample.alpha > run[0].alpha * (1 + PHOTO_ALPHA_TOLERANCE)):
+            alpha = float(f"{np.median([member.alpha for member in run]):.3g}")
+            grouped += [Sample(member.name, alpha, member.measures) for member in run]
+            run = []
+        if sample is not None:
+            run.append(sample)
+    return tuple(sorted(grouped, key=lambda sample: (sample.alpha, sample.name)))
 
 
 def _alpha(table):

@@ -23,6 +23,9 @@ class PaperNumber:
         The paper's quoted uncertainty, None where it quotes none.
     where : str
         Where the paper says it.
+    upper_bound : bool
+        The paper states a bound ("within two particle lengths"), not a value: ours agrees when
+        it is not above it.
     """
 
     key: str
@@ -30,6 +33,7 @@ class PaperNumber:
     value: float
     error: float | None
     where: str
+    upper_bound: bool = False
 
 
 PAPER_NUMBERS = (
@@ -46,10 +50,10 @@ PAPER_NUMBERS = (
                 "Fig. 8 caption"),
     PaperNumber("Q_asymptote_sim", "order parameter Q, simulation, large α (α ≥ 100)", 0.3, None,
                 "Sec. III D; Fig. 8 bottom"),
-    PaperNumber("correlation_length_exp", "correlation length of Q̃(r) / L, experiment", 2.0, None,
-                "abstract; Figs. 6, 7"),
-    PaperNumber("correlation_length_sim", "correlation length of Q̃(r) / L, simulation (all α)", 2.0,
-                None, "abstract; Fig. 7"),
+    PaperNumber("correlation_length_exp", "correlation length: r / L where normalised Q̃ reaches its asymptote, "
+                "experiment (paper: within 2 L)", 2.0, None, "abstract; Figs. 6, 7", upper_bound=True),
+    PaperNumber("correlation_length_sim", "correlation length: r / L where normalised Q̃ reaches its asymptote, "
+                "simulation, all α (paper: within 2 L)", 2.0, None, "abstract; Fig. 7", upper_bound=True),
     PaperNumber("rcm_constant", "random contact model C = π ⟨c⟩ in N = C L^−2", 10.0, None,
                 "Sec. III E"),
     PaperNumber("number_density_L2_large", "N L², simulation, largest α (excluded area 33 % below the RCM's)",
@@ -69,13 +73,16 @@ def verdict(ours, paper):
     Returns
     -------
     str
-        ``"agrees (0.4 sigma)"``, ``"differs by +0.12 (3.1 sigma)"``, ``"differs by +0.12
-        (uncertainty unknown)"`` or ``"not measured"``. Sigma is the combined uncertainty:
-        our standard error and the paper's quoted one, added in quadrature.
+        ``"agrees (0.4 σ)"``, ``"differs by +0.12 (3.1 σ)"``, ``"differs by +0.12
+        (uncertainty unknown)"`` or ``"not measured"``. σ is the combined uncertainty: our
+        standard error and the paper's quoted one, added in quadrature. For an upper bound a
+        value below it ``"agrees (below the bound)"``.
     """
     if not ours.is_measured:
         return "not measured"
     difference = ours.value - paper.value
+    if paper.upper_bound and difference <= 0:
+        return "agrees (below the bound)"
     combined = np.hypot(ours.error if np.isfinite(ours.error) else 0.0, paper.error or 0.0)
     if not combined > 0:
         return f"differs by {difference:+.3g} (uncertainty unknown)" if difference else "agrees (exactly)"

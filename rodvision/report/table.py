@@ -63,28 +63,27 @@ def _alphas_text(samples):
     return ", ".join(f"{alpha:g}" for alpha in alphas) if alphas else "none"
 
 
-def our_estimates(experiment, simulation, alpha_sim):
+def our_estimates(selection):
     """Our estimate of each paper number, keyed as :data:`PAPER_NUMBERS`.
 
     Parameters
     ----------
-    experiment, simulation : rodvision.report.inputs.Source
-    alpha_sim : float or None
-        The simulated aspect ratio set beside the experiment (see ``comparison_alpha``).
+    selection : rodvision.report.selection.Selection
 
     Returns
     -------
     dict
         key -> (Estimate, basis in words).
     """
-    photos = list(experiment.samples)
-    beside = simulation.at_alpha(alpha_sim) if alpha_sim is not None else []
+    simulation = selection.simulation
+    photos, beside = list(selection.exp_samples), list(selection.sim_samples)
     long_rods = simulation.with_alpha(lambda alpha: alpha >= LONG_RODS_ALPHA)
     large = simulation.with_alpha(lambda alpha: alpha >= LARGE_ALPHA)
     short = simulation.with_alpha(lambda alpha: alpha <= SHORT_RODS_ALPHA)
     largest = simulation.at_alpha(simulation.alphas[-1]) if simulation.alphas else []
-    photos_text = f"{len(photos)} photos (α ≈ {_alphas_text(photos)})"
+    photos_text = f"{len(photos)} photos at α ≈ {_alphas_text(photos)}"
     contact_long = _scalar(long_rods, "contact_number", "piles")
+    smallest_text = f" (the sweep's smallest α is {simulation.alphas[0]:g})" if simulation.alphas and not short else ""
     return {
         "packing_fraction_exp": (_scalar(photos, "packing_fraction", "photos"), photos_text + ", bulk window"),
         "Q_exp": (_scalar(photos, "Q", "photos"), photos_text),
@@ -94,11 +93,10 @@ def our_estimates(experiment, simulation, alpha_sim):
         "Q_inf_sim": (_scalar(beside, "Q_inf", "piles"), f"{len(beside)} piles at α = {_alphas_text(beside)}"),
         "contact_number_long": (contact_long, f"{len(long_rods)} piles, α = {_alphas_text(long_rods)}"),
         "contact_number_short": (_scalar(short, "contact_number", "piles"),
-                                 f"{len(short)} piles with α ≤ {SHORT_RODS_ALPHA:g}"
-                                 + ("" if short else f" (sweep's smallest α: {_alphas_text(simulation.samples[:1])})")),
+                                 f"{len(short)} piles with α ≤ {SHORT_RODS_ALPHA:g}{smallest_text}"),
         "Q_asymptote_sim": (_scalar(large, "Q", "piles"), f"{len(large)} piles, α = {_alphas_text(large)}"),
         "correlation_length_exp": (_correlation_length(photos, "photos"),
-                                   photos_text + f", normalised Q̃ below {CORRELATION_THRESHOLD:g}"),
+                                   photos_text + f", normalised Q̃ last above {CORRELATION_THRESHOLD:g}"),
         "correlation_length_sim": (_correlation_length(list(simulation.samples), "piles"),
                                    f"{len(simulation.samples)} piles, α = {_alphas_text(simulation.samples)}"),
         "rcm_constant": (Estimate(np.pi * contact_long.value, np.pi * contact_long.error, contact_long.n,
@@ -109,12 +107,12 @@ def our_estimates(experiment, simulation, alpha_sim):
     }
 
 
-def comparison_table(experiment, simulation, alpha_sim):
+def comparison_table(selection):
     """Every paper number beside ours, in the order of :data:`PAPER_NUMBERS`.
 
     Returns
     -------
     list of Comparison
     """
-    ours = our_estimates(experiment, simulation, alpha_sim)
+    ours = our_estimates(selection)
     return [Comparison(paper, *ours[paper.key], verdict(ours[paper.key][0], paper)) for paper in PAPER_NUMBERS]
