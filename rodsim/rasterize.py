@@ -300,7 +300,7 @@ def box_filtered_step(distance_px, normal_angle_rad):
         float32 coverage in [0, 1], of the shape of ``distance_px``.
     """
     outer_px, inner_px = _projection_half_widths(np.cos(normal_angle_rad), np.sin(normal_angle_rad))
-    distance_px = np.asarray(distance_px, dtype=np.float64)
+    distance_px = np.asarray(distance_px, dtype=np.float32)
     return _step_coverage_map(distance_px.ravel(), outer_px, inner_px).reshape(distance_px.shape)
 
 

@@ -296,10 +296,13 @@ def _transmission(truth, frame, shape_px, cell, settings):
 
 
 def _cell_coverage(frame, shape_px, cell):
-    """Fraction of each pixel inside the cell (between the walls, above the floor)."""
+    """Fraction of each pixel inside the cell (between the walls, above the floor), float32."""
     rows, cols = shape_px
-    y_px, x_px = np.mgrid[0:rows, 0:cols].astype(np.float32)
-    x_d, y_d = frame.pixel_to_pile_xy(x_px, y_px)
+    # The pile coordinates are linear in (column, row): add a row term and a column term.
+    x_col, y_col = (np.asarray(v, dtype=np.float32) for v in frame.pixel_to_pile_xy(np.arange(cols), 0.0))
+    x_row, y_row = (np.asarray(v, dtype=np.float32) for v in frame.pixel_to_pile_xy(0.0, np.arange(rows)))
+    x_d = x_col[None, :] + (x_row - x_row[0])[:, None]
+    y_d = y_col[None, :] + (y_row - y_row[0])[:, None]
     normal_rad = np.deg2rad(frame.rotation_deg)
     coverage = rasterize.box_filtered_step((x_d - cell["x_left"]) * frame.px_per_d, normal_rad)
     coverage *= rasterize.box_filtered_step((cell["x_right"] - x_d) * frame.px_per_d, normal_rad)
