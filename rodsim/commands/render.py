@@ -10,12 +10,12 @@ BOX_WIDTH_KEYS = ("box_width", "box_width_d", "width_d")
 DESCRIPTION = """\
 Render the photo that the backlit experiment would take of a rod table: bright background,
 each rod dark with a thin bright line along its axis, the cell's walls and floor as dark
-bands. Writes three files:
+bands. With --out STEM.png it writes three files:
 
-  OUT              the photo (PNG, 8 or 16 bit; JPEG artefacts, if asked for, are in the pixels)
-  OUT_STEM.truth.csv    the rod table with pixel columns x_px, y_px, length_px, diameter_px in the
-                   coordinates of the photo (angle_deg as seen; angle_pile_deg as in the pile)
-  OUT_STEM.render.json  every imaging parameter
+  STEM.png          the photo (8 or 16 bit; JPEG artefacts, if asked for, are in the pixels)
+  STEM.truth.csv    the rod table with pixel columns x_px, y_px, length_px, diameter_px in the
+                    coordinates of the photo (angle_deg as seen; angle_pile_deg as in the pile)
+  STEM.render.json  every imaging parameter
 
 The cell (box width) and the rod shape come from the JSON beside the table (pile.csv ->
 pile.json, as `rodsim pile` writes it) unless --box-width-d / --shape are given; without
