@@ -38,6 +38,7 @@ WALL_TRANSMISSION = 0.05
 
 PX_PER_D_RANGE = (2.0, 30.0)
 MAX_IMAGE_PX = 60_000_000
+RODS_PER_BATCH = 250  # rods drawn per call of the numba kernel (one step of the progress bar)
 
 CONDITIONS = {
     "clean": {},
@@ -92,6 +93,7 @@ def render_photo(
     jpeg_quality=None,
     bit_depth=8,
     seed=0,
+    progress=False,
 ):
     """Render a backlit photo of a rod table, with its ground truth.
 
@@ -132,6 +134,8 @@ def render_photo(
         Of the image.
     seed : int
         Of the noise.
+    progress : bool
+        Show a tqdm progress bar over the rods.
 
     Returns
     -------
@@ -154,7 +158,7 @@ def render_photo(
 
     truth = frame.add_pixel_columns(table)
     truth["angle_pile_deg"] = table["angle_deg"]
-    transmission = _transmission(truth, frame, shape_px, cell, settings)
+    transmission = _transmission(truth, frame, shape_px, cell, settings, progress)
     light = optics.illumination(shape_px, gradient, gradient_angle_deg, vignetting)
     image = optics.expose(
         transmission, light, blur_px=blur_d * px_per_d, photon_noise=photon_noise, read_noise=read_noise,
@@ -281,15 +285,22 @@ def _image_frame(cell, px_per_d, rotation_deg):
     return frame, (rows, cols)
 
 
-def _transmission(truth, frame, shape_px, cell, settings):
+def _transmission(truth, frame, shape_px, cell, settings, progress):
     """Pixel-integrated fraction of the back light passed by the cell and its rods (float32)."""
+    from tqdm import tqdm
+
     absorbance = np.zeros(shape_px, dtype=np.float32)
-    rasterize.add_rods(
-        absorbance,
-        *(truth[name].to_numpy(dtype=np.float64) for name in ("x_px", "y_px", "angle_deg", "length_px", "diameter_px")),
-        geometry.shape_code(settings["shape"]), float(settings["rim_contrast"]), float(settings["line_contrast"]),
-        optics.line_profile(), rasterize.subsamples_per_side(frame.px_per_d),
-    )
+    rods = [truth[name].to_numpy(dtype=np.float64) for name in ("x_px", "y_px", "angle_deg", "length_px", "diameter_px")]
+    profile = optics.line_profile()
+    with tqdm(total=len(truth), unit="rod", desc="rendering", disable=not progress) as bar:
+        for start in range(0, len(truth), RODS_PER_BATCH):
+            batch = slice(start, start + RODS_PER_BATCH)
+            rasterize.add_rods(
+                absorbance, *(column[batch] for column in rods), geometry.shape_code(settings["shape"]),
+                float(settings["rim_contrast"]), float(settings["line_contrast"]), profile,
+                rasterize.subsamples_per_side(frame.px_per_d),
+            )
+            bar.update(len(rods[0][batch]))
     rods_pass = np.clip(1.0 - absorbance, 0.0, 1.0)
     inside = _cell_coverage(frame, shape_px, cell)
     return (inside * rods_pass + (1.0 - inside) * WALL_TRANSMISSION).astype(np.float32)

@@ -246,7 +246,7 @@ def test_cli_takes_the_cell_from_the_pile_json_and_writes_photo_and_truth(tmp_pa
     (tmp_path / "pile.json").write_text(json.dumps({"box_width": 50.0, "shape": "spherocylinder"}))
     out = tmp_path / "photos" / "photo.png"
     assert _run_rodsim(["render", str(tmp_path / "pile.csv"), "--px-per-d", "4", "--condition", "typical",
-                        "--jpeg-quality", "90", "--out", str(out)]) == 0
+                        "--jpeg-quality", "90", "--no-progress", "--out", str(out)]) == 0
     meta = json.loads((tmp_path / "photos" / "photo.render.json").read_text())
     assert meta["image_width_px"] == round((50.0 + 2 * WALL_D) * 4)
     assert meta["shape"] == "spherocylinder" and meta["jpeg_quality"] == 90 and meta["photon_noise"] == 0.03

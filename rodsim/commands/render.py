@@ -66,6 +66,7 @@ def add_parser(subparsers):
                         help="cell width in D (default: from the pile's JSON, else the extent of the rods)")
     parser.add_argument("--shape", choices=("rectangle", "spherocylinder"), default=None,
                         help="rod outline (default: from the pile's JSON, else rectangle)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     imaging = parser.add_argument_group("imaging (override --condition)")
     for flag, kind, metavar, text in IMAGING_FLAGS:
         imaging.add_argument(flag, type=kind, default=None, metavar=metavar, help=text)
@@ -89,7 +90,8 @@ def run(args):
         if getattr(args, name) is not None:
             settings[name] = getattr(args, name)
     photo = render_photo(table, args.px_per_d, box_width_d=box_width_d,
-                         shape=args.shape or meta.get("shape", "rectangle"), **settings)
+                         shape=args.shape or meta.get("shape", "rectangle"), progress=not args.no_progress,
+                         **settings)
     photo.meta.update(source_table=str(table_path), condition=args.condition)
     out = Path(args.out) if args.out else table_path.with_suffix(".png")
     paths = write_photo(photo, out)
