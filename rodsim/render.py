@@ -290,7 +290,8 @@ def _transmission(truth, frame, shape_px, cell, settings, progress):
     from tqdm import tqdm
 
     absorbance = np.zeros(shape_px, dtype=np.float32)
-    rods = [truth[name].to_numpy(dtype=np.float64) for name in ("x_px", "y_px", "angle_deg", "length_px", "diameter_px")]
+    rods = [truth[name].to_numpy(dtype=np.float64)
+            for name in ("x_px", "y_px", "angle_deg", "length_px", "diameter_px")]
     profile = optics.line_profile()
     with tqdm(total=len(truth), unit="rod", desc="rendering", disable=not progress) as bar:
         for start in range(0, len(truth), RODS_PER_BATCH):
