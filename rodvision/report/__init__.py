@@ -83,7 +83,11 @@ def build_report(experiment_dir, simulation_dir, out_dir, *, jobs=1, scheduler=N
         "Uncertainties are one standard error: over photos or piles, or a bootstrap over them where the number "
         "comes from all of them together. A verdict 'agrees' means the difference is within two combined "
         "standard errors (ours and the paper's, in quadrature); where neither is known it only gives the "
-        "difference.")]
+        "difference."), html.paragraph(
+        "A check on the paper's own numbers: Q̃∞ = ⟨cos 2θ⟩² + ⟨sin 2θ⟩², which is Q² for a P(θ) symmetric about "
+        "horizontal. The experiment's Q = 0.33 gives about 0.11 (quoted: 0.16), but simulated piles with Q near 0.3, "
+        "as the paper reports at every α, cannot reach the quoted Q̃∞ = 0.53 (that needs Q ≈ 0.73); expect that "
+        "row to differ.")]
     blocks.append(html.heading("Figures"))
     for report_figure in drawn:
         if report_figure is not None:

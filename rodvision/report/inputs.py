@@ -30,7 +30,8 @@ class Sample:
     name : str
         The photo's stem, or the pile's folder relative to the sweep (``alpha_0010/pile_00``).
     alpha : float
-        Aspect ratio: the median of length / diameter over the rods.
+        Aspect ratio: the median of length / diameter over the rods (3 significant digits); for
+        a photo, the median of that over its set of photos of similar aspect ratio.
     measures : rodvision.measures.PileMeasures
     """
 
