@@ -342,3 +342,11 @@ def test_bright_line_fades_near_the_cut_ends(shape):
     assert near_tip - tip > 0.1 * (middle - tip)
     for u_d in (2.0, 3.0, 4.5):  # full brightness from one diameter in from the tip
         assert along_d(u_d) == middle
+
+
+def test_without_a_box_the_cell_is_the_extent_of_the_rods():
+    table = _rods([3.0, 20.0], [4.0, 2.5], [90.0, 0.0], length=[6.0, 10.0])  # spans x 2.5 .. 25, y 1 .. 7
+    photo = render_photo(table, 4.0)
+    assert photo.meta["cell_d"] == pytest.approx({"x_left": 2.5, "x_right": 25.0, "y_floor": 1.0, "y_top": 7.0})
+    assert photo.image.shape == (round((6.0 + WALL_D + TOP_MARGIN_D) * 4), round((22.5 + 2 * WALL_D) * 4))
+    assert photo.truth["x_px"].tolist() == pytest.approx([(3.0 - 2.5 + WALL_D) * 4 - 0.5, (20.0 - 2.5 + WALL_D) * 4 - 0.5])
