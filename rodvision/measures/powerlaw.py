@@ -11,7 +11,7 @@ from dataclasses import asdict, dataclass
 
 import numba
 import numpy as np
-from scipy import optimize, special, stats
+from scipy import optimize, special
 from tqdm import tqdm
 
 from rodsim.errors import InputError
@@ -45,21 +45,29 @@ class PowerLawFit:
 
 
 @numba.njit(cache=True)
-def _tail_ks(log_x, suffix_log, k, best_d):
-    """MLE beta of the tail from index k of an ascending sample, and its KS distance; the
-    distance is only computed until it reaches ``best_d`` (then that tail cannot win)."""
+def _tail_ks(log_x, suffix_log, k, log_xmin, best_d):
+    """MLE beta of the tail ``x[k:]`` of an ascending sample above x_min, and its KS distance;
+    the distance is only computed until it reaches ``best_d`` (then that tail cannot win)."""
     n_tail = log_x.size - k
-    log_sum = suffix_log[k] - n_tail * log_x[k]
-    if log_sum <= 0.0:
+    log_sum = suffix_log[k] - n_tail * log_xmin
+    if n_tail == 0 or log_sum <= 0.0:
         return np.nan, np.inf
     beta = 1.0 + n_tail / log_sum
     distance = 0.0
     for i in range(k, log_x.size):
-        model_cdf = 1.0 - np.exp((1.0 - beta) * (log_x[i] - log_x[k]))
+        model_cdf = 1.0 - np.exp((1.0 - beta) * (log_x[i] - log_xmin))
         distance = max(distance, abs(model_cdf - (i - k) / n_tail), abs((i - k + 1.0) / n_tail - model_cdf))
         if distance >= best_d:
             return beta, np.inf
     return beta, distance
+
+
+@numba.njit(cache=True)
+def _suffix_sums(log_x):
+    suffix_log = np.zeros(log_x.size + 1)
+    for i in range(log_x.size - 1, -1, -1):
+        suffix_log[i] = suffix_log[i + 1] + log_x[i]
+    return suffix_log
 
 
 @numba.njit(cache=True)
@@ -71,15 +79,13 @@ def _ks_scan(sorted_x, log_x, min_tail):
     can abandon most tails after a few points; the minimum found is the same.
     """
     n = sorted_x.size
-    suffix_log = np.zeros(n + 1)
-    for i in range(n - 1, -1, -1):
-        suffix_log[i] = suffix_log[i + 1] + log_x[i]
+    suffix_log = _suffix_sums(log_x)
     best_k, best_beta, best_d = -1, np.nan, np.inf
     for stride in (16, 1):
         for k in range(0, n - min_tail + 1, stride):
             if k > 0 and sorted_x[k] == sorted_x[k - 1]:
                 continue
-            beta, distance = _tail_ks(log_x, suffix_log, k, best_d)
+            beta, distance = _tail_ks(log_x, suffix_log, k, log_x[k], best_d)
             if distance < best_d:
                 best_k, best_beta, best_d = k, beta, distance
     return best_k, best_beta, best_d
@@ -93,21 +99,31 @@ def _fit_tail(sorted_x, min_tail):
     return sorted_x[k], beta, distance, sorted_x.size - k
 
 
-def _bootstrap_pvalue(sorted_x, xmin, beta, ks_distance, n_tail, n_bootstrap, min_tail, rng, progress):
-    """Fraction of synthetic samples (power-law tail above x_min, the data below) whose own best
-    fit is at least as far, by KS distance, as the data's."""
+def _fit_above(sorted_x, xmin):
+    """(x_min, beta, KS distance, n_tail) of the tail above a given x_min."""
+    k = int(np.searchsorted(sorted_x, xmin, side="left"))
+    log_x = np.log(sorted_x)
+    beta, distance = _tail_ks(log_x, _suffix_sums(log_x), k, np.log(xmin), np.inf)
+    return xmin, beta, distance, sorted_x.size - k
+
+
+def _bootstrap_pvalue(sorted_x, fit, n_bootstrap, min_tail, fixed_xmin, rng, progress):
+    """Fraction of synthetic samples whose own fit is at least as far, by KS distance, from its
+    model as the data's (Clauset et al. section 4.1). A synthetic sample draws, point by point,
+    from the fitted power law with probability n_tail / n and else from the data below x_min;
+    its x_min is chosen again by the KS distance, unless ``fixed_xmin``."""
     if n_bootstrap == 0:
         return np.nan
+    xmin, beta, ks_distance, n_tail = fit
     body = sorted_x[sorted_x < xmin]
-    n = sorted_x.size
+    n = n_tail if fixed_xmin else sorted_x.size
     exceed = 0
     for _ in tqdm(range(n_bootstrap), desc="power-law bootstrap", disable=not progress, leave=False):
-        n_synthetic_tail = rng.binomial(n, n_tail / n)
+        n_synthetic_tail = n if fixed_xmin or body.size == 0 else rng.binomial(n, n_tail / n)
         tail = xmin * (1.0 - rng.random(n_synthetic_tail)) ** (-1.0 / (beta - 1.0))
-        sample = np.concatenate([tail, rng.choice(body, n - n_synthetic_tail)]) if body.size else tail
-        if sample.size < min_tail:
-            continue
-        exceed += _fit_tail(np.sort(sample), min_tail)[2] >= ks_distance
+        sample = np.sort(np.concatenate([tail, rng.choice(body, n - n_synthetic_tail)]) if n > n_synthetic_tail else tail)
+        refit = _fit_above(sample, xmin) if fixed_xmin else _fit_tail(sample, min_tail)
+        exceed += refit[2] >= ks_distance
     return exceed / n_bootstrap
 
 
@@ -124,15 +140,20 @@ def _vuong(log_like_a, log_like_b):
 def _lognormal_log_like(tail, xmin):
     """Per-point log-likelihood of the maximum-likelihood lognormal truncated at x_min."""
     log_tail = np.log(tail)
+    log_xmin = np.log(xmin)
 
     def log_like(params):
         mu, sigma = params[0], np.exp(params[1])
-        log_survival = stats.norm.logsf((np.log(xmin) - mu) / sigma)
-        return stats.norm.logpdf(log_tail, mu, sigma) - log_tail - log_survival
+        z = (log_tail - mu) / sigma
+        log_survival = special.log_ndtr((mu - log_xmin) / sigma)
+        return -0.5 * z**2 - np.log(sigma * np.sqrt(2.0 * np.pi)) - log_tail - log_survival
 
+    # On power-law data the optimum runs off towards mu -> -inf, sigma -> inf, where the
+    # likelihood is flat: the bounds keep the search finite.
     start = np.array([log_tail.mean(), np.log(max(log_tail.std(), 1e-3))])
-    best = optimize.minimize(lambda p: -log_like(p).sum(), start, method="Nelder-Mead",
-                             options={"xatol": 1e-8, "fatol": 1e-10, "maxiter": 4000})
+    bounds = [(log_xmin - 1000.0, log_tail.max() + 5.0), (np.log(1e-3), np.log(100.0))]
+    best = optimize.minimize(lambda p: -log_like(p).sum(), start, method="Nelder-Mead", bounds=bounds,
+                             options={"maxiter": 3000})
     return log_like(best.x)
 
 
@@ -180,18 +201,16 @@ def fit_power_law(values, xmin=None, n_bootstrap=200, seed=0, min_tail=10, progr
     if not np.isfinite(values).all() or (values <= 0).any():
         raise InputError("values: a power-law sample must be positive and finite")
     sorted_x = np.sort(values)
-    if xmin is None:
-        xmin, beta, ks_distance, n_tail = _fit_tail(sorted_x, int(min_tail))
-    else:
-        tail = sorted_x[sorted_x >= xmin]
-        n_tail = tail.size
-        beta = 1.0 + n_tail / np.log(tail / xmin).sum() if n_tail else np.nan
-        ks_distance = _ks_scan(tail, np.log(tail), n_tail)[2] if n_tail else np.nan
+    fixed_xmin = xmin is not None
+    if fixed_xmin and (not np.isfinite(xmin) or xmin <= 0):
+        raise InputError(f"xmin: must be a positive number, got {xmin!r}")
+    fit = _fit_above(sorted_x, float(xmin)) if fixed_xmin else _fit_tail(sorted_x, int(min_tail))
+    xmin, beta, ks_distance, n_tail = fit
     if n_tail < min_tail or not np.isfinite(beta):
-        raise InputError(f"values: need at least {min_tail} distinct-tailed points for a power-law fit, got {n_tail}")
+        raise InputError(f"values: a power-law fit needs a tail of at least {min_tail} points, got {n_tail}")
     tail = sorted_x[sorted_x >= xmin]
     rng = np.random.default_rng(seed)
-    p_value = _bootstrap_pvalue(sorted_x, xmin, beta, ks_distance, n_tail, int(n_bootstrap), int(min_tail), rng, progress)
+    p_value = _bootstrap_pvalue(sorted_x, fit, int(n_bootstrap), int(min_tail), fixed_xmin, rng, progress)
     power_law = power_law_log_like(tail, xmin, beta)
     exponential = np.log(1.0 / (tail - xmin).mean()) - (tail - xmin) / (tail - xmin).mean()
     lr_lognormal, p_lognormal = _vuong(power_law, _lognormal_log_like(tail, xmin))
