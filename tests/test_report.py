@@ -16,6 +16,9 @@ from rodsim.sweep import DONE_FILE, PILE_FILE, PileTask, pile_dir_name
 from rodvision.commands.report import run as run_report_command
 from rodvision.report import REPORT_FILE, TABLE_FILE, build_report
 from rodvision.report.curves import correlation_length_L
+from rodvision.report.inputs import load_experiment
+from rodvision.report.selection import select
+from rodvision.report.table import our_estimates
 from rodvision.report.paper import AGREEMENT_SIGMA, PAPER_NUMBERS, PaperNumber, verdict
 from rodvision.report.stats import Estimate, bootstrap_estimate, mean_estimate
 
@@ -183,11 +186,11 @@ def test_report_command_refuses_missing_inputs(tmp_path):
 
 
 def test_corrupt_rod_table_is_skipped_and_named(tmp_path):
-    write_results(tmp_path / "results", n_photos=2)
+    write_results(tmp_path / "results", n_photos=1)
     (tmp_path / "results" / "bad.rods.csv").write_text("x,y\n1,2\n")
-    report_path = build_report(tmp_path / "results", None, tmp_path / "out", progress=False)
-    text = " ".join(parse(report_path).text)
-    assert "bad.rods.csv" in text and "missing column" in text
+    experiment = load_experiment(tmp_path / "results", progress=False)
+    assert [sample.name for sample in experiment.samples] == ["photo0"]
+    assert any("bad.rods.csv" in problem and "missing column" in problem for problem in experiment.problems)
 
 
 @pytest.mark.parametrize(
@@ -241,17 +244,14 @@ def test_photos_of_similar_alpha_form_one_set_and_the_set_nearest_12_is_the_expe
     tables = {"a": random_rod_table(11.8, 1), "b": random_rod_table(12.3, 2), "c": random_rod_table(40.0, 3)}
     for stem, table in tables.items():
         write_rod_table(table, folder / f"{stem}.rods.csv")
-    from rodvision.report.inputs import load_experiment
-    from rodvision.report.selection import select
-
     experiment = load_experiment(folder, progress=False)
     assert experiment.alphas == [12.1, 40.0]  # 11.8 and 12.3 are one set, labelled by their median (12.05)
     selection = select(experiment, load_experiment(None))
     assert selection.exp_alpha == 12.1 and sorted(s.name for s in selection.exp_samples) == ["a", "b"]
-    build_report(folder, None, tmp_path / "out", progress=False)
-    table = pd.read_csv(tmp_path / "out" / TABLE_FILE).set_index("key")
+    q_exp, basis = our_estimates(selection)["Q_exp"]
     q_near_12 = [np.cos(2 * np.deg2rad(tables[stem]["angle_deg"])).mean() for stem in ("a", "b")]
-    assert table.loc["Q_exp", "ours_value"] == pytest.approx(np.mean(q_near_12), abs=1e-6)
+    assert q_exp.value == pytest.approx(np.mean(q_near_12), abs=1e-6)
+    assert basis == "2 photos at α ≈ 12.1"
 
 
 def test_upper_bound_agrees_below_and_differs_above():
