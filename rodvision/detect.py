@@ -34,8 +34,6 @@ HIGH_NOISE_UNITS = 7.0
 FLANK_NOISE_UNITS = 2.0
 #: Illumination is estimated over blocks of this many diameters (at least).
 BACKGROUND_BLOCK_D = 8.0
-#: Rods thinner than this (pixels) are looked for on an upsampled copy of the photo.
-MIN_FILTER_DIAMETER_PX = 8.0
 #: Rods shorter than this fraction of the length prior are fragments, not rods.
 MIN_LENGTH_FRACTION = 0.4
 #: Without a length prior, lines shorter than this many diameters are not kept.
@@ -124,17 +122,11 @@ def find_rods(image, diameter_px, length_px=None, mask=None):
 def rod_candidates(image, diameter_px, length_px=None, mask=None):
     """Every line the detector sees, before scoring (see :func:`rodvision.refine.rods_from_chains`).
 
-    Photos with rods thinner than ``MIN_FILTER_DIAMETER_PX`` are first upsampled (bicubic), so
-    that the ridge filter's derivatives resolve a line about one pixel wide at any angle.
+    Photos of thin rods are first upsampled (:func:`rodvision.ridges.upsample_for_filter`).
     """
-    zoom = int(np.ceil(MIN_FILTER_DIAMETER_PX / diameter_px))
-    if zoom <= 1:
+    big, big_mask, zoom = ridges.upsample_for_filter(image, diameter_px, mask)
+    if zoom == 1:
         return _line_candidates(image, diameter_px, length_px, mask)
-    import cv2
-
-    height, width = image.shape
-    big = cv2.resize(image, (width * zoom, height * zoom), interpolation=cv2.INTER_CUBIC)
-    big_mask = None if mask is None else cv2.resize(mask.astype(np.uint8), (width * zoom, height * zoom), interpolation=cv2.INTER_NEAREST) > 0
     found = _line_candidates(big, diameter_px * zoom, None if length_px is None else length_px * zoom, big_mask)
     # Pixel centres: original x maps to zoom * x + (zoom - 1) / 2 on the upsampled grid.
     for name in ("x_px", "y_px"):

@@ -24,6 +24,31 @@ MIN_SIGMA_PX = 0.6
 _NO_CENTRE_PX = 10.0
 
 
+#: Rods thinner than this (pixels) are looked for on an upsampled copy of the photo.
+MIN_FILTER_DIAMETER_PX = 8.0
+
+
+def upsample_for_filter(image, diameter_px, mask=None):
+    """Upsample (bicubic) a photo of thin rods so that each is at least ``MIN_FILTER_DIAMETER_PX``.
+
+    The ridge filter's finite differences then resolve a line about one pixel wide at any angle.
+    A point ``x`` of the photo lies at ``zoom * x + (zoom - 1) / 2`` on the upsampled grid.
+
+    Returns
+    -------
+    image, mask, zoom
+        The upsampled image and mask (unchanged when ``zoom`` is 1) and the integer factor.
+    """
+    zoom = int(np.ceil(MIN_FILTER_DIAMETER_PX / diameter_px))
+    if zoom <= 1:
+        return image, mask, 1
+    height, width = image.shape
+    big = cv2.resize(np.asarray(image, dtype=np.float32), (width * zoom, height * zoom), interpolation=cv2.INTER_CUBIC)
+    if mask is not None:
+        mask = cv2.resize(mask.astype(np.uint8), (width * zoom, height * zoom), interpolation=cv2.INTER_NEAREST) > 0
+    return big, mask, zoom
+
+
 def ridge_sigma_px(diameter_px):
     """Scale of the ridge filter (pixels) for rods of diameter ``diameter_px``."""
     return max(RIDGE_SIGMA_D * diameter_px, MIN_SIGMA_PX)
@@ -49,7 +74,7 @@ def normalise_illumination(image, scale_px):
     """
     image = np.asarray(image, dtype=np.float32)
     height, width = image.shape
-    block = int(max(8, round(scale_px)))
+    block = int(min(max(8, round(scale_px)), height, width))
     n_y, n_x = max(1, height // block), max(1, width // block)
     trimmed = image[: n_y * block, : n_x * block].reshape(n_y, block, n_x, block)
     level = np.percentile(trimmed.transpose(0, 2, 1, 3).reshape(n_y, n_x, -1), 90, axis=2)

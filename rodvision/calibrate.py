@@ -1,0 +1,242 @@
+"""Rod diameter and length in pixels, from the photo alone.
+
+1. A first guess of the diameter D: the trial diameter (on a geometric grid) at which the most
+   bright lines show dark rims D/3 to both sides, as a rod's line does.
+2. The diameter proper, rim to rim: the detector is run at that guess without a length prior;
+   across each line it finds, the photo climbs from the dark rim back to the background at the
+   rod's edge, D/2 from its axis, wherever no other rod touches that side. The most common
+   half-width, doubled, is D. (Step 2 repeats at the new value until it settles.)
+3. The length L: the most common length of the lines found at that D (fragments are shorter,
+   rods lying end to end are longer, so the mode, not the mean).
+"""
+
+import cv2
+import numpy as np
+
+from rodsim.errors import InputError
+from rodvision import ridges
+
+#: Trial diameters (pixels) of the coarse search.
+COARSE_DIAMETERS_PX = 2.5 * 1.2 ** np.arange(17)
+#: Line centres brighter than this (the background being 1) are gaps between rods, not lines
+#: seen through a rod, and do not count in the coarse search.
+COARSE_MAX_LINE_LEVEL = 0.85
+#: The coarse search looks at one window of the photo this wide (pixels), where it is darkest.
+COARSE_WINDOW_PX = 512
+#: The coarse search shrinks the photo so that a trial diameter is at most about this many pixels.
+COARSE_WORK_DIAMETER_PX = 6.0
+#: The diameter is re-measured with lines found at the last estimate until it moves by less
+#: than this fraction (at most ``MAX_REFINEMENTS`` times); the lengths come from that last run.
+CONVERGED_FRACTION = 0.03
+MAX_REFINEMENTS = 3
+#: The coarse search stops once this many trials in a row score under half the best so far.
+COARSE_PATIENCE = 3
+#: Lines shorter than this many diameters do not take part in the calibration.
+MIN_LINE_D = 4.0
+#: Half-widths are sampled this far from each line's axis, in diameters of the current guess.
+PROFILE_REACH_D = 1.2
+
+
+def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
+    """Estimate the rod diameter and tip-to-tip length in pixels from a photo.
+
+    Parameters
+    ----------
+    image : numpy.ndarray
+        2-D photo, background bright.
+    mask : numpy.ndarray of bool, optional
+        Where the pile is; only lines there are used.
+    diameter_px : float, optional
+        A known diameter: then only the length is estimated.
+
+    Returns
+    -------
+    diameter_px, length_px : float
+        The estimates.
+    info : dict
+        ``diameter`` and ``length``: dicts with ``source`` ("auto" or "given"), ``value_px``,
+        ``spread_px`` (robust standard deviation of the individual measurements) and ``n_used``
+        (how many went in); and ``coarse_diameter_px``, the scale-space guess.
+
+    Raises
+    ------
+    InputError
+        No rods are seen, so nothing can be estimated.
+    """
+    from rodvision.detect import _checked_image, _checked_mask, find_rods
+
+    image = _checked_image(image)
+    mask = _checked_mask(mask, image.shape)
+    info = {}
+    if diameter_px is None:
+        guess = coarse_diameter_px(image, mask)
+        info["coarse_diameter_px"] = guess
+        for _ in range(MAX_REFINEMENTS):
+            lines = find_rods(image, guess, None, mask)
+            estimate, spread, n_used = diameter_from_edges(image, lines, guess)
+            converged = abs(estimate - guess) <= CONVERGED_FRACTION * guess
+            guess = estimate
+            if converged:
+                break
+        else:
+            lines = find_rods(image, estimate, None, mask)
+        diameter_px = estimate
+        info["diameter"] = {"source": "auto", "value_px": estimate, "spread_px": spread, "n_used": n_used}
+    else:
+        info["diameter"] = {"source": "given", "value_px": float(diameter_px), "spread_px": 0.0, "n_used": 0}
+        info["coarse_diameter_px"] = None
+        lines = find_rods(image, diameter_px, None, mask)
+    length_px, spread, n_used = length_from_lines(lines["length_px"].to_numpy(), diameter_px)
+    info["length"] = {"source": "auto", "value_px": length_px, "spread_px": spread, "n_used": n_used}
+    return float(diameter_px), float(length_px), info
+
+
+def coarse_diameter_px(image, mask=None):
+    """First guess of the rod diameter: the trial diameter whose bright lines stand out best.
+
+    For each trial diameter on a geometric grid, the ridge filter runs at that diameter's scale
+    and its line centres must be brighter than the photo D/3 to both sides; the score sums how
+    much brighter (the dark rims of real rods lie at D/3 only when the trial is right: too small
+    and D/3 falls on the line itself, too large and it falls on the background).
+    """
+    window, window_mask = _busiest_window(image, mask, COARSE_WINDOW_PX)
+    best_score, best_d, worse = 0.0, None, 0
+    for trial_d in COARSE_DIAMETERS_PX:
+        if 4 * trial_d > min(window.shape):
+            break
+        shrink = max(1, int(trial_d // COARSE_WORK_DIAMETER_PX))
+        small, small_mask = window, window_mask
+        if shrink > 1:
+            small = cv2.resize(window, (window.shape[1] // shrink, window.shape[0] // shrink), interpolation=cv2.INTER_AREA)
+            if window_mask is not None:
+                small_mask = cv2.resize(window_mask.astype(np.uint8), small.shape[::-1], interpolation=cv2.INTER_NEAREST) > 0
+        small, small_mask, zoom = ridges.upsample_for_filter(small, trial_d / shrink, small_mask)
+        d_px = trial_d * zoom / shrink
+        normalised = ridges.normalise_illumination(small, 8.0 * d_px)
+        sigma_px = ridges.ridge_sigma_px(d_px)
+        field = ridges.ridge_field(normalised, sigma_px)
+        noise = ridges.noise_sigma(normalised)
+        unit = ridges.noise_strength(noise, sigma_px)
+        smoothed_noise = noise / (2.0 * np.sqrt(np.pi) * sigma_px)
+        points = ridges.ridge_points(field, 3.0 * unit, 10.0 * unit, d_px / 3.0, 3.0 * smoothed_noise, small_mask)
+        drop = ridges._flank_drop(field, points["row"], points["col"], d_px / 3.0)
+        seen_through_rod = field.smoothed[points["row"], points["col"]] < COARSE_MAX_LINE_LEVEL
+        # Each point stands for shrink / zoom photo pixels of line.
+        score = float(np.sum(drop[seen_through_rod])) * shrink / zoom
+        if score > best_score:
+            best_score, best_d, worse = score, float(trial_d), 0
+        elif score < 0.5 * best_score:
+            worse += 1
+            if worse >= COARSE_PATIENCE:
+                break
+    if best_d is None:
+        raise InputError("image: no rods seen (no bright lines with dark rims)")
+    return best_d
+
+
+def _busiest_window(image, mask, size_px):
+    """The square window (at most ``size_px`` wide) of the photo darkest on average: most rods."""
+    height, width = image.shape
+    size_y, size_x = min(size_px, height), min(size_px, width)
+    scored = image if mask is None else np.where(mask, image, image.max())
+    sums = cv2.integral(scored.astype(np.float64))
+    step = max(size_px // 4, 1)
+    best, best_at = np.inf, (0, 0)
+    for top in range(0, height - size_y + 1, step):
+        for left in range(0, width - size_x + 1, step):
+            total = sums[top + size_y, left + size_x] - sums[top, left + size_x] - sums[top + size_y, left] + sums[top, left]
+            if total < best:
+                best, best_at = total, (top, left)
+    top, left = best_at
+    crop = (slice(top, top + size_y), slice(left, left + size_x))
+    return image[crop], None if mask is None else mask[crop]
+
+
+def diameter_from_edges(image, lines, guess_px):
+    """Rod diameter from where the photo climbs back to the background beside each line.
+
+    For each line at least ``MIN_LINE_D`` long, the illumination-normalised photo is averaged
+    along the middle of the line at offsets across it; on each side, beyond the darkest rim value,
+    the offset where it climbs most steeply (the rod's edge, wherever the blur puts the levels)
+    is a half-width. Sides where another rod touches do not climb back and give nothing (or too
+    much); the mode of the half-widths is that of the free sides.
+
+    Returns
+    -------
+    diameter_px, spread_px : float
+        Twice the mode of the half-widths, and the robust spread of the diameters they imply.
+    n_used : int
+        Half-widths that went into the estimate.
+    """
+    from scipy.ndimage import map_coordinates
+
+    lines = lines[lines["length_px"] >= MIN_LINE_D * guess_px]
+    if lines.empty:
+        raise InputError("image: no rods seen (no straight bright lines found)")
+    normalised = ridges.normalise_illumination(image, 8.0 * guess_px)
+    background = float(np.median(normalised[normalised > 0.8])) if (normalised > 0.8).any() else 1.0
+    step_px = max(guess_px / 40.0, 0.05)
+    offsets = np.arange(step_px, PROFILE_REACH_D * guess_px, step_px)
+    along_fraction = np.linspace(-0.3, 0.3, 15)
+    theta = np.deg2rad(lines["angle_deg"].to_numpy())
+    ux, uy = np.cos(theta), -np.sin(theta)
+    half_widths = []
+    for sign in (-1.0, 1.0):
+        # Sample points: line x along-position x offset.
+        along = along_fraction[None, :, None] * lines["length_px"].to_numpy()[:, None, None]
+        across = sign * offsets[None, None, :]
+        xs = lines["x_px"].to_numpy()[:, None, None] + along * ux[:, None, None] - across * uy[:, None, None]
+        ys = lines["y_px"].to_numpy()[:, None, None] + along * uy[:, None, None] + across * ux[:, None, None]
+        profile = map_coordinates(normalised, [ys.ravel(), xs.ravel()], order=1, mode="nearest")
+        profile = profile.reshape(xs.shape).mean(axis=1)  # lines x offsets
+        inner = offsets < 0.6 * guess_px
+        rim = profile[:, inner].min(axis=1)
+        rim_at = np.argmin(np.where(inner[None, :], profile, np.inf), axis=1)
+        slope = np.diff(profile, axis=1)
+        for k in range(len(lines)):
+            climb = slope[k, rim_at[k]:]
+            if climb.size < 3 or profile[k, rim_at[k]:].max() - rim[k] < 0.5 * (background - rim[k]):
+                continue  # this side never climbs back towards the background: a neighbour touches
+            j = int(np.argmax(climb))
+            if 0 < j < climb.size - 1:  # parabola through the steepest step and its neighbours
+                a, b, c = climb[j - 1], climb[j], climb[j + 1]
+                j = j + 0.5 * (a - c) / (a - 2 * b + c) if (a - 2 * b + c) != 0 else j
+            half_widths.append(offsets[0] + (rim_at[k] + j + 0.5) * step_px)
+    if len(half_widths) < 3:
+        raise InputError("image: too few rod edges seen to measure the rod diameter")
+    value, spread, n_used = _mode_of(2.0 * np.asarray(half_widths), bin_px=max(0.02 * guess_px, 0.05))
+    return value, spread, n_used
+
+
+def length_from_lines(lengths_px, diameter_px):
+    """Rod length from the lengths of the lines found: their mode (longer lines weigh more).
+
+    Returns
+    -------
+    length_px, spread_px : float
+        The mode, and the robust spread of the lengths near it.
+    n_used : int
+    """
+    lengths_px = np.asarray(lengths_px, dtype=float)
+    lengths_px = lengths_px[lengths_px >= MIN_LINE_D * diameter_px]
+    if lengths_px.size == 0:
+        raise InputError("image: no rods seen (no line is several diameters long)")
+    return _mode_of(lengths_px, bin_px=0.25 * diameter_px, weights=lengths_px)
+
+
+def _mode_of(values, bin_px, weights=None):
+    """Mode of a sample (peak of a smoothed histogram), refined by the median near it.
+
+    Returns the mode, the robust standard deviation (1.4826 MAD) of the values within 15 % of
+    it, and how many those are.
+    """
+    n_bins = max(int(np.ceil(np.ptp(values) / bin_px)), 1) + 1
+    counts, edges = np.histogram(values, bins=n_bins, range=(values.min(), values.min() + n_bins * bin_px), weights=weights)
+    smooth = np.convolve(counts, np.array([1.0, 2.0, 3.0, 2.0, 1.0]), mode="same")
+    peak = 0.5 * (edges[np.argmax(smooth)] + edges[np.argmax(smooth) + 1])
+    near = values[np.abs(values - peak) <= 0.15 * peak]
+    if near.size == 0:
+        return float(peak), 0.0, 0
+    centre = float(np.median(near))
+    spread = float(1.4826 * np.median(np.abs(near - centre)))
+    return centre, spread, int(near.size)
