@@ -242,7 +242,8 @@ def run_sweep(out_dir, alphas, piles=5, root_seed=None, *, pile_options=None, jo
     pile_options = dict(pile_options or {})
     root_seed = _root_seed(out_dir, root_seed, pile_options)
     tasks = plan_sweep(out_dir, alphas, piles, root_seed, pile_options)
-    parameters = {"root_seed": root_seed, "alphas": [task.alpha for task in tasks[::piles]], "piles": piles,
+    parameters = {"root_seed": root_seed, "alphas": list(dict.fromkeys(task.alpha for task in tasks)),
+                  "piles": piles,
                   "pile_options": pile_options, "version": __version__}
     rows = {}
     to_run = []
