@@ -12,6 +12,7 @@
 
 import cv2
 import numpy as np
+from scipy.ndimage import convolve1d
 
 from rodsim.errors import InputError
 from rodvision import ridges
@@ -232,7 +233,7 @@ def _mode_of(values, bin_px, weights=None):
     """
     n_bins = max(int(np.ceil(np.ptp(values) / bin_px)), 1) + 1
     counts, edges = np.histogram(values, bins=n_bins, range=(values.min(), values.min() + n_bins * bin_px), weights=weights)
-    smooth = np.convolve(counts, np.array([1.0, 2.0, 3.0, 2.0, 1.0]), mode="same")
+    smooth = convolve1d(counts.astype(float), [1.0, 2.0, 3.0, 2.0, 1.0], mode="constant")
     peak = 0.5 * (edges[np.argmax(smooth)] + edges[np.argmax(smooth) + 1])
     near = values[np.abs(values - peak) <= 0.15 * peak]
     if near.size == 0:

@@ -38,6 +38,8 @@ BACKGROUND_BLOCK_D = 8.0
 MIN_LENGTH_FRACTION = 0.4
 #: Without a length prior, lines shorter than this many diameters are not kept.
 MIN_LENGTH_D = 3.0
+#: A line this bright (the background being 1) is never a rod's line seen through the rod.
+MAX_LINE_LEVEL = 0.95
 #: Two parallel lines closer than this (diameters) cannot both be rods' lines.
 EXCLUSION_D = 0.8
 #: Rods scoring below this are dropped.
@@ -190,15 +192,16 @@ def slit_level_cut(line_level):
     A rod's line, seen through the rod, is dimmer than the clear background (1 after the
     illumination is divided out) and about equally bright on every rod; a slit is the
     background itself. The cut is Otsu's threshold between the two groups, kept between a little
-    above the rods' level (the lower quartile of all lines) and halfway from it to the background.
+    above the rods' level (the lower quartile of all lines) and halfway from it to the background,
+    and never above ``MAX_LINE_LEVEL``.
     """
     from skimage.filters import threshold_otsu
 
     rod_level = float(np.percentile(line_level, 25))
-    low, high = rod_level + 0.05, 0.5 * (rod_level + 1.0)
+    low, high = rod_level + 0.05, min(0.5 * (rod_level + 1.0), MAX_LINE_LEVEL)
     if len(line_level) < 4 or np.ptp(line_level) < 1e-6:
         return high
-    return float(np.clip(threshold_otsu(line_level), low, max(low, high)))
+    return float(min(np.clip(threshold_otsu(line_level), low, max(low, high)), MAX_LINE_LEVEL))
 
 
 def _drop_overlaps(rods, diameter_px):

@@ -29,7 +29,7 @@ MIN_FILTER_DIAMETER_PX = 8.0
 
 
 def upsample_for_filter(image, diameter_px, mask=None):
-    """Upsample (bicubic) a photo of thin rods so that each is at least ``MIN_FILTER_DIAMETER_PX``.
+    """Upsample (bilinear: no overshoot at sharp edges, which would look like lines) a photo of thin rods so that each is at least ``MIN_FILTER_DIAMETER_PX``.
 
     The ridge filter's finite differences then resolve a line about one pixel wide at any angle.
     A point ``x`` of the photo lies at ``zoom * x + (zoom - 1) / 2`` on the upsampled grid.
@@ -43,7 +43,7 @@ def upsample_for_filter(image, diameter_px, mask=None):
     if zoom <= 1:
         return image, mask, 1
     height, width = image.shape
-    big = cv2.resize(np.asarray(image, dtype=np.float32), (width * zoom, height * zoom), interpolation=cv2.INTER_CUBIC)
+    big = cv2.resize(np.asarray(image, dtype=np.float32), (width * zoom, height * zoom), interpolation=cv2.INTER_LINEAR)
     if mask is not None:
         mask = cv2.resize(mask.astype(np.uint8), (width * zoom, height * zoom), interpolation=cv2.INTER_NEAREST) > 0
     return big, mask, zoom
@@ -58,7 +58,8 @@ def normalise_illumination(image, scale_px):
     """Divide the photo by a smooth estimate of its bright background.
 
     The background is the 90th percentile of blocks about ``scale_px`` wide (so that rods, which
-    are darker than the background, barely move it), interpolated smoothly over the image.
+    are darker than the background, barely move it), the brightest of each block's neighbours,
+    interpolated smoothly over the image.
 
     Parameters
     ----------
@@ -78,7 +79,9 @@ def normalise_illumination(image, scale_px):
     n_y, n_x = max(1, height // block), max(1, width // block)
     trimmed = image[: n_y * block, : n_x * block].reshape(n_y, block, n_x, block)
     level = np.percentile(trimmed.transpose(0, 2, 1, 3).reshape(n_y, n_x, -1), 90, axis=2)
-    level = cv2.medianBlur(level.astype(np.float32), 3) if min(n_y, n_x) >= 3 else level.astype(np.float32)
+    # The brightest of each block's neighbours, so that dark regions (walls, a dense pile) do
+    # not pull the background down around them.
+    level = cv2.dilate(level.astype(np.float32), np.ones((3, 3), np.uint8))
     floor = max(float(np.median(level)) * 0.05, 1e-6)
     level = np.maximum(level, floor)
     background = cv2.resize(level, (width, height), interpolation=cv2.INTER_LINEAR)

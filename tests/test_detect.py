@@ -1,0 +1,165 @@
+"""The rod detector and its calibration, against rendered photos with known truth."""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from rodsim.errors import InputError
+from rodsim.geometry import rods_overlap, shape_code
+from rodsim.render import CONDITIONS, render_photo
+from rodvision.calibrate import estimate_rod_size_px
+from rodvision.detect import ROD_COLUMNS, detect_rods
+from rodvision.matching import detection_scores, match_rods
+
+ALPHA = 10.0
+
+
+def _rods(x, y, angle_deg, length=ALPHA):
+    x = np.atleast_1d(np.asarray(x, dtype=float))
+    return pd.DataFrame({"x": x, "y": np.broadcast_to(np.asarray(y, dtype=float), x.shape),
+                         "angle_deg": np.broadcast_to(np.asarray(angle_deg, dtype=float), x.shape),
+                         "length": length, "diameter": 1.0})
+
+
+def _random_rods(n, box_d, seed, length=ALPHA):
+    """Up to ``n`` rods at random places and angles in a box, none overlapping another (rejection)."""
+    rng = np.random.default_rng(seed)
+    code = shape_code("rectangle")
+    placed = []
+    for _ in range(50 * n):
+        x, y = rng.uniform(length / 2 + 1, box_d - length / 2 - 1, 2)
+        theta = rng.uniform(-np.pi / 2, np.pi / 2)
+        if not any(rods_overlap(x, y, theta, length, 1.0, px, py, pt, length, 1.0, code) for px, py, pt in placed):
+            placed.append((x, y, theta))
+        if len(placed) == n:
+            break
+    x, y, theta = np.array(placed).T
+    return _rods(x, y, np.rad2deg(theta), length)
+
+
+def _detect(table, px_per_d, box_d, condition="clean", seed=0, **given):
+    photo = render_photo(table, px_per_d, box_width_d=box_d, seed=seed, **CONDITIONS[condition])
+    if not given:
+        given = {"diameter_px": px_per_d, "length_px": ALPHA * px_per_d}
+    return detect_rods(photo.image.astype(float), **given), photo
+
+
+@pytest.mark.parametrize("condition, px_per_d", [("clean", 5.0), ("typical", 5.0), ("typical", 8.0)])
+def test_random_rods_come_back(condition, px_per_d):
+    table = _random_rods(40, 45.0, seed=int(px_per_d))
+    detection, photo = _detect(table, px_per_d, 45.0, condition, seed=1)
+    scores = detection_scores(detection.rods, photo.truth)
+    # Margins below the benchmark targets, so that the test is steady.
+    assert scores["f1"] >= (0.97 if condition != "hard" else 0.8)
+    assert scores["angle_rmse_deg"] <= 0.5
+    assert scores["centre_rmse_d"] <= 0.15
+    assert abs(scores["median_length_error"]) <= 0.03
+    assert abs(scores["q_error"]) <= 0.03
+    assert list(detection.rods.columns[: len(ROD_COLUMNS)]) == list(ROD_COLUMNS)
+    assert detection.rods["score"].between(0.0, 1.0).all()
+    assert detection.calibration["diameter"]["source"] == "given"
+
+
+def test_one_rod_alone_at_many_angles_and_sub_pixel_offsets():
+    rng = np.random.default_rng(4)
+    px_per_d = 5.0
+    for angle_deg in np.linspace(-87.0, 90.0, 12):
+        x, y = 10.0 + rng.uniform(0, 1 / px_per_d, 2)
+        detection, photo = _detect(_rods([x], y, angle_deg), px_per_d, 20.0)
+        assert len(detection.rods) == 1, f"angle {angle_deg}: {len(detection.rods)} rods"
+        match = match_rods(detection.rods, photo.truth)
+        assert match.n_matched == 1
+        assert abs(match.angle_error_deg[0]) <= 0.3, f"angle {angle_deg}"
+        assert np.hypot(match.along_error_d[0], match.across_error_d[0]) <= 0.1, f"angle {angle_deg}"
+        assert abs(match.length_error[0]) <= 0.02, f"angle {angle_deg}"
+
+
+def test_two_rods_end_to_end_come_back_as_two():
+    theta = np.deg2rad(25.0)
+    centres = np.array([-0.5, 0.5]) * ALPHA  # touching tip to tip along one line
+    table = _rods(15.0 + centres * np.cos(theta), 10.0 + centres * np.sin(theta), 25.0)
+    detection, photo = _detect(table, 6.0, 30.0)
+    match = match_rods(detection.rods, photo.truth)
+    assert len(detection.rods) == 2
+    assert match.n_matched == 2
+    assert np.abs(match.length_error).max() <= 0.03
+
+
+def test_parallel_rods_side_by_side_at_3_px_per_d_come_back_separately():
+    theta = np.deg2rad(30.0)
+    offsets = np.arange(4) - 1.5  # four rods touching side by side
+    table = _rods(12.0 - offsets * np.sin(theta), 8.0 + offsets * np.cos(theta), 30.0)
+    detection, photo = _detect(table, 3.0, 24.0)
+    match = match_rods(detection.rods, photo.truth)
+    assert len(detection.rods) == 4
+    assert match.n_matched == 4
+    assert np.abs(match.across_error_d).max() <= 0.2
+
+
+def test_a_slit_between_two_rods_is_not_a_rod():
+    # Two parallel rods D/3 apart leave a bright slit about as wide as a rod's line.
+    table = _rods([10.0, 10.0], [5.0, 5.0 + 1.0 + 1.0 / 3.0], 0.0)
+    detection, photo = _detect(table, 8.0, 20.0)
+    assert len(detection.rods) == 2
+    assert match_rods(detection.rods, photo.truth).n_matched == 2
+
+
+def test_illumination_gradient_does_not_change_the_rods():
+    table = _random_rods(25, 35.0, seed=2)
+    even = render_photo(table, 6.0, box_width_d=35.0)
+    graded = render_photo(table, 6.0, box_width_d=35.0, gradient=0.6, gradient_angle_deg=30.0)
+    for photo in (even, graded):
+        rods = detect_rods(photo.image, diameter_px=6.0, length_px=60.0).rods
+        assert detection_scores(rods, photo.truth)["f1"] >= 0.98
+
+
+def test_an_empty_cell_gives_no_rods():
+    photo = render_photo(_rods([], 0.0, 0.0), 5.0, box_width_d=30.0, photon_noise=0.03, seed=2)
+    assert len(detect_rods(photo.image, diameter_px=5.0, length_px=50.0).rods) == 0
+    with pytest.raises(InputError, match="no rods"):
+        estimate_rod_size_px(photo.image)
+
+
+@pytest.mark.parametrize("condition", ["clean", "typical"])
+def test_calibration_recovers_rod_size(condition):
+    px_per_d = 6.0
+    table = _random_rods(40, 45.0, seed=3)
+    photo = render_photo(table, px_per_d, box_width_d=45.0, seed=2, **CONDITIONS[condition])
+    diameter_px, length_px, info = estimate_rod_size_px(photo.image)
+    assert diameter_px == pytest.approx(px_per_d, rel=0.06)
+    assert length_px == pytest.approx(ALPHA * px_per_d, rel=0.03)
+    assert info["diameter"]["source"] == info["length"]["source"] == "auto"
+    detection = detect_rods(photo.image)
+    assert detection.calibration["diameter"]["source"] == "auto"
+    assert detection_scores(detection.rods, photo.truth)["f1"] >= 0.95
+
+
+def test_given_diameter_leaves_only_the_length_to_estimate():
+    table = _random_rods(30, 40.0, seed=5)
+    detection, photo = _detect(table, 6.0, 40.0, diameter_px=6.0)
+    assert detection.calibration["diameter"] == {"source": "given", "value_px": 6.0, "spread_px": 0.0}
+    assert detection.calibration["length"]["source"] == "auto"
+    assert detection.length_px == pytest.approx(60.0, rel=0.03)
+
+
+@pytest.mark.parametrize("image, given, message", [
+    (np.ones((40, 40)), {"diameter_px": 0.0}, "diameter_px"),
+    (np.ones((40, 40)), {"diameter_px": -3.0}, "diameter_px"),
+    (np.ones((40, 40)), {"diameter_px": float("nan")}, "diameter_px"),
+    (np.ones((40, 40)), {"diameter_px": "5"}, "diameter_px"),
+    (np.ones((40, 40)), {"diameter_px": 5.0, "length_px": 0.0}, "length_px"),
+    (np.ones((40, 40)), {"diameter_px": 5.0, "length_px": 2.0}, "length_px"),
+    (np.ones((40, 40, 3)), {"diameter_px": 5.0}, "2-D"),
+    (np.ones(40), {"diameter_px": 5.0}, "2-D"),
+    (np.zeros((0, 0)), {"diameter_px": 5.0}, "2-D|non-empty"),
+    (np.array([["a", "b"], ["c", "d"]]), {"diameter_px": 5.0}, "numeric"),
+    (np.full((40, 40), np.nan), {"diameter_px": 5.0}, "NaN"),
+])
+def test_nonsense_input_is_refused(image, given, message):
+    with pytest.raises(InputError, match=message):
+        detect_rods(image, **given)
+
+
+def test_a_mask_of_the_wrong_shape_is_refused():
+    with pytest.raises(InputError, match="mask"):
+        detect_rods(np.ones((40, 40)), diameter_px=5.0, length_px=50.0, mask=np.ones((20, 20), bool))
