@@ -15,8 +15,11 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
-Cells = namedtuple("Cells", "width_x width_y n_cols n_rows counts members rod_cell rod_slot")
-Cells.__doc__ = """The cell list: cell sizes (D), grid shape, and the member arrays.
+Grid = namedtuple("Grid", "width_x width_y n_cols n_rows")
+Grid.__doc__ = "Cell width and height (D) and the number of cell columns and rows."
+
+Cells = namedtuple("Cells", "grid counts members rod_cell rod_slot")
+Cells.__doc__ = """The cell list: its :data:`Grid` and the member arrays.
 
 counts[c] rods live in cell c, listed in members[c, :counts[c]]; rod i lives in cell rod_cell[i]
 at position rod_slot[i] of that list (-1 for rods not in the list yet).
@@ -54,7 +57,7 @@ def make_cells(x, y, n_placed, box_width, y_top, min_width, rod_radius, rod_area
     n_rows = int(y_top // min_width) + 1
     capacity = cell_capacity(width_x, min_width, rod_radius, rod_area, x.size)
     cells = Cells(
-        width_x, float(min_width), n_cols, n_rows,
+        Grid(width_x, float(min_width), n_cols, n_rows),
         np.zeros(n_cols * n_rows, dtype=np.int64),
         np.empty((n_cols * n_rows, capacity), dtype=np.int64),
         np.full(x.size, -1, dtype=np.int64),
@@ -68,15 +71,15 @@ def make_cells(x, y, n_placed, box_width, y_top, min_width, rod_radius, rod_area
 def fill_cells(x, y, n_placed, cells):
     """Put rods 0 .. n_placed - 1 into an empty cell list."""
     for i in range(n_placed):
-        insert_rod(i, cell_of(x[i], y[i], cells), cells)
+        insert_rod(i, cell_of(x[i], y[i], cells.grid), cells)
 
 
 @njit(cache=True)
-def cell_of(x, y, cells):
+def cell_of(x, y, grid):
     """Index of the cell holding the point (x, y); points outside are clamped to the edge cells."""
-    col = min(max(int(np.floor(x / cells.width_x)), 0), cells.n_cols - 1)
-    row = min(max(int(np.floor(y / cells.width_y)), 0), cells.n_rows - 1)
-    return row * cells.n_cols + col
+    col = min(max(int(np.floor(x / grid.width_x)), 0), grid.n_cols - 1)
+    row = min(max(int(np.floor(y / grid.width_y)), 0), grid.n_rows - 1)
+    return row * grid.n_cols + col
 
 
 @njit(cache=True)
@@ -108,32 +111,32 @@ def remove_rod(i, cells):
 @njit(cache=True)
 def move_rod(i, x, y, cells):
     """Update the cell of rod ``i`` after its centre moved to (x, y)."""
-    cell = cell_of(x, y, cells)
+    cell = cell_of(x, y, cells.grid)
     if cell != cells.rod_cell[i]:
         remove_rod(i, cells)
         insert_rod(i, cell, cells)
 
 
 @njit(cache=True)
-def block_cells(cell, cells, periodic, out):
+def block_cells(cell, grid, periodic, out):
     """Write the distinct cells of the 3 x 3 block around ``cell`` into ``out``; return how many.
 
     With periodic sides the block wraps around in x; otherwise it stops at the walls.
     """
-    col = cell % cells.n_cols
-    row = cell // cells.n_cols
+    col = cell % grid.n_cols
+    row = cell // grid.n_cols
     count = 0
     for drow in range(-1, 2):
         r = row + drow
-        if r < 0 or r >= cells.n_rows:
+        if r < 0 or r >= grid.n_rows:
             continue
         for dcol in range(-1, 2):
             c = col + dcol
             if periodic:
-                c = c % cells.n_cols
-            elif c < 0 or c >= cells.n_cols:
+                c = c % grid.n_cols
+            elif c < 0 or c >= grid.n_cols:
                 continue
-            index = r * cells.n_cols + c
+            index = r * grid.n_cols + c
             seen = False
             for k in range(count):
                 seen = seen or out[k] == index

@@ -171,6 +171,18 @@ def _rectangle_separation(x1, y1, c1, s1, hl1, hd1, x2, y2, c2, s2, hl2, hd2):
 
 
 @njit(cache=True)
+def gap_lower_bound_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2, diameter2):
+    """A cheap lower bound on the gap of two rods of either shape (negative when they may touch).
+
+    The separating-axis margin of the two ``length`` x ``diameter`` rectangles, which enclose
+    the rods of either shape: a projection never exceeds the distance.
+    """
+    return _rectangle_separation(
+        x1, y1, c1, s1, 0.5 * length1, 0.5 * diameter1, x2, y2, c2, s2, 0.5 * length2, 0.5 * diameter2
+    )
+
+
+@njit(cache=True)
 def rod_gap_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2, diameter2, shape):
     """:func:`rod_gap` with each angle given by its cosine and sine (the simulator keeps those)."""
     if shape == RECTANGLE:

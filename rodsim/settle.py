@@ -33,7 +33,7 @@ import numpy as np
 from numba import njit
 
 from rodsim.cells import block_cells, cell_of, insert_rod, move_rod
-from rodsim.geometry import box_clearance_extents, half_extents_cs, rod_gap_cs, rods_overlap_cs
+from rodsim.geometry import box_clearance_extents, gap_lower_bound_cs, half_extents_cs, rod_gap_cs, rods_overlap_cs
 
 TRIAL_STEP_D = 1e-3
 MARGIN_D = 0.5 * TRIAL_STEP_D
@@ -62,7 +62,7 @@ def set_pose(i, x, y, theta, rods, box):
     rods.hy[i] = hy
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _offset_x(dx, box):
     """Horizontal offset between two centres, through the nearest periodic image if periodic."""
     if box.periodic:
@@ -76,7 +76,7 @@ def gather_candidates(i, x, y, reach, rods, box, cells, block, out):
 
     Looks in the 3 x 3 block of cells around (x, y), so ``reach`` must not exceed the cell width.
     """
-    n_block = block_cells(cell_of(x, y, cells), cells, box.periodic, block)
+    n_block = block_cells(cell_of(x, y, cells.grid), cells.grid, box.periodic, block)
     count = 0
     reach2 = reach * reach
     for b in range(n_block):
@@ -115,9 +115,65 @@ def path_length(dx, dy, dtheta, box):
     return np.hypot(dx, dy) + abs(dtheta) * box.radius
 
 
+@njit(cache=True, inline="always")
+def _pose(t, x0, y0, theta0, dx, dy, dtheta, box):
+    """The pose at fraction ``t`` of a path: centre, cosine, sine and bounding-box half extents."""
+    c = np.cos(theta0 + t * dtheta)
+    s = np.sin(theta0 + t * dtheta)
+    hx, hy = half_extents_cs(c, s, box.length, box.diameter, box.shape)
+    return x0 + t * dx, y0 + t * dy, c, s, hx, hy
+
+
+@njit(cache=True, inline="always")
+def _box_constraint(here, there, cap, box):
+    """Floor and walls seen from pose ``here`` with the trial pose ``there``.
+
+    Returns (cap, near, blocked): the clearance cap lowered to the box's clearance when that is
+    not near; or, when it is near, whether the trial pose crosses the floor or a wall.
+    """
+    clearance = box_clearance_extents(here[0], here[1], here[4], here[5], box.width, box.periodic)
+    if clearance >= NEAR_D:
+        return min(cap, clearance), False, False
+    crossed = box_clearance_extents(there[0], there[1], there[4], there[5], box.width, box.periodic) < 0.0
+    return cap, True, crossed
+
+
+@njit(cache=True)
+def _rod_constraint(xj, yj, cj, sj, hxj, hyj, here, there, cap, box):
+    """Rod j (centre, cosine, sine, half extents) seen from pose ``here`` with trial pose ``there``.
+
+    Returns (cap, near, blocked): the clearance cap lowered to the gap to rod j when that is not
+    near; or, when it is near, whether the trial pose overlaps rod j. Cheap bounds (bounding
+    discs, bounding boxes, separating axes) skip the exact gap of rods farther than ``cap``.
+    """
+    xt, yt, ct, st, hxt, hyt = here
+    ox = _offset_x(xj - xt, box)
+    oy = yj - yt
+    limit = 2.0 * box.radius + cap
+    if ox * ox + oy * oy >= limit * limit:
+        return cap, False, False
+    if abs(ox) - hxt - hxj >= cap or abs(oy) - hyt - hyj >= cap:
+        return cap, False, False
+    if gap_lower_bound_cs(0.0, 0.0, ct, st, box.length, box.diameter, ox, oy, cj, sj, box.length, box.diameter) >= cap:
+        return cap, False, False
+    gap = rod_gap_cs(0.0, 0.0, ct, st, box.length, box.diameter, ox, oy, cj, sj, box.length, box.diameter, box.shape)
+    if gap >= NEAR_D:
+        return min(cap, gap), False, False
+    overlap = rods_overlap_cs(
+        there[0], there[1], there[2], there[3], box.length, box.diameter,
+        xt + ox, yj, cj, sj, box.length, box.diameter, box.shape,
+    )
+    return cap, True, overlap
+
+
 @njit(cache=True)
 def follow_path(i, dx, dy, dtheta, rods, box, cells, block, candidates):
     """How far rod ``i`` gets along the path (dx, dy, dtheta) before it would overlap something.
+
+    The first sub-step is a probe of ``TRIAL_STEP_D`` that looks only at rods within reach of
+    it, straight from the cells: a rod jammed in the pile (most attempts in a settled pile) is
+    found out at that cost. Later sub-steps work through the candidates that the whole path can
+    reach, dropping those it can no longer reach.
 
     Returns
     -------
@@ -130,62 +186,55 @@ def follow_path(i, dx, dy, dtheta, rods, box, cells, block, candidates):
     x0 = rods.x[i]
     y0 = rods.y[i]
     theta0 = rods.theta[i]
-    n_cand = gather_candidates(i, x0, y0, 2.0 * box.radius + travel + 2.0 * NEAR_D, rods, box, cells, block, candidates)
-    two_r = 2.0 * box.radius
     t = 0.0
     left = travel
-    first = True
+    n_cand = -1  # candidates not gathered yet: the probe reads the cells
     while True:
-        xt = x0 + t * dx
-        yt = y0 + t * dy
-        ct = np.cos(theta0 + t * dtheta)
-        st = np.sin(theta0 + t * dtheta)
-        hxt, hyt = half_extents_cs(ct, st, box.length, box.diameter, box.shape)
+        here = _pose(t, x0, y0, theta0, dx, dy, dtheta, box)
         trial = min(TRIAL_STEP_D, left)
-        t_trial = min(t + trial / travel, 1.0)
-        xs = x0 + t_trial * dx
-        ys = y0 + t_trial * dy
-        cs = np.cos(theta0 + t_trial * dtheta)
-        ss = np.sin(theta0 + t_trial * dtheta)
-        # The first sub-step only looks close by: a rod jammed in the pile is found out cheaply.
-        cap = NEAR_D + 2.0 * TRIAL_STEP_D if first else left + MARGIN_D
-        near = False
-        wall = box_clearance_extents(xt, yt, hxt, hyt, box.width, box.periodic)
-        if wall < NEAR_D:
-            hxs, hys = half_extents_cs(cs, ss, box.length, box.diameter, box.shape)
-            if box_clearance_extents(xs, ys, hxs, hys, box.width, box.periodic) < 0.0:
-                return t
-            near = True
+        there = _pose(min(t + trial / travel, 1.0), x0, y0, theta0, dx, dy, dtheta, box)
+        cap = NEAR_D + 2.0 * TRIAL_STEP_D if n_cand < 0 else left + MARGIN_D
+        cap, near, blocked = _box_constraint(here, there, cap, box)
+        if blocked:
+            return t
+        if n_cand < 0:
+            n_block = block_cells(cell_of(x0, y0, cells.grid), cells.grid, box.periodic, block)
+            for b in range(n_block):
+                for k in range(cells.counts[block[b]]):
+                    j = cells.members[block[b], k]
+                    if j != i:
+                        cap, near_j, blocked = _rod_constraint(
+                            rods.x[j], rods.y[j], rods.cos[j], rods.sin[j], rods.hx[j], rods.hy[j], here, there, cap, box
+                        )
+                        if blocked:
+                            return t
+                        near = near or near_j
         else:
-            cap = min(cap, wall)
-        for k in range(n_cand):
-            j = candidates[k]
-            ox = _offset_x(rods.x[j] - xt, box)
-            oy = rods.y[j] - yt
-            limit = two_r + cap
-            if ox * ox + oy * oy >= limit * limit:
-                continue
-            if abs(ox) - hxt - rods.hx[j] >= cap or abs(oy) - hyt - rods.hy[j] >= cap:
-                continue
-            gap = rod_gap_cs(
-                0.0, 0.0, ct, st, box.length, box.diameter,
-                ox, oy, rods.cos[j], rods.sin[j], box.length, box.diameter, box.shape,
-            )
-            if gap < NEAR_D:
-                if rods_overlap_cs(
-                    xs, ys, cs, ss, box.length, box.diameter,
-                    xt + ox, rods.y[j], rods.cos[j], rods.sin[j], box.length, box.diameter, box.shape,
-                ):
+            kept = 0
+            out_of_reach = 2.0 * box.radius + left + MARGIN_D
+            for k in range(n_cand):
+                j = candidates[k]
+                ox = _offset_x(rods.x[j] - here[0], box)
+                oy = rods.y[j] - here[1]
+                if ox * ox + oy * oy >= out_of_reach * out_of_reach:
+                    continue  # the rest of the path cannot reach rod j
+                candidates[kept] = j
+                kept += 1
+                cap, near_j, blocked = _rod_constraint(
+                    rods.x[j], rods.y[j], rods.cos[j], rods.sin[j], rods.hx[j], rods.hy[j], here, there, cap, box
+                )
+                if blocked:
                     return t
-                near = True
-            elif gap < cap:
-                cap = gap
+                near = near or near_j
+            n_cand = kept
         step = trial if near else cap - MARGIN_D
         if step >= left:
             return 1.0
+        if n_cand < 0:
+            reach = 2.0 * box.radius + travel + 2.0 * NEAR_D
+            n_cand = gather_candidates(i, x0, y0, reach, rods, box, cells, block, candidates)
         t += step / travel
         left -= step
-        first = False
 
 
 @njit(cache=True)
@@ -199,8 +248,8 @@ def commit_move(i, t, dx, dy, dtheta, rods, box, cells):
 
 
 @njit(cache=True)
-def draw_move(i, rods, box):
-    """A random move of rod ``i``: (dx, dy, dtheta), never upward, no point travelling > max_step."""
+def draw_move(x, y, box):
+    """A random move of a rod centred at (x, y): (dx, dy, dtheta), never upward, no point travelling > max_step."""
     r = box.max_step * np.sqrt(np.random.random())
     direction = -np.pi * np.random.random()
     dx = r * np.cos(direction)
@@ -212,8 +261,8 @@ def draw_move(i, rods, box):
     dtheta *= scale
     if box.lattice > 0.0:
         a = box.lattice
-        dx = np.round((rods.x[i] + dx) / a) * a - rods.x[i]
-        dy = np.floor((rods.y[i] + dy) / a + 1e-9) * a - rods.y[i]
+        dx = np.round((x + dx) / a) * a - x
+        dy = np.floor((y + dy) / a + 1e-9) * a - y
         dy = min(dy, 0.0)
     return dx, dy, dtheta
 
@@ -277,7 +326,7 @@ def settle(active, rods, box, cells, window, energy_tol, max_attempts, seed):
             return attempted, accepted, drop_total, True
         history[slot] = drop_total
         i = active[np.random.randint(n_active)]
-        dx, dy, dtheta = draw_move(i, rods, box)
+        dx, dy, dtheta = draw_move(rods.x[i], rods.y[i], box)
         moved, drop = attempt_move(i, dx, dy, dtheta, rods, box, cells, block, candidates)
         accepted += moved
         drop_total += drop
@@ -331,7 +380,7 @@ def place_rods(first, count, y_low, y_high, min_gap, max_tries, rods, box, cells
                     break
             if clear:
                 set_pose(i, x, y, theta, rods, box)
-                insert_rod(i, cell_of(x, y, cells), cells)
+                insert_rod(i, cell_of(x, y, cells.grid), cells)
                 placed = True
                 break
         if not placed:

@@ -126,7 +126,7 @@ def test_moves_never_raise_a_centre_and_move_one_rod_only(shape):
     for _ in range(3000):
         i = int(rng.integers(rods.x.size))
         before = np.array([rods.x, rods.y, rods.theta])
-        dx, dy, dtheta = draw_move(i, rods, box)
+        dx, dy, dtheta = draw_move(rods.x[i], rods.y[i], box)
         dx, dy, dtheta = 3 * dx, 3 * dy, 3 * dtheta  # bigger than the default moves
         moved, drop = _move(i, dx, dy, dtheta, rods, box, cells)
         after = np.array([rods.x, rods.y, rods.theta])
