@@ -10,7 +10,8 @@ also its own public function of a rod table (units and conventions in their docs
 - density: :func:`packing_fraction`, :func:`number_density`, :func:`excluded_area`,
   :func:`rcm_number_density`
 - region: :func:`box_width`, :func:`free_surface`, :func:`bulk_window`
-- voids: :func:`voids_from_table`, :func:`voids_from_image`, :func:`void_distribution`
+- voids: :func:`voids_from_table`, :func:`voids_from_image` (with :func:`cell_mask` and
+  :func:`opening_radius_px`), :func:`void_distribution`
 - power law: :func:`fit_power_law`
 """
 
@@ -30,13 +31,13 @@ from rodvision.measures.order import angle_distribution, order_parameter, order_
 from rodvision.measures.powerlaw import PowerLawFit, fit_power_law
 from rodvision.measures.region import Window, box_width, bulk_window, free_surface
 from rodvision.measures.rods import rod_arrays
-from rodvision.measures.voids import void_distribution, voids_from_image, voids_from_table
+from rodvision.measures.voids import cell_mask, opening_radius_px, void_distribution, voids_from_image, voids_from_table
 
 __all__ = [
     "PileMeasures", "PowerLawFit", "Window", "analytic_correlation", "angle_distribution", "box_width",
-    "bulk_window", "contact_distribution", "contact_numbers", "contacts", "default_gap_tol_d",
+    "bulk_window", "cell_mask", "contact_distribution", "contact_numbers", "contacts", "default_gap_tol_d",
     "excluded_area", "fit_power_law", "free_surface", "measure_pile", "number_density",
-    "order_parameter", "order_vs_height", "orientational_correlation", "packing_fraction",
+    "opening_radius_px", "order_parameter", "order_vs_height", "orientational_correlation", "packing_fraction",
     "q_infinity", "rcm_number_density", "touching_range", "void_distribution", "voids_from_image",
     "voids_from_table",
 ]

@@ -105,12 +105,15 @@ def background_mask(image, pile_mask, threshold=None):
     if pile_mask.shape != image.shape:
         raise InputError(f"pile_mask: shape {pile_mask.shape} differs from the image's {image.shape}")
     if threshold is None:
-        from skimage.filters import threshold_otsu
-
         inside = image[pile_mask]
         if inside.size == 0 or inside.min() == inside.max():
             raise InputError("image: the pile region is empty or uniform, no rods to separate")
-        threshold = threshold_otsu(inside)
+        if inside.dtype == np.uint8:
+            threshold = cv2.threshold(inside.reshape(1, -1), 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)[0]
+        else:
+            from skimage.filters import threshold_otsu
+
+            threshold = threshold_otsu(inside)
     return image > threshold
 
 
@@ -171,7 +174,7 @@ def voids_from_image(image, pile_mask, px_per_d, gap_tol_d, length_d, frame=None
     pile_mask = np.asarray(pile_mask, dtype=bool)
     background = (background_mask(image, pile_mask, threshold) | ~pile_mask).astype(np.uint8)
     reach_px = radius_px + 0.5  # from a pixel centre to the far edge of the disc about it
-    core = (cv2.distanceTransform(background, cv2.DIST_L2, cv2.DIST_MASK_PRECISE) > reach_px).astype(np.uint8)
+    core = (cv2.distanceTransform(background, cv2.DIST_L2, cv2.DIST_MASK_5) > reach_px).astype(np.uint8)
     n_labels, labels = cv2.connectedComponents(core, connectivity=4, ltype=cv2.CV_32S)
     is_void = np.ones(n_labels, dtype=bool)
     is_void[0] = False
@@ -185,18 +188,18 @@ def voids_from_image(image, pile_mask, px_per_d, gap_tol_d, length_d, frame=None
         return voids
     # Grow each core back by the disc: every pixel within reach takes its nearest core's label.
     distance, nearest = cv2.distanceTransformWithLabels(
-        (~void_core).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_5, labelType=cv2.DIST_LABEL_PIXEL
+        (~void_core).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_3, labelType=cv2.DIST_LABEL_PIXEL
     )
     core_labels = labels.ravel()[np.flatnonzero(void_core.ravel())]
     # One pixel more than the disc, within the background: the discrete core stops up to a
     # pixel short of the true one, and the background's own edge bounds the void anyway.
-    grown = (distance.ravel() <= reach_px + 1.0) & (background.ravel() > 0)
-    flat = np.where(grown, core_labels[nearest.ravel() - 1], 0)
-    area_px = np.bincount(flat, minlength=n_labels)
-    rows, cols = np.divmod(np.arange(flat.size), labels.shape[1])
+    grown = np.flatnonzero((distance <= reach_px + 1.0) & (background > 0))
+    grown_labels = core_labels[nearest.ravel()[grown] - 1]
+    area_px = np.bincount(grown_labels, minlength=n_labels)
+    rows, cols = np.divmod(grown, labels.shape[1])
     keep = np.flatnonzero(is_void & (area_px > 0))
-    x_px = np.bincount(flat, weights=cols, minlength=n_labels)[keep] / area_px[keep]
-    y_px = np.bincount(flat, weights=rows, minlength=n_labels)[keep] / area_px[keep]
+    x_px = np.bincount(grown_labels, weights=cols, minlength=n_labels)[keep] / area_px[keep]
+    y_px = np.bincount(grown_labels, weights=rows, minlength=n_labels)[keep] / area_px[keep]
     if frame is None:
         frame = ImageFrame(px_per_d=px_per_d, origin_x_px=0.0, origin_y_px=labels.shape[0] - 1.0)
     x, y = frame.pixel_to_pile_xy(x_px, y_px)
