@@ -35,7 +35,7 @@ from rodsim.errors import InputError
 from rodsim.files import write_json
 from rodsim.geometry import bounding_radius, shape_code
 from rodsim.rodtable import normalize_angle_deg, write_rod_table
-from rodsim.settle import NEAR_D, Box, Rods, place_rods, settle
+from rodsim.settle import NEAR_D, Box, Rods, place_rods, set_pose, settle
 
 WINDOW_PER_ROD = 10
 MAX_WINDOWS = 200
@@ -80,6 +80,44 @@ def _positive_int(name, value):
     if isinstance(value, bool) or not float(value).is_integer() or value < 1:
         raise InputError(f"{name}: must be a positive whole number, got {value!r}")
     return int(value)
+
+
+def _cell_width(box):
+    """Cell width of the cell list: the reach of one move (see :mod:`rodsim.cells`)."""
+    return 2 * box.radius + box.max_step + 1.5 * box.lattice + 4 * NEAR_D
+
+
+def _rod_area(box):
+    """A lower bound on the area of one rod, either shape (for the cell capacity)."""
+    return box.length * box.diameter * np.pi / 4
+
+
+def pile_state(table, meta):
+    """The simulator's state of a pile, to go on moving its rods (benchmarks and tests use it).
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        A rod table of equal rods (``length``, ``diameter`` taken from its first row).
+    meta : dict
+        The pile's parameters as in ``Pile.meta``: ``shape``, ``box_width``, ``periodic``,
+        ``max_step_d`` and ``lattice_d`` are used.
+
+    Returns
+    -------
+    (Rods, Box, Cells)
+    """
+    length, diameter = float(table.length.iloc[0]), float(table.diameter.iloc[0])
+    code = shape_code(meta["shape"])
+    box = Box(length, diameter, code, float(meta["box_width"]), bool(meta["periodic"]),
+              bounding_radius(length, diameter, code), float(meta["lattice_d"] or 0.0), float(meta["max_step_d"]))
+    n = len(table)
+    rods = Rods(*[np.zeros(n) for _ in Rods._fields])
+    for i, (x, y, angle_deg) in enumerate(zip(table.x, table.y, table.angle_deg)):
+        set_pose(i, x, y, np.deg2rad(angle_deg), rods, box)
+    cells = make_cells(rods.x, rods.y, n, box.width, rods.y.max() + box.radius, _cell_width(box), box.radius,
+                       _rod_area(box), box.periodic)
+    return rods, box, cells
 
 
 def _column_tops(rods, n, box, column_width):
@@ -195,13 +233,13 @@ def build_pile(
         raise InputError(f"seed: must be a whole number >= 0, got {seed!r}")
 
     radius = bounding_radius(length, diameter, code)
-    cell_width = 2 * radius + max_step + 1.5 * lattice + 4 * NEAR_D
+    box = Box(length, diameter, code, width, bool(periodic), radius, lattice, max_step)
+    cell_width = _cell_width(box)
     if width <= length and not periodic:
         raise InputError(f"width_d: a box {width:g} D wide is too narrow for one rod {length:g} D long lying flat")
     if periodic and width < 3 * cell_width:
         raise InputError(f"width_d: a periodic box must be at least {3 * cell_width:.4g} D wide (3 cells), got {width:g}")
-    box = Box(length, diameter, code, width, bool(periodic), radius, lattice, max_step)
-    rod_area = length * diameter * np.pi / 4  # a lower bound for both shapes
+    rod_area = _rod_area(box)
     placement_density = min(0.1 / (length * diameter), 2.0 / length**2)
 
     rods = _grow(Rods(*[np.zeros(0)] * 7), n_rods or 4 * group_size)

@@ -8,12 +8,11 @@ import pytest
 import shapely
 from shapely.geometry import LineString, Polygon
 
-from rodsim.cells import make_cells
 from rodsim.cli import main as rodsim_main
 from rodsim.errors import InputError
-from rodsim.geometry import SHAPES, bounding_radius
-from rodsim.pile import build_pile, write_pile
-from rodsim.settle import NEAR_D, Box, Rods, attempt_move, draw_move, set_pose
+from rodsim.geometry import SHAPES
+from rodsim.pile import build_pile, pile_state, write_pile
+from rodsim.settle import NEAR_D, attempt_move, draw_move
 
 
 def _outline(row, shape):
@@ -66,18 +65,13 @@ def test_periodic_pile_has_no_overlaps_through_the_sides():
     assert ((pile.table.x < half_width) | (pile.table.x > pile.meta["box_width"] - half_width)).any()
 
 
-def _state(poses, alpha, shape="rectangle", width=None, periodic=False):
-    """A hand-built pile: poses are (x, y, theta_rad) rows; returns rods, box, cells."""
-    code = SHAPES[shape]
-    width = width or 10 * alpha
-    radius = bounding_radius(alpha, 1.0, code)
-    box = Box(float(alpha), 1.0, code, float(width), periodic, radius, 0.0, alpha / 6)
-    n = len(poses)
-    rods = Rods(*[np.zeros(n) for _ in range(7)])
-    for i, (x, y, theta) in enumerate(poses):
-        set_pose(i, x, y, theta, rods, box)
-    cells = make_cells(rods.x, rods.y, n, width, rods.y.max() + 10, 2 * radius + alpha / 6 + 4 * NEAR_D, radius, alpha * 0.78, periodic)
-    return rods, box, cells
+def _state(poses, alpha, shape="rectangle"):
+    """A hand-built pile of rods (x, y, theta_rad) in a box 10 L wide: returns rods, box, cells."""
+    table = pd.DataFrame(poses, columns=["x", "y", "theta"]).assign(
+        angle_deg=lambda t: np.rad2deg(t.theta), length=float(alpha), diameter=1.0
+    )
+    meta = {"shape": shape, "box_width": 10.0 * alpha, "periodic": False, "max_step_d": alpha / 6, "lattice_d": None}
+    return pile_state(table, meta)
 
 
 def _move(i, dx, dy, dtheta, rods, box, cells):
