@@ -1,5 +1,7 @@
 """Hand-built rod tables with known answers, shared by the measure tests (and checked here)."""
 
+from pathlib import Path
+
 import numpy as np
 import pandas as pd
 import shapely
@@ -7,6 +9,16 @@ from scipy.spatial import cKDTree
 
 from rodsim.geometry import rod_gaps, shape_code
 from rodvision.measures.rods import rod_arrays, rod_polygons
+
+
+SAMPLE_PILE = Path(__file__).resolve().parent.parent / "sample_images" / "alpha12_clean.truth.csv"
+"""A settled alpha 12 pile of 2000 rods made by the simulator (the truth table of a sample photo)."""
+
+
+def sample_corner():
+    """The lower-left corner (x < 100 D, y < 80 D; 315 rods) of :data:`SAMPLE_PILE`."""
+    pile = pd.read_csv(SAMPLE_PILE)[["x", "y", "angle_deg", "length", "diameter"]]
+    return pile[(pile["x"] < 100) & (pile["y"] < 80)].reset_index(drop=True)
 
 
 def rod_table(x, y, angle_deg, length, diameter=1.0):

@@ -11,7 +11,7 @@ from rodsim.files import write_json
 from rodsim.rodtable import write_rod_table
 from rodvision.cli import main
 from rodvision.measures import contacts, measure_pile, order_parameter
-from test_measures_cases import brick
+from test_measures_cases import brick, sample_corner
 
 REQUIRED_KEYS = (
     "n_rods", "Q", "Q_inf", "packing_fraction", "packing_fraction_whole", "contact_number", "number_density",
@@ -24,12 +24,6 @@ CURVES = ("angle_distribution", "order_vs_height", "orientational_correlation", 
 
 def tall_brick():
     return brick(n_rows=40, n_per_row=8, length=12.0, row_gap_d=0.02, tip_gap_d=0.01)
-
-
-def sample_corner():
-    """The lower-left corner (100 x 80 D) of the sample alpha 12 pile made by the simulator."""
-    pile = pd.read_csv("sample_images/alpha12_clean.truth.csv")[["x", "y", "angle_deg", "length", "diameter"]]
-    return pile[(pile["x"] < 100) & (pile["y"] < 80)].reset_index(drop=True)
 
 
 def test_brick_pile_measures():

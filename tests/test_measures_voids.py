@@ -9,7 +9,7 @@ from rodsim.errors import InputError
 from rodsim.render import render_photo
 from rodvision.measures import void_distribution, voids_from_image, voids_from_table
 from rodvision.measures.voids import cell_mask, opening_radius_px
-from test_measures_cases import cage, rod_table
+from test_measures_cases import cage, rod_table, sample_corner
 
 HALF_WIDTH, HALF_HEIGHT = 6.0, 4.0
 BOX_WIDTH_D = 60.0
@@ -87,8 +87,7 @@ def test_space_against_a_wall_or_the_floor_is_not_a_void():
 
 def test_routes_agree_on_a_synthetic_photo_of_a_settled_pile():
     """The sample alpha 12 pile (made by the simulator), a corner of it rendered at 15 px per D."""
-    pile = pd.read_csv("sample_images/alpha12_clean.truth.csv")[["x", "y", "angle_deg", "length", "diameter"]]
-    corner = pile[(pile["x"] < 100) & (pile["y"] < 80)].reset_index(drop=True)
+    corner = sample_corner()
     from_photo = photo_voids(corner, px_per_d=15.0, gap_tol_d=0.2, box_width_d=100.0)
     from_table = voids_from_table(corner, from_photo.attrs["gap_tol_d"])
     # Voids of at least 3 D^2 (700 pixels): the same voids, with the same areas.

@@ -4,9 +4,8 @@ import numpy as np
 import pandas as pd
 from scipy.spatial import cKDTree
 
-from rodsim.errors import InputError
 from rodsim.geometry import bounding_radius, rod_gaps
-from rodvision.measures.rods import check_shape, rod_arrays
+from rodvision.measures.rods import check_gap_tolerance, check_shape, rod_arrays
 
 
 def contacts(table, gap_tol_d, shape="rectangle"):
@@ -26,8 +25,7 @@ def contacts(table, gap_tol_d, shape="rectangle"):
     pandas.DataFrame
         One row a contact: ``i``, ``j`` (row positions in the table, i < j) and ``gap_d``.
     """
-    if gap_tol_d is None or not np.isfinite(gap_tol_d) or gap_tol_d < 0:
-        raise InputError(f"gap_tol_d: must be a non-negative number of D, got {gap_tol_d!r}")
+    gap_tol_d = check_gap_tolerance(gap_tol_d)
     code = check_shape(shape)
     rods = rod_arrays(table)
     reach = 2.0 * bounding_radius(float(rods.length.max()), float(rods.diameter.max()), code) + gap_tol_d

@@ -57,6 +57,13 @@ def rod_arrays(table, source="rod table"):
     )
 
 
+def check_gap_tolerance(gap_tol_d):
+    """Return a gap tolerance (D) if it is a non-negative number, else raise :class:`InputError`."""
+    if gap_tol_d is None or not np.isfinite(gap_tol_d) or gap_tol_d < 0:
+        raise InputError(f"gap_tol_d: must be a non-negative number of D, got {gap_tol_d!r}")
+    return float(gap_tol_d)
+
+
 def check_shape(shape):
     """Return the :mod:`rodsim.geometry` kernel code of a shape name; InputError if unknown."""
     return shape_code(shape)

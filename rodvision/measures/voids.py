@@ -18,16 +18,11 @@ import shapely
 
 from rodsim.errors import InputError
 from rodsim.frame import ImageFrame
-from rodvision.measures.rods import rod_arrays, rod_polygons
+from rodvision.measures.rods import check_gap_tolerance, rod_arrays, rod_polygons
 
 VOID_COLUMNS = ("area_d2", "area_L2", "x", "y")
 _SLIVER_AREA_D2 = 1e-9  # holes this small are round-off of the polygon union, not voids
 LINE_WIDTH_D = 1.0 / 3.0  # the bright axial line of a backlit rod covers the middle third
-
-
-def _check_tolerance(gap_tol_d):
-    if gap_tol_d is None or not np.isfinite(gap_tol_d) or gap_tol_d < 0:
-        raise InputError(f"gap_tol_d: must be a non-negative number of D, got {gap_tol_d!r}")
 
 
 def _void_table(area_d2, x, y, length_d):
@@ -75,7 +70,7 @@ def voids_from_table(table, gap_tol_d, shape="rectangle", quad_segs=4):
         One row a void, largest first: ``area_d2`` (D^2), ``area_L2`` (in L^2, L the mean rod
         length), ``x``, ``y`` (centroid, D).
     """
-    _check_tolerance(gap_tol_d)
+    check_gap_tolerance(gap_tol_d)
     rods = rod_arrays(table)
     grow = 0.5 * gap_tol_d
     union = shapely.union_all(rod_polygons(rods, shape, grow_d=grow, quad_segs=quad_segs))
@@ -126,7 +121,7 @@ def opening_radius_px(px_per_d, gap_tol_d, line_width_d=LINE_WIDTH_D):
     5 pixels per D, 0.53 D at 10). The tolerance the photo route applies is
     ``2 * radius / px_per_d`` D: give that to :func:`voids_from_table` to compare the routes.
     """
-    _check_tolerance(gap_tol_d)
+    check_gap_tolerance(gap_tol_d)
     if not np.isfinite(px_per_d) or px_per_d <= 0:
         raise InputError(f"px_per_d: must be a positive number, got {px_per_d!r}")
     if not np.isfinite(line_width_d) or line_width_d < 0:
