@@ -42,9 +42,10 @@ class PhotoAnalysis:
     photo_info : dict
         How the photo was read (bit depth, original shape, colour conversion).
     rods : pandas.DataFrame
-        One row a rod: pile columns ``x``, ``y``, ``angle_deg``, ``length``, ``diameter`` (D),
-        pixel columns ``x_px``, ``y_px``, ``length_px``, ``diameter_px``, then ``score`` and any
-        other column of the detector.
+        One row a rod: pile columns ``x``, ``y``, ``angle_deg``, ``length``, ``diameter`` (D; the
+        angle in the pile, camera rotation taken out), pixel columns ``x_px``, ``y_px``,
+        ``length_px``, ``diameter_px``, ``angle_seen_deg`` (the angle as seen on the photo), then
+        ``score`` and any other column of the detector.
     region : rodvision.pile_region.PileRegion
     diameter_px, length_px : float
         The calibration used.
@@ -145,9 +146,13 @@ def detect_in_photo(image, *, diameter_px=None, length_px=None):
 
 
 def _with_pile_columns(detected, frame):
-    """The detected rods with pile columns added, contract columns first."""
-    rods = frame.add_pile_columns(detected)
-    first = list(PILE_COLUMNS) + list(PIXEL_COLUMNS)
+    """The detected rods with pile columns added, contract columns first.
+
+    ``angle_deg`` becomes the angle in the pile (the camera rotation taken out, as the measures
+    need it); the angle as seen on the photo is kept as ``angle_seen_deg``.
+    """
+    rods = frame.add_pile_columns(detected.assign(angle_seen_deg=detected["angle_deg"]))
+    first = list(PILE_COLUMNS) + list(PIXEL_COLUMNS) + ["angle_seen_deg"]
     return rods[first + [name for name in rods.columns if name not in first]].reset_index(drop=True)
 
 
@@ -210,7 +215,8 @@ def write_photo_outputs(analysis, out_dir):
     from rodvision.overlay import draw_overlay, write_overlay
 
     paths = output_paths(out_dir, analysis.path)
-    canvas = draw_overlay(analysis.image, analysis.rods, analysis.region.cell)
+    as_seen = analysis.rods.assign(angle_deg=analysis.rods["angle_seen_deg"])
+    canvas = draw_overlay(analysis.image, as_seen, analysis.region.cell)
     write_rod_table(analysis.rods, paths["rods"])
     with atomic_output(paths["voids"]) as tmp:
         analysis.measures.voids.to_csv(tmp, index=False, float_format="%.10g")

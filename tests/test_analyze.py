@@ -151,6 +151,21 @@ def test_analyze_photo_gives_pile_columns_that_agree_with_the_truth(photo_folder
     assert analysis.measures.scalars["n_rods"] == len(analysis.rods)
 
 
+def test_a_turned_camera_gives_pile_angles_and_keeps_the_angles_as_seen(tmp_path):
+    photo = _render(8, "typical", rotation_deg=2.0)
+    write_photo(photo, tmp_path / "turned.png")
+    analysis = analyze_photo(tmp_path / "turned.png", diameter_px=8.0, length_px=80.0)
+    assert analysis.region.cell.rotation_deg == pytest.approx(2.0, abs=0.1)
+    matching = match_rods(analysis.rods.assign(angle_deg=analysis.rods["angle_seen_deg"]), photo.truth)
+    assert matching.n_matched >= 7
+    found = analysis.rods.iloc[matching.detected_index]
+    truth = photo.truth.iloc[matching.truth_index]
+    pile_error_deg = (found["angle_deg"].to_numpy() - truth["angle_pile_deg"].to_numpy() + 90.0) % 180.0 - 90.0
+    assert np.abs(pile_error_deg).max() < 1.0
+    for name in ("x", "y"):
+        np.testing.assert_allclose(found[name], truth[name], atol=0.25)
+
+
 def test_cli_batch_writes_outputs_lists_failures_and_exits_non_zero(photo_folder, tmp_path, capsys):
     folder, photo = photo_folder
     out = tmp_path / "results"

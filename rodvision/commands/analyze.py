@@ -13,8 +13,9 @@ walls and floor are found in the photo, and pile coordinates are in rod diameter
 origin at the floor at the left wall and y up.
 
 For each photo P it writes, in the output folder:
-  P.rods.csv     one row a rod: x, y, angle_deg, length, diameter (D), x_px, y_px, length_px,
-                 diameter_px (pixels), score (how sure the detector is)
+  P.rods.csv     one row a rod: x, y, angle_deg, length, diameter (D, in the pile), x_px, y_px,
+                 length_px, diameter_px, angle_seen_deg (pixels, as seen on the photo; the
+                 angles differ by the camera rotation found), score (how sure the detector is)
   P.overlay.png  the rods drawn on the photo, coloured by angle
   P.voids.csv    one row a void of the pile
 and for the batch summary.csv (one row per photo) and summary.json (the same, the settings and
