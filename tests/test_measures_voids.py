@@ -98,7 +98,7 @@ def test_routes_agree_on_a_synthetic_photo_of_a_settled_pile():
     distance, nearest = cKDTree(from_photo[["x", "y"]]).query(large_table[["x", "y"]])
     assert np.mean(distance < 1.0) > 0.95
     relative = from_photo["area_d2"].to_numpy()[nearest] / large_table["area_d2"].to_numpy() - 1
-    assert abs(np.median(relative)) < 0.03
+    assert abs(np.median(relative)) < 0.02
     assert large_photo["area_d2"].sum() == pytest.approx(large_table["area_d2"].sum(), rel=0.03)
 
 

@@ -170,7 +170,8 @@ def voids_from_image(image, pile_mask, px_per_d, gap_tol_d, length_d, frame=None
     background = (background_mask(image, pile_mask, threshold) | ~pile_mask).astype(np.uint8)
     reach_px = radius_px + 0.5  # from a pixel centre to the far edge of the disc about it
     core = (cv2.distanceTransform(background, cv2.DIST_L2, cv2.DIST_MASK_5) > reach_px).astype(np.uint8)
-    n_labels, labels = cv2.connectedComponents(core, connectivity=4, ltype=cv2.CV_32S)
+    # Diagonal neighbours are connected: the discs about two cores a pixel diagonal apart overlap.
+    n_labels, labels = cv2.connectedComponents(core, connectivity=8, ltype=cv2.CV_32S)
     is_void = np.ones(n_labels, dtype=bool)
     is_void[0] = False
     is_void[labels[~pile_mask]] = False
