@@ -1,0 +1,126 @@
+"""Speed (and memory) of rod detection, against OpenCV's line segment detector on the same photo.
+
+A pile of 2000 rods (alpha 12, poured and settled by ``rodsim.pile.build_pile`` in a box 200 D
+wide) is rendered at 8 px/D (about 2.6 Mpx). In the same process, interleaved, this script times
+
+- the baseline: ``cv2.createLineSegmentDetector().detect`` on the 8-bit photo,
+- ``rodvision.detect.detect_rods`` with the rod size given, and with it calibrated from the photo,
+
+and prints the median of several runs of each and their ratios to the baseline (the target of
+issue 4: detection at most twice LSD). With ``--memory`` it also runs the detector, rod size
+given, on a 24 Mpx photo (the 2.6 Mpx one tiled 3 x 3) in a child process and prints that
+process's peak resident memory (target: under 1 GB).
+
+Run::
+
+    /work/venv/bin/python benchmarks/detect_speed.py [--repeats 3] [--condition typical] [--memory]
+"""
+
+import argparse
+import resource
+import statistics
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+N_RODS = 2000
+ALPHA = 12.0
+BOX_WIDTH_D = 200.0
+PX_PER_D = 8.0
+
+
+def timed(function, repeats):
+    """Median wall time (s) of ``repeats`` calls, and the last result."""
+    times = []
+    for _ in range(repeats):
+        started = time.perf_counter()
+        result = function()
+        times.append(time.perf_counter() - started)
+    return statistics.median(times), result
+
+
+def render_benchmark_photo(condition):
+    from rodsim.pile import build_pile
+    from rodsim.render import CONDITIONS, render_photo
+
+    started = time.perf_counter()
+    pile = build_pile(ALPHA, 1, width_d=BOX_WIDTH_D, n_rods=N_RODS)
+    photo = render_photo(pile.table, PX_PER_D, box_width_d=pile.meta["box_width"], seed=1, **CONDITIONS[condition])
+    print(f"pile of {len(pile.table)} rods, alpha {ALPHA:g}, rendered at {PX_PER_D:g} px/D ({condition}): "
+          f"{photo.image.shape[1]} x {photo.image.shape[0]} = {photo.image.size / 1e6:.2f} Mpx "
+          f"in {time.perf_counter() - started:.1f} s")
+    return photo
+
+
+def speed(photo, repeats):
+    import cv2
+
+    from rodvision.detect import detect_rods
+    from rodvision.matching import detection_scores
+
+    image = photo.image
+    lsd = cv2.createLineSegmentDetector()
+    given = {"diameter_px": PX_PER_D, "length_px": ALPHA * PX_PER_D}
+    detect_rods(image, **given)  # compile and warm the caches before timing
+    runs = {
+        "cv2 LSD detect (baseline)": lambda: lsd.detect(image),
+        "rodvision detect_rods, size given": lambda: detect_rods(image, **given),
+        "rodvision detect_rods, size calibrated": lambda: detect_rods(image),
+    }
+    results = {}
+    for name, run in runs.items():
+        results[name] = timed(run, repeats)
+    baseline = results["cv2 LSD detect (baseline)"][0]
+    print(f"\nmedian of {repeats} runs each:")
+    for name, (seconds, result) in results.items():
+        line = f"  {name:40s} {seconds:7.3f} s   {seconds / baseline:5.2f} x LSD"
+        if name.startswith("rodvision"):
+            scores = detection_scores(result.rods, photo.truth)
+            line += f"   F1 {scores['f1']:.3f} ({scores['n_detected']} found, {scores['n_truth']} true)"
+        print(line)
+    print("  target: detect_rods at most 2 x LSD")
+
+
+def memory_child(path):
+    """In a child process: detect on the 24 Mpx photo stored at ``path``, print peak RSS."""
+    from rodvision.detect import detect_rods
+
+    image = np.load(path)
+    started = time.perf_counter()
+    detection = detect_rods(image, diameter_px=PX_PER_D, length_px=ALPHA * PX_PER_D)
+    peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    print(f"{image.size / 1e6:.1f} Mpx: {len(detection.rods)} rods in {time.perf_counter() - started:.1f} s, "
+          f"peak resident memory {peak_mb:.0f} MB (target < 1024 MB)")
+
+
+def memory(photo):
+    import tempfile
+    from pathlib import Path
+
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "big.npy"
+        np.save(path, np.tile(photo.image, (3, 3)))
+        print("\nmemory, size given, in a child process:")
+        subprocess.run([sys.executable, __file__, "--memory-child", str(path)], check=True)
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--repeats", type=int, default=3, help="runs of each detector (median reported)")
+    parser.add_argument("--condition", default="typical", help="imaging condition of rodsim.render.CONDITIONS")
+    parser.add_argument("--memory", action="store_true", help="also measure peak memory on a 24 Mpx photo")
+    parser.add_argument("--memory-child", metavar="NPY", help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.memory_child:
+        memory_child(args.memory_child)
+        return
+    photo = render_benchmark_photo(args.condition)
+    speed(photo, args.repeats)
+    if args.memory:
+        memory(photo)
+
+
+if __name__ == "__main__":
+    main()
