@@ -1,10 +1,10 @@
 """A cell list for the simulator: which rods can a moving rod possibly touch?
 
-The box is cut into square-ish cells at least as wide as the reach of one move (the largest
-centre distance at which two rods can touch, ``2 * bounding_radius``, plus the longest move,
-``max_step``). Every rod the moving rod can touch during a move then has its centre in the 3 x 3
-block of cells around the moving rod's starting cell. Because the pile's number density falls
-as 1/L^2, a block holds about the same number of rods whatever the aspect ratio.
+The box is cut into square-ish cells at least L + D wide (and at least the largest centre
+distance at which two rods can touch, ``2 * bounding_radius``). A moving rod looks only in the
+cells that meet the region where the centre of a rod it could touch must lie (its bounding box
+along the path, grown by one bounding radius): a handful of cells. Because the pile's number
+density falls as 1/L^2, a cell holds about the same number of rods whatever the aspect ratio.
 
 Cells are numbered ``row * n_cols + col``, rows counted up from the floor. Each cell holds at
 most ``capacity`` rods (:func:`cell_capacity` bounds it by area, since rods never overlap).
@@ -118,29 +118,24 @@ def move_rod(i, x, y, cells):
 
 
 @njit(cache=True)
-def block_cells(cell, grid, periodic, out):
-    """Write the distinct cells of the 3 x 3 block around ``cell`` into ``out``; return how many.
+def cells_in_range(x_low, x_high, y_low, y_high, grid, periodic, out):
+    """Write the distinct cells that meet the rectangle [x_low, x_high] x [y_low, y_high] into
+    ``out`` (room for every cell); return how many.
 
-    With periodic sides the block wraps around in x; otherwise it stops at the walls.
+    With periodic sides the range wraps around in x; otherwise it stops at the walls.
     """
-    col = cell % grid.n_cols
-    row = cell // grid.n_cols
+    col_low = int(np.floor(x_low / grid.width_x))
+    col_high = int(np.floor(x_high / grid.width_x))
+    if periodic and col_high - col_low + 1 >= grid.n_cols:
+        col_low, col_high = 0, grid.n_cols - 1
+    elif not periodic:
+        col_low = max(col_low, 0)
+        col_high = min(col_high, grid.n_cols - 1)
+    row_low = max(int(np.floor(y_low / grid.width_y)), 0)
+    row_high = min(int(np.floor(y_high / grid.width_y)), grid.n_rows - 1)
     count = 0
-    for drow in range(-1, 2):
-        r = row + drow
-        if r < 0 or r >= grid.n_rows:
-            continue
-        for dcol in range(-1, 2):
-            c = col + dcol
-            if periodic:
-                c = c % grid.n_cols
-            elif c < 0 or c >= grid.n_cols:
-                continue
-            index = r * grid.n_cols + c
-            seen = False
-            for k in range(count):
-                seen = seen or out[k] == index
-            if not seen:
-                out[count] = index
-                count += 1
+    for row in range(row_low, row_high + 1):
+        for col in range(col_low, col_high + 1):
+            out[count] = row * grid.n_cols + col % grid.n_cols
+            count += 1
     return count

@@ -83,8 +83,8 @@ def _positive_int(name, value):
 
 
 def _cell_width(box):
-    """Cell width of the cell list: the reach of one move (see :mod:`rodsim.cells`)."""
-    return 2 * box.radius + box.max_step + 1.5 * box.lattice + 4 * NEAR_D
+    """Cell width of the cell list: L + D, or more if two rods can touch from farther apart."""
+    return max(box.length + box.diameter, 2 * box.radius) + 4 * NEAR_D
 
 
 def _rod_area(box):

@@ -32,12 +32,13 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
-from rodsim.cells import block_cells, cell_of, insert_rod, move_rod
+from rodsim.cells import cell_of, cells_in_range, insert_rod, move_rod
 from rodsim.geometry import box_clearance_extents, gap_lower_bound_cs, half_extents_cs, rod_gap_cs, rods_overlap_cs
 
 TRIAL_STEP_D = 1e-3
 MARGIN_D = 0.5 * TRIAL_STEP_D
 NEAR_D = TRIAL_STEP_D + MARGIN_D
+PROBE_CAP_D = NEAR_D + 2.0 * TRIAL_STEP_D
 
 Rods = namedtuple("Rods", "x y theta cos sin hx hy")
 Rods.__doc__ = "Per-rod arrays: centre (D), angle (rad), its cosine and sine, bounding-box half extents (D)."
@@ -71,23 +72,15 @@ def _offset_x(dx, box):
 
 
 @njit(cache=True)
-def gather_candidates(i, x, y, reach, rods, box, cells, block, out):
-    """Rods other than ``i`` whose centres lie within ``reach`` of (x, y); return how many.
-
-    Looks in the 3 x 3 block of cells around (x, y), so ``reach`` must not exceed the cell width.
-    """
-    n_block = block_cells(cell_of(x, y, cells.grid), cells.grid, box.periodic, block)
+def gather_candidates(i, x, y, half_x, half_y, rods, box, cells, block, out):
+    """Rods other than ``i`` whose centres lie within (half_x, half_y) of (x, y); return how many."""
+    n_block = cells_in_range(x - half_x, x + half_x, y - half_y, y + half_y, cells.grid, box.periodic, block)
     count = 0
-    reach2 = reach * reach
     for b in range(n_block):
         cell = block[b]
         for k in range(cells.counts[cell]):
             j = cells.members[cell, k]
-            if j == i:
-                continue
-            dx = _offset_x(rods.x[j] - x, box)
-            dy = rods.y[j] - y
-            if dx * dx + dy * dy < reach2:
+            if j != i and abs(_offset_x(rods.x[j] - x, box)) < half_x and abs(rods.y[j] - y) < half_y:
                 out[count] = j
                 count += 1
     return count
@@ -188,51 +181,49 @@ def follow_path(i, dx, dy, dtheta, rods, box, cells, block, candidates):
     theta0 = rods.theta[i]
     t = 0.0
     left = travel
-    n_cand = -1  # candidates not gathered yet: the probe reads the cells
+    n_cand = -1  # candidates for the whole path not gathered yet
     while True:
         here = _pose(t, x0, y0, theta0, dx, dy, dtheta, box)
         trial = min(TRIAL_STEP_D, left)
         there = _pose(min(t + trial / travel, 1.0), x0, y0, theta0, dx, dy, dtheta, box)
-        cap = NEAR_D + 2.0 * TRIAL_STEP_D if n_cand < 0 else left + MARGIN_D
+        probe = n_cand < 0
+        cap = PROBE_CAP_D if probe else left + MARGIN_D
         cap, near, blocked = _box_constraint(here, there, cap, box)
         if blocked:
             return t
-        if n_cand < 0:
-            n_block = block_cells(cell_of(x0, y0, cells.grid), cells.grid, box.periodic, block)
-            for b in range(n_block):
-                for k in range(cells.counts[block[b]]):
-                    j = cells.members[block[b], k]
-                    if j != i:
-                        cap, near_j, blocked = _rod_constraint(
-                            rods.x[j], rods.y[j], rods.cos[j], rods.sin[j], rods.hx[j], rods.hy[j], here, there, cap, box
-                        )
-                        if blocked:
-                            return t
-                        near = near or near_j
-        else:
-            kept = 0
-            out_of_reach = 2.0 * box.radius + left + MARGIN_D
-            for k in range(n_cand):
-                j = candidates[k]
-                ox = _offset_x(rods.x[j] - here[0], box)
-                oy = rods.y[j] - here[1]
-                if ox * ox + oy * oy >= out_of_reach * out_of_reach:
-                    continue  # the rest of the path cannot reach rod j
-                candidates[kept] = j
-                kept += 1
-                cap, near_j, blocked = _rod_constraint(
-                    rods.x[j], rods.y[j], rods.cos[j], rods.sin[j], rods.hx[j], rods.hy[j], here, there, cap, box
-                )
-                if blocked:
-                    return t
-                near = near or near_j
-            n_cand = kept
+        if probe:  # only rods within PROBE_CAP_D of the rod's bounding box can matter
+            n_cand = gather_candidates(
+                i, x0, y0, here[4] + box.radius + PROBE_CAP_D, here[5] + box.radius + PROBE_CAP_D,
+                rods, box, cells, block, candidates,
+            )
+        kept = 0
+        out_of_reach = 2.0 * box.radius + left + MARGIN_D
+        for k in range(n_cand):
+            j = candidates[k]
+            ox = _offset_x(rods.x[j] - here[0], box)
+            oy = rods.y[j] - here[1]
+            if not probe and ox * ox + oy * oy >= out_of_reach * out_of_reach:
+                continue  # the rest of the path cannot reach rod j
+            candidates[kept] = j
+            kept += 1
+            cap, near_j, blocked = _rod_constraint(
+                rods.x[j], rods.y[j], rods.cos[j], rods.sin[j], rods.hx[j], rods.hy[j], here, there, cap, box
+            )
+            if blocked:
+                return t
+            near = near or near_j
+        n_cand = kept
         step = trial if near else cap - MARGIN_D
         if step >= left:
             return 1.0
-        if n_cand < 0:
-            reach = 2.0 * box.radius + travel + 2.0 * NEAR_D
-            n_cand = gather_candidates(i, x0, y0, reach, rods, box, cells, block, candidates)
+        if probe:  # every rod the rest of the path may reach: its bounding box along the path, grown
+            sweep = box.radius + travel + 2.0 * NEAR_D
+            n_cand = gather_candidates(
+                i, x0 + 0.5 * dx, y0 + 0.5 * dy,
+                0.5 * abs(dx) + min(box.radius, here[4] + abs(dtheta) * box.radius) + sweep,
+                0.5 * abs(dy) + min(box.radius, here[5] + abs(dtheta) * box.radius) + sweep,
+                rods, box, cells, block, candidates,
+            )
         t += step / travel
         left -= step
 
@@ -314,7 +305,7 @@ def settle(active, rods, box, cells, window, energy_tol, max_attempts, seed):
     np.random.seed(seed)
     n_active = active.size
     n = rods.x.size
-    block = np.empty(9, dtype=np.int64)
+    block = np.empty(cells.counts.size, dtype=np.int64)
     candidates = np.empty(n, dtype=np.int64)
     history = np.empty(window)
     drop_total = 0.0
@@ -348,7 +339,7 @@ def place_rods(first, count, y_low, y_high, min_gap, max_tries, rods, box, cells
         How many rods were placed (fewer than ``count`` when ``max_tries`` draws in a row failed).
     """
     np.random.seed(seed)
-    block = np.empty(9, dtype=np.int64)
+    block = np.empty(cells.counts.size, dtype=np.int64)
     candidates = np.empty(rods.x.size, dtype=np.int64)
     for i in range(first, first + count):
         placed = False
@@ -366,7 +357,8 @@ def place_rods(first, count, y_low, y_high, min_gap, max_tries, rods, box, cells
             hx, hy = half_extents_cs(c, s, box.length, box.diameter, box.shape)
             if box_clearance_extents(x, y, hx, hy, box.width, box.periodic) < min_gap:
                 continue
-            n_cand = gather_candidates(i, x, y, 2.0 * box.radius + min_gap, rods, box, cells, block, candidates)
+            reach = box.radius + min_gap
+            n_cand = gather_candidates(i, x, y, hx + reach, hy + reach, rods, box, cells, block, candidates)
             clear = True
             for k in range(n_cand):
                 j = candidates[k]
