@@ -1,0 +1,87 @@
+"""The simulated piles' physics beside the paper's (Stokely, Diacou & Franklin 2003).
+
+For each aspect ratio builds paper-sized piles (10 L wide, at least 7 L high, walls) and prints,
+measured with the project's own pile measures (rodvision.measures) in the bulk window (at least
+1 L from the walls, the floor and the lowest point of the free surface):
+
+- Q = <cos 2 theta> over all rods (paper: about 0.3 in simulation at any alpha; 0.33 in experiment)
+- packing fraction in the bulk window (paper: 0.68 +- 0.03 for the alpha = 12 experiment)
+- number density times L^2 in the bulk window (paper: scales as 1/L^2 at large alpha, above the
+  random-contact-model value of about 10, about 15 implied)
+- mean contact number of bulk rods; two rods touch when their exact gap is at most 0.05 D
+  (paper: about 3.2 from alpha = 50 on, rising toward about 4.5 as alpha goes to 1)
+
+Mismatches are findings, not numbers to tune.
+
+    /work/venv/bin/python benchmarks/sim_physics.py                  # alpha 1 2 5 10 20 50 100 1000, one pile each
+    /work/venv/bin/python benchmarks/sim_physics.py --alphas 10 20 --piles 3
+"""
+
+import argparse
+import time
+
+import numpy as np
+
+from rodsim.pile import build_pile
+from rodvision.measures import (
+    bulk_window,
+    contact_numbers,
+    contacts,
+    free_surface,
+    number_density,
+    order_parameter,
+    packing_fraction,
+)
+from rodvision.measures.rods import rod_arrays
+
+GAP_TOL_D = 0.05
+PAPER = {  # alpha range -> (Q, contact number, N L^2) as the paper states them; "" where it is silent
+    "Q": "~0.3",
+    "contacts": lambda alpha: "~3.2" if alpha >= 50 else ("-> 4.5 as alpha -> 1" if alpha <= 2 else ""),
+    "NL2": lambda alpha: "~15 (RCM 10)" if alpha >= 100 else "",
+}
+
+
+def pile_figures(pile):
+    """Q, bulk packing fraction, bulk N L^2 and bulk mean contact number of one pile."""
+    table, shape = pile.table, pile.meta["shape"]
+    length = pile.meta["rod_length"]
+    rods = rod_arrays(table)
+    window = bulk_window(free_surface(rods, pile.meta["box_width"], shape), length, 1.0)
+    in_bulk = window.contains(rods.x, rods.y)
+    numbers = contact_numbers(len(table), contacts(table, GAP_TOL_D, shape))[in_bulk]
+    return {
+        "Q": order_parameter(table)[0],
+        "phi": packing_fraction(table, window.polygon(), shape) if not window.is_empty else np.nan,
+        "NL2": number_density(table, window) * length**2,
+        "contacts": float(numbers.mean()) if numbers.size else np.nan,
+        "bulk_rods": int(in_bulk.sum()),
+    }
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--alphas", type=float, nargs="+", default=[1, 2, 5, 10, 20, 50, 100, 1000])
+    parser.add_argument("--piles", type=int, default=1, help="piles per aspect ratio (seeds 1 .. N)")
+    parser.add_argument("--shape", choices=("rectangle", "spherocylinder"), default="rectangle")
+    args = parser.parse_args()
+
+    print(f"shape {args.shape}; contacts: exact gap <= {GAP_TOL_D} D; bulk window 1 L inside walls, floor, surface")
+    print(f"{'alpha':>6} {'piles':>5} {'rods':>6} {'bulk':>5} {'Q':>6} {'phi':>6} {'N L^2':>7} {'contacts':>8} "
+          f"{'build s':>8} | paper: {'Q':>4} {'contacts':>22} {'N L^2':>13}")
+    for alpha in args.alphas:
+        figures, rods, seconds = [], 0, 0.0
+        for seed in range(1, args.piles + 1):
+            started = time.perf_counter()
+            pile = build_pile(alpha, seed=seed, shape=args.shape)
+            seconds += time.perf_counter() - started
+            rods += len(pile.table)
+            figures.append(pile_figures(pile))
+        mean = {key: np.nanmean([f[key] for f in figures]) for key in figures[0]}
+        print(f"{alpha:>6g} {args.piles:>5} {rods / args.piles:>6.0f} {mean['bulk_rods']:>5.0f} {mean['Q']:>6.3f} "
+              f"{mean['phi']:>6.3f} {mean['NL2']:>7.2f} {mean['contacts']:>8.2f} {seconds / args.piles:>8.1f} | "
+              f"{PAPER['Q']:>11} {PAPER['contacts'](alpha):>22} {PAPER['NL2'](alpha):>13}")
+
+
+if __name__ == "__main__":
+    main()
