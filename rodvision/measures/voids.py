@@ -136,8 +136,9 @@ def voids_from_image(image, pile_mask, px_per_d, gap_tol_d, length_d, frame=None
 
     Everything outside ``pile_mask`` counts as open space (as beyond the walls, the floor and
     the free surface in :func:`voids_from_table`), so background connected to it is no void.
-    The opening uses exact Euclidean distances (a pixel's edge lies half a pixel beyond its
-    centre), so its disc is round at any radius, not a pixel stencil.
+    The erosion thresholds a Euclidean distance transform (a pixel's edge lies half a pixel
+    beyond its centre), so its disc is round at any fractional radius; each surviving core is
+    then grown back with a pixel disc a pixel larger, clipped to the background.
 
     Parameters
     ----------
@@ -172,25 +173,24 @@ def voids_from_image(image, pile_mask, px_per_d, gap_tol_d, length_d, frame=None
     core = (cv2.distanceTransform(background, cv2.DIST_L2, cv2.DIST_MASK_5) > reach_px).astype(np.uint8)
     # Diagonal neighbours are connected: the discs about two cores a pixel diagonal apart overlap.
     n_labels, labels = cv2.connectedComponents(core, connectivity=8, ltype=cv2.CV_32S)
+    open_labels = np.unique(np.concatenate([labels[~pile_mask], labels[0], labels[-1], labels[:, 0], labels[:, -1]]))
     is_void = np.ones(n_labels, dtype=bool)
     is_void[0] = False
-    is_void[labels[~pile_mask]] = False
-    is_void[np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]])] = False
-    void_core = is_void[labels]
+    is_void[open_labels] = False
+    void_core = (labels > 0) & ~np.isin(labels, open_labels)  # few open labels: fast comparisons
     applied = {"gap_tol_d": 2.0 * radius_px / px_per_d}
     if not void_core.any():
         voids = _void_table([], [], [], length_d)
         voids.attrs.update(applied)
         return voids
-    # Grow each core back by the disc: every pixel within reach takes its nearest core's label.
-    distance, nearest = cv2.distanceTransformWithLabels(
-        (~void_core).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_3, labelType=cv2.DIST_LABEL_PIXEL
-    )
-    core_labels = labels.ravel()[np.flatnonzero(void_core.ravel())]
-    # One pixel more than the disc, within the background: the discrete core stops up to a
-    # pixel short of the true one, and the background's own edge bounds the void anyway.
-    grown = np.flatnonzero((distance <= reach_px + 1.0) & (background > 0))
-    grown_labels = core_labels[nearest.ravel()[grown] - 1]
+    # Grow each core back by the disc, one pixel more, within the background: the discrete core
+    # stops up to a pixel short of the true one, and the background's own edge bounds the void.
+    # Where two grown voids meet (across a neck narrower than the tolerance) the higher label wins.
+    grow_px = int(np.floor(reach_px + 1.0))
+    disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * grow_px + 1, 2 * grow_px + 1))
+    grown_image = cv2.dilate(np.where(void_core, labels, 0).astype(np.float32), disc)
+    grown = np.flatnonzero((grown_image > 0) & (background > 0))
+    grown_labels = grown_image.ravel()[grown].astype(np.int64)
     area_px = np.bincount(grown_labels, minlength=n_labels)
     rows, cols = np.divmod(grown, labels.shape[1])
     keep = np.flatnonzero(is_void & (area_px > 0))
