@@ -117,46 +117,26 @@ def _pose(t, x0, y0, theta0, dx, dy, dtheta, box):
     return x0 + t * dx, y0 + t * dy, c, s, hx, hy
 
 
-@njit(cache=True, inline="always")
-def _box_constraint(here, there, cap, box):
-    """Floor and walls seen from pose ``here`` with the trial pose ``there``.
-
-    Returns (cap, near, blocked): the clearance cap lowered to the box's clearance when that is
-    not near; or, when it is near, whether the trial pose crosses the floor or a wall.
-    """
-    clearance = box_clearance_extents(here[0], here[1], here[4], here[5], box.width, box.periodic)
-    if clearance >= NEAR_D:
-        return min(cap, clearance), False, False
-    crossed = box_clearance_extents(there[0], there[1], there[4], there[5], box.width, box.periodic) < 0.0
-    return cap, True, crossed
-
-
 @njit(cache=True)
-def _rod_constraint(xj, yj, cj, sj, hxj, hyj, here, there, cap, box):
-    """Rod j (centre, cosine, sine, half extents) seen from pose ``here`` with trial pose ``there``.
+def _rod_clearance(xj, yj, cj, sj, hxj, hyj, here, cap, box):
+    """The clearance cap after looking at rod j (centre, cosine, sine, half extents) from ``here``.
 
-    Returns (cap, near, blocked): the clearance cap lowered to the gap to rod j when that is not
-    near; or, when it is near, whether the trial pose overlaps rod j. Cheap bounds (bounding
-    discs, bounding boxes, separating axes) skip the exact gap of rods farther than ``cap``.
+    Returns ``cap`` lowered to the exact gap to rod j, or -1.0 when rod j is near (gap below
+    ``NEAR_D``). Cheap bounds (bounding discs, bounding boxes, separating axes) skip the exact
+    gap of rods farther than ``cap``.
     """
     xt, yt, ct, st, hxt, hyt = here
     ox = _offset_x(xj - xt, box)
     oy = yj - yt
     limit = 2.0 * box.radius + cap
     if ox * ox + oy * oy >= limit * limit:
-        return cap, False, False
+        return cap
     if abs(ox) - hxt - hxj >= cap or abs(oy) - hyt - hyj >= cap:
-        return cap, False, False
+        return cap
     if gap_lower_bound_cs(0.0, 0.0, ct, st, box.length, box.diameter, ox, oy, cj, sj, box.length, box.diameter) >= cap:
-        return cap, False, False
+        return cap
     gap = rod_gap_cs(0.0, 0.0, ct, st, box.length, box.diameter, ox, oy, cj, sj, box.length, box.diameter, box.shape)
-    if gap >= NEAR_D:
-        return min(cap, gap), False, False
-    overlap = rods_overlap_cs(
-        there[0], there[1], there[2], there[3], box.length, box.diameter,
-        xt + ox, yj, cj, sj, box.length, box.diameter, box.shape,
-    )
-    return cap, True, overlap
+    return -1.0 if gap < NEAR_D else min(cap, gap)
 
 
 @njit(cache=True)
@@ -185,12 +165,19 @@ def follow_path(i, dx, dy, dtheta, rods, box, cells, block, candidates):
     while True:
         here = _pose(t, x0, y0, theta0, dx, dy, dtheta, box)
         trial = min(TRIAL_STEP_D, left)
-        there = _pose(min(t + trial / travel, 1.0), x0, y0, theta0, dx, dy, dtheta, box)
+        t_trial = min(t + trial / travel, 1.0)
+        there = here  # the trial pose, computed when something is near
         probe = n_cand < 0
         cap = PROBE_CAP_D if probe else left + MARGIN_D
-        cap, near, blocked = _box_constraint(here, there, cap, box)
-        if blocked:
-            return t
+        near = False
+        wall = box_clearance_extents(here[0], here[1], here[4], here[5], box.width, box.periodic)
+        if wall >= NEAR_D:
+            cap = min(cap, wall)
+        else:
+            near = True
+            there = _pose(t_trial, x0, y0, theta0, dx, dy, dtheta, box)
+            if box_clearance_extents(there[0], there[1], there[4], there[5], box.width, box.periodic) < 0.0:
+                return t
         if probe:  # only rods within PROBE_CAP_D of the rod's bounding box can matter
             n_cand = gather_candidates(
                 i, x0, y0, here[4] + box.radius + PROBE_CAP_D, here[5] + box.radius + PROBE_CAP_D,
@@ -200,18 +187,28 @@ def follow_path(i, dx, dy, dtheta, rods, box, cells, block, candidates):
         out_of_reach = 2.0 * box.radius + left + MARGIN_D
         for k in range(n_cand):
             j = candidates[k]
-            ox = _offset_x(rods.x[j] - here[0], box)
-            oy = rods.y[j] - here[1]
+            xj = rods.x[j]
+            yj = rods.y[j]
+            ox = _offset_x(xj - here[0], box)
+            oy = yj - here[1]
             if not probe and ox * ox + oy * oy >= out_of_reach * out_of_reach:
                 continue  # the rest of the path cannot reach rod j
             candidates[kept] = j
             kept += 1
-            cap, near_j, blocked = _rod_constraint(
-                rods.x[j], rods.y[j], rods.cos[j], rods.sin[j], rods.hx[j], rods.hy[j], here, there, cap, box
-            )
-            if blocked:
+            cj = rods.cos[j]
+            sj = rods.sin[j]
+            clearance = _rod_clearance(xj, yj, cj, sj, rods.hx[j], rods.hy[j], here, cap, box)
+            if clearance >= 0.0:
+                cap = clearance
+                continue
+            if not near:
+                near = True
+                there = _pose(t_trial, x0, y0, theta0, dx, dy, dtheta, box)
+            if rods_overlap_cs(
+                there[0], there[1], there[2], there[3], box.length, box.diameter,
+                here[0] + ox, yj, cj, sj, box.length, box.diameter, box.shape,
+            ):
                 return t
-            near = near or near_j
         n_cand = kept
         step = trial if near else cap - MARGIN_D
         if step >= left:
