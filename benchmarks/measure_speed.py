@@ -5,7 +5,7 @@ Targets (issue 5): all measures of a 2000-rod table in 1 s or less; voids of a 2
 (``sample_images/alpha12_clean.truth.csv``, 2000 rods); the photo is that pile rendered at the
 scale that makes it 2.6 Mpx. Baselines: an O(n^2) loop over rods for Q~(r), every pair through
 the same exact gap kernel for contacts, and a raster flood fill (scipy.ndimage opening and
-labelling) for the voids of the photo. Times are the best of ``--repeat`` runs.
+labelling) for the voids of the photo and of the table (drawn at 10 px per D). Times are the best of ``--repeat`` runs.
 
     /work/venv/bin/python benchmarks/measure_speed.py
 """
@@ -14,13 +14,15 @@ import argparse
 import time
 from pathlib import Path
 
+import cv2
 import numpy as np
 import pandas as pd
 from scipy import ndimage
 
 from rodsim.geometry import rod_gaps, shape_code
 from rodsim.render import render_photo
-from rodvision.measures import contacts, measure_pile, orientational_correlation, voids_from_image
+from rodvision.measures import contacts, measure_pile, orientational_correlation, voids_from_image, voids_from_table
+from rodvision.measures.rods import rod_arrays, rod_polygons
 from rodvision.measures.voids import background_mask, cell_mask, opening_radius_px
 
 SAMPLE = Path(__file__).resolve().parent.parent / "sample_images" / "alpha12_clean.truth.csv"
@@ -76,6 +78,18 @@ def voids_by_flood_fill(image, mask, radius_px):
     return int(np.count_nonzero(areas))
 
 
+def voids_of_raster(table, px_per_d, gap_tol_d):
+    """Baseline table voids: draw the rods into a raster at ``px_per_d``, then flood-fill it."""
+    polygons = rod_polygons(rod_arrays(table))
+    height_px = int((table["y"].max() + table["length"].max()) * px_per_d) + 1
+    width_px = int(BOX_WIDTH_D * px_per_d) + 1
+    image = np.full((height_px, width_px), 255, dtype=np.uint8)
+    corners = [np.round(np.asarray(p.exterior.coords)[:4] * px_per_d * [1, -1] + [0, height_px - 1]).astype(np.int32)
+               for p in polygons]
+    cv2.fillPoly(image, corners, 0)
+    return voids_by_flood_fill(image, np.ones(image.shape, bool), 0.5 * gap_tol_d * px_per_d)
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--repeat", type=int, default=3, help="runs of each timing (best is kept)")
@@ -99,6 +113,11 @@ def main():
     t_c_base, found_base = best_time(lambda: contacts_all_pairs(table, 0.05), 1)
     print(f"contacts:        cKDTree candidates {t_c:.4f} s  vs  all n^2/2 pairs  {t_c_base:.4f} s   ratio {t_c_base / t_c:.1f}x"
           f"   (same count: {found == found_base})")
+
+    t_t, table_voids = best_time(lambda: voids_from_table(table, 0.4), args.repeat)
+    t_t_base, n_raster = best_time(lambda: voids_of_raster(table, 10.0, 0.4), 1)
+    print(f"table voids:     exact polygons {t_t:.4f} s  vs  raster at 10 px/D + flood fill {t_t_base:.4f} s   "
+          f"ratio {t_t_base / t_t:.1f}x   [{len(table_voids)} vs {n_raster} voids]")
 
     px_per_d = np.sqrt(PHOTO_PX / ((BOX_WIDTH_D + 4.0) * (table["y"].max() + 12.0)))
     photo = render_photo(table, px_per_d=px_per_d, box_width_d=BOX_WIDTH_D)
