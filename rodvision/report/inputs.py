@@ -139,6 +139,8 @@ def load_experiment(results_dir, jobs=1, scheduler=None, progress=True):
              for path in sorted(results_dir.glob(EXPERIMENT_GLOB))]
     failed = tuple(f"{row['file']}: failed in rodvision analyze ({row.get('error', '')})"
                    for row in photos.values() if row.get("status") == "failed")
+    if not info_file.is_file():
+        failed += (f"{info_file}: missing, so each photo's box is the extent of its rods",)
     source = _measure_all("experiment", results_dir, info, items, measure_photo,
                           f"no {EXPERIMENT_GLOB} in {results_dir}", jobs, scheduler, progress)
     return Source(source.kind, source.folder, _grouped_by_alpha(source.samples), source.info, failed + source.problems)
