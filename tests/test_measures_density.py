@@ -55,3 +55,11 @@ def test_excluded_areas_tend_to_balberg_for_slender_rods():
 
 def test_rcm_number_density():
     assert rcm_number_density(3.2, 100.0) == pytest.approx(2 * 3.2 / (2 / np.pi * 1e4))
+
+
+def test_spherocylinder_packing_fraction_uses_the_stadium_area():
+    table = rod_table(10.0, 5.0, 30.0, 12.0)
+    stadium_area = (12.0 - 1.0) * 1.0 + np.pi / 4
+    region = shapely.box(0, 0, 20, 10)
+    assert packing_fraction(table, region, "spherocylinder") == pytest.approx(stadium_area / 200.0, rel=1e-4)
+    assert packing_fraction(table, region, "rectangle") == pytest.approx(12.0 / 200.0, rel=1e-12)

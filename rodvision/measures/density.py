@@ -9,6 +9,8 @@ import shapely
 from rodvision.measures.contacts import contacts
 from rodvision.measures.rods import check_shape, rod_arrays, rod_polygons
 
+CAP_SEGMENTS = 32  # per quarter circle of a spherocylinder's caps: their area is 0.04 % short
+
 
 def packing_fraction(table, region, shape="rectangle"):
     """Area covered by rods inside ``region`` over the area of ``region``.
@@ -30,7 +32,7 @@ def packing_fraction(table, region, shape="rectangle"):
     """
     if region.area <= 0:
         return float("nan")
-    polygons = rod_polygons(rod_arrays(table), shape)
+    polygons = rod_polygons(rod_arrays(table), shape, quad_segs=CAP_SEGMENTS)
     inside = shapely.intersects(polygons, region)
     touching = contacts(table, 0.0, shape)
     merged = np.zeros(len(polygons), dtype=bool)

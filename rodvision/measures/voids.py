@@ -59,7 +59,7 @@ def voids_from_table(table, gap_tol_d, shape="rectangle", quad_segs=4):
     table : pandas.DataFrame
         A rod table (D).
     gap_tol_d : float
-        Gap tolerance in D: rods closer than this close a void.
+        Gap tolerance in D: a gap narrower than this between rods seals the space on either side.
     shape : {"rectangle", "spherocylinder"}
     quad_segs : int
         Segments per quarter circle of the round corners of the grown rods.
