@@ -65,7 +65,8 @@ def write_finished_sweep(folder, piles=2):
             write_json(f"{task.pile_dir}/pile.json", {"alpha": alpha, "box_width": 6.0 * alpha, "shape": "rectangle"})
             write_json(f"{task.pile_dir}/{DONE_FILE}", {"task": task.identity(), "row": {"alpha": alpha}})
             tables[(alpha, index)] = table
-    write_json(folder / "sweep.json", {"root_seed": 1, "alphas": list(SIM_ALPHAS), "piles": piles, "pile_options": {}})
+    write_json(folder / "sweep.json", {"root_seed": 1, "alphas": list(SIM_ALPHAS), "piles": piles,
+                                       "pile_options": {"width_d": 60.0, "n_rods": 160}})
     return tables
 
 
@@ -142,7 +143,7 @@ def test_report_says_what_was_run_and_what_was_skipped(full_report):
     text = " ".join(parse(report_path).text)
     assert f"Experiment: {len(photo_tables)} photos" in text
     assert f"Simulation: {len(pile_tables)} piles" in text
-    assert "root seed 1" in text
+    assert "rodsim sweep --alpha 10,20 --piles 2 --seed 1 --width-d 60.0 --rods 160 --out DIR." in text
     assert "photos/broken.png: failed in rodvision analyze (unreadable)" in text
 
 

@@ -84,10 +84,10 @@ def build_report(experiment_dir, simulation_dir, out_dir, *, jobs=1, scheduler=N
         "comes from all of them together. A verdict 'agrees' means the difference is within two combined "
         "standard errors (ours and the paper's, in quadrature); where neither is known it only gives the "
         "difference."), html.paragraph(
-        "A check on the paper's own numbers: Q̃∞ = ⟨cos 2θ⟩² + ⟨sin 2θ⟩², which is Q² for a P(θ) symmetric about "
-        "horizontal. The experiment's Q = 0.33 gives about 0.11 (quoted: 0.16), but simulated piles with Q near 0.3, "
-        "as the paper reports at every α, cannot reach the quoted Q̃∞ = 0.53 (that needs Q ≈ 0.73); expect that "
-        "row to differ.")]
+        "A check on the paper's own numbers: its Q̃∞ formula equals ⟨cos 2θ⟩² + ⟨sin 2θ⟩², which is Q² for a "
+        "P(θ) symmetric about horizontal, as its Fig. 3 shows. The experiment's Q = 0.33 then gives 0.11 (quoted: "
+        "0.16), and simulated piles with Q near 0.3, as the paper reports at every α, give about 0.09, not the "
+        "quoted 0.53 (that needs Q ≈ 0.73); expect the simulated Q̃∞ row to differ.")]
     blocks.append(html.heading("Figures"))
     for report_figure in drawn:
         if report_figure is not None:
@@ -157,7 +157,7 @@ def _run_description(selection):
         blocks.append(html.paragraph(
             f"Simulation: {len(simulation.samples)} piles from {simulation.folder} (rodsim sweep, root seed "
             f"{info.get('root_seed', 'unknown')}, pile options {info.get('pile_options', {}) or 'defaults'}); "
-            f"the piles beside the experiment are those at α = {alpha_sim:g}."))
+            f"the piles beside the experiment are those at α = {alpha_sim:g}. To rebuild them: {_sweep_command(info)}"))
         per_alpha = [(f"{alpha:g}", len(simulation.at_alpha(alpha)),
                       f"{np.mean([s.measures.scalars['n_rods'] for s in simulation.at_alpha(alpha)]):.0f}")
                      for alpha in simulation.alphas]
@@ -172,6 +172,20 @@ def _run_description(selection):
         f"Built {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} with Python {platform.python_version()}, "
         + ", ".join(f"{name} {_version(name)}" for name in VERSIONED) + "."))
     return blocks
+
+
+def _sweep_command(info):
+    """The ``rodsim sweep`` command line that rebuilds a sweep from its ``sweep.json``."""
+    from rodsim.commands.sweep import PILE_OPTIONS
+
+    if "root_seed" not in info:
+        return "unknown (no sweep.json)."
+    flag_of = {keyword: "--" + dest.replace("_", "-") for dest, keyword in PILE_OPTIONS.items()}
+    words = ["rodsim sweep", "--alpha", ",".join(f"{alpha:g}" for alpha in info.get("alphas", [])),
+             "--piles", str(info.get("piles")), "--seed", str(info["root_seed"])]
+    for keyword, value in info.get("pile_options", {}).items():
+        words += [flag_of.get(keyword, keyword)] + ([] if value is True else [f"{value}"])
+    return " ".join(words + ["--out", "DIR."])
 
 
 def _gap_tolerances(experiment, simulation):
