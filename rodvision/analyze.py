@@ -106,7 +106,10 @@ def analyze_photo(path, *, diameter_px=None, length_px=None):
     diameter_px = _checked_size_px(diameter_px, "diameter_px")
     length_px = _checked_size_px(length_px, "length_px")
     photo = load_photo(path)
-    cell, detection = detect_in_photo(photo.image, diameter_px=diameter_px, length_px=length_px)
+    try:
+        cell, detection = detect_in_photo(photo.image, diameter_px=diameter_px, length_px=length_px)
+    except InputError as exc:  # the detector names "image"; the user needs the file
+        raise InputError(f"{photo.path}: {str(exc).removeprefix('image: ')}") from None
     if len(detection.rods) == 0:
         raise InputError(f"{photo.path}: no rods found in the photo")
     region = find_pile_region(photo.image, detection.diameter_px, cell)

@@ -27,11 +27,11 @@ from rodvision import refine, ridges, segments
 ROD_COLUMNS = ("x_px", "y_px", "angle_deg", "length_px", "diameter_px", "score")
 
 #: Hysteresis on ridge strength, in units of the strength white noise alone gives.
-LOW_NOISE_UNITS = 3.0
-HIGH_NOISE_UNITS = 7.0
+LOW_NOISE_UNITS = 1.5
+HIGH_NOISE_UNITS = 3.0
 #: A line's centre must be brighter than the smoothed image D/3 either side by this many
 #: noise standard deviations (of the smoothed image).
-FLANK_NOISE_UNITS = 2.0
+FLANK_NOISE_UNITS = 0.5
 #: Illumination is estimated over blocks of this many diameters (at least).
 BACKGROUND_BLOCK_D = 8.0
 #: Rods shorter than this fraction of the length prior are fragments, not rods.
@@ -129,7 +129,9 @@ def rod_candidates(image, diameter_px, length_px=None, mask=None):
     big, big_mask, zoom = ridges.upsample_for_filter(image, diameter_px, mask)
     if zoom == 1:
         return _line_candidates(image, diameter_px, length_px, mask)
-    found = _line_candidates(big, diameter_px * zoom, None if length_px is None else length_px * zoom, big_mask)
+    # The noise is that of the photo's own pixels (upsampling correlates neighbours).
+    noise = ridges.noise_sigma(ridges.normalise_illumination(image, _background_block_px(diameter_px, length_px)))
+    found = _line_candidates(big, diameter_px * zoom, None if length_px is None else length_px * zoom, big_mask, zoom, noise)
     # Pixel centres: original x maps to zoom * x + (zoom - 1) / 2 on the upsampled grid.
     for name in ("x_px", "y_px"):
         found[name] = (found[name] - 0.5 * (zoom - 1)) / zoom
@@ -139,14 +141,20 @@ def rod_candidates(image, diameter_px, length_px=None, mask=None):
     return found
 
 
-def _line_candidates(image, diameter_px, length_px, mask):
-    """:func:`rod_candidates` at the photo's own resolution."""
-    normalised = ridges.normalise_illumination(image, max(BACKGROUND_BLOCK_D * diameter_px, (length_px or 0.0)))
-    sigma_px = ridges.ridge_sigma_px(diameter_px)
+def _background_block_px(diameter_px, length_px):
+    return max(BACKGROUND_BLOCK_D * diameter_px, length_px or 0.0)
+
+
+def _line_candidates(image, diameter_px, length_px, mask, zoom=1, noise=None):
+    """:func:`rod_candidates` on a grid ``zoom`` times finer than the photo (sizes in its pixels).
+
+    ``noise`` is the photo's pixel noise (relative to the background); measured here if None.
+    """
+    normalised = ridges.normalise_illumination(image, _background_block_px(diameter_px, length_px))
+    sigma_px = ridges.ridge_sigma_px(diameter_px, zoom)
     field_ = ridges.ridge_field(normalised, sigma_px)
-    noise = ridges.noise_sigma(normalised)
-    unit = ridges.noise_strength(noise, sigma_px)
-    smoothed_noise = noise / (2.0 * np.sqrt(np.pi) * sigma_px)
+    noise = ridges.noise_sigma(normalised) if noise is None else noise
+    unit, smoothed_noise = ridges.noise_units(noise, sigma_px, zoom)
     points = ridges.ridge_points(
         field_, LOW_NOISE_UNITS * unit, HIGH_NOISE_UNITS * unit, diameter_px / 3.0,
         FLANK_NOISE_UNITS * smoothed_noise, mask,
@@ -156,14 +164,18 @@ def _line_candidates(image, diameter_px, length_px, mask):
     chain_of_segment = np.full(int(point_segment.max()) + 1 if point_segment.size else 0, -1)
     chain_of_segment[segs["label"].to_numpy()] = refine.chain_segments(segs, diameter_px)
     point_chain = np.where(point_segment >= 0, chain_of_segment[np.maximum(point_segment, 0)], -1)
-    return refine.rods_from_chains(field_, points, point_chain, diameter_px, length_px)
+    return refine.rods_from_chains(field_, points, point_chain, diameter_px, length_px, _min_length_px(diameter_px, length_px))
+
+
+def _min_length_px(diameter_px, length_px):
+    """Shortest line kept as a rod: a fraction of the length prior, or a few diameters without one."""
+    return MIN_LENGTH_FRACTION * length_px if length_px else MIN_LENGTH_D * diameter_px
 
 
 def _finish(candidates, diameter_px, length_px):
     """Score candidates, drop fragments, weak lines and duplicates; return the rod table."""
     rods = candidates.copy()
-    min_length_px = MIN_LENGTH_FRACTION * length_px if length_px else MIN_LENGTH_D * diameter_px
-    rods = rods[rods["length_px"] >= min_length_px]
+    rods = rods[rods["length_px"] >= _min_length_px(diameter_px, length_px)]
     if rods.empty:
         return pd.DataFrame(columns=list(ROD_COLUMNS) + ["fill"], dtype=float)
     cut = slit_level_cut(rods["line_level"].to_numpy())

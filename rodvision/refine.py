@@ -126,7 +126,7 @@ def _split_long_run(profile, start, stop, run_px_prior):
     return list(zip(cuts[:-1], cuts[1:]))
 
 
-def rods_from_chains(field, points, point_chain, diameter_px, length_px=None):
+def rods_from_chains(field, points, point_chain, diameter_px, length_px=None, min_length_px=0.0):
     """Cut each chain's line into rods and measure them.
 
     Parameters
@@ -141,6 +141,8 @@ def rods_from_chains(field, points, point_chain, diameter_px, length_px=None):
         Rod diameter.
     length_px : float or None
         Length prior (tip to tip). None: runs are not cut by length.
+    min_length_px : float
+        Chains too short to hold a rod this long are skipped.
 
     Returns
     -------
@@ -171,7 +173,8 @@ def rods_from_chains(field, points, point_chain, diameter_px, length_px=None):
     order = np.argsort(chain, kind="stable")
     bounds = np.searchsorted(chain[order], np.arange(n_chains + 1))
     rows = []
-    for c in range(n_chains):
+    long_enough = (s_max - s_min) + 2.0 * margin + 2.0 * inset_px >= min_length_px
+    for c in np.flatnonzero(long_enough):
         s = np.arange(s_min[c] - margin, s_max[c] + margin + PROFILE_STEP_PX, PROFILE_STEP_PX)
         at = [my[c] + s * uy[c], mx[c] + s * ux[c]]
         profile = map_coordinates(field.strength, at, order=1, mode="constant")

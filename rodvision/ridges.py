@@ -16,8 +16,9 @@ from scipy.ndimage import map_coordinates
 
 #: Standard deviation of the Gaussian of the ridge filter, in rod diameters.
 RIDGE_SIGMA_D = 0.1
-#: Smallest Gaussian the filter uses, in pixels (below this the derivatives are pixel noise).
-MIN_SIGMA_PX = 0.6
+#: Smallest Gaussian the filter uses, in pixels of the photo (a narrower one follows the pixel
+#: staircase of a thin line instead of the line).
+MIN_SIGMA_PX = 0.5
 
 
 #: Offset stored where the image is not curved like a ridge (no centre nearby).
@@ -49,9 +50,10 @@ def upsample_for_filter(image, diameter_px, mask=None):
     return big, mask, zoom
 
 
-def ridge_sigma_px(diameter_px):
-    """Scale of the ridge filter (pixels) for rods of diameter ``diameter_px``."""
-    return max(RIDGE_SIGMA_D * diameter_px, MIN_SIGMA_PX)
+def ridge_sigma_px(diameter_px, zoom=1):
+    """Scale of the ridge filter (pixels) for rods of diameter ``diameter_px``, both on a grid
+    upsampled ``zoom`` times from the photo."""
+    return max(RIDGE_SIGMA_D * diameter_px, MIN_SIGMA_PX * zoom)
 
 
 def normalise_illumination(image, scale_px):
@@ -84,8 +86,9 @@ def normalise_illumination(image, scale_px):
     level = cv2.dilate(level.astype(np.float32), np.ones((3, 3), np.uint8))
     floor = max(float(np.median(level)) * 0.05, 1e-6)
     level = np.maximum(level, floor)
+    level = cv2.GaussianBlur(level, (0, 0), 0.5) if min(n_y, n_x) > 1 else level
+    # Block centres sit at (k + 1/2) * block; resize maps the grid's edges onto the image's.
     background = cv2.resize(level, (width, height), interpolation=cv2.INTER_LINEAR)
-    background = cv2.GaussianBlur(background, (0, 0), block / 2)
     return image / background
 
 
@@ -177,6 +180,19 @@ def noise_strength(noise, sigma_px):
     Uses the variance of a second Gaussian derivative of white noise, 3 / (16 pi sigma^6).
     """
     return noise * np.sqrt(3.0 / (16.0 * np.pi * sigma_px**6))
+
+
+def noise_units(noise, sigma_px, zoom=1):
+    """Standard deviations that pixel noise ``noise`` of a photo gives, on a grid upsampled
+    ``zoom`` times and filtered at ``sigma_px`` (pixels of that grid).
+
+    Returns
+    -------
+    strength_unit, smoothed_unit : float
+        Of the ridge strength (:func:`noise_strength`) and of the smoothed image.
+    """
+    sigma_photo_px = sigma_px / zoom
+    return noise_strength(noise, sigma_photo_px) / zoom**2, noise / (2.0 * np.sqrt(np.pi) * sigma_photo_px)
 
 
 def ridge_points(field, low, high, flank_px, min_drop, mask=None):

@@ -44,13 +44,13 @@ def _detect(table, px_per_d, box_d, condition="clean", seed=0, **given):
     return detect_rods(photo.image.astype(float), **given), photo
 
 
-@pytest.mark.parametrize("condition, px_per_d", [("clean", 5.0), ("typical", 5.0), ("typical", 8.0)])
+@pytest.mark.parametrize("condition, px_per_d", [("clean", 5.0), ("typical", 5.0), ("typical", 8.0), ("hard", 8.0)])
 def test_random_rods_come_back(condition, px_per_d):
     table = _random_rods(40, 45.0, seed=int(px_per_d))
     detection, photo = _detect(table, px_per_d, 45.0, condition, seed=1)
     scores = detection_scores(detection.rods, photo.truth)
     # Margins below the benchmark targets, so that the test is steady.
-    assert scores["f1"] >= (0.97 if condition != "hard" else 0.8)
+    assert scores["f1"] >= (0.97 if condition != "hard" else 0.9)
     assert scores["angle_rmse_deg"] <= 0.5
     assert scores["centre_rmse_d"] <= 0.15
     assert abs(scores["median_length_error"]) <= 0.03

@@ -23,6 +23,7 @@ import pandas as pd
 
 from rodsim.errors import InputError
 from rodsim.files import atomic_output, write_json
+from rodsim.rodtable import PILE_COLUMNS
 from rodvision.measures.analytic import analytic_correlation, touching_range
 from rodvision.measures.contacts import contact_distribution, contact_numbers, contacts
 from rodvision.measures.correlation import orientational_correlation
@@ -172,6 +173,7 @@ def measure_pile(
     rods = rod_arrays(table)
     if gap_tol_d is None:
         gap_tol_d = default_gap_tol_d(table)
+    table = table[list(PILE_COLUMNS)]  # valid (rod_arrays checked it); the measures need no more
     length_d, diameter_d = rods.mean_length, float(rods.diameter.mean())
     width_d = box_width(rods, shape, box_width_d)
     surface = free_surface(rods, width_d, shape)

@@ -33,13 +33,16 @@ def packing_fraction(table, region, shape="rectangle"):
     if region.area <= 0:
         return float("nan")
     polygons = rod_polygons(rod_arrays(table), shape, quad_segs=CAP_SEGMENTS)
-    inside = shapely.intersects(polygons, region)
+    shapely.prepare(region)
+    inside = shapely.intersects(region, polygons)
+    whole = shapely.contains(region, polygons)
     touching = contacts(table, 0.0, shape)
     merged = np.zeros(len(polygons), dtype=bool)
     merged[touching["i"]] = merged[touching["j"]] = True
-    clipped_alone = shapely.intersection(polygons[inside & ~merged], region)
-    clipped_merged = shapely.union_all(shapely.intersection(polygons[inside & merged], region))
-    return float((shapely.area(clipped_alone).sum() + clipped_merged.area) / region.area)
+    alone_area = shapely.area(polygons[whole & ~merged]).sum()
+    alone_area += shapely.area(shapely.intersection(polygons[inside & ~whole & ~merged], region)).sum()
+    merged_area = shapely.union_all(shapely.intersection(polygons[inside & merged], region)).area
+    return float((alone_area + merged_area) / region.area)
 
 
 def number_density(table, window):
