@@ -16,6 +16,7 @@ from rodvision.report.curves import CORRELATION_THRESHOLD, mean_curve, pooled_vo
 EXPERIMENT_STYLE = {"marker": "o", "color": "black", "linestyle": "none", "markersize": 4}
 SIMULATION_STYLE = {"marker": "*", "color": "tab:red", "linestyle": "none", "markersize": 6}
 FIGURE_SIZE_IN = (6.0, 4.2)
+PAPER_VOID_EXPONENT = 2.37
 
 
 @dataclass(frozen=True)
@@ -117,6 +118,7 @@ def figure_void_distribution(selection, void_fits):
     labels = {"experiment": exp_label, "simulation": sim_label}
     figure, (axes,) = _new_figure()
     drawn = False
+    anchor = None  # start of the first fitted line: where the paper's slope is drawn from
     for kind, samples, style in groups:
         areas_L2 = pooled_void_areas_L2(samples)
         if areas_L2.size == 0:
@@ -131,9 +133,14 @@ def figure_void_distribution(selection, void_fits):
             density = 100.0 * fit.n_tail / fit.n_total * (fit.exponent - 1.0) / fit.xmin * (area / fit.xmin) ** (-fit.exponent)
             axes.plot(area, density, color=style["color"], linewidth=1.0,
                       label=f"power law fit, β = {fit.exponent:.2f} ± {fit.exponent_err:.2f} (A ≥ {fit.xmin:.2g} L²)")
+            anchor = anchor or (area, density[0])
         drawn = True
     if not drawn:
         return None
+    if anchor is not None:
+        area, start = anchor
+        axes.plot(area, start * (area / area[0]) ** (-PAPER_VOID_EXPONENT), color="grey", linewidth=1.0,
+                  linestyle=":", label=f"slope of the paper's experiment, β = {PAPER_VOID_EXPONENT}")
     axes.set_xscale("log")
     axes.set_yscale("log")
     axes.set_xlabel("void area A / L²")
@@ -141,7 +148,8 @@ def figure_void_distribution(selection, void_fits):
     axes.legend(fontsize=7)
     caption = ("Void distribution function V(A): voids of all piles (photos) pooled, in logarithmic bins, as a "
                "percentage of all voids per unit area in L². Lines: maximum-likelihood power-law fits of the "
-               "pooled void areas above the fitted lower cut-off (Clauset et al.). Paper: the experiment falls "
+               "pooled void areas above the fitted lower cut-off (Clauset et al.; ± its asymptotic error), and "
+               "the paper's slope for comparison. Paper: the experiment falls "
                "as A^−2.37±0.05; the simulation (α = 20) falls similarly but not as a power law.")
     return ReportFigure("fig3_void_distribution", "Fig. 5", "Void distribution V(A)", caption, figure)
 
