@@ -13,6 +13,7 @@ from rodsim.errors import InputError
 from rodsim.files import write_json
 from rodsim.rodtable import write_rod_table
 from rodsim.sweep import DONE_FILE, PILE_FILE, PileTask, pile_dir_name
+from rodsim.tasks import SCHEDULER_ENV
 from rodvision.commands.report import run as run_report_command
 from rodvision.report import REPORT_FILE, TABLE_FILE, build_report
 from rodvision.report.curves import correlation_length_L
@@ -27,6 +28,11 @@ FIGURE_STEMS = (
     "fig5_normalised_correlation", "fig6_contact_and_order_vs_alpha", "fig7_number_density",
 )
 SIM_ALPHAS = (10.0, 20.0)
+
+
+@pytest.fixture(autouse=True)
+def no_scheduler_from_environment(monkeypatch):
+    monkeypatch.delenv(SCHEDULER_ENV, raising=False)
 
 
 def random_rod_table(alpha, seed, n_rods=160, width_L=6.0, height_L=4.0):
@@ -110,7 +116,9 @@ def full_report(tmp_path_factory):
     root = tmp_path_factory.mktemp("report")
     photo_tables = write_results(root / "results")
     pile_tables = write_finished_sweep(root / "sweep")
-    report_path = build_report(root / "results", root / "sweep", root / "out", progress=False)
+    with pytest.MonkeyPatch.context() as patch:  # module scope: before the autouse fixture
+        patch.delenv(SCHEDULER_ENV, raising=False)
+        report_path = build_report(root / "results", root / "sweep", root / "out", progress=False)
     return report_path, photo_tables, pile_tables
 
 

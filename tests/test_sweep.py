@@ -36,7 +36,9 @@ def cluster():
 @pytest.fixture(scope="module")
 def serial_sweep(tmp_path_factory):
     out = tmp_path_factory.mktemp("serial")
-    summary = run_sweep(out, ALPHAS, PILES, 7, pile_options=TINY, progress=False)
+    with pytest.MonkeyPatch.context() as patch:  # module scope: before the autouse fixture
+        patch.delenv(SCHEDULER_ENV, raising=False)
+        summary = run_sweep(out, ALPHAS, PILES, 7, pile_options=TINY, progress=False)
     return out, summary
 
 
