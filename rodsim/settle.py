@@ -72,34 +72,18 @@ def _offset_x(dx, box):
 
 
 @njit(cache=True)
-def gather_candidates(i, x, y, half_x, half_y, rods, box, cells, block, out):
+def gather_candidates(i, x, y, half_x, half_y, rods, box, cells, cell_scratch, out):
     """Rods other than ``i`` whose centres lie within (half_x, half_y) of (x, y); return how many."""
-    n_block = cells_in_range(x - half_x, x + half_x, y - half_y, y + half_y, cells.grid, box.periodic, block)
+    n_cells = cells_in_range(x - half_x, x + half_x, y - half_y, y + half_y, cells.grid, box.periodic, cell_scratch)
     count = 0
-    for b in range(n_block):
-        cell = block[b]
+    for b in range(n_cells):
+        cell = cell_scratch[b]
         for k in range(cells.counts[cell]):
             j = cells.members[cell, k]
             if j != i and abs(_offset_x(rods.x[j] - x, box)) < half_x and abs(rods.y[j] - y) < half_y:
                 out[count] = j
                 count += 1
     return count
-
-
-@njit(cache=True)
-def overlaps_anything(x, y, c, s, hx, hy, rods, box, candidates, n_candidates):
-    """True when a rod at this pose overlaps the floor, a wall or one of the candidates."""
-    if box_clearance_extents(x, y, hx, hy, box.width, box.periodic) < 0.0:
-        return True
-    for k in range(n_candidates):
-        j = candidates[k]
-        dx = _offset_x(rods.x[j] - x, box)
-        if rods_overlap_cs(
-            0.0, 0.0, c, s, box.length, box.diameter,
-            dx, rods.y[j] - y, rods.cos[j], rods.sin[j], box.length, box.diameter, box.shape,
-        ):
-            return True
-    return False
 
 
 @njit(cache=True)
@@ -140,7 +124,7 @@ def _rod_clearance(xj, yj, cj, sj, hxj, hyj, here, cap, box):
 
 
 @njit(cache=True)
-def follow_path(i, dx, dy, dtheta, rods, box, cells, block, candidates):
+def follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates):
     """How far rod ``i`` gets along the path (dx, dy, dtheta) before it would overlap something.
 
     The first sub-step is a probe of ``TRIAL_STEP_D`` that looks only at rods within reach of
@@ -181,7 +165,7 @@ def follow_path(i, dx, dy, dtheta, rods, box, cells, block, candidates):
         if probe:  # only rods within PROBE_CAP_D of the rod's bounding box can matter
             n_cand = gather_candidates(
                 i, x0, y0, here[4] + box.radius + PROBE_CAP_D, here[5] + box.radius + PROBE_CAP_D,
-                rods, box, cells, block, candidates,
+                rods, box, cells, cell_scratch, candidates,
             )
         kept = 0
         out_of_reach = 2.0 * box.radius + left + MARGIN_D
@@ -219,7 +203,7 @@ def follow_path(i, dx, dy, dtheta, rods, box, cells, block, candidates):
                 i, x0 + 0.5 * dx, y0 + 0.5 * dy,
                 0.5 * abs(dx) + min(box.radius, here[4] + abs(dtheta) * box.radius) + sweep,
                 0.5 * abs(dy) + min(box.radius, here[5] + abs(dtheta) * box.radius) + sweep,
-                rods, box, cells, block, candidates,
+                rods, box, cells, cell_scratch, candidates,
             )
         t += step / travel
         left -= step
@@ -256,7 +240,7 @@ def draw_move(x, y, box):
 
 
 @njit(cache=True)
-def attempt_move(i, dx, dy, dtheta, rods, box, cells, block, candidates):
+def attempt_move(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates):
     """Try one move of rod ``i``.
 
     Returns
@@ -264,7 +248,7 @@ def attempt_move(i, dx, dy, dtheta, rods, box, cells, block, candidates):
     (bool, float)
         Whether the rod moved at all, and the height its centre lost (D).
     """
-    t = follow_path(i, dx, dy, dtheta, rods, box, cells, block, candidates)
+    t = follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates)
     if box.lattice > 0.0 and t < 1.0:
         t = 0.0
     if t <= 0.0:
@@ -302,7 +286,7 @@ def settle(active, rods, box, cells, window, energy_tol, max_attempts, seed):
     np.random.seed(seed)
     n_active = active.size
     n = rods.x.size
-    block = np.empty(cells.counts.size, dtype=np.int64)
+    cell_scratch = np.empty(cells.counts.size, dtype=np.int64)
     candidates = np.empty(n, dtype=np.int64)
     history = np.empty(window)
     drop_total = 0.0
@@ -315,7 +299,7 @@ def settle(active, rods, box, cells, window, energy_tol, max_attempts, seed):
         history[slot] = drop_total
         i = active[np.random.randint(n_active)]
         dx, dy, dtheta = draw_move(rods.x[i], rods.y[i], box)
-        moved, drop = attempt_move(i, dx, dy, dtheta, rods, box, cells, block, candidates)
+        moved, drop = attempt_move(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates)
         accepted += moved
         drop_total += drop
         attempted += 1
@@ -336,7 +320,7 @@ def place_rods(first, count, y_low, y_high, min_gap, max_tries, rods, box, cells
         How many rods were placed (fewer than ``count`` when ``max_tries`` draws in a row failed).
     """
     np.random.seed(seed)
-    block = np.empty(cells.counts.size, dtype=np.int64)
+    cell_scratch = np.empty(cells.counts.size, dtype=np.int64)
     candidates = np.empty(rods.x.size, dtype=np.int64)
     for i in range(first, first + count):
         placed = False
@@ -355,7 +339,7 @@ def place_rods(first, count, y_low, y_high, min_gap, max_tries, rods, box, cells
             if box_clearance_extents(x, y, hx, hy, box.width, box.periodic) < min_gap:
                 continue
             reach = box.radius + min_gap
-            n_cand = gather_candidates(i, x, y, hx + reach, hy + reach, rods, box, cells, block, candidates)
+            n_cand = gather_candidates(i, x, y, hx + reach, hy + reach, rods, box, cells, cell_scratch, candidates)
             clear = True
             for k in range(n_cand):
                 j = candidates[k]
