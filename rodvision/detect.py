@@ -38,10 +38,16 @@ BACKGROUND_BLOCK_D = 8.0
 MIN_LENGTH_FRACTION = 0.4
 #: Without a length prior, lines shorter than this many diameters are not kept.
 MIN_LENGTH_D = 3.0
+#: The slit cut lies at least this far above the rods' line level (which varies by about this
+#: much over a photo, where the illumination is not perfectly divided out).
+SLIT_MARGIN = 0.1
 #: A line this bright (the background being 1) is never a rod's line seen through the rod.
 MAX_LINE_LEVEL = 0.95
 #: Two parallel lines closer than this (diameters) cannot both be rods' lines.
 EXCLUSION_D = 0.8
+#: Lines with fewer ridge points than this per pixel of their length are gaps bridged by the
+#: profile, not lines.
+MIN_SUPPORT = 0.5
 #: Rods scoring below this are dropped.
 MIN_SCORE = 0.2
 
@@ -175,7 +181,7 @@ def _min_length_px(diameter_px, length_px):
 def _finish(candidates, diameter_px, length_px):
     """Score candidates, drop fragments, weak lines and duplicates; return the rod table."""
     rods = candidates.copy()
-    rods = rods[rods["length_px"] >= _min_length_px(diameter_px, length_px)]
+    rods = rods[(rods["length_px"] >= _min_length_px(diameter_px, length_px)) & (rods["support"] >= MIN_SUPPORT)]
     if rods.empty:
         return pd.DataFrame(columns=list(ROD_COLUMNS) + ["fill"], dtype=float)
     cut = slit_level_cut(rods["line_level"].to_numpy())
@@ -203,14 +209,14 @@ def slit_level_cut(line_level):
 
     A rod's line, seen through the rod, is dimmer than the clear background (1 after the
     illumination is divided out) and about equally bright on every rod; a slit is the
-    background itself. The cut is Otsu's threshold between the two groups, kept between a little
+    background itself. The cut is Otsu's threshold between the two groups, kept between ``SLIT_MARGIN``
     above the rods' level (the lower quartile of all lines) and halfway from it to the background,
     and never above ``MAX_LINE_LEVEL``.
     """
     from skimage.filters import threshold_otsu
 
     rod_level = float(np.percentile(line_level, 25))
-    low, high = rod_level + 0.05, min(0.5 * (rod_level + 1.0), MAX_LINE_LEVEL)
+    low, high = rod_level + SLIT_MARGIN, min(0.5 * (rod_level + 1.0), MAX_LINE_LEVEL)
     if len(line_level) < 4 or np.ptp(line_level) < 1e-6:
         return high
     return float(min(np.clip(threshold_otsu(line_level), low, max(low, high)), MAX_LINE_LEVEL))
@@ -224,6 +230,8 @@ def _drop_overlaps(rods, diameter_px):
     rods do not overlap. This removes a rod found twice, and a slit between two rods.
     """
     rods = rods.sort_values("score", ascending=False).reset_index(drop=True)
+    if len(rods) < 2:
+        return rods
     x, y = rods["x_px"].to_numpy(), rods["y_px"].to_numpy()
     theta = np.deg2rad(rods["angle_deg"].to_numpy())
     ux, uy = np.cos(theta), -np.sin(theta)

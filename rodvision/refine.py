@@ -10,9 +10,10 @@ come apart, while a fragment broken by noise (a shallow dip) stays whole. A run 
 the length prior is cut into rods of about that length at the weakest points of the line.
 """
 
+import numba
 import numpy as np
 import pandas as pd
-from scipy.ndimage import map_coordinates
+from scipy.ndimage import gaussian_filter1d, map_coordinates
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
@@ -21,7 +22,7 @@ from rodvision.segments import _angle_as_seen_deg
 
 #: Where the ridge strength along a rod reaches half its plateau, inside each tip:
 #: ``LINE_END_INSET_D * D + LINE_END_INSET_PX``.
-LINE_END_INSET_D = 0.455
+LINE_END_INSET_D = 0.425
 LINE_END_INSET_PX = 0.65
 #: Chaining: largest angle between two fragments of one line, degrees.
 CHAIN_ANGLE_TOL_DEG = 4.0
@@ -31,6 +32,14 @@ CHAIN_OFFSET_TOL_D = 0.35
 CHAIN_GAP_D = 2.5
 #: Profile sampling step along a line, pixels.
 PROFILE_STEP_PX = 0.5
+#: Along a line, a point counts as flanked by dark rims unless a flank is brighter than it by
+#: more than this (a weak line under blur is barely brighter than its rims).
+FLANK_TOLERANCE = 0.05
+#: Empty samples between the profiles of two lines in one array (so smoothing does not mix them).
+PROFILE_GAP = 32
+#: The profile is smoothed along the line (Gaussian sigma, diameters) so that noise does not cut
+#: it; the fade at a joint of two rods end to end is wider and survives.
+PROFILE_SMOOTHING_D = 0.25
 
 
 def chain_segments(segments, diameter_px):
@@ -97,33 +106,127 @@ def fit_lines(points, point_chain, n_chains):
     return mx, my, np.cos(theta), np.sin(theta)
 
 
-def _runs_above(profile, level):
-    """Start and stop indices (stop exclusive) of the runs where ``profile >= level``."""
-    above = np.concatenate([[False], profile >= level, [False]])
-    edges = np.flatnonzero(np.diff(above.astype(np.int8)))
-    return edges[0::2], edges[1::2]
+@numba.njit(cache=True)
+def _cut_runs(profile, first_sample, stop_sample, inner_first, inner_stop, run_prior, window):
+    """Cut each chain's profile into runs above half its plateau; split runs by the length prior.
+
+    Chain ``c`` owns samples ``first_sample[c]:stop_sample[c]`` of ``profile``; its plateau is the
+    75th percentile over ``inner_first[c]:inner_stop[c]``. ``run_prior`` (samples; 0: none) is
+    the line length of one rod; a run of ``k`` times that is cut into ``k`` rods at the profile's
+    weakest points within ``window`` samples of the even cuts.
+
+    Returns
+    -------
+    chain, a, b : int arrays
+        Chain and sample range ``a:b`` of each run.
+    first, last, level : float arrays
+        Sub-sample positions where the run crosses ``level`` (half the plateau) at each end.
+    """
+    n_max = profile.size
+    out_chain = np.empty(n_max, np.int64)
+    out_a = np.empty(n_max, np.int64)
+    out_b = np.empty(n_max, np.int64)
+    out_first = np.empty(n_max)
+    out_last = np.empty(n_max)
+    out_level = np.empty(n_max)
+    n = 0
+    for c in range(first_sample.size):
+        lo, hi = first_sample[c], stop_sample[c]
+        if inner_stop[c] <= inner_first[c]:
+            continue
+        plateau = np.percentile(profile[inner_first[c]:inner_stop[c]], 75.0)
+        if plateau <= 0.0:
+            continue
+        level = 0.5 * plateau
+        k = lo
+        while k < hi:
+            if profile[k] < level:
+                k += 1
+                continue
+            start = k
+            while k < hi and profile[k] >= level:
+                k += 1
+            stop = k
+            pieces = 1
+            if run_prior > 0:
+                pieces = max(1, int(np.round((stop - start) / run_prior)))
+            cut = start
+            for piece in range(pieces):
+                if piece == pieces - 1:
+                    nxt = stop
+                else:
+                    guess = start + (piece + 1) * (stop - start) / pieces
+                    w_lo = max(cut + 1, int(guess - window))
+                    w_hi = min(stop - 1, int(guess + window))
+                    nxt = int(guess)
+                    if w_hi >= w_lo:
+                        nxt = w_lo + np.argmin(profile[w_lo:w_hi + 1])
+                out_chain[n] = c
+                out_a[n] = cut
+                out_b[n] = nxt
+                out_first[n] = _crossing(profile, cut, cut - 1, level) if cut > lo and cut == start else float(cut)
+                out_last[n] = _crossing(profile, nxt - 1, nxt, level) if nxt < hi and nxt == stop else float(nxt - 1)
+                out_level[n] = level
+                n += 1
+                cut = nxt
+    return out_chain[:n], out_a[:n], out_b[:n], out_first[:n], out_last[:n], out_level[:n]
 
 
+@numba.njit(cache=True)
 def _crossing(profile, inside, outside, level):
     """Sub-sample position between indices ``inside`` and ``outside`` where the profile crosses ``level``."""
     a, b = profile[inside], profile[outside]
-    fraction = (a - level) / (a - b) if a != b else 0.5
-    return inside + np.clip(fraction, 0.0, 1.0) * (outside - inside)
+    fraction = 0.5
+    if a != b:
+        fraction = min(max((a - level) / (a - b), 0.0), 1.0)
+    return inside + fraction * (outside - inside)
 
 
-def _split_long_run(profile, start, stop, run_px_prior):
-    """Cut a run into pieces of about ``run_px_prior`` samples at the profile's weakest points."""
-    n_pieces = int(round((stop - start) / run_px_prior)) if run_px_prior else 1
-    if n_pieces <= 1:
-        return [(start, stop)]
-    cuts = [start]
-    for k in range(1, n_pieces):
-        guess = start + k * (stop - start) / n_pieces
-        window = int(0.25 * run_px_prior)
-        lo, hi = int(max(cuts[-1] + 1, guess - window)), int(min(stop - 1, guess + window))
-        cuts.append(lo + int(np.argmin(profile[lo : hi + 1])) if hi >= lo else int(guess))
-    cuts.append(stop)
-    return list(zip(cuts[:-1], cuts[1:]))
+@numba.njit(cache=True)
+def _run_medians(values, a, b):
+    """Median of ``values[a[k]:b[k]]`` for each run ``k``."""
+    out = np.empty(a.size)
+    for k in range(a.size):
+        out[k] = np.median(values[a[k]:b[k]])
+    return out
+
+
+@numba.njit(cache=True)
+def _run_fill(profile, a, b, level):
+    """Fraction of each run's samples at or above its level."""
+    out = np.empty(a.size)
+    for k in range(a.size):
+        out[k] = np.mean(profile[a[k]:b[k]] >= level[k])
+    return out
+
+
+def _line_profiles(field, mx, my, ux, uy, s_start, n_samples, flank_px, smoothing):
+    """Line strength and brightness sampled along many lines at once.
+
+    The strength is the ridge strength where the smoothed photo is brighter there than
+    ``flank_px`` to both sides, else 0: just beyond a rod's tip the ridge filter still answers
+    the rod's dark end, but nothing there is flanked by darker rims. Returns the concatenated
+    strength (smoothed along each line), brightness, and each line's first sample.
+    """
+    first = np.concatenate([[0], np.cumsum(n_samples + PROFILE_GAP)])[:-1]
+    total = int(first[-1] + n_samples[-1] + PROFILE_GAP) if len(first) else 0
+    line = np.repeat(np.arange(len(n_samples)), n_samples)
+    offset = np.arange(line.size) - np.repeat(np.cumsum(n_samples) - n_samples, n_samples)
+    s = s_start[line] + offset * PROFILE_STEP_PX
+    x, y = mx[line] + s * ux[line], my[line] + s * uy[line]
+    nx, ny = -uy[line], ux[line]
+
+    def sample(image, step):
+        return map_coordinates(image, [y + step * ny, x + step * nx], order=1, mode="nearest")
+
+    centre = sample(field.smoothed, 0.0)
+    flanked = centre > np.maximum(sample(field.smoothed, -flank_px), sample(field.smoothed, flank_px)) - FLANK_TOLERANCE
+    where = np.repeat(first, n_samples) + offset
+    profile = np.zeros(total)
+    profile[where] = np.where(flanked, sample(field.strength, 0.0), 0.0)
+    brightness = np.zeros(total)
+    brightness[where] = centre
+    return gaussian_filter1d(profile, smoothing, mode="constant"), brightness, first
 
 
 def rods_from_chains(field, points, point_chain, diameter_px, length_px=None, min_length_px=0.0):
@@ -132,7 +235,7 @@ def rods_from_chains(field, points, point_chain, diameter_px, length_px=None, mi
     Parameters
     ----------
     field : rodvision.ridges.RidgeField
-        The ridge filter output (its ``strength`` is sampled along the lines).
+        The ridge filter output (sampled along the lines).
     points : dict of numpy.ndarray
         Ridge points (see :func:`rodvision.ridges.ridge_points`).
     point_chain : numpy.ndarray
@@ -149,78 +252,76 @@ def rods_from_chains(field, points, point_chain, diameter_px, length_px=None, mi
     pandas.DataFrame
         ``x_px``, ``y_px`` (midpoint of the run), ``angle_deg``, ``length_px`` (run plus both
         end insets), ``strength`` (median ridge strength along the run), ``fill`` (fraction of
-        the run above half its plateau strength), ``line_level`` (median brightness of the
-        smoothed, illumination-normalised image along the run), ``residual_px`` (rms distance of its ridge
-        points from the line), ``n_points``.
+        the run above half its chain's plateau), ``line_level`` (median brightness of the
+        smoothed, illumination-normalised image along the run), ``residual_px`` (rms distance
+        of its ridge points from its line), ``n_points`` and ``support`` (ridge points per pixel
+        of run, on the filter's grid: about 1 or more for a continuous line).
     """
+    columns = ["x_px", "y_px", "angle_deg", "length_px", "strength", "fill", "line_level", "residual_px", "n_points",
+               "support"]
     keep = point_chain >= 0
     pts = {name: values[keep] for name, values in points.items()}
     chain = point_chain[keep]
     n_chains = int(chain.max()) + 1 if chain.size else 0
-    columns = ["x_px", "y_px", "angle_deg", "length_px", "strength", "fill", "line_level", "residual_px", "n_points"]
     if n_chains == 0:
         return pd.DataFrame(columns=columns, dtype=float)
     mx, my, ux, uy = fit_lines(pts, chain, n_chains)
     along = (pts["x_px"] - mx[chain]) * ux[chain] + (pts["y_px"] - my[chain]) * uy[chain]
-    across = -(pts["x_px"] - mx[chain]) * uy[chain] + (pts["y_px"] - my[chain]) * ux[chain]
     s_min = np.full(n_chains, np.inf)
     s_max = np.full(n_chains, -np.inf)
     np.minimum.at(s_min, chain, along)
     np.maximum.at(s_max, chain, along)
     margin = 1.5 * diameter_px
     inset_px = LINE_END_INSET_D * diameter_px + LINE_END_INSET_PX
-    run_prior = None if length_px is None else (length_px - 2.0 * inset_px) / PROFILE_STEP_PX
-    order = np.argsort(chain, kind="stable")
-    bounds = np.searchsorted(chain[order], np.arange(n_chains + 1))
-    rows = []
-    long_enough = (s_max - s_min) + 2.0 * margin + 2.0 * inset_px >= min_length_px
-    for c in np.flatnonzero(long_enough):
-        s = np.arange(s_min[c] - margin, s_max[c] + margin + PROFILE_STEP_PX, PROFILE_STEP_PX)
-        at = [my[c] + s * uy[c], mx[c] + s * ux[c]]
-        profile = map_coordinates(field.strength, at, order=1, mode="constant")
-        brightness = map_coordinates(field.smoothed, at, order=1, mode="nearest")
-        inner = (s >= s_min[c]) & (s <= s_max[c])
-        plateau = float(np.percentile(profile[inner], 75)) if inner.any() else 0.0
-        if plateau <= 0:
-            continue
-        level = 0.5 * plateau
-        starts, stops = _runs_above(profile, level)
-        mine = order[bounds[c] : bounds[c + 1]]
-        for start, stop in zip(starts, stops):
-            for a, b in _split_long_run(profile, start, stop, run_prior):
-                first = _crossing(profile, a, a - 1, level) if a > 0 else float(a)
-                last = _crossing(profile, b - 1, b, level) if b < len(profile) else float(b - 1)
-                s_first, s_last = s[0] + first * PROFILE_STEP_PX, s[0] + last * PROFILE_STEP_PX
-                on_run = mine[(along[mine] >= s_first) & (along[mine] <= s_last)]
-                if on_run.size < 2:
-                    continue
-                rows.append(_measure_run(pts, on_run, s_first, s_last, mx[c], my[c], ux[c], uy[c],
-                                         profile[a:b], brightness[a:b], level, inset_px))
-    return pd.DataFrame(rows, columns=columns)
-
-
-def _measure_run(pts, on_run, s_first, s_last, mx, my, ux, uy, run_profile, run_brightness, level, inset_px):
-    """One rod from one run: its own line fit, the run's midpoint on it, and its figures."""
-    x, y, w = pts["x_px"][on_run], pts["y_px"][on_run], pts["strength"][on_run].astype(float)
-    if on_run.size >= 3:
-        fx, fy, fux, fuy = (v[0] for v in fit_lines({"x_px": x, "y_px": y, "strength": w}, np.zeros(on_run.size, np.int64), 1))
-        if fux * ux + fuy * uy < 0:
-            fux, fuy = -fux, -fuy
-    else:
-        fx, fy, fux, fuy = np.average(x, weights=w), np.average(y, weights=w), ux, uy
-    # The run's ends, found on the chain's line, projected onto the rod's own fitted line.
-    mid_chain = 0.5 * (s_first + s_last)
-    cx, cy = mx + mid_chain * ux, my + mid_chain * uy
-    t = (cx - fx) * fux + (cy - fy) * fuy
-    residual = np.sqrt(np.mean(((x - fx) * fuy - (y - fy) * fux) ** 2))
-    return (
-        fx + t * fux,
-        fy + t * fuy,
-        float(_angle_as_seen_deg(fux, fuy)),
-        (s_last - s_first) + 2.0 * inset_px,
-        float(np.median(run_profile)),
-        float(np.mean(run_profile >= level)),
-        float(np.median(run_brightness)),
-        residual,
-        on_run.size,
+    used = np.flatnonzero((s_max - s_min) + 2.0 * margin + 2.0 * inset_px >= min_length_px)
+    if used.size == 0:
+        return pd.DataFrame(columns=columns, dtype=float)
+    s_start = s_min[used] - margin
+    n_samples = (np.ceil((s_max[used] - s_min[used] + 2.0 * margin) / PROFILE_STEP_PX)).astype(np.int64) + 1
+    profile, brightness, first = _line_profiles(
+        field, mx[used], my[used], ux[used], uy[used], s_start, n_samples, diameter_px / 3.0,
+        PROFILE_SMOOTHING_D * diameter_px / PROFILE_STEP_PX,
     )
+    margin_samples = int(round(margin / PROFILE_STEP_PX))
+    run_prior = 0.0 if length_px is None else (length_px - 2.0 * inset_px) / PROFILE_STEP_PX
+    run_line, a, b, run_first, run_last, level = _cut_runs(
+        profile, first, first + n_samples, first + margin_samples, first + n_samples - margin_samples,
+        run_prior, 0.25 * run_prior,
+    )
+    run_chain = used[run_line]
+    s_first = s_start[run_line] + (run_first - first[run_line]) * PROFILE_STEP_PX
+    s_last = s_start[run_line] + (run_last - first[run_line]) * PROFILE_STEP_PX
+    # Each ridge point belongs to the run of its chain that covers its position along the line.
+    order = np.lexsort((s_first, run_chain))
+    run_key_chain, run_key_first = run_chain[order], s_first[order]
+    slot = np.searchsorted(run_key_chain * 1e7 + run_key_first, chain * 1e7 + along, side="right") - 1
+    valid = slot >= 0
+    slot = np.where(valid, slot, 0)
+    run_of_point = order[slot]
+    valid &= (run_chain[run_of_point] == chain) & (along <= s_last[run_of_point])
+    point_run = np.where(valid, run_of_point, -1)
+    n_points = np.bincount(point_run[valid], minlength=run_line.size)
+    ok = n_points >= 3
+    fx, fy, fux, fuy = fit_lines({name: pts[name][valid] for name in ("x_px", "y_px", "strength")}, point_run[valid], run_line.size)
+    flip = fux * ux[run_chain] + fuy * uy[run_chain] < 0
+    fux, fuy = np.where(flip, -fux, fux), np.where(flip, -fuy, fuy)
+    # The run's midpoint, found on the chain's line, projected onto the run's own line.
+    mid = 0.5 * (s_first + s_last)
+    cx, cy = mx[run_chain] + mid * ux[run_chain], my[run_chain] + mid * uy[run_chain]
+    t = (cx - fx) * fux + (cy - fy) * fuy
+    px, py, pr = pts["x_px"][valid], pts["y_px"][valid], point_run[valid]
+    distance_sq = ((px - fx[pr]) * fuy[pr] - (py - fy[pr]) * fux[pr]) ** 2
+    residual = np.sqrt(np.bincount(pr, distance_sq, run_line.size) / np.maximum(n_points, 1))
+    table = pd.DataFrame({
+        "x_px": fx + t * fux,
+        "y_px": fy + t * fuy,
+        "angle_deg": _angle_as_seen_deg(fux, fuy),
+        "length_px": (s_last - s_first) + 2.0 * inset_px,
+        "strength": _run_medians(profile, a, b),
+        "fill": _run_fill(profile, a, b, level),
+        "line_level": _run_medians(brightness, a, b),
+        "residual_px": residual,
+        "n_points": n_points,
+        "support": n_points / np.maximum(s_last - s_first, 1.0),
+    })
+    return table[ok].reset_index(drop=True)
