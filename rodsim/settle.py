@@ -124,7 +124,7 @@ def _rod_clearance(xj, yj, cj, sj, hxj, hyj, here, cap, box):
 
 
 @njit(cache=True)
-def follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates):
+def follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, hint=-1):
     """How far rod ``i`` gets along the path (dx, dy, dtheta) before it would overlap something.
 
     The first sub-step is a probe of ``TRIAL_STEP_D`` that looks only at rods within reach of
@@ -132,17 +132,34 @@ def follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates):
     found out at that cost. Later sub-steps work through the candidates that the whole path can
     reach, dropping those it can no longer reach.
 
+    ``hint`` names a rod to look at first (the one that blocked rod ``i`` last time): if it is
+    near and the first trial pose overlaps it, the move is over before any cell is read. The
+    answer is the same as without the hint.
+
     Returns
     -------
-    float
-        The fraction ``t`` in [0, 1] of the path travelled; the rod itself is not moved.
+    (float, int)
+        The fraction ``t`` in [0, 1] of the path travelled (the rod itself is not moved), and
+        the rod that stopped it (-1 when nothing did, or the floor or a wall did).
     """
     travel = path_length(dx, dy, dtheta, box)
     if travel == 0.0:
-        return 0.0
+        return 0.0, -1
     x0 = rods.x[i]
     y0 = rods.y[i]
     theta0 = rods.theta[i]
+    if hint >= 0:
+        here = _pose(0.0, x0, y0, theta0, dx, dy, dtheta, box)
+        xj = rods.x[hint]
+        cj = rods.cos[hint]
+        sj = rods.sin[hint]
+        if _rod_clearance(xj, rods.y[hint], cj, sj, rods.hx[hint], rods.hy[hint], here, PROBE_CAP_D, box) < 0.0:
+            there = _pose(min(TRIAL_STEP_D / travel, 1.0), x0, y0, theta0, dx, dy, dtheta, box)
+            if rods_overlap_cs(
+                there[0], there[1], there[2], there[3], box.length, box.diameter,
+                x0 + _offset_x(xj - x0, box), rods.y[hint], cj, sj, box.length, box.diameter, box.shape,
+            ):
+                return 0.0, hint
     t = 0.0
     left = travel
     n_cand = -1  # candidates for the whole path not gathered yet
@@ -161,7 +178,7 @@ def follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates):
             near = True
             there = _pose(t_trial, x0, y0, theta0, dx, dy, dtheta, box)
             if box_clearance_extents(there[0], there[1], there[4], there[5], box.width, box.periodic) < 0.0:
-                return t
+                return t, -1
         if probe:  # only rods within PROBE_CAP_D of the rod's bounding box can matter
             n_cand = gather_candidates(
                 i, x0, y0, here[4] + box.radius + PROBE_CAP_D, here[5] + box.radius + PROBE_CAP_D,
@@ -192,11 +209,11 @@ def follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates):
                 there[0], there[1], there[2], there[3], box.length, box.diameter,
                 here[0] + ox, yj, cj, sj, box.length, box.diameter, box.shape,
             ):
-                return t
+                return t, j
         n_cand = kept
         step = trial if near else cap - MARGIN_D
         if step >= left:
-            return 1.0
+            return 1.0, -1
         if probe:  # every rod the rest of the path may reach: its bounding box along the path, grown
             sweep = box.radius + travel + 2.0 * NEAR_D
             n_cand = gather_candidates(
@@ -240,15 +257,16 @@ def draw_move(x, y, box):
 
 
 @njit(cache=True)
-def attempt_move(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates):
-    """Try one move of rod ``i``.
+def attempt_move(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, blockers):
+    """Try one move of rod ``i``; ``blockers[i]`` (the rod that stopped it last, or -1) is
+    used as the hint of :func:`follow_path` and updated.
 
     Returns
     -------
     (bool, float)
         Whether the rod moved at all, and the height its centre lost (D).
     """
-    t = follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates)
+    t, blockers[i] = follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, blockers[i])
     if box.lattice > 0.0 and t < 1.0:
         t = 0.0
     if t <= 0.0:
@@ -288,6 +306,7 @@ def settle(active, rods, box, cells, window, energy_tol, max_attempts, seed):
     n = rods.x.size
     cell_scratch = np.empty(cells.counts.size, dtype=np.int64)
     candidates = np.empty(n, dtype=np.int64)
+    blockers = np.full(n, -1, dtype=np.int64)
     history = np.empty(window)
     drop_total = 0.0
     accepted = 0
@@ -299,7 +318,7 @@ def settle(active, rods, box, cells, window, energy_tol, max_attempts, seed):
         history[slot] = drop_total
         i = active[np.random.randint(n_active)]
         dx, dy, dtheta = draw_move(rods.x[i], rods.y[i], box)
-        moved, drop = attempt_move(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates)
+        moved, drop = attempt_move(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, blockers)
         accepted += moved
         drop_total += drop
         attempted += 1

@@ -76,7 +76,8 @@ def _state(poses, alpha, shape="rectangle"):
 
 def _move(i, dx, dy, dtheta, rods, box, cells):
     n = rods.x.size
-    return attempt_move(i, dx, dy, dtheta, rods, box, cells, np.empty(cells.counts.size, np.int64), np.empty(n, np.int64))
+    scratch = np.empty(cells.counts.size, np.int64), np.empty(n, np.int64), np.full(n, -1, np.int64)
+    return attempt_move(i, dx, dy, dtheta, rods, box, cells, *scratch)
 
 
 @pytest.mark.parametrize("shape", list(SHAPES))
