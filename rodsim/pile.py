@@ -121,19 +121,31 @@ def pile_state(table, meta):
 
 
 def _column_tops(rods, n, box, column_width):
-    """Highest rod top over each column of the box (0 where a column is empty)."""
+    """Highest point of the rods over each column of the box (0 where a column is empty).
+
+    Within a column, a rod reaches at most its upper edge line (centre height + slope times the
+    distance along x + half its thickness measured vertically) at the column's higher side, and
+    never above the top of its bounding box.
+    """
     n_columns = max(1, int(np.ceil(box.width / column_width)))
     tops = np.zeros(n_columns)
-    left = rods.x[:n] - rods.hx[:n]
-    right = rods.x[:n] + rods.hx[:n]
-    top = rods.y[:n] + rods.hy[:n]
+    x, y, c, s = rods.x[:n], rods.y[:n], rods.cos[:n], rods.sin[:n]
+    left, right = x - rods.hx[:n], x + rods.hx[:n]
+    box_top = y + rods.hy[:n]
+    abs_c = np.maximum(np.abs(c), 1e-12)
+    slope = s / np.where(c < 0, -abs_c, abs_c)
     first = np.floor(left / column_width).astype(np.int64)
     last = np.floor(right / column_width).astype(np.int64)
     for offset in range(int((last - first).max(initial=0)) + 1):
         column = first + offset
         keep = column <= last
+        lo = np.maximum(column[keep] * column_width, left[keep])
+        hi = np.minimum((column[keep] + 1) * column_width, right[keep])
+        high_x = np.where(slope[keep] > 0, hi, lo)
+        edge = y[keep] + slope[keep] * (high_x - x[keep]) + 0.5 * box.diameter / abs_c[keep]
+        top = np.minimum(box_top[keep], edge)
         column = column[keep] % n_columns if box.periodic else np.clip(column[keep], 0, n_columns - 1)
-        np.maximum.at(tops, column, top[keep])
+        np.maximum.at(tops, column, top)
     return tops
 
 
