@@ -13,11 +13,12 @@ the length prior is cut into rods of about that length at the weakest points of 
 import numba
 import numpy as np
 import pandas as pd
-from scipy.ndimage import gaussian_filter1d, map_coordinates
+from scipy.ndimage import gaussian_filter1d
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from rodvision.ridges import sample_bilinear
 from rodvision.segments import _angle_as_seen_deg
 
 #: Where the ridge strength along a rod reaches half its plateau, inside each tip:
@@ -217,7 +218,7 @@ def _line_profiles(field, mx, my, ux, uy, s_start, n_samples, flank_px, smoothin
     nx, ny = -uy[line], ux[line]
 
     def sample(image, step):
-        return map_coordinates(image, [y + step * ny, x + step * nx], order=1, mode="nearest")
+        return sample_bilinear(image, x + step * nx, y + step * ny)
 
     centre = sample(field.smoothed, 0.0)
     flanked = centre > np.maximum(sample(field.smoothed, -flank_px), sample(field.smoothed, flank_px)) - FLANK_TOLERANCE

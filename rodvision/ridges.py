@@ -12,7 +12,6 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-from scipy.ndimage import map_coordinates
 
 #: Standard deviation of the Gaussian of the ridge filter, in rod diameters.
 RIDGE_SIGMA_D = 0.1
@@ -79,8 +78,9 @@ def normalise_illumination(image, scale_px):
     height, width = image.shape
     block = int(min(max(8, round(scale_px)), height, width))
     n_y, n_x = max(1, height // block), max(1, width // block)
-    trimmed = image[: n_y * block, : n_x * block].reshape(n_y, block, n_x, block)
-    level = np.percentile(trimmed.transpose(0, 2, 1, 3).reshape(n_y, n_x, -1), 90, axis=2)
+    # Every other row and column of each block is plenty for its percentile.
+    blocks = image[: n_y * block, : n_x * block].reshape(n_y, block, n_x, block)[:, ::2, :, ::2]
+    level = np.percentile(blocks.transpose(0, 2, 1, 3).reshape(n_y, n_x, -1), 90, axis=2)
     # The brightest of each block's neighbours, so that dark regions (walls, a dense pile) do
     # not pull the background down around them.
     level = cv2.dilate(level.astype(np.float32), np.ones((3, 3), np.uint8))
@@ -95,12 +95,14 @@ def normalise_illumination(image, scale_px):
 #: Smallest pixel noise assumed, as a fraction of the background (8-bit quantisation, and
 #: so that thresholds never fall to zero on a noise-free image).
 MIN_NOISE = 0.005
+#: The noise is measured on every this many rows (plenty of pixels, a quarter of the work).
+NOISE_ROW_STEP = 4
 
 
 def noise_sigma(image):
     """Robust estimate of the pixel noise of an image (MAD of neighbour differences), at least
     ``MIN_NOISE``."""
-    diff = np.diff(np.asarray(image, dtype=np.float32), axis=1).ravel()
+    diff = np.diff(np.asarray(image, dtype=np.float32)[::NOISE_ROW_STEP], axis=1).ravel()
     mad = float(np.median(np.abs(diff - np.median(diff))))
     return max(1.4826 * mad / np.sqrt(2.0), MIN_NOISE)
 
@@ -161,6 +163,25 @@ def ridge_field(image, sigma_px):
     return RidgeField(strength, nx, ny, offset, smoothed, float(sigma_px))
 
 
+def sample_bilinear(image, x_px, y_px):
+    """Bilinear samples of a float32 image at pixel positions (arrays of one shape); beyond the
+    border the nearest edge pixel is used."""
+    x_px = np.asarray(x_px, dtype=np.float32)
+    shape = x_px.shape
+    n = x_px.size
+    if n == 0:
+        return np.zeros(shape, np.float32)
+    width = min(n, 4096)  # cv2.remap wants 2-D maps of bounded width
+    rows = -(-n // width)
+    map_x = np.zeros(rows * width, np.float32)
+    map_y = np.zeros(rows * width, np.float32)
+    map_x[:n] = x_px.ravel()
+    map_y[:n] = np.asarray(y_px, dtype=np.float32).ravel()
+    out = cv2.remap(np.asarray(image, dtype=np.float32), map_x.reshape(rows, width), map_y.reshape(rows, width),
+                    cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    return out.ravel()[:n].reshape(shape)
+
+
 def _flank_drop(field, rows, cols, flank_px):
     """How much darker the smoothed image is ``flank_px`` either side of a point's sub-pixel
     centre, along the normal, than at that centre (the lesser of the two sides)."""
@@ -168,8 +189,7 @@ def _flank_drop(field, rows, cols, flank_px):
     offset = field.offset_px[rows, cols]
     centre_y, centre_x = rows + offset * ny, cols + offset * nx
     values = [
-        map_coordinates(field.smoothed, [centre_y + step * ny, centre_x + step * nx], order=1, mode="nearest")
-        for step in (0.0, -flank_px, flank_px)
+        sample_bilinear(field.smoothed, centre_x + step * nx, centre_y + step * ny) for step in (0.0, -flank_px, flank_px)
     ]
     return values[0] - np.maximum(values[1], values[2])
 
