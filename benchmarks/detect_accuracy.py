@@ -29,14 +29,16 @@ import time
 import numpy as np
 import pandas as pd
 
+from rodsim.errors import InputError
 from rodsim.pile import build_pile
 from rodsim.render import CONDITIONS, render_photo
 from rodsim.rodtable import normalize_angle_deg
 from rodvision.analyze import detect_in_photo
 from rodvision.matching import detection_scores
+from rodvision.pile_region import find_cell
 
 SCALES_PX_PER_D = (3, 5, 8, 12)
-DEFAULT = {"alphas": (8, 20, 40), "seeds": (1,), "rods_per_pile": 100}
+DEFAULT = {"alphas": (8, 20), "seeds": (1,), "rods_per_pile": 80}
 FULL = {"alphas": (8, 12, 20, 30, 40), "seeds": (1, 2, 3), "rods_per_pile": 250}
 BOX_WIDTH_L = 4.0  # box width in rod lengths
 
@@ -76,54 +78,59 @@ def _pooled(pairs):
     return pooled
 
 
-def run_grid(grid, conditions, given_size=False):
-    """Render, detect and score every photo of the grid; return one row per (condition, scale, method)."""
-    rows, photos = [], {}
-    for alpha in grid["alphas"]:
-        for seed in grid["seeds"]:
-            pile = build_pile(alpha, seed, width_d=BOX_WIDTH_L * alpha, n_rods=grid["rods_per_pile"])
-            for scale in SCALES_PX_PER_D:
-                for condition in conditions:
-                    photo = render_photo(pile.table, scale, box_width_d=pile.meta["box_width"], **CONDITIONS[condition], seed=seed)
-                    image = photo.image.astype(np.float64) / np.iinfo(photo.image.dtype).max
-                    started = time.perf_counter()
-                    sizes = {"diameter_px": scale, "length_px": scale * alpha} if given_size else {}
-                    cell, detection = detect_in_photo(image, **sizes)
-                    ours_s = time.perf_counter() - started
-                    started = time.perf_counter()
-                    baseline = lsd_rods(photo.image, cell.interior_mask(), scale)
-                    lsd_s = time.perf_counter() - started
-                    entry = photos.setdefault((condition, scale), {"rodvision": [], "LSD": [], "time": [0.0, 0.0]})
-                    entry["rodvision"].append((detection.rods, photo.truth))
-                    entry["LSD"].append((baseline, photo.truth))
-                    entry["time"][0] += ours_s
-                    entry["time"][1] += lsd_s
-    for (condition, scale), entry in photos.items():
-        for method in ("rodvision", "LSD"):
-            scores = _pooled(entry[method])
-            rows.append({"condition": condition, "px_per_d": scale, "method": method, **scores})
-        rows[-2]["time_s"], rows[-1]["time_s"] = entry["time"]
-    return pd.DataFrame(rows)
+COLUMNS = ["condition", "px_per_d", "method", "n_truth", "n_detected", "precision", "recall", "f1", "angle_rmse_deg",
+           "centre_rmse_d", "median_abs_length_error", "q_error", "worst_q_error", "time_s"]
+
+
+def score_condition(piles, condition, scale, given_size=False):
+    """Render every pile at one condition and scale, detect with both methods, return their two pooled rows."""
+    pairs = {"rodvision": [], "LSD": []}
+    seconds = {"rodvision": 0.0, "LSD": 0.0}
+    for (alpha, seed), pile in piles.items():
+        photo = render_photo(pile.table, scale, box_width_d=pile.meta["box_width"], **CONDITIONS[condition], seed=seed)
+        image = photo.image.astype(np.float64) / np.iinfo(photo.image.dtype).max
+        sizes = {"diameter_px": scale, "length_px": scale * alpha} if given_size else {}
+        started = time.perf_counter()
+        try:
+            cell, detection = detect_in_photo(image, **sizes)
+            found = detection.rods
+        except InputError:  # e.g. calibration saw no rods: every rod is missed
+            cell, found = find_cell(image), photo.truth.iloc[:0]
+        seconds["rodvision"] += time.perf_counter() - started
+        started = time.perf_counter()
+        baseline = lsd_rods(photo.image, cell.interior_mask(), scale)
+        seconds["LSD"] += time.perf_counter() - started
+        pairs["rodvision"].append((found, photo.truth))
+        pairs["LSD"].append((baseline, photo.truth))
+    return [{"condition": condition, "px_per_d": scale, "method": method, **_pooled(pairs[method]), "time_s": seconds[method]}
+            for method in ("rodvision", "LSD")]
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--full", action="store_true", help="the whole grid (alpha 8 to 40, three seeds, bigger piles)")
     parser.add_argument("--conditions", nargs="+", default=list(CONDITIONS), choices=list(CONDITIONS))
+    parser.add_argument("--scales", nargs="+", type=float, default=list(SCALES_PX_PER_D), metavar="PX_PER_D")
     parser.add_argument("--given-size", action="store_true",
                         help="give rodvision the true rod diameter and length instead of calibrating them")
     args = parser.parse_args(argv)
     grid = FULL if args.full else DEFAULT
     started = time.perf_counter()
-    table = run_grid(grid, args.conditions, args.given_size)
-    columns = ["condition", "px_per_d", "method", "n_truth", "n_detected", "precision", "recall", "f1",
-               "angle_rmse_deg", "centre_rmse_d", "median_abs_length_error", "q_error", "worst_q_error", "time_s"]
+    piles = {(alpha, seed): build_pile(alpha, seed, width_d=BOX_WIDTH_L * alpha, n_rods=grid["rods_per_pile"])
+             for alpha in grid["alphas"] for seed in grid["seeds"]}
     print(f"piles: rodsim.pile.build_pile; alpha {list(grid['alphas'])}, seeds {list(grid['seeds'])}, "
           f"{grid['rods_per_pile']} rods each, box {BOX_WIDTH_L:g} L wide; rod size "
           f"{'given' if args.given_size else 'calibrated from each photo'}")
     print(TARGETS)
-    with pd.option_context("display.width", 200, "display.max_columns", 30, "display.float_format", "{:.4f}".format):
-        print(table[columns].sort_values(["condition", "px_per_d", "method"], ascending=[True, True, False]).to_string(index=False))
+    print(" ".join(f"{name:>10.10}" for name in COLUMNS), flush=True)
+    rows = []
+    for condition in args.conditions:
+        for scale in args.scales:
+            for row in score_condition(piles, condition, scale, args.given_size):
+                rows.append(row)
+                print(" ".join(f"{row[name]:>10.4f}" if isinstance(row[name], float) else f"{row[name]:>10}" for name in COLUMNS),
+                      flush=True)
+    table = pd.DataFrame(rows)
     ours = table[table["method"] == "rodvision"]
     lsd = table[table["method"] == "LSD"]
     print(f"mean F1: rodvision {ours['f1'].mean():.3f}, LSD {lsd['f1'].mean():.3f}; "

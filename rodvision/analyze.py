@@ -16,6 +16,7 @@ run are removed) and is listed with its one-line reason.
 
 import functools
 import math
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -106,14 +107,13 @@ def analyze_photo(path, *, diameter_px=None, length_px=None):
     diameter_px = _checked_size_px(diameter_px, "diameter_px")
     length_px = _checked_size_px(length_px, "length_px")
     photo = load_photo(path)
-    try:
+    with _errors_naming(photo.path):
         cell, detection = detect_in_photo(photo.image, diameter_px=diameter_px, length_px=length_px)
-    except InputError as exc:  # the detector names "image"; the user needs the file
-        raise InputError(f"{photo.path}: {str(exc).removeprefix('image: ')}") from None
-    if len(detection.rods) == 0:
-        raise InputError(f"{photo.path}: no rods found in the photo")
-    region = find_pile_region(photo.image, detection.diameter_px, cell)
-    rods = _with_pile_columns(detection.rods, region.frame)
+        if len(detection.rods) == 0:
+            raise InputError(f"{photo.path}: no rods found in the photo")
+        region = find_pile_region(photo.image, detection.diameter_px, cell)
+        rods = _with_pile_columns(detection.rods, region.frame)
+        measures = _measure(rods, region.box_width_d)
     return PhotoAnalysis(
         path=photo.path,
         image=photo.image,
@@ -125,8 +125,20 @@ def analyze_photo(path, *, diameter_px=None, length_px=None):
         diameter_source="auto" if diameter_px is None else "given",
         length_source="auto" if length_px is None else "given",
         calibration=dict(detection.calibration),
-        measures=_measure(rods, region.box_width_d),
+        measures=measures,
     )
+
+
+@contextmanager
+def _errors_naming(path):
+    """Make every :class:`InputError` raised inside name the photo (the stages call it "image")."""
+    try:
+        yield
+    except InputError as exc:
+        message = str(exc)
+        if str(path) in message:
+            raise
+        raise InputError(f"{path}: {message.removeprefix('image: ')}") from None
 
 
 def detect_in_photo(image, *, diameter_px=None, length_px=None):
