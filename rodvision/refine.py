@@ -65,8 +65,11 @@ def chain_segments(segments, diameter_px):
     theta = np.deg2rad(segments["angle_deg"].to_numpy())
     ux, uy = np.cos(theta), -np.sin(theta)
     half = 0.5 * segments["extent_px"].to_numpy()
-    reach = 2.0 * half.max() + CHAIN_GAP_D * diameter_px
-    pairs = cKDTree(np.column_stack([x, y])).query_pairs(reach, output_type="ndarray")
+    # Fragments of one line have ends close together: pair segments through their end points.
+    ends = np.column_stack([np.r_[x - half * ux, x + half * ux], np.r_[y - half * uy, y + half * uy]])
+    near = cKDTree(ends).query_pairs((CHAIN_GAP_D + 0.5) * diameter_px, output_type="ndarray")
+    pairs = np.unique(np.sort(near % n, axis=1), axis=0) if len(near) else near
+    pairs = pairs[pairs[:, 0] != pairs[:, 1]] if len(pairs) else pairs
     if len(pairs) == 0:
         return np.arange(n)
     i, j = pairs[:, 0], pairs[:, 1]

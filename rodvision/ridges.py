@@ -11,6 +11,7 @@ so an illumination gradient does not break lines apart.
 from dataclasses import dataclass
 
 import cv2
+import numba
 import numpy as np
 
 #: Standard deviation of the Gaussian of the ridge filter, in rod diameters.
@@ -137,30 +138,47 @@ class RidgeField:
 def ridge_field(image, sigma_px):
     """Hessian ridge filter at scale ``sigma_px`` (see :class:`RidgeField`)."""
     smoothed = cv2.GaussianBlur(np.asarray(image, dtype=np.float32), (0, 0), sigma_px)
-    gx = cv2.Sobel(smoothed, cv2.CV_32F, 1, 0, ksize=1, scale=0.5)
-    gy = cv2.Sobel(smoothed, cv2.CV_32F, 0, 1, ksize=1, scale=0.5)
-    hxx = cv2.Sobel(smoothed, cv2.CV_32F, 2, 0, ksize=1)
-    hyy = cv2.Sobel(smoothed, cv2.CV_32F, 0, 2, ksize=1)
-    hxy = cv2.Sobel(gx, cv2.CV_32F, 0, 1, ksize=1, scale=0.5)
-    half_trace = 0.5 * (hxx + hyy)
-    root = np.sqrt(0.25 * (hxx - hyy) ** 2 + hxy**2)
-    lam = half_trace - root  # the most negative eigenvalue
-    # Eigenvector of lam: (hxy, lam - hxx), or (lam - hyy, hxy); pick the better conditioned.
-    ax, ay = hxy, lam - hxx
-    bx, by = lam - hyy, hxy
-    use_b = (bx * bx + by * by) > (ax * ax + ay * ay)
-    nx = np.where(use_b, bx, ax)
-    ny = np.where(use_b, by, ay)
-    norm = np.sqrt(nx * nx + ny * ny)
-    flat = norm < 1e-12
-    nx = np.where(flat, 1.0, nx / np.where(flat, 1.0, norm)).astype(np.float32)
-    ny = np.where(flat, 0.0, ny / np.where(flat, 1.0, norm)).astype(np.float32)
-    strength = np.maximum(-lam, 0.0).astype(np.float32)
-    slope = gx * nx + gy * ny
-    curved = lam < 0
-    offset = np.full(lam.shape, np.float32(_NO_CENTRE_PX))
-    offset[curved] = -slope[curved] / lam[curved]
+    strength, nx, ny, offset = _hessian_ridges(smoothed)
     return RidgeField(strength, nx, ny, offset, smoothed, float(sigma_px))
+
+
+@numba.njit(cache=True)
+def _hessian_ridges(smoothed):
+    """Per pixel, from central differences of the smoothed image: ridge strength (minus the most
+    negative Hessian eigenvalue, where negative), its eigenvector (the line's normal) and the
+    sub-pixel offset of the line's centre along it (the zero of the first derivative)."""
+    rows, cols = smoothed.shape
+    strength = np.zeros((rows, cols), np.float32)
+    normal_x = np.ones((rows, cols), np.float32)
+    normal_y = np.zeros((rows, cols), np.float32)
+    offset = np.full((rows, cols), np.float32(_NO_CENTRE_PX))
+    for r in range(rows):
+        up, down = max(r - 1, 0), min(r + 1, rows - 1)
+        for c in range(cols):
+            left, right = max(c - 1, 0), min(c + 1, cols - 1)
+            centre = smoothed[r, c]
+            gx = 0.5 * (smoothed[r, right] - smoothed[r, left])
+            gy = 0.5 * (smoothed[down, c] - smoothed[up, c])
+            hxx = smoothed[r, right] - 2.0 * centre + smoothed[r, left]
+            hyy = smoothed[down, c] - 2.0 * centre + smoothed[up, c]
+            hxy = 0.25 * (smoothed[down, right] - smoothed[down, left] - smoothed[up, right] + smoothed[up, left])
+            lam = 0.5 * (hxx + hyy) - np.sqrt(0.25 * (hxx - hyy) ** 2 + hxy * hxy)
+            if lam >= 0.0:
+                continue
+            # Eigenvector of lam: (hxy, lam - hxx) or (lam - hyy, hxy), the better conditioned.
+            ax, ay = hxy, lam - hxx
+            bx, by = lam - hyy, hxy
+            if bx * bx + by * by > ax * ax + ay * ay:
+                ax, ay = bx, by
+            norm = np.sqrt(ax * ax + ay * ay)
+            if norm < 1e-12:
+                continue
+            ax, ay = ax / norm, ay / norm
+            strength[r, c] = -lam
+            normal_x[r, c] = ax
+            normal_y[r, c] = ay
+            offset[r, c] = (gx * ax + gy * ay) / lam * -1.0
+    return strength, normal_x, normal_y, offset
 
 
 def sample_bilinear(image, x_px, y_px):
