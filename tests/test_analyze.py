@@ -151,6 +151,17 @@ def test_analyze_photo_gives_pile_columns_that_agree_with_the_truth(photo_folder
     assert analysis.measures.scalars["n_rods"] == len(analysis.rods)
 
 
+def test_auto_calibration_is_recorded_and_an_empty_cell_is_a_clear_failure(photo_folder):
+    folder, _ = photo_folder
+    analysis = analyze_photo(folder / "pile.png")
+    assert (analysis.diameter_source, analysis.length_source) == ("auto", "auto")
+    assert analysis.diameter_px == pytest.approx(8.0, rel=0.1)
+    assert analysis.length_px == pytest.approx(80.0, rel=0.1)
+    with pytest.raises(InputError) as info:
+        analyze_photo(folder / "empty_cell.png")
+    assert "empty_cell.png" in str(info.value) and "no rods" in str(info.value)
+
+
 def test_a_turned_camera_gives_pile_angles_and_keeps_the_angles_as_seen(tmp_path):
     photo = _render(8, "typical", rotation_deg=2.0)
     write_photo(photo, tmp_path / "turned.png")
