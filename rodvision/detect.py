@@ -32,6 +32,8 @@ HIGH_NOISE_UNITS = 3.0
 #: A line's centre must be brighter than the smoothed image D/3 either side by this many
 #: noise standard deviations (of the smoothed image).
 FLANK_NOISE_UNITS = 0.5
+#: Large photos are processed in tiles with cores this many pixels wide (of the filter's grid).
+TILE_CORE_PX = 2048
 #: Illumination is estimated over blocks of this many diameters (at least).
 BACKGROUND_BLOCK_D = 8.0
 #: Rods shorter than this fraction of the length prior are fragments, not rods.
@@ -130,8 +132,33 @@ def find_rods(image, diameter_px, length_px=None, mask=None):
 def rod_candidates(image, diameter_px, length_px=None, mask=None):
     """Every line the detector sees, before scoring (see :func:`rodvision.refine.rods_from_chains`).
 
-    Photos of thin rods are first upsampled (:func:`rodvision.ridges.upsample_for_filter`).
+    A large photo is processed in overlapping tiles (so memory stays bounded): each tile's
+    candidates are kept where their centre lies in the tile's own core, and the overlap is wide
+    enough to hold a whole rod around any such centre.
     """
+    zoom = int(np.ceil(ridges.MIN_FILTER_DIAMETER_PX / diameter_px))
+    core_px = max(int(TILE_CORE_PX / zoom), 64)
+    height, width = image.shape
+    if height <= core_px + 1 and width <= core_px + 1:
+        return _tile_candidates(image, diameter_px, length_px, mask)
+    overlap_px = int(np.ceil((length_px or 0.0) / 2.0 + 3.0 * diameter_px + BACKGROUND_BLOCK_D * diameter_px))
+    found = []
+    for top in range(0, height, core_px):
+        for left in range(0, width, core_px):
+            rows = slice(max(top - overlap_px, 0), min(top + core_px + overlap_px, height))
+            cols = slice(max(left - overlap_px, 0), min(left + core_px + overlap_px, width))
+            tile = _tile_candidates(image[rows, cols], diameter_px, length_px, None if mask is None else mask[rows, cols])
+            tile["x_px"] += cols.start
+            tile["y_px"] += rows.start
+            in_core = tile["x_px"].between(left - 0.5, left + core_px - 0.5, inclusive="left") & tile["y_px"].between(
+                top - 0.5, top + core_px - 0.5, inclusive="left")
+            found.append(tile[in_core])
+    return pd.concat(found, ignore_index=True)
+
+
+def _tile_candidates(image, diameter_px, length_px, mask):
+    """:func:`rod_candidates` on one piece of photo: upsampled first if the rods are thin
+    (:func:`rodvision.ridges.upsample_for_filter`)."""
     big, big_mask, zoom = ridges.upsample_for_filter(image, diameter_px, mask)
     if zoom == 1:
         return _line_candidates(image, diameter_px, length_px, mask)

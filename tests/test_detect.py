@@ -172,3 +172,15 @@ def test_nonsense_input_is_refused(image, given, message):
 def test_a_mask_of_the_wrong_shape_is_refused():
     with pytest.raises(InputError, match="mask"):
         detect_rods(np.ones((40, 40)), diameter_px=5.0, length_px=50.0, mask=np.ones((20, 20), bool))
+
+
+def test_tiles_find_the_same_rods_as_the_whole_photo(monkeypatch):
+    table = _random_rods(30, 40.0, seed=6)
+    photo = render_photo(table, 6.0, box_width_d=40.0, seed=1, **CONDITIONS["typical"])
+    whole = detect_rods(photo.image, diameter_px=6.0, length_px=60.0).rods
+    monkeypatch.setattr("rodvision.detect.TILE_CORE_PX", 100)  # about 2 x 2 rod lengths per tile
+    tiled = detect_rods(photo.image, diameter_px=6.0, length_px=60.0).rods
+    assert len(tiled) == len(whole)
+    match = match_rods(tiled, whole.assign(diameter_px=6.0))
+    assert match.n_matched == len(whole)
+    assert np.abs(match.angle_error_deg).max() < 0.05
