@@ -74,7 +74,8 @@ def _pooled(pairs):
     detected = pd.concat([det.assign(x_px=det["x_px"] + k * shift_px) for k, (det, _) in enumerate(pairs)])
     truth = pd.concat([tru.assign(x_px=tru["x_px"] + k * shift_px) for k, (_, tru) in enumerate(pairs)])
     pooled = detection_scores(detected.reset_index(drop=True), truth.reset_index(drop=True))
-    pooled["worst_q_error"] = max((abs(detection_scores(det, tru)["q_error"]) for det, tru in pairs), default=np.nan)
+    per_photo = [abs(detection_scores(det, tru)["q_error"]) for det, tru in pairs]
+    pooled["worst_q_error"] = float(np.max(per_photo))  # NaN when a photo gave no detections
     return pooled
 
 

@@ -147,17 +147,16 @@ class PileRegion:
 def _dark_runs(profile):
     """Runs of a profile below half way between its dark and bright levels.
 
-    Returns a list of (first, last) index pairs (inclusive) and the threshold; no runs when the
-    darkest value is not at least :data:`MIN_BAND_CONTRAST` below the bright level (the median).
+    Returns a list of (first, last) index pairs (inclusive); none when the darkest value is not
+    at least :data:`MIN_BAND_CONTRAST` below the bright level (the median).
     """
     bright, dark = float(np.median(profile)), float(profile.min())
-    threshold = 0.5 * (bright + dark)
     if bright <= 0 or bright - dark < MIN_BAND_CONTRAST * bright:
-        return [], threshold
-    below = np.concatenate([[False], profile < threshold, [False]])
+        return []
+    below = np.concatenate([[False], profile < 0.5 * (bright + dark), [False]])
     starts = np.flatnonzero(~below[:-1] & below[1:])
     ends = np.flatnonzero(below[:-1] & ~below[1:]) - 1
-    return list(zip(starts.tolist(), ends.tolist())), threshold
+    return list(zip(starts.tolist(), ends.tolist()))
 
 
 def _crossing(profile, inside, outside, threshold):
@@ -181,7 +180,9 @@ def _inner_edge(profile, run, step):
     far_half = profile[first : first + (width + 1) // 2] if step > 0 else profile[last - (width - 1) // 2 : last + 1]
     start = edge_sample + step * max(width // 2, 1)
     stop = start + step * max(width, 2)
-    near_bright = profile[min(start, stop) : max(start, stop)]
+    near_bright = profile[max(min(start, stop), 0) : max(start, stop, 0)]
+    if near_bright.size == 0:
+        return None
     threshold = 0.5 * (float(np.median(far_half)) + float(np.median(near_bright)))
     index = (first + last) // 2
     while 0 <= index + step < len(profile) and not profile[index] < threshold <= profile[index + step]:
@@ -197,7 +198,7 @@ def _band_edges(profile):
     The first-side band is the first run in the first half (its edge is where it ends), the
     last-side band the last run in the second half (its edge is where it begins).
     """
-    runs, _ = _dark_runs(profile)
+    runs = _dark_runs(profile)
     n = len(profile)
     first_edge = last_edge = None
     if runs and runs[0][1] < n / 2 and runs[0][1] + 1 < n:
