@@ -17,8 +17,8 @@ cell leans, the photo is turned level by that angle and the edges are measured a
 
 The free surface is the top envelope of the rods: in each column between the walls, the highest
 pixel that belongs to a rod (the photo, freed of its illumination and smoothed over half a
-diameter, darker than 3/4 of the background), after dropping specks smaller than a rod's
-cross-section.
+diameter, darker than 3/4 of the background), after dropping specks narrower than half a
+diameter; it is found on the photo shrunk by half a diameter, so it is good to about that.
 
 """
 
@@ -31,6 +31,8 @@ from rodsim.frame import ImageFrame
 
 BAND_QUANTILE = 95
 """Percentile of each row or column that the band profiles use (a band is dark all along)."""
+PROFILE_SAMPLES = 512
+"""Lines a band profile samples at most (evenly spaced), to keep large photos quick."""
 MIN_BAND_CONTRAST = 0.2
 """A band must be at least this fraction darker than the bright level of its profile."""
 ROD_DARKNESS = 0.75
@@ -144,6 +146,14 @@ class PileRegion:
         }
 
 
+def _profile(block, axis):
+    """The :data:`BAND_QUANTILE` percentile of ``block`` along ``axis``, from at most
+    :data:`PROFILE_SAMPLES` evenly spaced lines (a band is dark along all of them)."""
+    step = max(1, block.shape[axis] // PROFILE_SAMPLES)
+    sampled = block[::step] if axis == 0 else block[:, ::step]
+    return np.percentile(sampled, BAND_QUANTILE, axis=axis)
+
+
 def _dark_runs(profile):
     """Runs of a profile below half way between its dark and bright levels.
 
@@ -220,7 +230,7 @@ def _strip_edges(image, axis, first, last):
         stop = min(start + STRIP_PX, int(last) + 1)
         block = image[start:stop] if axis == 0 else image[:, start:stop]
         centre = 0.5 * (start + stop - 1)
-        first_edge, last_edge = _band_edges(np.percentile(block, BAND_QUANTILE, axis=axis))
+        first_edge, last_edge = _band_edges(_profile(block, axis))
         if first_edge is not None:
             first_points.append((centre, first_edge))
         if last_edge is not None:
@@ -236,12 +246,12 @@ def _level_cell_edges(image):
     found in strips (their mean over the edges seen).
     """
     rows, cols = image.shape
-    left, right = _band_edges(np.percentile(image, BAND_QUANTILE, axis=0))
+    left, right = _band_edges(_profile(image, 0))
     found = {"left_wall": left is not None, "right_wall": right is not None}
     left = -0.5 if left is None else left
     right = cols - 0.5 if right is None else right
     between_walls = image[:, int(np.ceil(left)) : int(np.floor(right)) + 1]
-    _, floor = _band_edges(np.percentile(between_walls, BAND_QUANTILE, axis=1))
+    _, floor = _band_edges(_profile(between_walls, 1))
     found["floor"] = floor is not None
     floor = rows - 0.5 if floor is None else floor
     left_points, right_points = _strip_edges(image, 0, 0, floor - 1)
@@ -345,31 +355,39 @@ def mirror_outside_cell(image, cell):
     return out
 
 
-def rod_pixels(image, cell, diameter_px):
-    """Boolean image of the pixels inside the cell that belong to rods (see the module notes)."""
+def surface_rows(image, interior, diameter_px):
+    """For each image column, the first row that holds a rod inside the cell (inf where none).
+
+    Rod pixels are found (see the module notes) on a copy of the photo shrunk by about half a
+    diameter (the surface needs no finer detail), and specks narrower than half a diameter are
+    opened away; the rows are given back in the photo's pixels.
+    """
     import cv2
-    from scipy import ndimage
 
     from rodvision.ridges import normalise_illumination
 
-    mask = cell.interior_mask()
-    rows_in = np.flatnonzero(mask.any(axis=1))
-    cols_in = np.flatnonzero(mask.any(axis=0))
-    rods = np.zeros(cell.shape_px, dtype=bool)
-    if rows_in.size < 2 or cols_in.size < 2:
-        return rods
-    window = (slice(rows_in[0], rows_in[-1] + 1), slice(cols_in[0], cols_in[-1] + 1))
-    inner = normalise_illumination(np.asarray(image, dtype=np.float32)[window], 4.0 * diameter_px)
-    smooth = cv2.GaussianBlur(inner, (0, 0), max(0.5 * diameter_px, 0.5))
-    dark = smooth < ROD_DARKNESS
-    labels, n_labels = ndimage.label(dark)
-    if n_labels:
-        sizes = np.bincount(labels.ravel())
-        big = sizes >= max(diameter_px**2, 4.0)
-        big[0] = False
-        dark = big[labels]
-    rods[window] = dark
-    return rods & mask
+    rows, cols = interior.shape
+    factor = max(1, int(diameter_px // 2))
+    small_shape = (max(rows // factor, 1), max(cols // factor, 1))
+    def shrink(array):
+        return cv2.resize(array, small_shape[::-1], interpolation=cv2.INTER_AREA)
+
+    small_interior = shrink(interior.astype(np.float32)) > 0.999
+    top_small = np.full(small_shape[1], np.inf)
+    rows_in = np.flatnonzero(small_interior.any(axis=1))
+    cols_in = np.flatnonzero(small_interior.any(axis=0))
+    if rows_in.size >= 2 and cols_in.size >= 2:
+        window = (slice(rows_in[0], rows_in[-1] + 1), slice(cols_in[0], cols_in[-1] + 1))
+        small_d = diameter_px / factor
+        inner = normalise_illumination(shrink(np.asarray(image, dtype=np.float32))[window], 4.0 * small_d)
+        smooth = cv2.GaussianBlur(inner, (0, 0), max(0.5 * small_d, 0.5))
+        dark = ((smooth < ROD_DARKNESS) & small_interior[window]).astype(np.uint8)
+        speck = max(int(round(0.5 * small_d)), 1)
+        dark = cv2.morphologyEx(dark, cv2.MORPH_OPEN, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (speck, speck)))
+        has_rod = dark.any(axis=0)
+        top_small[window[1]] = np.where(has_rod, rows_in[0] + np.argmax(dark, axis=0), np.inf)
+    small_col = np.minimum(np.arange(cols) // factor, small_shape[1] - 1)
+    return top_small[small_col] * factor
 
 
 def find_pile_region(image, diameter_px, cell=None):
@@ -396,11 +414,9 @@ def find_pile_region(image, diameter_px, cell=None):
     if not np.isfinite(diameter_px) or diameter_px <= 0:
         raise InputError(f"diameter_px: must be a positive number of pixels, got {diameter_px!r}")
     cell = find_cell(image) if cell is None else cell
-    rods = rod_pixels(image, cell, diameter_px)
     rows, cols = cell.shape_px
-    has_rod = rods.any(axis=0)
-    top_row = np.where(has_rod, np.argmax(rods, axis=0), np.inf).astype(float)
     interior = cell.interior_mask()
+    top_row = surface_rows(image, interior, diameter_px)
     floor_y_px = cell.floor_y_px(np.arange(cols))
     surface_y_px = np.where(interior.any(axis=0), np.minimum(top_row - 0.5, floor_y_px), np.nan)
     row_index = np.arange(rows)[:, None]
