@@ -343,7 +343,8 @@ def analyze_batch(paths, out_dir, *, diameter_px=None, length_px=None, jobs=1, s
     Raises
     ------
     InputError
-        No photos, clashing output names, a bad size or a bad ``jobs`` / scheduler.
+        No photos, clashing output names, an output folder that is a file, a bad size or a bad
+        ``jobs`` / scheduler.
     """
     from rodsim.tasks import map_tasks
 
@@ -351,6 +352,8 @@ def analyze_batch(paths, out_dir, *, diameter_px=None, length_px=None, jobs=1, s
     diameter_px = _checked_size_px(diameter_px, "diameter_px")
     length_px = _checked_size_px(length_px, "length_px")
     out_dir = Path(out_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise InputError(f"{out_dir}: the output folder is an existing file")
     out_dir.mkdir(parents=True, exist_ok=True)
     task = functools.partial(_analyze_and_write, out_dir=out_dir, diameter_px=diameter_px, length_px=length_px)
     rows_by_path, failures_by_path = {}, {}

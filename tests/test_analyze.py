@@ -218,6 +218,9 @@ def test_batch_refuses_nonsense_parameters_and_clashing_names(photo_folder, tmp_
     folder, _ = photo_folder
     with pytest.raises(InputError, match="diameter_px: must be a positive number"):
         analyze_batch([folder / "pile.png"], tmp_path, diameter_px=-3.0, progress=False)
+    (tmp_path / "a_file").write_text("")
+    with pytest.raises(InputError, match="a_file: the output folder is an existing file"):
+        analyze_batch([folder / "pile.png"], tmp_path / "a_file", progress=False)
     twin = tmp_path / "twin"
     twin.mkdir()
     (twin / "pile.png").write_bytes((folder / "pile.png").read_bytes())
