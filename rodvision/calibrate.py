@@ -1,7 +1,7 @@
 """Rod diameter and length in pixels, from the photo alone.
 
-1. A first guess of the diameter D: the trial diameter (on a geometric grid) at which the most
-   bright lines show dark rims D/3 to both sides, as a rod's line does.
+1. A first guess of the diameter D: the trial diameter (on a geometric grid) at which the rods'
+   width measured beside the lines found (step 2) best agrees with the trial.
 2. The diameter proper, rim to rim: the detector is run at that guess without a length prior;
    across each line it finds, the photo climbs from the dark rim back to the background at the
    rod's edge, D/2 from its axis, wherever no other rod touches that side. The most common
@@ -19,19 +19,16 @@ from rodvision import ridges
 
 #: Trial diameters (pixels) of the coarse search.
 COARSE_DIAMETERS_PX = 2.5 * 1.2 ** np.arange(17)
-#: Line centres brighter than this (the background being 1) are gaps between rods, not lines
-#: seen through a rod, and do not count in the coarse search.
-COARSE_MAX_LINE_LEVEL = 0.85
-#: The coarse search looks at one window of the photo this wide (pixels), where it is darkest.
+#: The coarse search looks at one window of the photo, where it is darkest: this many pixels
+#: wide, or this many trial diameters if that is more.
 COARSE_WINDOW_PX = 512
+COARSE_WINDOW_D = 48.0
 #: The coarse search shrinks the photo so that a trial diameter is at most about this many pixels.
-COARSE_WORK_DIAMETER_PX = 6.0
+COARSE_WORK_DIAMETER_PX = 8.0
 #: The diameter is re-measured with lines found at the last estimate until it moves by less
 #: than this fraction (at most ``MAX_REFINEMENTS`` times); the lengths come from that last run.
 CONVERGED_FRACTION = 0.03
 MAX_REFINEMENTS = 3
-#: The coarse search stops once this many trials in a row score under half the best so far.
-COARSE_PATIENCE = 3
 #: Lines shorter than this many diameters do not take part in the calibration.
 MIN_LINE_D = 4.0
 #: Half-widths are sampled this far from each line's axis, in diameters of the current guess.
@@ -93,46 +90,43 @@ def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
 
 
 def coarse_diameter_px(image, mask=None):
-    """First guess of the rod diameter: the trial diameter whose bright lines stand out best.
+    """First guess of the rod diameter: the trial diameter that agrees best with itself.
 
-    For each trial diameter on a geometric grid, the ridge filter runs at that diameter's scale
-    and its line centres must be brighter than the photo D/3 to both sides; the score sums how
-    much brighter (the dark rims of real rods lie at D/3 only when the trial is right: too small
-    and D/3 falls on the line itself, too large and it falls on the background).
+    For each trial diameter on a geometric grid, the detector (without a length prior) runs on
+    the darkest window of the photo, shrunk so that the trial diameter is a few pixels, and the
+    rods' width is measured beside the lines it finds (:func:`diameter_from_edges`). At the right
+    trial the lines are rods' lines and their width is the trial; too small a trial breaks lines
+    apart, too large a one blurs them away, and the widths disagree. Among trials that find at
+    least a third as many long lines as the best, the one whose measured width is closest to
+    itself wins; that width is the guess.
     """
-    window, window_mask = _busiest_window(image, mask, COARSE_WINDOW_PX)
-    best_score, best_d, worse = 0.0, None, 0
+    from rodvision.detect import find_rods
+
+    trials = []  # (trial_d, long lines found, width measured)
     for trial_d in COARSE_DIAMETERS_PX:
-        if 4 * trial_d > min(window.shape):
+        size_px = int(max(COARSE_WINDOW_PX, COARSE_WINDOW_D * trial_d))
+        if 4 * trial_d > min(image.shape):
             break
+        window, window_mask = _busiest_window(image, mask, size_px)
         shrink = max(1, int(trial_d // COARSE_WORK_DIAMETER_PX))
-        small, small_mask = window, window_mask
         if shrink > 1:
-            small = cv2.resize(window, (window.shape[1] // shrink, window.shape[0] // shrink), interpolation=cv2.INTER_AREA)
+            shape = (window.shape[1] // shrink, window.shape[0] // shrink)
+            window = cv2.resize(window, shape, interpolation=cv2.INTER_AREA)
             if window_mask is not None:
-                small_mask = cv2.resize(window_mask.astype(np.uint8), small.shape[::-1], interpolation=cv2.INTER_NEAREST) > 0
-        small, small_mask, zoom = ridges.upsample_for_filter(small, trial_d / shrink, small_mask)
-        d_px = trial_d * zoom / shrink
-        normalised = ridges.normalise_illumination(small, 8.0 * d_px)
-        sigma_px = ridges.ridge_sigma_px(d_px, zoom)
-        field = ridges.ridge_field(normalised, sigma_px)
-        noise = ridges.noise_sigma(normalised)
-        unit = ridges.noise_strength(noise, sigma_px)
-        smoothed_noise = noise / (2.0 * np.sqrt(np.pi) * sigma_px)
-        points = ridges.ridge_points(field, 3.0 * unit, 10.0 * unit, d_px / 3.0, 3.0 * smoothed_noise, small_mask)
-        drop = ridges._flank_drop(field, points["row"], points["col"], d_px / 3.0)
-        seen_through_rod = field.smoothed[points["row"], points["col"]] < COARSE_MAX_LINE_LEVEL
-        # Each point stands for shrink / zoom photo pixels of line.
-        score = float(np.sum(drop[seen_through_rod])) * shrink / zoom
-        if score > best_score:
-            best_score, best_d, worse = score, float(trial_d), 0
-        elif score < 0.5 * best_score:
-            worse += 1
-            if worse >= COARSE_PATIENCE:
-                break
-    if best_d is None:
-        raise InputError("image: no rods seen (no bright lines with dark rims)")
-    return best_d
+                window_mask = cv2.resize(window_mask.astype(np.uint8), shape, interpolation=cv2.INTER_NEAREST) > 0
+        d_px = trial_d / shrink
+        lines = find_rods(window, d_px, None, window_mask)
+        count = int((lines["length_px"] >= MIN_LINE_D * d_px).sum())
+        try:
+            width_px = diameter_from_edges(window, lines, d_px)[0] * shrink
+        except InputError:
+            continue
+        trials.append((float(trial_d), count, width_px))
+    if not trials:
+        raise InputError("image: no rods seen (no straight bright lines with dark rims)")
+    most = max(count for _, count, _ in trials)
+    credible = [(abs(np.log(width / trial)), width) for trial, count, width in trials if count >= most / 3.0]
+    return float(min(credible)[1])
 
 
 def _busiest_window(image, mask, size_px):
