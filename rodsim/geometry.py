@@ -149,22 +149,40 @@ def _corners_to_rectangle_distance2(xa, ya, ca, sa, hla, hda, xb, yb, cb, sb, hl
 
 
 @njit(cache=True)
-def _rectangle_separation(x1, y1, c1, s1, hl1, hd1, x2, y2, c2, s2, hl2, hd2):
-    """Separating-axis margin of two rectangles.
+def _separating_axis(x1, y1, c1, s1, hl1, hd1, x2, y2, c2, s2, hl2, hd2):
+    """Best separating axis of two rectangles.
 
-    Returns the largest, over the four edge normals, of (distance between the projected
-    centres) - (sum of projected half widths): positive means separated, zero touching and
-    negative overlapping.
+    Returns
+    -------
+    (float, float, float)
+        The margin: the largest, over the four edge normals, of (distance between the projected
+        centres) - (sum of projected half widths), positive when separated, zero touching and
+        negative overlapping; and the unit normal (nx, ny) of that axis, pointing from
+        rectangle 1 towards rectangle 2.
     """
     dx = x2 - x1
     dy = y2 - y1
     cos_rel = abs(c1 * c2 + s1 * s2)
     sin_rel = abs(c1 * s2 - s1 * c2)
-    m1 = abs(dx * c1 + dy * s1) - (hl1 + cos_rel * hl2 + sin_rel * hd2)
-    m2 = abs(dy * c1 - dx * s1) - (hd1 + sin_rel * hl2 + cos_rel * hd2)
-    m3 = abs(dx * c2 + dy * s2) - (hl2 + cos_rel * hl1 + sin_rel * hd1)
-    m4 = abs(dy * c2 - dx * s2) - (hd2 + sin_rel * hl1 + cos_rel * hd1)
-    return max(max(m1, m2), max(m3, m4))
+    best, nx, ny = -np.inf, 0.0, 0.0
+    for ux, uy, reach in (
+        (c1, s1, hl1 + cos_rel * hl2 + sin_rel * hd2),
+        (-s1, c1, hd1 + sin_rel * hl2 + cos_rel * hd2),
+        (c2, s2, hl2 + cos_rel * hl1 + sin_rel * hd1),
+        (-s2, c2, hd2 + sin_rel * hl1 + cos_rel * hd1),
+    ):
+        along = dx * ux + dy * uy
+        margin = abs(along) - reach
+        if margin > best:
+            sign = 1.0 if along >= 0.0 else -1.0
+            best, nx, ny = margin, sign * ux, sign * uy
+    return best, nx, ny
+
+
+@njit(cache=True)
+def _rectangle_separation(x1, y1, c1, s1, hl1, hd1, x2, y2, c2, s2, hl2, hd2):
+    """Separating-axis margin of two rectangles (see :func:`_separating_axis`)."""
+    return _separating_axis(x1, y1, c1, s1, hl1, hd1, x2, y2, c2, s2, hl2, hd2)[0]
 
 
 # --------------------------------------------------------------------------- public kernels
@@ -172,12 +190,18 @@ def _rectangle_separation(x1, y1, c1, s1, hl1, hd1, x2, y2, c2, s2, hl2, hd2):
 
 @njit(cache=True)
 def gap_lower_bound_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2, diameter2):
-    """A cheap lower bound on the gap of two rods of either shape (negative when they may touch).
+    """A cheap lower bound on the gap of two rods of either shape, with its direction.
 
     The separating-axis margin of the two ``length`` x ``diameter`` rectangles, which enclose
-    the rods of either shape: a projection never exceeds the distance.
+    the rods of either shape (a projection never exceeds the distance; negative when they may
+    touch), and the unit normal (nx, ny) of that axis pointing from rod 1 towards rod 2: while
+    the margin is positive, the rods are at least that far apart along (nx, ny).
+
+    Returns
+    -------
+    (float, float, float)
     """
-    return _rectangle_separation(
+    return _separating_axis(
         x1, y1, c1, s1, 0.5 * length1, 0.5 * diameter1, x2, y2, c2, s2, 0.5 * length2, 0.5 * diameter2
     )
 

@@ -101,15 +101,33 @@ def _pose(t, x0, y0, theta0, dx, dy, dtheta, box):
     return x0 + t * dx, y0 + t * dy, c, s, hx, hy
 
 
+@njit(cache=True, inline="always")
+def _directed_cap(clearance, approach, travel):
+    """The clearance cap (in D at full speed) that a clearance approached at ``approach`` allows.
+
+    ``approach`` bounds how fast (per unit path fraction) the clearance can shrink; ``travel``
+    is the bound used for every other constraint, so the slower the approach, the larger the
+    cap: the rod may then go farther before that clearance is used up.
+    """
+    if approach <= 0.0:
+        return np.inf
+    return MARGIN_D + (clearance - MARGIN_D) * travel / approach
+
+
 @njit(cache=True)
-def _rod_clearance(xj, yj, cj, sj, hxj, hyj, here, cap, box):
+def _rod_clearance(xj, yj, cj, sj, hxj, hyj, here, motion, cap, box):
     """The clearance cap after looking at rod j (centre, cosine, sine, half extents) from ``here``.
 
-    Returns ``cap`` lowered to the exact gap to rod j, or -1.0 when rod j is near (gap below
-    ``NEAR_D``). Cheap bounds (bounding discs, bounding boxes, separating axes) skip the exact
-    gap of rods farther than ``cap``.
+    ``motion`` is (dx, dy, spin, travel): the path's displacement, the fastest any point turns
+    (``|dtheta| R``) and the bound on any point's speed, all per unit path fraction. Returns
+    ``cap`` lowered to what rod j allows, or -1.0 when rod j is near (exact gap below
+    ``NEAR_D``). Rod j allows the larger of its exact gap and its separating-axis margin
+    scaled by how slowly the rod approaches along that axis (the margin along a fixed axis
+    shrinks no faster than the rod's points move along it). Cheap bounds (bounding discs,
+    bounding boxes, the separating axis) skip the exact gap of rods that cannot lower ``cap``.
     """
     xt, yt, ct, st, hxt, hyt = here
+    dx, dy, spin, travel = motion
     ox = _offset_x(xj - xt, box)
     oy = yj - yt
     limit = 2.0 * box.radius + cap
@@ -117,10 +135,41 @@ def _rod_clearance(xj, yj, cj, sj, hxj, hyj, here, cap, box):
         return cap
     if abs(ox) - hxt - hxj >= cap or abs(oy) - hyt - hyj >= cap:
         return cap
-    if gap_lower_bound_cs(0.0, 0.0, ct, st, box.length, box.diameter, ox, oy, cj, sj, box.length, box.diameter) >= cap:
+    margin, nx, ny = gap_lower_bound_cs(0.0, 0.0, ct, st, box.length, box.diameter, ox, oy, cj, sj, box.length, box.diameter)
+    if margin >= cap:
         return cap
+    directed = -np.inf
+    if margin > MARGIN_D:
+        directed = _directed_cap(margin, max(dx * nx + dy * ny, 0.0) + spin, travel)
+        if directed >= cap:
+            return cap
     gap = rod_gap_cs(0.0, 0.0, ct, st, box.length, box.diameter, ox, oy, cj, sj, box.length, box.diameter, box.shape)
-    return -1.0 if gap < NEAR_D else min(cap, gap)
+    if gap < NEAR_D and directed < NEAR_D:
+        return -1.0
+    return min(cap, max(gap, directed))
+
+
+@njit(cache=True)
+def _box_cap(here, motion, cap, box):
+    """The clearance cap after looking at the floor and walls from ``here``; -1.0 when near.
+
+    Each of floor, left and right wall allows its clearance scaled by how slowly the rod
+    approaches it (see :func:`_rod_clearance`); a clearance below ``NEAR_D`` makes it near.
+    """
+    x, y, _, _, hx, hy = here
+    dx, dy, spin, travel = motion
+    floor = y - hy
+    if floor < NEAR_D:
+        return -1.0
+    cap = min(cap, _directed_cap(floor, max(-dy, 0.0) + spin, travel))
+    if not box.periodic:
+        left = x - hx
+        right = box.width - x - hx
+        if min(left, right) < NEAR_D:
+            return -1.0
+        cap = min(cap, _directed_cap(left, max(-dx, 0.0) + spin, travel))
+        cap = min(cap, _directed_cap(right, max(dx, 0.0) + spin, travel))
+    return cap
 
 
 @njit(cache=True)
@@ -148,12 +197,13 @@ def follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, h
     x0 = rods.x[i]
     y0 = rods.y[i]
     theta0 = rods.theta[i]
+    motion = (dx, dy, abs(dtheta) * box.radius, travel)
     if hint >= 0:
         here = _pose(0.0, x0, y0, theta0, dx, dy, dtheta, box)
         xj = rods.x[hint]
         cj = rods.cos[hint]
         sj = rods.sin[hint]
-        if _rod_clearance(xj, rods.y[hint], cj, sj, rods.hx[hint], rods.hy[hint], here, PROBE_CAP_D, box) < 0.0:
+        if _rod_clearance(xj, rods.y[hint], cj, sj, rods.hx[hint], rods.hy[hint], here, motion, PROBE_CAP_D, box) < 0.0:
             there = _pose(min(TRIAL_STEP_D / travel, 1.0), x0, y0, theta0, dx, dy, dtheta, box)
             if rods_overlap_cs(
                 there[0], there[1], there[2], there[3], box.length, box.diameter,
@@ -171,9 +221,9 @@ def follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, h
         probe = n_cand < 0
         cap = PROBE_CAP_D if probe else left + MARGIN_D
         near = False
-        wall = box_clearance_extents(here[0], here[1], here[4], here[5], box.width, box.periodic)
-        if wall >= NEAR_D:
-            cap = min(cap, wall)
+        wall = _box_cap(here, motion, cap, box)
+        if wall >= 0.0:
+            cap = wall
         else:
             near = True
             there = _pose(t_trial, x0, y0, theta0, dx, dy, dtheta, box)
@@ -198,7 +248,7 @@ def follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, h
             kept += 1
             cj = rods.cos[j]
             sj = rods.sin[j]
-            clearance = _rod_clearance(xj, yj, cj, sj, rods.hx[j], rods.hy[j], here, cap, box)
+            clearance = _rod_clearance(xj, yj, cj, sj, rods.hx[j], rods.hy[j], here, motion, cap, box)
             if clearance >= 0.0:
                 cap = clearance
                 continue
