@@ -189,7 +189,7 @@ def _line_candidates(image, diameter_px, length_px, mask, zoom=1, noise=None):
     noise = ridges.noise_sigma(normalised) if noise is None else noise
     unit, smoothed_noise = ridges.noise_units(noise, sigma_px, zoom)
     points = ridges.ridge_points(
-        field_, LOW_NOISE_UNITS * unit, HIGH_NOISE_UNITS * unit, diameter_px / 3.0,
+        field_, LOW_NOISE_UNITS * unit, HIGH_NOISE_UNITS * unit, ridges.flank_px(diameter_px, zoom),
         FLANK_NOISE_UNITS * smoothed_noise, mask,
     )
     point_segment = segments.group_ridge_points(points, normalised.shape, diameter_px)
@@ -197,7 +197,8 @@ def _line_candidates(image, diameter_px, length_px, mask, zoom=1, noise=None):
     chain_of_segment = np.full(int(point_segment.max()) + 1 if point_segment.size else 0, -1)
     chain_of_segment[segs["label"].to_numpy()] = refine.chain_segments(segs, diameter_px)
     point_chain = np.where(point_segment >= 0, chain_of_segment[np.maximum(point_segment, 0)], -1)
-    return refine.rods_from_chains(field_, points, point_chain, diameter_px, length_px, _min_length_px(diameter_px, length_px))
+    return refine.rods_from_chains(field_, points, point_chain, diameter_px, length_px,
+                                   _min_length_px(diameter_px, length_px), ridges.flank_px(diameter_px, zoom))
 
 
 def _min_length_px(diameter_px, length_px):

@@ -31,6 +31,12 @@ CHAIN_ANGLE_TOL_DEG = 4.0
 CHAIN_OFFSET_TOL_D = 0.35
 #: Chaining: largest gap between the ends of two fragments of one line, in diameters.
 CHAIN_GAP_D = 2.5
+#: Fragments (shorter than ``FRAGMENT_FRACTION`` of one rod's line) along one line closer than
+#: ``JOIN_GAP_D`` diameters are joined if together they are no longer than ``JOIN_MAX_FRACTION``
+#: of one rod's line.
+JOIN_GAP_D = 1.5
+JOIN_MAX_FRACTION = 1.1
+FRAGMENT_FRACTION = 0.85
 #: Profile sampling step along a line, pixels.
 PROFILE_STEP_PX = 0.5
 #: Along a line, a point counts as flanked by dark rims unless a flank is brighter than it by
@@ -111,13 +117,17 @@ def fit_lines(points, point_chain, n_chains):
 
 
 @numba.njit(cache=True)
-def _cut_runs(profile, first_sample, stop_sample, inner_first, inner_stop, run_prior, window):
-    """Cut each chain's profile into runs above half its plateau; split runs by the length prior.
+def _cut_runs(profile, first_sample, stop_sample, inner_first, inner_stop, run_prior, window, max_gap):
+    """Cut each chain's profile into runs above half its plateau, join runs of one rod, and
+    split runs of several rods lying end to end, by the length prior.
 
     Chain ``c`` owns samples ``first_sample[c]:stop_sample[c]`` of ``profile``; its plateau is the
     75th percentile over ``inner_first[c]:inner_stop[c]``. ``run_prior`` (samples; 0: none) is
-    the line length of one rod; a run of ``k`` times that is cut into ``k`` rods at the profile's
-    weakest points within ``window`` samples of the even cuts.
+    the line length of one rod. Consecutive fragments (each shorter than ``FRAGMENT_FRACTION`` of
+    the prior) closer than ``max_gap`` samples are joined while together they stay within
+    ``JOIN_MAX_FRACTION`` of the prior (a thin rod's line, seen on few pixels, can come and go
+    along its length). A run of ``k`` priors is cut into ``k`` rods at
+    the profile's weakest points within ``window`` samples of the even cuts.
 
     Returns
     -------
@@ -133,6 +143,8 @@ def _cut_runs(profile, first_sample, stop_sample, inner_first, inner_stop, run_p
     out_first = np.empty(n_max)
     out_last = np.empty(n_max)
     out_level = np.empty(n_max)
+    starts = np.empty(n_max, np.int64)
+    stops = np.empty(n_max, np.int64)
     n = 0
     for c in range(first_sample.size):
         lo, hi = first_sample[c], stop_sample[c]
@@ -142,6 +154,8 @@ def _cut_runs(profile, first_sample, stop_sample, inner_first, inner_stop, run_p
         if plateau <= 0.0:
             continue
         level = 0.5 * plateau
+        # Runs above the level; each joined to the previous one if that keeps one rod's length.
+        n_runs = 0
         k = lo
         while k < hi:
             if profile[k] < level:
@@ -150,7 +164,18 @@ def _cut_runs(profile, first_sample, stop_sample, inner_first, inner_stop, run_p
             start = k
             while k < hi and profile[k] >= level:
                 k += 1
-            stop = k
+            joins = (n_runs > 0 and run_prior > 0 and start - stops[n_runs - 1] <= max_gap
+                     and stops[n_runs - 1] - starts[n_runs - 1] < FRAGMENT_FRACTION * run_prior
+                     and k - start < FRAGMENT_FRACTION * run_prior
+                     and k - starts[n_runs - 1] <= JOIN_MAX_FRACTION * run_prior)
+            if joins:
+                stops[n_runs - 1] = k
+            else:
+                starts[n_runs] = start
+                stops[n_runs] = k
+                n_runs += 1
+        for m in range(n_runs):
+            start, stop = starts[m], stops[m]
             pieces = 1
             if run_prior > 0:
                 pieces = max(1, int(np.round((stop - start) / run_prior)))
@@ -233,7 +258,7 @@ def _line_profiles(field, mx, my, ux, uy, s_start, n_samples, flank_px, smoothin
     return gaussian_filter1d(profile, smoothing, mode="constant"), brightness, first
 
 
-def rods_from_chains(field, points, point_chain, diameter_px, length_px=None, min_length_px=0.0):
+def rods_from_chains(field, points, point_chain, diameter_px, length_px=None, min_length_px=0.0, flank_px=None):
     """Cut each chain's line into rods and measure them.
 
     Parameters
@@ -250,6 +275,8 @@ def rods_from_chains(field, points, point_chain, diameter_px, length_px=None, mi
         Length prior (tip to tip). None: runs are not cut by length.
     min_length_px : float
         Chains too short to hold a rod this long are skipped.
+    flank_px : float, optional
+        Where the rims are looked for beside the line (default D/3).
 
     Returns
     -------
@@ -283,14 +310,14 @@ def rods_from_chains(field, points, point_chain, diameter_px, length_px=None, mi
     s_start = s_min[used] - margin
     n_samples = (np.ceil((s_max[used] - s_min[used] + 2.0 * margin) / PROFILE_STEP_PX)).astype(np.int64) + 1
     profile, brightness, first = _line_profiles(
-        field, mx[used], my[used], ux[used], uy[used], s_start, n_samples, diameter_px / 3.0,
+        field, mx[used], my[used], ux[used], uy[used], s_start, n_samples, flank_px or diameter_px / 3.0,
         PROFILE_SMOOTHING_D * diameter_px / PROFILE_STEP_PX,
     )
     margin_samples = int(round(margin / PROFILE_STEP_PX))
     run_prior = 0.0 if length_px is None else (length_px - 2.0 * inset_px) / PROFILE_STEP_PX
     run_line, a, b, run_first, run_last, level = _cut_runs(
         profile, first, first + n_samples, first + margin_samples, first + n_samples - margin_samples,
-        run_prior, 0.25 * run_prior,
+        run_prior, 0.25 * run_prior, JOIN_GAP_D * diameter_px / PROFILE_STEP_PX,
     )
     run_chain = used[run_line]
     s_first = s_start[run_line] + (run_first - first[run_line]) * PROFILE_STEP_PX

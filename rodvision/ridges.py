@@ -25,6 +25,8 @@ MIN_SIGMA_PX = 0.5
 _NO_CENTRE_PX = 10.0
 
 
+#: Smallest distance (photo pixels) from a line at which its rims are looked for.
+MIN_FLANK_PX = 1.0
 #: Rods thinner than this (pixels) are looked for on an upsampled copy of the photo.
 MIN_FILTER_DIAMETER_PX = 8.0
 
@@ -48,6 +50,13 @@ def upsample_for_filter(image, diameter_px, mask=None):
     if mask is not None:
         mask = cv2.resize(mask.astype(np.uint8), (width * zoom, height * zoom), interpolation=cv2.INTER_NEAREST) > 0
     return big, mask, zoom
+
+
+def flank_px(diameter_px, zoom=1):
+    """Where a rod's dark rim is looked for, beside its line (pixels of a grid upsampled ``zoom``
+    times): D/3, but at least ``MIN_FLANK_PX`` photo pixels so that on thin rods a line that
+    straddles two pixel rows is not taken for its own rim."""
+    return max(diameter_px / 3.0, MIN_FLANK_PX * zoom)
 
 
 def ridge_sigma_px(diameter_px, zoom=1):
