@@ -25,6 +25,8 @@ MIN_SIGMA_PX = 0.5
 _NO_CENTRE_PX = 10.0
 
 
+#: Distance from a line, in diameters, at which its dark rims are looked for.
+FLANK_D = 0.25
 #: Smallest distance (photo pixels) from a line at which its rims are looked for.
 MIN_FLANK_PX = 1.0
 #: Rods thinner than this (pixels) are looked for on an upsampled copy of the photo.
@@ -54,9 +56,11 @@ def upsample_for_filter(image, diameter_px, mask=None):
 
 def flank_px(diameter_px, zoom=1):
     """Where a rod's dark rim is looked for, beside its line (pixels of a grid upsampled ``zoom``
-    times): D/3, but at least ``MIN_FLANK_PX`` photo pixels so that on thin rods a line that
-    straddles two pixel rows is not taken for its own rim."""
-    return max(diameter_px / 3.0, MIN_FLANK_PX * zoom)
+    times): ``FLANK_D`` diameters (inside the dark rim, which spans about D/5 to D/2, where
+    blur does not yet bring in the background beyond the rod's edge), but at least
+    ``MIN_FLANK_PX`` photo pixels so that on thin rods a line straddling two pixel rows is not
+    taken for its own rim."""
+    return max(FLANK_D * diameter_px, MIN_FLANK_PX * zoom)
 
 
 def ridge_sigma_px(diameter_px, zoom=1):
@@ -69,8 +73,8 @@ def normalise_illumination(image, scale_px):
     """Divide the photo by a smooth estimate of its bright background.
 
     The background is the 90th percentile of blocks about ``scale_px`` wide (so that rods, which
-    are darker than the background, barely move it), the brightest of each block's neighbours,
-    interpolated smoothly over the image.
+    are darker than the background, barely move it), or that of the brightest neighbouring block
+    where a block is much darker than it, interpolated smoothly over the image.
 
     Parameters
     ----------
@@ -91,9 +95,11 @@ def normalise_illumination(image, scale_px):
     # Every other row and column of each block is plenty for its percentile.
     blocks = image[: n_y * block, : n_x * block].reshape(n_y, block, n_x, block)[:, ::2, :, ::2]
     level = np.percentile(blocks.transpose(0, 2, 1, 3).reshape(n_y, n_x, -1), 90, axis=2)
-    # The brightest of each block's neighbours, so that dark regions (walls, a dense pile) do
-    # not pull the background down around them.
-    level = cv2.dilate(level.astype(np.float32), np.ones((3, 3), np.uint8))
+    # A block much darker than its brightest neighbour holds no background (a wall, a dense
+    # patch of pile): it takes that neighbour's level instead.
+    level = level.astype(np.float32)
+    brightest = cv2.dilate(level, np.ones((3, 3), np.uint8))
+    level = np.where(level < DARK_BLOCK_FRACTION * brightest, brightest, level)
     floor = max(float(np.median(level)) * 0.05, 1e-6)
     level = np.maximum(level, floor)
     level = cv2.GaussianBlur(level, (0, 0), 0.5) if min(n_y, n_x) > 1 else level
@@ -102,6 +108,8 @@ def normalise_illumination(image, scale_px):
     return image / background
 
 
+#: A background block darker than this fraction of its brightest neighbour holds no background.
+DARK_BLOCK_FRACTION = 0.8
 #: Smallest pixel noise assumed, as a fraction of the background (8-bit quantisation, and
 #: so that thresholds never fall to zero on a noise-free image).
 MIN_NOISE = 0.005
