@@ -21,6 +21,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from rodsim.errors import InputError
+from rodvision.measures.order import order_parameter_of_angles
 
 ACROSS_TOL_D = 0.75
 ALONG_TOL_L = 0.25
@@ -201,12 +202,6 @@ def match_rods(detected, truth):
     )
 
 
-def order_parameter(angle_deg):
-    """Q = <cos 2 theta> over rods (1: all horizontal, -1: all vertical, 0: isotropic); NaN if none."""
-    angle_deg = np.asarray(angle_deg, dtype=float)
-    return float(np.mean(np.cos(2.0 * np.deg2rad(angle_deg)))) if angle_deg.size else float("nan")
-
-
 def _rms(values):
     return float(np.sqrt(np.mean(np.square(values)))) if len(values) else float("nan")
 
@@ -249,5 +244,5 @@ def detection_scores(detected, truth, matching=None):
         "centre_rmse_d": _rms(np.hypot(matching.along_error_d, matching.across_error_d)),
         "median_length_error": float(np.median(matching.length_error)) if has_pairs else float("nan"),
         "median_abs_length_error": float(np.median(np.abs(matching.length_error))) if has_pairs else float("nan"),
-        "q_error": order_parameter(detected["angle_deg"]) - order_parameter(truth["angle_deg"]),
+        "q_error": order_parameter_of_angles(detected["angle_deg"])[0] - order_parameter_of_angles(truth["angle_deg"])[0],
     }

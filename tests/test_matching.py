@@ -7,7 +7,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import maximum_bipartite_matching
 
 from rodsim.errors import InputError
-from rodvision.matching import detection_scores, match_rods, order_parameter
+from rodvision.matching import detection_scores, match_rods
 
 D_PX = 4.0
 L_PX = 48.0
@@ -122,7 +122,6 @@ def test_q_error_counts_unmatched_detections_too():
     assert scores["precision"] == pytest.approx(2 / 3)
     assert scores["f1"] == pytest.approx(2 * 2 / 5)
     assert scores["q_error"] == pytest.approx(1 / 3 - 1)
-    assert order_parameter([45.0, -45.0]) == pytest.approx(0.0)
 
 
 def test_empty_tables_give_zero_counts_and_nan_figures():

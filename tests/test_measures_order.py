@@ -5,7 +5,7 @@ import pytest
 
 from rodsim.errors import InputError
 from rodsim.rodtable import normalize_angle_deg
-from rodvision.measures import angle_distribution, order_parameter, order_vs_height, q_infinity
+from rodvision.measures import angle_distribution, order_parameter, order_parameter_of_angles, order_vs_height, q_infinity
 from test_measures_cases import brick, ideal_gas, rod_table
 
 
@@ -70,3 +70,10 @@ def test_nonsense_bins_are_refused():
         angle_distribution(brick()[0], bins=0)
     with pytest.raises(InputError, match="dh_L"):
         order_vs_height(brick()[0], dh_L=-1)
+
+
+def test_order_parameter_of_angles_alone():
+    q, _ = order_parameter_of_angles([45.0, -45.0, 0.0, 90.0])
+    assert q == pytest.approx(0.0)
+    assert order_parameter_of_angles([0.0, 0.0])[0] == pytest.approx(1.0)
+    assert np.isnan(order_parameter_of_angles([])[0])

@@ -28,7 +28,13 @@ from rodvision.measures.analytic import analytic_correlation, touching_range
 from rodvision.measures.contacts import contact_distribution, contact_numbers, contacts
 from rodvision.measures.correlation import orientational_correlation
 from rodvision.measures.density import excluded_area, number_density, packing_fraction, rcm_number_density
-from rodvision.measures.order import angle_distribution, order_parameter, order_vs_height, q_infinity
+from rodvision.measures.order import (
+    angle_distribution,
+    order_parameter,
+    order_parameter_of_angles,
+    order_vs_height,
+    q_infinity,
+)
 from rodvision.measures.powerlaw import PowerLawFit, fit_power_law
 from rodvision.measures.region import Window, box_width, bulk_window, free_surface
 from rodvision.measures.rods import rod_arrays
@@ -38,7 +44,7 @@ __all__ = [
     "PileMeasures", "PowerLawFit", "Window", "analytic_correlation", "angle_distribution", "box_width",
     "bulk_window", "cell_mask", "contact_distribution", "contact_numbers", "contacts", "default_gap_tol_d",
     "excluded_area", "fit_power_law", "free_surface", "measure_pile", "number_density",
-    "opening_radius_px", "order_parameter", "order_vs_height", "orientational_correlation", "packing_fraction",
+    "opening_radius_px", "order_parameter", "order_parameter_of_angles", "order_vs_height", "orientational_correlation", "packing_fraction",
     "q_infinity", "rcm_number_density", "touching_range", "void_distribution", "voids_from_image",
     "voids_from_table",
 ]

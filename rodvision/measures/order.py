@@ -19,9 +19,18 @@ def order_parameter(table):
     (float, float)
         Q and its standard error (sample standard deviation of cos 2 theta over sqrt(n)).
     """
-    cos2 = np.cos(2.0 * rod_arrays(table).theta_rad)
+    return order_parameter_of_angles(np.rad2deg(rod_arrays(table).theta_rad))
+
+
+def order_parameter_of_angles(angle_deg):
+    """Q = <cos 2 theta> and its standard error from angles alone (degrees); NaN when empty.
+
+    For tables without pile columns, such as a detector's pixel table.
+    """
+    cos2 = np.cos(2.0 * np.deg2rad(np.asarray(angle_deg, dtype=float)))
+    mean = cos2.mean() if cos2.size else np.nan
     error = cos2.std(ddof=1) / np.sqrt(cos2.size) if cos2.size > 1 else np.nan
-    return float(cos2.mean()), float(error)
+    return float(mean), float(error)
 
 
 def angle_distribution(table, bins=36):
