@@ -29,6 +29,8 @@ COARSE_WORK_DIAMETER_PX = 8.0
 #: than this fraction (at most ``MAX_REFINEMENTS`` times); the lengths come from that last run.
 CONVERGED_FRACTION = 0.03
 MAX_REFINEMENTS = 3
+#: The coarse search stops once this many trials in a row find under a third of the most lines.
+COARSE_PATIENCE = 3
 #: Lines shorter than this many diameters do not take part in the calibration.
 MIN_LINE_D = 4.0
 #: Half-widths are sampled this far from each line's axis, in diameters of the current guess.
@@ -122,6 +124,9 @@ def coarse_diameter_px(image, mask=None):
         except InputError:
             continue
         trials.append((float(trial_d), count, width_px))
+        most = max(found for _, found, _ in trials)
+        if len(trials) > COARSE_PATIENCE and all(found < most / 3.0 for _, found, _ in trials[-COARSE_PATIENCE:]):
+            break  # larger trials only blur the lines further away
     if not trials:
         raise InputError("image: no rods seen (no straight bright lines with dark rims)")
     most = max(count for _, count, _ in trials)

@@ -74,11 +74,12 @@ def chain_segments(segments, diameter_px):
     # Fragments of one line have ends close together: pair segments through their end points.
     ends = np.column_stack([np.r_[x - half * ux, x + half * ux], np.r_[y - half * uy, y + half * uy]])
     near = cKDTree(ends).query_pairs((CHAIN_GAP_D + 0.5) * diameter_px, output_type="ndarray")
-    pairs = np.unique(np.sort(near % n, axis=1), axis=0) if len(near) else near
-    pairs = pairs[pairs[:, 0] != pairs[:, 1]] if len(pairs) else pairs
-    if len(pairs) == 0:
+    segment_pairs = np.sort(near % n, axis=1) if len(near) else np.zeros((0, 2), np.int64)
+    key = np.unique(segment_pairs[:, 0] * n + segment_pairs[:, 1])
+    i, j = key // n, key % n
+    i, j = i[i != j], j[i != j]
+    if len(i) == 0:
         return np.arange(n)
-    i, j = pairs[:, 0], pairs[:, 1]
     cos_between = np.abs(ux[i] * ux[j] + uy[i] * uy[j])
     dx, dy = x[j] - x[i], y[j] - y[i]
     along_i = dx * ux[i] + dy * uy[i]
