@@ -42,6 +42,12 @@ def moves_per_second(pile, n_moves=TIMED_MOVES, seed=12345):
     return attempted / wall, attempted / cpu, accepted / attempted
 
 
+def capped_groups(pile):
+    """"k of n": groups that stopped at the attempt cap rather than by the energy window."""
+    groups = pile.meta["groups"]
+    return f"{sum(g['settled_by'] != 'energy_window' for g in groups)} of {len(groups)}"
+
+
 def pymunk_pile(alpha, n_rods, width_d, seed=0, dt=1 / 240, rest_speed=0.05, max_time=300.0):
     """Drop ``n_rods`` rods (length alpha, diameter 1) into a box and step until they rest.
 
@@ -96,14 +102,15 @@ def main():
 
     print("1-2. paper-sized piles (10 L wide, 7 L high) and moves/s in them when settled")
     print(f"{'alpha':>6} {'rods':>5} {'build wall s':>12} {'build cpu s':>11} {'moves':>10} "
-          f"{'settled M moves/s wall':>22} {'cpu':>6} {'vs alpha 10 (cpu)':>17} {'accepted':>8}")
+          f"{'settled M moves/s wall':>22} {'cpu':>6} {'vs alpha 10 (cpu)':>17} {'accepted':>8} {'capped groups':>13}")
     reference = None
     for alpha in alphas:
         pile, wall, cpu = timed(build_pile, alpha, seed=1)
         rate_wall, rate_cpu, accepted = moves_per_second(pile)
         reference = reference or rate_cpu
         print(f"{alpha:>6} {len(pile.table):>5} {wall:>12.2f} {cpu:>11.2f} {pile.meta['attempted_moves']:>10} "
-              f"{rate_wall / 1e6:>22.2f} {rate_cpu / 1e6:>6.2f} {rate_cpu / reference:>17.2f} {accepted:>8.3f}")
+              f"{rate_wall / 1e6:>22.2f} {rate_cpu / 1e6:>6.2f} {rate_cpu / reference:>17.2f} {accepted:>8.3f} "
+              f"{capped_groups(pile):>13}")
 
     print("\n3. against pymunk: alpha 12 rods, box 10 L wide")
     print(f"{'rods':>5} {'ours wall s':>11} {'ours cpu s':>10} {'pymunk wall s':>13} {'pymunk cpu s':>12} "
