@@ -250,6 +250,19 @@ def noise_units(noise, sigma_px, zoom=1):
     return noise_strength(noise, sigma_photo_px) / zoom**2, noise / (2.0 * np.sqrt(np.pi) * sigma_photo_px)
 
 
+@numba.njit(cache=True)
+def _centres(strength, normal_x, normal_y, offset, low):
+    """1 where a pixel is stronger than ``low`` and the line through its sub-pixel centre crosses
+    its square, else 0 (uint8)."""
+    rows, cols = strength.shape
+    out = np.zeros((rows, cols), np.uint8)
+    for r in range(rows):
+        for c in range(cols):
+            if strength[r, c] > low and abs(offset[r, c]) <= 0.5 * (abs(normal_x[r, c]) + abs(normal_y[r, c])):
+                out[r, c] = 1
+    return out
+
+
 def ridge_points(field, low, high, flank_px, min_drop, mask=None):
     """Ridge-centre pixels kept by hysteresis on ridge strength.
 
@@ -265,23 +278,21 @@ def ridge_points(field, low, high, flank_px, min_drop, mask=None):
         ``row``, ``col`` (pixel), ``x_px``, ``y_px`` (sub-pixel centre), ``direction_deg``
         (line direction as seen, in (-90, 90]), ``strength``.
     """
-    offset = field.offset_px
-    dx, dy = offset * field.normal_x, offset * field.normal_y
-    crosses = np.abs(offset) <= 0.5 * (np.abs(field.normal_x) + np.abs(field.normal_y))
-    centre = crosses & (field.strength > low)
+    centre = _centres(field.strength, field.normal_x, field.normal_y, field.offset_px, np.float32(low))
     if mask is not None:
-        centre &= mask
+        centre &= mask.astype(np.uint8)
     rows, cols = np.nonzero(centre)
     drop = _flank_drop(field, rows, cols, flank_px)
-    centre[rows[drop < min_drop], cols[drop < min_drop]] = False
-    n_labels, labels = cv2.connectedComponents(centre.astype(np.uint8), connectivity=8)
-    rows, cols = np.nonzero(centre)
+    centre[rows[drop < min_drop], cols[drop < min_drop]] = 0
+    rows, cols = rows[drop >= min_drop], cols[drop >= min_drop]
+    n_labels, labels = cv2.connectedComponents(centre, connectivity=8)
     label = labels[rows, cols]
     peak = np.zeros(n_labels, np.float32)
     np.maximum.at(peak, label, field.strength[rows, cols])
     keep = peak[label] >= high
     rows, cols = rows[keep], cols[keep]
     nx, ny = field.normal_x[rows, cols], field.normal_y[rows, cols]
+    offset = field.offset_px[rows, cols]
     # The line runs perpendicular to the normal: (-ny, nx) in pixels; angle as seen has y up.
     direction_deg = np.rad2deg(np.arctan2(-nx, -ny))
     direction_deg = np.mod(direction_deg + 90.0, 180.0) - 90.0
@@ -289,8 +300,8 @@ def ridge_points(field, low, high, flank_px, min_drop, mask=None):
     return {
         "row": rows,
         "col": cols,
-        "x_px": cols + dx[rows, cols],
-        "y_px": rows + dy[rows, cols],
+        "x_px": cols + offset * nx,
+        "y_px": rows + offset * ny,
         "direction_deg": direction_deg,
         "strength": field.strength[rows, cols],
     }

@@ -19,7 +19,7 @@ def _grow_regions(rows, cols, x_px, y_px, direction_rad, order, shape, reach_px,
     """Label ridge points by region growing; returns a segment label per point (-1: none)."""
     height, width = shape
     n = rows.size
-    index = -np.ones((height, width), np.int64)
+    index = np.full((height, width), -1, np.int32)
     for k in range(n):
         index[rows[k], cols[k]] = k
     label = -np.ones(n, np.int64)
