@@ -21,10 +21,14 @@ from rodvision import ridges
 COARSE_DIAMETERS_PX = 2.5 * 1.2 ** np.arange(17)
 #: The coarse search looks at one window of the photo, where it is darkest: this many pixels
 #: wide, or this many trial diameters if that is more.
-COARSE_WINDOW_PX = 512
-COARSE_WINDOW_D = 48.0
+COARSE_WINDOW_PX = 256
+COARSE_WINDOW_D = 64.0
 #: The coarse search shrinks the photo so that a trial diameter is at most about this many pixels.
 COARSE_WORK_DIAMETER_PX = 8.0
+#: Steps 2 and 3 look at the darkest window of the photo this many pixels wide, or this many
+#: diameters if that is more (a few hundred rods; the whole photo would take longer, no better).
+SAMPLE_WINDOW_PX = 1024
+SAMPLE_WINDOW_D = 128.0
 #: The diameter is re-measured with lines found at the last estimate until it moves by less
 #: than this fraction (at most ``MAX_REFINEMENTS`` times); the lengths come from that last run.
 CONVERGED_FRACTION = 0.03
@@ -71,6 +75,7 @@ def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
     if diameter_px is None:
         guess = coarse_diameter_px(image, mask)
         info["coarse_diameter_px"] = guess
+        image, mask = _busiest_window(image, mask, int(max(SAMPLE_WINDOW_PX, SAMPLE_WINDOW_D * guess)))
         for _ in range(MAX_REFINEMENTS):
             lines = find_rods(image, guess, None, mask)
             estimate, spread, n_used = diameter_from_edges(image, lines, guess)
@@ -85,6 +90,7 @@ def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
     else:
         info["diameter"] = {"source": "given", "value_px": float(diameter_px), "spread_px": 0.0, "n_used": 0}
         info["coarse_diameter_px"] = None
+        image, mask = _busiest_window(image, mask, int(max(SAMPLE_WINDOW_PX, SAMPLE_WINDOW_D * diameter_px)))
         lines = find_rods(image, diameter_px, None, mask)
     length_px, spread, n_used = length_from_lines(lines["length_px"].to_numpy(), diameter_px)
     info["length"] = {"source": "auto", "value_px": length_px, "spread_px": spread, "n_used": n_used}
