@@ -18,7 +18,7 @@ from rodsim.errors import InputError
 from rodvision import ridges
 
 #: Trial diameters (pixels) of the coarse search.
-COARSE_DIAMETERS_PX = 2.5 * 1.2 ** np.arange(17)
+COARSE_DIAMETERS_PX = 2.5 * 1.3 ** np.arange(12)
 #: The coarse search looks at one window of the photo, where it is darkest: this many pixels
 #: wide, or this many trial diameters if that is more.
 COARSE_WINDOW_PX = 256
@@ -34,7 +34,7 @@ SAMPLE_WINDOW_D = 128.0
 CONVERGED_FRACTION = 0.03
 MAX_REFINEMENTS = 3
 #: The coarse search stops once this many trials in a row find under a third of the most lines.
-COARSE_PATIENCE = 3
+COARSE_PATIENCE = 2
 #: Lines shorter than this many diameters do not take part in the calibration.
 MIN_LINE_D = 4.0
 #: Half-widths are sampled this far from each line's axis, in diameters of the current guess.
@@ -147,12 +147,12 @@ def _busiest_window(image, mask, size_px):
     scored = image if mask is None else np.where(mask, image, image.max())
     sums = cv2.integral(scored.astype(np.float64))
     step = max(size_px // 4, 1)
-    best, best_at = np.inf, (0, 0)
-    for top in range(0, height - size_y + 1, step):
-        for left in range(0, width - size_x + 1, step):
-            total = sums[top + size_y, left + size_x] - sums[top, left + size_x] - sums[top + size_y, left] + sums[top, left]
-            if total < best:
-                best, best_at = total, (top, left)
+    tops = np.arange(0, height - size_y + 1, step)
+    lefts = np.arange(0, width - size_x + 1, step)
+    t, l = np.meshgrid(tops, lefts, indexing="ij")
+    totals = sums[t + size_y, l + size_x] - sums[t, l + size_x] - sums[t + size_y, l] + sums[t, l]
+    best = np.unravel_index(np.argmin(totals), totals.shape)
+    best_at = (int(tops[best[0]]), int(lefts[best[1]]))
     top, left = best_at
     crop = (slice(top, top + size_y), slice(left, left + size_x))
     return image[crop], None if mask is None else mask[crop]
