@@ -51,7 +51,7 @@ EXCLUSION_D = 0.8
 #: profile, not lines.
 MIN_SUPPORT = 0.5
 #: Rods scoring below this are dropped.
-MIN_SCORE = 0.2
+MIN_SCORE = 0.3
 
 
 @dataclass
