@@ -35,36 +35,57 @@ def add_parser(subparsers):
     parser.add_argument("--alpha", type=float, required=True, help="aspect ratio L/D, 1 to 1000")
     parser.add_argument("--out", metavar="PILE.csv", required=True, help="rod table to write (the JSON goes beside it)")
     parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    parser.add_argument("--shape", choices=("rectangle", "spherocylinder"), default="rectangle",
-                        help="rod shape (default rectangle, the shadow of a cut cylinder)")
-    parser.add_argument("--width-d", type=float, default=None, metavar="W", help="box width in D (default 10 L)")
-    parser.add_argument("--height-d", type=float, default=None, metavar="H",
-                        help="stop when the pile is this high across the box, in D (default 7 L unless --rods)")
-    parser.add_argument("--rods", type=int, default=None, metavar="N", help="stop after pouring N rods")
-    parser.add_argument("--max-step-d", type=float, default=None, metavar="S",
-                        help="longest distance a point of a rod travels in one move, in D (default L/6)")
-    parser.add_argument("--window", type=int, default=None, metavar="MOVES",
-                        help="energy window in attempted moves (default 10 per rod that can still move)")
-    parser.add_argument("--energy-tol", type=float, default=1e-3, metavar="D",
-                        help="settled when the centre heights fell by less than this per moving rod over the "
-                             "window, in D (default 0.001)")
-    parser.add_argument("--group-size", type=int, default=None, metavar="N",
-                        help="rods poured per group (default 5 per rod length of box width)")
-    parser.add_argument("--lattice-d", type=float, default=None, metavar="A",
-                        help="snap centres to a lattice of this spacing in D, as in the paper (default continuous)")
-    parser.add_argument("--periodic", action="store_true", help="periodic side boundaries instead of walls")
+    add_pile_options(parser)
     parser.set_defaults(func=run)
+
+
+# argparse destination -> keyword of rodsim.pile.build_pile, for every option add_pile_options adds
+PILE_OPTIONS = {"shape": "shape", "width_d": "width_d", "height_d": "height_d", "rods": "n_rods",
+                "max_step_d": "max_step_d", "window": "window", "energy_tol": "energy_tol",
+                "group_size": "group_size", "lattice_d": "lattice_d", "periodic": "periodic"}
+
+
+def add_pile_options(parser_or_group, defaults_for_sweep=False):
+    """Add the options of :func:`rodsim.pile.build_pile` (see :data:`PILE_OPTIONS`) to a parser or group.
+
+    With ``defaults_for_sweep`` every option defaults to None (``--periodic`` too), so that
+    :func:`pile_options` keeps only those given and the rest fall back to build_pile's defaults.
+    """
+    def default(value):
+        return None if defaults_for_sweep else value
+
+    add = parser_or_group.add_argument
+    add("--shape", choices=("rectangle", "spherocylinder"), default=default("rectangle"),
+        help="rod shape (default rectangle, the shadow of a cut cylinder)")
+    add("--width-d", type=float, default=None, metavar="W", help="box width in D (default 10 L)")
+    add("--height-d", type=float, default=None, metavar="H",
+        help="stop when the pile is this high across the box, in D (default 7 L unless --rods)")
+    add("--rods", type=int, default=None, metavar="N", help="stop after pouring N rods")
+    add("--max-step-d", type=float, default=None, metavar="S",
+        help="longest distance a point of a rod travels in one move, in D (default L/6)")
+    add("--window", type=int, default=None, metavar="MOVES",
+        help="energy window in attempted moves (default 10 per rod that can still move)")
+    add("--energy-tol", type=float, default=default(1e-3), metavar="D",
+        help="settled when the centre heights fell by less than this per moving rod over the "
+             "window, in D (default 0.001)")
+    add("--group-size", type=int, default=None, metavar="N",
+        help="rods poured per group (default 5 per rod length of box width)")
+    add("--lattice-d", type=float, default=None, metavar="A",
+        help="snap centres to a lattice of this spacing in D, as in the paper (default continuous)")
+    add("--periodic", action="store_true", default=default(False),
+        help="periodic side boundaries instead of walls")
+
+
+def pile_options(args):
+    """The build_pile keywords of the pile options in ``args`` that are not None."""
+    return {keyword: getattr(args, name) for name, keyword in PILE_OPTIONS.items() if getattr(args, name) is not None}
 
 
 def run(args):
     """Build the pile, write it, print a one-line summary; return 0."""
     from rodsim.pile import build_pile, write_pile
 
-    pile = build_pile(
-        args.alpha, args.seed, shape=args.shape, width_d=args.width_d, height_d=args.height_d,
-        n_rods=args.rods, max_step_d=args.max_step_d, window=args.window, energy_tol=args.energy_tol,
-        group_size=args.group_size, lattice_d=args.lattice_d, periodic=args.periodic, progress=True,
-    )
+    pile = build_pile(args.alpha, args.seed, **pile_options(args), progress=True)
     write_pile(pile, args.out)
     meta = pile.meta
     print(f"{args.out}: {meta['rods']} rods, box {meta['box_width']:g} D wide, "

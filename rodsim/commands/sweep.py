@@ -3,6 +3,9 @@
 import argparse
 import os
 
+# PILE_OPTIONS (argparse destination -> build_pile keyword) is also read from here by rodvision.report
+from rodsim.commands.pile import PILE_OPTIONS, add_pile_options, pile_options  # noqa: F401
+
 
 DESCRIPTION = """\
 Build every pile of an aspect-ratio sweep as an independent task, measure it with
@@ -29,11 +32,6 @@ example (the paper's sweep: 7 aspect ratios x 5 piles):
 """
 
 
-# argparse destination -> keyword of rodsim.pile.build_pile
-PILE_OPTIONS = {"shape": "shape", "width_d": "width_d", "height_d": "height_d", "rods": "n_rods",
-                "max_step_d": "max_step_d", "lattice_d": "lattice_d", "periodic": "periodic"}
-
-
 def add_parser(subparsers):
     """Add the ``sweep`` subcommand."""
     parser = subparsers.add_parser(
@@ -51,16 +49,7 @@ def add_parser(subparsers):
                         help="existing Dask scheduler, e.g. tcp://host:8786 (default: $DASK_SCHEDULER_ADDRESS)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     piles = parser.add_argument_group("pile options (passed to every pile, as in `rodsim pile`; default: its defaults)")
-    piles.add_argument("--shape", choices=("rectangle", "spherocylinder"), default=None, help="rod shape")
-    piles.add_argument("--width-d", type=float, default=None, metavar="W", help="box width in D (default 10 L)")
-    piles.add_argument("--height-d", type=float, default=None, metavar="H",
-                       help="stop when the pile is this high across the box, in D (default 7 L unless --rods)")
-    piles.add_argument("--rods", type=int, default=None, metavar="N", help="stop after pouring N rods")
-    piles.add_argument("--max-step-d", type=float, default=None, metavar="S",
-                       help="longest distance a point of a rod travels in one move, in D (default L/6)")
-    piles.add_argument("--lattice-d", type=float, default=None, metavar="A",
-                       help="snap centres to a lattice of this spacing in D, as in the paper")
-    piles.add_argument("--periodic", action="store_true", default=None, help="periodic side boundaries")
+    add_pile_options(piles, defaults_for_sweep=True)
     parser.set_defaults(func=run)
 
 
@@ -68,10 +57,8 @@ def run(args):
     """Run the sweep; return 0 if every pile is done, 1 if any failed."""
     from rodsim.sweep import SUMMARY_FILE, run_sweep
 
-    pile_options = {keyword: getattr(args, name) for name, keyword in PILE_OPTIONS.items()
-                    if getattr(args, name) is not None}
     jobs = args.jobs if args.jobs is not None else len(os.sched_getaffinity(0))
-    summary = run_sweep(args.out, args.alpha, args.piles, args.seed, pile_options=pile_options, jobs=jobs,
+    summary = run_sweep(args.out, args.alpha, args.piles, args.seed, pile_options=pile_options(args), jobs=jobs,
                         scheduler=args.scheduler, progress=not args.no_progress)
     counts = summary["status"].value_counts()
     print(f"{len(summary)} piles: {counts.get('done', 0)} built, {counts.get('skipped', 0)} already done, "
