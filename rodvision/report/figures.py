@@ -15,6 +15,7 @@ from rodvision.report.curves import CORRELATION_THRESHOLD, mean_curve, pooled_vo
 
 EXPERIMENT_STYLE = {"marker": "o", "color": "black", "linestyle": "none", "markersize": 4}
 SIMULATION_STYLE = {"marker": "*", "color": "tab:red", "linestyle": "none", "markersize": 6}
+REFERENCE_STYLE = {"color": "grey", "linewidth": 0.8}  # thin grey guide lines: zero, paper values
 FIGURE_SIZE_IN = (6.0, 4.2)
 PAPER_VOID_EXPONENT = 2.37
 
@@ -64,15 +65,25 @@ def _side_by_side(selection, curve, x, y):
     return pairs
 
 
-def figure_angle_distribution(selection):
-    """Paper Fig. 3: P(theta) of experiment and simulation."""
-    pairs = _side_by_side(selection, "angle_distribution", "theta_deg", "P_per_rad")
+def _side_by_side_figure(selection, curve, x, y):
+    """A figure of the :func:`_side_by_side` mean curves with error bars: ``(figure, axes, pairs)``, or None
+    when neither input has the curve."""
+    pairs = _side_by_side(selection, curve, x, y)
     if not pairs:
         return None
     figure, (axes,) = _new_figure()
-    for curve, style, label in pairs:
-        _errorbar(axes, curve, "theta_deg", style, label)
-    axes.axhline(1 / np.pi, color="grey", linewidth=0.8, linestyle=":", label="isotropic, 1/π")
+    for mean, style, label in pairs:
+        _errorbar(axes, mean, x, style, label)
+    return figure, axes, pairs
+
+
+def figure_angle_distribution(selection):
+    """Paper Fig. 3: P(theta) of experiment and simulation."""
+    drawn = _side_by_side_figure(selection, "angle_distribution", "theta_deg", "P_per_rad")
+    if drawn is None:
+        return None
+    figure, axes, _ = drawn
+    axes.axhline(1 / np.pi, linestyle=":", label="isotropic, 1/π", **REFERENCE_STYLE)
     axes.set_xlabel("rod angle θ from horizontal (degrees)")
     axes.set_ylabel("P(θ) (per radian)")
     axes.set_xlim(-90, 90)
@@ -86,14 +97,12 @@ def figure_angle_distribution(selection):
 
 def figure_order_vs_height(selection):
     """Paper Fig. 4: Q_h(h) against h / L."""
-    pairs = _side_by_side(selection, "order_vs_height", "h_L", "Q_h")
-    if not pairs:
+    drawn = _side_by_side_figure(selection, "order_vs_height", "h_L", "Q_h")
+    if drawn is None:
         return None
-    figure, (axes,) = _new_figure()
-    for curve, style, label in pairs:
-        _errorbar(axes, curve, "h_L", style, label)
-    axes.axhline(0.0, color="grey", linewidth=0.8, linestyle=":")
-    axes.axvline(1.0, color="grey", linewidth=0.8, linestyle="--", label="h = L")
+    figure, axes, _ = drawn
+    axes.axhline(0.0, linestyle=":", **REFERENCE_STYLE)
+    axes.axvline(1.0, linestyle="--", label="h = L", **REFERENCE_STYLE)
     axes.set_xlabel("height of rod centre h / L")
     axes.set_ylabel("order parameter Q_h(h) = ⟨cos 2θ⟩ at height h")
     axes.set_ylim(-1.05, 1.05)
@@ -158,19 +167,17 @@ def figure_orientational_correlation(selection):
     """Paper Fig. 6: Q~(r / L) of experiment and simulation with the analytic uniform-angle curve."""
     from rodvision.measures.analytic import analytic_correlation
 
-    pairs = _side_by_side(selection, "orientational_correlation", "r_L", "Q_tilde")
-    if not pairs:
+    drawn = _side_by_side_figure(selection, "orientational_correlation", "r_L", "Q_tilde")
+    if drawn is None:
         return None
-    figure, (axes,) = _new_figure()
-    for curve, style, label in pairs:
-        _errorbar(axes, curve, "r_L", style, label)
+    figure, axes, pairs = drawn
     alpha_line = selection.exp_alpha if selection.exp_alpha is not None else selection.sim_alpha
     r_L = np.linspace(0.0, float(max(curve["r_L"].max() for curve, _, _ in pairs)), 121)
     axes.plot(r_L, analytic_correlation(r_L, alpha_line), color="tab:blue", linewidth=1.2,
               label=f"all allowed angles equally likely (α = {alpha_line:g})")
     for r_dashed in (0.5, 1.0):
-        axes.axvline(r_dashed, color="grey", linewidth=0.8, linestyle="--")
-    axes.axhline(0.0, color="grey", linewidth=0.8, linestyle=":")
+        axes.axvline(r_dashed, linestyle="--", **REFERENCE_STYLE)
+    axes.axhline(0.0, linestyle=":", **REFERENCE_STYLE)
     axes.set_xlabel("centre separation r / L")
     axes.set_ylabel("Q̃(r) = ⟨cos 2Δθ⟩")
     axes.legend(fontsize=8)
@@ -198,9 +205,9 @@ def figure_normalised_correlation(selection):
     if selection.exp_samples:
         curve = mean_curve(selection.exp_samples, "orientational_correlation", "r_L", "Q_tilde_normalised")
         _errorbar(axes, curve, "r_L", EXPERIMENT_STYLE, _labels(selection)[0])
-    axes.axhline(0.0, color="grey", linewidth=0.8, linestyle=":")
-    axes.axhline(CORRELATION_THRESHOLD, color="grey", linewidth=0.8, linestyle="--",
-                 label=f"{CORRELATION_THRESHOLD:g}: read-off of the correlation length")
+    axes.axhline(0.0, linestyle=":", **REFERENCE_STYLE)
+    axes.axhline(CORRELATION_THRESHOLD, linestyle="--",
+                 label=f"{CORRELATION_THRESHOLD:g}: read-off of the correlation length", **REFERENCE_STYLE)
     axes.set_xlabel("centre separation r / L")
     axes.set_ylabel("(Q̃ − Q̃∞) / (1 − Q̃∞)")
     axes.legend(fontsize=7)
@@ -221,7 +228,7 @@ def figure_contact_and_order(selection):
     for axes, key, label, paper_value, paper_label in panels:
         for source, style in ((simulation, SIMULATION_STYLE), (experiment, EXPERIMENT_STYLE)):
             _scalar_points(axes, source, key, style)
-        axes.axhline(paper_value, color="grey", linewidth=0.8, linestyle="--", label=paper_label)
+        axes.axhline(paper_value, linestyle="--", label=paper_label, **REFERENCE_STYLE)
         axes.set_ylabel(label)
         axes.legend(fontsize=8)
     _alpha_axis(bottom, experiment.alphas + simulation.alphas)
