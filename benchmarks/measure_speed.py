@@ -11,7 +11,6 @@ labelling) for the voids of the photo and of the table (drawn at 10 px per D). T
 """
 
 import argparse
-import time
 from pathlib import Path
 
 import cv2
@@ -24,20 +23,11 @@ from rodsim.render import render_photo
 from rodvision.measures import contacts, measure_pile, orientational_correlation, voids_from_image, voids_from_table
 from rodvision.measures.rods import rod_arrays, rod_polygons
 from rodvision.measures.voids import background_mask, cell_mask, opening_radius_px
+from timing import best_time
 
 SAMPLE = Path(__file__).resolve().parent.parent / "sample_images" / "alpha12_clean.truth.csv"
 BOX_WIDTH_D = 336.0
 PHOTO_PX = 2.6e6
-
-
-def best_time(function, repeat):
-    """Smallest wall time of ``repeat`` calls, and the last result."""
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        result = function()
-        times.append(time.perf_counter() - start)
-    return min(times), result
 
 
 def correlation_by_rod_loop(table, r_max_L=3.0, dr_L=0.05):

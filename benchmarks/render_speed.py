@@ -10,11 +10,12 @@ Run: ``/work/venv/bin/python benchmarks/render_speed.py`` (add ``--repeat N`` fo
 """
 
 import argparse
-import time
 
 import numpy as np
 import pandas as pd
 import shapely
+
+from timing import best_time
 
 ALPHA = 12.0
 N_RODS = 2000
@@ -72,15 +73,6 @@ def area_errors(darkness, truth):
         x0, y0, x1, y1 = (int(v) for v in np.round(polygon.bounds))
         errors.append(darkness[y0 - 2 : y1 + 3, x0 - 2 : x1 + 3].sum() / polygon.area - 1.0)
     return np.abs(np.array(errors))
-
-
-def best_time(function, repeat):
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        result = function()
-        times.append(time.perf_counter() - start)
-    return min(times), result
 
 
 def main():
