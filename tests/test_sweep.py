@@ -1,7 +1,6 @@
 """rodsim sweep: the same piles on a two-worker Dask cluster as serially; resumable; failures
 reported while the other piles finish; seeds spawned per (alpha, pile) from one root."""
 
-import logging
 import os
 
 import numpy as np
@@ -22,15 +21,6 @@ TINY = {"width_d": 60.0, "height_d": 25.0}  # a few dozen rods: each pile builds
 @pytest.fixture(autouse=True)
 def no_scheduler_from_environment(monkeypatch):
     monkeypatch.delenv(SCHEDULER_ENV, raising=False)
-
-
-@pytest.fixture(scope="module")
-def cluster():
-    distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.ERROR
-    ) as local_cluster:
-        yield local_cluster
 
 
 @pytest.fixture(scope="module")

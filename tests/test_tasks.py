@@ -1,6 +1,5 @@
 """rodsim.tasks.map_tasks: the same outcomes serially, on a local cluster and on a given scheduler."""
 
-import logging
 import math
 import os
 
@@ -41,15 +40,6 @@ def check_outcomes(outcomes):
         else:
             assert error is None
             assert root == pytest.approx(math.sqrt(item))
-
-
-@pytest.fixture(scope="module")
-def cluster():
-    distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.ERROR
-    ) as local_cluster:
-        yield local_cluster
 
 
 def test_serial_runs_in_process_and_reports_failures(monkeypatch):
