@@ -253,8 +253,8 @@ def slit_level_cut(line_level):
 def _drop_overlaps(rods, diameter_px):
     """Keep, among lines that would make overlapping rods, the best-scoring one.
 
-    Two lines closer than ``EXCLUSION_D`` diameters across each other (within 10 degrees of
-    parallel) over a common stretch of at least a third of the shorter cannot both be rods:
+    Two lines (within 10 degrees of parallel) closer than ``EXCLUSION_D`` diameters in the middle
+    of a common stretch at least two thirds of the shorter one long cannot both be rods:
     rods do not overlap. This removes a rod found twice, and a slit between two rods.
     """
     rods = rods.sort_values("score", ascending=False).reset_index(drop=True)
@@ -271,8 +271,12 @@ def _drop_overlaps(rods, diameter_px):
     parallel = np.abs(ux[i] * ux[j] + uy[i] * uy[j]) >= np.cos(np.deg2rad(10.0))
     dx, dy = x[j] - x[i], y[j] - y[i]
     along = dx * ux[i] + dy * uy[i]
-    across = np.abs(-dx * uy[i] + dy * ux[i])
-    common = np.minimum(along + half[j], half[i]) - np.maximum(along - half[j], -half[i])
+    common_from, common_to = np.maximum(along - half[j], -half[i]), np.minimum(along + half[j], half[i])
+    common = common_to - common_from
+    # How far apart the two lines are in the middle of their common stretch.
+    middle = 0.5 * (common_from + common_to)
+    px, py = x[i] + middle * ux[i] - x[j], y[i] + middle * uy[i] - y[j]
+    across = np.abs(px * uy[j] - py * ux[j])
     clash = parallel & (across < EXCLUSION_D * diameter_px) & (common >= np.minimum(half[i], half[j]) * 2.0 / 3.0)
     drop = np.zeros(len(rods), bool)
     order = np.lexsort((j[clash], i[clash]))
