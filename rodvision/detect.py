@@ -50,6 +50,9 @@ EXCLUSION_D = 0.8
 #: Lines with fewer ridge points than this per pixel of their length are gaps bridged by the
 #: profile, not lines.
 MIN_SUPPORT = 0.5
+#: In the overlap exclusion, a line found on the photo averaged along the rods ranks as if its
+#: score were this much lower.
+AVERAGED_RANK = 0.5
 #: Rods scoring below this are dropped.
 MIN_SCORE = 0.3
 
@@ -164,7 +167,13 @@ def _tile_candidates(image, diameter_px, length_px, mask):
         return _line_candidates(image, diameter_px, length_px, mask)
     # The noise is that of the photo's own pixels (upsampling correlates neighbours).
     noise = ridges.noise_sigma(ridges.normalise_illumination(image, _background_block_px(diameter_px, length_px)))
-    found = _line_candidates(big, diameter_px * zoom, None if length_px is None else length_px * zoom, big_mask, zoom, noise)
+    sizes = (diameter_px * zoom, None if length_px is None else length_px * zoom)
+    # Thin lines lie on few pixels: look a second time with the photo averaged along the rods
+    # (weak lines show up), and keep both; the overlap exclusion keeps the better of a pair.
+    found = pd.concat([
+        _line_candidates(big, *sizes, big_mask, zoom, noise).assign(averaged=False),
+        _line_candidates(big, *sizes, big_mask, zoom, noise, along=True).assign(averaged=True),
+    ], ignore_index=True)
     # Pixel centres: original x maps to zoom * x + (zoom - 1) / 2 on the upsampled grid.
     for name in ("x_px", "y_px"):
         found[name] = (found[name] - 0.5 * (zoom - 1)) / zoom
@@ -178,15 +187,21 @@ def _background_block_px(diameter_px, length_px):
     return max(BACKGROUND_BLOCK_D * diameter_px, length_px or 0.0)
 
 
-def _line_candidates(image, diameter_px, length_px, mask, zoom=1, noise=None):
+def _line_candidates(image, diameter_px, length_px, mask, zoom=1, noise=None, along=False):
     """:func:`rod_candidates` on a grid ``zoom`` times finer than the photo (sizes in its pixels).
 
     ``noise`` is the photo's pixel noise (relative to the background); measured here if None.
+    With ``along``, the photo is first averaged along the rods
+    (:func:`rodvision.ridges.smooth_along_lines`), which lowers the noise by about the square
+    root of the photo pixels averaged.
     """
     normalised = ridges.normalise_illumination(image, _background_block_px(diameter_px, length_px))
     sigma_px = ridges.ridge_sigma_px(diameter_px, zoom)
-    field_ = ridges.ridge_field(normalised, sigma_px)
     noise = ridges.noise_sigma(normalised) if noise is None else noise
+    if along:
+        normalised = ridges.smooth_along_lines(normalised, diameter_px)
+        noise = noise / np.sqrt(2.0 * ridges.ALONG_SMOOTHING_D * diameter_px / zoom + 1.0)
+    field_ = ridges.ridge_field(normalised, sigma_px)
     unit, smoothed_noise = ridges.noise_units(noise, sigma_px, zoom)
     points = ridges.ridge_points(
         field_, LOW_NOISE_UNITS * unit, HIGH_NOISE_UNITS * unit, ridges.flank_px(diameter_px, zoom),
@@ -257,7 +272,9 @@ def _drop_overlaps(rods, diameter_px):
     of a common stretch at least two thirds of the shorter one long cannot both be rods:
     rods do not overlap. This removes a rod found twice, and a slit between two rods.
     """
-    rods = rods.sort_values("score", ascending=False).reset_index(drop=True)
+    # A rod seen without averaging along the rods is measured more sharply: it goes first.
+    rank = rods["score"] * np.where(rods.get("averaged", False), AVERAGED_RANK, 1.0)
+    rods = rods.iloc[np.argsort(-rank.to_numpy(), kind="stable")].reset_index(drop=True)
     if len(rods) < 2:
         return rods
     x, y = rods["x_px"].to_numpy(), rods["y_px"].to_numpy()

@@ -29,6 +29,8 @@ _NO_CENTRE_PX = 10.0
 FLANK_D = 0.25
 #: Smallest distance (photo pixels) from a line at which its rims are looked for.
 MIN_FLANK_PX = 1.0
+#: Half-length (diameters) of the average along the rods' direction (see smooth_along_lines).
+ALONG_SMOOTHING_D = 0.75
 #: Rods thinner than this (pixels) are looked for on an upsampled copy of the photo.
 MIN_FILTER_DIAMETER_PX = 8.0
 
@@ -61,6 +63,46 @@ def flank_px(diameter_px, zoom=1):
     ``MIN_FLANK_PX`` photo pixels so that on thin rods a line straddling two pixel rows is not
     taken for its own rim."""
     return max(FLANK_D * diameter_px, MIN_FLANK_PX * zoom)
+
+
+def smooth_along_lines(image, diameter_px):
+    """Average the photo along the local direction of the rods, over +-``ALONG_SMOOTHING_D`` D.
+
+    The direction comes from the structure tensor of the photo (gradients smoothed over half a
+    diameter: the rods' dark edges set it). Averaging along a rod keeps its profile across and
+    lowers the noise, so that a weak bright line a few pixels wide stands out; where rods meet at
+    an angle the direction is uncertain and the average mixes them a little.
+    """
+    image = np.asarray(image, dtype=np.float32)
+    gx = cv2.Sobel(image, cv2.CV_32F, 1, 0, ksize=3, scale=0.125)
+    gy = cv2.Sobel(image, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)
+    rho = max(0.5 * diameter_px, 1.0)
+    jxx = cv2.GaussianBlur(gx * gx, (0, 0), rho)
+    jxy = cv2.GaussianBlur(gx * gy, (0, 0), rho)
+    jyy = cv2.GaussianBlur(gy * gy, (0, 0), rho)
+    # The rods run across the dominant gradient direction.
+    theta = 0.5 * np.arctan2(2.0 * jxy, jxx - jyy) + 0.5 * np.pi
+    reach = max(int(round(ALONG_SMOOTHING_D * diameter_px)), 1)
+    return _average_along(image, np.cos(theta).astype(np.float32), np.sin(theta).astype(np.float32), reach)
+
+
+@numba.njit(cache=True)
+def _average_along(image, tx, ty, reach):
+    """Mean of bilinear samples at p + k t, k = -reach..reach, for every pixel p."""
+    rows, cols = image.shape
+    out = np.empty_like(image)
+    for r in range(rows):
+        for c in range(cols):
+            total = 0.0
+            for k in range(-reach, reach + 1):
+                x = min(max(c + k * tx[r, c], 0.0), cols - 1.001)
+                y = min(max(r + k * ty[r, c], 0.0), rows - 1.001)
+                x0, y0 = int(x), int(y)
+                fx, fy = x - x0, y - y0
+                total += ((1 - fx) * (1 - fy) * image[y0, x0] + fx * (1 - fy) * image[y0, x0 + 1]
+                          + (1 - fx) * fy * image[y0 + 1, x0] + fx * fy * image[y0 + 1, x0 + 1])
+            out[r, c] = total / (2 * reach + 1)
+    return out
 
 
 def ridge_sigma_px(diameter_px, zoom=1):
