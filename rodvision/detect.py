@@ -9,7 +9,12 @@ The stages, each in its own module:
 3. :mod:`rodvision.refine`: chain collinear fragments, cut each line into rods where its
    strength fades (rod ends), using the length prior for rods that touch end to end, and fit
    each rod by least squares.
-4. here: score each rod, drop weak fragments and duplicates.
+4. here: score each rod, drop weak fragments, slits of background between rods (brighter
+   than a rod's line seen through the rod) and lines that would make overlapping rods.
+
+Photos of thin rods (under 8 px/D) are upsampled for the filter and looked at twice, the second
+time averaged along the rods' direction so that weak lines show; large photos are processed in
+overlapping tiles so that memory stays bounded.
 
 Pixel coordinates: origin at the centre of the top-left pixel, y down; ``angle_deg`` in
 (-90, 90], counter-clockwise as seen (a rod rising to the right has a positive angle).

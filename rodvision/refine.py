@@ -4,10 +4,11 @@ A rod's bright line fades in over about one diameter from each cut end, and the 
 along it reaches half its plateau ``LINE_END_INSET_D`` diameters plus ``LINE_END_INSET_PX``
 pixels inside each tip (measured on rods rendered by :mod:`rodsim.render` at 5 to 12 px/D; a
 camera with other optics may need other values). Segments that lie on one line with small gaps
-are chained; along each chain the ridge strength is sampled and cut into *runs* where it stays
-above half its plateau, so that two rods lying end to end (whose lines both fade at the joint)
-come apart, while a fragment broken by noise (a shallow dip) stays whole. A run much longer than
-the length prior is cut into rods of about that length at the weakest points of the line.
+are chained; along each chain the ridge strength (where the line has dark rims beside it) is
+sampled, smoothed, and cut into *runs* where it stays above half its plateau, so that two rods
+lying end to end (whose lines both fade at the joint) come apart. Short runs of one thin rod's
+line are joined while together they stay within the length prior; a run much longer than the
+prior is cut into rods of about that length at the weakest points of the line.
 """
 
 import numba
