@@ -15,6 +15,10 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
+# Kernels that update the cell list in the move loop: no allocation, so compiled without numba's
+# (atomic) reference counting of the arrays they are handed (see rodsim.settle).
+no_refcount_kernel = njit(cache=True, _nrt=False)
+
 Grid = namedtuple("Grid", "width_x width_y n_cols n_rows")
 Grid.__doc__ = "Cell width and height (D) and the number of cell columns and rows."
 
@@ -74,7 +78,7 @@ def fill_cells(x, y, n_placed, cells):
         insert_rod(i, cell_of(x[i], y[i], cells.grid), cells)
 
 
-@njit(cache=True)
+@no_refcount_kernel
 def cell_of(x, y, grid):
     """Index of the cell holding the point (x, y); points outside are clamped to the edge cells."""
     col = min(max(int(np.floor(x / grid.width_x)), 0), grid.n_cols - 1)
@@ -82,7 +86,7 @@ def cell_of(x, y, grid):
     return row * grid.n_cols + col
 
 
-@njit(cache=True)
+@no_refcount_kernel
 def insert_rod(i, cell, cells):
     """Put rod ``i`` into ``cell``."""
     slot = cells.counts[cell]
@@ -94,7 +98,7 @@ def insert_rod(i, cell, cells):
     cells.rod_slot[i] = slot
 
 
-@njit(cache=True)
+@no_refcount_kernel
 def remove_rod(i, cells):
     """Take rod ``i`` out of its cell (the cell's last member fills its slot)."""
     cell = cells.rod_cell[i]
@@ -108,7 +112,7 @@ def remove_rod(i, cells):
     cells.rod_slot[i] = -1
 
 
-@njit(cache=True)
+@no_refcount_kernel
 def move_rod(i, x, y, cells):
     """Update the cell of rod ``i`` after its centre moved to (x, y)."""
     cell = cell_of(x, y, cells.grid)
@@ -117,7 +121,7 @@ def move_rod(i, x, y, cells):
         insert_rod(i, cell, cells)
 
 
-@njit(cache=True)
+@no_refcount_kernel
 def cells_in_range(x_low, x_high, y_low, y_high, grid, periodic, out):
     """Write the distinct cells that meet the rectangle [x_low, x_high] x [y_low, y_high] into
     ``out`` (room for every cell); return how many.

@@ -35,6 +35,12 @@ from numba import njit
 from rodsim.cells import cell_of, cells_in_range, insert_rod, move_rod
 from rodsim.geometry import box_clearance_extents, gap_lower_bound_cs, half_extents_cs, rod_gap_cs, rods_overlap_cs
 
+# Kernels of the move loop take the rod and cell arrays but never allocate: they are compiled
+# without numba's reference counting (``_nrt=False``), which otherwise increments and decrements
+# every array of the Rods and Cells tuples (atomically) on each call, a third of a move's time.
+# The arithmetic is untouched, so the moves are the same bit for bit.
+no_refcount_kernel = njit(cache=True, _nrt=False)
+
 TRIAL_STEP_D = 1e-3
 MARGIN_D = 0.5 * TRIAL_STEP_D
 NEAR_D = TRIAL_STEP_D + MARGIN_D
@@ -48,7 +54,7 @@ Box.__doc__ = """The pile's fixed parameters: rod length and diameter (D), shape
 periodic sides, bounding radius of a rod (D), lattice spacing (D, 0 for none), longest move (D)."""
 
 
-@njit(cache=True)
+@no_refcount_kernel
 def set_pose(i, x, y, theta, rods, box):
     """Write a pose into the arrays of rod ``i`` (cosine, sine and extents follow)."""
     c = np.cos(theta)
@@ -71,7 +77,7 @@ def _offset_x(dx, box):
     return dx
 
 
-@njit(cache=True)
+@no_refcount_kernel
 def gather_candidates(i, x, y, half_x, half_y, rods, box, cells, cell_scratch, out):
     """Rods other than ``i`` whose centres lie within (half_x, half_y) of (x, y); return how many."""
     n_cells = cells_in_range(x - half_x, x + half_x, y - half_y, y + half_y, cells.grid, box.periodic, cell_scratch)
@@ -172,7 +178,7 @@ def _box_cap(here, motion, cap, box):
     return cap
 
 
-@njit(cache=True)
+@no_refcount_kernel
 def follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, hint=-1):
     """How far rod ``i`` gets along the path (dx, dy, dtheta) before it would overlap something.
 
@@ -276,7 +282,7 @@ def follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, h
         left -= step
 
 
-@njit(cache=True)
+@no_refcount_kernel
 def commit_move(i, t, dx, dy, dtheta, rods, box, cells):
     """Move rod ``i`` to the fraction ``t`` of its path and update its cell."""
     x = rods.x[i] + t * dx
@@ -306,7 +312,7 @@ def draw_move(x, y, box):
     return dx, dy, dtheta
 
 
-@njit(cache=True)
+@no_refcount_kernel
 def attempt_move(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, blockers):
     """Try one move of rod ``i``; ``blockers[i]`` (the rod that stopped it last, or -1) is
     used as the hint of :func:`follow_path` and updated.
@@ -352,12 +358,19 @@ def settle(active, rods, box, cells, window, energy_tol, max_attempts, seed):
         heights (D), and whether the energy window (rather than ``max_attempts``) stopped it.
     """
     np.random.seed(seed)
-    n_active = active.size
     n = rods.x.size
     cell_scratch = np.empty(cells.counts.size, dtype=np.int64)
     candidates = np.empty(n, dtype=np.int64)
     blockers = np.full(n, -1, dtype=np.int64)
     history = np.empty(window)
+    return _settle_moves(active, rods, box, cells, window, energy_tol, max_attempts, cell_scratch, candidates, blockers,
+                         history)
+
+
+@no_refcount_kernel
+def _settle_moves(active, rods, box, cells, window, energy_tol, max_attempts, cell_scratch, candidates, blockers, history):
+    """The move loop of :func:`settle`, given its scratch arrays (numba's generator already seeded)."""
+    n_active = active.size
     drop_total = 0.0
     accepted = 0
     attempted = 0
@@ -391,6 +404,12 @@ def place_rods(first, count, y_low, y_high, min_gap, max_tries, rods, box, cells
     np.random.seed(seed)
     cell_scratch = np.empty(cells.counts.size, dtype=np.int64)
     candidates = np.empty(rods.x.size, dtype=np.int64)
+    return _place_rods(first, count, y_low, y_high, min_gap, max_tries, rods, box, cells, cell_scratch, candidates)
+
+
+@no_refcount_kernel
+def _place_rods(first, count, y_low, y_high, min_gap, max_tries, rods, box, cells, cell_scratch, candidates):
+    """The placement loop of :func:`place_rods`, given its scratch arrays (numba's generator already seeded)."""
     for i in range(first, first + count):
         placed = False
         for _ in range(max_tries):
