@@ -204,15 +204,22 @@ def follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, h
     y0 = rods.y[i]
     theta0 = rods.theta[i]
     motion = (dx, dy, abs(dtheta) * box.radius, travel)
+    # Poses are computed once each: the start is the rod's stored pose (what _pose gives at
+    # t = 0), the first trial pose is shared by the hint and the first sub-step (the same
+    # fraction), and a near sub-step's trial pose is the next sub-step's start.
+    start = (x0 + 0.0 * dx, y0 + 0.0 * dy, rods.cos[i], rods.sin[i], rods.hx[i], rods.hy[i])
+    next_here = start
+    next_there = start
+    have_there = False
     if hint >= 0:
-        here = _pose(0.0, x0, y0, theta0, dx, dy, dtheta, box)
         xj = rods.x[hint]
         cj = rods.cos[hint]
         sj = rods.sin[hint]
-        if _rod_clearance(xj, rods.y[hint], cj, sj, rods.hx[hint], rods.hy[hint], here, motion, PROBE_CAP_D, box) < 0.0:
-            there = _pose(min(TRIAL_STEP_D / travel, 1.0), x0, y0, theta0, dx, dy, dtheta, box)
+        if _rod_clearance(xj, rods.y[hint], cj, sj, rods.hx[hint], rods.hy[hint], start, motion, PROBE_CAP_D, box) < 0.0:
+            next_there = _pose(min(TRIAL_STEP_D / travel, 1.0), x0, y0, theta0, dx, dy, dtheta, box)
+            have_there = True
             if rods_overlap_cs(
-                there[0], there[1], there[2], there[3], box.length, box.diameter,
+                next_there[0], next_there[1], next_there[2], next_there[3], box.length, box.diameter,
                 x0 + _offset_x(xj - x0, box), rods.y[hint], cj, sj, box.length, box.diameter, box.shape,
             ):
                 return 0.0, hint
@@ -220,7 +227,7 @@ def follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, h
     left = travel
     n_cand = -1  # candidates for the whole path not gathered yet
     while True:
-        here = _pose(t, x0, y0, theta0, dx, dy, dtheta, box)
+        here = next_here
         trial = min(TRIAL_STEP_D, left)
         t_trial = min(t + trial / travel, 1.0)
         there = here  # the trial pose, computed when something is near
@@ -232,7 +239,8 @@ def follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, h
             cap = wall
         else:
             near = True
-            there = _pose(t_trial, x0, y0, theta0, dx, dy, dtheta, box)
+            there = next_there if have_there else _pose(t_trial, x0, y0, theta0, dx, dy, dtheta, box)
+            have_there = True
             if box_clearance_extents(there[0], there[1], there[4], there[5], box.width, box.periodic) < 0.0:
                 return t, -1
         if probe:  # only rods within PROBE_CAP_D of the rod's bounding box can matter
@@ -260,7 +268,8 @@ def follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, h
                 continue
             if not near:
                 near = True
-                there = _pose(t_trial, x0, y0, theta0, dx, dy, dtheta, box)
+                there = next_there if have_there else _pose(t_trial, x0, y0, theta0, dx, dy, dtheta, box)
+                have_there = True
             if rods_overlap_cs(
                 there[0], there[1], there[2], there[3], box.length, box.diameter,
                 here[0] + ox, yj, cj, sj, box.length, box.diameter, box.shape,
@@ -278,7 +287,10 @@ def follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, h
                 0.5 * abs(dy) + min(box.radius, here[5] + abs(dtheta) * box.radius) + sweep,
                 rods, box, cells, cell_scratch, candidates,
             )
-        t += step / travel
+        t_next = t + step / travel
+        next_here = there if near and t_next == t_trial else _pose(t_next, x0, y0, theta0, dx, dy, dtheta, box)
+        have_there = False
+        t = t_next
         left -= step
 
 
