@@ -45,6 +45,7 @@ TRIAL_STEP_D = 1e-3
 MARGIN_D = 0.5 * TRIAL_STEP_D
 NEAR_D = TRIAL_STEP_D + MARGIN_D
 PROBE_CAP_D = NEAR_D + 2.0 * TRIAL_STEP_D
+BOUND_SLACK_D = 1e-7  # far above the rounding of a gap bound (D), far below MARGIN_D
 
 Rods = namedtuple("Rods", "x y theta cos sin hx hy")
 Rods.__doc__ = "Per-rod arrays: centre (D), angle (rad), its cosine and sine, bounding-box half extents (D)."
@@ -131,6 +132,9 @@ def _rod_clearance(xj, yj, cj, sj, hxj, hyj, here, motion, cap, box):
     scaled by how slowly the rod approaches along that axis (the margin along a fixed axis
     shrinks no faster than the rod's points move along it). Cheap bounds (bounding discs,
     bounding boxes, the separating axis) skip the exact gap of rods that cannot lower ``cap``.
+
+    Also returns the best lower bound on the gap to rod j that was worked out on the way
+    (bounding boxes, separating axis or the exact gap; -inf when only the discs were looked at).
     """
     xt, yt, ct, st, hxt, hyt = here
     dx, dy, spin, travel = motion
@@ -138,21 +142,23 @@ def _rod_clearance(xj, yj, cj, sj, hxj, hyj, here, motion, cap, box):
     oy = yj - yt
     limit = 2.0 * box.radius + cap
     if ox * ox + oy * oy >= limit * limit:
-        return cap
-    if abs(ox) - hxt - hxj >= cap or abs(oy) - hyt - hyj >= cap:
-        return cap
+        return cap, -np.inf
+    apart_x = abs(ox) - hxt - hxj
+    apart_y = abs(oy) - hyt - hyj
+    if apart_x >= cap or apart_y >= cap:
+        return cap, max(apart_x, apart_y)
     margin, nx, ny = gap_lower_bound_cs(0.0, 0.0, ct, st, box.length, box.diameter, ox, oy, cj, sj, box.length, box.diameter)
     if margin >= cap:
-        return cap
+        return cap, margin
     directed = -np.inf
     if margin > MARGIN_D:
         directed = _directed_cap(margin, max(dx * nx + dy * ny, 0.0) + spin, travel)
         if directed >= cap:
-            return cap
+            return cap, margin
     gap = rod_gap_cs(0.0, 0.0, ct, st, box.length, box.diameter, ox, oy, cj, sj, box.length, box.diameter, box.shape)
     if gap < NEAR_D and directed < NEAR_D:
-        return -1.0
-    return min(cap, max(gap, directed))
+        return -1.0, max(gap, margin)
+    return min(cap, max(gap, directed)), max(gap, margin)
 
 
 @njit(cache=True)
@@ -178,7 +184,7 @@ def _box_cap(here, motion, cap, box):
     return cap
 
 
-@no_refcount_kernel
+@njit(cache=True)
 def follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, hint=-1):
     """How far rod ``i`` gets along the path (dx, dy, dtheta) before it would overlap something.
 
@@ -196,6 +202,20 @@ def follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, h
     (float, int)
         The fraction ``t`` in [0, 1] of the path travelled (the rod itself is not moved), and
         the rod that stopped it (-1 when nothing did, or the floor or a wall did).
+    """
+    bounds = np.empty(candidates.size)
+    return _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, bounds, hint)
+
+
+@no_refcount_kernel
+def _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, bounds, hint):
+    """:func:`follow_path` with a scratch array ``bounds`` as long as ``candidates``.
+
+    While the path is followed, ``bounds[k]`` holds a lower bound on the gap to rod
+    ``candidates[k]`` plus the distance (D) the rod had travelled when the bound was found: the
+    gap can shrink no faster than the rod's points travel, so a rod whose bound, less the
+    distance travelled since, is still at least the current cap (and ``NEAR_D``) by a safe
+    margin would leave the cap as it is, and is skipped. The answer is the same as without it.
     """
     travel = path_length(dx, dy, dtheta, box)
     if travel == 0.0:
@@ -215,7 +235,7 @@ def follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, h
         xj = rods.x[hint]
         cj = rods.cos[hint]
         sj = rods.sin[hint]
-        if _rod_clearance(xj, rods.y[hint], cj, sj, rods.hx[hint], rods.hy[hint], start, motion, PROBE_CAP_D, box) < 0.0:
+        if _rod_clearance(xj, rods.y[hint], cj, sj, rods.hx[hint], rods.hy[hint], start, motion, PROBE_CAP_D, box)[0] < 0.0:
             next_there = _pose(min(TRIAL_STEP_D / travel, 1.0), x0, y0, theta0, dx, dy, dtheta, box)
             have_there = True
             if rods_overlap_cs(
@@ -225,6 +245,7 @@ def follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, h
                 return 0.0, hint
     t = 0.0
     left = travel
+    travelled = 0.0  # distance (D) any point of the rod may have moved so far, at most
     n_cand = -1  # candidates for the whole path not gathered yet
     while True:
         here = next_here
@@ -259,10 +280,19 @@ def follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, h
             if not probe and ox * ox + oy * oy >= out_of_reach * out_of_reach:
                 continue  # the rest of the path cannot reach rod j
             candidates[kept] = j
+            bound = -np.inf
+            if not probe:
+                bound = bounds[k]
+                bounds[kept] = bound
+                if bound - travelled - BOUND_SLACK_D >= max(cap, NEAR_D):
+                    kept += 1
+                    continue  # rod j is still too far to lower the cap or be near
             kept += 1
             cj = rods.cos[j]
             sj = rods.sin[j]
-            clearance = _rod_clearance(xj, yj, cj, sj, rods.hx[j], rods.hy[j], here, motion, cap, box)
+            clearance, lower = _rod_clearance(xj, yj, cj, sj, rods.hx[j], rods.hy[j], here, motion, cap, box)
+            if not probe and lower + travelled > bound:
+                bounds[kept - 1] = lower + travelled
             if clearance >= 0.0:
                 cap = clearance
                 continue
@@ -287,11 +317,14 @@ def follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, h
                 0.5 * abs(dy) + min(box.radius, here[5] + abs(dtheta) * box.radius) + sweep,
                 rods, box, cells, cell_scratch, candidates,
             )
+            for k in range(n_cand):
+                bounds[k] = -np.inf
         t_next = t + step / travel
         next_here = there if near and t_next == t_trial else _pose(t_next, x0, y0, theta0, dx, dy, dtheta, box)
         have_there = False
         t = t_next
         left -= step
+        travelled += step
 
 
 @no_refcount_kernel
@@ -324,7 +357,7 @@ def draw_move(x, y, box):
     return dx, dy, dtheta
 
 
-@no_refcount_kernel
+@njit(cache=True)
 def attempt_move(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, blockers):
     """Try one move of rod ``i``; ``blockers[i]`` (the rod that stopped it last, or -1) is
     used as the hint of :func:`follow_path` and updated.
@@ -334,7 +367,13 @@ def attempt_move(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, 
     (bool, float)
         Whether the rod moved at all, and the height its centre lost (D).
     """
-    t, blockers[i] = follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, blockers[i])
+    return _attempt_move(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, np.empty(candidates.size), blockers)
+
+
+@no_refcount_kernel
+def _attempt_move(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, bounds, blockers):
+    """:func:`attempt_move` with the scratch array of :func:`_follow_path`."""
+    t, blockers[i] = _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, bounds, blockers[i])
     if box.lattice > 0.0 and t < 1.0:
         t = 0.0
     if t <= 0.0:
@@ -375,12 +414,14 @@ def settle(active, rods, box, cells, window, energy_tol, max_attempts, seed):
     candidates = np.empty(n, dtype=np.int64)
     blockers = np.full(n, -1, dtype=np.int64)
     history = np.empty(window)
-    return _settle_moves(active, rods, box, cells, window, energy_tol, max_attempts, cell_scratch, candidates, blockers,
-                         history)
+    bounds = np.empty(n)
+    return _settle_moves(active, rods, box, cells, window, energy_tol, max_attempts, cell_scratch, candidates, bounds,
+                         blockers, history)
 
 
 @no_refcount_kernel
-def _settle_moves(active, rods, box, cells, window, energy_tol, max_attempts, cell_scratch, candidates, blockers, history):
+def _settle_moves(active, rods, box, cells, window, energy_tol, max_attempts, cell_scratch, candidates, bounds, blockers,
+                  history):
     """The move loop of :func:`settle`, given its scratch arrays (numba's generator already seeded)."""
     n_active = active.size
     drop_total = 0.0
@@ -393,7 +434,7 @@ def _settle_moves(active, rods, box, cells, window, energy_tol, max_attempts, ce
         history[slot] = drop_total
         i = active[np.random.randint(n_active)]
         dx, dy, dtheta = draw_move(rods.x[i], rods.y[i], box)
-        moved, drop = attempt_move(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, blockers)
+        moved, drop = _attempt_move(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, bounds, blockers)
         accepted += moved
         drop_total += drop
         attempted += 1
