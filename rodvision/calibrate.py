@@ -77,21 +77,21 @@ def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
         info["coarse_diameter_px"] = guess
         image, mask = _busiest_window(image, mask, int(max(SAMPLE_WINDOW_PX, SAMPLE_WINDOW_D * guess)))
         for _ in range(MAX_REFINEMENTS):
-            lines = find_rods(image, guess, None, mask)
+            lines = find_rods(image, guess, None, mask, bodies=False)
             estimate, spread, n_used = diameter_from_edges(image, lines, guess)
             converged = abs(estimate - guess) <= CONVERGED_FRACTION * guess
             guess = estimate
             if converged:
                 break
         else:
-            lines = find_rods(image, estimate, None, mask)
+            lines = find_rods(image, estimate, None, mask, bodies=False)
         diameter_px = estimate
         info["diameter"] = {"source": "auto", "value_px": estimate, "spread_px": spread, "n_used": n_used}
     else:
         info["diameter"] = {"source": "given", "value_px": float(diameter_px), "spread_px": 0.0, "n_used": 0}
         info["coarse_diameter_px"] = None
         image, mask = _busiest_window(image, mask, int(max(SAMPLE_WINDOW_PX, SAMPLE_WINDOW_D * diameter_px)))
-        lines = find_rods(image, diameter_px, None, mask)
+        lines = find_rods(image, diameter_px, None, mask, bodies=False)
     length_px, spread, n_used = length_from_lines(lines["length_px"].to_numpy(), diameter_px)
     info["length"] = {"source": "auto", "value_px": length_px, "spread_px": spread, "n_used": n_used}
     return float(diameter_px), float(length_px), info
@@ -123,7 +123,7 @@ def coarse_diameter_px(image, mask=None):
             if window_mask is not None:
                 window_mask = cv2.resize(window_mask.astype(np.uint8), shape, interpolation=cv2.INTER_NEAREST) > 0
         d_px = trial_d / shrink
-        lines = find_rods(window, d_px, None, window_mask)
+        lines = find_rods(window, d_px, None, window_mask, bodies=False)
         count = int((lines["length_px"] >= MIN_LINE_D * d_px).sum())
         try:
             width_px = diameter_from_edges(window, lines, d_px)[0] * shrink

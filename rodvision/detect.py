@@ -55,9 +55,14 @@ EXCLUSION_D = 0.8
 #: Lines with fewer ridge points than this per pixel of their length are gaps bridged by the
 #: profile, not lines.
 MIN_SUPPORT = 0.5
-#: In the overlap exclusion, a line found on the photo averaged along the rods ranks as if its
-#: score were this much lower.
-AVERAGED_RANK = 0.5
+#: In the overlap exclusion, a line found on each look at the photo ranks as if its score were
+#: multiplied by this: the plain look measures most sharply, the look at the dark rod bodies
+#: least (see :func:`_tile_candidates`).
+LOOK_RANK = {"plain": 1.0, "along": 0.5, "body": 0.25}
+#: The lines seen on the dark rod bodies are used only if with them this many times more rods
+#: are found than on the bright lines alone (the lines are too weak to see on many rods); where
+#: the lines show, the bodies only add spurious rods (at junctions of rods).
+BODY_GAIN = 1.4
 #: Rods scoring below this are dropped.
 MIN_SCORE = 0.3
 
@@ -128,17 +133,26 @@ def detect_rods(image, *, diameter_px=None, length_px=None, mask=None):
     return Detection(rods=rods, diameter_px=float(diameter_px), length_px=float(length_px), calibration=calibration)
 
 
-def find_rods(image, diameter_px, length_px=None, mask=None):
+def find_rods(image, diameter_px, length_px=None, mask=None, bodies=True):
     """The detector proper, for a known rod size (``length_px`` None: no length prior).
 
-    Returns the rod table of :class:`Detection` (``score`` included), plus a ``fill`` column.
+    With ``bodies`` False, photos of thin rods are not looked at for dark rod bodies (the
+    calibration sees only bright lines, whose width it measures). Returns the rod table of
+    :class:`Detection` (``score`` included), plus a ``fill`` column.
     """
-    candidates = rod_candidates(image, diameter_px, length_px, mask)
-    return _finish(candidates, diameter_px, length_px)
+    looks = tuple(look for look in LOOK_RANK if bodies or look != "body")
+    candidates = rod_candidates(image, diameter_px, length_px, mask, looks)
+    if "body" not in looks or "look" not in candidates:
+        return _finish(candidates, diameter_px, length_px)
+    on_lines = _finish(candidates[candidates["look"] != "body"], diameter_px, length_px)
+    with_bodies = _finish(candidates, diameter_px, length_px)
+    return with_bodies if len(with_bodies) > BODY_GAIN * len(on_lines) else on_lines
 
 
-def rod_candidates(image, diameter_px, length_px=None, mask=None):
+def rod_candidates(image, diameter_px, length_px=None, mask=None, looks=tuple(LOOK_RANK)):
     """Every line the detector sees, before scoring (see :func:`rodvision.refine.rods_from_chains`).
+
+    ``looks``: the ways photos of thin rods are looked at (keys of ``LOOK_RANK``).
 
     A large photo is processed in overlapping tiles (so memory stays bounded): each tile's
     candidates are kept where their centre lies in the tile's own core, and the overlap is wide
@@ -148,14 +162,15 @@ def rod_candidates(image, diameter_px, length_px=None, mask=None):
     core_px = max(int(TILE_CORE_PX / zoom), 64)
     height, width = image.shape
     if height <= core_px + 1 and width <= core_px + 1:
-        return _tile_candidates(image, diameter_px, length_px, mask)
+        return _tile_candidates(image, diameter_px, length_px, mask, looks)
     overlap_px = int(np.ceil((length_px or 0.0) / 2.0 + 3.0 * diameter_px + BACKGROUND_BLOCK_D * diameter_px))
     found = []
     for top in range(0, height, core_px):
         for left in range(0, width, core_px):
             rows = slice(max(top - overlap_px, 0), min(top + core_px + overlap_px, height))
             cols = slice(max(left - overlap_px, 0), min(left + core_px + overlap_px, width))
-            tile = _tile_candidates(image[rows, cols], diameter_px, length_px, None if mask is None else mask[rows, cols])
+            tile = _tile_candidates(image[rows, cols], diameter_px, length_px, None if mask is None else mask[rows, cols],
+                                    looks)
             tile["x_px"] += cols.start
             tile["y_px"] += rows.start
             in_core = tile["x_px"].between(left - 0.5, left + core_px - 0.5, inclusive="left") & tile["y_px"].between(
@@ -164,7 +179,7 @@ def rod_candidates(image, diameter_px, length_px=None, mask=None):
     return pd.concat(found, ignore_index=True)
 
 
-def _tile_candidates(image, diameter_px, length_px, mask):
+def _tile_candidates(image, diameter_px, length_px, mask, looks):
     """:func:`rod_candidates` on one piece of photo: upsampled first if the rods are thin
     (:func:`rodvision.ridges.upsample_for_filter`)."""
     big, big_mask, zoom = ridges.upsample_for_filter(image, diameter_px, mask)
@@ -174,11 +189,10 @@ def _tile_candidates(image, diameter_px, length_px, mask):
     noise = ridges.noise_sigma(ridges.normalise_illumination(image, _background_block_px(diameter_px, length_px)))
     sizes = (diameter_px * zoom, None if length_px is None else length_px * zoom)
     # Thin lines lie on few pixels: look a second time with the photo averaged along the rods
-    # (weak lines show up), and keep both; the overlap exclusion keeps the better of a pair.
-    found = pd.concat([
-        _line_candidates(big, *sizes, big_mask, zoom, noise).assign(averaged=False),
-        _line_candidates(big, *sizes, big_mask, zoom, noise, along=True).assign(averaged=True),
-    ], ignore_index=True)
+    # (weak lines show up), and a third time at the rods' dark bodies (where the line is too
+    # weak to see); the overlap exclusion keeps the best of a clash.
+    found = pd.concat([_line_candidates(big, *sizes, big_mask, zoom, noise, look).assign(look=look)
+                       for look in looks], ignore_index=True)
     # Pixel centres: original x maps to zoom * x + (zoom - 1) / 2 on the upsampled grid.
     for name in ("x_px", "y_px"):
         found[name] = (found[name] - 0.5 * (zoom - 1)) / zoom
@@ -192,20 +206,28 @@ def _background_block_px(diameter_px, length_px):
     return max(BACKGROUND_BLOCK_D * diameter_px, length_px or 0.0)
 
 
-def _line_candidates(image, diameter_px, length_px, mask, zoom=1, noise=None, along=False):
+def _line_candidates(image, diameter_px, length_px, mask, zoom=1, noise=None, look="plain"):
     """:func:`rod_candidates` on a grid ``zoom`` times finer than the photo (sizes in its pixels).
 
     ``noise`` is the photo's pixel noise (relative to the background); measured here if None.
-    With ``along``, the photo is first averaged along the rods
+    ``look`` is how the photo is seen: "plain"; "along", first averaged along the rods
     (:func:`rodvision.ridges.smooth_along_lines`), which lowers the noise by about the square
-    root of the photo pixels averaged.
+    root of the photo pixels averaged; "body", averaged along the rods and then turned into
+    the darkness of a disc one diameter wide around each pixel
+    (:func:`rodvision.ridges.body_darkness`), brightest on the axis of a rod. The line level of
+    every candidate is measured on the photo itself (not on the body darkness).
     """
     normalised = ridges.normalise_illumination(image, _background_block_px(diameter_px, length_px))
     sigma_px = ridges.ridge_sigma_px(diameter_px, zoom)
     noise = ridges.noise_sigma(normalised) if noise is None else noise
-    if along:
+    if look != "plain":
         normalised = ridges.smooth_along_lines(normalised, diameter_px)
         noise = noise / np.sqrt(2.0 * ridges.ALONG_SMOOTHING_D * diameter_px / zoom + 1.0)
+    photo_field = None
+    if look == "body":
+        photo_field = ridges.ridge_field(normalised, sigma_px)
+        normalised = ridges.body_darkness(normalised, diameter_px)
+        noise = noise / (0.5 * np.sqrt(np.pi) * diameter_px / zoom)
     field_ = ridges.ridge_field(normalised, sigma_px)
     unit, smoothed_noise = ridges.noise_units(noise, sigma_px, zoom)
     points = ridges.ridge_points(
@@ -217,8 +239,20 @@ def _line_candidates(image, diameter_px, length_px, mask, zoom=1, noise=None, al
     chain_of_segment = np.full(int(point_segment.max()) + 1 if point_segment.size else 0, -1)
     chain_of_segment[segs["label"].to_numpy()] = refine.chain_segments(segs, diameter_px)
     point_chain = np.where(point_segment >= 0, chain_of_segment[np.maximum(point_segment, 0)], -1)
-    return refine.rods_from_chains(field_, points, point_chain, diameter_px, length_px,
+    rods = refine.rods_from_chains(field_, points, point_chain, diameter_px, length_px,
                                    _min_length_px(diameter_px, length_px), ridges.flank_px(diameter_px, zoom))
+    if photo_field is not None:
+        rods["line_level"] = _line_level(photo_field.smoothed, rods)
+    return rods
+
+
+def _line_level(smoothed, rods):
+    """Median brightness of ``smoothed`` along the middle half of each rod's line."""
+    theta = np.deg2rad(rods["angle_deg"].to_numpy())
+    along = np.linspace(-0.25, 0.25, 11)[None, :] * rods["length_px"].to_numpy()[:, None]
+    xs = rods["x_px"].to_numpy()[:, None] + along * np.cos(theta)[:, None]
+    ys = rods["y_px"].to_numpy()[:, None] - along * np.sin(theta)[:, None]
+    return np.median(ridges.sample_bilinear(smoothed, xs, ys), axis=1) if len(rods) else np.zeros(0)
 
 
 def _min_length_px(diameter_px, length_px):
@@ -236,8 +270,7 @@ def _finish(candidates, diameter_px, length_px):
     rods = rods[rods["line_level"] <= cut]
     if rods.empty:
         return pd.DataFrame(columns=list(ROD_COLUMNS) + ["fill"], dtype=float)
-    reference = float(np.percentile(rods["strength"], 75))
-    contrast = np.clip(rods["strength"] / (0.5 * reference), 0.0, 1.0)
+    contrast = np.clip(rods["strength"] / (0.5 * _reference_strength(rods)), 0.0, 1.0)
     if length_px:
         length_fit = np.exp(-0.5 * ((rods["length_px"] / length_px - 1.0) / 0.35) ** 2)
         length_fit = np.where(rods["length_px"] > length_px, np.maximum(length_fit, 0.5), length_fit)
@@ -250,6 +283,17 @@ def _finish(candidates, diameter_px, length_px):
     rods = rods[rods["score"] >= MIN_SCORE]
     rods = _drop_overlaps(rods, diameter_px)
     return rods[list(ROD_COLUMNS) + ["fill"]].reset_index(drop=True)
+
+
+def _reference_strength(rods):
+    """Per rod, the strength of a clear line: the upper quartile of the strengths of the lines
+    seen on the rods' bright lines, or on their dark bodies (another scale) for those."""
+    body = (rods["look"] == "body").to_numpy() if "look" in rods else np.zeros(len(rods), bool)
+    reference = np.zeros(len(rods))
+    for group in (body, ~body):
+        if group.any():
+            reference[group] = np.percentile(rods["strength"].to_numpy()[group], 75)
+    return reference
 
 
 def slit_level_cut(line_level):
@@ -277,8 +321,7 @@ def _drop_overlaps(rods, diameter_px):
     of a common stretch at least two thirds of the shorter one long cannot both be rods:
     rods do not overlap. This removes a rod found twice, and a slit between two rods.
     """
-    # A rod seen without averaging along the rods is measured more sharply: it goes first.
-    rank = rods["score"] * np.where(rods.get("averaged", False), AVERAGED_RANK, 1.0)
+    rank = rods["score"] * rods.get("look", pd.Series("plain", index=rods.index)).map(LOOK_RANK)
     rods = rods.iloc[np.argsort(-rank.to_numpy(), kind="stable")].reset_index(drop=True)
     if len(rods) < 2:
         return rods

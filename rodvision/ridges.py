@@ -86,6 +86,20 @@ def smooth_along_lines(image, diameter_px):
     return _average_along(image, np.cos(theta).astype(np.float32), np.sin(theta).astype(np.float32), reach)
 
 
+def body_darkness(image, diameter_px):
+    """How dark the photo is on average over a disc one diameter wide around each pixel.
+
+    ``1 - mean(image)`` over the disc (the background being 1). Across a rod the disc takes in
+    the background as soon as it leaves the axis, so the result peaks on the axis whatever the
+    bright line does: the rod's whole dark body becomes one bright ridge.
+    """
+    radius = 0.5 * diameter_px
+    reach = int(np.ceil(radius))
+    y, x = np.mgrid[-reach:reach + 1, -reach:reach + 1]
+    disc = (x * x + y * y <= radius * radius).astype(np.float32)
+    return 1.0 - cv2.filter2D(np.asarray(image, dtype=np.float32), -1, disc / disc.sum(), borderType=cv2.BORDER_REFLECT)
+
+
 @numba.njit(cache=True)
 def _average_along(image, tx, ty, reach):
     """Mean of bilinear samples at p + k t, k = -reach..reach, for every pixel p."""
