@@ -204,12 +204,13 @@ def follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, h
         the rod that stopped it (-1 when nothing did, or the floor or a wall did).
     """
     bounds = np.empty(candidates.size)
-    return _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, bounds, hint)
+    return _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, bounds, hint, -1)
 
 
 @no_refcount_kernel
-def _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, bounds, hint):
-    """:func:`follow_path` with a scratch array ``bounds`` as long as ``candidates``.
+def _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, bounds, hint, hint2):
+    """:func:`follow_path` with a scratch array ``bounds`` as long as ``candidates`` and a
+    second hint ``hint2`` (looked at after ``hint``, in the same way; -1 for none).
 
     While the path is followed, ``bounds[k]`` holds a lower bound on the gap to rod
     ``candidates[k]`` plus the distance (D) the rod had travelled when the bound was found: the
@@ -231,18 +232,21 @@ def _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, 
     next_here = start
     next_there = start
     have_there = False
-    if hint >= 0:
-        xj = rods.x[hint]
-        cj = rods.cos[hint]
-        sj = rods.sin[hint]
-        if _rod_clearance(xj, rods.y[hint], cj, sj, rods.hx[hint], rods.hy[hint], start, motion, PROBE_CAP_D, box)[0] < 0.0:
-            next_there = _pose(min(TRIAL_STEP_D / travel, 1.0), x0, y0, theta0, dx, dy, dtheta, box)
-            have_there = True
+    for h in (hint, hint2):
+        if h < 0:
+            continue
+        xj = rods.x[h]
+        cj = rods.cos[h]
+        sj = rods.sin[h]
+        if _rod_clearance(xj, rods.y[h], cj, sj, rods.hx[h], rods.hy[h], start, motion, PROBE_CAP_D, box)[0] < 0.0:
+            if not have_there:
+                next_there = _pose(min(TRIAL_STEP_D / travel, 1.0), x0, y0, theta0, dx, dy, dtheta, box)
+                have_there = True
             if rods_overlap_cs(
                 next_there[0], next_there[1], next_there[2], next_there[3], box.length, box.diameter,
-                x0 + _offset_x(xj - x0, box), rods.y[hint], cj, sj, box.length, box.diameter, box.shape,
+                x0 + _offset_x(xj - x0, box), rods.y[h], cj, sj, box.length, box.diameter, box.shape,
             ):
-                return 0.0, hint
+                return 0.0, h
     t = 0.0
     left = travel
     travelled = 0.0  # distance (D) any point of the rod may have moved so far, at most
@@ -367,13 +371,20 @@ def attempt_move(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, 
     (bool, float)
         Whether the rod moved at all, and the height its centre lost (D).
     """
-    return _attempt_move(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, np.empty(candidates.size), blockers)
+    earlier = np.full(blockers.size, -1, dtype=np.int64)
+    return _attempt_move(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, np.empty(candidates.size),
+                         blockers, earlier)
 
 
 @no_refcount_kernel
-def _attempt_move(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, bounds, blockers):
-    """:func:`attempt_move` with the scratch array of :func:`_follow_path`."""
-    t, blockers[i] = _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, bounds, blockers[i])
+def _attempt_move(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, bounds, blockers, earlier):
+    """:func:`attempt_move` with the scratch array of :func:`_follow_path`; ``earlier[i]`` is the
+    rod that stopped rod ``i`` before ``blockers[i]`` did (the second hint)."""
+    last = blockers[i]
+    t, blocker = _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, bounds, last, earlier[i])
+    blockers[i] = blocker
+    if last >= 0 and last != blocker:
+        earlier[i] = last
     if box.lattice > 0.0 and t < 1.0:
         t = 0.0
     if t <= 0.0:
@@ -415,13 +426,14 @@ def settle(active, rods, box, cells, window, energy_tol, max_attempts, seed):
     blockers = np.full(n, -1, dtype=np.int64)
     history = np.empty(window)
     bounds = np.empty(n)
+    earlier = np.full(n, -1, dtype=np.int64)
     return _settle_moves(active, rods, box, cells, window, energy_tol, max_attempts, cell_scratch, candidates, bounds,
-                         blockers, history)
+                         blockers, earlier, history)
 
 
 @no_refcount_kernel
 def _settle_moves(active, rods, box, cells, window, energy_tol, max_attempts, cell_scratch, candidates, bounds, blockers,
-                  history):
+                  earlier, history):
     """The move loop of :func:`settle`, given its scratch arrays (numba's generator already seeded)."""
     n_active = active.size
     drop_total = 0.0
@@ -434,7 +446,8 @@ def _settle_moves(active, rods, box, cells, window, energy_tol, max_attempts, ce
         history[slot] = drop_total
         i = active[np.random.randint(n_active)]
         dx, dy, dtheta = draw_move(rods.x[i], rods.y[i], box)
-        moved, drop = _attempt_move(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, bounds, blockers)
+        moved, drop = _attempt_move(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, bounds, blockers,
+                                    earlier)
         accepted += moved
         drop_total += drop
         attempted += 1
