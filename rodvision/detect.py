@@ -55,6 +55,8 @@ EXCLUSION_D = 0.8
 #: Lines with fewer ridge points than this per pixel of their length are gaps bridged by the
 #: profile, not lines.
 MIN_SUPPORT = 0.5
+#: Two lines crossing this many diameters inside both their ends cannot both be rods.
+CROSS_INSET_D = 1.0
 #: In the overlap exclusion, a line found on each look at the photo ranks as if its score were
 #: multiplied by this: the plain look measures most sharply, the look at the dark rod bodies
 #: least (see :func:`_tile_candidates`).
@@ -315,25 +317,49 @@ def slit_level_cut(line_level):
 
 
 def _drop_overlaps(rods, diameter_px):
-    """Keep, among lines that would make overlapping rods, the best-scoring one.
+    """Keep, among lines that would make overlapping rods, the best one.
 
-    Two lines (within 10 degrees of parallel) closer than ``EXCLUSION_D`` diameters in the middle
-    of a common stretch at least two thirds of the shorter one long cannot both be rods:
-    rods do not overlap. This removes a rod found twice, and a slit between two rods.
+    Rods do not overlap, so two lines that cross each other (:func:`_cross`; such as a short
+    line seen across the ends of a bundle of rods lying side by side) cannot both be rods: the
+    one with the lower score goes. Nor can two lines (within 10 degrees of parallel) closer than
+    ``EXCLUSION_D`` diameters in the middle of a common stretch at least two thirds of the
+    shorter one long (:func:`_side_by_side`): of those, the one of lower rank (score times
+    ``LOOK_RANK`` of its look) goes. This removes a rod found twice, and a slit between two rods.
     """
+    rods = _drop_clashing(rods, rods["score"], diameter_px, _cross)
     rank = rods["score"] * rods.get("look", pd.Series("plain", index=rods.index)).map(LOOK_RANK)
+    return _drop_clashing(rods, rank, diameter_px, _side_by_side)
+
+
+def _drop_clashing(rods, rank, diameter_px, clashes):
+    """The rods sorted by decreasing ``rank``, without those that ``clashes`` (a function of
+    the lines' geometry and a pair of index arrays, see :func:`_cross`) with a better one kept."""
     rods = rods.iloc[np.argsort(-rank.to_numpy(), kind="stable")].reset_index(drop=True)
     if len(rods) < 2:
         return rods
     x, y = rods["x_px"].to_numpy(), rods["y_px"].to_numpy()
     theta = np.deg2rad(rods["angle_deg"].to_numpy())
-    ux, uy = np.cos(theta), -np.sin(theta)
-    half = 0.5 * rods["length_px"].to_numpy()
-    pairs = cKDTree(np.column_stack([x, y])).query_pairs(2.0 * half.max() + diameter_px, output_type="ndarray")
+    lines = (x, y, np.cos(theta), -np.sin(theta), 0.5 * rods["length_px"].to_numpy())
+    pairs = cKDTree(np.column_stack([x, y])).query_pairs(2.0 * lines[4].max() + diameter_px, output_type="ndarray")
     if len(pairs) == 0:
         return rods
-    i, j = pairs.min(axis=1), pairs.max(axis=1)  # i scores higher
-    parallel = np.abs(ux[i] * ux[j] + uy[i] * uy[j]) >= np.cos(np.deg2rad(10.0))
+    i, j = pairs.min(axis=1), pairs.max(axis=1)  # i ranks higher
+    clash = clashes(*lines, i, j, diameter_px)
+    drop = np.zeros(len(rods), bool)
+    order = np.lexsort((j[clash], i[clash]))
+    for a, b in zip(i[clash][order], j[clash][order]):
+        if not drop[a]:
+            drop[b] = True
+    return rods[~drop]
+
+
+def _is_parallel(ux, uy, i, j):
+    return np.abs(ux[i] * ux[j] + uy[i] * uy[j]) >= np.cos(np.deg2rad(10.0))
+
+
+def _side_by_side(x, y, ux, uy, half, i, j, diameter_px):
+    """Whether lines ``i`` and ``j`` (centres ``x``, ``y``, unit directions ``ux``, ``uy``,
+    half-lengths ``half``) are parallel and too close along a common stretch to be two rods."""
     dx, dy = x[j] - x[i], y[j] - y[i]
     along = dx * ux[i] + dy * uy[i]
     common_from, common_to = np.maximum(along - half[j], -half[i]), np.minimum(along + half[j], half[i])
@@ -342,13 +368,23 @@ def _drop_overlaps(rods, diameter_px):
     middle = 0.5 * (common_from + common_to)
     px, py = x[i] + middle * ux[i] - x[j], y[i] + middle * uy[i] - y[j]
     across = np.abs(px * uy[j] - py * ux[j])
-    clash = parallel & (across < EXCLUSION_D * diameter_px) & (common >= np.minimum(half[i], half[j]) * 2.0 / 3.0)
-    drop = np.zeros(len(rods), bool)
-    order = np.lexsort((j[clash], i[clash]))
-    for a, b in zip(i[clash][order], j[clash][order]):
-        if not drop[a]:
-            drop[b] = True
-    return rods[~drop]
+    return (_is_parallel(ux, uy, i, j) & (across < EXCLUSION_D * diameter_px)
+            & (common >= np.minimum(half[i], half[j]) * 2.0 / 3.0))
+
+
+def _cross(x, y, ux, uy, half, i, j, diameter_px):
+    """Whether lines ``i`` and ``j`` (as in :func:`_side_by_side`), not parallel, cross at
+    least ``CROSS_INSET_D`` diameters inside both their ends (a rod whose end touches another's
+    side does not count)."""
+    dx, dy = x[j] - x[i], y[j] - y[i]
+    sine = ux[i] * uy[j] - uy[i] * ux[j]
+    parallel = _is_parallel(ux, uy, i, j)
+    sine = np.where(parallel, 1.0, sine)
+    # The crossing point, as distances from each centre along its own line.
+    t_i = (dx * uy[j] - dy * ux[j]) / sine
+    t_j = (dx * uy[i] - dy * ux[i]) / sine
+    inset_px = CROSS_INSET_D * diameter_px
+    return ~parallel & (np.abs(t_i) < half[i] - inset_px) & (np.abs(t_j) < half[j] - inset_px)
 
 
 def _given(value_px):

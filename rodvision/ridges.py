@@ -87,17 +87,23 @@ def smooth_along_lines(image, diameter_px):
 
 
 def body_darkness(image, diameter_px):
-    """How dark the photo is on average over a disc one diameter wide around each pixel.
+    """How much darker the photo is over a disc one diameter wide around each pixel than over
+    the ring around that disc, out to one diameter.
 
-    ``1 - mean(image)`` over the disc (the background being 1). Across a rod the disc takes in
-    the background as soon as it leaves the axis, so the result peaks on the axis whatever the
-    bright line does: the rod's whole dark body becomes one bright ridge.
+    The mean of the ring minus that of the disc (the background being 1): a matched filter for
+    the whole dark body of a rod, whatever its bright line does. On a rod's axis the disc holds
+    the rod and the ring mostly background (or the neighbour that touches it on one side);
+    between two rods touching side by side the ring holds both rods, so each rod's axis, not
+    the gap between them, becomes a bright ridge.
     """
-    radius = 0.5 * diameter_px
-    reach = int(np.ceil(radius))
+    radius_px = 0.5 * diameter_px
+    reach = int(np.ceil(diameter_px))
     y, x = np.mgrid[-reach:reach + 1, -reach:reach + 1]
-    disc = (x * x + y * y <= radius * radius).astype(np.float32)
-    return 1.0 - cv2.filter2D(np.asarray(image, dtype=np.float32), -1, disc / disc.sum(), borderType=cv2.BORDER_REFLECT)
+    distance_sq = x * x + y * y
+    disc = (distance_sq <= radius_px**2).astype(np.float32)
+    ring = ((distance_sq > radius_px**2) & (distance_sq <= diameter_px**2)).astype(np.float32)
+    kernel = ring / ring.sum() - disc / disc.sum()
+    return cv2.filter2D(np.asarray(image, dtype=np.float32), -1, kernel, borderType=cv2.BORDER_REFLECT)
 
 
 @numba.njit(cache=True)
