@@ -17,6 +17,7 @@ EXPERIMENT_STYLE = {"marker": "o", "color": "black", "linestyle": "none", "marke
 SIMULATION_STYLE = {"marker": "*", "color": "tab:red", "linestyle": "none", "markersize": 6}
 REFERENCE_STYLE = {"color": "grey", "linewidth": 0.8}  # thin grey guide lines: zero, paper values
 FIGURE_SIZE_IN = (6.0, 4.2)
+MIN_TICK_RATIO = 1.4  # a photo's alpha is ticked only this far (as a factor) from every other tick
 PAPER_VOID_EXPONENT = 2.37
 
 
@@ -231,7 +232,7 @@ def figure_contact_and_order(selection):
         axes.axhline(paper_value, linestyle="--", label=paper_label, **REFERENCE_STYLE)
         axes.set_ylabel(label)
         axes.legend(fontsize=8)
-    _alpha_axis(bottom, experiment.alphas + simulation.alphas)
+    _alpha_axis(bottom, simulation.alphas, experiment.alphas)
     bottom.set_xlabel("aspect ratio α = L / D")
     caption = ("Top: contact number ⟨c⟩ (mean number of rods touching a rod in the bulk) against aspect ratio. "
                "Bottom: order parameter Q = ⟨cos 2θ⟩ against aspect ratio. Points: mean over piles (photos) with "
@@ -255,7 +256,7 @@ def figure_number_density(selection, rcm_constant):
     if rcm_constant is not None and rcm_constant.is_measured:
         axes.axhline(rcm_constant.value, color="tab:blue", linewidth=1.0,
                      label=f"random contact model with our ⟨c⟩ (α ≥ 50): C = π⟨c⟩ = {rcm_constant.value:.1f}")
-    _alpha_axis(axes, experiment.alphas + simulation.alphas)
+    _alpha_axis(axes, simulation.alphas, experiment.alphas)
     axes.set_xlabel("rod length L (in rod diameters D, so L = α)")
     axes.set_ylabel("number density × L², N(L) L²")
     axes.legend(fontsize=8)
@@ -276,17 +277,25 @@ def _scalar_points(axes, source, key, style):
                       **style)
 
 
-def _alpha_axis(axes, alphas):
-    """A logarithmic alpha axis ticked at the aspect ratios shown, in plain numbers."""
+def _alpha_axis(axes, alphas, extra_alphas=()):
+    """A logarithmic alpha axis ticked at the aspect ratios shown, in plain numbers.
+
+    Every one of ``alphas`` (the sweep's) gets a tick; one of ``extra_alphas`` (the photos') only
+    where it is at least ``MIN_TICK_RATIO`` from every other tick, so labels never overlap.
+    """
     from matplotlib.ticker import FixedLocator, NullLocator
 
     axes.set_xscale("log")
-    if alphas:
-        ticks = sorted(set(alphas))
+    ticks = sorted(set(alphas))
+    for extra in sorted(set(extra_alphas)):
+        if all(max(extra, tick) / min(extra, tick) >= MIN_TICK_RATIO for tick in ticks):
+            ticks = sorted(ticks + [extra])
+    if ticks:
         axes.xaxis.set_major_locator(FixedLocator(ticks))
         axes.xaxis.set_minor_locator(NullLocator())
-        axes.set_xticklabels([f"{tick:g}" for tick in ticks])
-        axes.set_xlim(min(ticks) / 1.3, max(ticks) * 1.3)
+        axes.set_xticklabels([f"{tick:.4g}" for tick in ticks])
+        shown = ticks + list(extra_alphas)
+        axes.set_xlim(min(shown) / 1.3, max(shown) * 1.3)
 
 
 def _scalar_by_alpha(source, key):
