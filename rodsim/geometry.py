@@ -226,6 +226,25 @@ def rod_gap_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2, diam
 
 
 @njit(cache=True)
+def rod_gap_given_bound_cs(margin, x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2, diameter2, shape):
+    """:func:`rod_gap_cs` when ``margin``, what :func:`gap_lower_bound_cs` gives for these rods,
+    is known already (rectangles then skip working it out again; the answer is the same)."""
+    if shape == RECTANGLE:
+        if margin <= 0.0:
+            return 0.0
+        hl1 = 0.5 * length1
+        hd1 = 0.5 * diameter1
+        hl2 = 0.5 * length2
+        hd2 = 0.5 * diameter2
+        d2 = min(
+            _corners_to_rectangle_distance2(x1, y1, c1, s1, hl1, hd1, x2, y2, c2, s2, hl2, hd2),
+            _corners_to_rectangle_distance2(x2, y2, c2, s2, hl2, hd2, x1, y1, c1, s1, hl1, hd1),
+        )
+        return np.sqrt(d2)
+    return rod_gap_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2, diameter2, shape)
+
+
+@njit(cache=True)
 def rods_overlap_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2, diameter2, shape):
     """:func:`rods_overlap` with each angle given by its cosine and sine."""
     if shape == RECTANGLE:

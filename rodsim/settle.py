@@ -33,7 +33,14 @@ import numpy as np
 from numba import njit
 
 from rodsim.cells import cell_of, cells_in_range, insert_rod, move_rod
-from rodsim.geometry import box_clearance_extents, gap_lower_bound_cs, half_extents_cs, rod_gap_cs, rods_overlap_cs
+from rodsim.geometry import (
+    box_clearance_extents,
+    gap_lower_bound_cs,
+    half_extents_cs,
+    rod_gap_cs,
+    rod_gap_given_bound_cs,
+    rods_overlap_cs,
+)
 
 # Kernels of the move loop take the rod and cell arrays but never allocate: they are compiled
 # without numba's reference counting (``_nrt=False``), which otherwise increments and decrements
@@ -155,7 +162,9 @@ def _rod_clearance(xj, yj, cj, sj, hxj, hyj, here, motion, cap, box):
         directed = _directed_cap(margin, max(dx * nx + dy * ny, 0.0) + spin, travel)
         if directed >= cap:
             return cap, margin
-    gap = rod_gap_cs(0.0, 0.0, ct, st, box.length, box.diameter, ox, oy, cj, sj, box.length, box.diameter, box.shape)
+    gap = rod_gap_given_bound_cs(
+        margin, 0.0, 0.0, ct, st, box.length, box.diameter, ox, oy, cj, sj, box.length, box.diameter, box.shape
+    )
     if gap < NEAR_D and directed < NEAR_D:
         return -1.0, max(gap, margin)
     return min(cap, max(gap, directed)), max(gap, margin)
