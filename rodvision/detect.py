@@ -50,6 +50,11 @@ MIN_LENGTH_D = 3.0
 SLIT_MARGIN = 0.1
 #: A line this bright (the background being 1) is never a rod's line seen through the rod.
 MAX_LINE_LEVEL = 0.95
+#: A line this dark (the background being 1) is not a rod's axis but the edge of an opaque
+#: region (a wall), which the look at the dark bodies sees like a rod with a neighbour on one
+#: side. (The rods' rims pass about a tenth of the light on the photos of :mod:`rodsim.render`
+#: and of the reference experiment; their axes more.)
+MIN_LINE_LEVEL = 0.1
 #: Two parallel lines closer than this (diameters) cannot both be rods' lines.
 EXCLUSION_D = 0.8
 #: Lines with fewer ridge points than this per pixel of their length are gaps bridged by the
@@ -225,9 +230,9 @@ def _line_candidates(image, diameter_px, length_px, mask, zoom=1, noise=None, lo
     if look != "plain":
         normalised = ridges.smooth_along_lines(normalised, diameter_px)
         noise = noise / np.sqrt(2.0 * ridges.ALONG_SMOOTHING_D * diameter_px / zoom + 1.0)
-    photo_field = None
+    photo_smoothed = None
     if look == "body":
-        photo_field = ridges.ridge_field(normalised, sigma_px)
+        photo_smoothed = ridges.ridge_field(normalised, sigma_px).smoothed
         normalised = ridges.body_darkness(normalised, diameter_px)
         noise = noise / (0.5 * np.sqrt(np.pi) * diameter_px / zoom)
     field_ = ridges.ridge_field(normalised, sigma_px)
@@ -243,8 +248,8 @@ def _line_candidates(image, diameter_px, length_px, mask, zoom=1, noise=None, lo
     point_chain = np.where(point_segment >= 0, chain_of_segment[np.maximum(point_segment, 0)], -1)
     rods = refine.rods_from_chains(field_, points, point_chain, diameter_px, length_px,
                                    _min_length_px(diameter_px, length_px), ridges.flank_px(diameter_px, zoom))
-    if photo_field is not None:
-        rods["line_level"] = _line_level(photo_field.smoothed, rods)
+    if photo_smoothed is not None:
+        rods["line_level"] = _line_level(photo_smoothed, rods)
     return rods
 
 
@@ -265,7 +270,8 @@ def _min_length_px(diameter_px, length_px):
 def _finish(candidates, diameter_px, length_px):
     """Score candidates, drop fragments, weak lines and duplicates; return the rod table."""
     rods = candidates.copy()
-    rods = rods[(rods["length_px"] >= _min_length_px(diameter_px, length_px)) & (rods["support"] >= MIN_SUPPORT)]
+    rods = rods[(rods["length_px"] >= _min_length_px(diameter_px, length_px)) & (rods["support"] >= MIN_SUPPORT)
+                & (rods["line_level"] >= MIN_LINE_LEVEL)]
     if rods.empty:
         return pd.DataFrame(columns=list(ROD_COLUMNS) + ["fill"], dtype=float)
     cut = slit_level_cut(rods["line_level"].to_numpy())
