@@ -37,6 +37,11 @@ MAX_REFINEMENTS = 3
 COARSE_PATIENCE = 2
 #: Lines shorter than this many diameters do not take part in the calibration.
 MIN_LINE_D = 4.0
+#: When the coarse search on the bright lines alone finds rods thinner than this (pixels), or
+#: none, the one on the dark bodies is taken; otherwise that one only if it rests on this many
+#: times as many lines (see :func:`coarse_diameter_px`).
+BODY_SEARCH_BELOW_PX = 6.5
+BODY_COUNT_RATIO = 3.0
 #: Half-widths are sampled this far from each line's axis, in diameters of the current guess.
 PROFILE_REACH_D = 1.2
 
@@ -77,28 +82,53 @@ def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
         info["coarse_diameter_px"] = guess
         image, mask = _busiest_window(image, mask, int(max(SAMPLE_WINDOW_PX, SAMPLE_WINDOW_D * guess)))
         for _ in range(MAX_REFINEMENTS):
-            lines = find_rods(image, guess, None, mask, bodies=False)
+            lines = find_rods(image, guess, None, mask)
             estimate, spread, n_used = diameter_from_edges(image, lines, guess)
             converged = abs(estimate - guess) <= CONVERGED_FRACTION * guess
             guess = estimate
             if converged:
                 break
         else:
-            lines = find_rods(image, estimate, None, mask, bodies=False)
+            lines = find_rods(image, estimate, None, mask)
         diameter_px = estimate
         info["diameter"] = {"source": "auto", "value_px": estimate, "spread_px": spread, "n_used": n_used}
     else:
         info["diameter"] = {"source": "given", "value_px": float(diameter_px), "spread_px": 0.0, "n_used": 0}
         info["coarse_diameter_px"] = None
         image, mask = _busiest_window(image, mask, int(max(SAMPLE_WINDOW_PX, SAMPLE_WINDOW_D * diameter_px)))
-        lines = find_rods(image, diameter_px, None, mask, bodies=False)
+        lines = find_rods(image, diameter_px, None, mask)
     length_px, spread, n_used = length_from_lines(lines["length_px"].to_numpy(), diameter_px)
     info["length"] = {"source": "auto", "value_px": length_px, "spread_px": spread, "n_used": n_used}
     return float(diameter_px), float(length_px), info
 
 
 def coarse_diameter_px(image, mask=None):
-    """First guess of the rod diameter: the trial diameter that agrees best with itself.
+    """First guess of the rod diameter: the trial diameter that agrees best with itself
+    (:func:`coarse_search`), on the bright lines alone or on the dark bodies too.
+
+    The bodies show thin rods whose bright line is too faint, but on wide rods a small trial
+    takes each of the two dark rims beside the line for a rod. So the bodies' guess (searched
+    below half the lines' guess) is taken where the lines give none or one under
+    ``BODY_SEARCH_BELOW_PX``, or where it rests on more than ``BODY_COUNT_RATIO`` times as many
+    lines (rims give at most two per rod; bundles of thin rods whose lines are not seen look
+    like a few wide rods).
+    """
+    try:
+        line_guess, line_count = coarse_search(image, mask, bodies=False)
+    except InputError:
+        return coarse_search(image, mask, bodies=True)[0]
+    if line_guess < BODY_SEARCH_BELOW_PX:
+        return coarse_search(image, mask, bodies=True)[0]
+    try:
+        body_guess, body_count = coarse_search(image, mask, bodies=True, max_trial_px=0.5 * line_guess)
+    except InputError:
+        return line_guess
+    return body_guess if body_count > BODY_COUNT_RATIO * line_count else line_guess
+
+
+def coarse_search(image, mask=None, bodies=True, max_trial_px=np.inf):
+    """The trial diameter (at most ``max_trial_px``) that agrees best with itself, and how many
+    long lines it found (see :func:`_trial_width` for ``bodies``).
 
     For each trial diameter on a geometric grid, the detector (without a length prior) runs on
     the darkest window of the photo, shrunk so that the trial diameter is a few pixels, and the
@@ -108,10 +138,8 @@ def coarse_diameter_px(image, mask=None):
     least a third as many long lines as the best, the one whose measured width is closest to
     itself wins; that width is the guess.
     """
-    from rodvision.detect import find_rods
-
     trials = []  # (trial_d, long lines found, width measured)
-    for trial_d in COARSE_DIAMETERS_PX:
+    for trial_d in COARSE_DIAMETERS_PX[COARSE_DIAMETERS_PX <= max_trial_px]:
         size_px = int(max(COARSE_WINDOW_PX, COARSE_WINDOW_D * trial_d))
         if 4 * trial_d > min(image.shape):
             break
@@ -122,22 +150,40 @@ def coarse_diameter_px(image, mask=None):
             window = cv2.resize(window, shape, interpolation=cv2.INTER_AREA)
             if window_mask is not None:
                 window_mask = cv2.resize(window_mask.astype(np.uint8), shape, interpolation=cv2.INTER_NEAREST) > 0
-        d_px = trial_d / shrink
-        lines = find_rods(window, d_px, None, window_mask, bodies=False)
-        count = int((lines["length_px"] >= MIN_LINE_D * d_px).sum())
         try:
-            width_px = diameter_from_edges(window, lines, d_px)[0] * shrink
+            count, width_px = _trial_width(window, trial_d / shrink, window_mask, bodies)
         except InputError:
             continue
-        trials.append((float(trial_d), count, width_px))
+        trials.append((float(trial_d), count, width_px * shrink))
         most = max(found for _, found, _ in trials)
         if len(trials) > COARSE_PATIENCE and all(found < most / 3.0 for _, found, _ in trials[-COARSE_PATIENCE:]):
             break  # larger trials only blur the lines further away
     if not trials:
         raise InputError("image: no rods seen (no straight bright lines with dark rims)")
     most = max(count for _, count, _ in trials)
-    credible = [(abs(np.log(width / trial)), width) for trial, count, width in trials if count >= most / 3.0]
-    return float(min(credible)[1])
+    credible = [(abs(np.log(width / trial)), width, count) for trial, count, width in trials if count >= most / 3.0]
+    _, width_px, count = min(credible)
+    return float(width_px), int(count)
+
+
+def _trial_width(window, diameter_px, mask, bodies):
+    """The long lines found at one trial diameter, and the rods' width measured beside them.
+
+    With ``bodies``, the lines are those :func:`rodvision.detect.find_rods` keeps (found with
+    the dark bodies where that finds many more rods); without, those on the bright lines alone.
+
+    Returns
+    -------
+    count : int
+        Lines at least ``MIN_LINE_D`` trial diameters long.
+    width_px : float
+        The rods' width (:func:`diameter_from_edges`).
+    """
+    from rodvision.detect import bodies_help, line_and_body_rods
+
+    on_lines, with_bodies = line_and_body_rods(window, diameter_px, None, mask)
+    lines = with_bodies if bodies and bodies_help(on_lines, with_bodies) else on_lines
+    return int((lines["length_px"] >= MIN_LINE_D * diameter_px).sum()), diameter_from_edges(window, lines, diameter_px)[0]
 
 
 def _busiest_window(image, mask, size_px):

@@ -140,26 +140,33 @@ def detect_rods(image, *, diameter_px=None, length_px=None, mask=None):
     return Detection(rods=rods, diameter_px=float(diameter_px), length_px=float(length_px), calibration=calibration)
 
 
-def find_rods(image, diameter_px, length_px=None, mask=None, bodies=True):
+def find_rods(image, diameter_px, length_px=None, mask=None):
     """The detector proper, for a known rod size (``length_px`` None: no length prior).
 
-    With ``bodies`` False, photos of thin rods are not looked at for dark rod bodies (the
-    calibration sees only bright lines, whose width it measures). Returns the rod table of
-    :class:`Detection` (``score`` included), plus a ``fill`` column.
+    Returns the rod table of :class:`Detection` (``score`` included), plus a ``fill`` column.
     """
-    looks = tuple(look for look in LOOK_RANK if bodies or look != "body")
-    candidates = rod_candidates(image, diameter_px, length_px, mask, looks)
-    if "body" not in looks or "look" not in candidates:
-        return _finish(candidates, diameter_px, length_px)
-    on_lines = _finish(candidates[candidates["look"] != "body"], diameter_px, length_px)
-    with_bodies = _finish(candidates, diameter_px, length_px)
-    return with_bodies if len(with_bodies) > BODY_GAIN * len(on_lines) else on_lines
+    on_lines, with_bodies = line_and_body_rods(image, diameter_px, length_px, mask)
+    return with_bodies if bodies_help(on_lines, with_bodies) else on_lines
 
 
-def rod_candidates(image, diameter_px, length_px=None, mask=None, looks=tuple(LOOK_RANK)):
+def line_and_body_rods(image, diameter_px, length_px=None, mask=None):
+    """The rods found on the bright lines alone, and those found with the dark bodies too
+    (:func:`find_rods` keeps one of the two, see :func:`bodies_help`; the same table twice on
+    photos of rods wide enough not to be looked at for bodies)."""
+    candidates = rod_candidates(image, diameter_px, length_px, mask)
+    body = candidates["look"] == "body" if "look" in candidates else pd.Series(False, index=candidates.index)
+    on_lines = _finish(candidates[~body], diameter_px, length_px)
+    return on_lines, _finish(candidates, diameter_px, length_px) if body.any() else on_lines
+
+
+def bodies_help(on_lines, with_bodies):
+    """Whether the rods found with the dark bodies are to be kept: many more of them than on the
+    bright lines alone (``BODY_GAIN``)."""
+    return len(with_bodies) > BODY_GAIN * len(on_lines)
+
+
+def rod_candidates(image, diameter_px, length_px=None, mask=None):
     """Every line the detector sees, before scoring (see :func:`rodvision.refine.rods_from_chains`).
-
-    ``looks``: the ways photos of thin rods are looked at (keys of ``LOOK_RANK``).
 
     A large photo is processed in overlapping tiles (so memory stays bounded): each tile's
     candidates are kept where their centre lies in the tile's own core, and the overlap is wide
@@ -169,15 +176,14 @@ def rod_candidates(image, diameter_px, length_px=None, mask=None, looks=tuple(LO
     core_px = max(int(TILE_CORE_PX / zoom), 64)
     height, width = image.shape
     if height <= core_px + 1 and width <= core_px + 1:
-        return _tile_candidates(image, diameter_px, length_px, mask, looks)
+        return _tile_candidates(image, diameter_px, length_px, mask)
     overlap_px = int(np.ceil((length_px or 0.0) / 2.0 + 3.0 * diameter_px + BACKGROUND_BLOCK_D * diameter_px))
     found = []
     for top in range(0, height, core_px):
         for left in range(0, width, core_px):
             rows = slice(max(top - overlap_px, 0), min(top + core_px + overlap_px, height))
             cols = slice(max(left - overlap_px, 0), min(left + core_px + overlap_px, width))
-            tile = _tile_candidates(image[rows, cols], diameter_px, length_px, None if mask is None else mask[rows, cols],
-                                    looks)
+            tile = _tile_candidates(image[rows, cols], diameter_px, length_px, None if mask is None else mask[rows, cols])
             tile["x_px"] += cols.start
             tile["y_px"] += rows.start
             in_core = tile["x_px"].between(left - 0.5, left + core_px - 0.5, inclusive="left") & tile["y_px"].between(
@@ -186,7 +192,7 @@ def rod_candidates(image, diameter_px, length_px=None, mask=None, looks=tuple(LO
     return pd.concat(found, ignore_index=True)
 
 
-def _tile_candidates(image, diameter_px, length_px, mask, looks):
+def _tile_candidates(image, diameter_px, length_px, mask):
     """:func:`rod_candidates` on one piece of photo: upsampled first if the rods are thin
     (:func:`rodvision.ridges.upsample_for_filter`)."""
     big, big_mask, zoom = ridges.upsample_for_filter(image, diameter_px, mask)
@@ -199,7 +205,7 @@ def _tile_candidates(image, diameter_px, length_px, mask, looks):
     # (weak lines show up), and a third time at the rods' dark bodies (where the line is too
     # weak to see); the overlap exclusion keeps the best of a clash.
     found = pd.concat([_line_candidates(big, *sizes, big_mask, zoom, noise, look).assign(look=look)
-                       for look in looks], ignore_index=True)
+                       for look in LOOK_RANK], ignore_index=True)
     # Pixel centres: original x maps to zoom * x + (zoom - 1) / 2 on the upsampled grid.
     for name in ("x_px", "y_px"):
         found[name] = (found[name] - 0.5 * (zoom - 1)) / zoom
