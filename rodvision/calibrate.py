@@ -104,42 +104,48 @@ def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
 
 def coarse_diameter_px(image, mask=None):
     """First guess of the rod diameter: the trial diameter that agrees best with itself
-    (:func:`coarse_search`), on the bright lines alone or on the dark bodies too.
+    (:func:`coarse_trials`, :func:`_best_trial`), on the bright lines alone or on the dark
+    bodies too.
 
     The bodies show thin rods whose bright line is too faint, but on wide rods a small trial
-    takes each of the two dark rims beside the line for a rod. So the bodies' guess (searched
-    below half the lines' guess) is taken where the lines give none or one under
+    takes each of the two dark rims beside the line for a rod. So the bodies' guess (among
+    trials below half the lines' guess) is taken where the lines give none or one under
     ``BODY_SEARCH_BELOW_PX``, or where it rests on more than ``BODY_COUNT_RATIO`` times as many
     lines (rims give at most two per rod; bundles of thin rods whose lines are not seen look
     like a few wide rods).
     """
-    try:
-        line_guess, line_count = coarse_search(image, mask, bodies=False)
-    except InputError:
-        return coarse_search(image, mask, bodies=True)[0]
-    if line_guess < BODY_SEARCH_BELOW_PX:
-        return coarse_search(image, mask, bodies=True)[0]
-    try:
-        body_guess, body_count = coarse_search(image, mask, bodies=True, max_trial_px=0.5 * line_guess)
-    except InputError:
-        return line_guess
-    return body_guess if body_count > BODY_COUNT_RATIO * line_count else line_guess
+    trials = coarse_trials(image, mask)
+    on_lines = _best_trial(trials["lines"])
+    if on_lines is None or on_lines[0] < BODY_SEARCH_BELOW_PX:
+        with_bodies = _best_trial(trials["bodies"])
+        if with_bodies is None:
+            raise InputError("image: no rods seen (no straight bright lines with dark rims)")
+        return with_bodies[0]
+    with_bodies = _best_trial([trial for trial in trials["bodies"] if trial[0] <= 0.5 * on_lines[0]])
+    if with_bodies is not None and with_bodies[1] > BODY_COUNT_RATIO * on_lines[1]:
+        return with_bodies[0]
+    return on_lines[0]
 
 
-def coarse_search(image, mask=None, bodies=True, max_trial_px=np.inf):
-    """The trial diameter (at most ``max_trial_px``) that agrees best with itself, and how many
-    long lines it found (see :func:`_trial_width` for ``bodies``).
+def coarse_trials(image, mask=None):
+    """The rods' width measured at each trial diameter of a geometric grid.
 
-    For each trial diameter on a geometric grid, the detector (without a length prior) runs on
-    the darkest window of the photo, shrunk so that the trial diameter is a few pixels, and the
-    rods' width is measured beside the lines it finds (:func:`diameter_from_edges`). At the right
-    trial the lines are rods' lines and their width is the trial; too small a trial breaks lines
-    apart, too large a one blurs them away, and the widths disagree. Among trials that find at
-    least a third as many long lines as the best, the one whose measured width is closest to
-    itself wins; that width is the guess.
+    For each trial, the detector (without a length prior) runs on the darkest window of the
+    photo, shrunk so that the trial diameter is a few pixels, and the rods' width is measured
+    beside the lines it finds (:func:`diameter_from_edges`): those on the bright lines alone,
+    and those :func:`rodvision.detect.find_rods` keeps (found with the dark bodies too where that
+    finds many more rods). The search stops once larger trials find few lines either way.
+
+    Returns
+    -------
+    dict
+        ``lines`` and ``bodies``: lists of (trial diameter, long lines found, width measured),
+        all in photo pixels; a trial whose lines show too few edges is left out.
     """
-    trials = []  # (trial_d, long lines found, width measured)
-    for trial_d in COARSE_DIAMETERS_PX[COARSE_DIAMETERS_PX <= max_trial_px]:
+    from rodvision.detect import bodies_help, line_and_body_rods
+
+    trials = {"lines": [], "bodies": []}
+    for trial_d in COARSE_DIAMETERS_PX:
         size_px = int(max(COARSE_WINDOW_PX, COARSE_WINDOW_D * trial_d))
         if 4 * trial_d > min(image.shape):
             break
@@ -150,40 +156,41 @@ def coarse_search(image, mask=None, bodies=True, max_trial_px=np.inf):
             window = cv2.resize(window, shape, interpolation=cv2.INTER_AREA)
             if window_mask is not None:
                 window_mask = cv2.resize(window_mask.astype(np.uint8), shape, interpolation=cv2.INTER_NEAREST) > 0
-        try:
-            count, width_px = _trial_width(window, trial_d / shrink, window_mask, bodies)
-        except InputError:
-            continue
-        trials.append((float(trial_d), count, width_px * shrink))
-        most = max(found for _, found, _ in trials)
-        if len(trials) > COARSE_PATIENCE and all(found < most / 3.0 for _, found, _ in trials[-COARSE_PATIENCE:]):
+        d_px = trial_d / shrink
+        on_lines, with_bodies = line_and_body_rods(window, d_px, None, window_mask)
+        found = {"lines": on_lines, "bodies": with_bodies if bodies_help(on_lines, with_bodies) else on_lines}
+        for look, lines in found.items():
+            try:
+                width_px = diameter_from_edges(window, lines, d_px)[0] * shrink
+            except InputError:
+                continue
+            trials[look].append((float(trial_d), int((lines["length_px"] >= MIN_LINE_D * d_px).sum()), width_px))
+        if all(_faded(found_at) for found_at in trials.values()):
             break  # larger trials only blur the lines further away
+    return trials
+
+
+def _faded(trials):
+    """Whether the last ``COARSE_PATIENCE`` trials all found under a third of the most lines."""
+    if len(trials) <= COARSE_PATIENCE:
+        return False
+    most = max(count for _, count, _ in trials)
+    return all(count < most / 3.0 for _, count, _ in trials[-COARSE_PATIENCE:])
+
+
+def _best_trial(trials):
+    """Among trials that found at least a third as many long lines as the best, the one whose
+    measured width is closest to itself: (that width, its line count), or None without trials.
+
+    At the right trial the lines are rods' lines and their width is the trial; too small a
+    trial breaks lines apart, too large a one blurs them away, and the widths disagree.
+    """
     if not trials:
-        raise InputError("image: no rods seen (no straight bright lines with dark rims)")
+        return None
     most = max(count for _, count, _ in trials)
     credible = [(abs(np.log(width / trial)), width, count) for trial, count, width in trials if count >= most / 3.0]
     _, width_px, count = min(credible)
     return float(width_px), int(count)
-
-
-def _trial_width(window, diameter_px, mask, bodies):
-    """The long lines found at one trial diameter, and the rods' width measured beside them.
-
-    With ``bodies``, the lines are those :func:`rodvision.detect.find_rods` keeps (found with
-    the dark bodies where that finds many more rods); without, those on the bright lines alone.
-
-    Returns
-    -------
-    count : int
-        Lines at least ``MIN_LINE_D`` trial diameters long.
-    width_px : float
-        The rods' width (:func:`diameter_from_edges`).
-    """
-    from rodvision.detect import bodies_help, line_and_body_rods
-
-    on_lines, with_bodies = line_and_body_rods(window, diameter_px, None, mask)
-    lines = with_bodies if bodies and bodies_help(on_lines, with_bodies) else on_lines
-    return int((lines["length_px"] >= MIN_LINE_D * diameter_px).sum()), diameter_from_edges(window, lines, diameter_px)[0]
 
 
 def _busiest_window(image, mask, size_px):

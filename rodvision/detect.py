@@ -195,17 +195,17 @@ def rod_candidates(image, diameter_px, length_px=None, mask=None):
 def _tile_candidates(image, diameter_px, length_px, mask):
     """:func:`rod_candidates` on one piece of photo: upsampled first if the rods are thin
     (:func:`rodvision.ridges.upsample_for_filter`)."""
+    block_px = _background_block_px(diameter_px, length_px)
     big, big_mask, zoom = ridges.upsample_for_filter(image, diameter_px, mask)
     if zoom == 1:
-        return _line_candidates(image, diameter_px, length_px, mask)
+        normalised = ridges.normalise_illumination(image, block_px)
+        return _line_candidates(normalised, ridges.noise_sigma(normalised), None, diameter_px, length_px, mask)
     # The noise is that of the photo's own pixels (upsampling correlates neighbours).
-    noise = ridges.noise_sigma(ridges.normalise_illumination(image, _background_block_px(diameter_px, length_px)))
+    noise = ridges.noise_sigma(ridges.normalise_illumination(image, block_px))
     sizes = (diameter_px * zoom, None if length_px is None else length_px * zoom)
-    # Thin lines lie on few pixels: look a second time with the photo averaged along the rods
-    # (weak lines show up), and a third time at the rods' dark bodies (where the line is too
-    # weak to see); the overlap exclusion keeps the best of a clash.
-    found = pd.concat([_line_candidates(big, *sizes, big_mask, zoom, noise, look).assign(look=look)
-                       for look in LOOK_RANK], ignore_index=True)
+    found = pd.concat([_line_candidates(*view, *sizes, big_mask, zoom).assign(look=look)
+                       for look, view in _views(ridges.normalise_illumination(big, block_px * zoom), noise,
+                                                sizes[0], zoom).items()], ignore_index=True)
     # Pixel centres: original x maps to zoom * x + (zoom - 1) / 2 on the upsampled grid.
     for name in ("x_px", "y_px"):
         found[name] = (found[name] - 0.5 * (zoom - 1)) / zoom
@@ -215,47 +215,54 @@ def _tile_candidates(image, diameter_px, length_px, mask):
     return found
 
 
+def _views(normalised, noise, diameter_px, zoom):
+    """The looks (keys of ``LOOK_RANK``) at a photo of thin rods upsampled ``zoom`` times.
+
+    Thin lines lie on few pixels: the photo is looked at as it is ("plain"); averaged along the
+    rods ("along", :func:`rodvision.ridges.smooth_along_lines`: weak lines show up, the noise
+    falls by about the square root of the photo pixels averaged); and, averaged so, at the rods'
+    dark bodies ("body", :func:`rodvision.ridges.body_darkness`, brightest on each rod's axis:
+    for lines too weak to see). The overlap exclusion keeps the best of a clash.
+
+    Returns
+    -------
+    dict
+        Per look: the image to find lines on, its pixel noise, and the image whose brightness
+        along a line is its line level (None: the same image).
+    """
+    along = ridges.smooth_along_lines(normalised, diameter_px)
+    along_noise = noise / np.sqrt(2.0 * ridges.ALONG_SMOOTHING_D * diameter_px / zoom + 1.0)
+    body_noise = along_noise / (0.5 * np.sqrt(np.pi) * diameter_px / zoom)
+    return {"plain": (normalised, noise, None), "along": (along, along_noise, None),
+            "body": (ridges.body_darkness(along, diameter_px), body_noise, along)}
+
+
 def _background_block_px(diameter_px, length_px):
     return max(BACKGROUND_BLOCK_D * diameter_px, length_px or 0.0)
 
 
-def _line_candidates(image, diameter_px, length_px, mask, zoom=1, noise=None, look="plain"):
-    """:func:`rod_candidates` on a grid ``zoom`` times finer than the photo (sizes in its pixels).
-
-    ``noise`` is the photo's pixel noise (relative to the background); measured here if None.
-    ``look`` is how the photo is seen: "plain"; "along", first averaged along the rods
-    (:func:`rodvision.ridges.smooth_along_lines`), which lowers the noise by about the square
-    root of the photo pixels averaged; "body", averaged along the rods and then turned into
-    the darkness of a disc one diameter wide around each pixel
-    (:func:`rodvision.ridges.body_darkness`), brightest on the axis of a rod. The line level of
-    every candidate is measured on the photo itself (not on the body darkness).
+def _line_candidates(seen, noise, level_image, diameter_px, length_px, mask, zoom=1):
+    """:func:`rod_candidates` on an image ``seen`` of the photo (illumination-normalised, maybe
+    transformed, see :func:`_views`) on a grid ``zoom`` times finer than the photo (sizes in its
+    pixels). ``noise`` is the pixel noise of ``seen`` (in units of the photo's pixels). The line
+    level of each candidate is measured on ``level_image`` (smoothed as ``seen`` is) if given.
     """
-    normalised = ridges.normalise_illumination(image, _background_block_px(diameter_px, length_px))
     sigma_px = ridges.ridge_sigma_px(diameter_px, zoom)
-    noise = ridges.noise_sigma(normalised) if noise is None else noise
-    if look != "plain":
-        normalised = ridges.smooth_along_lines(normalised, diameter_px)
-        noise = noise / np.sqrt(2.0 * ridges.ALONG_SMOOTHING_D * diameter_px / zoom + 1.0)
-    photo_smoothed = None
-    if look == "body":
-        photo_smoothed = ridges.ridge_field(normalised, sigma_px).smoothed
-        normalised = ridges.body_darkness(normalised, diameter_px)
-        noise = noise / (0.5 * np.sqrt(np.pi) * diameter_px / zoom)
-    field_ = ridges.ridge_field(normalised, sigma_px)
+    field_ = ridges.ridge_field(seen, sigma_px)
     unit, smoothed_noise = ridges.noise_units(noise, sigma_px, zoom)
     points = ridges.ridge_points(
         field_, LOW_NOISE_UNITS * unit, HIGH_NOISE_UNITS * unit, ridges.flank_px(diameter_px, zoom),
         FLANK_NOISE_UNITS * smoothed_noise, mask,
     )
-    point_segment = segments.group_ridge_points(points, normalised.shape, diameter_px)
+    point_segment = segments.group_ridge_points(points, seen.shape, diameter_px)
     segs = segments.fit_segments(points, point_segment)
     chain_of_segment = np.full(int(point_segment.max()) + 1 if point_segment.size else 0, -1)
     chain_of_segment[segs["label"].to_numpy()] = refine.chain_segments(segs, diameter_px)
     point_chain = np.where(point_segment >= 0, chain_of_segment[np.maximum(point_segment, 0)], -1)
     rods = refine.rods_from_chains(field_, points, point_chain, diameter_px, length_px,
                                    _min_length_px(diameter_px, length_px), ridges.flank_px(diameter_px, zoom))
-    if photo_smoothed is not None:
-        rods["line_level"] = _line_level(photo_smoothed, rods)
+    if level_image is not None:
+        rods["line_level"] = _line_level(ridges.smooth(level_image, sigma_px), rods)
     return rods
 
 

@@ -214,9 +214,14 @@ class RidgeField:
     sigma_px: float
 
 
+def smooth(image, sigma_px):
+    """The image smoothed by a Gaussian of standard deviation ``sigma_px`` (float32)."""
+    return cv2.GaussianBlur(np.asarray(image, dtype=np.float32), (0, 0), sigma_px)
+
+
 def ridge_field(image, sigma_px):
     """Hessian ridge filter at scale ``sigma_px`` (see :class:`RidgeField`)."""
-    smoothed = cv2.GaussianBlur(np.asarray(image, dtype=np.float32), (0, 0), sigma_px)
+    smoothed = smooth(image, sigma_px)
     strength, nx, ny, offset = _hessian_ridges(smoothed)
     return RidgeField(strength, nx, ny, offset, smoothed, float(sigma_px))
 
