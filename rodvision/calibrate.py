@@ -21,8 +21,8 @@ from rodvision import ridges
 COARSE_DIAMETERS_PX = 2.5 * 1.3 ** np.arange(12)
 #: The coarse search looks at one window of the photo, where it is darkest: this many pixels
 #: wide, or this many trial diameters if that is more.
-COARSE_WINDOW_PX = 256
-COARSE_WINDOW_D = 64.0
+COARSE_WINDOW_PX = 192
+COARSE_WINDOW_D = 40.0
 #: The coarse search shrinks the photo so that a trial diameter is at most about this many pixels.
 COARSE_WORK_DIAMETER_PX = 8.0
 #: Steps 2 and 3 look at the darkest window of the photo this many pixels wide, or this many
