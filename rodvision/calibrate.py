@@ -1,7 +1,9 @@
 """Rod diameter and length in pixels, from the photo alone.
 
 1. A first guess of the diameter D: the trial diameter (on a geometric grid) at which the rods'
-   width measured beside the lines found (step 2) best agrees with the trial.
+   width measured beside the lines found (step 2) best agrees with the trial; lines found on
+   the bright lines alone, or on the dark rod bodies too for thin rods whose line is faint
+   (:func:`coarse_diameter_px`).
 2. The diameter proper, rim to rim: the detector is run at that guess without a length prior;
    across each line it finds, the photo climbs from the dark rim back to the background at the
    rod's edge, D/2 from its axis, wherever no other rod touches that side. The most common

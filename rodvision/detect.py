@@ -12,9 +12,11 @@ The stages, each in its own module:
 4. here: score each rod, drop weak fragments, slits of background between rods (brighter
    than a rod's line seen through the rod) and lines that would make overlapping rods.
 
-Photos of thin rods (under 8 px/D) are upsampled for the filter and looked at twice, the second
-time averaged along the rods' direction so that weak lines show; large photos are processed in
-overlapping tiles so that memory stays bounded.
+Photos of thin rods (under 8 px/D) are upsampled for the filter and looked at three times: as
+they are, averaged along the rods' direction so that weak lines show, and at the rods' dark
+bodies (a centre-surround filter whose ridges are the rods' axes) for lines too weak to see;
+the bodies' rods are kept where they are many more than the lines' (:func:`find_rods`). Large
+photos are processed in overlapping tiles so that memory stays bounded.
 
 Pixel coordinates: origin at the centre of the top-left pixel, y down; ``angle_deg`` in
 (-90, 90], counter-clockwise as seen (a rod rising to the right has a positive angle).
@@ -52,8 +54,8 @@ SLIT_MARGIN = 0.1
 MAX_LINE_LEVEL = 0.95
 #: A line this dark (the background being 1) is not a rod's axis but the edge of an opaque
 #: region (a wall), which the look at the dark bodies sees like a rod with a neighbour on one
-#: side. (The rods' rims pass about a tenth of the light on the photos of :mod:`rodsim.render`
-#: and of the reference experiment; their axes more.)
+#: side. (The rods' rims pass about a tenth of the light on the photos of :mod:`rodsim.render`,
+#: their axes more; photos of rods with darker rims need a lower value.)
 MIN_LINE_LEVEL = 0.1
 #: Two parallel lines closer than this (diameters) cannot both be rods' lines.
 EXCLUSION_D = 0.8
@@ -64,11 +66,11 @@ MIN_SUPPORT = 0.5
 CROSS_INSET_D = 1.0
 #: In the overlap exclusion, a line found on each look at the photo ranks as if its score were
 #: multiplied by this: the plain look measures most sharply, the look at the dark rod bodies
-#: least (see :func:`_tile_candidates`).
+#: least (see :func:`_views`).
 LOOK_RANK = {"plain": 1.0, "along": 0.5, "body": 0.25}
 #: The lines seen on the dark rod bodies are used only if with them this many times more rods
 #: are found than on the bright lines alone (the lines are too weak to see on many rods); where
-#: the lines show, the bodies only add spurious rods (at junctions of rods).
+#: the lines show, the bodies add few rods, and some spurious ones.
 BODY_GAIN = 1.4
 #: Rods scoring below this are dropped.
 MIN_SCORE = 0.3

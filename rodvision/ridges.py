@@ -88,7 +88,7 @@ def smooth_along_lines(image, diameter_px):
 
 def body_darkness(image, diameter_px):
     """How much darker the photo is over a disc one diameter wide around each pixel than over
-    the ring around that disc, out to one diameter.
+    the ring around that disc, out to one diameter from the pixel.
 
     The mean of the ring minus that of the disc (the background being 1): a matched filter for
     the whole dark body of a rod, whatever its bright line does. On a rod's axis the disc holds
