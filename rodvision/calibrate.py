@@ -27,6 +27,12 @@ COARSE_WINDOW_PX = 192
 COARSE_WINDOW_D = 40.0
 #: The coarse search shrinks the photo so that a trial diameter is at most about this many pixels.
 COARSE_WORK_DIAMETER_PX = 8.0
+#: A trial agrees with itself when its measured width is within this (natural log) of it (half
+#: the grid's step, and a little); among those, the one whose width the most trials measure
+#: (within ``PLATEAU_FRACTION``) wins: the rods' width is measured at many trials, a chance
+#: agreement (rods in bundles of three taken for one) at few.
+SELF_CONSISTENT_LOG = 0.15
+PLATEAU_FRACTION = 0.1
 #: Steps 2 and 3 look at the darkest window of the photo this many pixels wide, or this many
 #: diameters if that is more (a few hundred rods; the whole photo would take longer, no better).
 SAMPLE_WINDOW_PX = 1024
@@ -190,8 +196,14 @@ def _best_trial(trials):
     if not trials:
         return None
     most = max(count for _, count, _ in trials)
-    credible = [(abs(np.log(width / trial)), width, count) for trial, count, width in trials if count >= most / 3.0]
-    _, width_px, count = min(credible)
+    widths = np.array([width for _, _, width in trials])
+    credible = []
+    for trial, count, width in trials:
+        if count >= most / 3.0:
+            mismatch = abs(np.log(width / trial))
+            support = int((np.abs(widths / width - 1.0) <= PLATEAU_FRACTION).sum())
+            credible.append((mismatch > SELF_CONSISTENT_LOG, -support, mismatch, width, count))
+    *_, width_px, count = min(credible)
     return float(width_px), int(count)
 
 

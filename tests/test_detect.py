@@ -166,6 +166,18 @@ def test_thin_rods_with_faint_lines_calibrate_and_come_back(dense_pile, conditio
     assert detection_scores(detection.rods, photo.truth)["f1"] >= min_f1
 
 
+def test_long_rods_in_bundles_calibrate_to_one_rod_not_three():
+    from rodsim.pile import build_pile
+    from rodvision.analyze import detect_in_photo
+
+    pile = build_pile(40, 2, width_d=160.0, n_rods=60)
+    photo = render_photo(pile.table, 5.0, box_width_d=pile.meta["box_width"], seed=3, **CONDITIONS["typical"])
+    _, detection = detect_in_photo(photo.image.astype(float) / 255.0)
+    assert detection.diameter_px == pytest.approx(5.0, rel=0.06)
+    assert detection.length_px == pytest.approx(200.0, rel=0.05)
+    assert detection_scores(detection.rods, photo.truth)["f1"] >= 0.9
+
+
 def test_given_diameter_leaves_only_the_length_to_estimate():
     table = _random_rods(30, 40.0, seed=5)
     detection, photo = _detect(table, 6.0, 40.0, diameter_px=6.0)
