@@ -18,27 +18,17 @@ Run::
 
 import argparse
 import resource
-import statistics
 import subprocess
 import sys
 import time
 
 import numpy as np
+from timing import median_time
 
 N_RODS = 2000
 ALPHA = 12.0
 BOX_WIDTH_D = 200.0
 PX_PER_D = 8.0
-
-
-def timed(function, repeats):
-    """Median wall time (s) of ``repeats`` calls, and the last result."""
-    times = []
-    for _ in range(repeats):
-        started = time.perf_counter()
-        result = function()
-        times.append(time.perf_counter() - started)
-    return statistics.median(times), result
 
 
 def render_benchmark_photo(condition):
@@ -71,7 +61,7 @@ def speed(photo, repeats):
     }
     results = {}
     for name, run in runs.items():
-        results[name] = timed(run, repeats)
+        results[name] = median_time(run, repeats)
     baseline = results["cv2 LSD detect (baseline)"][0]
     print(f"\nmedian of {repeats} runs each:")
     for name, (seconds, result) in results.items():
