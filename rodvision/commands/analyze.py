@@ -1,6 +1,7 @@
 """``rodvision analyze``: find every rod in photos of 2-D rod piles and measure the piles."""
 
 import sys
+from pathlib import Path
 
 HELP = "find the rods in photos of rod piles; write rod tables, overlays and a batch summary"
 
@@ -73,5 +74,5 @@ def run(args):
         on_failure=lambda reason: tqdm.write(f"rodvision analyze: error: {reason}", file=sys.stderr),
     )
     n_ok = len(summary.rows) - summary.n_failed
-    print(f"{n_ok} of {len(summary.rows)} photos analysed; summary in {args.out}/summary.csv", file=sys.stderr)
+    print(f"{n_ok} of {len(summary.rows)} photos analysed; summary in {Path(args.out) / 'summary.csv'}", file=sys.stderr)
     return 1 if summary.n_failed else 0
