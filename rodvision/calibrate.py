@@ -153,11 +153,12 @@ def coarse_trials(image, mask=None):
     from rodvision.detect import bodies_help, line_and_body_rods
 
     trials = {"lines": [], "bodies": []}
+    darkness = _darkness_sums(image, mask)
     for trial_d in COARSE_DIAMETERS_PX:
         size_px = int(max(COARSE_WINDOW_PX, COARSE_WINDOW_D * trial_d))
         if 4 * trial_d > min(image.shape):
             break
-        window, window_mask = _busiest_window(image, mask, size_px)
+        window, window_mask = _busiest_window(image, mask, size_px, darkness)
         shrink = max(1, int(trial_d // COARSE_WORK_DIAMETER_PX))
         if shrink > 1:
             shape = (window.shape[1] // shrink, window.shape[0] // shrink)
@@ -166,16 +167,28 @@ def coarse_trials(image, mask=None):
                 window_mask = cv2.resize(window_mask.astype(np.uint8), shape, interpolation=cv2.INTER_NEAREST) > 0
         d_px = trial_d / shrink
         on_lines, with_bodies = line_and_body_rods(window, d_px, None, window_mask)
-        found = {"lines": on_lines, "bodies": with_bodies if bodies_help(on_lines, with_bodies) else on_lines}
-        for look, lines in found.items():
-            try:
-                width_px = diameter_from_edges(window, lines, d_px)[0] * shrink
-            except InputError:
-                continue
-            trials[look].append((float(trial_d), int((lines["length_px"] >= MIN_LINE_D * d_px).sum()), width_px))
+        measured = {"lines": _measured_trial(window, on_lines, trial_d, shrink)}
+        # Where the bodies do not help, find_rods keeps the lines alone: the same measurement.
+        measured["bodies"] = (_measured_trial(window, with_bodies, trial_d, shrink)
+                              if bodies_help(on_lines, with_bodies) else measured["lines"])
+        for look, trial in measured.items():
+            if trial is not None:
+                trials[look].append(trial)
         if all(_faded(found_at) for found_at in trials.values()):
             break  # larger trials only blur the lines further away
     return trials
+
+
+def _measured_trial(window, lines, trial_d, shrink):
+    """One trial of :func:`coarse_trials`, its lines found on a window shrunk ``shrink`` times:
+    (trial diameter, long lines found, width measured) in photo pixels, or None where the lines
+    show too few edges."""
+    d_px = trial_d / shrink
+    try:
+        width_px = diameter_from_edges(window, lines, d_px)[0] * shrink
+    except InputError:
+        return None
+    return float(trial_d), int((lines["length_px"] >= MIN_LINE_D * d_px).sum()), width_px
 
 
 def _faded(trials):
@@ -207,12 +220,23 @@ def _best_trial(trials):
     return float(width_px), int(count)
 
 
-def _busiest_window(image, mask, size_px):
-    """The square window (at most ``size_px`` wide) of the photo darkest on average: most rods."""
+def _darkness_sums(image, mask):
+    """Integral image (:func:`cv2.integral`) of the photo's brightness, the brightest value
+    outside the mask: what :func:`_busiest_window` sums windows of."""
+    scored = image if mask is None else np.where(mask, image, image.max())
+    return cv2.integral(scored.astype(np.float64))
+
+
+def _busiest_window(image, mask, size_px, sums=None):
+    """The square window (at most ``size_px`` wide) of the photo darkest on average: most rods.
+
+    ``sums`` is :func:`_darkness_sums` of the photo and mask, if already computed (it is the
+    slow part, so a caller looking at several window sizes computes it once).
+    """
     height, width = image.shape
     size_y, size_x = min(size_px, height), min(size_px, width)
-    scored = image if mask is None else np.where(mask, image, image.max())
-    sums = cv2.integral(scored.astype(np.float64))
+    if sums is None:
+        sums = _darkness_sums(image, mask)
     step = max(size_px // 4, 1)
     tops = np.arange(0, height - size_y + 1, step)
     lefts = np.arange(0, width - size_x + 1, step)
@@ -265,19 +289,25 @@ def diameter_from_edges(image, lines, guess_px):
         inner = offsets < 0.6 * guess_px
         rim = profile[:, inner].min(axis=1)
         rim_at = np.argmin(np.where(inner[None, :], profile, np.inf), axis=1)
-        slope = np.diff(profile, axis=1)
-        for k in range(len(lines)):
-            climb = slope[k, rim_at[k]:]
-            if climb.size < 3 or profile[k, rim_at[k]:].max() - rim[k] < 0.5 * (background - rim[k]):
-                continue  # this side never climbs back towards the background: a neighbour touches
-            j = int(np.argmax(climb))
-            if 0 < j < climb.size - 1:  # parabola through the steepest step and its neighbours
-                a, b, c = climb[j - 1], climb[j], climb[j + 1]
-                j = j + 0.5 * (a - c) / (a - 2 * b + c) if (a - 2 * b + c) != 0 else j
-            half_widths.append(offsets[0] + (rim_at[k] + j + 0.5) * step_px)
-    if len(half_widths) < 3:
+        beyond_rim = np.arange(offsets.size)[None, :] >= rim_at[:, None]
+        climbs_back = np.where(beyond_rim, profile, -np.inf).max(axis=1) - rim >= 0.5 * (background - rim)
+        # Sides that never climb back towards the background (a neighbour touches), or leave
+        # under three steps beyond the rim, give nothing.
+        free = climbs_back & (offsets.size - 1 - rim_at >= 3)
+        slope = np.diff(profile, axis=1)[free]
+        # The steepest step beyond the rim, refined by a parabola through it and its neighbours
+        # where it has both.
+        steepest = np.argmax(np.where(beyond_rim[free, :-1], slope, -np.inf), axis=1)
+        rows = np.flatnonzero((steepest > rim_at[free]) & (steepest < slope.shape[1] - 1))
+        a, b, c = (slope[rows, steepest[rows] + k] for k in (-1, 0, 1))
+        curvature = a - 2 * b + c
+        beyond = (steepest - rim_at[free]).astype(slope.dtype)  # steps from the rim
+        beyond[rows] += np.divide(0.5 * (a - c), curvature, out=np.zeros_like(a), where=curvature != 0)
+        half_widths.append(offsets[0] + (rim_at[free] + beyond + 0.5) * step_px)
+    half_widths = np.concatenate(half_widths)
+    if half_widths.size < 3:
         raise InputError("image: too few rod edges seen to measure the rod diameter")
-    value, spread, n_used = _mode_of(2.0 * np.asarray(half_widths), bin_px=max(0.02 * guess_px, 0.05))
+    value, spread, n_used = _mode_of(2.0 * half_widths, bin_px=max(0.02 * guess_px, 0.05))
     return value, spread, n_used
 
 
