@@ -74,6 +74,10 @@ LOOK_RANK = {"plain": 1.0, "along": 0.5, "body": 0.25}
 BODY_GAIN = 1.4
 #: Rods scoring below this are dropped.
 MIN_SCORE = 0.3
+#: A line seen on the dark rod bodies is stretched along its axis while the photo there stays
+#: darker than its line level plus this fraction of the way to the background (see
+#: :func:`_extend_to_dark_extent`).
+DARK_FRACTION = 0.25
 
 
 @dataclass
@@ -211,7 +215,7 @@ def _tile_candidates(image, diameter_px, length_px, mask):
     # Pixel centres: original x maps to zoom * x + (zoom - 1) / 2 on the upsampled grid.
     for name in ("x_px", "y_px"):
         found[name] = (found[name] - 0.5 * (zoom - 1)) / zoom
-    for name in ("length_px", "residual_px"):
+    for name in ("length_px", "seen_length_px", "residual_px"):
         found[name] = found[name] / zoom
     found["strength"] = found["strength"] * zoom**2
     return found
@@ -247,7 +251,9 @@ def _line_candidates(seen, noise, level_image, diameter_px, length_px, mask, zoo
     """:func:`rod_candidates` on an image ``seen`` of the photo (illumination-normalised, maybe
     transformed, see :func:`_views`) on a grid ``zoom`` times finer than the photo (sizes in its
     pixels). ``noise`` is the pixel noise of ``seen`` (in units of the photo's pixels). The line
-    level of each candidate is measured on ``level_image`` (smoothed as ``seen`` is) if given.
+    level of each candidate is measured on ``level_image`` (smoothed as ``seen`` is) if given,
+    and the candidates are then stretched over their rods' dark bodies
+    (:func:`_extend_to_dark_extent`).
     """
     sigma_px = ridges.ridge_sigma_px(diameter_px, zoom)
     field_ = ridges.ridge_field(seen, sigma_px)
@@ -263,8 +269,55 @@ def _line_candidates(seen, noise, level_image, diameter_px, length_px, mask, zoo
     point_chain = np.where(point_segment >= 0, chain_of_segment[np.maximum(point_segment, 0)], -1)
     rods = refine.rods_from_chains(field_, points, point_chain, diameter_px, length_px,
                                    _min_length_px(diameter_px, length_px), ridges.flank_px(diameter_px, zoom))
+    rods["seen_length_px"] = rods["length_px"]
     if level_image is not None:
-        rods["line_level"] = _line_level(ridges.smooth(level_image, sigma_px), rods)
+        smoothed_level = ridges.smooth(level_image, sigma_px)
+        rods["line_level"] = _line_level(smoothed_level, rods)
+        if length_px:
+            rods = _extend_to_dark_extent(smoothed_level, rods, length_px)
+    return rods
+
+
+def _extend_to_dark_extent(smoothed, rods, length_px):
+    """Lines seen on the dark rod bodies, stretched along their axis over the whole dark body.
+
+    The look at the bodies fades where a neighbour lies alongside a rod (the rod's surround is
+    dark there too), so in a bundle of staggered parallel rods it sees only part of each rod,
+    off centre. Along the line's axis, though, the rod stays dark up to its tip. Both ends of a
+    line shorter than ``length_px`` are moved out to where ``smoothed`` (the image whose
+    brightness along a line is its line level; the background is 1) turns brighter than the
+    line's level plus ``DARK_FRACTION`` of the way to the background, if the line so stretched
+    is no longer than ``length_px``; else (rods end to end, a line across several rods) the line
+    stays as seen.
+
+    The length seen on the bodies stays in ``seen_length_px``, which the fragment cut and the
+    score judge (:func:`_finish`): a line across a bundle of rods is dark all along too, and
+    must not gain by being stretched.
+    """
+    if rods.empty:
+        return rods
+    rods = rods.copy()
+    length = rods["length_px"].to_numpy()
+    reach = np.maximum(length_px - length, 0.0)  # how far the two ends may move out together
+    steps = np.arange(1.0, np.ceil(reach.max()) + 2.0)
+    theta = np.deg2rad(rods["angle_deg"].to_numpy())
+    ux, uy = np.cos(theta), -np.sin(theta)
+    x, y = rods["x_px"].to_numpy(), rods["y_px"].to_numpy()
+    level = rods["line_level"].to_numpy()
+    cut = level + DARK_FRACTION * (1.0 - level)
+    moves = []
+    for sign in (-1.0, 1.0):
+        s = sign * (0.5 * length[:, None] + steps[None, :])
+        seen = ridges.sample_bilinear(smoothed, x[:, None] + s * ux[:, None], y[:, None] + s * uy[:, None])
+        bright = (seen >= cut[:, None]) | (steps[None, :] > reach[:, None])
+        # The body ends one step before the first bright step out.
+        moves.append(steps[np.argmax(bright, axis=1)] - 1.0)
+    back, front = moves
+    stretch = (back < reach) & (front < reach) & (back + front <= reach)
+    back, front = np.where(stretch, back, 0.0), np.where(stretch, front, 0.0)
+    rods["x_px"] = x + 0.5 * (front - back) * ux
+    rods["y_px"] = y + 0.5 * (front - back) * uy
+    rods["length_px"] = length + back + front
     return rods
 
 
@@ -285,7 +338,7 @@ def _min_length_px(diameter_px, length_px):
 def _finish(candidates, diameter_px, length_px):
     """Score candidates, drop fragments, weak lines and duplicates; return the rod table."""
     rods = candidates.copy()
-    rods = rods[(rods["length_px"] >= _min_length_px(diameter_px, length_px)) & (rods["support"] >= MIN_SUPPORT)
+    rods = rods[(rods["seen_length_px"] >= _min_length_px(diameter_px, length_px)) & (rods["support"] >= MIN_SUPPORT)
                 & (rods["line_level"] >= MIN_LINE_LEVEL)]
     if rods.empty:
         return pd.DataFrame(columns=list(ROD_COLUMNS) + ["fill"], dtype=float)
@@ -295,8 +348,8 @@ def _finish(candidates, diameter_px, length_px):
         return pd.DataFrame(columns=list(ROD_COLUMNS) + ["fill"], dtype=float)
     contrast = np.clip(rods["strength"] / (0.5 * _reference_strength(rods)), 0.0, 1.0)
     if length_px:
-        length_fit = np.exp(-0.5 * ((rods["length_px"] / length_px - 1.0) / 0.35) ** 2)
-        length_fit = np.where(rods["length_px"] > length_px, np.maximum(length_fit, 0.5), length_fit)
+        length_fit = np.exp(-0.5 * ((rods["seen_length_px"] / length_px - 1.0) / 0.35) ** 2)
+        length_fit = np.where(rods["seen_length_px"] > length_px, np.maximum(length_fit, 0.5), length_fit)
     else:
         length_fit = 1.0
     rod_level = float(np.percentile(rods["line_level"], 25))
