@@ -18,7 +18,7 @@ tasks run or the other aspect ratios in the sweep.
 """
 
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
