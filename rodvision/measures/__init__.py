@@ -27,7 +27,7 @@ from rodsim.rodtable import PILE_COLUMNS
 from rodvision.measures.analytic import analytic_correlation, touching_range
 from rodvision.measures.contacts import contact_distribution, contact_numbers, contacts
 from rodvision.measures.correlation import orientational_correlation
-from rodvision.measures.density import excluded_area, number_density, packing_fraction, rcm_number_density
+from rodvision.measures.density import excluded_area, number_density, packing_fraction, packing_fractions, rcm_number_density
 from rodvision.measures.order import (
     angle_distribution,
     order_parameter,
@@ -198,6 +198,10 @@ def measure_pile(
     density = number_density(table, window)
 
     voids = voids_from_table(table, gap_tol_d, shape)
+    if window.is_empty:
+        phi_bulk, (phi_whole,) = np.nan, packing_fractions(table, [surface.region()], shape)
+    else:
+        phi_bulk, phi_whole = packing_fractions(table, [window.polygon(), surface.region()], shape)
     scalars = {
         "n_rods": rods.n,
         "alpha": length_d / diameter_d,
@@ -215,8 +219,8 @@ def measure_pile(
         "Q": q,
         "Q_err": q_err,
         "Q_inf": q_inf,
-        "packing_fraction": np.nan if window.is_empty else packing_fraction(table, window.polygon(), shape),
-        "packing_fraction_whole": packing_fraction(table, surface.region(), shape),
+        "packing_fraction": phi_bulk,
+        "packing_fraction_whole": phi_whole,
         "contact_number": contact_number,
         "number_density": density,
         "number_density_L2": density * length_d**2,

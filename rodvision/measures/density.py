@@ -30,15 +30,33 @@ def packing_fraction(table, region, shape="rectangle"):
         common in detected tables) are merged by a polygon union so that no area counts twice;
         the others simply add their clipped areas.
     """
-    if region.area <= 0:
-        return float("nan")
+    return packing_fractions(table, [region], shape)[0]
+
+
+def packing_fractions(table, regions, shape="rectangle"):
+    """:func:`packing_fraction` of each of ``regions``, with the rod outlines and touching
+    pairs worked out once for all of them.
+
+    Returns
+    -------
+    list of float
+    """
+    if all(region.area <= 0 for region in regions):
+        return [float("nan")] * len(regions)
     polygons = rod_polygons(rod_arrays(table), shape, quad_segs=CAP_SEGMENTS)
-    shapely.prepare(region)
-    inside = shapely.intersects(region, polygons)
-    whole = shapely.contains(region, polygons)
     touching = contacts(table, 0.0, shape)
     merged = np.zeros(len(polygons), dtype=bool)
     merged[touching["i"]] = merged[touching["j"]] = True
+    return [_covered_fraction(polygons, merged, region) for region in regions]
+
+
+def _covered_fraction(polygons, merged, region):
+    """The fraction of ``region`` covered by ``polygons`` (``merged``: those to union first)."""
+    if region.area <= 0:
+        return float("nan")
+    shapely.prepare(region)
+    inside = shapely.intersects(region, polygons)
+    whole = shapely.contains(region, polygons)
     alone_area = shapely.area(polygons[whole & ~merged]).sum()
     alone_area += shapely.area(shapely.intersection(polygons[inside & ~whole & ~merged], region)).sum()
     merged_area = shapely.union_all(shapely.intersection(polygons[inside & merged], region)).area
