@@ -36,7 +36,7 @@ def cell_capacity(cell_width_x, cell_width_y, rod_radius, rod_area, n_rods):
     return int(min(n_rods, np.ceil(reach_area / rod_area) + 1))
 
 
-def make_cells(x, y, n_placed, box_width, y_top, min_width, rod_radius, rod_area, periodic):
+def make_cells(x, y, n_placed, box_width, y_top, min_width, rod_radius, rod_area):
     """Build the cell list of the first ``n_placed`` rods.
 
     Parameters
@@ -53,8 +53,6 @@ def make_cells(x, y, n_placed, box_width, y_top, min_width, rod_radius, rod_area
         The smallest allowed cell width (D).
     rod_radius, rod_area : float
         Bounding radius and area of one rod, for the capacity bound.
-    periodic : bool
-        Periodic sides (then the box must be at least three cells wide).
     """
     n_cols = max(1, int(box_width // min_width))
     width_x = box_width / n_cols
