@@ -71,14 +71,12 @@ class PhotoAnalysis:
 
 
 def _checked_size_px(value, name):
-    """A given size in pixels must be a positive finite number (None: calibrate from the photo)."""
-    if value is None:
-        return None
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) or not (
-        math.isfinite(value) and value > 0
-    ):
-        raise InputError(f"{name}: must be a positive number of pixels, got {value!r}")
-    return float(value)
+    """A given size in pixels as a float (None: calibrate from the photo), checked as the
+    detector checks it (:func:`rodvision.detect.check_size_px`) before any photo is read."""
+    from rodvision.detect import check_size_px
+
+    check_size_px(name, value)
+    return None if value is None else float(value)
 
 
 def analyze_photo(path, *, diameter_px=None, length_px=None):

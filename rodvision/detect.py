@@ -127,8 +127,8 @@ def detect_rods(image, *, diameter_px=None, length_px=None, mask=None):
     """
     image = _checked_image(image)
     mask = _checked_mask(mask, image.shape)
-    _check_size("diameter_px", diameter_px)
-    _check_size("length_px", length_px)
+    check_size_px("diameter_px", diameter_px)
+    check_size_px("length_px", length_px)
     if diameter_px is not None and length_px is not None and length_px < diameter_px:
         raise InputError(f"length_px: must be at least diameter_px, got {length_px!r} < {diameter_px!r}")
     calibration = {}
@@ -465,7 +465,8 @@ def _given(value_px):
     return {"source": "given", "value_px": float(value_px), "spread_px": 0.0}
 
 
-def _check_size(name, value):
+def check_size_px(name, value):
+    """Raise unless a rod size given in pixels is a positive finite number (None: not given)."""
     if value is None:
         return
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
