@@ -243,8 +243,7 @@ def _busiest_window(image, mask, size_px, sums=None):
     t, l = np.meshgrid(tops, lefts, indexing="ij")
     totals = sums[t + size_y, l + size_x] - sums[t, l + size_x] - sums[t + size_y, l] + sums[t, l]
     best = np.unravel_index(np.argmin(totals), totals.shape)
-    best_at = (int(tops[best[0]]), int(lefts[best[1]]))
-    top, left = best_at
+    top, left = int(tops[best[0]]), int(lefts[best[1]])
     crop = (slice(top, top + size_y), slice(left, left + size_x))
     return image[crop], None if mask is None else mask[crop]
 
@@ -277,16 +276,16 @@ def diameter_from_edges(image, lines, guess_px):
     along_fraction = np.linspace(-0.3, 0.3, 15)
     theta = np.deg2rad(lines["angle_deg"].to_numpy())
     ux, uy = np.cos(theta), -np.sin(theta)
+    # Sample points: line x along-position x offset.
+    along = along_fraction[None, :, None] * lines["length_px"].to_numpy()[:, None, None]
+    inner = offsets < 0.6 * guess_px
     half_widths = []
     for sign in (-1.0, 1.0):
-        # Sample points: line x along-position x offset.
-        along = along_fraction[None, :, None] * lines["length_px"].to_numpy()[:, None, None]
         across = sign * offsets[None, None, :]
         xs = lines["x_px"].to_numpy()[:, None, None] + along * ux[:, None, None] - across * uy[:, None, None]
         ys = lines["y_px"].to_numpy()[:, None, None] + along * uy[:, None, None] + across * ux[:, None, None]
         profile = map_coordinates(normalised, [ys.ravel(), xs.ravel()], order=1, mode="nearest")
         profile = profile.reshape(xs.shape).mean(axis=1)  # lines x offsets
-        inner = offsets < 0.6 * guess_px
         rim = profile[:, inner].min(axis=1)
         rim_at = np.argmin(np.where(inner[None, :], profile, np.inf), axis=1)
         beyond_rim = np.arange(offsets.size)[None, :] >= rim_at[:, None]
