@@ -44,9 +44,8 @@ def run(args):
 
     table = read_rod_table(args.table)
     meta = read_pile_meta(args.table) or {}
-    parameters = {**meta.get("parameters", {}), **meta} if isinstance(meta.get("parameters"), dict) else meta
-    box_width_d = args.box_width_d if args.box_width_d is not None else parameters.get("box_width")
-    shape = args.shape or parameters.get("shape", "rectangle")
+    box_width_d = args.box_width_d if args.box_width_d is not None else meta.get("box_width")
+    shape = args.shape or meta.get("shape", "rectangle")
     measures = measure_pile(
         table, box_width_d=box_width_d, gap_tol_d=args.gap_tol_d, shape=shape, margin_L=args.margin_l,
         n_bootstrap=args.bootstrap, seed=args.seed, progress=True,
