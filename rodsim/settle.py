@@ -32,7 +32,7 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
-from rodsim.cells import cell_of, cells_in_range, insert_rod, move_rod
+from rodsim.cells import cell_of, cells_in_range, insert_rod, move_rod, no_refcount_kernel
 from rodsim.geometry import (
     box_clearance_extents,
     gap_lower_bound_cs,
@@ -42,11 +42,11 @@ from rodsim.geometry import (
     rods_overlap_cs,
 )
 
-# Kernels of the move loop take the rod and cell arrays but never allocate: they are compiled
-# without numba's reference counting (``_nrt=False``), which otherwise increments and decrements
-# every array of the Rods and Cells tuples (atomically) on each call, a third of a move's time.
-# The arithmetic is untouched, so the moves are the same bit for bit.
-no_refcount_kernel = njit(cache=True, _nrt=False)
+# Kernels of the move loop (no_refcount_kernel, shared with rodsim.cells) take the rod and cell
+# arrays but never allocate: they are compiled without numba's reference counting
+# (``_nrt=False``), which otherwise increments and decrements every array of the Rods and Cells
+# tuples (atomically) on each call, a third of a move's time. The arithmetic is untouched, so the
+# moves are the same bit for bit.
 
 TRIAL_STEP_D = 1e-3
 MARGIN_D = 0.5 * TRIAL_STEP_D
