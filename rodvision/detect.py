@@ -32,6 +32,8 @@ from rodsim.errors import InputError
 from rodvision import refine, ridges, segments
 
 ROD_COLUMNS = ("x_px", "y_px", "angle_deg", "length_px", "diameter_px", "score")
+#: The columns of :func:`find_rods`' table: those of :class:`Detection`'s, and ``fill``.
+FOUND_COLUMNS = list(ROD_COLUMNS) + ["fill"]
 
 #: Hysteresis on ridge strength, in units of the strength white noise alone gives.
 LOW_NOISE_UNITS = 1.5
@@ -178,7 +180,7 @@ def rod_candidates(image, diameter_px, length_px=None, mask=None):
     candidates are kept where their centre lies in the tile's own core, and the overlap is wide
     enough to hold a whole rod around any such centre.
     """
-    zoom = int(np.ceil(ridges.MIN_FILTER_DIAMETER_PX / diameter_px))
+    zoom = ridges.filter_zoom(diameter_px)
     core_px = max(int(TILE_CORE_PX / zoom), 64)
     height, width = image.shape
     if height <= core_px + 1 and width <= core_px + 1:
@@ -341,11 +343,11 @@ def _finish(candidates, diameter_px, length_px):
     rods = rods[(rods["seen_length_px"] >= _min_length_px(diameter_px, length_px)) & (rods["support"] >= MIN_SUPPORT)
                 & (rods["line_level"] >= MIN_LINE_LEVEL)]
     if rods.empty:
-        return pd.DataFrame(columns=list(ROD_COLUMNS) + ["fill"], dtype=float)
+        return pd.DataFrame(columns=FOUND_COLUMNS, dtype=float)
     cut = slit_level_cut(rods["line_level"].to_numpy())
     rods = rods[rods["line_level"] <= cut]
     if rods.empty:
-        return pd.DataFrame(columns=list(ROD_COLUMNS) + ["fill"], dtype=float)
+        return pd.DataFrame(columns=FOUND_COLUMNS, dtype=float)
     contrast = np.clip(rods["strength"] / (0.5 * _reference_strength(rods)), 0.0, 1.0)
     if length_px:
         length_fit = np.exp(-0.5 * ((rods["seen_length_px"] / length_px - 1.0) / 0.35) ** 2)
@@ -358,7 +360,7 @@ def _finish(candidates, diameter_px, length_px):
     rods["diameter_px"] = diameter_px
     rods = rods[rods["score"] >= MIN_SCORE]
     rods = _drop_overlaps(rods, diameter_px)
-    return rods[list(ROD_COLUMNS) + ["fill"]].reset_index(drop=True)
+    return rods[FOUND_COLUMNS].reset_index(drop=True)
 
 
 def _reference_strength(rods):

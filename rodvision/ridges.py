@@ -46,7 +46,7 @@ def upsample_for_filter(image, diameter_px, mask=None):
     image, mask, zoom
         The upsampled image and mask (unchanged when ``zoom`` is 1) and the integer factor.
     """
-    zoom = int(np.ceil(MIN_FILTER_DIAMETER_PX / diameter_px))
+    zoom = filter_zoom(diameter_px)
     if zoom <= 1:
         return image, mask, 1
     height, width = image.shape
@@ -54,6 +54,11 @@ def upsample_for_filter(image, diameter_px, mask=None):
     if mask is not None:
         mask = cv2.resize(mask.astype(np.uint8), (width * zoom, height * zoom), interpolation=cv2.INTER_NEAREST) > 0
     return big, mask, zoom
+
+
+def filter_zoom(diameter_px):
+    """How many times :func:`upsample_for_filter` upsamples a photo of rods ``diameter_px`` wide."""
+    return int(np.ceil(MIN_FILTER_DIAMETER_PX / diameter_px))
 
 
 def flank_px(diameter_px, zoom=1):
