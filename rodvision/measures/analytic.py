@@ -16,8 +16,7 @@ import numpy as np
 from numba import njit
 
 from rodsim.errors import InputError
-from rodsim.geometry import bounding_radius, rod_gap
-from rodvision.measures.rods import check_shape
+from rodsim.geometry import bounding_radius, rod_gap, shape_code
 
 
 @njit(cache=True)
@@ -40,7 +39,7 @@ def touching_range(alpha=None, shape="rectangle"):
     """
     if alpha is None:
         return 0.0, 1.0
-    return 1.0 / alpha, 2.0 * bounding_radius(1.0, 1.0 / alpha, check_shape(shape))
+    return 1.0 / alpha, 2.0 * bounding_radius(1.0, 1.0 / alpha, shape_code(shape))
 
 
 def analytic_correlation(r_over_L, alpha=None, shape="rectangle", n_phi=48, n_theta=256, bisections=40):
@@ -75,7 +74,7 @@ def analytic_correlation(r_over_L, alpha=None, shape="rectangle", n_phi=48, n_th
     r = np.atleast_1d(np.asarray(r_over_L, dtype=float))
     if not np.isfinite(r).all() or (r < 0).any():
         raise InputError("r_over_L: separations must be finite and non-negative")
-    code = check_shape("spherocylinder" if alpha is None else shape)
+    code = shape_code("spherocylinder" if alpha is None else shape)
     diameter = 0.0 if alpha is None else 1.0 / alpha
     r_min, r_max = touching_range(alpha, shape)
     result = np.zeros(r.shape)

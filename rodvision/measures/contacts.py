@@ -4,8 +4,8 @@ import numpy as np
 import pandas as pd
 from scipy.spatial import cKDTree
 
-from rodsim.geometry import bounding_radius, rod_gaps
-from rodvision.measures.rods import check_gap_tolerance, check_shape, rod_arrays
+from rodsim.geometry import bounding_radius, rod_gaps, shape_code
+from rodvision.measures.rods import check_gap_tolerance, rod_arrays
 
 
 def contacts(table, gap_tol_d, shape="rectangle"):
@@ -26,7 +26,7 @@ def contacts(table, gap_tol_d, shape="rectangle"):
         One row a contact: ``i``, ``j`` (row positions in the table, i < j) and ``gap_d``.
     """
     gap_tol_d = check_gap_tolerance(gap_tol_d)
-    code = check_shape(shape)
+    code = shape_code(shape)
     rods = rod_arrays(table)
     reach = 2.0 * bounding_radius(float(rods.length.max()), float(rods.diameter.max()), code) + gap_tol_d
     pairs = cKDTree(np.column_stack([rods.x, rods.y])).query_pairs(reach, output_type="ndarray")

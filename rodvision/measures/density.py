@@ -6,8 +6,9 @@ Units: areas in D^2, number densities in rods per D^2 (times L^2 for ``N L^2``).
 import numpy as np
 import shapely
 
+from rodsim.geometry import shape_code
 from rodvision.measures.contacts import contacts
-from rodvision.measures.rods import check_shape, rod_arrays, rod_polygons
+from rodvision.measures.rods import rod_arrays, rod_polygons
 
 CAP_SEGMENTS = 32  # per quarter circle of a spherocylinder's caps: their area is 0.04 % short
 
@@ -81,7 +82,7 @@ def excluded_area(length_d, diameter_d=1.0, shape=None):
     """
     if shape is None:
         return 2.0 / np.pi * length_d**2
-    check_shape(shape)
+    shape_code(shape)
     if shape == "rectangle":
         area, perimeter = length_d * diameter_d, 2.0 * (length_d + diameter_d)
     else:

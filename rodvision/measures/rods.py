@@ -64,11 +64,6 @@ def check_gap_tolerance(gap_tol_d):
     return float(gap_tol_d)
 
 
-def check_shape(shape):
-    """Return the :mod:`rodsim.geometry` kernel code of a shape name; InputError if unknown."""
-    return shape_code(shape)
-
-
 def rod_polygons(rods, shape="rectangle", grow_d=0.0, quad_segs=4):
     """Outlines of the rods as shapely polygons, each grown by ``grow_d`` (D) on every side.
 
@@ -86,7 +81,7 @@ def rod_polygons(rods, shape="rectangle", grow_d=0.0, quad_segs=4):
     -------
     numpy.ndarray of shapely.Polygon
     """
-    check_shape(shape)
+    shape_code(shape)
     cos_t, sin_t = np.cos(rods.theta_rad), np.sin(rods.theta_rad)
     if shape == "spherocylinder":
         half_axis = 0.5 * (rods.length - rods.diameter)
@@ -122,5 +117,5 @@ def _half_extents_of_all(theta, length, diameter, shape):
 
 def rod_extents(rods, shape="rectangle"):
     """Axis-aligned bounds of each rod: ``(x_min, x_max, y_min, y_max)`` arrays, in D."""
-    half_x, half_y = _half_extents_of_all(rods.theta_rad, rods.length, rods.diameter, check_shape(shape))
+    half_x, half_y = _half_extents_of_all(rods.theta_rad, rods.length, rods.diameter, shape_code(shape))
     return rods.x - half_x, rods.x + half_x, rods.y - half_y, rods.y + half_y
