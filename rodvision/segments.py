@@ -10,6 +10,8 @@ import numba
 import numpy as np
 import pandas as pd
 
+from rodsim.rodtable import normalize_angle_deg
+
 #: Largest direction difference between a point and its segment, degrees.
 DIRECTION_TOL_DEG = 20.0
 
@@ -171,6 +173,4 @@ def fit_segments(points, label, min_points=3):
 
 def _angle_as_seen_deg(ux, uy):
     """Angle as seen, in (-90, 90], of pixel-axis direction vectors (y down)."""
-    angle = np.rad2deg(np.arctan2(-np.asarray(uy), np.asarray(ux)))
-    angle = np.mod(angle + 90.0, 180.0) - 90.0
-    return np.where(angle == -90.0, 90.0, angle)
+    return normalize_angle_deg(np.rad2deg(np.arctan2(-np.asarray(uy), np.asarray(ux))))
