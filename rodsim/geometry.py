@@ -185,6 +185,22 @@ def _rectangle_separation(x1, y1, c1, s1, hl1, hd1, x2, y2, c2, s2, hl2, hd2):
     return _separating_axis(x1, y1, c1, s1, hl1, hd1, x2, y2, c2, s2, hl2, hd2)[0]
 
 
+@njit(cache=True)
+def _rectangle_gap_given_margin(margin, x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2, diameter2):
+    """Exact gap of two rectangles whose separating-axis margin is ``margin`` (0.0 unless > 0)."""
+    if margin <= 0.0:
+        return 0.0
+    hl1 = 0.5 * length1
+    hd1 = 0.5 * diameter1
+    hl2 = 0.5 * length2
+    hd2 = 0.5 * diameter2
+    d2 = min(
+        _corners_to_rectangle_distance2(x1, y1, c1, s1, hl1, hd1, x2, y2, c2, s2, hl2, hd2),
+        _corners_to_rectangle_distance2(x2, y2, c2, s2, hl2, hd2, x1, y1, c1, s1, hl1, hd1),
+    )
+    return np.sqrt(d2)
+
+
 # --------------------------------------------------------------------------- public kernels
 
 
@@ -210,17 +226,12 @@ def gap_lower_bound_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, lengt
 def rod_gap_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2, diameter2, shape):
     """:func:`rod_gap` with each angle given by its cosine and sine (the simulator keeps those)."""
     if shape == RECTANGLE:
-        hl1 = 0.5 * length1
-        hd1 = 0.5 * diameter1
-        hl2 = 0.5 * length2
-        hd2 = 0.5 * diameter2
-        if _rectangle_separation(x1, y1, c1, s1, hl1, hd1, x2, y2, c2, s2, hl2, hd2) <= 0.0:
-            return 0.0
-        d2 = min(
-            _corners_to_rectangle_distance2(x1, y1, c1, s1, hl1, hd1, x2, y2, c2, s2, hl2, hd2),
-            _corners_to_rectangle_distance2(x2, y2, c2, s2, hl2, hd2, x1, y1, c1, s1, hl1, hd1),
+        margin = _rectangle_separation(
+            x1, y1, c1, s1, 0.5 * length1, 0.5 * diameter1, x2, y2, c2, s2, 0.5 * length2, 0.5 * diameter2
         )
-        return np.sqrt(d2)
+        return _rectangle_gap_given_margin(
+            margin, x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2, diameter2
+        )
     return max(_axis_distance_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2, diameter2, shape)
                - 0.5 * (diameter1 + diameter2), 0.0)
 
@@ -230,17 +241,9 @@ def rod_gap_given_bound_cs(margin, x1, y1, c1, s1, length1, diameter1, x2, y2, c
     """:func:`rod_gap_cs` when ``margin``, what :func:`gap_lower_bound_cs` gives for these rods,
     is known already (rectangles then skip working it out again; the answer is the same)."""
     if shape == RECTANGLE:
-        if margin <= 0.0:
-            return 0.0
-        hl1 = 0.5 * length1
-        hd1 = 0.5 * diameter1
-        hl2 = 0.5 * length2
-        hd2 = 0.5 * diameter2
-        d2 = min(
-            _corners_to_rectangle_distance2(x1, y1, c1, s1, hl1, hd1, x2, y2, c2, s2, hl2, hd2),
-            _corners_to_rectangle_distance2(x2, y2, c2, s2, hl2, hd2, x1, y1, c1, s1, hl1, hd1),
+        return _rectangle_gap_given_margin(
+            margin, x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2, diameter2
         )
-        return np.sqrt(d2)
     return rod_gap_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2, diameter2, shape)
 
 
