@@ -93,6 +93,16 @@ def half_extents_cs(c, s, length, diameter, shape):
 
 
 @njit(cache=True)
+def half_extents_of_all(theta, length, diameter, shape):
+    """:func:`half_extents` of many rods (arrays of angles in radians, lengths, diameters)."""
+    half_x = np.empty(theta.size)
+    half_y = np.empty(theta.size)
+    for k in range(theta.size):
+        half_x[k], half_y[k] = half_extents(theta[k], length[k], diameter[k], shape)
+    return half_x, half_y
+
+
+@njit(cache=True)
 def lowest_point(y, theta, length, diameter, shape):
     """Height of the rod's lowest point (the floor is y = 0)."""
     return y - half_extents(theta, length, diameter, shape)[1]

@@ -246,11 +246,11 @@ def _checked_settings(**settings):
 
 
 def _rod_half_extents_d(table, shape):
-    """Half-extents in x and y of each rod's outline (D), from :func:`rodsim.geometry.half_extents`."""
-    code = geometry.shape_code(shape)
-    extents = [geometry.half_extents(theta, length, diameter, code) for theta, length, diameter in
-               zip(np.deg2rad(table["angle_deg"].to_numpy()), table["length"].to_numpy(), table["diameter"].to_numpy())]
-    return np.array(extents).reshape(-1, 2).T
+    """Half-extents in x and y of each rod's outline (D), from :func:`rodsim.geometry.half_extents_of_all`."""
+    return geometry.half_extents_of_all(
+        np.deg2rad(table["angle_deg"].to_numpy(dtype=np.float64)), table["length"].to_numpy(dtype=np.float64),
+        table["diameter"].to_numpy(dtype=np.float64), geometry.shape_code(shape),
+    )
 
 
 def _cell_bounds_d(table, box_width_d, shape):
