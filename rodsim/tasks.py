@@ -85,8 +85,7 @@ def map_tasks(func, items, *, jobs=1, scheduler=None, desc="", progress=True):
 
     with tqdm(total=len(items), desc=desc or "tasks", unit="task", disable=not progress) as bar:
         if address is None and jobs == 1:
-            outcomes = (_call(func, item) for item in items)
-            outcomes = ((item, *outcome) for item, outcome in zip(items, outcomes))
+            outcomes = ((item, *_call(func, item)) for item in items)
         else:
             outcomes = _dask_outcomes(func, items, jobs, address)
         for outcome in outcomes:
