@@ -11,6 +11,7 @@ from rodsim.geometry import (
     SHAPES,
     box_clearance,
     half_extents,
+    half_extents_of_all,
     lowest_point,
     rod_gap,
     rod_gaps,
@@ -199,6 +200,17 @@ def test_bounding_box_floor_and_walls_agree_with_shapely(shape):
         walls = box_clearance(*rod, SHAPES[shape], width, False)
         assert walls == pytest.approx(min(ymin, xmin, width - xmax), abs=tol)
         assert box_clearance(*rod, SHAPES[shape], width, True) == pytest.approx(ymin, abs=tol)
+
+
+@pytest.mark.parametrize("shape", list(SHAPES))
+def test_half_extents_of_all_is_half_extents_of_each(shape):
+    rng = np.random.default_rng(4)
+    rods = np.array([_random_rod(rng) for _ in range(50)])
+    theta, length, diameter = rods[:, 2], rods[:, 3], rods[:, 4]
+    half_x, half_y = half_extents_of_all(theta, length, diameter, SHAPES[shape])
+    expected = np.array([half_extents(*rod[2:], SHAPES[shape]) for rod in rods])
+    np.testing.assert_array_equal(half_x, expected[:, 0])
+    np.testing.assert_array_equal(half_y, expected[:, 1])
 
 
 def test_disc_is_a_spherocylinder_of_aspect_ratio_one():
