@@ -193,8 +193,8 @@ def _box_cap(here, motion, cap, box):
     return cap
 
 
-@njit(cache=True)
-def follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, hint=-1):
+@no_refcount_kernel
+def _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, bounds, hint, hint2):
     """How far rod ``i`` gets along the path (dx, dy, dtheta) before it would overlap something.
 
     The first sub-step is a probe of ``TRIAL_STEP_D`` that looks only at rods within reach of
@@ -202,30 +202,22 @@ def follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, h
     found out at that cost. Later sub-steps work through the candidates that the whole path can
     reach, dropping those it can no longer reach.
 
-    ``hint`` names a rod to look at first (the one that blocked rod ``i`` last time): if it is
-    near and the first trial pose overlaps it, the move is over before any cell is read. The
-    answer is the same as without the hint.
+    ``hint`` names a rod to look at first (the one that blocked rod ``i`` last time), then
+    ``hint2`` in the same way (-1 for none): if it is near and the first trial pose overlaps it,
+    the move is over before any cell is read. The answer is the same as without the hints.
+
+    ``bounds`` is a scratch array as long as ``candidates``. While the path is followed,
+    ``bounds[k]`` holds a lower bound on the gap to rod ``candidates[k]`` plus the distance (D)
+    the rod had travelled when the bound was found: the gap can shrink no faster than the rod's
+    points travel, so a rod whose bound, less the distance travelled since, is still at least
+    the current cap (and ``NEAR_D``) by a safe margin would leave the cap as it is, and is
+    skipped. The answer is the same as without it.
 
     Returns
     -------
     (float, int)
         The fraction ``t`` in [0, 1] of the path travelled (the rod itself is not moved), and
         the rod that stopped it (-1 when nothing did, or the floor or a wall did).
-    """
-    bounds = np.empty(candidates.size)
-    return _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, bounds, hint, -1)
-
-
-@no_refcount_kernel
-def _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, bounds, hint, hint2):
-    """:func:`follow_path` with a scratch array ``bounds`` as long as ``candidates`` and a
-    second hint ``hint2`` (looked at after ``hint``, in the same way; -1 for none).
-
-    While the path is followed, ``bounds[k]`` holds a lower bound on the gap to rod
-    ``candidates[k]`` plus the distance (D) the rod had travelled when the bound was found: the
-    gap can shrink no faster than the rod's points travel, so a rod whose bound, less the
-    distance travelled since, is still at least the current cap (and ``NEAR_D``) by a safe
-    margin would leave the cap as it is, and is skipped. The answer is the same as without it.
     """
     travel = path_length(dx, dy, dtheta, box)
     if travel == 0.0:
@@ -373,7 +365,7 @@ def draw_move(x, y, box):
 @njit(cache=True)
 def attempt_move(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, blockers):
     """Try one move of rod ``i``; ``blockers[i]`` (the rod that stopped it last, or -1) is
-    used as the hint of :func:`follow_path` and updated.
+    used as the hint of :func:`_follow_path` and updated.
 
     Returns
     -------
