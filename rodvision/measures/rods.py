@@ -9,10 +9,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import shapely
-from numba import njit
 
 from rodsim.errors import InputError
-from rodsim.geometry import half_extents, shape_code
+from rodsim.geometry import half_extents_of_all, shape_code
 from rodsim.rodtable import validate_rod_table
 
 
@@ -106,16 +105,7 @@ def rod_polygons(rods, shape="rectangle", grow_d=0.0, quad_segs=4):
     return polygons
 
 
-@njit(cache=True)
-def _half_extents_of_all(theta, length, diameter, shape):
-    half_x = np.empty(theta.size)
-    half_y = np.empty(theta.size)
-    for k in range(theta.size):
-        half_x[k], half_y[k] = half_extents(theta[k], length[k], diameter[k], shape)
-    return half_x, half_y
-
-
 def rod_extents(rods, shape="rectangle"):
     """Axis-aligned bounds of each rod: ``(x_min, x_max, y_min, y_max)`` arrays, in D."""
-    half_x, half_y = _half_extents_of_all(rods.theta_rad, rods.length, rods.diameter, shape_code(shape))
+    half_x, half_y = half_extents_of_all(rods.theta_rad, rods.length, rods.diameter, shape_code(shape))
     return rods.x - half_x, rods.x + half_x, rods.y - half_y, rods.y + half_y
