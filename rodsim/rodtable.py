@@ -114,3 +114,44 @@ def read_pile_meta(table_path):
     """Return the parameters JSON beside a rod table (``pile.csv`` -> ``pile.json``), or None."""
     meta_path = Path(table_path).with_suffix(".json")
     return read_json(meta_path) if meta_path.is_file() else None
+
+
+def pile_cell(meta, source="pile JSON"):
+    """The cell width (D) and rod shape that a pile's parameters record.
+
+    Every reader of a pile's JSON (render, measure, sweep, report) takes the cell from here, by
+    one rule: ``box_width`` (in D, as ``rodsim pile`` writes it) or None when it is absent, and
+    ``shape`` or ``"rectangle"`` when it is absent.
+
+    Parameters
+    ----------
+    meta : dict or None
+        The parameters, as :func:`read_pile_meta` returns them (None: no JSON).
+    source : str
+        What to name in an error message (the JSON's path).
+
+    Returns
+    -------
+    box_width_d : float or None
+    shape : str
+
+    Raises
+    ------
+    InputError
+        ``box_width`` is not a positive number, or ``shape`` is not a known shape.
+    """
+    from rodsim.geometry import SHAPES
+
+    meta = meta or {}
+    box_width_d = meta.get("box_width")
+    if box_width_d is not None:
+        try:
+            box_width_d = float(box_width_d)
+        except (TypeError, ValueError):
+            box_width_d = float("nan")
+        if not box_width_d > 0 or not np.isfinite(box_width_d):
+            raise InputError(f"{source}: box_width must be a positive number of D, not {meta['box_width']!r}")
+    shape = meta.get("shape", "rectangle")
+    if shape not in SHAPES:
+        raise InputError(f"{source}: shape must be one of {', '.join(SHAPES)}, not {shape!r}")
+    return box_width_d, shape

@@ -180,7 +180,7 @@ def build_and_measure(task):
     return row
 
 
-def measure_simulated(table, meta):
+def measure_simulated(table, meta, source="pile JSON"):
     """:func:`rodvision.measures.measure_pile` of a simulated pile, with its box and rod shape.
 
     Parameters
@@ -188,17 +188,19 @@ def measure_simulated(table, meta):
     table : pandas.DataFrame
         The pile's rod table.
     meta : dict
-        Its parameters (``pile.json``): ``box_width`` (D) and ``shape`` are used when present.
+        Its parameters (``pile.json``): the cell by :func:`rodsim.rodtable.pile_cell`.
+    source : str
+        What to name if the parameters are bad (the JSON's path).
 
     Returns
     -------
     rodvision.measures.PileMeasures
     """
+    from rodsim.rodtable import pile_cell
     from rodvision.measures import measure_pile
 
-    box_width_d = meta.get("box_width")
-    return measure_pile(table, box_width_d=None if box_width_d is None else float(box_width_d),
-                        shape=meta.get("shape", "rectangle"))
+    box_width_d, shape = pile_cell(meta, source)
+    return measure_pile(table, box_width_d=box_width_d, shape=shape)
 
 
 def run_sweep(out_dir, alphas, piles=5, root_seed=None, *, pile_options=None, jobs=1, scheduler=None,

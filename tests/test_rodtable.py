@@ -6,7 +6,10 @@ import pytest
 
 from rodsim.errors import InputError
 from rodsim.frame import ImageFrame
-from rodsim.rodtable import normalize_angle_deg, read_rod_table, validate_rod_table, write_rod_table
+from rodsim.files import write_json
+from rodsim.rodtable import (
+    normalize_angle_deg, pile_cell, read_pile_meta, read_rod_table, validate_rod_table, write_rod_table,
+)
 
 
 def _table():
@@ -50,6 +53,24 @@ def test_bad_tables_give_one_line_errors_naming_the_file(tmp_path, content, mess
 def test_validate_rejects_non_tables():
     with pytest.raises(InputError, match="DataFrame"):
         validate_rod_table([1, 2, 3])
+
+
+def test_pile_cell_reads_the_box_and_shape_beside_a_table(tmp_path):
+    write_rod_table(_table(), tmp_path / "pile.csv")
+    assert read_pile_meta(tmp_path / "pile.csv") is None
+    assert pile_cell(None) == (None, "rectangle")
+    write_json(tmp_path / "pile.json", {"box_width": 120, "shape": "spherocylinder"})
+    assert pile_cell(read_pile_meta(tmp_path / "pile.csv")) == (120.0, "spherocylinder")
+
+
+@pytest.mark.parametrize("meta, message", [
+    ({"box_width": -3.0}, "box_width must be a positive number"),
+    ({"box_width": "wide"}, "box_width must be a positive number"),
+    ({"box_width": 50.0, "shape": "ellipse"}, "shape must be one of"),
+])
+def test_pile_cell_refuses_nonsense_naming_the_file(meta, message):
+    with pytest.raises(InputError, match=f"^pile.json: {message}"):
+        pile_cell(meta, source="pile.json")
 
 
 @pytest.mark.parametrize("rotation_deg", [0.0, 3.0, -7.5])

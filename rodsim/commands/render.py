@@ -4,8 +4,6 @@ import argparse
 
 CONDITION_NAMES = ("clean", "typical", "hard")
 """The keys of rodsim.render.CONDITIONS (not imported here, so that --help stays quick)."""
-BOX_WIDTH_KEYS = ("box_width", "box_width_d", "width_d")
-"""Keys of the pile's JSON that may hold the cell width in D, in order of preference."""
 
 DESCRIPTION = """\
 Render the photo that the backlit experiment would take of a rod table: bright background,
@@ -78,19 +76,19 @@ def run(args):
     from pathlib import Path
 
     from rodsim.render import CONDITIONS, render_photo, write_photo
-    from rodsim.rodtable import read_pile_meta, read_rod_table
+    from rodsim.rodtable import pile_cell, read_pile_meta, read_rod_table
 
     table_path = Path(args.table)
     table = read_rod_table(table_path)
-    meta = read_pile_meta(table_path) or {}
-    box_width_d = args.box_width_d if args.box_width_d is not None else _box_width_from_meta(meta)
+    box_width_d, shape = pile_cell(read_pile_meta(table_path), source=table_path.with_suffix(".json"))
+    box_width_d = args.box_width_d if args.box_width_d is not None else box_width_d
     settings = dict(CONDITIONS[args.condition])
     for flag, *_ in IMAGING_FLAGS:
         name = flag.lstrip("-").replace("-", "_")
         if getattr(args, name) is not None:
             settings[name] = getattr(args, name)
     photo = render_photo(table, args.px_per_d, box_width_d=box_width_d,
-                         shape=args.shape or meta.get("shape", "rectangle"), progress=not args.no_progress,
+                         shape=args.shape or shape, progress=not args.no_progress,
                          **settings)
     photo.meta.update(source_table=str(table_path), condition=args.condition)
     out = Path(args.out) if args.out else table_path.with_suffix(".png")
@@ -99,10 +97,3 @@ def run(args):
     print(f"wrote {paths['image']} ({cols} x {rows} px, {len(table)} rods), {paths['truth']}, {paths['meta']}")
     return 0
 
-
-def _box_width_from_meta(meta):
-    """The cell width in D recorded in a pile's JSON, or None."""
-    for key in BOX_WIDTH_KEYS:
-        if meta.get(key) is not None:
-            return float(meta[key])
-    return None

@@ -39,13 +39,15 @@ def add_parser(subparsers):
 
 def run(args):
     """Measure the table and write the outputs; return the exit code."""
-    from rodsim.rodtable import read_pile_meta, read_rod_table
+    from pathlib import Path
+
+    from rodsim.rodtable import pile_cell, read_pile_meta, read_rod_table
     from rodvision.measures import measure_pile
 
     table = read_rod_table(args.table)
-    meta = read_pile_meta(args.table) or {}
-    box_width_d = args.box_width_d if args.box_width_d is not None else meta.get("box_width")
-    shape = args.shape or meta.get("shape", "rectangle")
+    box_width_d, shape = pile_cell(read_pile_meta(args.table), source=Path(args.table).with_suffix(".json"))
+    box_width_d = args.box_width_d if args.box_width_d is not None else box_width_d
+    shape = args.shape or shape
     measures = measure_pile(
         table, box_width_d=box_width_d, gap_tol_d=args.gap_tol_d, shape=shape, margin_L=args.margin_l,
         n_bootstrap=args.bootstrap, seed=args.seed, progress=True,

@@ -107,7 +107,7 @@ def measure_simulated_pile(pile_dir):
     table = read_rod_table(pile_csv)
     meta = read_pile_meta(pile_csv) or {}
     name = f"{Path(pile_dir).parent.name}/{Path(pile_dir).name}"
-    return Sample(name, _alpha(table), measure_simulated(table, meta))
+    return Sample(name, _alpha(table), measure_simulated(table, meta, pile_csv.with_suffix(".json")))
 
 
 def load_experiment(results_dir, jobs=1, scheduler=None, progress=True):
