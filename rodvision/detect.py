@@ -483,7 +483,7 @@ def _checked_image(image):
         raise InputError(f"image: must be a 2-D array (grey photo), got {array.ndim} dimension(s)")
     if array.dtype.kind not in "uif" or array.size == 0:
         raise InputError(f"image: must be a non-empty numeric array, got dtype {array.dtype}")
-    array = array.astype(np.float32)
+    array = array.astype(np.float32, copy=False)  # no copy of a float32 photo
     if not np.isfinite(array).all():
         raise InputError("image: contains NaN or infinite values")
     if min(array.shape) < 8:

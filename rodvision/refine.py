@@ -20,7 +20,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from rodvision.ridges import sample_bilinear
-from rodvision.segments import _angle_as_seen_deg
+from rodvision.segments import _angle_as_seen_deg, fit_lines
 
 #: Where the ridge strength along a rod reaches half its plateau, inside each tip:
 #: ``LINE_END_INSET_D * D + LINE_END_INSET_PX``.
@@ -95,27 +95,6 @@ def chain_segments(segments, diameter_px):
     )
     graph = coo_matrix((np.ones(linked.sum()), (i[linked], j[linked])), shape=(n, n))
     return connected_components(graph, directed=False)[1]
-
-
-def fit_lines(points, point_chain, n_chains):
-    """Weighted total-least-squares line through the ridge points of each chain.
-
-    Returns
-    -------
-    tuple of numpy.ndarray
-        Centroid ``mx``, ``my`` and unit direction ``ux``, ``uy`` (pixel axes) per chain.
-    """
-    w = points["strength"].astype(float)
-    x, y = points["x_px"], points["y_px"]
-    weight = np.maximum(np.bincount(point_chain, w, n_chains), 1e-12)
-    mx = np.bincount(point_chain, w * x, n_chains) / weight
-    my = np.bincount(point_chain, w * y, n_chains) / weight
-    dx, dy = x - mx[point_chain], y - my[point_chain]
-    cxx = np.bincount(point_chain, w * dx * dx, n_chains)
-    cyy = np.bincount(point_chain, w * dy * dy, n_chains)
-    cxy = np.bincount(point_chain, w * dx * dy, n_chains)
-    theta = 0.5 * np.arctan2(2.0 * cxy, cxx - cyy)
-    return mx, my, np.cos(theta), np.sin(theta)
 
 
 @numba.njit(cache=True)

@@ -14,6 +14,8 @@ import cv2
 import numba
 import numpy as np
 
+from rodsim.rodtable import normalize_angle_deg
+
 #: Standard deviation of the Gaussian of the ridge filter, in rod diameters.
 RIDGE_SIGMA_D = 0.1
 #: Smallest Gaussian the filter uses, in pixels of the photo (a narrower one follows the pixel
@@ -366,9 +368,7 @@ def ridge_points(field, low, high, flank_px, min_drop, mask=None):
     nx, ny = field.normal_x[rows, cols], field.normal_y[rows, cols]
     offset = field.offset_px[rows, cols]
     # The line runs perpendicular to the normal: (-ny, nx) in pixels; angle as seen has y up.
-    direction_deg = np.rad2deg(np.arctan2(-nx, -ny))
-    direction_deg = np.mod(direction_deg + 90.0, 180.0) - 90.0
-    direction_deg = np.where(direction_deg == -90.0, 90.0, direction_deg)
+    direction_deg = normalize_angle_deg(np.rad2deg(np.arctan2(-nx.astype(np.float64), -ny.astype(np.float64))))
     return {
         "row": rows,
         "col": cols,

@@ -121,6 +121,38 @@ def group_ridge_points(points, shape, diameter_px):
     )
 
 
+def fit_lines(points, label, n_labels):
+    """Weighted total-least-squares line through each labelled group of points.
+
+    Parameters
+    ----------
+    points : dict of numpy.ndarray
+        ``x_px``, ``y_px`` and ``strength`` (the weight) of each point.
+    label : numpy.ndarray of int
+        Group of each point, in ``0 .. n_labels - 1``.
+    n_labels : int
+        Number of groups.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        Weighted centroid ``mx``, ``my`` and unit axis direction ``ux``, ``uy`` (pixel axes,
+        y down) per group (0 and the x axis for an empty group).
+    """
+    w = points["strength"].astype(np.float64)
+    x, y = points["x_px"], points["y_px"]
+    weight = np.bincount(label, w, n_labels)
+    weight = np.where(weight > 0, weight, 1.0)
+    mx = np.bincount(label, w * x, n_labels) / weight
+    my = np.bincount(label, w * y, n_labels) / weight
+    dx, dy = x - mx[label], y - my[label]
+    cxx = np.bincount(label, w * dx * dx, n_labels)
+    cyy = np.bincount(label, w * dy * dy, n_labels)
+    cxy = np.bincount(label, w * dx * dy, n_labels)
+    theta = 0.5 * np.arctan2(2.0 * cxy, cxx - cyy)
+    return mx, my, np.cos(theta), np.sin(theta)
+
+
 def fit_segments(points, label, min_points=3):
     """Fit a straight line to each labelled group of points, weighted by ridge strength.
 
@@ -134,19 +166,11 @@ def fit_segments(points, label, min_points=3):
     """
     keep = label >= 0
     label = label[keep]
-    x, y, w = points["x_px"][keep], points["y_px"][keep], points["strength"][keep].astype(float)
+    kept = {name: points[name][keep] for name in ("x_px", "y_px", "strength")}
     n_labels = int(label.max()) + 1 if label.size else 0
     count = np.bincount(label, minlength=n_labels)
-    weight = np.bincount(label, w, n_labels)
-    weight = np.where(weight > 0, weight, 1.0)
-    mx = np.bincount(label, w * x, n_labels) / weight
-    my = np.bincount(label, w * y, n_labels) / weight
-    dx, dy = x - mx[label], y - my[label]
-    cxx = np.bincount(label, w * dx * dx, n_labels) / weight
-    cyy = np.bincount(label, w * dy * dy, n_labels) / weight
-    cxy = np.bincount(label, w * dx * dy, n_labels) / weight
-    theta = 0.5 * np.arctan2(2.0 * cxy, cxx - cyy)  # axis direction in pixel axes (y down)
-    ux, uy = np.cos(theta), np.sin(theta)
+    mx, my, ux, uy = fit_lines(kept, label, n_labels)
+    dx, dy = kept["x_px"] - mx[label], kept["y_px"] - my[label]
     along = dx * ux[label] + dy * uy[label]
     across = -dx * uy[label] + dy * ux[label]
     s_min = np.full(n_labels, np.inf)
@@ -154,7 +178,7 @@ def fit_segments(points, label, min_points=3):
     np.minimum.at(s_min, label, along)
     np.maximum.at(s_max, label, along)
     residual = np.sqrt(np.bincount(label, across * across, n_labels) / np.maximum(count, 1))
-    strength = pd.Series(w).groupby(label).median().reindex(range(n_labels)).to_numpy()
+    strength = pd.Series(kept["strength"].astype(float)).groupby(label).median().reindex(range(n_labels)).to_numpy()
     mid = 0.5 * (s_min + s_max)
     table = pd.DataFrame(
         {
