@@ -2,7 +2,7 @@
 
 import json
 import os
-import tempfile
+import secrets
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -21,10 +21,7 @@ def atomic_output(path):
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
-    os.close(fd)
-    tmp = Path(tmp_name)
-    os.chmod(tmp, 0o666 & ~_current_umask())  # mkstemp makes 0600; outputs follow the umask
+    tmp = _new_file_beside(path)
     try:
         yield tmp
         os.replace(tmp, path)
@@ -32,11 +29,19 @@ def atomic_output(path):
         tmp.unlink(missing_ok=True)
 
 
-def _current_umask():
-    """The process umask (reading it means setting it, so it is set straight back)."""
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
+def _new_file_beside(path):
+    """Create an empty, uniquely named file beside ``path`` with the mode a new ``path`` would get.
+
+    Unlike :func:`tempfile.mkstemp` (mode 0600) the file is opened with mode 0666, so the OS applies
+    the process umask, as for any output file, without reading the umask (which is not thread-safe).
+    """
+    while True:
+        candidate = path.with_name(f".{path.stem}.{secrets.token_hex(4)}{path.suffix}")
+        try:
+            os.close(os.open(candidate, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
+        except FileExistsError:
+            continue
+        return candidate
 
 
 def _to_json_default(value):

@@ -90,3 +90,22 @@ def test_frame_round_trip_and_angle_as_seen(rotation_deg):
     np.testing.assert_allclose(
         [tip_x - rod.x_px, tip_y - rod.y_px], [0.5 * rod.length_px * np.cos(theta), -0.5 * rod.length_px * np.sin(theta)], atol=1e-9
     )
+
+
+def test_outputs_follow_the_umask_and_a_failed_write_leaves_the_old_file(tmp_path):
+    import os
+
+    from rodsim.files import atomic_output
+
+    old_mask = os.umask(0o027)
+    try:
+        write_rod_table(_table(), tmp_path / "pile.csv")
+    finally:
+        os.umask(old_mask)
+    assert (tmp_path / "pile.csv").stat().st_mode & 0o777 == 0o640
+    before = (tmp_path / "pile.csv").read_bytes()
+    with pytest.raises(RuntimeError), atomic_output(tmp_path / "pile.csv") as tmp:
+        tmp.write_text("half a table")
+        raise RuntimeError("writer failed")
+    assert (tmp_path / "pile.csv").read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["pile.csv"]
