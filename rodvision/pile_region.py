@@ -28,6 +28,7 @@ import numpy as np
 
 from rodsim.errors import InputError
 from rodsim.frame import ImageFrame
+from rodvision.detect import check_size_px
 
 BAND_QUANTILE = 95
 """Percentile of each row or column that the band profiles use (a band is dark all along)."""
@@ -411,8 +412,9 @@ def find_pile_region(image, diameter_px, cell=None):
     InputError
         ``diameter_px`` is not a positive number, or the image is unusable.
     """
-    if not np.isfinite(diameter_px) or diameter_px <= 0:
-        raise InputError(f"diameter_px: must be a positive number of pixels, got {diameter_px!r}")
+    if diameter_px is None:
+        raise InputError("diameter_px: must be given (a positive number of pixels)")
+    check_size_px("diameter_px", diameter_px)
     cell = find_cell(image) if cell is None else cell
     rows, cols = cell.shape_px
     interior = cell.interior_mask()

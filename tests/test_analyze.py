@@ -235,3 +235,12 @@ def test_help_is_quick_to_reach_and_names_the_outputs(capsys):
     text = capsys.readouterr().out
     for phrase in ("--diameter-px", "--length-px", "--jobs", "P.rods.csv", "P.overlay.png", "summary.json"):
         assert phrase in text
+
+
+@pytest.mark.parametrize("diameter_px, message", [
+    ("5", "must be a number of pixels"), (None, "must be given"), (-1.0, "must be a positive number"),
+    (float("nan"), "must be a positive number"),
+])
+def test_pile_region_refuses_a_nonsense_rod_size(diameter_px, message):
+    with pytest.raises(InputError, match=f"^diameter_px: {message}"):
+        find_pile_region(np.full((40, 60), 0.8), diameter_px)
