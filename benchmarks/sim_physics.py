@@ -23,16 +23,8 @@ import time
 import numpy as np
 
 from rodsim.pile import build_pile
-from rodvision.measures import (
-    bulk_window,
-    contact_numbers,
-    contacts,
-    free_surface,
-    number_density,
-    order_parameter,
-    packing_fraction,
-)
-from rodvision.measures.rods import rod_arrays
+from rodsim.rodtable import pile_cell
+from rodvision.measures import measure_pile
 
 GAP_TOL_D = 0.05
 PAPER = {  # alpha range -> (Q, contact number, N L^2) as the paper states them; "" where it is silent
@@ -43,20 +35,11 @@ PAPER = {  # alpha range -> (Q, contact number, N L^2) as the paper states them;
 
 
 def pile_figures(pile):
-    """Q, bulk packing fraction, bulk N L^2 and bulk mean contact number of one pile."""
-    table, shape = pile.table, pile.meta["shape"]
-    length = pile.meta["rod_length"]
-    rods = rod_arrays(table)
-    window = bulk_window(free_surface(rods, pile.meta["box_width"], shape), length, 1.0)
-    in_bulk = window.contains(rods.x, rods.y)
-    numbers = contact_numbers(len(table), contacts(table, GAP_TOL_D, shape))[in_bulk]
-    return {
-        "Q": order_parameter(table)[0],
-        "phi": packing_fraction(table, window.polygon(), shape) if not window.is_empty else np.nan,
-        "NL2": number_density(table, window) * length**2,
-        "contacts": float(numbers.mean()) if numbers.size else np.nan,
-        "bulk_rods": int(in_bulk.sum()),
-    }
+    """Q, bulk packing fraction, bulk N L^2 and bulk mean contact number of one pile (rodvision.measures)."""
+    box_width_d, shape = pile_cell(pile.meta)
+    s = measure_pile(pile.table, box_width_d=box_width_d, gap_tol_d=GAP_TOL_D, shape=shape, n_bootstrap=0).scalars
+    return {"Q": s["Q"], "phi": s["packing_fraction"], "NL2": s["number_density_L2"],
+            "contacts": s["contact_number"], "bulk_rods": s["n_rods_bulk"]}
 
 
 def main():
