@@ -24,6 +24,7 @@ Pixel coordinates: origin at the centre of the top-left pixel, y down; ``angle_d
 
 from dataclasses import dataclass, field
 
+import cv2
 import numpy as np
 import pandas as pd
 from scipy.spatial import cKDTree
@@ -59,6 +60,11 @@ MAX_LINE_LEVEL = 0.95
 #: side. (The rods' rims pass about a tenth of the light on the photos of :mod:`rodsim.render`,
 #: their axes more; photos of rods with darker rims need a lower value.)
 MIN_LINE_LEVEL = 0.1
+#: A line whose middle lies closer than this (diameters) to the edge of the region looked at is
+#: that edge (a rod's axis lies half a diameter inside the wall it touches; on the photos of
+#: :mod:`rodsim.render`, the cell's wall seen through the mirrored outside leaves a thin dark
+#: seam at the region's edge, see :func:`rodvision.pile_region.mirror_outside_cell`).
+MIN_EDGE_DISTANCE_D = 0.2
 #: Two parallel lines closer than this (diameters) cannot both be rods' lines.
 EXCLUSION_D = 0.8
 #: Lines with fewer ridge points than this per pixel of their length are gaps bridged by the
@@ -201,8 +207,16 @@ def rod_candidates(image, diameter_px, length_px=None, mask=None):
 
 
 def _tile_candidates(image, diameter_px, length_px, mask):
-    """:func:`rod_candidates` on one piece of photo: upsampled first if the rods are thin
-    (:func:`rodvision.ridges.upsample_for_filter`)."""
+    """:func:`rod_candidates` on one piece of photo, each with the distance of its line from the
+    edge of ``mask`` (``edge_distance_px``, see :func:`_edge_distance_px`)."""
+    found = _tile_lines(image, diameter_px, length_px, mask)
+    found["edge_distance_px"] = _edge_distance_px(mask, found)
+    return found
+
+
+def _tile_lines(image, diameter_px, length_px, mask):
+    """The lines of :func:`_tile_candidates`: looked for on the photo upsampled first if the
+    rods are thin (:func:`rodvision.ridges.upsample_for_filter`)."""
     block_px = _background_block_px(diameter_px, length_px)
     big, big_mask, zoom = ridges.upsample_for_filter(image, diameter_px, mask)
     if zoom == 1:
@@ -274,7 +288,7 @@ def _line_candidates(seen, noise, level_image, diameter_px, length_px, mask, zoo
     rods["seen_length_px"] = rods["length_px"]
     if level_image is not None:
         smoothed_level = ridges.smooth(level_image, sigma_px)
-        rods["line_level"] = _line_level(smoothed_level, rods)
+        rods["line_level"] = _median_along_middle(smoothed_level, rods)
         if length_px:
             rods = _extend_to_dark_extent(smoothed_level, rods, length_px)
     return rods
@@ -323,13 +337,22 @@ def _extend_to_dark_extent(smoothed, rods, length_px):
     return rods
 
 
-def _line_level(smoothed, rods):
-    """Median brightness of ``smoothed`` along the middle half of each rod's line."""
+def _median_along_middle(image, rods):
+    """Median of ``image`` (bilinear samples) along the middle half of each rod's line."""
     theta = np.deg2rad(rods["angle_deg"].to_numpy())
     along = np.linspace(-0.25, 0.25, 11)[None, :] * rods["length_px"].to_numpy()[:, None]
     xs = rods["x_px"].to_numpy()[:, None] + along * np.cos(theta)[:, None]
     ys = rods["y_px"].to_numpy()[:, None] - along * np.sin(theta)[:, None]
-    return np.median(ridges.sample_bilinear(smoothed, xs, ys), axis=1) if len(rods) else np.zeros(0)
+    return np.median(ridges.sample_bilinear(image, xs, ys), axis=1) if len(rods) else np.zeros(0)
+
+
+def _edge_distance_px(mask, rods):
+    """How far (pixels) the middle half of each rod's line lies from the outside of ``mask``
+    (infinite without a mask)."""
+    if mask is None or rods.empty:
+        return np.full(len(rods), np.inf)
+    distance_px = cv2.distanceTransform(mask.astype(np.uint8), cv2.DIST_L2, 5)
+    return _median_along_middle(np.minimum(distance_px, np.float32(1e6)), rods)
 
 
 def _min_length_px(diameter_px, length_px):
@@ -341,7 +364,7 @@ def _finish(candidates, diameter_px, length_px):
     """Score candidates, drop fragments, weak lines and duplicates; return the rod table."""
     rods = candidates.copy()
     rods = rods[(rods["seen_length_px"] >= _min_length_px(diameter_px, length_px)) & (rods["support"] >= MIN_SUPPORT)
-                & (rods["line_level"] >= MIN_LINE_LEVEL)]
+                & (rods["line_level"] >= MIN_LINE_LEVEL) & (rods["edge_distance_px"] >= MIN_EDGE_DISTANCE_D * diameter_px)]
     if rods.empty:
         return pd.DataFrame(columns=FOUND_COLUMNS, dtype=float)
     cut = slit_level_cut(rods["line_level"].to_numpy())
@@ -399,27 +422,39 @@ def _drop_overlaps(rods, diameter_px):
     line seen across the ends of a bundle of rods lying side by side) cannot both be rods: the
     one with the lower score goes. Nor can two lines (within 10 degrees of parallel) closer than
     ``EXCLUSION_D`` diameters in the middle of a common stretch at least two thirds of the
-    shorter one long (:func:`_side_by_side`): of those, the one of lower rank (score times
-    ``LOOK_RANK`` of its look) goes. This removes a rod found twice, and a slit between two rods.
+    shorter one long (:func:`_side_by_side`). A line with such a neighbour on each side, the
+    two neighbours far enough apart to be two rods, lies between two rods (a slit, or on thin
+    rods the two rods' lines seen as one) and goes first (:func:`_between_two`); of the other
+    clashes, the one of lower rank (score times ``LOOK_RANK`` of its look) goes. This removes a
+    rod found twice, and a slit between two rods.
     """
     rods = _drop_clashing(rods, rods["score"], diameter_px, _cross)
+    rods = rods[~_between_two(rods, diameter_px)]
     rank = rods["score"] * rods.get("look", pd.Series("plain", index=rods.index)).map(LOOK_RANK)
     return _drop_clashing(rods, rank, diameter_px, _side_by_side)
+
+
+def _lines_and_near_pairs(rods, diameter_px):
+    """The rods' lines (centres, unit directions in pixel axes, half-lengths) and the pairs
+    ``i < j`` (row positions) close enough to clash."""
+    x, y = rods["x_px"].to_numpy(), rods["y_px"].to_numpy()
+    theta = np.deg2rad(rods["angle_deg"].to_numpy())
+    lines = (x, y, np.cos(theta), -np.sin(theta), 0.5 * rods["length_px"].to_numpy())
+    if len(rods) < 2:
+        return lines, np.zeros(0, np.intp), np.zeros(0, np.intp)
+    pairs = cKDTree(np.column_stack([x, y])).query_pairs(2.0 * lines[4].max() + diameter_px, output_type="ndarray")
+    if len(pairs) == 0:
+        return lines, np.zeros(0, np.intp), np.zeros(0, np.intp)
+    return lines, pairs.min(axis=1), pairs.max(axis=1)
 
 
 def _drop_clashing(rods, rank, diameter_px, clashes):
     """The rods sorted by decreasing ``rank``, without those that ``clashes`` (a function of
     the lines' geometry and a pair of index arrays, see :func:`_cross`) with a better one kept."""
     rods = rods.iloc[np.argsort(-rank.to_numpy(), kind="stable")].reset_index(drop=True)
-    if len(rods) < 2:
+    lines, i, j = _lines_and_near_pairs(rods, diameter_px)  # i ranks higher
+    if len(i) == 0:
         return rods
-    x, y = rods["x_px"].to_numpy(), rods["y_px"].to_numpy()
-    theta = np.deg2rad(rods["angle_deg"].to_numpy())
-    lines = (x, y, np.cos(theta), -np.sin(theta), 0.5 * rods["length_px"].to_numpy())
-    pairs = cKDTree(np.column_stack([x, y])).query_pairs(2.0 * lines[4].max() + diameter_px, output_type="ndarray")
-    if len(pairs) == 0:
-        return rods
-    i, j = pairs.min(axis=1), pairs.max(axis=1)  # i ranks higher
     clash = clashes(*lines, i, j, diameter_px)
     drop = np.zeros(len(rods), bool)
     order = np.lexsort((j[clash], i[clash]))
@@ -429,22 +464,53 @@ def _drop_clashing(rods, rank, diameter_px, clashes):
     return rods[~drop]
 
 
+def _between_two(rods, diameter_px):
+    """Whether each line clashes side by side (:func:`_side_by_side`) with a line on each of
+    its sides, those two not clashing with each other: it lies between two rods."""
+    lines, i, j = _lines_and_near_pairs(rods, diameter_px)
+    between = np.zeros(len(rods), bool)
+    if len(i) == 0:
+        return between
+    clash = _side_by_side(*lines, i, j, diameter_px)
+    i, j = i[clash], j[clash]
+    # Each clash seen from both lines: the side of the other line, signed across the first.
+    first, other = np.r_[i, j], np.r_[j, i]
+    side = np.sign(_signed_across_px(*lines, first, other))
+    clashing = set(zip(i.tolist(), j.tolist()))
+    score = rods["score"].to_numpy()
+    for line in np.unique(first):
+        left, right = other[(first == line) & (side > 0)], other[(first == line) & (side < 0)]
+        left, right = left[score[left] > score[line]], right[score[right] > score[line]]
+        if any((min(a, b), max(a, b)) not in clashing for a in left.tolist() for b in right.tolist()):
+            between[line] = True
+    return between
+
+
 def _is_parallel(ux, uy, i, j):
     return np.abs(ux[i] * ux[j] + uy[i] * uy[j]) >= np.cos(np.deg2rad(10.0))
+
+
+def _common_stretch(x, y, ux, uy, half, i, j):
+    """Length of the stretch along line ``i`` that line ``j`` shares with it, and the offset
+    of line ``j`` from line ``i`` in its middle, signed along ``i``'s normal (-uy, ux)."""
+    dx, dy = x[j] - x[i], y[j] - y[i]
+    along = dx * ux[i] + dy * uy[i]
+    common_from, common_to = np.maximum(along - half[j], -half[i]), np.minimum(along + half[j], half[i])
+    middle = 0.5 * (common_from + common_to)
+    px, py = x[i] + middle * ux[i] - x[j], y[i] + middle * uy[i] - y[j]
+    facing = np.sign(ux[i] * ux[j] + uy[i] * uy[j])
+    return common_to - common_from, (px * uy[j] - py * ux[j]) * facing
+
+
+def _signed_across_px(x, y, ux, uy, half, i, j):
+    return _common_stretch(x, y, ux, uy, half, i, j)[1]
 
 
 def _side_by_side(x, y, ux, uy, half, i, j, diameter_px):
     """Whether lines ``i`` and ``j`` (centres ``x``, ``y``, unit directions ``ux``, ``uy``,
     half-lengths ``half``) are parallel and too close along a common stretch to be two rods."""
-    dx, dy = x[j] - x[i], y[j] - y[i]
-    along = dx * ux[i] + dy * uy[i]
-    common_from, common_to = np.maximum(along - half[j], -half[i]), np.minimum(along + half[j], half[i])
-    common = common_to - common_from
-    # How far apart the two lines are in the middle of their common stretch.
-    middle = 0.5 * (common_from + common_to)
-    px, py = x[i] + middle * ux[i] - x[j], y[i] + middle * uy[i] - y[j]
-    across = np.abs(px * uy[j] - py * ux[j])
-    return (_is_parallel(ux, uy, i, j) & (across < EXCLUSION_D * diameter_px)
+    common, across = _common_stretch(x, y, ux, uy, half, i, j)
+    return (_is_parallel(ux, uy, i, j) & (np.abs(across) < EXCLUSION_D * diameter_px)
             & (common >= np.minimum(half[i], half[j]) * 2.0 / 3.0))
 
 

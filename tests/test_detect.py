@@ -113,6 +113,35 @@ def test_a_slit_between_two_rods_is_not_a_rod():
     assert match_rods(detection.rods, photo.truth).n_matched == 2
 
 
+def test_a_line_between_two_rods_side_by_side_goes_and_a_rod_found_twice_is_kept_once():
+    from rodvision.detect import _drop_overlaps
+
+    # Lines along x, 5 px/D: two rods 1.1 D apart seen on their dark bodies, with a weaker line
+    # seen between them on the plain photo (which outranks the bodies' lines, LOOK_RANK), and a
+    # third rod found twice (0.1 D apart) beside them.
+    lines = pd.DataFrame({"x_px": 100.0, "y_px": [50.0, 55.5, 52.75, 70.0, 70.5], "angle_deg": 0.0,
+                          "length_px": 50.0, "score": [0.9, 0.8, 0.6, 0.9, 0.7],
+                          "look": ["body", "body", "plain", "plain", "along"]})
+    kept = _drop_overlaps(lines, 5.0)
+    assert sorted(kept["y_px"]) == [50.0, 55.5, 70.0]
+
+
+def test_the_walls_of_the_cell_are_not_rods():
+    from rodsim.pile import build_pile
+    from rodvision.analyze import detect_in_photo
+
+    # A pile on hard photos, where the dark rod bodies are looked at: there the edge of the region
+    # looked at (the walls seen through the mirrored outside) looks like a rod lying along it.
+    pile = build_pile(20, 1, width_d=80.0, n_rods=80)
+    photo = render_photo(pile.table, 5.0, box_width_d=80.0, seed=1, **CONDITIONS["hard"])
+    cell, detection = detect_in_photo(photo.image.astype(float) / 255.0, diameter_px=5.0, length_px=100.0)
+    match = match_rods(detection.rods, photo.truth)
+    unmatched = detection.rods.drop(index=detection.rods.index[match.detected_index])
+    wall_gap_px = np.minimum(unmatched["x_px"] - cell.origin_x_px, cell.origin_x_px + cell.width_px - unmatched["x_px"])
+    assert (wall_gap_px > 2.5).all()  # a rod's axis lies half a diameter or more inside a wall
+    assert detection_scores(detection.rods, photo.truth)["precision"] >= 0.95
+
+
 def test_illumination_gradient_does_not_change_the_rods():
     table = _random_rods(25, 35.0, seed=2)
     even = render_photo(table, 6.0, box_width_d=35.0)
