@@ -87,14 +87,22 @@ def _offset_x(dx, box):
 
 @no_refcount_kernel
 def gather_candidates(i, x, y, half_x, half_y, rods, box, cells, cell_scratch, out):
-    """Rods other than ``i`` whose centres lie within (half_x, half_y) of (x, y); return how many."""
-    n_cells = cells_in_range(x - half_x, x + half_x, y - half_y, y + half_y, cells.grid, box.periodic, cell_scratch)
+    """Rods other than ``i`` whose bounding boxes reach within (half_x, half_y) of (x, y); return how many.
+
+    The cells read are those where such a rod's centre can lie (no half extent exceeds the
+    bounding radius); each rod in them is kept when its bounding box, grown by (half_x,
+    half_y), holds (x, y).
+    """
+    reach_x = half_x + box.radius
+    reach_y = half_y + box.radius
+    n_cells = cells_in_range(x - reach_x, x + reach_x, y - reach_y, y + reach_y, cells.grid, box.periodic, cell_scratch)
     count = 0
     for b in range(n_cells):
         cell = cell_scratch[b]
         for k in range(cells.counts[cell]):
             j = cells.members[cell, k]
-            if j != i and abs(_offset_x(rods.x[j] - x, box)) < half_x and abs(rods.y[j] - y) < half_y:
+            if (j != i and abs(_offset_x(rods.x[j] - x, box)) < half_x + rods.hx[j]
+                    and abs(rods.y[j] - y) < half_y + rods.hy[j]):
                 out[count] = j
                 count += 1
     return count
@@ -193,6 +201,48 @@ def _box_cap(here, motion, cap, box):
     return cap
 
 
+@njit(cache=True, inline="always")
+def _trial_overlaps(there, x_from, j, rods, box):
+    """Whether the trial pose ``there`` (centre, cosine, sine, half extents) overlaps rod ``j``,
+    taken at its periodic image nearest ``x_from``.
+
+    Bounding boxes apart reject at once; otherwise the exact overlap test decides.
+    """
+    xj = x_from + _offset_x(rods.x[j] - x_from, box)
+    yj = rods.y[j]
+    if abs(xj - there[0]) >= there[4] + rods.hx[j] or abs(yj - there[1]) >= there[5] + rods.hy[j]:
+        return False
+    return rods_overlap_cs(
+        there[0], there[1], there[2], there[3], box.length, box.diameter,
+        xj, yj, rods.cos[j], rods.sin[j], box.length, box.diameter, box.shape,
+    )
+
+
+@no_refcount_kernel
+def _start_bounds(here, n_cand, candidates, bounds, rods, box):
+    """Lower bounds on the gaps from the pose ``here`` to the first ``n_cand`` candidates, in ``bounds``.
+
+    Each bound is the separating-axis margin (see :func:`gap_lower_bound_cs`). The candidate
+    with the smallest bound is swapped to the front, so that the first sub-step looks at it
+    first: the cap it sets lets the bounds of the others skip them. The cap is a minimum over
+    the candidates, so their order changes at most which overlapping rod is named as the
+    blocker (a hint), never how far the rod gets.
+    """
+    first = 0
+    for k in range(n_cand):
+        j = candidates[k]
+        bounds[k] = gap_lower_bound_cs(
+            0.0, 0.0, here[2], here[3], box.length, box.diameter,
+            _offset_x(rods.x[j] - here[0], box), rods.y[j] - here[1], rods.cos[j], rods.sin[j],
+            box.length, box.diameter,
+        )[0]
+        if bounds[k] < bounds[first]:
+            first = k
+    if n_cand > 0:
+        candidates[0], candidates[first] = candidates[first], candidates[0]
+        bounds[0], bounds[first] = bounds[first], bounds[0]
+
+
 @no_refcount_kernel
 def _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, bounds, hint, hint2):
     """How far rod ``i`` gets along the path (dx, dy, dtheta) before it would overlap something.
@@ -203,8 +253,10 @@ def _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, 
     reach, dropping those it can no longer reach.
 
     ``hint`` names a rod to look at first (the one that blocked rod ``i`` last time), then
-    ``hint2`` in the same way (-1 for none): if it is near and the first trial pose overlaps it,
-    the move is over before any cell is read. The answer is the same as without the hints.
+    ``hint2`` in the same way (-1 for none): if the first trial pose overlaps it, the move is
+    over before any cell is read. Only a near rod can overlap the trial pose (no point moves
+    more than ``TRIAL_STEP_D < NEAR_D`` to get there), so the answer is the same as without the
+    hints.
 
     ``bounds`` is a scratch array as long as ``candidates``. While the path is followed,
     ``bounds[k]`` holds a lower bound on the gap to rod ``candidates[k]`` plus the distance (D)
@@ -236,18 +288,11 @@ def _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, 
     for h in (hint, hint2):
         if h < 0:
             continue
-        xj = rods.x[h]
-        cj = rods.cos[h]
-        sj = rods.sin[h]
-        if _rod_clearance(xj, rods.y[h], cj, sj, rods.hx[h], rods.hy[h], start, motion, PROBE_CAP_D, box)[0] < 0.0:
-            if not have_there:
-                next_there = _pose(min(TRIAL_STEP_D / travel, 1.0), x0, y0, theta0, dx, dy, dtheta, box)
-                have_there = True
-            if rods_overlap_cs(
-                next_there[0], next_there[1], next_there[2], next_there[3], box.length, box.diameter,
-                x0 + _offset_x(xj - x0, box), rods.y[h], cj, sj, box.length, box.diameter, box.shape,
-            ):
-                return 0.0, h
+        if not have_there:
+            next_there = _pose(min(TRIAL_STEP_D / travel, 1.0), x0, y0, theta0, dx, dy, dtheta, box)
+            have_there = True
+        if _trial_overlaps(next_there, x0, h, rods, box):
+            return 0.0, h
     t = 0.0
     left = travel
     travelled = 0.0  # distance (D) any point of the rod may have moved so far, at most
@@ -271,7 +316,7 @@ def _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, 
                 return t, -1
         if probe:  # only rods within PROBE_CAP_D of the rod's bounding box can matter
             n_cand = gather_candidates(
-                i, x0, y0, here[4] + box.radius + PROBE_CAP_D, here[5] + box.radius + PROBE_CAP_D,
+                i, x0, y0, here[4] + PROBE_CAP_D, here[5] + PROBE_CAP_D,
                 rods, box, cells, cell_scratch, candidates,
             )
         kept = 0
@@ -315,15 +360,14 @@ def _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, 
         if step >= left:
             return 1.0, -1
         if probe:  # every rod the rest of the path may reach: its bounding box along the path, grown
-            sweep = box.radius + travel + 2.0 * NEAR_D
+            sweep = travel + 2.0 * NEAR_D
             n_cand = gather_candidates(
                 i, x0 + 0.5 * dx, y0 + 0.5 * dy,
                 0.5 * abs(dx) + min(box.radius, here[4] + abs(dtheta) * box.radius) + sweep,
                 0.5 * abs(dy) + min(box.radius, here[5] + abs(dtheta) * box.radius) + sweep,
                 rods, box, cells, cell_scratch, candidates,
             )
-            for k in range(n_cand):
-                bounds[k] = -np.inf
+            _start_bounds(here, n_cand, candidates, bounds, rods, box)
         t_next = t + step / travel
         next_here = there if near and t_next == t_trial else _pose(t_next, x0, y0, theta0, dx, dy, dtheta, box)
         have_there = False
@@ -493,8 +537,7 @@ def _place_rods(first, count, y_low, y_high, min_gap, max_tries, rods, box, cell
             hx, hy = half_extents_cs(c, s, box.length, box.diameter, box.shape)
             if box_clearance_extents(x, y, hx, hy, box.width, box.periodic) < min_gap:
                 continue
-            reach = box.radius + min_gap
-            n_cand = gather_candidates(i, x, y, hx + reach, hy + reach, rods, box, cells, cell_scratch, candidates)
+            n_cand = gather_candidates(i, x, y, hx + min_gap, hy + min_gap, rods, box, cells, cell_scratch, candidates)
             clear = True
             for k in range(n_cand):
                 j = candidates[k]
