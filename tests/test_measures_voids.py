@@ -69,6 +69,24 @@ def test_a_narrow_gap_does_not_join_two_voids():
     assert len(photo_voids(divided, px_per_d=10.0, gap_tol_d=0.4)) == 2
 
 
+def test_a_void_with_a_narrow_neck_is_one_void_by_both_routes():
+    # a divider stands on the bottom rod of the cage and stops short of the top rod by the
+    # photo's tolerance and half a pixel more: the opened space of the cage passes through a
+    # neck half a pixel wide, which the photo's own pixel grid does not resolve
+    px_per_d = 10.0
+    applied_d = 2 * opening_radius_px(px_per_d, 0.2) / px_per_d
+    gap_d = applied_d + 0.5 / px_per_d
+    divider = rod_table(30.0, 20.0 - 0.5 * gap_d, 90.0, 2 * HALF_HEIGHT - gap_d)
+    necked = pd.concat([cage(), divider], ignore_index=True)
+    from_table = voids_from_table(necked, applied_d)
+    assert len(from_table) == 1
+    assert len(voids_from_table(necked, gap_d + 0.01)) == 2
+    from_photo = photo_voids(necked, px_per_d=px_per_d, gap_tol_d=0.2)
+    assert from_photo.attrs["gap_tol_d"] == pytest.approx(applied_d)
+    assert len(from_photo) == 1
+    assert from_photo["area_d2"].iloc[0] == pytest.approx(from_table["area_d2"].iloc[0], rel=0.01)
+
+
 def test_a_rod_inside_a_void_is_not_empty_space():
     with_island = pd.concat([cage(), rod_table(30.0, 20.0, 0.0, 4.0)], ignore_index=True)
     voids = voids_from_table(with_island, gap_tol_d=0.1, quad_segs=64)
@@ -88,7 +106,11 @@ def test_space_against_a_wall_or_the_floor_is_not_a_void():
 def test_routes_agree_on_a_synthetic_photo_of_a_settled_pile():
     """The sample alpha 12 pile (made by the simulator), a corner of it rendered at 15 px per D."""
     corner = sample_corner()
-    from_photo = photo_voids(corner, px_per_d=15.0, gap_tol_d=0.2, box_width_d=100.0)
+    # The photo's right wall stands beyond the corner's rods: the table route knows no walls, so
+    # space enclosed by rods that stick out of the corner would be a void by one route and open
+    # to the wall by the other.
+    box_width_d = float((corner["x"] + 0.5 * corner["length"]).max()) + 1.0
+    from_photo = photo_voids(corner, px_per_d=15.0, gap_tol_d=0.2, box_width_d=box_width_d)
     from_table = voids_from_table(corner, from_photo.attrs["gap_tol_d"])
     # Voids of at least 3 D^2 (700 pixels): the same voids, with the same areas.
     large_table = from_table[from_table["area_d2"] >= 3.0]
@@ -132,3 +154,5 @@ def test_bad_inputs_are_refused():
         voids_from_image(image, np.ones((20, 30), bool), 5.0, 0.2, 12.0)
     with pytest.raises(InputError, match="px_per_d"):
         voids_from_image(image, np.ones((20, 30), bool), 0.0, 0.2, 12.0)
+    with pytest.raises(InputError, match="subpixels"):
+        voids_from_image(image, np.ones((20, 30), bool), 5.0, 0.2, 12.0, subpixels=1.5)

@@ -5,10 +5,13 @@ One definition for both routes: the empty space is opened by a disc of radius g 
 voids, and a void is a connected part of that opened space which is not open to the free
 surface, a wall or the edge of the picture. From a rod table the opening is exact at any alpha
 (shapely): the holes of the union of the rods each grown by g, each hole grown back by g. From a
-photo it is the same on the pixel grid: the bright background eroded by a disc of radius g,
+photo it is the same on a raster: the bright background eroded by a disc of radius g,
 labelled, the labels that reach outside the pile mask dropped, and the rest dilated back; the
 disc is at least wide enough to remove the rods' bright axial line, so on a photo the
-tolerance is at least about half of D (see :func:`opening_radius_px`).
+tolerance is at least about half of D (see :func:`opening_radius_px`). The raster is finer than
+the photo's pixels (:data:`SUBPIXELS`, grey levels interpolated between pixel centres): on the
+photo's own grid the opened space between two rods must be about a pixel wide to show at all,
+so a void whose opened space narrows to a thinner neck would count as two.
 """
 
 import cv2
@@ -23,6 +26,7 @@ from rodvision.measures.rods import check_gap_tolerance, rod_arrays, rod_polygon
 VOID_COLUMNS = ("area_d2", "area_L2", "x", "y")
 _SLIVER_AREA_D2 = 1e-9  # holes this small are round-off of the polygon union, not voids
 LINE_WIDTH_D = 1.0 / 3.0  # the bright axial line of a backlit rod covers the middle third
+SUBPIXELS = 2  # fine grid cells per photo pixel (each axis) of the photo route's opening
 
 
 def _void_table(area_d2, x, y, length_d):
@@ -80,6 +84,30 @@ def voids_from_table(table, gap_tol_d, shape="rectangle", quad_segs=4):
     return _void_table(shapely.area(voids), shapely.get_x(centroids), shapely.get_y(centroids), rods.mean_length)
 
 
+def _grey_image(image, pile_mask):
+    """The photo as one grey level per pixel, checked against the pile mask's shape."""
+    image = np.asarray(image)
+    if image.ndim == 3:
+        image = image.mean(axis=2)
+    if image.ndim != 2:
+        raise InputError(f"image: expected a grey or colour picture, got shape {image.shape}")
+    if pile_mask.shape != image.shape:
+        raise InputError(f"pile_mask: shape {pile_mask.shape} differs from the image's {image.shape}")
+    return image
+
+
+def _otsu_threshold(grey, pile_mask):
+    """Otsu's grey level between rods and background, over the pixels of the pile."""
+    inside = grey[pile_mask]
+    if inside.size == 0 or inside.min() == inside.max():
+        raise InputError("image: the pile region is empty or uniform, no rods to separate")
+    if inside.dtype == np.uint8:
+        return cv2.threshold(inside.reshape(1, -1), 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)[0]
+    from skimage.filters import threshold_otsu
+
+    return threshold_otsu(inside)
+
+
 def background_mask(image, pile_mask, threshold=None):
     """Bright background pixels of a backlit photo (Otsu threshold over the pile mask by default).
 
@@ -92,24 +120,8 @@ def background_mask(image, pile_mask, threshold=None):
     threshold : float, optional
         Grey level above which a pixel is background, in the image's units.
     """
-    image = np.asarray(image)
-    if image.ndim == 3:
-        image = image.mean(axis=2)
-    if image.ndim != 2:
-        raise InputError(f"image: expected a grey or colour picture, got shape {image.shape}")
-    if pile_mask.shape != image.shape:
-        raise InputError(f"pile_mask: shape {pile_mask.shape} differs from the image's {image.shape}")
-    if threshold is None:
-        inside = image[pile_mask]
-        if inside.size == 0 or inside.min() == inside.max():
-            raise InputError("image: the pile region is empty or uniform, no rods to separate")
-        if inside.dtype == np.uint8:
-            threshold = cv2.threshold(inside.reshape(1, -1), 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)[0]
-        else:
-            from skimage.filters import threshold_otsu
-
-            threshold = threshold_otsu(inside)
-    return image > threshold
+    grey = _grey_image(image, pile_mask)
+    return grey > (_otsu_threshold(grey, pile_mask) if threshold is None else threshold)
 
 
 def opening_radius_px(px_per_d, gap_tol_d, line_width_d=LINE_WIDTH_D):
@@ -130,15 +142,75 @@ def opening_radius_px(px_per_d, gap_tol_d, line_width_d=LINE_WIDTH_D):
     return max(0.5 * gap_tol_d * px_per_d, line_px)
 
 
+def _fine_grid(image, pile_mask, threshold, subpixels):
+    """Background and pile mask on a grid ``subpixels`` times finer than the photo's.
+
+    The grey levels are interpolated linearly before the threshold, so the anti-aliased edges
+    of the rods place the background's edge between the photo's pixel centres. Outside the
+    pile mask (open space, whatever the photo shows there: a dark wall or floor) the grey level
+    is the pile's brightest first, so that no dark edge is interpolated into the pile.
+    """
+    grey = _grey_image(image, pile_mask)
+    if threshold is None:
+        threshold = _otsu_threshold(grey, pile_mask)
+    if subpixels == 1:
+        return grey > threshold, pile_mask
+    open_grey = np.where(pile_mask, grey, grey[pile_mask].max()).astype(np.float32)
+    fine_grey = cv2.resize(open_grey, None, fx=subpixels, fy=subpixels, interpolation=cv2.INTER_LINEAR)
+    fine_mask = np.repeat(np.repeat(pile_mask, subpixels, axis=0), subpixels, axis=1)
+    return fine_grey > threshold, fine_mask
+
+
+def _enclosed_openings(background, pile_mask, radius_px):
+    """The opened background's parts that do not reach outside the pile mask, on one grid.
+
+    The erosion thresholds a Euclidean distance transform (a pixel's edge lies half a pixel
+    beyond its centre), so its disc is round at any fractional radius; each surviving core is
+    then grown back with a pixel disc a pixel larger, clipped to the background.
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray, numpy.ndarray)
+        Per void: area, column and row of the centroid, all in pixels of this grid.
+    """
+    background = (background | ~pile_mask).astype(np.uint8)
+    reach_px = radius_px + 0.5  # from a pixel centre to the far edge of the disc about it
+    core = (cv2.distanceTransform(background, cv2.DIST_L2, cv2.DIST_MASK_5) > reach_px).astype(np.uint8)
+    # Diagonal neighbours are connected: the discs about two cores a pixel diagonal apart overlap.
+    n_labels, labels = cv2.connectedComponents(core, connectivity=8, ltype=cv2.CV_32S)
+    open_labels = np.unique(np.concatenate([labels[~pile_mask], labels[0], labels[-1], labels[:, 0], labels[:, -1]]))
+    is_void = np.ones(n_labels, dtype=bool)
+    is_void[0] = False
+    is_void[open_labels] = False
+    if not is_void.any():
+        return np.empty(0), np.empty(0), np.empty(0)
+    void_labels = np.where(is_void, np.arange(n_labels), 0).astype(np.float32)
+    # Grow each core back by the disc, one pixel more, within the background: the discrete core
+    # stops up to a pixel short of the true one, and the background's own edge bounds the void.
+    # Where two grown voids meet (across a neck narrower than the tolerance) the higher label wins.
+    grow_px = int(np.floor(reach_px + 1.0))
+    disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * grow_px + 1, 2 * grow_px + 1))
+    grown_image = cv2.dilate(void_labels[labels], disc)
+    grown = (grown_image > 0) & (background > 0)
+    rows, cols = np.nonzero(grown)
+    grown_labels = grown_image[grown].astype(np.intp)
+    area_px = np.bincount(grown_labels, minlength=n_labels)
+    keep = np.flatnonzero(is_void & (area_px > 0))
+    col_px = np.bincount(grown_labels, weights=cols, minlength=n_labels)[keep] / area_px[keep]
+    row_px = np.bincount(grown_labels, weights=rows, minlength=n_labels)[keep] / area_px[keep]
+    return area_px[keep], col_px, row_px
+
+
 def voids_from_image(image, pile_mask, px_per_d, gap_tol_d, length_d, frame=None, threshold=None,
-                     line_width_d=LINE_WIDTH_D):
+                     line_width_d=LINE_WIDTH_D, subpixels=SUBPIXELS):
     """The voids of a backlit photo: segmented bright background enclosed inside the pile.
 
     Everything outside ``pile_mask`` counts as open space (as beyond the walls, the floor and
     the free surface in :func:`voids_from_table`), so background connected to it is no void.
-    The erosion thresholds a Euclidean distance transform (a pixel's edge lies half a pixel
-    beyond its centre), so its disc is round at any fractional radius; each surviving core is
-    then grown back with a pixel disc a pixel larger, clipped to the background.
+    The opening is done on a grid ``subpixels`` times finer than the photo's (grey levels
+    interpolated linearly): where the opened space between two rods narrows to a neck thinner
+    than a pixel, the photo's own grid may have no pixel centre inside the neck and would cut
+    one void in two, which the exact route counts once.
 
     Parameters
     ----------
@@ -159,6 +231,8 @@ def voids_from_image(image, pile_mask, px_per_d, gap_tol_d, length_d, frame=None
         See :func:`background_mask`.
     line_width_d : float
         Width of the rods' bright axial line, in D (the middle third, as in the reference photos).
+    subpixels : int
+        Fine grid cells per photo pixel along each axis (1: the photo's own grid).
 
     Returns
     -------
@@ -167,40 +241,18 @@ def voids_from_image(image, pile_mask, px_per_d, gap_tol_d, length_d, frame=None
         ``attrs["gap_tol_d"]`` holds the tolerance applied.
     """
     radius_px = opening_radius_px(px_per_d, gap_tol_d, line_width_d)
+    if int(subpixels) != subpixels or subpixels < 1:
+        raise InputError(f"subpixels: must be a positive integer, got {subpixels!r}")
+    subpixels = int(subpixels)
     pile_mask = np.asarray(pile_mask, dtype=bool)
-    background = (background_mask(image, pile_mask, threshold) | ~pile_mask).astype(np.uint8)
-    reach_px = radius_px + 0.5  # from a pixel centre to the far edge of the disc about it
-    core = (cv2.distanceTransform(background, cv2.DIST_L2, cv2.DIST_MASK_5) > reach_px).astype(np.uint8)
-    # Diagonal neighbours are connected: the discs about two cores a pixel diagonal apart overlap.
-    n_labels, labels = cv2.connectedComponents(core, connectivity=8, ltype=cv2.CV_32S)
-    open_labels = np.unique(np.concatenate([labels[~pile_mask], labels[0], labels[-1], labels[:, 0], labels[:, -1]]))
-    is_void = np.ones(n_labels, dtype=bool)
-    is_void[0] = False
-    is_void[open_labels] = False
-    void_core = (labels > 0) & ~np.isin(labels, open_labels)  # few open labels: fast comparisons
-    applied = {"gap_tol_d": 2.0 * radius_px / px_per_d}
-    if not void_core.any():
-        voids = _void_table([], [], [], length_d)
-        voids.attrs.update(applied)
-        return voids
-    # Grow each core back by the disc, one pixel more, within the background: the discrete core
-    # stops up to a pixel short of the true one, and the background's own edge bounds the void.
-    # Where two grown voids meet (across a neck narrower than the tolerance) the higher label wins.
-    grow_px = int(np.floor(reach_px + 1.0))
-    disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * grow_px + 1, 2 * grow_px + 1))
-    grown_image = cv2.dilate(np.where(void_core, labels, 0).astype(np.float32), disc)
-    grown = np.flatnonzero((grown_image > 0) & (background > 0))
-    grown_labels = grown_image.ravel()[grown].astype(np.int64)
-    area_px = np.bincount(grown_labels, minlength=n_labels)
-    rows, cols = np.divmod(grown, labels.shape[1])
-    keep = np.flatnonzero(is_void & (area_px > 0))
-    x_px = np.bincount(grown_labels, weights=cols, minlength=n_labels)[keep] / area_px[keep]
-    y_px = np.bincount(grown_labels, weights=rows, minlength=n_labels)[keep] / area_px[keep]
+    background, fine_mask = _fine_grid(image, pile_mask, threshold, subpixels)
+    area_fine, col_fine, row_fine = _enclosed_openings(background, fine_mask, radius_px * subpixels)
     if frame is None:
-        frame = ImageFrame(px_per_d=px_per_d, origin_x_px=0.0, origin_y_px=labels.shape[0] - 1.0)
-    x, y = frame.pixel_to_pile_xy(x_px, y_px)
-    voids = _void_table(area_px[keep] / px_per_d**2, x, y, length_d)
-    voids.attrs.update(applied)
+        frame = ImageFrame(px_per_d=px_per_d, origin_x_px=0.0, origin_y_px=pile_mask.shape[0] - 1.0)
+    # a fine cell's centre, in photo pixels: the grids share the photo's outer edge
+    x, y = frame.pixel_to_pile_xy((col_fine + 0.5) / subpixels - 0.5, (row_fine + 0.5) / subpixels - 0.5)
+    voids = _void_table(area_fine / (px_per_d * subpixels) ** 2, x, y, length_d)
+    voids.attrs["gap_tol_d"] = 2.0 * radius_px / px_per_d
     return voids
 
 
