@@ -65,6 +65,11 @@ MIN_LINE_LEVEL = 0.1
 #: :mod:`rodsim.render`, the cell's wall seen through the mirrored outside leaves a thin dark
 #: seam at the region's edge, see :func:`rodvision.pile_region.mirror_outside_cell`).
 MIN_EDGE_DISTANCE_D = 0.2
+#: Two lines of one rod (see :func:`_take_longer_ends`) lie within this many diameters and
+#: degrees of each other, and together no longer than this fraction of the length prior.
+DUPLICATE_OFFSET_D = 0.35
+DUPLICATE_ANGLE_DEG = 3.0
+DUPLICATE_MAX_FRACTION = 1.1
 #: Two parallel lines closer than this (diameters) cannot both be rods' lines.
 EXCLUSION_D = 0.8
 #: Lines with fewer ridge points than this per pixel of their length are gaps bridged by the
@@ -382,7 +387,7 @@ def _finish(candidates, diameter_px, length_px):
     rods["score"] = np.clip(contrast * rods["fill"] * length_fit * np.sqrt(brightness_fit), 0.0, 1.0)
     rods["diameter_px"] = diameter_px
     rods = rods[rods["score"] >= MIN_SCORE]
-    rods = _drop_overlaps(rods, diameter_px)
+    rods = _drop_overlaps(rods, diameter_px, length_px)
     return rods[FOUND_COLUMNS].reset_index(drop=True)
 
 
@@ -415,7 +420,7 @@ def slit_level_cut(line_level):
     return float(min(np.clip(threshold_otsu(line_level), low, max(low, high)), MAX_LINE_LEVEL))
 
 
-def _drop_overlaps(rods, diameter_px):
+def _drop_overlaps(rods, diameter_px, length_px=None):
     """Keep, among lines that would make overlapping rods, the best one.
 
     Rods do not overlap, so two lines that cross each other (:func:`_cross`; such as a short
@@ -426,20 +431,65 @@ def _drop_overlaps(rods, diameter_px):
     two neighbours far enough apart to be two rods, lies between two rods (a slit, or on thin
     rods the two rods' lines seen as one) and goes first (:func:`_between_two`); of the other
     clashes, the one of lower rank (score times ``LOOK_RANK`` of its look) goes. This removes a
-    rod found twice, and a slit between two rods.
+    rod found twice, and a slit between two rods; a rod found twice keeps the ends of the longer
+    of its lines (:func:`_take_longer_ends`).
     """
     rods = _drop_clashing(rods, rods["score"], diameter_px, _cross)
     rods = rods[~_between_two(rods, diameter_px)]
     rank = rods["score"] * rods.get("look", pd.Series("plain", index=rods.index)).map(LOOK_RANK)
-    return _drop_clashing(rods, rank, diameter_px, _side_by_side)
+    rods, dropped_by = _clash_winners(rods, rank, diameter_px, _side_by_side)
+    if length_px:
+        rods = _take_longer_ends(rods, dropped_by, diameter_px, length_px)
+    return rods[dropped_by < 0]
+
+
+def _take_longer_ends(rods, dropped_by, diameter_px, length_px):
+    """Each kept line (``dropped_by`` -1) shorter than ``rodvision.refine.FRAGMENT_FRACTION``
+    of the length prior, stretched along its axis over the longest line it
+    dropped (row ``dropped_by``) that lies on it (within ``DUPLICATE_OFFSET_D`` and
+    ``DUPLICATE_ANGLE_DEG``), if the two together are no longer than ``DUPLICATE_MAX_FRACTION``
+    of the length prior: the same rod seen twice, the kept line placed most sharply across, the
+    other seen over more of the rod's length (on the dark bodies, where the bright line is weak).
+    """
+    loser = np.flatnonzero(dropped_by >= 0)
+    winner = dropped_by[loser]
+    x, y, ux, uy, half = _lines(rods)
+    dx, dy = x[loser] - x[winner], y[loser] - y[winner]
+    along = dx * ux[winner] + dy * uy[winner]
+    across = np.abs(-dx * uy[winner] + dy * ux[winner])
+    facing = np.abs(ux[loser] * ux[winner] + uy[loser] * uy[winner])
+    start, stop = np.minimum(-half[winner], along - half[loser]), np.maximum(half[winner], along + half[loser])
+    union = stop - start
+    fits = ((across <= DUPLICATE_OFFSET_D * diameter_px) & (facing >= np.cos(np.deg2rad(DUPLICATE_ANGLE_DEG)))
+            & (union <= DUPLICATE_MAX_FRACTION * length_px) & (union > 2.0 * half[winner])
+            & (2.0 * half[winner] < refine.FRAGMENT_FRACTION * length_px))
+    if not fits.any():
+        return rods
+    # Per kept line, the longest union: sorted by it, the last of each winner.
+    order = np.argsort(union[fits], kind="stable")
+    best = pd.Series(np.flatnonzero(fits)[order]).groupby(winner[fits][order]).last()
+    w, k = best.index.to_numpy(), best.to_numpy()
+    middle = 0.5 * (start[k] + stop[k])
+    rods = rods.copy()
+    rods.loc[w, "x_px"] = x[w] + middle * ux[w]
+    rods.loc[w, "y_px"] = y[w] + middle * uy[w]
+    rods.loc[w, "length_px"] = union[k]
+    return rods
+
+
+def _lines(rods):
+    """The rods' lines: centres ``x``, ``y``, unit directions ``ux``, ``uy`` (pixel axes) and
+    half-lengths, each an array."""
+    x, y = rods["x_px"].to_numpy(), rods["y_px"].to_numpy()
+    theta = np.deg2rad(rods["angle_deg"].to_numpy())
+    return x, y, np.cos(theta), -np.sin(theta), 0.5 * rods["length_px"].to_numpy()
 
 
 def _lines_and_near_pairs(rods, diameter_px):
-    """The rods' lines (centres, unit directions in pixel axes, half-lengths) and the pairs
-    ``i < j`` (row positions) close enough to clash."""
-    x, y = rods["x_px"].to_numpy(), rods["y_px"].to_numpy()
-    theta = np.deg2rad(rods["angle_deg"].to_numpy())
-    lines = (x, y, np.cos(theta), -np.sin(theta), 0.5 * rods["length_px"].to_numpy())
+    """The rods' lines (:func:`_lines`) and the pairs ``i < j`` (row positions) close enough to
+    clash."""
+    lines = _lines(rods)
+    x, y = lines[0], lines[1]
     if len(rods) < 2:
         return lines, np.zeros(0, np.intp), np.zeros(0, np.intp)
     pairs = cKDTree(np.column_stack([x, y])).query_pairs(2.0 * lines[4].max() + diameter_px, output_type="ndarray")
@@ -451,17 +501,24 @@ def _lines_and_near_pairs(rods, diameter_px):
 def _drop_clashing(rods, rank, diameter_px, clashes):
     """The rods sorted by decreasing ``rank``, without those that ``clashes`` (a function of
     the lines' geometry and a pair of index arrays, see :func:`_cross`) with a better one kept."""
+    rods, dropped_by = _clash_winners(rods, rank, diameter_px, clashes)
+    return rods[dropped_by < 0]
+
+
+def _clash_winners(rods, rank, diameter_px, clashes):
+    """The rods sorted by decreasing ``rank`` (rows renumbered from 0) and, per rod, the row of
+    the first better rod kept that ``clashes`` with it (-1: it is kept), see :func:`_drop_clashing`."""
     rods = rods.iloc[np.argsort(-rank.to_numpy(), kind="stable")].reset_index(drop=True)
+    dropped_by = np.full(len(rods), -1)
     lines, i, j = _lines_and_near_pairs(rods, diameter_px)  # i ranks higher
     if len(i) == 0:
-        return rods
+        return rods, dropped_by
     clash = clashes(*lines, i, j, diameter_px)
-    drop = np.zeros(len(rods), bool)
     order = np.lexsort((j[clash], i[clash]))
     for a, b in zip(i[clash][order], j[clash][order]):
-        if not drop[a]:
-            drop[b] = True
-    return rods[~drop]
+        if dropped_by[a] < 0 and dropped_by[b] < 0:
+            dropped_by[b] = a
+    return rods, dropped_by
 
 
 def _between_two(rods, diameter_px):

@@ -126,6 +126,19 @@ def test_a_line_between_two_rods_side_by_side_goes_and_a_rod_found_twice_is_kept
     assert sorted(kept["y_px"]) == [50.0, 55.5, 70.0]
 
 
+def test_a_rod_seen_short_on_its_line_and_whole_on_its_body_keeps_the_whole_length():
+    from rodvision.detect import _drop_overlaps
+
+    # One rod along x from 50 to 100 px (5 px/D): its bright line seen from 60 to 85, its dark
+    # body over the whole rod 0.2 D beside it; and a second rod end to end with it, seen whole.
+    lines = pd.DataFrame({"x_px": [72.5, 75.0, 126.0], "y_px": [40.0, 41.0, 40.0], "angle_deg": 0.0,
+                          "length_px": [25.0, 50.0, 50.0], "score": [0.9, 0.9, 0.9], "look": ["plain", "body", "plain"]})
+    kept = _drop_overlaps(lines, 5.0, 50.0).sort_values("x_px")
+    assert kept["x_px"].tolist() == pytest.approx([75.0, 126.0])
+    assert kept["y_px"].tolist() == pytest.approx([40.0, 40.0])  # placed across by the sharper look
+    assert kept["length_px"].tolist() == pytest.approx([50.0, 50.0])
+
+
 def test_the_walls_of_the_cell_are_not_rods():
     from rodsim.pile import build_pile
     from rodvision.analyze import detect_in_photo
