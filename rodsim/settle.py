@@ -218,6 +218,13 @@ def _trial_overlaps(there, x_from, j, rods, box):
     )
 
 
+@njit(cache=True, inline="always")
+def _swap(candidates, bounds, a, b):
+    """Swap entries ``a`` and ``b`` of the candidates and their bounds."""
+    candidates[a], candidates[b] = candidates[b], candidates[a]
+    bounds[a], bounds[b] = bounds[b], bounds[a]
+
+
 @no_refcount_kernel
 def _start_bounds(here, n_cand, candidates, bounds, rods, box):
     """Lower bounds on the gaps from the pose ``here`` to the first ``n_cand`` candidates, in ``bounds``.
@@ -239,8 +246,7 @@ def _start_bounds(here, n_cand, candidates, bounds, rods, box):
         if bounds[k] < bounds[first]:
             first = k
     if n_cand > 0:
-        candidates[0], candidates[first] = candidates[first], candidates[0]
-        bounds[0], bounds[first] = bounds[first], bounds[0]
+        _swap(candidates, bounds, 0, first)
 
 
 @no_refcount_kernel
@@ -334,27 +340,28 @@ def _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, 
             if not probe:
                 bound = bounds[k]
                 bounds[kept] = bound
-                if bound - travelled - BOUND_SLACK_D >= max(cap, NEAR_D):
+                if bound - travelled - BOUND_SLACK_D >= (NEAR_D if near else max(cap, NEAR_D)):
                     kept += 1
                     continue  # rod j is still too far to lower the cap or be near
             kept += 1
-            cj = rods.cos[j]
-            sj = rods.sin[j]
-            clearance, lower = _rod_clearance(xj, yj, cj, sj, rods.hx[j], rods.hy[j], here, motion, cap, box)
+            if near:  # the step is a trial step whatever rod j allows: only an overlap can matter
+                if _trial_overlaps(there, here[0], j, rods, box):
+                    return t, j
+                continue
+            clearance, lower = _rod_clearance(xj, yj, rods.cos[j], rods.sin[j], rods.hx[j], rods.hy[j], here, motion,
+                                              cap, box)
             if not probe and lower + travelled > bound:
                 bounds[kept - 1] = lower + travelled
             if clearance >= 0.0:
                 cap = clearance
                 continue
-            if not near:
-                near = True
-                there = next_there if have_there else _pose(t_trial, x0, y0, theta0, dx, dy, dtheta, box)
-                have_there = True
-            if rods_overlap_cs(
-                there[0], there[1], there[2], there[3], box.length, box.diameter,
-                here[0] + ox, yj, cj, sj, box.length, box.diameter, box.shape,
-            ):
+            near = True
+            there = next_there if have_there else _pose(t_trial, x0, y0, theta0, dx, dy, dtheta, box)
+            have_there = True
+            if _trial_overlaps(there, here[0], j, rods, box):
                 return t, j
+            if not probe:  # looked at first in the next sub-step, it makes that one near at once
+                _swap(candidates, bounds, 0, kept - 1)
         n_cand = kept
         step = trial if near else cap - MARGIN_D
         if step >= left:
