@@ -273,7 +273,8 @@ def _line_candidates(seen, noise, level_image, diameter_px, length_px, mask, zoo
     transformed, see :func:`_views`) on a grid ``zoom`` times finer than the photo (sizes in its
     pixels). ``noise`` is the pixel noise of ``seen`` (in units of the photo's pixels). The line
     level of each candidate is measured on ``level_image`` (smoothed as ``seen`` is) if given,
-    and the candidates are then stretched over their rods' dark bodies
+    else on ``seen`` smoothed; on photos of thin rods (``zoom`` above 1), where the bright line
+    fades before the rod's tips, the candidates are then stretched over their rods' dark bodies
     (:func:`_extend_to_dark_extent`).
     """
     sigma_px = ridges.ridge_sigma_px(diameter_px, zoom)
@@ -291,11 +292,12 @@ def _line_candidates(seen, noise, level_image, diameter_px, length_px, mask, zoo
     rods = refine.rods_from_chains(field_, points, point_chain, diameter_px, length_px,
                                    _min_length_px(diameter_px, length_px), ridges.flank_px(diameter_px, zoom))
     rods["seen_length_px"] = rods["length_px"]
+    smoothed_level = field_.smoothed
     if level_image is not None:
         smoothed_level = ridges.smooth(level_image, sigma_px)
         rods["line_level"] = _median_along_middle(smoothed_level, rods)
-        if length_px:
-            rods = _extend_to_dark_extent(smoothed_level, rods, length_px)
+    if length_px and zoom > 1:
+        rods = _extend_to_dark_extent(smoothed_level, rods, length_px)
     return rods
 
 
