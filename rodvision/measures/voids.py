@@ -8,10 +8,11 @@ surface, a wall or the edge of the picture. From a rod table the opening is exac
 photo it is the same on a raster: the bright background eroded by a disc of radius g,
 labelled, the labels that reach outside the pile mask dropped, and the rest dilated back; the
 disc is at least wide enough to remove the rods' bright axial line, so on a photo the
-tolerance is at least about half of D (see :func:`opening_radius_px`). The raster is finer than
-the photo's pixels (:data:`SUBPIXELS`, grey levels interpolated between pixel centres): on the
-photo's own grid the opened space between two rods must be about a pixel wide to show at all,
-so a void whose opened space narrows to a thinner neck would count as two.
+tolerance is at least about half of D (see :func:`opening_radius_px`). The erosion and the
+labelling run on a raster finer than the photo's pixels (:data:`SUBPIXELS`, grey levels
+interpolated between pixel centres): on the photo's own grid the opened space between two rods
+must be about a pixel wide to show at all, so a void whose opened space narrows to a thinner
+neck would count as two.
 """
 
 import cv2
@@ -26,7 +27,7 @@ from rodvision.measures.rods import check_gap_tolerance, rod_arrays, rod_polygon
 VOID_COLUMNS = ("area_d2", "area_L2", "x", "y")
 _SLIVER_AREA_D2 = 1e-9  # holes this small are round-off of the polygon union, not voids
 LINE_WIDTH_D = 1.0 / 3.0  # the bright axial line of a backlit rod covers the middle third
-SUBPIXELS = 2  # fine grid cells per photo pixel (each axis) of the photo route's opening
+SUBPIXELS = 2  # fine grid cells per photo pixel (each axis) on which the photo route labels voids
 
 
 def _void_table(area_d2, x, y, length_d):
@@ -142,62 +143,70 @@ def opening_radius_px(px_per_d, gap_tol_d, line_width_d=LINE_WIDTH_D):
     return max(0.5 * gap_tol_d * px_per_d, line_px)
 
 
-def _fine_grid(image, pile_mask, threshold, subpixels):
-    """Background and pile mask on a grid ``subpixels`` times finer than the photo's.
+def _fine_background(grey, pile_mask, threshold, subpixels):
+    """Background (or outside the pile mask) on a grid ``subpixels`` times finer than the photo's.
 
     The grey levels are interpolated linearly before the threshold, so the anti-aliased edges
     of the rods place the background's edge between the photo's pixel centres. Outside the
     pile mask (open space, whatever the photo shows there: a dark wall or floor) the grey level
     is the pile's brightest first, so that no dark edge is interpolated into the pile.
-    """
-    grey = _grey_image(image, pile_mask)
-    if threshold is None:
-        threshold = _otsu_threshold(grey, pile_mask)
-    if subpixels == 1:
-        return grey > threshold, pile_mask
-    open_grey = np.where(pile_mask, grey, grey[pile_mask].max()).astype(np.float32)
-    fine_grey = cv2.resize(open_grey, None, fx=subpixels, fy=subpixels, interpolation=cv2.INTER_LINEAR)
-    fine_mask = np.repeat(np.repeat(pile_mask, subpixels, axis=0), subpixels, axis=1)
-    return fine_grey > threshold, fine_mask
-
-
-def _enclosed_openings(background, pile_mask, radius_px):
-    """The opened background's parts that do not reach outside the pile mask, on one grid.
-
-    The erosion thresholds a Euclidean distance transform (a pixel's edge lies half a pixel
-    beyond its centre), so its disc is round at any fractional radius; each surviving core is
-    then grown back with a pixel disc a pixel larger, clipped to the background.
 
     Returns
     -------
-    (numpy.ndarray, numpy.ndarray, numpy.ndarray)
-        Per void: area, column and row of the centroid, all in pixels of this grid.
+    (numpy.ndarray, numpy.ndarray)
+        The open space (uint8, 1 open) and the pile mask (bool), both on the fine grid.
     """
-    background = (background | ~pile_mask).astype(np.uint8)
+    fine_mask = np.repeat(np.repeat(pile_mask, subpixels, axis=0), subpixels, axis=1)
+    open_grey = np.where(pile_mask, grey, grey[pile_mask].max()).astype(np.float32)
+    fine_grey = cv2.resize(open_grey, None, fx=subpixels, fy=subpixels, interpolation=cv2.INTER_LINEAR)
+    return ((fine_grey > threshold) | ~fine_mask).astype(np.uint8), fine_mask
+
+
+def _void_cores(open_space, pile_mask, radius_px):
+    """The open space eroded by a disc, labelled, less the parts that reach outside the pile.
+
+    The erosion thresholds a Euclidean distance transform (a pixel's edge lies half a pixel
+    beyond its centre), so its disc is round at any fractional radius.
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray)
+        The cores' labels (float32 image, 0 where no void core is) and, per label, whether it
+        is a void (bool).
+    """
     reach_px = radius_px + 0.5  # from a pixel centre to the far edge of the disc about it
-    core = (cv2.distanceTransform(background, cv2.DIST_L2, cv2.DIST_MASK_5) > reach_px).astype(np.uint8)
+    core = (cv2.distanceTransform(open_space, cv2.DIST_L2, cv2.DIST_MASK_5) > reach_px).astype(np.uint8)
     # Diagonal neighbours are connected: the discs about two cores a pixel diagonal apart overlap.
     n_labels, labels = cv2.connectedComponents(core, connectivity=8, ltype=cv2.CV_32S)
     open_labels = np.unique(np.concatenate([labels[~pile_mask], labels[0], labels[-1], labels[:, 0], labels[:, -1]]))
     is_void = np.ones(n_labels, dtype=bool)
     is_void[0] = False
     is_void[open_labels] = False
-    if not is_void.any():
-        return np.empty(0), np.empty(0), np.empty(0)
-    void_labels = np.where(is_void, np.arange(n_labels), 0).astype(np.float32)
-    # Grow each core back by the disc, one pixel more, within the background: the discrete core
-    # stops up to a pixel short of the true one, and the background's own edge bounds the void.
-    # Where two grown voids meet (across a neck narrower than the tolerance) the higher label wins.
-    grow_px = int(np.floor(reach_px + 1.0))
+    return np.where(is_void, np.arange(n_labels), 0).astype(np.float32)[labels], is_void
+
+
+def _grown_voids(cores, is_void, open_space, radius_px):
+    """Grow each void core back by the disc, one pixel more, within the open space.
+
+    The discrete core stops up to a pixel short of the true one, and the open space's own edge
+    bounds the void. Where two grown voids meet (across a neck narrower than the tolerance) the
+    higher label wins.
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray, numpy.ndarray)
+        Per void: area, column and row of the centroid, all in pixels.
+    """
+    grow_px = int(np.floor(radius_px + 1.5))
     disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * grow_px + 1, 2 * grow_px + 1))
-    grown_image = cv2.dilate(void_labels[labels], disc)
-    grown = (grown_image > 0) & (background > 0)
+    grown_image = cv2.dilate(cores, disc)
+    grown = (grown_image > 0) & (open_space > 0)
     rows, cols = np.nonzero(grown)
     grown_labels = grown_image[grown].astype(np.intp)
-    area_px = np.bincount(grown_labels, minlength=n_labels)
+    area_px = np.bincount(grown_labels, minlength=is_void.size)
     keep = np.flatnonzero(is_void & (area_px > 0))
-    col_px = np.bincount(grown_labels, weights=cols, minlength=n_labels)[keep] / area_px[keep]
-    row_px = np.bincount(grown_labels, weights=rows, minlength=n_labels)[keep] / area_px[keep]
+    col_px = np.bincount(grown_labels, weights=cols, minlength=is_void.size)[keep] / area_px[keep]
+    row_px = np.bincount(grown_labels, weights=rows, minlength=is_void.size)[keep] / area_px[keep]
     return area_px[keep], col_px, row_px
 
 
@@ -207,10 +216,11 @@ def voids_from_image(image, pile_mask, px_per_d, gap_tol_d, length_d, frame=None
 
     Everything outside ``pile_mask`` counts as open space (as beyond the walls, the floor and
     the free surface in :func:`voids_from_table`), so background connected to it is no void.
-    The opening is done on a grid ``subpixels`` times finer than the photo's (grey levels
-    interpolated linearly): where the opened space between two rods narrows to a neck thinner
-    than a pixel, the photo's own grid may have no pixel centre inside the neck and would cut
-    one void in two, which the exact route counts once.
+    Which open space is connected is decided on a grid ``subpixels`` times finer than the
+    photo's (grey levels interpolated linearly): where the opened space between two rods
+    narrows to a neck thinner than a pixel, the photo's own grid may have no pixel centre in
+    the neck and would cut one void in two, which the exact route counts once. Each void is
+    then grown back and measured on the photo's grid, from every pixel that holds its core.
 
     Parameters
     ----------
@@ -232,7 +242,8 @@ def voids_from_image(image, pile_mask, px_per_d, gap_tol_d, length_d, frame=None
     line_width_d : float
         Width of the rods' bright axial line, in D (the middle third, as in the reference photos).
     subpixels : int
-        Fine grid cells per photo pixel along each axis (1: the photo's own grid).
+        Fine grid cells per photo pixel along each axis for the connectivity (1: the photo's
+        own grid).
 
     Returns
     -------
@@ -245,13 +256,19 @@ def voids_from_image(image, pile_mask, px_per_d, gap_tol_d, length_d, frame=None
         raise InputError(f"subpixels: must be a positive integer, got {subpixels!r}")
     subpixels = int(subpixels)
     pile_mask = np.asarray(pile_mask, dtype=bool)
-    background, fine_mask = _fine_grid(image, pile_mask, threshold, subpixels)
-    area_fine, col_fine, row_fine = _enclosed_openings(background, fine_mask, radius_px * subpixels)
+    grey = _grey_image(image, pile_mask)
+    if threshold is None:
+        threshold = _otsu_threshold(grey, pile_mask)
+    fine_open, fine_mask = _fine_background(grey, pile_mask, threshold, subpixels)
+    fine_cores, is_void = _void_cores(fine_open, fine_mask, radius_px * subpixels)
+    # a photo pixel holds the largest label among its fine cells (a k x k block maximum)
+    cores = cv2.dilate(fine_cores, np.ones((subpixels, subpixels), np.uint8), anchor=(0, 0))[::subpixels, ::subpixels]
+    open_space = ((grey > threshold) | ~pile_mask).astype(np.uint8)
+    area_px, col_px, row_px = _grown_voids(cores, is_void, open_space, radius_px)
     if frame is None:
         frame = ImageFrame(px_per_d=px_per_d, origin_x_px=0.0, origin_y_px=pile_mask.shape[0] - 1.0)
-    # a fine cell's centre, in photo pixels: the grids share the photo's outer edge
-    x, y = frame.pixel_to_pile_xy((col_fine + 0.5) / subpixels - 0.5, (row_fine + 0.5) / subpixels - 0.5)
-    voids = _void_table(area_fine / (px_per_d * subpixels) ** 2, x, y, length_d)
+    x, y = frame.pixel_to_pile_xy(col_px, row_px)
+    voids = _void_table(area_px / px_per_d**2, x, y, length_d)
     voids.attrs["gap_tol_d"] = 2.0 * radius_px / px_per_d
     return voids
 
