@@ -226,27 +226,33 @@ def _swap(candidates, bounds, a, b):
 
 
 @no_refcount_kernel
-def _start_bounds(here, n_cand, candidates, bounds, rods, box):
-    """Lower bounds on the gaps from the pose ``here`` to the first ``n_cand`` candidates, in ``bounds``.
+def _start_bounds(here, travel, n_cand, candidates, bounds, rods, box):
+    """Lower bounds on the gaps from the pose ``here`` to the first ``n_cand`` candidates, in ``bounds``;
+    return how many candidates are kept.
 
-    Each bound is the separating-axis margin (see :func:`gap_lower_bound_cs`). The candidate
-    with the smallest bound is swapped to the front, so that the first sub-step looks at it
-    first: the cap it sets lets the bounds of the others skip them. The cap is a minimum over
-    the candidates, so their order changes at most which overlapping rod is named as the
-    blocker (a hint), never how far the rod gets.
+    Each bound is the separating-axis margin (see :func:`gap_lower_bound_cs`). A rod at least
+    ``travel + NEAR_D`` away is dropped: on a path of length ``travel`` it can neither come
+    near nor lower a cap. The candidate with the smallest bound is swapped to the front, so
+    that the first sub-step looks at it first: the cap it sets lets the bounds of the others
+    skip them. The cap is a minimum over the candidates, so their order changes at most which
+    overlapping rod is named as the blocker (a hint), never how far the rod gets.
     """
-    first = 0
+    kept = 0
     for k in range(n_cand):
         j = candidates[k]
-        bounds[k] = gap_lower_bound_cs(
+        bound = gap_lower_bound_cs(
             0.0, 0.0, here[2], here[3], box.length, box.diameter,
             _offset_x(rods.x[j] - here[0], box), rods.y[j] - here[1], rods.cos[j], rods.sin[j],
             box.length, box.diameter,
         )[0]
-        if bounds[k] < bounds[first]:
-            first = k
-    if n_cand > 0:
-        _swap(candidates, bounds, 0, first)
+        if bound - BOUND_SLACK_D >= travel + NEAR_D:
+            continue
+        candidates[kept] = j
+        bounds[kept] = bound
+        if bound < bounds[0]:
+            _swap(candidates, bounds, 0, kept)
+        kept += 1
+    return kept
 
 
 @no_refcount_kernel
@@ -329,27 +335,29 @@ def _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, 
         out_of_reach = 2.0 * box.radius + left + MARGIN_D
         for k in range(n_cand):
             j = candidates[k]
-            xj = rods.x[j]
-            yj = rods.y[j]
-            ox = _offset_x(xj - here[0], box)
-            oy = yj - here[1]
-            if not probe and ox * ox + oy * oy >= out_of_reach * out_of_reach:
-                continue  # the rest of the path cannot reach rod j
-            candidates[kept] = j
             bound = -np.inf
             if not probe:
                 bound = bounds[k]
-                bounds[kept] = bound
+                if bound - travelled - BOUND_SLACK_D >= left + NEAR_D:
+                    continue  # the rest of the path can neither bring rod j near nor let it lower a cap
                 if bound - travelled - BOUND_SLACK_D >= (NEAR_D if near else max(cap, NEAR_D)):
+                    candidates[kept] = j
+                    bounds[kept] = bound
                     kept += 1
                     continue  # rod j is still too far to lower the cap or be near
+                ox = _offset_x(rods.x[j] - here[0], box)
+                oy = rods.y[j] - here[1]
+                if ox * ox + oy * oy >= out_of_reach * out_of_reach:
+                    continue  # the rest of the path cannot reach rod j
+                bounds[kept] = bound
+            candidates[kept] = j
             kept += 1
             if near:  # the step is a trial step whatever rod j allows: only an overlap can matter
                 if _trial_overlaps(there, here[0], j, rods, box):
                     return t, j
                 continue
-            clearance, lower = _rod_clearance(xj, yj, rods.cos[j], rods.sin[j], rods.hx[j], rods.hy[j], here, motion,
-                                              cap, box)
+            clearance, lower = _rod_clearance(rods.x[j], rods.y[j], rods.cos[j], rods.sin[j], rods.hx[j], rods.hy[j],
+                                              here, motion, cap, box)
             if not probe and lower + travelled > bound:
                 bounds[kept - 1] = lower + travelled
             if clearance >= 0.0:
@@ -374,7 +382,7 @@ def _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, 
                 0.5 * abs(dy) + min(box.radius, here[5] + abs(dtheta) * box.radius) + sweep,
                 rods, box, cells, cell_scratch, candidates,
             )
-            _start_bounds(here, n_cand, candidates, bounds, rods, box)
+            n_cand = _start_bounds(here, travel, n_cand, candidates, bounds, rods, box)
         t_next = t + step / travel
         next_here = there if near and t_next == t_trial else _pose(t_next, x0, y0, theta0, dx, dy, dtheta, box)
         have_there = False
