@@ -101,10 +101,10 @@ def gather_candidates(i, x, y, half_x, half_y, rods, box, cells, cell_scratch, o
         cell = cell_scratch[b]
         for k in range(cells.counts[cell]):
             j = cells.members[cell, k]
-            if (j != i and abs(_offset_x(rods.x[j] - x, box)) < half_x + rods.hx[j]
-                    and abs(rods.y[j] - y) < half_y + rods.hy[j]):
-                out[count] = j
-                count += 1
+            # branch-free (the test is a coin toss to the branch predictor): j is written, and kept if it passes
+            out[count] = j
+            count += ((j != i) & (abs(_offset_x(rods.x[j] - x, box)) < half_x + rods.hx[j])
+                      & (abs(rods.y[j] - y) < half_y + rods.hy[j]))
     return count
 
 
@@ -238,6 +238,7 @@ def _start_bounds(here, travel, n_cand, candidates, bounds, rods, box):
     overlapping rod is named as the blocker (a hint), never how far the rod gets.
     """
     kept = 0
+    first = 0  # where the smallest bound kept so far is
     for k in range(n_cand):
         j = candidates[k]
         bound = gap_lower_bound_cs(
@@ -245,13 +246,13 @@ def _start_bounds(here, travel, n_cand, candidates, bounds, rods, box):
             _offset_x(rods.x[j] - here[0], box), rods.y[j] - here[1], rods.cos[j], rods.sin[j],
             box.length, box.diameter,
         )[0]
-        if bound - BOUND_SLACK_D >= travel + NEAR_D:
-            continue
         candidates[kept] = j
         bounds[kept] = bound
-        if bound < bounds[0]:
-            _swap(candidates, bounds, 0, kept)
-        kept += 1
+        if bound < bounds[first]:  # never true for a rod dropped next, unless nothing is kept yet
+            first = kept
+        kept += bound - BOUND_SLACK_D < travel + NEAR_D  # branch-free: dropped rods are overwritten
+    if kept > 0:
+        _swap(candidates, bounds, 0, first)
     return kept
 
 
