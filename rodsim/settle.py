@@ -339,13 +339,13 @@ def _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, 
             bound = -np.inf
             if not probe:
                 bound = bounds[k]
-                if bound - travelled - BOUND_SLACK_D >= left + NEAR_D:
-                    continue  # the rest of the path can neither bring rod j near nor let it lower a cap
-                if bound - travelled - BOUND_SLACK_D >= (NEAR_D if near else max(cap, NEAR_D)):
+                clear = bound - travelled - BOUND_SLACK_D  # rod j is at least this far
+                if clear >= (NEAR_D if near else max(cap, NEAR_D)):  # too far to lower the cap or be near
                     candidates[kept] = j
                     bounds[kept] = bound
-                    kept += 1
-                    continue  # rod j is still too far to lower the cap or be near
+                    # dropped (branch-free) when the rest of the path cannot bring it near either
+                    kept += clear < left + NEAR_D
+                    continue
                 ox = _offset_x(rods.x[j] - here[0], box)
                 oy = rods.y[j] - here[1]
                 if ox * ox + oy * oy >= out_of_reach * out_of_reach:
