@@ -278,6 +278,10 @@ def _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, 
     the current cap (and ``NEAR_D``) by a safe margin would leave the cap as it is, and is
     skipped. The answer is the same as without it.
 
+    Once a sub-step is near something (the floor, a wall or a rod), its step is a trial step
+    whatever the other rods allow, so the rest are only tested for overlapping the trial pose;
+    the first rod found near goes to the front of the candidates for the next sub-step.
+
     Returns
     -------
     (float, int)
