@@ -4,10 +4,11 @@
    width measured beside the lines found (step 2) best agrees with the trial; lines found on
    the bright lines alone, or on the dark rod bodies too for thin rods whose line is faint
    (:func:`coarse_diameter_px`).
-2. The diameter proper, rim to rim: the detector is run at that guess without a length prior;
-   across each line it finds, the photo climbs from the dark rim back to the background at the
-   rod's edge, D/2 from its axis, wherever no other rod touches that side. The most common
-   half-width, doubled, is D. (Step 2 repeats at the new value until it settles.)
+2. The diameter proper, rim to rim: the detector is run at that guess without a length prior
+   (its lines found on the bright lines alone or with the dark bodies too, whichever measures
+   nearer the guess: :func:`lines_and_diameter_px`); across each line it finds, the photo
+   climbs from the dark rim back to the background at the rod's edge, D/2 from its axis,
+   wherever no other rod touches that side. The most common half-width, doubled, is D. (Step 2 repeats at the new value until it settles.)
 3. The length L: the most common length of the lines found at that D (fragments are shorter,
    rods lying end to end are longer, so the mode, not the mean).
 """
@@ -28,9 +29,10 @@ COARSE_WINDOW_D = 40.0
 #: The coarse search shrinks the photo so that a trial diameter is at most about this many pixels.
 COARSE_WORK_DIAMETER_PX = 8.0
 #: A trial agrees with itself when its measured width is within this (natural log) of it (half
-#: the grid's step, and a little); among those, the one whose width the most trials measure
-#: (within ``PLATEAU_FRACTION``) wins: the rods' width is measured at many trials, a chance
-#: agreement (rods in bundles of three taken for one) at few.
+#: the grid's step, and a little); among those, the one whose width the trials measuring it
+#: (within ``PLATEAU_FRACTION``) found the most long lines at, all together, wins: the rods' width
+#: is measured at many trials, on many lines; a chance agreement (rods in bundles of three taken
+#: for one) at few, on fewer lines.
 SELF_CONSISTENT_LOG = 0.15
 PLATEAU_FRACTION = 0.1
 #: Steps 2 and 3 look at the darkest window of the photo this many pixels wide, or this many
@@ -90,14 +92,13 @@ def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
         info["coarse_diameter_px"] = guess
         image, mask = _busiest_window(image, mask, int(max(SAMPLE_WINDOW_PX, SAMPLE_WINDOW_D * guess)))
         for _ in range(MAX_REFINEMENTS):
-            lines = find_rods(image, guess, None, mask)
-            estimate, spread, n_used = diameter_from_edges(image, lines, guess)
+            lines, (estimate, spread, n_used) = lines_and_diameter_px(image, guess, mask)
             converged = abs(estimate - guess) <= CONVERGED_FRACTION * guess
             guess = estimate
             if converged:
                 break
         else:
-            lines = find_rods(image, estimate, None, mask)
+            lines = lines_and_diameter_px(image, estimate, mask)[0]
         diameter_px = estimate
         info["diameter"] = {"source": "auto", "value_px": estimate, "spread_px": spread, "n_used": n_used}
     else:
@@ -108,6 +109,36 @@ def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
     length_px, spread, n_used = length_from_lines(lines["length_px"].to_numpy(), diameter_px)
     info["length"] = {"source": "auto", "value_px": length_px, "spread_px": spread, "n_used": n_used}
     return float(diameter_px), float(length_px), info
+
+
+def lines_and_diameter_px(image, guess_px, mask=None):
+    """The lines found at a diameter guess without a length prior, and the diameter measured
+    beside them (:func:`diameter_from_edges`).
+
+    Of the two tables of :func:`rodvision.detect.line_and_body_rods` (bright lines alone, dark
+    bodies too), the one whose measured diameter is nearer the guess (in ratio) is kept: on
+    photos of clean thin rods the dark-body look can find many more "rods" than there are (in
+    the gaps between them), and the width beside those is no rod's (a clean 5 px/D photo of
+    alpha 20 rods measured D as 1.7 px beside them, 5.0 px beside the bright lines).
+
+    Returns
+    -------
+    lines : pandas.DataFrame
+    (diameter_px, spread_px, n_used)
+        As :func:`diameter_from_edges` returns them.
+    """
+    from rodvision.detect import line_and_body_rods
+
+    on_lines, with_bodies = line_and_body_rods(image, guess_px, None, mask)
+    measured, failure = [], None
+    for lines in [on_lines] if with_bodies is on_lines else [on_lines, with_bodies]:
+        try:
+            measured.append((lines, diameter_from_edges(image, lines, guess_px)))
+        except InputError as error:
+            failure = error
+    if not measured:
+        raise failure
+    return min(measured, key=lambda found: abs(np.log(found[1][0] / guess_px)))
 
 
 def coarse_diameter_px(image, mask=None):
@@ -200,8 +231,10 @@ def _faded(trials):
 
 
 def _best_trial(trials):
-    """Among trials that found at least a third as many long lines as the best, the one whose
-    measured width is closest to itself: (that width, its line count), or None without trials.
+    """Among trials that found at least a third as many long lines as the best, the one that
+    agrees with itself (``SELF_CONSISTENT_LOG``) and whose width has the most support (the long
+    lines found by all the trials measuring that width, within ``PLATEAU_FRACTION``), then the
+    one whose width is closest to itself: (that width, its line count), or None without trials.
 
     At the right trial the lines are rods' lines and their width is the trial; too small a
     trial breaks lines apart, too large a one blurs them away, and the widths disagree.
@@ -210,11 +243,12 @@ def _best_trial(trials):
         return None
     most = max(count for _, count, _ in trials)
     widths = np.array([width for _, _, width in trials])
+    counts = np.array([count for _, count, _ in trials])
     credible = []
     for trial, count, width in trials:
         if count >= most / 3.0:
             mismatch = abs(np.log(width / trial))
-            support = int((np.abs(widths / width - 1.0) <= PLATEAU_FRACTION).sum())
+            support = int(counts[np.abs(widths / width - 1.0) <= PLATEAU_FRACTION].sum())
             credible.append((mismatch > SELF_CONSISTENT_LOG, -support, mismatch, width, count))
     *_, width_px, count = min(credible)
     return float(width_px), int(count)
@@ -264,8 +298,6 @@ def diameter_from_edges(image, lines, guess_px):
     n_used : int
         Half-widths that went into the estimate.
     """
-    from scipy.ndimage import map_coordinates
-
     lines = lines[lines["length_px"] >= MIN_LINE_D * guess_px]
     if lines.empty:
         raise InputError("image: no rods seen (no straight bright lines found)")
@@ -284,8 +316,7 @@ def diameter_from_edges(image, lines, guess_px):
         across = sign * offsets[None, None, :]
         xs = lines["x_px"].to_numpy()[:, None, None] + along * ux[:, None, None] - across * uy[:, None, None]
         ys = lines["y_px"].to_numpy()[:, None, None] + along * uy[:, None, None] + across * ux[:, None, None]
-        profile = map_coordinates(normalised, [ys.ravel(), xs.ravel()], order=1, mode="nearest")
-        profile = profile.reshape(xs.shape).mean(axis=1)  # lines x offsets
+        profile = ridges.sample_bilinear(normalised, xs, ys).mean(axis=1)  # lines x offsets
         rim = profile[:, inner].min(axis=1)
         rim_at = np.argmin(np.where(inner[None, :], profile, np.inf), axis=1)
         beyond_rim = np.arange(offsets.size)[None, :] >= rim_at[:, None]

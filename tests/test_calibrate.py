@@ -1,0 +1,42 @@
+"""Calibration of the rod size from the photo (rodvision.calibrate), on rendered settled piles."""
+
+import numpy as np
+import pytest
+
+from rodsim.pile import build_pile
+from rodsim.render import CONDITIONS, render_photo
+from rodvision.calibrate import estimate_rod_size_px
+from rodvision.pile_region import find_cell, mirror_outside_cell
+
+
+def _photo_in_cell(alpha, n_rods, px_per_d, condition, seed=1):
+    """A settled pile (box 4 L wide) rendered as ``rodvision analyze`` hands it to the calibration:
+    the photo scaled to [0, 1] with the outside of the cell mirrored in, and the cell's mask."""
+    pile = build_pile(alpha, seed, width_d=4.0 * alpha, n_rods=n_rods)
+    photo = render_photo(pile.table, px_per_d, box_width_d=pile.meta["box_width"], seed=seed, **CONDITIONS[condition])
+    image = photo.image.astype(np.float64) / np.iinfo(photo.image.dtype).max
+    cell = find_cell(image)
+    return mirror_outside_cell(image, cell), cell.interior_mask()
+
+
+def test_clean_thin_rods_are_measured_beside_their_bright_lines_not_in_the_gaps():
+    # On a clean photo at 5 px/D the dark-body look finds many more "rods" than there are (in the
+    # gaps between rods); the width measured beside those (1.7 px) was once taken for D.
+    px_per_d, alpha = 5.0, 20.0
+    image, mask = _photo_in_cell(alpha, 120, px_per_d, "clean")
+    diameter_px, length_px, info = estimate_rod_size_px(image, mask)
+    assert diameter_px == pytest.approx(px_per_d, rel=0.05)
+    assert length_px == pytest.approx(alpha * px_per_d, rel=0.03)
+    assert info["diameter"]["source"] == "auto"
+
+
+def test_thin_rods_in_bundles_calibrate_to_one_rod_on_a_hard_photo():
+    # On this hard 5 px/D photo four trials of the coarse search measure bundles of rods about
+    # 11.5 px wide, on 43 long lines in all; three measure the rods' own 5.1 px, on 126. The
+    # rods' width wins when the support of a width counts the lines, not the trials (D was once
+    # taken as 12.3 px, and detect_accuracy's F1 on this photo was 0.12).
+    px_per_d = 5.0
+    image, mask = _photo_in_cell(20.0, 80, px_per_d, "hard", seed=4)
+    diameter_px, _, info = estimate_rod_size_px(image, mask)
+    assert info["coarse_diameter_px"] == pytest.approx(px_per_d, rel=0.1)
+    assert diameter_px == pytest.approx(px_per_d, rel=0.06)
