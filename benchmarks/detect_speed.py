@@ -1,13 +1,18 @@
 """Speed (and memory) of rod detection, against OpenCV's line segment detector on the same photo.
 
 A pile of 2000 rods (alpha 12, poured and settled by ``rodsim.pile.build_pile`` in a box 200 D
-wide) is rendered at 8 px/D (about 2.6 Mpx). In the same process, interleaved, this script times
+wide) is rendered at 8 px/D (about 3.5 Mpx; the issue's figure, 2.6 Mpx, was of an earlier, lower pile).
+In the same process, interleaved, this script times
 
 - the baseline: ``cv2.createLineSegmentDetector().detect`` on the 8-bit photo,
 - ``rodvision.detect.detect_rods`` with the rod size given, and with it calibrated from the photo,
+- the whole ``rodvision analyze`` of the photo as a PNG file, size calibrated
+  (:func:`rodvision.analyze.analyze_photo` and :func:`rodvision.analyze.write_photo_outputs`:
+  loading, cell, calibration, detection, measures, rod table, voids and overlay written),
 
-and prints the median of several runs of each and their ratios to the baseline (the target of
-issue 4: detection at most twice LSD). With ``--memory`` it also runs the detector, rod size
+and prints the median CPU time (``time.process_time``, every thread of the process counted) of
+several runs of each, the runs of the four taken in turn, and their ratios to the baseline (the
+targets of issue 4: detection at most twice LSD, the whole analyze at most four times). With ``--memory`` it also runs the detector, rod size
 given, on a 24 Mpx photo (the 2.6 Mpx one tiled 3 x 3) in a child process and prints that
 process's peak resident memory (target: under 1 GB).
 
@@ -23,7 +28,6 @@ import sys
 import time
 
 import numpy as np
-from timing import median_time
 
 N_RODS = 2000
 ALPHA = 12.0
@@ -44,9 +48,27 @@ def render_benchmark_photo(condition):
     return photo
 
 
+def interleaved_cpu_times(runs, repeats):
+    """Median CPU time (s) of each of ``runs`` (name -> function), the runs taken in turn so
+    that every one sees the same load of the machine, and the last result of each."""
+    times = {name: [] for name in runs}
+    results = {}
+    for _ in range(repeats):
+        for name, run in runs.items():
+            started = time.process_time()
+            results[name] = run()
+            times[name].append(time.process_time() - started)
+    return {name: (float(np.median(times[name])), results[name]) for name in runs}
+
+
 def speed(photo, repeats):
+    import tempfile
+    from pathlib import Path
+
     import cv2
 
+    from rodsim.render import write_photo
+    from rodvision.analyze import analyze_photo, write_photo_outputs
     from rodvision.detect import detect_rods
     from rodvision.matching import detection_scores
 
@@ -54,23 +76,30 @@ def speed(photo, repeats):
     lsd = cv2.createLineSegmentDetector()
     given = {"diameter_px": PX_PER_D, "length_px": ALPHA * PX_PER_D}
     detect_rods(image, **given)  # compile and warm the caches before timing
-    runs = {
-        "cv2 LSD detect (baseline)": lambda: lsd.detect(image),
-        "rodvision detect_rods, size given": lambda: detect_rods(image, **given),
-        "rodvision detect_rods, size calibrated": lambda: detect_rods(image),
-    }
-    results = {}
-    for name, run in runs.items():
-        results[name] = median_time(run, repeats)
+    with tempfile.TemporaryDirectory() as folder:
+        photo_path = write_photo(photo, Path(folder) / "pile.png")["image"]
+
+        def analyze():
+            analysis = analyze_photo(photo_path)
+            write_photo_outputs(analysis, folder)
+            return analysis
+
+        runs = {
+            "cv2 LSD detect (baseline)": lambda: lsd.detect(image),
+            "rodvision detect_rods, size given": lambda: detect_rods(image, **given),
+            "rodvision detect_rods, size calibrated": lambda: detect_rods(image),
+            "rodvision analyze, size calibrated": analyze,
+        }
+        results = interleaved_cpu_times(runs, repeats)
     baseline = results["cv2 LSD detect (baseline)"][0]
-    print(f"\nmedian of {repeats} runs each:")
+    print(f"\nmedian CPU time of {repeats} runs each:")
     for name, (seconds, result) in results.items():
         line = f"  {name:40s} {seconds:7.3f} s   {seconds / baseline:5.2f} x LSD"
         if name.startswith("rodvision"):
             scores = detection_scores(result.rods, photo.truth)
             line += f"   F1 {scores['f1']:.3f} ({scores['n_detected']} found, {scores['n_truth']} true)"
         print(line)
-    print("  target: detect_rods at most 2 x LSD")
+    print("  targets: detect_rods at most 2 x LSD, analyze at most 4 x LSD")
 
 
 def memory_child(path):
