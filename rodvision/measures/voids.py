@@ -154,19 +154,29 @@ def _fine_background(grey, pile_mask, threshold, subpixels):
     Returns
     -------
     (numpy.ndarray, numpy.ndarray)
-        The open space (uint8, 1 open) and the pile mask (bool), both on the fine grid.
+        The open space and the outside of the pile mask (uint8, 1 where true), both on the fine
+        grid.
     """
-    fine_mask = np.repeat(np.repeat(pile_mask, subpixels, axis=0), subpixels, axis=1)
+    outside = (~pile_mask).astype(np.uint8)
+    fine_outside = cv2.resize(outside, None, fx=subpixels, fy=subpixels, interpolation=cv2.INTER_NEAREST)
     open_grey = np.where(pile_mask, grey, grey[pile_mask].max()).astype(np.float32)
     fine_grey = cv2.resize(open_grey, None, fx=subpixels, fy=subpixels, interpolation=cv2.INTER_LINEAR)
-    return ((fine_grey > threshold) | ~fine_mask).astype(np.uint8), fine_mask
+    fine_open = (fine_grey > threshold).view(np.uint8)
+    return cv2.bitwise_or(fine_open, fine_outside), fine_outside
 
 
-def _void_cores(open_space, pile_mask, radius_px):
+def _void_cores(open_space, outside, radius_px):
     """The open space eroded by a disc, labelled, less the parts that reach outside the pile.
 
     The erosion thresholds a Euclidean distance transform (a pixel's edge lies half a pixel
     beyond its centre), so its disc is round at any fractional radius.
+
+    Parameters
+    ----------
+    open_space, outside : numpy.ndarray of uint8
+        1 where open (background or outside the pile), and 1 outside the pile mask.
+    radius_px : float
+        The disc's radius.
 
     Returns
     -------
@@ -175,13 +185,14 @@ def _void_cores(open_space, pile_mask, radius_px):
         is a void (bool).
     """
     reach_px = radius_px + 0.5  # from a pixel centre to the far edge of the disc about it
-    core = (cv2.distanceTransform(open_space, cv2.DIST_L2, cv2.DIST_MASK_5) > reach_px).astype(np.uint8)
+    core = (cv2.distanceTransform(open_space, cv2.DIST_L2, cv2.DIST_MASK_5) > reach_px).view(np.uint8)
     # Diagonal neighbours are connected: the discs about two cores a pixel diagonal apart overlap.
     n_labels, labels = cv2.connectedComponents(core, connectivity=8, ltype=cv2.CV_32S)
-    open_labels = np.unique(np.concatenate([labels[~pile_mask], labels[0], labels[-1], labels[:, 0], labels[:, -1]]))
     is_void = np.ones(n_labels, dtype=bool)
     is_void[0] = False
-    is_void[open_labels] = False
+    is_void[labels[outside.view(bool)]] = False
+    for edge in (labels[0], labels[-1], labels[:, 0], labels[:, -1]):
+        is_void[edge] = False
     return np.where(is_void, np.arange(n_labels), 0).astype(np.float32)[labels], is_void
 
 
@@ -259,8 +270,8 @@ def voids_from_image(image, pile_mask, px_per_d, gap_tol_d, length_d, frame=None
     grey = _grey_image(image, pile_mask)
     if threshold is None:
         threshold = _otsu_threshold(grey, pile_mask)
-    fine_open, fine_mask = _fine_background(grey, pile_mask, threshold, subpixels)
-    fine_cores, is_void = _void_cores(fine_open, fine_mask, radius_px * subpixels)
+    fine_open, fine_outside = _fine_background(grey, pile_mask, threshold, subpixels)
+    fine_cores, is_void = _void_cores(fine_open, fine_outside, radius_px * subpixels)
     # a photo pixel holds the largest label among its fine cells (a k x k block maximum)
     cores = cv2.dilate(fine_cores, np.ones((subpixels, subpixels), np.uint8), anchor=(0, 0))[::subpixels, ::subpixels]
     open_space = ((grey > threshold) | ~pile_mask).astype(np.uint8)
