@@ -258,7 +258,7 @@ def _darkness_sums(image, mask):
     """Integral image (:func:`cv2.integral`) of the photo's brightness, the brightest value
     outside the mask: what :func:`_busiest_window` sums windows of."""
     scored = image if mask is None else np.where(mask, image, image.max())
-    return cv2.integral(scored.astype(np.float64))
+    return cv2.integral(scored, sdepth=cv2.CV_64F)
 
 
 def _busiest_window(image, mask, size_px, sums=None):
