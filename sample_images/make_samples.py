@@ -52,19 +52,29 @@ def build_piles(names):
     return piles
 
 
+def render_sample(sample, piles):
+    """The photo (``rodsim.render.Photo``) of one entry of :data:`SAMPLES`, from the built ``piles``."""
+    from rodsim.render import CONDITIONS, render_photo
+
+    _, pile_name, condition, options = sample
+    box_width_d = float(PILES[pile_name]["width_d"])
+    photo = render_photo(piles[pile_name].table, PX_PER_D, box_width_d=box_width_d,
+                         **{**CONDITIONS[condition], **options})
+    photo.meta.update(condition=condition, pile={"name": pile_name, **PILES[pile_name]})
+    return photo
+
+
 def main():
-    from rodsim.render import CONDITIONS, render_photo, write_photo
+    from rodsim.render import write_photo
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", type=Path, default=HERE, help="folder to write into (default: beside this script)")
     args = parser.parse_args()
 
     piles = build_piles(sorted({pile for _, pile, _, _ in SAMPLES}))
-    for name, pile_name, condition, options in SAMPLES:
-        pile = piles[pile_name]
-        box_width_d = float(PILES[pile_name]["width_d"])
-        photo = render_photo(pile.table, PX_PER_D, box_width_d=box_width_d, **{**CONDITIONS[condition], **options})
-        photo.meta.update(condition=condition, pile={"name": pile_name, **PILES[pile_name]})
+    for sample in SAMPLES:
+        name, _, condition, _ = sample
+        photo = render_sample(sample, piles)
         paths = write_photo(photo, args.out / f"{name}.png")
         rows, cols = photo.image.shape
         print(f"{paths['image'].name}: {cols} x {rows} px, {len(photo.truth)} rods, {condition}, "
