@@ -85,6 +85,9 @@ LOOK_RANK = {"plain": 1.0, "along": 0.5, "body": 0.25}
 #: are found than on the bright lines alone (the lines are too weak to see on many rods); where
 #: the lines show, the bodies add few rods, and some spurious ones.
 BODY_GAIN = 1.4
+#: A line of the dark bodies that a sharper line this many diameters or more beside it drops
+#: is moved to one diameter from that line (see :func:`_move_beside`).
+BESIDE_MIN_D = 0.4
 #: Rods scoring below this are dropped.
 MIN_SCORE = 0.3
 #: A line seen on the dark rod bodies is stretched along its axis while the photo there stays
@@ -275,7 +278,9 @@ def _line_candidates(seen, noise, level_image, diameter_px, length_px, mask, zoo
     level of each candidate is measured on ``level_image`` (smoothed as ``seen`` is) if given,
     else on ``seen`` smoothed; on photos of thin rods (``zoom`` above 1), where the bright line
     fades before the rod's tips, the candidates are then stretched over their rods' dark bodies
-    (:func:`_extend_to_dark_extent`).
+    (:func:`_extend_to_dark_extent`). ``level_beside_plus`` and ``level_beside_minus`` are the
+    line level one diameter to either side (:func:`_level_beside`), where a neighbour in a
+    bundle would lie (see :func:`_move_beside`).
     """
     sigma_px = ridges.ridge_sigma_px(diameter_px, zoom)
     field_ = ridges.ridge_field(seen, sigma_px)
@@ -298,7 +303,17 @@ def _line_candidates(seen, noise, level_image, diameter_px, length_px, mask, zoo
         rods["line_level"] = _median_along_middle(smoothed_level, rods)
     if length_px and zoom > 1:
         rods = _extend_to_dark_extent(smoothed_level, rods, length_px)
+    for name, sign in (("level_beside_plus", 1.0), ("level_beside_minus", -1.0)):
+        rods[name] = _level_beside(smoothed_level, rods, sign * diameter_px)
     return rods
+
+
+def _level_beside(smoothed, rods, offset_px):
+    """:func:`_median_along_middle` of ``smoothed`` along each rod's line moved ``offset_px``
+    across it, along its normal (-uy, ux) (see :func:`_lines`)."""
+    theta = np.deg2rad(rods["angle_deg"].to_numpy())
+    moved = rods.assign(x_px=rods["x_px"] + offset_px * np.sin(theta), y_px=rods["y_px"] + offset_px * np.cos(theta))
+    return _median_along_middle(smoothed, moved)
 
 
 def _extend_to_dark_extent(smoothed, rods, length_px):
@@ -389,7 +404,7 @@ def _finish(candidates, diameter_px, length_px):
     rods["score"] = np.clip(contrast * rods["fill"] * length_fit * np.sqrt(brightness_fit), 0.0, 1.0)
     rods["diameter_px"] = diameter_px
     rods = rods[rods["score"] >= MIN_SCORE]
-    rods = _drop_overlaps(rods, diameter_px, length_px)
+    rods = _drop_overlaps(rods, diameter_px, length_px, cut)
     return rods[FOUND_COLUMNS].reset_index(drop=True)
 
 
@@ -422,27 +437,82 @@ def slit_level_cut(line_level):
     return float(min(np.clip(threshold_otsu(line_level), low, max(low, high)), MAX_LINE_LEVEL))
 
 
-def _drop_overlaps(rods, diameter_px, length_px=None):
+def _drop_overlaps(rods, diameter_px, length_px=None, slit_cut=MAX_LINE_LEVEL):
     """Keep, among lines that would make overlapping rods, the best one.
 
     Rods do not overlap, so two lines that cross each other (:func:`_cross`; such as a short
-    line seen across the ends of a bundle of rods lying side by side) cannot both be rods: the
-    one with the lower score goes. Nor can two lines (within 10 degrees of parallel) closer than
-    ``EXCLUSION_D`` diameters in the middle of a common stretch at least two thirds of the
-    shorter one long (:func:`_side_by_side`). A line with such a neighbour on each side, the
-    two neighbours far enough apart to be two rods, lies between two rods (a slit, or on thin
-    rods the two rods' lines seen as one) and goes first (:func:`_between_two`); of the other
-    clashes, the one of lower rank (score times ``LOOK_RANK`` of its look) goes. This removes a
-    rod found twice, and a slit between two rods; a rod found twice keeps the ends of the longer
-    of its lines (:func:`_take_longer_ends`).
+    line seen across the ends of a bundle of rods lying side by side) cannot both be rods. Nor
+    can two lines (within 10 degrees of parallel) closer than ``EXCLUSION_D`` diameters in the
+    middle of a common stretch at least two thirds of the shorter one long (:func:`_side_by_side`).
+    In every clash the line of lower rank (score times ``LOOK_RANK`` of its look, :func:`_rank`)
+    goes, lines being judged from the highest rank down, each only by the lines kept (so a line
+    between two rods of higher rank goes and both rods stay). This removes a rod found twice,
+    and a slit between two rods; a rod found twice keeps the ends of the longer of its lines
+    (:func:`_take_longer_ends`). A line seen on the dark bodies that lost to a sharper
+    line half a diameter or so beside it is the neighbour of that line's rod in a bundle, seen
+    off its axis: it is moved to one diameter beside the sharper line if the photo there is as
+    dark as a rod (:func:`_move_beside`), and kept if it clashes with no better line there.
+    Both need the length prior: without it (the calibration's trials, which measure the
+    diameter) lines are neither stretched nor moved by one diameter, which would set the
+    spacing being measured.
     """
-    rods = _drop_clashing(rods, rods["score"], diameter_px, _cross)
-    rods = rods[~_between_two(rods, diameter_px)]
-    rank = rods["score"] * rods.get("look", pd.Series("plain", index=rods.index)).map(LOOK_RANK)
-    rods, dropped_by = _clash_winners(rods, rank, diameter_px, _side_by_side)
-    if length_px:
-        rods = _take_longer_ends(rods, dropped_by, diameter_px, length_px)
+    rods = _drop_clashing(rods, _rank(rods), diameter_px, _cross)
+    rods, dropped_by = _clash_winners(rods, _rank(rods), diameter_px, _side_by_side)
+    if not length_px:
+        return rods[dropped_by < 0]
+    rods = _take_longer_ends(rods, dropped_by, diameter_px, length_px)
+    rods, moved = _move_beside(rods, dropped_by, diameter_px, slit_cut)
+    if moved.any():
+        rods = rods[(dropped_by < 0) | moved]
+        rods, dropped_by = _clash_winners(rods, _rank(rods), diameter_px, _side_by_side)
     return rods[dropped_by < 0]
+
+
+def _rank(rods):
+    """Each line's score times the ``LOOK_RANK`` of the look that saw it (plain without looks)."""
+    return rods["score"] * rods.get("look", pd.Series("plain", index=rods.index)).map(LOOK_RANK)
+
+
+def _move_beside(rods, dropped_by, diameter_px, slit_cut):
+    """Lines of the dark bodies dropped (row ``dropped_by``) by a line at least
+    ``BESIDE_MIN_D`` diameters beside them, moved across to one diameter from that line, where
+    its level beside it (``level_beside_plus`` or ``_minus``, see :func:`_line_candidates`) is
+    a rod's (at least ``MIN_LINE_LEVEL``, at most ``slit_cut``); that level becomes their
+    ``line_level``.
+
+    In a bundle of thin rods the bodies' look sees each rod's axis pulled towards its
+    neighbours, or the seams between rods (their axes half a diameter off): whichever it is,
+    the rod beside the sharper line lies one diameter from it.
+
+    Returns
+    -------
+    rods : pandas.DataFrame
+        A copy, the moved lines moved.
+    moved : numpy.ndarray of bool
+        Per row, whether it was moved.
+    """
+    moved = np.zeros(len(rods), bool)
+    looks = rods.get("look", pd.Series("plain", index=rods.index)).to_numpy()
+    loser = np.flatnonzero((dropped_by >= 0) & (looks == "body"))
+    winner = dropped_by[loser]
+    x, y, ux, uy, _ = _lines(rods)
+    # Offset of each loser's centre from its winner's line, along the winner's normal (-uy, ux).
+    across = -(x[loser] - x[winner]) * uy[winner] + (y[loser] - y[winner]) * ux[winner]
+    far = np.abs(across) >= BESIDE_MIN_D * diameter_px
+    loser, winner, across = loser[far], winner[far], across[far]
+    if len(loser) == 0:
+        return rods, moved
+    beside = np.where(across > 0, rods["level_beside_plus"].to_numpy()[winner],
+                      rods["level_beside_minus"].to_numpy()[winner])
+    fits = (beside >= MIN_LINE_LEVEL) & (beside <= slit_cut)
+    loser, winner, across, beside = loser[fits], winner[fits], across[fits], beside[fits]
+    step = np.sign(across) * diameter_px - across
+    rods = rods.copy()
+    rods.loc[loser, "x_px"] = x[loser] - step * uy[winner]
+    rods.loc[loser, "y_px"] = y[loser] + step * ux[winner]
+    rods.loc[loser, "line_level"] = beside
+    moved[loser] = True
+    return rods, moved
 
 
 def _take_longer_ends(rods, dropped_by, diameter_px, length_px):
@@ -523,28 +593,6 @@ def _clash_winners(rods, rank, diameter_px, clashes):
     return rods, dropped_by
 
 
-def _between_two(rods, diameter_px):
-    """Whether each line clashes side by side (:func:`_side_by_side`) with a line on each of
-    its sides, those two not clashing with each other: it lies between two rods."""
-    lines, i, j = _lines_and_near_pairs(rods, diameter_px)
-    between = np.zeros(len(rods), bool)
-    if len(i) == 0:
-        return between
-    clash = _side_by_side(*lines, i, j, diameter_px)
-    i, j = i[clash], j[clash]
-    # Each clash seen from both lines: the side of the other line, signed across the first.
-    first, other = np.r_[i, j], np.r_[j, i]
-    side = np.sign(_signed_across_px(*lines, first, other))
-    clashing = set(zip(i.tolist(), j.tolist()))
-    score = rods["score"].to_numpy()
-    for line in np.unique(first):
-        left, right = other[(first == line) & (side > 0)], other[(first == line) & (side < 0)]
-        left, right = left[score[left] > score[line]], right[score[right] > score[line]]
-        if any((min(a, b), max(a, b)) not in clashing for a in left.tolist() for b in right.tolist()):
-            between[line] = True
-    return between
-
-
 def _is_parallel(ux, uy, i, j):
     return np.abs(ux[i] * ux[j] + uy[i] * uy[j]) >= np.cos(np.deg2rad(10.0))
 
@@ -559,10 +607,6 @@ def _common_stretch(x, y, ux, uy, half, i, j):
     px, py = x[i] + middle * ux[i] - x[j], y[i] + middle * uy[i] - y[j]
     facing = np.sign(ux[i] * ux[j] + uy[i] * uy[j])
     return common_to - common_from, (px * uy[j] - py * ux[j]) * facing
-
-
-def _signed_across_px(x, y, ux, uy, half, i, j):
-    return _common_stretch(x, y, ux, uy, half, i, j)[1]
 
 
 def _side_by_side(x, y, ux, uy, half, i, j, diameter_px):

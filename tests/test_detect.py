@@ -116,14 +116,29 @@ def test_a_slit_between_two_rods_is_not_a_rod():
 def test_a_line_between_two_rods_side_by_side_goes_and_a_rod_found_twice_is_kept_once():
     from rodvision.detect import _drop_overlaps
 
-    # Lines along x, 5 px/D: two rods 1.1 D apart seen on their dark bodies, with a weaker line
-    # seen between them on the plain photo (which outranks the bodies' lines, LOOK_RANK), and a
+    # Lines along x, 5 px/D: two rods 1.1 D apart, with a weaker line seen between them, and a
     # third rod found twice (0.1 D apart) beside them.
     lines = pd.DataFrame({"x_px": 100.0, "y_px": [50.0, 55.5, 52.75, 70.0, 70.5], "angle_deg": 0.0,
                           "length_px": 50.0, "score": [0.9, 0.8, 0.6, 0.9, 0.7],
-                          "look": ["body", "body", "plain", "plain", "along"]})
+                          "look": ["plain", "plain", "along", "plain", "along"]})
     kept = _drop_overlaps(lines, 5.0)
     assert sorted(kept["y_px"]) == [50.0, 55.5, 70.0]
+
+
+def test_a_body_line_beside_a_sharper_line_is_moved_to_the_neighbouring_rod():
+    from rodvision.detect import _drop_overlaps
+
+    # Lines along x, 5 px/D: a rod's sharp bright line at y = 52.75, and two lines of the dark
+    # bodies 0.55 D either side of it (seen off the axes of a bundle's rods). One diameter
+    # beside the sharp line the photo is as dark as a rod's line on the +y side (a neighbour
+    # lies there) and background on the other: the first body line moves onto the neighbour's
+    # axis, the second goes.
+    lines = pd.DataFrame({"x_px": 100.0, "y_px": [50.0, 55.5, 52.75], "angle_deg": 0.0, "length_px": 50.0,
+                          "score": [0.9, 0.8, 0.6], "look": ["body", "body", "plain"], "line_level": 0.5,
+                          "level_beside_plus": 0.5, "level_beside_minus": 1.0})
+    kept = _drop_overlaps(lines, 5.0, 50.0, slit_cut=0.7).sort_values("y_px")
+    assert kept["y_px"].tolist() == pytest.approx([52.75, 57.75])
+    assert kept["look"].tolist() == ["plain", "body"]
 
 
 def test_a_rod_seen_short_on_its_line_and_whole_on_its_body_keeps_the_whole_length():
