@@ -85,6 +85,13 @@ LOOK_RANK = {"plain": 1.0, "along": 0.5, "body": 0.25}
 #: are found than on the bright lines alone (the lines are too weak to see on many rods); where
 #: the lines show, the bodies add few rods, and some spurious ones.
 BODY_GAIN = 1.4
+#: ``BODY_GAIN`` when the rod length is known too (the length prior judges and places the
+#: bodies' lines, see :func:`_drop_overlaps`). On the photos of ``benchmarks/detect_accuracy.py
+#: --full``, size given, the bodies find 1.14 to 1.52 times more rods than the lines on clean
+#: photos at 3 px/D (where a thin rod half a pixel off the grid shows no line), 1.0 to 1.06 on
+#: clean and typical ones at 5. (Without the length prior, as in the calibration's trials, this
+#: gain would take the bodies at too small a trial diameter on 8 px/D photos.)
+SIZED_BODY_GAIN = 1.15
 #: A line of the dark bodies that a sharper line this many diameters or more beside it drops
 #: is moved to one diameter from that line (see :func:`_move_beside`).
 BESIDE_MIN_D = 0.4
@@ -168,7 +175,8 @@ def find_rods(image, diameter_px, length_px=None, mask=None):
     Returns the rod table of :class:`Detection` (``score`` included), plus a ``fill`` column.
     """
     on_lines, with_bodies = line_and_body_rods(image, diameter_px, length_px, mask)
-    return with_bodies if bodies_help(on_lines, with_bodies) else on_lines
+    gain = SIZED_BODY_GAIN if length_px else BODY_GAIN
+    return with_bodies if bodies_help(on_lines, with_bodies, gain) else on_lines
 
 
 def line_and_body_rods(image, diameter_px, length_px=None, mask=None):
@@ -181,10 +189,10 @@ def line_and_body_rods(image, diameter_px, length_px=None, mask=None):
     return on_lines, _finish(candidates, diameter_px, length_px) if body.any() else on_lines
 
 
-def bodies_help(on_lines, with_bodies):
-    """Whether the rods found with the dark bodies are to be kept: many more of them than on the
-    bright lines alone (``BODY_GAIN``)."""
-    return len(with_bodies) > BODY_GAIN * len(on_lines)
+def bodies_help(on_lines, with_bodies, gain=BODY_GAIN):
+    """Whether the rods found with the dark bodies are to be kept: more than ``gain`` times as
+    many as on the bright lines alone (``BODY_GAIN``, or ``SIZED_BODY_GAIN`` with a length prior)."""
+    return len(with_bodies) > gain * len(on_lines)
 
 
 def rod_candidates(image, diameter_px, length_px=None, mask=None):

@@ -154,6 +154,21 @@ def test_a_rod_seen_short_on_its_line_and_whole_on_its_body_keeps_the_whole_leng
     assert kept["length_px"].tolist() == pytest.approx([50.0, 50.0])
 
 
+def test_thin_rods_of_a_clean_pile_are_found_on_their_bodies_where_their_line_does_not_show():
+    from rodsim.pile import build_pile
+    from rodvision.analyze import detect_in_photo
+
+    # At 3 px/D a rod half a pixel off the pixel grid shows no bright line (each pixel averages
+    # line and rim): the dark bodies find it. Measured: recall 0.96, F1 0.92 (lines alone: 0.81
+    # and 0.87).
+    pile = build_pile(8, 1, width_d=32.0, n_rods=80)
+    photo = render_photo(pile.table, 3.0, box_width_d=32.0, seed=1)
+    _, detection = detect_in_photo(photo.image.astype(float) / 255.0, diameter_px=3.0, length_px=24.0)
+    scores = detection_scores(detection.rods, photo.truth)
+    assert scores["recall"] >= 0.9
+    assert scores["f1"] >= 0.88
+
+
 def test_the_walls_of_the_cell_are_not_rods():
     from rodsim.pile import build_pile
     from rodvision.analyze import detect_in_photo
