@@ -3,7 +3,8 @@
 1. A first guess of the diameter D: the trial diameter (on a geometric grid) at which the rods'
    width measured beside the lines found (step 2) best agrees with the trial; lines found on
    the bright lines alone, or on the dark rod bodies too for thin rods whose line is faint
-   (:func:`coarse_diameter_px`).
+   (:func:`coarse_diameter_px`). The window each trial looks at grows where it holds too few
+   long lines, most cut by its edges (long rods).
 2. The diameter proper, rim to rim: the detector is run at that guess without a length prior
    (its lines found on the bright lines alone or with the dark bodies too, whichever measures
    nearer the guess: :func:`lines_and_diameter_px`); across each line it finds, the photo
@@ -23,9 +24,19 @@ from rodvision import ridges
 #: Trial diameters (pixels) of the coarse search.
 COARSE_DIAMETERS_PX = 2.5 * 1.3 ** np.arange(12)
 #: The coarse search looks at one window of the photo, where it is darkest: this many pixels
-#: wide, or this many trial diameters if that is more.
+#: wide, or this many trial diameters if that is more. Where a trial finds fewer than
+#: ``COARSE_MIN_LINES`` long lines there, a quarter of them at least ``COARSE_CUT_FRACTION`` of
+#: the window long (long rods: few fit whole, most are cut by its edges, and a width measured
+#: beside a handful of lines is that of whatever few bundles they hold), the window is doubled
+#: until it holds that many or covers the photo, while it stays within ``COARSE_MAX_WINDOW_D``
+#: trial diameters and ``COARSE_MAX_WORK_PX`` pixels once shrunk (however long the rods, a window
+#: 100-odd diameters wide holds enough pieces of them).
 COARSE_WINDOW_PX = 192
 COARSE_WINDOW_D = 40.0
+COARSE_MIN_LINES = 40
+COARSE_CUT_FRACTION = 0.3
+COARSE_MAX_WINDOW_D = 160.0
+COARSE_MAX_WORK_PX = 1024
 #: The coarse search shrinks the photo so that a trial diameter is at most about this many pixels.
 COARSE_WORK_DIAMETER_PX = 8.0
 #: A trial agrees with itself when its measured width is within this (natural log) of it (half
@@ -173,7 +184,8 @@ def coarse_trials(image, mask=None):
     photo, shrunk so that the trial diameter is a few pixels, and the rods' width is measured
     beside the lines it finds (:func:`diameter_from_edges`): those on the bright lines alone,
     and those :func:`rodvision.detect.find_rods` keeps (found with the dark bodies too where that
-    finds many more rods). The search stops once larger trials find few lines either way.
+    finds many more rods). A window too small for the rods (:func:`_cut_by_window`) is doubled
+    until it holds enough of them. The search stops once larger trials find few lines either way.
 
     Returns
     -------
@@ -181,33 +193,63 @@ def coarse_trials(image, mask=None):
         ``lines`` and ``bodies``: lists of (trial diameter, long lines found, width measured),
         all in photo pixels; a trial whose lines show too few edges is left out.
     """
-    from rodvision.detect import bodies_help, line_and_body_rods
-
     trials = {"lines": [], "bodies": []}
     darkness = _darkness_sums(image, mask)
     for trial_d in COARSE_DIAMETERS_PX:
-        size_px = int(max(COARSE_WINDOW_PX, COARSE_WINDOW_D * trial_d))
         if 4 * trial_d > min(image.shape):
             break
-        window, window_mask = _busiest_window(image, mask, size_px, darkness)
         shrink = max(1, int(trial_d // COARSE_WORK_DIAMETER_PX))
-        if shrink > 1:
-            shape = (window.shape[1] // shrink, window.shape[0] // shrink)
-            window = cv2.resize(window, shape, interpolation=cv2.INTER_AREA)
-            if window_mask is not None:
-                window_mask = cv2.resize(window_mask.astype(np.uint8), shape, interpolation=cv2.INTER_NEAREST) > 0
-        d_px = trial_d / shrink
-        on_lines, with_bodies = line_and_body_rods(window, d_px, None, window_mask)
-        measured = {"lines": _measured_trial(window, on_lines, trial_d, shrink)}
-        # Where the bodies do not help, find_rods keeps the lines alone: the same measurement.
-        measured["bodies"] = (_measured_trial(window, with_bodies, trial_d, shrink)
-                              if bodies_help(on_lines, with_bodies) else measured["lines"])
+        size_px = int(max(COARSE_WINDOW_PX, COARSE_WINDOW_D * trial_d))
+        largest_px = min(COARSE_MAX_WINDOW_D * trial_d, COARSE_MAX_WORK_PX * shrink)
+        measured, cut = _trial_in_window(image, mask, darkness, trial_d, shrink, size_px)
+        while cut and size_px < max(image.shape) and 2 * size_px <= largest_px:
+            size_px *= 2
+            measured, cut = _trial_in_window(image, mask, darkness, trial_d, shrink, size_px)
         for look, trial in measured.items():
             if trial is not None:
                 trials[look].append(trial)
         if all(_faded(found_at) for found_at in trials.values()):
             break  # larger trials only blur the lines further away
     return trials
+
+
+def _trial_in_window(image, mask, darkness, trial_d, shrink, size_px):
+    """One trial of :func:`coarse_trials` on the darkest window ``size_px`` wide, shrunk
+    ``shrink`` times.
+
+    Returns
+    -------
+    measured : dict
+        ``lines`` and ``bodies``: the trial as :func:`_measured_trial` gives it, or None.
+    cut : bool
+        Whether the window is too small for the rods (:func:`_cut_by_window`).
+    """
+    from rodvision.detect import bodies_help, line_and_body_rods
+
+    window, window_mask = _busiest_window(image, mask, size_px, darkness)
+    if shrink > 1:
+        shape = (window.shape[1] // shrink, window.shape[0] // shrink)
+        window = cv2.resize(window, shape, interpolation=cv2.INTER_AREA)
+        if window_mask is not None:
+            window_mask = cv2.resize(window_mask.astype(np.uint8), shape, interpolation=cv2.INTER_NEAREST) > 0
+    on_lines, with_bodies = line_and_body_rods(window, trial_d / shrink, None, window_mask)
+    measured = {"lines": _measured_trial(window, on_lines, trial_d, shrink)}
+    # Where the bodies do not help, find_rods keeps the lines alone: the same measurement.
+    measured["bodies"] = (_measured_trial(window, with_bodies, trial_d, shrink)
+                          if bodies_help(on_lines, with_bodies) else measured["lines"])
+    return measured, _cut_by_window([on_lines, with_bodies], trial_d / shrink, min(window.shape))
+
+
+def _cut_by_window(tables, d_px, window_px):
+    """Whether a window is too small for the rods: the look (of ``tables``) that finds the most
+    long lines finds fewer than ``COARSE_MIN_LINES``, and their upper quartile is at least
+    ``COARSE_CUT_FRACTION`` of the window's width (most rods cut by its edges; few fit whole)."""
+    lengths_px = max((lines["length_px"].to_numpy() for lines in tables),
+                     key=lambda lengths: int((lengths >= MIN_LINE_D * d_px).sum()))
+    lengths_px = lengths_px[lengths_px >= MIN_LINE_D * d_px]
+    if lengths_px.size >= COARSE_MIN_LINES:
+        return False
+    return lengths_px.size > 0 and np.quantile(lengths_px, 0.75) >= COARSE_CUT_FRACTION * window_px
 
 
 def _measured_trial(window, lines, trial_d, shrink):

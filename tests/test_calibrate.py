@@ -40,3 +40,16 @@ def test_thin_rods_in_bundles_calibrate_to_one_rod_on_a_hard_photo():
     diameter_px, _, info = estimate_rod_size_px(image, mask)
     assert info["coarse_diameter_px"] == pytest.approx(px_per_d, rel=0.1)
     assert diameter_px == pytest.approx(px_per_d, rel=0.06)
+
+
+def test_long_rods_are_measured_on_a_window_that_holds_enough_of_them():
+    # At alpha 40 a rod is 200 px long at 5 px/D, so the coarse search's 40 D windows hold only
+    # about 20-35 long lines, most cut by the window's edges, and their widths measure whatever
+    # few bundles they hold (D was once taken as 1.75 px here). A window that holds too few long
+    # lines, long for it, is doubled until it holds enough.
+    px_per_d, alpha = 5.0, 40.0
+    image, mask = _photo_in_cell(alpha, 120, px_per_d, "typical")
+    diameter_px, length_px, info = estimate_rod_size_px(image, mask)
+    assert info["coarse_diameter_px"] == pytest.approx(px_per_d, rel=0.1)
+    assert diameter_px == pytest.approx(px_per_d, rel=0.06)
+    assert length_px == pytest.approx(alpha * px_per_d, rel=0.03)
