@@ -11,7 +11,8 @@
    climbs from the dark rim back to the background at the rod's edge, D/2 from its axis,
    wherever no other rod touches that side. The most common half-width, doubled, is D. (Step 2 repeats at the new value until it settles.)
 3. The length L: the most common length of the lines found at that D (fragments are shorter,
-   rods lying end to end are longer, so the mode, not the mean).
+   rods lying end to end are longer, so the mode, not the mean), on a window a few rods long
+   (re-found on a wider one where the sample window of step 2 is too narrow for the rods).
 """
 
 import cv2
@@ -50,6 +51,10 @@ PLATEAU_FRACTION = 0.1
 #: diameters if that is more (a few hundred rods; the whole photo would take longer, no better).
 SAMPLE_WINDOW_PX = 1024
 SAMPLE_WINDOW_D = 128.0
+#: The length is measured on a window at least this many (first estimates of the) rod lengths
+#: wide: where the sample window is narrower, the lines are found again on one that wide (in the
+#: narrower one most rods are cut by its edges, and their lines are shorter than the rods).
+LENGTH_WINDOW_L = 3.0
 #: The diameter is re-measured with lines found at the last estimate until it moves by less
 #: than this fraction (at most ``MAX_REFINEMENTS`` times); the lengths come from that last run.
 CONVERGED_FRACTION = 0.03
@@ -101,23 +106,29 @@ def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
     if diameter_px is None:
         guess = coarse_diameter_px(image, mask)
         info["coarse_diameter_px"] = guess
-        image, mask = _busiest_window(image, mask, int(max(SAMPLE_WINDOW_PX, SAMPLE_WINDOW_D * guess)))
+        sample, sample_mask = _busiest_window(image, mask, int(max(SAMPLE_WINDOW_PX, SAMPLE_WINDOW_D * guess)))
         for _ in range(MAX_REFINEMENTS):
-            lines, (estimate, spread, n_used) = lines_and_diameter_px(image, guess, mask)
+            lines, (estimate, spread, n_used) = lines_and_diameter_px(sample, guess, sample_mask)
             converged = abs(estimate - guess) <= CONVERGED_FRACTION * guess
             guess = estimate
             if converged:
                 break
         else:
-            lines = lines_and_diameter_px(image, estimate, mask)[0]
+            lines = lines_and_diameter_px(sample, estimate, sample_mask)[0]
         diameter_px = estimate
         info["diameter"] = {"source": "auto", "value_px": estimate, "spread_px": spread, "n_used": n_used}
     else:
         info["diameter"] = {"source": "given", "value_px": float(diameter_px), "spread_px": 0.0, "n_used": 0}
         info["coarse_diameter_px"] = None
-        image, mask = _busiest_window(image, mask, int(max(SAMPLE_WINDOW_PX, SAMPLE_WINDOW_D * diameter_px)))
-        lines = find_rods(image, diameter_px, None, mask)
+        sample, sample_mask = _busiest_window(image, mask, int(max(SAMPLE_WINDOW_PX, SAMPLE_WINDOW_D * diameter_px)))
+        lines = find_rods(sample, diameter_px, None, sample_mask)
     length_px, spread, n_used = length_from_lines(lines["length_px"].to_numpy(), diameter_px)
+    size_px = int(LENGTH_WINDOW_L * length_px)
+    if size_px > min(sample.shape) and sample.shape != image.shape:
+        # Rods this long are mostly cut by the sample window's edges, their lines shorter.
+        sample, sample_mask = _busiest_window(image, mask, size_px)
+        lines = find_rods(sample, diameter_px, None, sample_mask)
+        length_px, spread, n_used = length_from_lines(lines["length_px"].to_numpy(), diameter_px)
     info["length"] = {"source": "auto", "value_px": length_px, "spread_px": spread, "n_used": n_used}
     return float(diameter_px), float(length_px), info
 

@@ -53,3 +53,15 @@ def test_long_rods_are_measured_on_a_window_that_holds_enough_of_them():
     assert info["coarse_diameter_px"] == pytest.approx(px_per_d, rel=0.1)
     assert diameter_px == pytest.approx(px_per_d, rel=0.06)
     assert length_px == pytest.approx(alpha * px_per_d, rel=0.03)
+
+
+def test_rods_longer_than_a_third_of_the_sample_window_are_measured_whole():
+    # At alpha 100 and 5 px/D a rod is 500 px long, half the 1024 px sample window: most rods
+    # there are cut by its edges and the mode of the lines' lengths was once 480.6 px. Where the
+    # first estimate is more than a third of the window, the lines are found again on a window
+    # three lengths wide.
+    px_per_d, alpha = 5.0, 100.0
+    image, mask = _photo_in_cell(alpha, 60, px_per_d, "typical")
+    diameter_px, length_px, _ = estimate_rod_size_px(image, mask)
+    assert diameter_px == pytest.approx(px_per_d, rel=0.06)
+    assert length_px == pytest.approx(alpha * px_per_d, rel=0.02)
