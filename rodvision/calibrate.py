@@ -173,7 +173,10 @@ def coarse_diameter_px(image, mask=None):
     trials below half the lines' guess) is taken where the lines give none or one under
     ``BODY_SEARCH_BELOW_PX``, or where it rests on more than ``BODY_COUNT_RATIO`` times as many
     lines (rims give at most two per rod; bundles of thin rods whose lines are not seen look
-    like a few wide rods).
+    like a few wide rods). A guess rests on the most long lines that one trial measuring its
+    width found, not on those of the trial that won: of the trials measuring 8 px rods, the
+    winner may have found 45 lines and its neighbour 103, while a small trial took the rims
+    for 152 rods.
     """
     trials = coarse_trials(image, mask)
     on_lines = _best_trial(trials["lines"])
@@ -287,7 +290,8 @@ def _best_trial(trials):
     """Among trials that found at least a third as many long lines as the best, the one that
     agrees with itself (``SELF_CONSISTENT_LOG``) and whose width has the most support (the long
     lines found by all the trials measuring that width, within ``PLATEAU_FRACTION``), then the
-    one whose width is closest to itself: (that width, its line count), or None without trials.
+    one whose width is closest to itself: (that width, the most long lines one trial measuring
+    it found), or None without trials.
 
     At the right trial the lines are rods' lines and their width is the trial; too small a
     trial breaks lines apart, too large a one blurs them away, and the widths disagree.
@@ -301,10 +305,11 @@ def _best_trial(trials):
     for trial, count, width in trials:
         if count >= most / 3.0:
             mismatch = abs(np.log(width / trial))
-            support = int(counts[np.abs(widths / width - 1.0) <= PLATEAU_FRACTION].sum())
-            credible.append((mismatch > SELF_CONSISTENT_LOG, -support, mismatch, width, count))
-    *_, width_px, count = min(credible)
-    return float(width_px), int(count)
+            measuring = counts[np.abs(widths / width - 1.0) <= PLATEAU_FRACTION]
+            credible.append((mismatch > SELF_CONSISTENT_LOG, -int(measuring.sum()), mismatch, width,
+                             int(measuring.max())))
+    *_, width_px, most_measuring = min(credible)
+    return float(width_px), most_measuring
 
 
 def _darkness_sums(image, mask):

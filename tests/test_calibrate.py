@@ -65,3 +65,17 @@ def test_rods_longer_than_a_third_of_the_sample_window_are_measured_whole():
     diameter_px, length_px, _ = estimate_rod_size_px(image, mask)
     assert diameter_px == pytest.approx(px_per_d, rel=0.06)
     assert length_px == pytest.approx(alpha * px_per_d, rel=0.02)
+
+
+def test_wide_rods_rims_are_not_taken_for_thin_rods_when_the_winning_trial_saw_few_lines():
+    # On this typical 8 px/D photo the trial that measured the rods' 8.2 px found 45 long lines
+    # (its neighbours measuring the same width 72, 27, 103 and 51); the smallest trial took the
+    # rods' rims for 152 rods 2.8 px wide, more than three times 45, and D was once taken as
+    # 2.78 px (detect_accuracy --full: F1 on this photo 0.757, Q error -0.094). Each guess is
+    # weighed by the most lines that one trial measuring its width found (103 against 152).
+    px_per_d, alpha = 8.0, 20.0
+    image, mask = _photo_in_cell(alpha, 250, px_per_d, "typical", seed=2)
+    diameter_px, length_px, info = estimate_rod_size_px(image, mask)
+    assert info["coarse_diameter_px"] == pytest.approx(px_per_d, rel=0.1)
+    assert diameter_px == pytest.approx(px_per_d, rel=0.03)
+    assert length_px == pytest.approx(alpha * px_per_d, rel=0.02)
