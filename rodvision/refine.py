@@ -53,6 +53,12 @@ PROFILE_SMOOTHING_D = 0.25
 def chain_segments(segments, diameter_px):
     """Label segments by the straight line they belong to (collinear fragments share a label).
 
+    Segments whose ends lie close together on one line are linked (:func:`_collinear_links`),
+    the closest ends first, and linked segments join one chain unless the chain would then hold
+    two segments side by side (:func:`_side_by_side_pairs`): short bits of line at a rod's tip
+    can link its line with a parallel one beside it (the seam along a neighbour it touches, a
+    slit, a wall's edge), and one line fitted to both would leave the rod partway along.
+
     Parameters
     ----------
     segments : pandas.DataFrame
@@ -68,33 +74,85 @@ def chain_segments(segments, diameter_px):
     n = len(segments)
     if n == 0:
         return np.zeros(0, np.int64)
-    x, y = segments["x_px"].to_numpy(), segments["y_px"].to_numpy()
+    lines = _segment_lines(segments)
+    i, j, gap = _collinear_links(*lines, diameter_px)
+    if len(i) == 0:
+        return np.arange(n)
+    graph = coo_matrix((np.ones(len(i)), (i, j)), shape=(n, n))
+    reach = connected_components(graph, directed=False)[1]  # chains can only be parts of these
+    order = np.argsort(gap, kind="stable")
+    return _join_chains(n, i[order], j[order], _side_by_side_pairs(*lines, reach, diameter_px))
+
+
+def _segment_lines(segments):
+    """Centres ``x``, ``y``, unit directions ``ux``, ``uy`` (pixel axes) and half-extents."""
     theta = np.deg2rad(segments["angle_deg"].to_numpy())
-    ux, uy = np.cos(theta), -np.sin(theta)
-    half = 0.5 * segments["extent_px"].to_numpy()
-    # Fragments of one line have ends close together: pair segments through their end points.
+    return (segments["x_px"].to_numpy(), segments["y_px"].to_numpy(), np.cos(theta), -np.sin(theta),
+            0.5 * segments["extent_px"].to_numpy())
+
+
+def _pair_geometry(x, y, ux, uy, half, i, j):
+    """For segment pairs ``i``, ``j``: whether they lie on one line (within
+    ``CHAIN_ANGLE_TOL_DEG``, and each centre within ``CHAIN_OFFSET_TOL_D`` of the other's line,
+    returned as the larger offset in pixels), and the gap between their ends along ``i``."""
+    cos_between = np.abs(ux[i] * ux[j] + uy[i] * uy[j])
+    dx, dy = x[j] - x[i], y[j] - y[i]
+    lateral = np.maximum(np.abs(-dx * uy[i] + dy * ux[i]), np.abs(-dx * uy[j] + dy * ux[j]))
+    gap = np.abs(dx * ux[i] + dy * uy[i]) - half[i] - half[j]
+    return cos_between >= np.cos(np.deg2rad(CHAIN_ANGLE_TOL_DEG)), lateral, gap
+
+
+def _collinear_links(x, y, ux, uy, half, diameter_px):
+    """Pairs ``i < j`` of segments that are fragments of one line (ends close together, on one
+    line, overlapping by at most half a diameter), and the gap between their ends (pixels)."""
+    n = len(x)
     ends = np.column_stack([np.r_[x - half * ux, x + half * ux], np.r_[y - half * uy, y + half * uy]])
     near = cKDTree(ends).query_pairs((CHAIN_GAP_D + 0.5) * diameter_px, output_type="ndarray")
     segment_pairs = np.sort(near % n, axis=1) if len(near) else np.zeros((0, 2), np.int64)
     key = np.unique(segment_pairs[:, 0] * n + segment_pairs[:, 1])
     i, j = key // n, key % n
     i, j = i[i != j], j[i != j]
-    if len(i) == 0:
-        return np.arange(n)
-    cos_between = np.abs(ux[i] * ux[j] + uy[i] * uy[j])
-    dx, dy = x[j] - x[i], y[j] - y[i]
-    along_i = dx * ux[i] + dy * uy[i]
-    lateral_i = np.abs(-dx * uy[i] + dy * ux[i])
-    lateral_j = np.abs(-dx * uy[j] + dy * ux[j])
-    gap = np.abs(along_i) - half[i] - half[j]
-    linked = (
-        (cos_between >= np.cos(np.deg2rad(CHAIN_ANGLE_TOL_DEG)))
-        & (np.maximum(lateral_i, lateral_j) <= CHAIN_OFFSET_TOL_D * diameter_px)
-        & (gap <= CHAIN_GAP_D * diameter_px)
-        & (gap >= -0.5 * diameter_px)
-    )
-    graph = coo_matrix((np.ones(linked.sum()), (i[linked], j[linked])), shape=(n, n))
-    return connected_components(graph, directed=False)[1]
+    aligned, lateral, gap = _pair_geometry(x, y, ux, uy, half, i, j)
+    linked = (aligned & (lateral <= CHAIN_OFFSET_TOL_D * diameter_px) & (gap <= CHAIN_GAP_D * diameter_px)
+              & (gap >= -0.5 * diameter_px))
+    return i[linked], j[linked], gap[linked]
+
+
+def _side_by_side_pairs(x, y, ux, uy, half, reach, diameter_px):
+    """Pairs of segments of one group of ``reach`` (linked through any path) that cannot lie in
+    one chain: overlapping along by more than half a diameter, but not on one line (see
+    :func:`_pair_geometry`). Returns, per segment, the set of those it pairs with."""
+    grouped = np.flatnonzero(np.bincount(reach)[reach] > 1)
+    pairs = cKDTree(np.column_stack([x[grouped], y[grouped]])).query_pairs(
+        2.0 * half[grouped].max() + diameter_px, output_type="ndarray")
+    i, j = grouped[pairs[:, 0]], grouped[pairs[:, 1]]
+    same = reach[i] == reach[j]
+    i, j = i[same], j[same]
+    aligned, lateral, gap = _pair_geometry(x, y, ux, uy, half, i, j)
+    side_by_side = (gap < -0.5 * diameter_px) & ~(aligned & (lateral <= CHAIN_OFFSET_TOL_D * diameter_px))
+    apart = {}
+    for a, b in zip(i[side_by_side].tolist(), j[side_by_side].tolist()):
+        apart.setdefault(a, set()).add(b)
+        apart.setdefault(b, set()).add(a)
+    return apart
+
+
+def _join_chains(n, i, j, apart):
+    """Chain labels of ``n`` segments joined along the links ``i``, ``j`` in their order, a link
+    being skipped where it would put two segments of ``apart`` (per segment, the set of those it
+    must not share a chain with) into one chain."""
+    members = [[k] for k in range(n)]
+    label = np.arange(n)
+    for a, b in zip(i.tolist(), j.tolist()):
+        la, lb = label[a], label[b]
+        if len(members[la]) < len(members[lb]):
+            la, lb = lb, la
+        if la == lb or any(label[q] == la for p in members[lb] for q in apart.get(p, ())):
+            continue
+        label[members[lb]] = la
+        members[la].extend(members[lb])
+        members[lb] = []
+    return np.unique(label, return_inverse=True)[1]
 
 
 @numba.njit(cache=True)

@@ -113,6 +113,21 @@ def test_a_slit_between_two_rods_is_not_a_rod():
     assert match_rods(detection.rods, photo.truth).n_matched == 2
 
 
+def test_a_rods_line_is_not_chained_with_a_line_beside_it_through_bits_at_its_tip():
+    from rodvision.refine import chain_segments
+
+    # Segments along x, 10 px/D: a rod's line 400 px long; beside its right half, 0.6 D off, a
+    # seam along a neighbour it touches; just past the rod's tip, a bit of line between the two
+    # that lies on each of them (within 0.35 D); and 100 px on, a fragment of the rod's line.
+    # (As the left-wall rod of alpha 40 seed 2 at 12 px/D: chained with the seam, its line was
+    # fitted between the two and found 273 px long of 480.)
+    segments = pd.DataFrame({"x_px": [0.0, 120.0, 205.0, -270.0], "y_px": [0.0, 6.0, 3.0, 0.5],
+                             "angle_deg": 0.0, "extent_px": [400.0, 160.0, 3.0, 120.0]})
+    chain = chain_segments(segments, 10.0)
+    assert chain[0] != chain[1]
+    assert chain[0] == chain[3]
+
+
 def test_a_line_between_two_rods_side_by_side_goes_and_a_rod_found_twice_is_kept_once():
     from rodvision.detect import _drop_overlaps
 
