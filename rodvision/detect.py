@@ -300,7 +300,9 @@ def _line_candidates(seen, noise, level_image, diameter_px, length_px, mask, zoo
     point_segment = segments.group_ridge_points(points, seen.shape, diameter_px)
     segs = segments.fit_segments(points, point_segment)
     chain_of_segment = np.full(int(point_segment.max()) + 1 if point_segment.size else 0, -1)
-    chain_of_segment[segs["label"].to_numpy()] = refine.chain_segments(segs, diameter_px)
+    # On an upsampled photo of thin rods, fragments of one rod's line are too noisy to be told from a
+    # line beside it: keeping such pairs apart there cost F1 0.908 -> 0.882 at 3 px/D (--full grid).
+    chain_of_segment[segs["label"].to_numpy()] = refine.chain_segments(segs, diameter_px, keep_side_by_side_apart=zoom == 1)
     point_chain = np.where(point_segment >= 0, chain_of_segment[np.maximum(point_segment, 0)], -1)
     rods = refine.rods_from_chains(field_, points, point_chain, diameter_px, length_px,
                                    _min_length_px(diameter_px, length_px), ridges.flank_px(diameter_px, zoom))

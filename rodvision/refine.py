@@ -50,14 +50,15 @@ PROFILE_GAP = 32
 PROFILE_SMOOTHING_D = 0.25
 
 
-def chain_segments(segments, diameter_px):
+def chain_segments(segments, diameter_px, keep_side_by_side_apart=True):
     """Label segments by the straight line they belong to (collinear fragments share a label).
 
     Segments whose ends lie close together on one line are linked (:func:`_collinear_links`),
     the closest ends first, and linked segments join one chain unless the chain would then hold
     two segments side by side (:func:`_side_by_side_pairs`): short bits of line at a rod's tip
     can link its line with a parallel one beside it (the seam along a neighbour it touches, a
-    slit, a wall's edge), and one line fitted to both would leave the rod partway along.
+    slit, a wall's edge), and one line fitted to both would leave the rod partway along. With
+    ``keep_side_by_side_apart`` false, linked segments chain as they connect.
 
     Parameters
     ----------
@@ -65,6 +66,8 @@ def chain_segments(segments, diameter_px):
         From :func:`rodvision.segments.fit_segments`.
     diameter_px : float
         Rod diameter.
+    keep_side_by_side_apart : bool
+        Skip links that would chain two segments lying side by side (see above).
 
     Returns
     -------
@@ -81,7 +84,8 @@ def chain_segments(segments, diameter_px):
     graph = coo_matrix((np.ones(len(i)), (i, j)), shape=(n, n))
     reach = connected_components(graph, directed=False)[1]  # chains can only be parts of these
     order = np.argsort(gap, kind="stable")
-    return _join_chains(n, i[order], j[order], _side_by_side_pairs(*lines, reach, diameter_px))
+    apart = _side_by_side_pairs(*lines, reach, diameter_px) if keep_side_by_side_apart else {}
+    return _join_chains(n, i[order], j[order], apart)
 
 
 def _segment_lines(segments):
