@@ -320,7 +320,7 @@ def _line_candidates(seen, noise, level_image, diameter_px, length_px, mask, zoo
 
 def _level_beside(smoothed, rods, offset_px):
     """:func:`_median_along_middle` of ``smoothed`` along each rod's line moved ``offset_px``
-    across it, along its normal (-uy, ux) (see :func:`_lines`)."""
+    across it, along its normal (-uy, ux) (see :func:`rodvision.segments.line_geometry`)."""
     theta = np.deg2rad(rods["angle_deg"].to_numpy())
     moved = rods.assign(x_px=rods["x_px"] + offset_px * np.sin(theta), y_px=rods["y_px"] + offset_px * np.cos(theta))
     return _median_along_middle(smoothed, moved)
@@ -505,7 +505,7 @@ def _move_beside(rods, dropped_by, diameter_px, slit_cut):
     looks = rods.get("look", pd.Series("plain", index=rods.index)).to_numpy()
     loser = np.flatnonzero((dropped_by >= 0) & (looks == "body"))
     winner = dropped_by[loser]
-    x, y, ux, uy, _ = _lines(rods)
+    x, y, ux, uy, _ = segments.line_geometry(rods, "length_px")
     # Offset of each loser's centre from its winner's line, along the winner's normal (-uy, ux).
     across = -(x[loser] - x[winner]) * uy[winner] + (y[loser] - y[winner]) * ux[winner]
     far = np.abs(across) >= BESIDE_MIN_D * diameter_px
@@ -535,7 +535,7 @@ def _take_longer_ends(rods, dropped_by, diameter_px, length_px):
     """
     loser = np.flatnonzero(dropped_by >= 0)
     winner = dropped_by[loser]
-    x, y, ux, uy, half = _lines(rods)
+    x, y, ux, uy, half = segments.line_geometry(rods, "length_px")
     dx, dy = x[loser] - x[winner], y[loser] - y[winner]
     along = dx * ux[winner] + dy * uy[winner]
     across = np.abs(-dx * uy[winner] + dy * ux[winner])
@@ -559,18 +559,10 @@ def _take_longer_ends(rods, dropped_by, diameter_px, length_px):
     return rods
 
 
-def _lines(rods):
-    """The rods' lines: centres ``x``, ``y``, unit directions ``ux``, ``uy`` (pixel axes) and
-    half-lengths, each an array."""
-    x, y = rods["x_px"].to_numpy(), rods["y_px"].to_numpy()
-    theta = np.deg2rad(rods["angle_deg"].to_numpy())
-    return x, y, np.cos(theta), -np.sin(theta), 0.5 * rods["length_px"].to_numpy()
-
-
 def _lines_and_near_pairs(rods, diameter_px):
-    """The rods' lines (:func:`_lines`) and the pairs ``i < j`` (row positions) close enough to
-    clash."""
-    lines = _lines(rods)
+    """The rods' lines (:func:`rodvision.segments.line_geometry`) and the pairs ``i < j`` (row
+    positions) close enough to clash."""
+    lines = segments.line_geometry(rods, "length_px")
     x, y = lines[0], lines[1]
     if len(rods) < 2:
         return lines, np.zeros(0, np.intp), np.zeros(0, np.intp)

@@ -20,7 +20,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from rodvision.ridges import sample_bilinear
-from rodvision.segments import _angle_as_seen_deg, fit_lines
+from rodvision.segments import _angle_as_seen_deg, fit_lines, line_geometry
 
 #: Where the ridge strength along a rod reaches half its plateau, inside each tip:
 #: ``LINE_END_INSET_D * D + LINE_END_INSET_PX``.
@@ -77,7 +77,7 @@ def chain_segments(segments, diameter_px, keep_side_by_side_apart=True):
     n = len(segments)
     if n == 0:
         return np.zeros(0, np.int64)
-    lines = _segment_lines(segments)
+    lines = line_geometry(segments, "extent_px")
     i, j, gap = _collinear_links(*lines, diameter_px)
     if len(i) == 0:
         return np.arange(n)
@@ -86,13 +86,6 @@ def chain_segments(segments, diameter_px, keep_side_by_side_apart=True):
     order = np.argsort(gap, kind="stable")
     apart = _side_by_side_pairs(*lines, reach, diameter_px) if keep_side_by_side_apart else {}
     return _join_chains(n, i[order], j[order], apart)
-
-
-def _segment_lines(segments):
-    """Centres ``x``, ``y``, unit directions ``ux``, ``uy`` (pixel axes) and half-extents."""
-    theta = np.deg2rad(segments["angle_deg"].to_numpy())
-    return (segments["x_px"].to_numpy(), segments["y_px"].to_numpy(), np.cos(theta), -np.sin(theta),
-            0.5 * segments["extent_px"].to_numpy())
 
 
 def _pair_geometry(x, y, ux, uy, half, i, j):

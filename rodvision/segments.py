@@ -121,6 +121,14 @@ def group_ridge_points(points, shape, diameter_px):
     )
 
 
+def line_geometry(table, length_column):
+    """The lines of a table of segments or rods: centres ``x``, ``y``, unit directions ``ux``,
+    ``uy`` (pixel axes, y down) and half-lengths (half of ``length_column``), each an array."""
+    theta = np.deg2rad(table["angle_deg"].to_numpy())
+    return (table["x_px"].to_numpy(), table["y_px"].to_numpy(), np.cos(theta), -np.sin(theta),
+            0.5 * table[length_column].to_numpy())
+
+
 def fit_lines(points, label, n_labels):
     """Weighted total-least-squares line through each labelled group of points.
 
