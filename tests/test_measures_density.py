@@ -5,6 +5,7 @@ import pytest
 import shapely
 
 from rodvision.measures import Window, excluded_area, number_density, packing_fraction, rcm_number_density
+from rodvision.measures.rods import rod_arrays, rod_polygons
 from test_measures_cases import brick, rod_table
 
 
@@ -63,3 +64,16 @@ def test_spherocylinder_packing_fraction_uses_the_stadium_area():
     region = shapely.box(0, 0, 20, 10)
     assert packing_fraction(table, region, "spherocylinder") == pytest.approx(stadium_area / 200.0, rel=1e-4)
     assert packing_fraction(table, region, "rectangle") == pytest.approx(12.0 / 200.0, rel=1e-12)
+
+
+def test_packing_fraction_of_overlapping_sets_equals_the_polygon_union():
+    # a star of rods through one point (every subset overlaps: the terms of inclusion-exclusion
+    # outgrow the table, so it is unioned) and a chain of pairwise and threefold overlaps
+    rng = np.random.default_rng(3)
+    star = rod_table(np.full(12, 20.0), np.full(12, 10.0), np.linspace(-80.0, 85.0, 12), 12.0)
+    chain = rod_table(5.0 + 1.5 * np.arange(30) + rng.uniform(-0.2, 0.2, 30), 25.0 + rng.uniform(-0.5, 0.5, 30),
+                      rng.uniform(60.0, 120.0, 30) - 90.0, 6.0)
+    region = shapely.box(2.0, 3.0, 45.0, 30.0)
+    for table in (star, chain):
+        union = shapely.union_all(rod_polygons(rod_arrays(table))).intersection(region).area
+        assert packing_fraction(table, region) == pytest.approx(union / region.area, rel=1e-12)

@@ -11,6 +11,7 @@ from rodvision.measures.contacts import contacts
 from rodvision.measures.rods import rod_arrays, rod_polygons
 
 CAP_SEGMENTS = 32  # per quarter circle of a spherocylinder's caps: their area is 0.04 % short
+MAX_OVERLAP_TERMS_PER_ROD = 8  # beyond this many overlapping sets per rod a union is cheaper
 
 
 def packing_fraction(table, region, shape="rectangle"):
@@ -27,16 +28,23 @@ def packing_fraction(table, region, shape="rectangle"):
     Returns
     -------
     float
-        phi in [0, 1]; NaN when the region has no area. Rods that touch or overlap others (gap 0,
-        common in detected tables) are merged by a polygon union so that no area counts twice;
-        the others simply add their clipped areas.
+        phi in [0, 1]; NaN when the region has no area. Where rods overlap (common in detected
+        tables) the area counts once (see :func:`packing_fractions`).
     """
     return packing_fractions(table, [region], shape)[0]
 
 
 def packing_fractions(table, regions, shape="rectangle"):
-    """:func:`packing_fraction` of each of ``regions``, with the rod outlines and touching
-    pairs worked out once for all of them.
+    """:func:`packing_fraction` of each of ``regions``, with the rod outlines and their
+    overlaps worked out once for all of them.
+
+    The covered area is the area of the union of the rod outlines, by inclusion-exclusion:
+    the sum of the outlines' areas, less the areas of the overlaps of two, plus those of three,
+    and so on (every piece clipped to the region). Only sets of rods that overlap pairwise can
+    share area, and the outlines are convex, so the pieces are convex polygon intersections,
+    far cheaper than a union of the whole pile and equal to it to rounding. A table in which
+    many rods lie over one another (so many overlapping sets that the terms outgrow
+    :data:`MAX_OVERLAP_TERMS_PER_ROD` per rod) is unioned instead.
 
     Returns
     -------
@@ -46,22 +54,69 @@ def packing_fractions(table, regions, shape="rectangle"):
         return [float("nan")] * len(regions)
     polygons = rod_polygons(rod_arrays(table), shape, quad_segs=CAP_SEGMENTS)
     touching = contacts(table, 0.0, shape)
-    merged = np.zeros(len(polygons), dtype=bool)
-    merged[touching["i"]] = merged[touching["j"]] = True
-    return [_covered_fraction(polygons, merged, region) for region in regions]
+    terms = _overlap_terms(polygons, touching["i"].to_numpy(), touching["j"].to_numpy())
+    if terms is None:
+        terms = [(1.0, np.array([shapely.union_all(polygons)]))]
+    return [_covered_fraction(terms, region) for region in regions]
 
 
-def _covered_fraction(polygons, merged, region):
-    """The fraction of ``region`` covered by ``polygons`` (``merged``: those to union first)."""
+def _overlap_terms(polygons, i, j):
+    """The inclusion-exclusion terms of the union of convex ``polygons``.
+
+    Parameters
+    ----------
+    polygons : numpy.ndarray of shapely.Polygon
+        Convex outlines.
+    i, j : numpy.ndarray of int
+        Every pair (i < j) of outlines that may overlap; outlines in no pair share no area.
+
+    Returns
+    -------
+    list of (float, numpy.ndarray of shapely.Polygon) or None
+        Per number k of rods in a set (k = 1, 2, ...): the sign (-1)^(k + 1) and the
+        intersections of positive area of all sets of k rods. None when the sets of some size
+        outnumber :data:`MAX_OVERLAP_TERMS_PER_ROD` times the rods.
+    """
+    n = polygons.size
+    order = np.lexsort((j, i))
+    i, j = i[order], j[order]
+    pair_keys = i * n + j
+    first_later = np.searchsorted(i, np.arange(n + 1))  # rod a's later neighbours: j[first_later[a]:first_later[a + 1]]
+    sets, pieces, sign = np.arange(n)[:, None], polygons, 1.0
+    terms = []
+    while pieces.size:
+        terms.append((sign, pieces))
+        last = sets[:, -1]
+        counts = first_later[last + 1] - first_later[last]
+        if counts.sum() > MAX_OVERLAP_TERMS_PER_ROD * n:
+            return None
+        parent = np.repeat(np.arange(len(sets)), counts)
+        starts = np.repeat(first_later[last] - np.cumsum(counts) + counts, counts)
+        added = j[starts + np.arange(counts.sum())]
+        # a set grows by a later neighbour of its last rod that overlaps every other rod too
+        members = sets[parent, :-1]
+        ok = np.isin(members * n + added[:, None], pair_keys).all(axis=1)
+        parent, added = parent[ok], added[ok]
+        grown = shapely.intersection(pieces[parent], polygons[added])
+        positive = shapely.area(grown) > 0
+        sets = np.column_stack([sets[parent[positive]], added[positive]])
+        pieces, sign = grown[positive], -sign
+    return terms
+
+
+def _covered_fraction(terms, region):
+    """The fraction of ``region`` covered by the union whose inclusion-exclusion ``terms``
+    (as from :func:`_overlap_terms`) are given."""
     if region.area <= 0:
         return float("nan")
     shapely.prepare(region)
-    inside = shapely.intersects(region, polygons)
-    whole = shapely.contains(region, polygons)
-    alone_area = shapely.area(polygons[whole & ~merged]).sum()
-    alone_area += shapely.area(shapely.intersection(polygons[inside & ~whole & ~merged], region)).sum()
-    merged_area = shapely.union_all(shapely.intersection(polygons[inside & merged], region)).area
-    return float((alone_area + merged_area) / region.area)
+    covered = 0.0
+    for sign, pieces in terms:
+        inside = shapely.intersects(region, pieces)
+        whole = shapely.contains(region, pieces)
+        clipped = shapely.area(pieces[whole]).sum() + shapely.area(shapely.intersection(pieces[inside & ~whole], region)).sum()
+        covered += sign * clipped
+    return float(covered / region.area)
 
 
 def number_density(table, window):
