@@ -152,7 +152,23 @@ def _profile(block, axis):
     :data:`PROFILE_SAMPLES` evenly spaced lines (a band is dark along all of them)."""
     step = max(1, block.shape[axis] // PROFILE_SAMPLES)
     sampled = block[::step] if axis == 0 else block[:, ::step]
-    return np.percentile(sampled, BAND_QUANTILE, axis=axis)
+    return _upper_percentile(sampled, BAND_QUANTILE, axis)
+
+
+def _upper_percentile(values, percent, axis):
+    """``numpy.percentile(values, percent, axis=axis)`` (linear interpolation), equal to it
+    bit for bit and about twice as fast: one partition at the lower rank, whose neighbour
+    above is the smallest value beyond it (numpy partitions at four ranks)."""
+    n = values.shape[axis]
+    virtual = (n - 1) * (percent / 100)
+    lower = int(np.floor(virtual))
+    fraction = virtual - lower
+    parted = np.partition(values, lower, axis=axis)
+    below = np.take(parted, lower, axis=axis)
+    above = np.take(parted, range(lower + 1, n), axis=axis).min(axis=axis) if lower + 1 < n else below
+    step = above - below
+    # numpy's own interpolation, from whichever neighbour is nearer
+    return below + step * fraction if fraction < 0.5 else above - step * (1 - fraction)
 
 
 def _dark_runs(profile):

@@ -80,6 +80,20 @@ def _assert_cell_matches_the_render(photo, px_per_d, tolerance_px, rotation_tole
     return cell
 
 
+def test_band_profiles_are_numpys_percentile_bit_for_bit():
+    # the cell's edges come from these profiles: a faster percentile must not move them at all
+    from rodvision.pile_region import _upper_percentile
+
+    rng = np.random.default_rng(0)
+    for n in [1, 2, 3, 20, 21, 64, 540, 2160]:
+        values = rng.random((n, 9)).astype(np.float32)
+        values[: n // 2] = values[0]  # ties
+        for axis in (0, 1):
+            found = _upper_percentile(values, 95, axis)
+            expected = np.percentile(values, 95, axis=axis)
+            assert found.dtype == expected.dtype and np.array_equal(found, expected)
+
+
 @pytest.mark.parametrize("px_per_d", [4, 8])
 def test_free_surface_is_the_top_of_the_rods_and_the_mask_holds_them(px_per_d):
     photo = _render(px_per_d, "typical")
