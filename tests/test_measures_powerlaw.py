@@ -7,6 +7,7 @@ import pytest
 
 from rodsim.errors import InputError
 from rodvision.measures import fit_power_law
+from rodvision.measures.powerlaw import _ks_scan
 
 BETA = 2.37  # the paper's void exponent
 
@@ -80,3 +81,29 @@ def test_bad_samples_are_refused():
         fit_power_law([1.0, 2.0, 3.0], min_tail=10)
     with pytest.raises(InputError, match="n_bootstrap"):
         fit_power_law(np.arange(1.0, 50.0), n_bootstrap=-1)
+
+
+def _ks_scan_in_full(sorted_x, min_tail):
+    """The x_min scan without any shortcut: every tail's whole KS distance, the smallest kept."""
+    best = (-1, np.nan, np.inf)
+    for k in range(sorted_x.size - min_tail + 1):
+        if k > 0 and sorted_x[k] == sorted_x[k - 1]:
+            continue
+        tail = sorted_x[k:]
+        beta = 1.0 + tail.size / np.log(tail / tail[0]).sum()
+        model_cdf = 1.0 - (tail / tail[0]) ** (1.0 - beta)
+        steps = np.arange(tail.size)
+        distance = np.max(np.maximum(np.abs(model_cdf - steps / tail.size), np.abs((steps + 1.0) / tail.size - model_cdf)))
+        if distance < best[2]:
+            best = (k, beta, distance)
+    return best
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_the_x_min_scan_finds_the_smallest_ks_distance(seed):
+    rng = np.random.default_rng(seed)
+    sample = np.sort(np.concatenate([rng.lognormal(0.0, 1.0, 300), 2.0 * (1.0 - rng.random(200)) ** (-1.0 / 1.5)]))
+    k, beta, distance = _ks_scan(sample, np.log(sample), 10)
+    k_full, beta_full, distance_full = _ks_scan_in_full(sample, 10)
+    assert k == k_full
+    assert beta == pytest.approx(beta_full, rel=1e-12) and distance == pytest.approx(distance_full, rel=1e-9)

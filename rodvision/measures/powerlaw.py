@@ -45,21 +45,40 @@ class PowerLawFit:
 
 
 @numba.njit(cache=True)
-def _tail_ks(log_x, suffix_log, k, log_xmin, best_d):
+def _point_distance(log_x, k, n_tail, log_xmin, beta, i):
+    """The KS distance at the ``i``-th point of the tail ``x[k:]``: between the model CDF there
+    and the empirical CDF on either side of the step."""
+    model_cdf = 1.0 - np.exp((1.0 - beta) * (log_x[i] - log_xmin))
+    return max(abs(model_cdf - (i - k) / n_tail), abs((i - k + 1.0) / n_tail - model_cdf))
+
+
+@numba.njit(cache=True)
+def _tail_ks(log_x, suffix_log, k, log_xmin, best_d, probe=-1):
     """MLE beta of the tail ``x[k:]`` of an ascending sample above x_min, and its KS distance;
-    the distance is only computed until it reaches ``best_d`` (then that tail cannot win)."""
+    the distance is only computed until it reaches ``best_d`` (then that tail cannot win).
+
+    ``probe`` is a point to look at first (where the previous tail gave up, usually where this
+    one gives up too), or -1; the point where this tail gave up is returned for the next one.
+    Looking there first changes no result: the distance is a maximum over the points.
+
+    Returns
+    -------
+    (float, float, int)
+        beta, the KS distance (inf once it reaches ``best_d``) and the probe for the next tail.
+    """
     n_tail = log_x.size - k
     log_sum = suffix_log[k] - n_tail * log_xmin
     if n_tail == 0 or log_sum <= 0.0:
-        return np.nan, np.inf
+        return np.nan, np.inf, probe
     beta = 1.0 + n_tail / log_sum
+    if k <= probe < log_x.size and _point_distance(log_x, k, n_tail, log_xmin, beta, probe) >= best_d:
+        return beta, np.inf, probe
     distance = 0.0
     for i in range(k, log_x.size):
-        model_cdf = 1.0 - np.exp((1.0 - beta) * (log_x[i] - log_xmin))
-        distance = max(distance, abs(model_cdf - (i - k) / n_tail), abs((i - k + 1.0) / n_tail - model_cdf))
+        distance = max(distance, _point_distance(log_x, k, n_tail, log_xmin, beta, i))
         if distance >= best_d:
-            return beta, np.inf
-    return beta, distance
+            return beta, np.inf, i
+    return beta, distance, probe
 
 
 @numba.njit(cache=True)
@@ -76,16 +95,18 @@ def _ks_scan(sorted_x, log_x, min_tail):
     distance of the tail; return (best index, beta, KS) for the smallest KS distance.
 
     A coarse pass over every 16th candidate first finds a good distance, so that the full pass
-    can abandon most tails after a few points; the minimum found is the same.
+    can abandon most tails after a few points, each tail first looked at where the one before
+    gave up; the minimum found is the same.
     """
     n = sorted_x.size
     suffix_log = _suffix_sums(log_x)
     best_k, best_beta, best_d = -1, np.nan, np.inf
+    probe = -1
     for stride in (16, 1):
         for k in range(0, n - min_tail + 1, stride):
             if k > 0 and sorted_x[k] == sorted_x[k - 1]:
                 continue
-            beta, distance = _tail_ks(log_x, suffix_log, k, log_x[k], best_d)
+            beta, distance, probe = _tail_ks(log_x, suffix_log, k, log_x[k], best_d, probe)
             if distance < best_d:
                 best_k, best_beta, best_d = k, beta, distance
     return best_k, best_beta, best_d
@@ -103,7 +124,7 @@ def _fit_above(sorted_x, xmin):
     """(x_min, beta, KS distance, n_tail) of the tail above a given x_min."""
     k = int(np.searchsorted(sorted_x, xmin, side="left"))
     log_x = np.log(sorted_x)
-    beta, distance = _tail_ks(log_x, _suffix_sums(log_x), k, np.log(xmin), np.inf)
+    beta, distance, _ = _tail_ks(log_x, _suffix_sums(log_x), k, np.log(xmin), np.inf)
     return xmin, beta, distance, sorted_x.size - k
 
 
