@@ -3,11 +3,13 @@
 import numpy as np
 import pandas as pd
 import pytest
+import shapely
 from scipy.spatial import cKDTree
 
 from rodsim.errors import InputError
 from rodsim.render import render_photo
 from rodvision.measures import void_distribution, voids_from_image, voids_from_table
+from rodvision.measures.rods import rod_arrays, rod_polygons, union_of_rods
 from rodvision.measures.voids import cell_mask, opening_radius_px
 from test_measures_cases import cage, rod_table, sample_corner
 
@@ -156,3 +158,16 @@ def test_bad_inputs_are_refused():
         voids_from_image(image, np.ones((20, 30), bool), 0.0, 0.2, 12.0)
     with pytest.raises(InputError, match="subpixels"):
         voids_from_image(image, np.ones((20, 30), bool), 5.0, 0.2, 12.0, subpixels=1.5)
+
+
+@pytest.mark.parametrize("shape", ["rectangle", "spherocylinder"])
+@pytest.mark.parametrize("grow_d", [0.0, 0.1])
+def test_union_of_rods_is_the_union_of_their_outlines(shape, grow_d):
+    rng = np.random.default_rng(4)
+    n = 60
+    table = pd.DataFrame({"x": rng.uniform(0, 30, n), "y": rng.uniform(0, 20, n), "angle_deg": rng.uniform(-89, 90, n),
+                          "length": 8.0, "diameter": rng.choice([1.0, 1.5], n)})
+    rods = rod_arrays(table)
+    union = union_of_rods(rods, shape, grow_d=grow_d)
+    expected = shapely.union_all(rod_polygons(rods, shape, grow_d=grow_d))
+    assert shapely.symmetric_difference(union, expected).area <= 1e-12 * expected.area

@@ -80,6 +80,35 @@ def rod_polygons(rods, shape="rectangle", grow_d=0.0, quad_segs=4):
     -------
     numpy.ndarray of shapely.Polygon
     """
+    cores, radii = _outline_cores(rods, shape, grow_d)
+    if radii is None:
+        return cores
+    return shapely.buffer(cores, radii, quad_segs=quad_segs)
+
+
+def union_of_rods(rods, shape="rectangle", grow_d=0.0, quad_segs=4):
+    """The union of :func:`rod_polygons` (same arguments), as one shapely geometry.
+
+    Each grown outline is a buffer of a core (a rectangle, or a stadium's axis); the cores that
+    share a buffer distance are buffered together, as one collection, which gives the union of
+    their buffers in one noding pass, several times faster than a union of the grown outlines
+    and the same polygon to rounding (the same offset curves are merged).
+    """
+    cores, radii = _outline_cores(rods, shape, grow_d)
+    if radii is None:
+        return shapely.union_all(cores)
+    radii = np.broadcast_to(radii, cores.shape)
+    groups = [shapely.buffer(shapely.geometrycollections(cores[radii == radius]), radius, quad_segs=quad_segs)
+              for radius in np.unique(radii)]
+    return groups[0] if len(groups) == 1 else shapely.union_all(groups)
+
+
+def _outline_cores(rods, shape, grow_d):
+    """The cores of the rod outlines and their buffer distances (None: the cores are the outlines).
+
+    A spherocylinder is its axis buffered by half its diameter plus ``grow_d``; a rectangle is
+    itself, buffered by ``grow_d`` when that is positive.
+    """
     shape_code(shape)
     cos_t, sin_t = np.cos(rods.theta_rad), np.sin(rods.theta_rad)
     if shape == "spherocylinder":
@@ -91,18 +120,14 @@ def rod_polygons(rods, shape="rectangle", grow_d=0.0, quad_segs=4):
             ],
             axis=1,
         )
-        axes = shapely.linestrings(ends)
-        return shapely.buffer(axes, 0.5 * rods.diameter + grow_d, quad_segs=quad_segs)
+        return shapely.linestrings(ends), 0.5 * rods.diameter + grow_d
     half_l, half_d = 0.5 * rods.length, 0.5 * rods.diameter
     corner_signs = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], dtype=float)
     along = corner_signs[None, :, 0] * half_l[:, None]
     across = corner_signs[None, :, 1] * half_d[:, None]
     corners_x = rods.x[:, None] + along * cos_t[:, None] - across * sin_t[:, None]
     corners_y = rods.y[:, None] + along * sin_t[:, None] + across * cos_t[:, None]
-    polygons = shapely.polygons(np.stack([corners_x, corners_y], axis=2))
-    if grow_d > 0:
-        polygons = shapely.buffer(polygons, grow_d, quad_segs=quad_segs)
-    return polygons
+    return shapely.polygons(np.stack([corners_x, corners_y], axis=2)), (grow_d if grow_d > 0 else None)
 
 
 def rod_extents(rods, shape="rectangle"):

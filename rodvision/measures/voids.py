@@ -22,7 +22,7 @@ import shapely
 
 from rodsim.errors import InputError
 from rodsim.frame import ImageFrame
-from rodvision.measures.rods import check_gap_tolerance, rod_arrays, rod_polygons
+from rodvision.measures.rods import check_gap_tolerance, rod_arrays, union_of_rods
 
 VOID_COLUMNS = ("area_d2", "area_L2", "x", "y")
 _SLIVER_AREA_D2 = 1e-9  # holes this small are round-off of the polygon union, not voids
@@ -78,7 +78,7 @@ def voids_from_table(table, gap_tol_d, shape="rectangle", quad_segs=4):
     check_gap_tolerance(gap_tol_d)
     rods = rod_arrays(table)
     grow = 0.5 * gap_tol_d
-    union = shapely.union_all(rod_polygons(rods, shape, grow_d=grow, quad_segs=quad_segs))
+    union = union_of_rods(rods, shape, grow_d=grow, quad_segs=quad_segs)
     holes = _enclosed_regions(shapely.get_parts(union))
     voids = shapely.buffer(holes, grow, quad_segs=quad_segs) if grow > 0 else holes
     centroids = shapely.centroid(voids)
