@@ -12,13 +12,16 @@ speaks of about 2.6 Mpx). In the same process, interleaved, this script times
 
 and prints the median CPU time (``time.process_time``, every thread of the process counted) of
 several runs of each, the runs of the four taken in turn, and their ratios to the baseline (the
-targets of issue 4: detection at most twice LSD, the whole analyze at most four times). With ``--memory`` it also runs the detector, rod size
-given, on a 24 Mpx photo (the 2.6 Mpx one tiled 3 x 3) in a child process and prints that
-process's peak resident memory (target: under 1 GB).
+targets of issue 4: detection at most twice LSD, the whole analyze at most four times). With
+``--parts`` it also prints the CPU time of each step of that analyze around the detector
+(loading, finding the cell, the pile measures, writing the rod table, voids and overlay). With
+``--memory`` it runs, each in a child process on a 32 Mpx photo (the 3.5 Mpx one tiled 3 x 3),
+the detector with the rod size given and the whole analyze with the size calibrated, and prints
+each process's peak resident memory (target: under 1 GB for 24 Mpx).
 
 Run::
 
-    /work/venv/bin/python benchmarks/detect_speed.py [--repeats 3] [--condition typical] [--memory]
+    /work/venv/bin/python benchmarks/detect_speed.py [--repeats 3] [--condition typical] [--parts] [--memory]
 """
 
 import argparse
@@ -102,15 +105,61 @@ def speed(photo, repeats):
     print("  targets: detect_rods at most 2 x LSD, analyze at most 4 x LSD")
 
 
-def memory_child(path):
-    """In a child process: detect on the 24 Mpx photo stored at ``path``, print peak RSS."""
-    from rodvision.detect import detect_rods
+def analyze_parts(photo, repeats):
+    """Print the median CPU time of each step of the analyze of ``photo`` around the detector."""
+    import tempfile
+    from pathlib import Path
 
-    image = np.load(path)
+    from rodsim.render import write_photo
+    from rodsim.rodtable import write_rod_table
+    from rodvision.analyze import analyze_photo, write_photo_outputs
+    from rodvision.imageio import load_photo
+    from rodvision.measures import measure_pile
+    from rodvision.overlay import draw_overlay, write_overlay
+    from rodvision.pile_region import find_cell
+
+    with tempfile.TemporaryDirectory() as folder:
+        photo_path = write_photo(photo, Path(folder) / "pile.png")["image"]
+        analysis = analyze_photo(photo_path)
+        as_seen = analysis.rods.assign(angle_deg=analysis.rods["angle_seen_deg"])
+        canvas = draw_overlay(analysis.image, as_seen, analysis.region.cell)
+        steps = {
+            "load_photo": lambda: load_photo(photo_path),
+            "find_cell": lambda: find_cell(analysis.image),
+            "measure_pile": lambda: measure_pile(analysis.rods, box_width_d=analysis.region.box_width_d),
+            "write_photo_outputs": lambda: write_photo_outputs(analysis, folder),
+            "  of which draw_overlay": lambda: draw_overlay(analysis.image, as_seen, analysis.region.cell),
+            "  of which write_overlay (PNG)": lambda: write_overlay(Path(folder) / "overlay.png", canvas),
+            "  of which write_rod_table": lambda: write_rod_table(analysis.rods, Path(folder) / "rods.csv"),
+        }
+        results = interleaved_cpu_times(steps, repeats)
+    print(f"\nanalyze around the detector, median CPU time of {repeats} runs each:")
+    for name, (seconds, _) in results.items():
+        print(f"  {name:40s} {seconds:7.3f} s")
+    total = sum(results[name][0] for name in steps if not name.startswith(" "))
+    print(f"  {'together (the four steps above)':40s} {total:7.3f} s")
+
+
+def memory_child(path, whole_analyze):
+    """In a child process: detect on (or analyze) the big photo at ``path``, print peak RSS."""
     started = time.perf_counter()
-    detection = detect_rods(image, diameter_px=PX_PER_D, length_px=ALPHA * PX_PER_D)
+    if whole_analyze:
+        import tempfile
+
+        from rodvision.analyze import analyze_photo, write_photo_outputs
+
+        with tempfile.TemporaryDirectory() as folder:
+            analysis = analyze_photo(path)
+            write_photo_outputs(analysis, folder)
+        n_pixels, rods, what = analysis.image.size, analysis.rods, "analyze, size calibrated"
+    else:
+        from rodvision.detect import detect_rods
+
+        image = np.load(path)
+        rods = detect_rods(image, diameter_px=PX_PER_D, length_px=ALPHA * PX_PER_D).rods
+        n_pixels, what = image.size, "detect_rods, size given"
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-    print(f"{image.size / 1e6:.1f} Mpx: {len(detection.rods)} rods in {time.perf_counter() - started:.1f} s, "
+    print(f"  {what}, {n_pixels / 1e6:.1f} Mpx: {len(rods)} rods in {time.perf_counter() - started:.1f} s, "
           f"peak resident memory {peak_mb:.0f} MB (target < 1024 MB)")
 
 
@@ -118,25 +167,35 @@ def memory(photo):
     import tempfile
     from pathlib import Path
 
+    import cv2
+
     with tempfile.TemporaryDirectory() as folder:
-        path = Path(folder) / "big.npy"
-        np.save(path, np.tile(photo.image, (3, 3)))
-        print("\nmemory, size given, in a child process:")
-        subprocess.run([sys.executable, __file__, "--memory-child", str(path)], check=True)
+        big = np.tile(photo.image, (3, 3))
+        array_path, photo_path = Path(folder) / "big.npy", Path(folder) / "big.png"
+        np.save(array_path, big)
+        cv2.imwrite(str(photo_path), big)
+        del big
+        print("\nmemory, each in a child process:")
+        subprocess.run([sys.executable, __file__, "--memory-child", str(array_path)], check=True)
+        subprocess.run([sys.executable, __file__, "--memory-child", str(photo_path), "--whole-analyze"], check=True)
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeats", type=int, default=3, help="runs of each detector (median reported)")
     parser.add_argument("--condition", default="typical", help="imaging condition of rodsim.render.CONDITIONS")
-    parser.add_argument("--memory", action="store_true", help="also measure peak memory on a 24 Mpx photo")
-    parser.add_argument("--memory-child", metavar="NPY", help=argparse.SUPPRESS)
+    parser.add_argument("--parts", action="store_true", help="also time each step of analyze around the detector")
+    parser.add_argument("--memory", action="store_true", help="also measure peak memory on a 32 Mpx photo")
+    parser.add_argument("--memory-child", metavar="FILE", help=argparse.SUPPRESS)
+    parser.add_argument("--whole-analyze", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.memory_child:
-        memory_child(args.memory_child)
+        memory_child(args.memory_child, args.whole_analyze)
         return
     photo = render_benchmark_photo(args.condition)
     speed(photo, args.repeats)
+    if args.parts:
+        analyze_parts(photo, args.repeats)
     if args.memory:
         memory(photo)
 
