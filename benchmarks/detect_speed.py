@@ -15,9 +15,10 @@ several runs of each, the runs of the four taken in turn, and their ratios to th
 targets of issue 4: detection at most twice LSD, the whole analyze at most four times). With
 ``--parts`` it also prints the CPU time of each step of that analyze around the detector
 (loading, finding the cell, the pile measures, writing the rod table, voids and overlay). With
-``--memory`` it runs, each in a child process on a 32 Mpx photo (the 3.5 Mpx one tiled 3 x 3),
-the detector with the rod size given and the whole analyze with the size calibrated, and prints
-each process's peak resident memory (target: under 1 GB for 24 Mpx).
+``--memory`` it runs, each in a child process on a 24 Mpx photo (the 3.5 Mpx one tiled 3 x 3,
+cut to 24 Mpx from the top), the detector with the rod size given and the whole analyze with
+the size calibrated (outputs written), and prints each process's peak resident memory (target:
+under 1 GB).
 
 Run::
 
@@ -36,6 +37,7 @@ N_RODS = 2000
 ALPHA = 12.0
 BOX_WIDTH_D = 200.0
 PX_PER_D = 8.0
+BIG_PIXELS = 24e6  # of the photo of the memory test
 
 
 def render_benchmark_photo(condition):
@@ -171,6 +173,7 @@ def memory(photo):
 
     with tempfile.TemporaryDirectory() as folder:
         big = np.tile(photo.image, (3, 3))
+        big = big[big.shape[0] - int(BIG_PIXELS // big.shape[1]) :]
         array_path, photo_path = Path(folder) / "big.npy", Path(folder) / "big.png"
         np.save(array_path, big)
         cv2.imwrite(str(photo_path), big)
@@ -185,7 +188,7 @@ def main():
     parser.add_argument("--repeats", type=int, default=3, help="runs of each detector (median reported)")
     parser.add_argument("--condition", default="typical", help="imaging condition of rodsim.render.CONDITIONS")
     parser.add_argument("--parts", action="store_true", help="also time each step of analyze around the detector")
-    parser.add_argument("--memory", action="store_true", help="also measure peak memory on a 32 Mpx photo")
+    parser.add_argument("--memory", action="store_true", help="also measure peak memory on a 24 Mpx photo")
     parser.add_argument("--memory-child", metavar="FILE", help=argparse.SUPPRESS)
     parser.add_argument("--whole-analyze", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()

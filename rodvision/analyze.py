@@ -39,7 +39,7 @@ class PhotoAnalysis:
     ----------
     path : pathlib.Path
     image : numpy.ndarray
-        The grey photo in [0, 1].
+        The grey photo in [0, 1], float32 (as every step of the analysis reads it).
     photo_info : dict
         How the photo was read (bit depth, original shape, colour conversion).
     rods : pandas.DataFrame
@@ -104,7 +104,7 @@ def analyze_photo(path, *, diameter_px=None, length_px=None):
 
     diameter_px = _checked_size_px(diameter_px, "diameter_px")
     length_px = _checked_size_px(length_px, "length_px")
-    photo = load_photo(path)
+    photo = load_photo(path, dtype=np.float32)  # the cell, the detector and the overlay work in float32
     with _errors_naming(photo.path):
         cell, detection = detect_in_photo(photo.image, diameter_px=diameter_px, length_px=length_px)
         if len(detection.rods) == 0:

@@ -27,7 +27,7 @@ class Photo:
     Attributes
     ----------
     image : numpy.ndarray
-        2-D float64 array in [0, 1], row 0 at the top.
+        2-D float array in [0, 1] (float64 unless asked otherwise), row 0 at the top.
     path : pathlib.Path
         The file it came from.
     bit_depth : int
@@ -54,7 +54,7 @@ class Photo:
         }
 
 
-def load_photo(path, *, max_pixels=MAX_PIXELS):
+def load_photo(path, *, max_pixels=MAX_PIXELS, dtype=np.float64):
     """Read a photo file as a grey float image in [0, 1].
 
     Parameters
@@ -63,6 +63,10 @@ def load_photo(path, *, max_pixels=MAX_PIXELS):
         A PNG, JPEG or TIFF file, 8- or 16-bit, grey, RGB or RGBA.
     max_pixels : int
         Refuse images with more pixels than this rather than run out of memory.
+    dtype : numpy float type
+        Of the image returned. The grey levels are always worked out in float64 and then
+        rounded to ``dtype``: float32 gives the same values as casting the float64 image, in
+        half the memory.
 
     Returns
     -------
@@ -90,7 +94,7 @@ def load_photo(path, *, max_pixels=MAX_PIXELS):
     grey_raw, conversion = _to_grey(raw, channel_order, path)
     grey, bit_depth = _to_unit_range(grey_raw, raw.dtype, path)
     return Photo(
-        image=grey, path=path, bit_depth=bit_depth, original_shape=tuple(raw.shape), color_conversion=conversion
+        image=grey.astype(dtype, copy=False), path=path, bit_depth=bit_depth, original_shape=tuple(raw.shape), color_conversion=conversion
     )
 
 

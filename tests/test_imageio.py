@@ -51,6 +51,17 @@ def test_colour_files_become_bt601_luma_whatever_the_channel_order(tmp_path, suf
     assert "0.299 R + 0.587 G + 0.114 B" in photo.color_conversion and photo.original_shape == (H, W, 3)
 
 
+@pytest.mark.parametrize("colour", [False, True])
+@pytest.mark.parametrize("dtype", [np.uint8, np.uint16])
+def test_float32_photos_are_the_float64_ones_rounded(tmp_path, colour, dtype):
+    rgb, _ = _rgb_unit()
+    path = tmp_path / "photo.png"
+    cv2.imwrite(str(path), _as_int(rgb if colour else _grey_unit(), dtype))
+    single = load_photo(path, dtype=np.float32).image
+    assert single.dtype == np.float32
+    assert np.array_equal(single, load_photo(path).image.astype(np.float32))
+
+
 def test_rgba_png_drops_alpha(tmp_path):
     rgb, luma = _rgb_unit()
     bgra = np.dstack([rgb[..., ::-1], np.full((H, W), 0.2)])
