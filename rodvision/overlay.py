@@ -82,12 +82,12 @@ def draw_overlay(image, rods, cell=None):
             p1 = tuple(int(round(v * scale)) for v in end)
             cv2.line(canvas, p0, p1, (255, 255, 255), 1, cv2.LINE_AA, shift)
     if len(rods):
-        colours = angle_colours_bgr(rods["angle_deg"])
-        thickness = np.maximum(1, np.round(rods["diameter_px"].to_numpy(dtype=float) / 3.0)).astype(int)
-        for x0, y0, x1, y1, colour, width in zip(*_rod_tips_px(rods), colours, thickness):
-            p0 = (int(round(x0 * scale)), int(round(y0 * scale)))
-            p1 = (int(round(x1 * scale)), int(round(y1 * scale)))
-            cv2.line(canvas, p0, p1, tuple(int(c) for c in colour), int(width), cv2.LINE_AA, shift)
+        colours = angle_colours_bgr(rods["angle_deg"]).tolist()
+        thickness = np.maximum(1, np.round(rods["diameter_px"].to_numpy(dtype=float) / 3.0)).astype(int).tolist()
+        # np.round rounds half to even, as round() does: the same points, without a loop of rounding
+        tips = np.round(np.column_stack(_rod_tips_px(rods)) * scale).astype(int).tolist()
+        for (x0, y0, x1, y1), colour, width in zip(tips, colours, thickness):
+            cv2.line(canvas, (x0, y0), (x1, y1), colour, width, cv2.LINE_AA, shift)
     _draw_legend(canvas)
     return canvas
 

@@ -199,9 +199,9 @@ def measure_pile(
 
     voids = voids_from_table(table, gap_tol_d, shape)
     if window.is_empty:
-        phi_bulk, (phi_whole,) = np.nan, packing_fractions(table, [surface.region()], shape)
+        phi_bulk, (phi_whole,) = np.nan, packing_fractions(table, [surface.region()], shape, touching)
     else:
-        phi_bulk, phi_whole = packing_fractions(table, [window.polygon(), surface.region()], shape)
+        phi_bulk, phi_whole = packing_fractions(table, [window.polygon(), surface.region()], shape, touching)
     scalars = {
         "n_rods": rods.n,
         "alpha": length_d / diameter_d,

@@ -34,7 +34,7 @@ def packing_fraction(table, region, shape="rectangle"):
     return packing_fractions(table, [region], shape)[0]
 
 
-def packing_fractions(table, regions, shape="rectangle"):
+def packing_fractions(table, regions, shape="rectangle", touching=None):
     """:func:`packing_fraction` of each of ``regions``, with the rod outlines and their
     overlaps worked out once for all of them.
 
@@ -46,6 +46,15 @@ def packing_fractions(table, regions, shape="rectangle"):
     many rods lie over one another (so many overlapping sets that the terms outgrow
     :data:`MAX_OVERLAP_TERMS_PER_ROD` per rod) is unioned instead.
 
+    Parameters
+    ----------
+    table, shape
+        As for :func:`packing_fraction`.
+    regions : list of shapely.Geometry
+    touching : pandas.DataFrame, optional
+        Pairs of rods (``i``, ``j``, as from :func:`contacts`) among which are all that
+        overlap, e.g. the contacts at any gap tolerance; by default the contacts at gap 0.
+
     Returns
     -------
     list of float
@@ -53,7 +62,8 @@ def packing_fractions(table, regions, shape="rectangle"):
     if all(region.area <= 0 for region in regions):
         return [float("nan")] * len(regions)
     polygons = rod_polygons(rod_arrays(table), shape, quad_segs=CAP_SEGMENTS)
-    touching = contacts(table, 0.0, shape)
+    if touching is None:
+        touching = contacts(table, 0.0, shape)
     terms = _overlap_terms(polygons, touching["i"].to_numpy(), touching["j"].to_numpy())
     if terms is None:
         terms = [(1.0, np.array([shapely.union_all(polygons)]))]
