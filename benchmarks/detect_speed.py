@@ -126,7 +126,7 @@ def analyze_parts(photo, repeats):
         as_seen = analysis.rods.assign(angle_deg=analysis.rods["angle_seen_deg"])
         canvas = draw_overlay(analysis.image, as_seen, analysis.region.cell)
         steps = {
-            "load_photo": lambda: load_photo(photo_path),
+            "load_photo": lambda: load_photo(photo_path, dtype=np.float32),  # as analyze_photo loads it
             "find_cell": lambda: find_cell(analysis.image),
             "measure_pile": lambda: measure_pile(analysis.rods, box_width_d=analysis.region.box_width_d),
             "write_photo_outputs": lambda: write_photo_outputs(analysis, folder),

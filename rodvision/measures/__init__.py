@@ -198,10 +198,11 @@ def measure_pile(
     density = number_density(table, window)
 
     voids = voids_from_table(table, gap_tol_d, shape)
+    overlapping = touching[touching["gap_d"] <= 0.0]  # the contacts at gap 0
     if window.is_empty:
-        phi_bulk, (phi_whole,) = np.nan, packing_fractions(table, [surface.region()], shape, touching)
+        phi_bulk, (phi_whole,) = np.nan, packing_fractions(table, [surface.region()], shape, overlapping)
     else:
-        phi_bulk, phi_whole = packing_fractions(table, [window.polygon(), surface.region()], shape, touching)
+        phi_bulk, phi_whole = packing_fractions(table, [window.polygon(), surface.region()], shape, overlapping)
     scalars = {
         "n_rods": rods.n,
         "alpha": length_d / diameter_d,

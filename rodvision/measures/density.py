@@ -53,7 +53,8 @@ def packing_fractions(table, regions, shape="rectangle", touching=None):
     regions : list of shapely.Geometry
     touching : pandas.DataFrame, optional
         Pairs of rods (``i``, ``j``, as from :func:`contacts`) among which are all that
-        overlap, e.g. the contacts at any gap tolerance; by default the contacts at gap 0.
+        overlap; by default the contacts at gap 0 (the fewest: each pair costs an
+        intersection).
 
     Returns
     -------
