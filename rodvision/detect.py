@@ -286,9 +286,10 @@ def _line_candidates(seen, noise, level_image, diameter_px, length_px, mask, zoo
     level of each candidate is measured on ``level_image`` (smoothed as ``seen`` is) if given,
     else on ``seen`` smoothed; on photos of thin rods (``zoom`` above 1), where the bright line
     fades before the rod's tips, the candidates are then stretched over their rods' dark bodies
-    (:func:`_extend_to_dark_extent`). ``level_beside_plus`` and ``level_beside_minus`` are the
-    line level one diameter to either side (:func:`_level_beside`), where a neighbour in a
-    bundle would lie (see :func:`_move_beside`).
+    (:func:`_extend_to_dark_extent`). With a length prior, ``level_beside_plus`` and
+    ``level_beside_minus`` are the line level one diameter to either side (:func:`_level_beside`),
+    where a neighbour in a bundle would lie (only :func:`_move_beside`, which needs the prior,
+    reads them).
     """
     sigma_px = ridges.ridge_sigma_px(diameter_px, zoom)
     field_ = ridges.ridge_field(seen, sigma_px)
@@ -313,8 +314,9 @@ def _line_candidates(seen, noise, level_image, diameter_px, length_px, mask, zoo
         rods["line_level"] = _median_along_middle(smoothed_level, rods)
     if length_px and zoom > 1:
         rods = _extend_to_dark_extent(smoothed_level, rods, length_px)
-    for name, sign in (("level_beside_plus", 1.0), ("level_beside_minus", -1.0)):
-        rods[name] = _level_beside(smoothed_level, rods, sign * diameter_px)
+    if length_px:
+        for name, sign in (("level_beside_plus", 1.0), ("level_beside_minus", -1.0)):
+            rods[name] = _level_beside(smoothed_level, rods, sign * diameter_px)
     return rods
 
 
