@@ -17,6 +17,7 @@
 
 import cv2
 import numpy as np
+import pandas as pd
 from scipy.ndimage import convolve1d
 
 from rodsim.errors import InputError
@@ -38,8 +39,13 @@ COARSE_MIN_LINES = 40
 COARSE_CUT_FRACTION = 0.3
 COARSE_MAX_WINDOW_D = 160.0
 COARSE_MAX_WORK_PX = 1024
-#: The coarse search shrinks the photo so that a trial diameter is at most about this many pixels.
+#: The coarse search's window may hold at most ``COARSE_MAX_WORK_PX`` pixels per this many pixels
+#: of trial diameter (see ``COARSE_MAX_WINDOW_D``).
 COARSE_WORK_DIAMETER_PX = 8.0
+#: Trials at least this wide (pixels) look at their window shrunk so that the detector sees the
+#: trial diameter in just over ``rodvision.ridges.MIN_FILTER_DIAMETER_PX`` pixels (see
+#: :func:`_trial_shrink`).
+COARSE_SHRINK_FROM_PX = 12.0
 #: A trial agrees with itself when its measured width is within this (natural log) of it (half
 #: the grid's step, and a little); among those, the one whose width the trials measuring it
 #: (within ``PLATEAU_FRACTION``) found the most long lines at, all together, wins: the rods' width
@@ -195,8 +201,9 @@ def coarse_trials(image, mask=None):
     """The rods' width measured at each trial diameter of a geometric grid.
 
     For each trial, the detector (without a length prior) runs on the darkest window of the
-    photo, shrunk so that the trial diameter is a few pixels, and the rods' width is measured
-    beside the lines it finds (:func:`diameter_from_edges`): those on the bright lines alone,
+    photo, shrunk so that a trial diameter of 12 pixels or more is seen in 8 (:func:`_trial_shrink`),
+    and the rods' width is measured on the window itself beside the lines it finds
+    (:func:`diameter_from_edges`): those on the bright lines alone,
     and those :func:`rodvision.detect.find_rods` keeps (found with the dark bodies too where that
     finds many more rods). A window too small for the rods (:func:`_cut_by_window`) is doubled
     until it holds enough of them. The search stops once larger trials find few lines either way.
@@ -212,9 +219,10 @@ def coarse_trials(image, mask=None):
     for trial_d in COARSE_DIAMETERS_PX:
         if 4 * trial_d > min(image.shape):
             break
-        shrink = max(1, int(trial_d // COARSE_WORK_DIAMETER_PX))
+        shrink = _trial_shrink(trial_d)
         size_px = int(max(COARSE_WINDOW_PX, COARSE_WINDOW_D * trial_d))
-        largest_px = min(COARSE_MAX_WINDOW_D * trial_d, COARSE_MAX_WORK_PX * shrink)
+        largest_px = min(COARSE_MAX_WINDOW_D * trial_d,
+                         COARSE_MAX_WORK_PX * max(1, int(trial_d // COARSE_WORK_DIAMETER_PX)))
         measured, cut = _trial_in_window(image, mask, darkness, trial_d, shrink, size_px)
         while cut and size_px < max(image.shape) and 2 * size_px <= largest_px:
             size_px *= 2
@@ -228,8 +236,10 @@ def coarse_trials(image, mask=None):
 
 
 def _trial_in_window(image, mask, darkness, trial_d, shrink, size_px):
-    """One trial of :func:`coarse_trials` on the darkest window ``size_px`` wide, shrunk
-    ``shrink`` times.
+    """One trial of :func:`coarse_trials` on the darkest window ``size_px`` wide: its lines found
+    on the window shrunk ``shrink`` times (:func:`_trial_shrink`), the rods' width measured
+    beside them on the window itself (on a 7.1 px trial's window shrunk to 4 px, the width of the
+    8 px rods of the benchmark photo came out 8.4 px, against 8.1 px on the window as it is).
 
     Returns
     -------
@@ -241,17 +251,56 @@ def _trial_in_window(image, mask, darkness, trial_d, shrink, size_px):
     from rodvision.detect import bodies_help, line_and_body_rods
 
     window, window_mask = _busiest_window(image, mask, size_px, darkness)
+    work, work_mask = window, window_mask
     if shrink > 1:
-        shape = (window.shape[1] // shrink, window.shape[0] // shrink)
-        window = cv2.resize(window, shape, interpolation=cv2.INTER_AREA)
+        shape = (max(int(round(window.shape[1] / shrink)), 1), max(int(round(window.shape[0] / shrink)), 1))
+        work = cv2.resize(window, shape, interpolation=cv2.INTER_AREA)
         if window_mask is not None:
-            window_mask = cv2.resize(window_mask.astype(np.uint8), shape, interpolation=cv2.INTER_NEAREST) > 0
-    on_lines, with_bodies = line_and_body_rods(window, trial_d / shrink, None, window_mask)
-    measured = {"lines": _measured_trial(window, on_lines, trial_d, shrink)}
+            work_mask = cv2.resize(window_mask.astype(np.uint8), shape, interpolation=cv2.INTER_NEAREST) > 0
+    on_lines, with_bodies = line_and_body_rods(work, trial_d / shrink, None, work_mask)
+    scale_xy = (window.shape[1] / work.shape[1], window.shape[0] / work.shape[0])
+    normalised = _edge_profile_image(window, trial_d)
+    measured = {"lines": _measured_trial(normalised, _scaled_lines(on_lines, *scale_xy), trial_d)}
     # Where the bodies do not help, find_rods keeps the lines alone: the same measurement.
-    measured["bodies"] = (_measured_trial(window, with_bodies, trial_d, shrink)
+    measured["bodies"] = (_measured_trial(normalised, _scaled_lines(with_bodies, *scale_xy), trial_d)
                           if bodies_help(on_lines, with_bodies) else measured["lines"])
-    return measured, _cut_by_window([on_lines, with_bodies], trial_d / shrink, min(window.shape))
+    return measured, _cut_by_window([on_lines, with_bodies], trial_d / shrink, min(work.shape))
+
+
+def _trial_shrink(trial_d):
+    """How many times a trial's window is shrunk for the detector: 1 below
+    ``COARSE_SHRINK_FROM_PX``; above, so that the detector sees the trial diameter in just over
+    ``rodvision.ridges.MIN_FILTER_DIAMETER_PX`` pixels (which it does not upsample): a 15.7 px
+    trial on a quarter of the pixels.
+
+    Not below: the counts of long lines of the thinner trials decide between close calls. Shrunk
+    by 1.16, the 9.3 px trial on a typical 3 px/D photo of alpha-30 rods found 19 lines along
+    bundles of rods instead of 12, and the calibration took the bundles for rods (D 9.3 px);
+    looked at unzoomed on a window enlarged 1.12 times, the 7.1 px trial (which the detector
+    upsamples twice) lost its look at the dark bodies, and so did the calibration of a hard
+    3 px/D photo of alpha-40 rods (D 7.9 px); shrunk to 4 px and upsampled twice, trials of 5.5
+    and 7.1 px on a clean 5 px/D photo blurred the rods' lines, found a third as many long lines
+    at 7.1 px and measured 4.8 px beside them at 5.5 px (5.0 px as they are).
+    """
+    if trial_d < COARSE_SHRINK_FROM_PX:
+        return 1.0
+    # A hair over the filter's diameter once shrunk, so that the detector does not upsample.
+    return trial_d / ridges.MIN_FILTER_DIAMETER_PX * (1.0 - 1e-9)
+
+
+def _scaled_lines(lines, scale_x, scale_y):
+    """Lines found on a window resized to ``1 / scale`` of its pixels (pixel centres mapped as
+    :func:`cv2.resize` maps them), in the pixels of the window itself: the columns
+    :func:`diameter_from_edges` reads."""
+    if scale_x == scale_y == 1.0:
+        return lines
+    theta = np.deg2rad(lines["angle_deg"].to_numpy(dtype=float))
+    length = lines["length_px"].to_numpy(dtype=float)
+    along_x, along_y = length * np.cos(theta) * scale_x, -length * np.sin(theta) * scale_y
+    return pd.DataFrame({"x_px": (lines["x_px"].to_numpy(dtype=float) + 0.5) * scale_x - 0.5,
+                         "y_px": (lines["y_px"].to_numpy(dtype=float) + 0.5) * scale_y - 0.5,
+                         "angle_deg": np.rad2deg(np.arctan2(-along_y, along_x)),
+                         "length_px": np.hypot(along_x, along_y)})
 
 
 def _cut_by_window(tables, d_px, window_px):
@@ -266,16 +315,15 @@ def _cut_by_window(tables, d_px, window_px):
     return lengths_px.size > 0 and np.quantile(lengths_px, 0.75) >= COARSE_CUT_FRACTION * window_px
 
 
-def _measured_trial(window, lines, trial_d, shrink):
-    """One trial of :func:`coarse_trials`, its lines found on a window shrunk ``shrink`` times:
-    (trial diameter, long lines found, width measured) in photo pixels, or None where the lines
-    show too few edges."""
-    d_px = trial_d / shrink
+def _measured_trial(normalised, lines, trial_d):
+    """One trial of :func:`coarse_trials`: (trial diameter, long lines found, width measured
+    beside them on ``normalised``, :func:`_edge_profile_image` of the window), or None where
+    the lines show too few edges."""
     try:
-        width_px = diameter_from_edges(window, lines, d_px)[0] * shrink
+        width_px = diameter_from_edges(None, lines, trial_d, normalised)[0]
     except InputError:
         return None
-    return float(trial_d), int((lines["length_px"] >= MIN_LINE_D * d_px).sum()), width_px
+    return float(trial_d), int((lines["length_px"] >= MIN_LINE_D * trial_d).sum()), width_px
 
 
 def _faded(trials):
@@ -340,7 +388,13 @@ def _busiest_window(image, mask, size_px, sums=None):
     return image[crop], None if mask is None else mask[crop]
 
 
-def diameter_from_edges(image, lines, guess_px):
+def _edge_profile_image(image, guess_px):
+    """The photo as :func:`diameter_from_edges` samples it: illumination-normalised over blocks
+    8 diameters of ``guess_px`` wide."""
+    return ridges.normalise_illumination(image, 8.0 * guess_px)
+
+
+def diameter_from_edges(image, lines, guess_px, normalised=None):
     """Rod diameter from where the photo climbs back to the background beside each line.
 
     For each line at least ``MIN_LINE_D`` long, the illumination-normalised photo is averaged
@@ -359,7 +413,8 @@ def diameter_from_edges(image, lines, guess_px):
     lines = lines[lines["length_px"] >= MIN_LINE_D * guess_px]
     if lines.empty:
         raise InputError("image: no rods seen (no straight bright lines found)")
-    normalised = ridges.normalise_illumination(image, 8.0 * guess_px)
+    if normalised is None:
+        normalised = _edge_profile_image(image, guess_px)
     background = float(np.median(normalised[normalised > 0.8])) if (normalised > 0.8).any() else 1.0
     step_px = max(guess_px / 40.0, 0.05)
     offsets = np.arange(step_px, PROFILE_REACH_D * guess_px, step_px)
