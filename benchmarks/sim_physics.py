@@ -11,6 +11,7 @@ measured with the project's own pile measures (rodvision.measures) in the bulk w
 - mean contact number of bulk rods; two rods touch when their exact gap is at most 0.05 D
   (paper: about 3.2 from alpha = 50 on, rising toward about 4.5 as alpha goes to 1)
 
+Each figure is the mean +- standard deviation over the piles (seeds 1 .. N).
 Mismatches are findings, not numbers to tune.
 
     /work/venv/bin/python benchmarks/sim_physics.py                  # alpha 1 2 5 10 20 50 100 1000, one pile each
@@ -50,7 +51,7 @@ def main():
     args = parser.parse_args()
 
     print(f"shape {args.shape}; contacts: exact gap <= {GAP_TOL_D} D; bulk window 1 L inside walls, floor, surface")
-    print(f"{'alpha':>6} {'piles':>5} {'rods':>6} {'bulk':>5} {'Q':>6} {'phi':>6} {'N L^2':>7} {'contacts':>8} "
+    print(f"{'alpha':>6} {'piles':>5} {'rods':>6} {'bulk':>5} {'Q (mean+-sd)':>12} {'phi':>12} {'N L^2':>12} {'contacts':>10} "
           f"{'build s':>8} | paper: {'Q':>4} {'contacts':>22} {'N L^2':>13}")
     for alpha in args.alphas:
         figures, rods, seconds = [], 0, 0.0
@@ -61,9 +62,11 @@ def main():
             rods += len(pile.table)
             figures.append(pile_figures(pile))
         mean = {key: np.nanmean([f[key] for f in figures]) for key in figures[0]}
-        print(f"{alpha:>6g} {args.piles:>5} {rods / args.piles:>6.0f} {mean['bulk_rods']:>5.0f} {mean['Q']:>6.3f} "
-              f"{mean['phi']:>6.3f} {mean['NL2']:>7.2f} {mean['contacts']:>8.2f} {seconds / args.piles:>8.1f} | "
-              f"{PAPER['Q']:>11} {PAPER['contacts'](alpha):>22} {PAPER['NL2'](alpha):>13}")
+        sd = {key: np.nanstd([f[key] for f in figures], ddof=1) if args.piles > 1 else np.nan for key in figures[0]}
+        print(f"{alpha:>6g} {args.piles:>5} {rods / args.piles:>6.0f} {mean['bulk_rods']:>5.0f} "
+              f"{mean['Q']:>6.3f}+-{sd['Q']:<5.3f} {mean['phi']:>6.3f}+-{sd['phi']:<5.3f} "
+              f"{mean['NL2']:>6.2f}+-{sd['NL2']:<5.2f} {mean['contacts']:>5.2f}+-{sd['contacts']:<4.2f} "
+              f"{seconds / args.piles:>8.1f} | {PAPER['Q']:>11} {PAPER['contacts'](alpha):>22} {PAPER['NL2'](alpha):>13}")
 
 
 if __name__ == "__main__":

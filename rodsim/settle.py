@@ -11,12 +11,21 @@ exact for continuous positions:
 * **No tunnelling.** The path is followed in sub-steps no longer than the current clearance:
   while every other rod, the floor and the walls are at least ``clearance`` away, no point of
   the rod may travel more than ``clearance - MARGIN_D`` in the next sub-step, so nothing can be
-  jumped over, however long the rod and the move. Near contact (clearance below
-  ``NEAR_D``) the rod advances by ``TRIAL_STEP_D`` and that pose is tested exactly against the
-  near rods; if it overlaps, the move ends at the last pose (the rod is left where it
-  overlapped nothing). A rod touching another can therefore still slide or roll off it; the
-  price is that a path may graze a corner by less than ``TRIAL_STEP_D`` on its way. Every
-  resting pose is exactly overlap-free, and rods come to rest less than ``NEAR_D`` apart.
+  jumped over, however long the rod and the move. Near contact (clearance below ``NEAR_D``)
+  the rod creeps by ``CREEP_STEP_D`` and that pose is tested exactly against every near rod;
+  when it overlaps something, the poses a creep of ``TRIAL_STEP_D`` at a time would have tried
+  on the way there are bisected, and the move ends at the last free one found, less than
+  ``TRIAL_STEP_D`` short of the first blocked one (as if the rod had crept ``TRIAL_STEP_D`` at
+  a time, a few tests instead of up to ``CREEP_STEPS``). A rod touching another can therefore
+  still slide or roll off it. Every resting pose is exactly overlap-free, and a rod stops
+  less than ``TRIAL_STEP_D`` from what stopped it.
+* **Grazing.** Between two free poses tested ``s`` apart no point of the rod moves more than
+  ``s``, so the path may pass through a corner it grazes by at most ``s / 2`` deep (a point
+  deeper than that inside the other rod would be inside it at one of the two poses too): at
+  most ``CREEP_STEP_D / 2`` = 5e-3 D here (a creep of ``TRIAL_STEP_D`` at a time: 5e-4 D).
+  Measured while building two alpha = 10 piles (150 and 400 rods; every accepted move's path
+  sampled every 2.5e-4 D): 6 of 90 000 accepted moves grazed, at most 6.7e-4 D deep (creeping
+  by ``TRIAL_STEP_D`` instead: none of 92 000).
 * **Lattice (optional).** With ``lattice > 0`` the drawn end point is snapped to the lattice
   node at or below it, and a move that cannot reach it is not made at all (rotation stays free).
 * **Settling.** Moves go on until the potential energy (sum of centre heights) has dropped by
@@ -48,10 +57,13 @@ from rodsim.geometry import (
 # tuples (atomically) on each call, a third of a move's time. The arithmetic is untouched, so the
 # moves are the same bit for bit.
 
-TRIAL_STEP_D = 1e-3
+TRIAL_STEP_D = 1e-3  # resolution of a stop: a rod rests closer than this (D) to what stopped it
+CREEP_STEPS = 10  # a step near contact is this many trial steps
+CREEP_STEP_D = CREEP_STEPS * TRIAL_STEP_D
 MARGIN_D = 0.5 * TRIAL_STEP_D
-NEAR_D = TRIAL_STEP_D + MARGIN_D
+NEAR_D = CREEP_STEP_D + MARGIN_D
 PROBE_CAP_D = NEAR_D + 2.0 * TRIAL_STEP_D
+NO_OVERLAP = -2  # what _first_overlap returns for a free pose (-1 is the floor or a wall)
 BOUND_SLACK_D = 1e-7  # far above the rounding of a gap bound (D), far below MARGIN_D
 
 Rods = namedtuple("Rods", "x y theta cos sin hx hy")
@@ -111,7 +123,7 @@ def gather_candidates(i, x, y, half_x, half_y, rods, box, cells, cell_scratch, o
 @njit(cache=True)
 def path_length(dx, dy, dtheta, box):
     """Longest distance any point of a rod travels on the path (dx, dy, dtheta), at most."""
-    return np.hypot(dx, dy) + abs(dtheta) * box.radius
+    return np.sqrt(dx * dx + dy * dy) + abs(dtheta) * box.radius
 
 
 @njit(cache=True, inline="always")
@@ -257,19 +269,75 @@ def _start_bounds(here, travel, n_cand, candidates, bounds, rods, box):
 
 
 @no_refcount_kernel
+def _first_overlap(pose, x_from, candidates, n_cand, rods, box):
+    """What the pose (centre, cosine, sine, half extents) overlaps: the floor or a wall (-1), else
+    the first of ``candidates[:n_cand]`` it overlaps (rods taken at their images nearest
+    ``x_from``), else :data:`NO_OVERLAP`."""
+    if box_clearance_extents(pose[0], pose[1], pose[4], pose[5], box.width, box.periodic) < 0.0:
+        return -1
+    for k in range(n_cand):
+        if _trial_overlaps(pose, x_from, candidates[k], rods, box):
+            return candidates[k]
+    return NO_OVERLAP
+
+
+@njit(cache=True, inline="always")
+def _fraction_at(t_from, k, travel):
+    """The fraction ``k`` trial steps (``TRIAL_STEP_D``) along a path of ``travel`` from ``t_from``, at most 1."""
+    return min(t_from + k * (TRIAL_STEP_D / travel), 1.0)
+
+
+@no_refcount_kernel
+def _last_free(t_from, k_free, blocker, path, candidates, n_cand, rods, box):
+    """The last free pose of a creep step from ``t_from``: the creep pose is blocked by ``blocker``.
+
+    The poses tried are those a creep of ``TRIAL_STEP_D`` at a time from ``t_from`` would try,
+    ``k = k_free + 1 .. CREEP_STEPS`` steps along (``k_free`` steps along is free): bisection
+    finds a free ``k`` whose next is blocked in a few tests, each of the floor, the walls and
+    every one of ``candidates[:n_cand]`` (every rod the creep step can reach). ``path`` is (x0,
+    y0, theta0, dx, dy, dtheta, travel): the start pose and the path (see :func:`_pose`) and its
+    :func:`path_length`.
+
+    Returns
+    -------
+    (float, int)
+        That free fraction, and what blocks the next (a rod, or -1 for the floor or a wall).
+    """
+    x0, y0, theta0, dx, dy, dtheta, travel = path
+    k_blocked = CREEP_STEPS
+    while k_blocked - k_free > 1:
+        k = (k_free + k_blocked) // 2
+        pose = _pose(_fraction_at(t_from, k, travel), x0, y0, theta0, dx, dy, dtheta, box)
+        hit = _first_overlap(pose, x0, candidates, n_cand, rods, box)
+        if hit == NO_OVERLAP:
+            k_free = k
+        else:
+            k_blocked, blocker = k, hit
+    return _fraction_at(t_from, k_free, travel), blocker
+
+
+@no_refcount_kernel
 def _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, bounds, hint, hint2):
     """How far rod ``i`` gets along the path (dx, dy, dtheta) before it would overlap something.
 
-    The first sub-step is a probe of ``TRIAL_STEP_D`` that looks only at rods within reach of
-    it, straight from the cells: a rod jammed in the pile (most attempts in a settled pile) is
+    The first sub-step is a probe that looks only at rods within ``PROBE_CAP_D`` of the rod,
+    straight from the cells: a rod jammed in the pile (most attempts in a settled pile) is
     found out at that cost. Later sub-steps work through the candidates that the whole path can
     reach, dropping those it can no longer reach.
 
+    Once a sub-step is near something (the floor, a wall or a rod), its step is a creep step
+    of ``CREEP_STEP_D`` whatever the other rods allow: the rest are not looked at for their
+    clearance, the first rod found near goes to the front of the candidates for the next
+    sub-step, and the pose one creep step on is tested against every candidate. If it
+    overlaps something, the stretch is bisected (:func:`_last_free`) and the rod stops less
+    than ``TRIAL_STEP_D`` short of it. A probe that is near first tests the pose
+    ``TRIAL_STEP_D`` along, and stops where it is if that pose overlaps: a rod at rest touches
+    its neighbours, and most moves push it into one of them.
+
     ``hint`` names a rod to look at first (the one that blocked rod ``i`` last time), then
-    ``hint2`` in the same way (-1 for none): if the first trial pose overlaps it, the move is
-    over before any cell is read. Only a near rod can overlap the trial pose (no point moves
-    more than ``TRIAL_STEP_D < NEAR_D`` to get there), so the answer is the same as without the
-    hints.
+    ``hint2`` in the same way (-1 for none): if the pose ``TRIAL_STEP_D`` along overlaps it,
+    the move is over before any cell is read. Only a near rod can overlap that pose, and the
+    near probe would test it against them all, so the answer is the same as without the hints.
 
     ``bounds`` is a scratch array as long as ``candidates``. While the path is followed,
     ``bounds[k]`` holds a lower bound on the gap to rod ``candidates[k]`` plus the distance (D)
@@ -277,10 +345,6 @@ def _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, 
     points travel, so a rod whose bound, less the distance travelled since, is still at least
     the current cap (and ``NEAR_D``) by a safe margin would leave the cap as it is, and is
     skipped. The answer is the same as without it.
-
-    Once a sub-step is near something (the floor, a wall or a rod), its step is a trial step
-    whatever the other rods allow, so the rest are only tested for overlapping the trial pose;
-    the first rod found near goes to the front of the candidates for the next sub-step.
 
     Returns
     -------
@@ -295,20 +359,13 @@ def _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, 
     y0 = rods.y[i]
     theta0 = rods.theta[i]
     motion = (dx, dy, abs(dtheta) * box.radius, travel)
-    # Poses are computed once each: the start is the rod's stored pose (what _pose gives at
-    # t = 0), the first trial pose is shared by the hint and the first sub-step (the same
-    # fraction), and a near sub-step's trial pose is the next sub-step's start.
-    start = (x0 + 0.0 * dx, y0 + 0.0 * dy, rods.cos[i], rods.sin[i], rods.hx[i], rods.hy[i])
-    next_here = start
-    next_there = start
-    have_there = False
+    path = (x0, y0, theta0, dx, dy, dtheta, travel)
+    # The start is the rod's stored pose (what _pose gives at t = 0); a near sub-step's creep
+    # pose is the next sub-step's start.
+    next_here = (x0 + 0.0 * dx, y0 + 0.0 * dy, rods.cos[i], rods.sin[i], rods.hx[i], rods.hy[i])
+    fine = _pose(_fraction_at(0.0, 1, travel), x0, y0, theta0, dx, dy, dtheta, box)
     for h in (hint, hint2):
-        if h < 0:
-            continue
-        if not have_there:
-            next_there = _pose(min(TRIAL_STEP_D / travel, 1.0), x0, y0, theta0, dx, dy, dtheta, box)
-            have_there = True
-        if _trial_overlaps(next_there, x0, h, rods, box):
+        if h >= 0 and _trial_overlaps(fine, x0, h, rods, box):
             return 0.0, h
     t = 0.0
     left = travel
@@ -316,21 +373,14 @@ def _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, 
     n_cand = -1  # candidates for the whole path not gathered yet
     while True:
         here = next_here
-        trial = min(TRIAL_STEP_D, left)
-        t_trial = min(t + trial / travel, 1.0)
-        there = here  # the trial pose, computed when something is near
+        creep = min(CREEP_STEP_D, left)
+        t_creep = _fraction_at(t, CREEP_STEPS, travel)
         probe = n_cand < 0
         cap = PROBE_CAP_D if probe else left + MARGIN_D
-        near = False
         wall = _box_cap(here, motion, cap, box)
-        if wall >= 0.0:
+        near = wall < 0.0
+        if not near:
             cap = wall
-        else:
-            near = True
-            there = next_there if have_there else _pose(t_trial, x0, y0, theta0, dx, dy, dtheta, box)
-            have_there = True
-            if box_clearance_extents(there[0], there[1], there[4], there[5], box.width, box.periodic) < 0.0:
-                return t, -1
         if probe:  # only rods within PROBE_CAP_D of the rod's bounding box can matter
             n_cand = gather_candidates(
                 i, x0, y0, here[4] + PROBE_CAP_D, here[5] + PROBE_CAP_D,
@@ -357,9 +407,7 @@ def _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, 
                 bounds[kept] = bound
             candidates[kept] = j
             kept += 1
-            if near:  # the step is a trial step whatever rod j allows: only an overlap can matter
-                if _trial_overlaps(there, here[0], j, rods, box):
-                    return t, j
+            if near:  # the step is a creep step whatever rod j allows
                 continue
             clearance, lower = _rod_clearance(rods.x[j], rods.y[j], rods.cos[j], rods.sin[j], rods.hx[j], rods.hy[j],
                                               here, motion, cap, box)
@@ -369,14 +417,22 @@ def _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, 
                 cap = clearance
                 continue
             near = True
-            there = next_there if have_there else _pose(t_trial, x0, y0, theta0, dx, dy, dtheta, box)
-            have_there = True
-            if _trial_overlaps(there, here[0], j, rods, box):
-                return t, j
             if not probe:  # looked at first in the next sub-step, it makes that one near at once
                 _swap(candidates, bounds, 0, kept - 1)
         n_cand = kept
-        step = trial if near else cap - MARGIN_D
+        there = here
+        if near:
+            k_free = 0
+            if probe:
+                hit = _first_overlap(fine, x0, candidates, n_cand, rods, box)
+                if hit != NO_OVERLAP:
+                    return 0.0, hit
+                k_free = 1
+            there = _pose(t_creep, x0, y0, theta0, dx, dy, dtheta, box)
+            hit = _first_overlap(there, here[0], candidates, n_cand, rods, box)
+            if hit != NO_OVERLAP:
+                return _last_free(t, k_free, hit, path, candidates, n_cand, rods, box)
+        step = creep if near else cap - MARGIN_D
         if step >= left:
             return 1.0, -1
         if probe:  # every rod the rest of the path may reach: its bounding box along the path, grown
@@ -388,10 +444,12 @@ def _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, 
                 rods, box, cells, cell_scratch, candidates,
             )
             n_cand = _start_bounds(here, travel, n_cand, candidates, bounds, rods, box)
-        t_next = t + step / travel
-        next_here = there if near and t_next == t_trial else _pose(t_next, x0, y0, theta0, dx, dy, dtheta, box)
-        have_there = False
-        t = t_next
+        if near:  # on the grid of trial steps from where the rod came near
+            t = t_creep
+            next_here = there
+        else:
+            t += step / travel
+            next_here = _pose(t, x0, y0, theta0, dx, dy, dtheta, box)
         left -= step
         travelled += step
 

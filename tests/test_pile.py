@@ -12,7 +12,7 @@ from rodsim.cli import main as rodsim_main
 from rodsim.errors import InputError
 from rodsim.geometry import SHAPES
 from rodsim.pile import build_pile, pile_state, write_pile
-from rodsim.settle import NEAR_D, attempt_move, draw_move
+from rodsim.settle import TRIAL_STEP_D, attempt_move, draw_move
 
 
 def _outline(row, shape):
@@ -87,8 +87,8 @@ def test_no_tunnelling_a_long_rod_falling_fast_stops_on_a_thin_rod(shape):
     rods, box, cells = _state([(5000.0, 300.0, 0.0), (5100.0, 302.0, 0.0)], alpha=1000, shape=shape)
     moved, drop = _move(1, 0.0, -160.0, 0.0, rods, box, cells)
     assert moved
-    assert 301.0 <= rods.y[1] < 301.0 + NEAR_D  # resting on rod 0
-    assert drop == pytest.approx(1.0, abs=NEAR_D)
+    assert 301.0 <= rods.y[1] < 301.0 + TRIAL_STEP_D  # resting on rod 0
+    assert drop == pytest.approx(1.0, abs=TRIAL_STEP_D)
     # The same with a crossing rod falling and turning: it stops on rod 0, above it.
     rods, box, cells = _state([(5000.0, 300.0, 0.0), (5000.0, 305.0, 0.002)], alpha=1000, shape=shape)
     moved, _ = _move(1, 0.0, -150.0, -0.004, rods, box, cells)
@@ -106,7 +106,7 @@ def test_a_rod_touching_another_can_still_slide_off_it():
     assert moved and rods.x[1] == pytest.approx(62.9) and drop == 0.0
     # ... and once clear of rod 0 the rod falls to the floor.
     moved, drop = _move(1, 0.0, -1.5, 0.0, rods, box, cells)
-    assert moved and 0.5 <= rods.y[1] < 0.5 + NEAR_D
+    assert moved and 0.5 <= rods.y[1] < 0.5 + TRIAL_STEP_D
 
 
 @pytest.mark.parametrize("shape", list(SHAPES))
