@@ -62,7 +62,6 @@ CREEP_STEPS = 10  # a step near contact is this many trial steps
 CREEP_STEP_D = CREEP_STEPS * TRIAL_STEP_D
 MARGIN_D = 0.5 * TRIAL_STEP_D
 NEAR_D = CREEP_STEP_D + MARGIN_D
-PROBE_CAP_D = NEAR_D + 2.0 * TRIAL_STEP_D
 NO_OVERLAP = -2  # what _first_overlap returns for a free pose (-1 is the floor or a wall)
 BOUND_SLACK_D = 1e-7  # far above the rounding of a gap bound (D), far below MARGIN_D
 
@@ -238,16 +237,17 @@ def _swap(candidates, bounds, a, b):
 
 
 @no_refcount_kernel
-def _start_bounds(here, travel, n_cand, candidates, bounds, rods, box):
+def _start_bounds(here, reach, n_cand, candidates, bounds, rods, box):
     """Lower bounds on the gaps from the pose ``here`` to the first ``n_cand`` candidates, in ``bounds``;
     return how many candidates are kept.
 
     Each bound is the separating-axis margin (see :func:`gap_lower_bound_cs`). A rod at least
-    ``travel + NEAR_D`` away is dropped: on a path of length ``travel`` it can neither come
-    near nor lower a cap. The candidate with the smallest bound is swapped to the front, so
-    that the first sub-step looks at it first: the cap it sets lets the bounds of the others
-    skip them. The cap is a minimum over the candidates, so their order changes at most which
-    overlapping rod is named as the blocker (a hint), never how far the rod gets.
+    ``reach`` away is dropped (for the whole path, its length plus ``NEAR_D``: on it the rod
+    can neither come near nor lower a cap). The candidate with the smallest bound is swapped to
+    the front, so that the next sub-step looks at it first: the cap it sets lets the bounds of
+    the others skip them, and it is the likeliest to overlap a trial pose. The cap is a minimum
+    over the candidates, so their order changes at most which overlapping rod is named as the
+    blocker (a hint), never how far the rod gets.
     """
     kept = 0
     first = 0  # where the smallest bound kept so far is
@@ -262,7 +262,7 @@ def _start_bounds(here, travel, n_cand, candidates, bounds, rods, box):
         bounds[kept] = bound
         if bound < bounds[first]:  # never true for a rod dropped next, unless nothing is kept yet
             first = kept
-        kept += bound - BOUND_SLACK_D < travel + NEAR_D  # branch-free: dropped rods are overwritten
+        kept += bound - BOUND_SLACK_D < reach  # branch-free: dropped rods are overwritten
     if kept > 0:
         _swap(candidates, bounds, 0, first)
     return kept
@@ -317,27 +317,77 @@ def _last_free(t_from, k_free, blocker, path, candidates, n_cand, rods, box):
 
 
 @no_refcount_kernel
+def _clearance_cap(here, motion, cap, near, travelled, left, n_cand, candidates, bounds, rods, box):
+    """Look at the candidates from the pose ``here`` after the first sub-step: lower the cap, or find one near.
+
+    ``motion`` is as in :func:`_rod_clearance`; ``travelled`` the distance (D) any point of the
+    rod may have moved so far and ``left`` what is left of the path. Rods the rest of the path
+    cannot reach are dropped from ``candidates[:n_cand]`` (and ``bounds``, see
+    :func:`_follow_path`), rods whose bound keeps them out of the way are kept without a look,
+    and the first rod found near goes to the front. Once the sub-step is near (``near`` on
+    entry, or a rod found near), the others are no longer looked at for their clearance.
+
+    Returns
+    -------
+    (int, float, bool)
+        How many candidates are kept, the cap and whether the sub-step is near.
+    """
+    kept = 0
+    out_of_reach = 2.0 * box.radius + left + MARGIN_D
+    for k in range(n_cand):
+        j = candidates[k]
+        bound = bounds[k]
+        clear = bound - travelled - BOUND_SLACK_D  # rod j is at least this far
+        if clear >= (NEAR_D if near else max(cap, NEAR_D)):  # too far to lower the cap or be near
+            candidates[kept] = j
+            bounds[kept] = bound
+            # dropped (branch-free) when the rest of the path cannot bring it near either
+            kept += clear < left + NEAR_D
+            continue
+        ox = _offset_x(rods.x[j] - here[0], box)
+        oy = rods.y[j] - here[1]
+        if ox * ox + oy * oy >= out_of_reach * out_of_reach:
+            continue  # the rest of the path cannot reach rod j
+        bounds[kept] = bound
+        candidates[kept] = j
+        kept += 1
+        if near:  # the step is a creep step whatever rod j allows
+            continue
+        clearance, lower = _rod_clearance(rods.x[j], rods.y[j], rods.cos[j], rods.sin[j], rods.hx[j], rods.hy[j],
+                                          here, motion, cap, box)
+        if lower + travelled > bound:
+            bounds[kept - 1] = lower + travelled
+        if clearance >= 0.0:
+            cap = clearance
+            continue
+        near = True
+        _swap(candidates, bounds, 0, kept - 1)  # looked at first in the next sub-step, it makes that one near at once
+    return kept, cap, near
+
+
+@no_refcount_kernel
 def _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, bounds, hint, hint2):
     """How far rod ``i`` gets along the path (dx, dy, dtheta) before it would overlap something.
 
-    The first sub-step is a probe that looks only at rods within ``PROBE_CAP_D`` of the rod,
-    straight from the cells: a rod jammed in the pile (most attempts in a settled pile) is
-    found out at that cost. Later sub-steps work through the candidates that the whole path can
-    reach, dropping those it can no longer reach.
+    The first sub-step is a probe: a creep step (below) among the rods that it can reach,
+    straight from the cells (bounding boxes, then separating-axis margins less than the step).
+    It first tests the pose ``TRIAL_STEP_D`` along, and the rod stops where it is if that
+    overlaps: a rod at rest touches its neighbours, and most moves (most attempts in a settled
+    pile) push it into one of them. Most of the rest stop within the probe too. Later sub-steps
+    work through the candidates that the whole path can reach, dropping those it can no longer
+    reach.
 
     Once a sub-step is near something (the floor, a wall or a rod), its step is a creep step
     of ``CREEP_STEP_D`` whatever the other rods allow: the rest are not looked at for their
     clearance, the first rod found near goes to the front of the candidates for the next
     sub-step, and the pose one creep step on is tested against every candidate. If it
     overlaps something, the stretch is bisected (:func:`_last_free`) and the rod stops less
-    than ``TRIAL_STEP_D`` short of it. A probe that is near first tests the pose
-    ``TRIAL_STEP_D`` along, and stops where it is if that pose overlaps: a rod at rest touches
-    its neighbours, and most moves push it into one of them.
+    than ``TRIAL_STEP_D`` short of it.
 
-    ``hint`` names a rod to look at first (the one that blocked rod ``i`` last time), then
-    ``hint2`` in the same way (-1 for none): if the pose ``TRIAL_STEP_D`` along overlaps it,
-    the move is over before any cell is read. Only a near rod can overlap that pose, and the
-    near probe would test it against them all, so the answer is the same as without the hints.
+    The floor and the walls, then ``hint`` (the rod that blocked rod ``i`` last time), then
+    ``hint2`` (-1 for none) are looked at first: if the pose ``TRIAL_STEP_D`` along overlaps
+    one, the move is over before any cell is read. The probe would test that pose against them
+    all, so the answer is the same as without the hints.
 
     ``bounds`` is a scratch array as long as ``candidates``. While the path is followed,
     ``bounds[k]`` holds a lower bound on the gap to rod ``candidates[k]`` plus the distance (D)
@@ -364,6 +414,8 @@ def _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, 
     # pose is the next sub-step's start.
     next_here = (x0 + 0.0 * dx, y0 + 0.0 * dy, rods.cos[i], rods.sin[i], rods.hx[i], rods.hy[i])
     fine = _pose(_fraction_at(0.0, 1, travel), x0, y0, theta0, dx, dy, dtheta, box)
+    if box_clearance_extents(fine[0], fine[1], fine[4], fine[5], box.width, box.periodic) < 0.0:
+        return 0.0, -1
     for h in (hint, hint2):
         if h >= 0 and _trial_overlaps(fine, x0, h, rods, box):
             return 0.0, h
@@ -376,50 +428,17 @@ def _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, 
         creep = min(CREEP_STEP_D, left)
         t_creep = _fraction_at(t, CREEP_STEPS, travel)
         probe = n_cand < 0
-        cap = PROBE_CAP_D if probe else left + MARGIN_D
-        wall = _box_cap(here, motion, cap, box)
-        near = wall < 0.0
-        if not near:
-            cap = wall
-        if probe:  # only rods within PROBE_CAP_D of the rod's bounding box can matter
-            n_cand = gather_candidates(
-                i, x0, y0, here[4] + PROBE_CAP_D, here[5] + PROBE_CAP_D,
-                rods, box, cells, cell_scratch, candidates,
-            )
-        kept = 0
-        out_of_reach = 2.0 * box.radius + left + MARGIN_D
-        for k in range(n_cand):
-            j = candidates[k]
-            bound = -np.inf
-            if not probe:
-                bound = bounds[k]
-                clear = bound - travelled - BOUND_SLACK_D  # rod j is at least this far
-                if clear >= (NEAR_D if near else max(cap, NEAR_D)):  # too far to lower the cap or be near
-                    candidates[kept] = j
-                    bounds[kept] = bound
-                    # dropped (branch-free) when the rest of the path cannot bring it near either
-                    kept += clear < left + NEAR_D
-                    continue
-                ox = _offset_x(rods.x[j] - here[0], box)
-                oy = rods.y[j] - here[1]
-                if ox * ox + oy * oy >= out_of_reach * out_of_reach:
-                    continue  # the rest of the path cannot reach rod j
-                bounds[kept] = bound
-            candidates[kept] = j
-            kept += 1
-            if near:  # the step is a creep step whatever rod j allows
-                continue
-            clearance, lower = _rod_clearance(rods.x[j], rods.y[j], rods.cos[j], rods.sin[j], rods.hx[j], rods.hy[j],
-                                              here, motion, cap, box)
-            if not probe and lower + travelled > bound:
-                bounds[kept - 1] = lower + travelled
-            if clearance >= 0.0:
-                cap = clearance
-                continue
+        if probe:  # a creep step: only the rods it can reach matter
+            reach = creep + BOUND_SLACK_D
+            n_cand = gather_candidates(i, x0, y0, here[4] + reach, here[5] + reach, rods, box, cells, cell_scratch,
+                                       candidates)
+            n_cand = _start_bounds(here, reach, n_cand, candidates, bounds, rods, box)
             near = True
-            if not probe:  # looked at first in the next sub-step, it makes that one near at once
-                _swap(candidates, bounds, 0, kept - 1)
-        n_cand = kept
+        else:
+            cap = _box_cap(here, motion, left + MARGIN_D, box)
+            near = cap < 0.0
+            n_cand, cap, near = _clearance_cap(here, motion, cap, near, travelled, left, n_cand, candidates, bounds,
+                                               rods, box)
         there = here
         if near:
             k_free = 0
@@ -443,7 +462,7 @@ def _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, 
                 0.5 * abs(dy) + min(box.radius, here[5] + abs(dtheta) * box.radius) + sweep,
                 rods, box, cells, cell_scratch, candidates,
             )
-            n_cand = _start_bounds(here, travel, n_cand, candidates, bounds, rods, box)
+            n_cand = _start_bounds(here, travel + NEAR_D, n_cand, candidates, bounds, rods, box)
         if near:  # on the grid of trial steps from where the rod came near
             t = t_creep
             next_here = there
