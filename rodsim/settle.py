@@ -23,9 +23,9 @@ exact for continuous positions:
   ``s``, so the path may pass through a corner it grazes by at most ``s / 2`` deep (a point
   deeper than that inside the other rod would be inside it at one of the two poses too): at
   most ``CREEP_STEP_D / 2`` = 5e-3 D here (a creep of ``TRIAL_STEP_D`` at a time: 5e-4 D).
-  Measured while building two alpha = 10 piles (150 and 400 rods; every accepted move's path
-  sampled every 2.5e-4 D): 6 of 90 000 accepted moves grazed, at most 6.7e-4 D deep (creeping
-  by ``TRIAL_STEP_D`` instead: none of 92 000).
+  Measured while building an alpha = 10 pile of 400 rods (seed 2; every accepted move's path
+  sampled every 2.5e-4 D): 4 of 71 000 accepted moves grazed, at most 1.5e-3 D deep (creeping
+  by ``TRIAL_STEP_D`` instead: none of 64 000).
 * **Lattice (optional).** With ``lattice > 0`` the drawn end point is snapped to the lattice
   node at or below it, and a move that cannot reach it is not made at all (rotation stays free).
 * **Settling.** Moves go on until the potential energy (sum of centre heights) has dropped by
