@@ -95,6 +95,15 @@ SIZED_BODY_GAIN = 1.15
 #: A line of the dark bodies that a sharper line this many diameters or more beside it drops
 #: is moved to one diameter from that line (see :func:`_move_beside`).
 BESIDE_MIN_D = 0.4
+#: The line level is also measured this many diameters across each line, along its normal
+#: (see :func:`_level_beside`): one diameter out, where a neighbour in a bundle lies
+#: (:func:`_move_beside`); half a diameter and three quarters out, where the axes and the outer
+#: rims of two rods lie if the line is the seam between them (:func:`_is_seam`).
+BESIDE_OFFSETS_D = {"level_beside_plus": 1.0, "level_beside_minus": -1.0, "level_half_plus": 0.5,
+                    "level_half_minus": -0.5, "level_rim_plus": 0.75, "level_rim_minus": -0.75}
+#: A line of the dark bodies is the seam between two rods side by side when the photo half a
+#: diameter to either side of it (their axes) is brighter than along it by this much.
+SEAM_CONTRAST = 0.1
 #: Rods scoring below this are dropped.
 MIN_SCORE = 0.3
 #: A line seen on the dark rod bodies is stretched along its axis while the photo there stays
@@ -313,8 +322,8 @@ def _line_candidates(seen, noise, level_image, diameter_px, length_px, mask, zoo
         rods["line_level"] = _median_along_middle(smoothed_level, rods)
     if length_px and zoom > 1:
         rods = _extend_to_dark_extent(smoothed_level, rods, length_px)
-    for name, sign in (("level_beside_plus", 1.0), ("level_beside_minus", -1.0)):
-        rods[name] = _level_beside(smoothed_level, rods, sign * diameter_px)
+    for name, offset_d in BESIDE_OFFSETS_D.items():
+        rods[name] = _level_beside(smoothed_level, rods, offset_d * diameter_px)
     return rods
 
 
@@ -461,8 +470,10 @@ def _drop_overlaps(rods, diameter_px, length_px=None, slit_cut=MAX_LINE_LEVEL):
     (:func:`_take_longer_ends`). A line seen on the dark bodies that lost to a sharper
     line half a diameter or so beside it is the neighbour of that line's rod in a bundle, seen
     off its axis: it is moved to one diameter beside the sharper line if the photo there is as
-    dark as a rod (:func:`_move_beside`), and kept if it clashes with no better line there.
-    Both need the length prior: without it (the calibration's trials, which measure the
+    dark as a rod (:func:`_move_beside`), and kept if it clashes with no better line there. A
+    line of the dark bodies kept on the seam between two rods side by side (:func:`_is_seam`)
+    is replaced by the two rods' lines beside it, which are judged again with the others.
+    These need the length prior: without it (the calibration's trials, which measure the
     diameter) lines are neither stretched nor moved by one diameter, which would set the
     spacing being measured.
     """
@@ -472,10 +483,46 @@ def _drop_overlaps(rods, diameter_px, length_px=None, slit_cut=MAX_LINE_LEVEL):
         return rods[dropped_by < 0]
     rods = _take_longer_ends(rods, dropped_by, diameter_px, length_px)
     rods, moved = _move_beside(rods, dropped_by, diameter_px, slit_cut)
-    if moved.any():
-        rods = rods[(dropped_by < 0) | moved]
+    seams = (dropped_by < 0) & _is_seam(rods, slit_cut)
+    if moved.any() or seams.any():
+        rods = pd.concat([rods[((dropped_by < 0) | moved) & ~seams], *_seam_sides(rods[seams], diameter_px)],
+                         ignore_index=True)
         rods, dropped_by = _clash_winners(rods, _rank(rods), diameter_px, _side_by_side)
     return rods[dropped_by < 0]
+
+
+def _is_seam(rods, slit_cut):
+    """Per row, whether the line is one of the dark bodies' lying on the seam between two rods
+    side by side (see :func:`_seam_sides`).
+
+    On a pair of thin rods touching side by side, neither showing its bright line, the look at
+    the dark bodies sees one band two diameters wide, and its axis is the dark seam between the
+    rods. Such a line is darker than the photo half a diameter to either side of it (by
+    ``SEAM_CONTRAST`` at least: there lie the rods' axes), and the photo is as dark as a rod
+    (at most ``slit_cut``) out to three quarters of a diameter on both sides (the two rods'
+    outer rims; beside a single rod's axis that far out lies the background), and alike there
+    (within ``SEAM_CONTRAST``: the seam lies midway between two alike rods; beside a rod at the
+    edge of a bundle, whose weak line the bodies see, the background outside it is brighter
+    than the neighbour on its other side).
+    """
+    looks = rods.get("look", pd.Series("plain", index=rods.index)).to_numpy()
+    if not (looks == "body").any():
+        return np.zeros(len(rods), bool)
+    half = rods[["level_half_plus", "level_half_minus"]].to_numpy()
+    rims = rods[["level_rim_plus", "level_rim_minus"]].to_numpy()
+    return ((looks == "body") & (half.min(axis=1) >= rods["line_level"].to_numpy() + SEAM_CONTRAST)
+            & (half.max(axis=1) <= slit_cut) & (rims.max(axis=1) <= slit_cut)
+            & (np.abs(rims[:, 0] - rims[:, 1]) <= SEAM_CONTRAST))
+
+
+def _seam_sides(seams, diameter_px):
+    """The two lines of the rods beside each seam (:func:`_is_seam`): moved half a diameter to
+    either side, each with the level on its axis as its ``line_level``, the seam's score and
+    extent kept."""
+    theta = np.deg2rad(seams["angle_deg"].to_numpy())
+    return [seams.assign(x_px=seams["x_px"] + sign * 0.5 * diameter_px * np.sin(theta),
+                         y_px=seams["y_px"] + sign * 0.5 * diameter_px * np.cos(theta), line_level=seams[name])
+            for sign, name in ((1.0, "level_half_plus"), (-1.0, "level_half_minus"))]
 
 
 def _rank(rods):

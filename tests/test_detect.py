@@ -150,19 +150,21 @@ def test_a_body_line_beside_a_sharper_line_is_moved_to_the_neighbouring_rod():
     # axis, the second goes.
     lines = pd.DataFrame({"x_px": 100.0, "y_px": [50.0, 55.5, 52.75], "angle_deg": 0.0, "length_px": 50.0,
                           "score": [0.9, 0.8, 0.6], "look": ["body", "body", "plain"], "line_level": 0.5,
-                          "level_beside_plus": 0.5, "level_beside_minus": 1.0})
+                          "level_beside_plus": 0.5, "level_beside_minus": 1.0, "level_half_plus": 0.5,
+                          "level_half_minus": 0.5, "level_rim_plus": 0.5, "level_rim_minus": 0.5})
     kept = _drop_overlaps(lines, 5.0, 50.0, slit_cut=0.7).sort_values("y_px")
     assert kept["y_px"].tolist() == pytest.approx([52.75, 57.75])
     assert kept["look"].tolist() == ["plain", "body"]
 
 
 def test_a_rod_seen_short_on_its_line_and_whole_on_its_body_keeps_the_whole_length():
-    from rodvision.detect import _drop_overlaps
+    from rodvision.detect import BESIDE_OFFSETS_D, _drop_overlaps
 
     # One rod along x from 50 to 100 px (5 px/D): its bright line seen from 60 to 85, its dark
     # body over the whole rod 0.2 D beside it; and a second rod end to end with it, seen whole.
     lines = pd.DataFrame({"x_px": [72.5, 75.0, 126.0], "y_px": [40.0, 41.0, 40.0], "angle_deg": 0.0,
-                          "length_px": [25.0, 50.0, 50.0], "score": [0.9, 0.9, 0.9], "look": ["plain", "body", "plain"]})
+                          "length_px": [25.0, 50.0, 50.0], "score": [0.9, 0.9, 0.9], "look": ["plain", "body", "plain"],
+                          "line_level": 0.5, **{name: 0.5 for name in BESIDE_OFFSETS_D}})
     kept = _drop_overlaps(lines, 5.0, 50.0).sort_values("x_px")
     assert kept["x_px"].tolist() == pytest.approx([75.0, 126.0])
     assert kept["y_px"].tolist() == pytest.approx([40.0, 40.0])  # placed across by the sharper look
