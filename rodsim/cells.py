@@ -22,11 +22,14 @@ no_refcount_kernel = njit(cache=True, _nrt=False)
 Grid = namedtuple("Grid", "width_x width_y n_cols n_rows")
 Grid.__doc__ = "Cell width and height (D) and the number of cell columns and rows."
 
-Cells = namedtuple("Cells", "grid counts members rod_cell rod_slot")
+Cells = namedtuple("Cells", "grid counts members boxes rod_cell rod_slot")
 Cells.__doc__ = """The cell list: its :data:`Grid` and the member arrays.
 
 counts[c] rods live in cell c, listed in members[c, :counts[c]]; rod i lives in cell rod_cell[i]
-at position rod_slot[i] of that list (-1 for rods not in the list yet).
+at position rod_slot[i] of that list (-1 for rods not in the list yet). boxes[c, k] is the
+bounding box of rod members[c, k]: centre x, y and half extents hx, hy (D), kept beside the
+member so that a lookup reads one contiguous row (they are set by :func:`fill_boxes`, then kept
+up to date by :func:`move_rod`).
 """
 
 
@@ -62,6 +65,7 @@ def make_cells(x, y, n_placed, box_width, y_top, min_width, rod_radius, rod_area
         Grid(width_x, float(min_width), n_cols, n_rows),
         np.zeros(n_cols * n_rows, dtype=np.int64),
         np.empty((n_cols * n_rows, capacity), dtype=np.int64),
+        np.empty((n_cols * n_rows, capacity, 4)),
         np.full(x.size, -1, dtype=np.int64),
         np.full(x.size, -1, dtype=np.int64),
     )
@@ -85,6 +89,24 @@ def cell_of(x, y, grid):
 
 
 @no_refcount_kernel
+def fill_boxes(x, y, hx, hy, cells):
+    """Write the bounding box (centre x, y, half extents hx, hy, per rod) of every listed rod into ``cells.boxes``."""
+    for cell in range(cells.counts.size):
+        for k in range(cells.counts[cell]):
+            j = cells.members[cell, k]
+            _set_box(cell, k, x[j], y[j], hx[j], hy[j], cells)
+
+
+@njit(cache=True, inline="always")
+def _set_box(cell, slot, x, y, hx, hy, cells):
+    """Write one bounding box into ``cells.boxes[cell, slot]``."""
+    cells.boxes[cell, slot, 0] = x
+    cells.boxes[cell, slot, 1] = y
+    cells.boxes[cell, slot, 2] = hx
+    cells.boxes[cell, slot, 3] = hy
+
+
+@no_refcount_kernel
 def insert_rod(i, cell, cells):
     """Put rod ``i`` into ``cell``."""
     slot = cells.counts[cell]
@@ -104,6 +126,8 @@ def remove_rod(i, cells):
     last = cells.counts[cell] - 1
     moved = cells.members[cell, last]
     cells.members[cell, slot] = moved
+    for m in range(4):
+        cells.boxes[cell, slot, m] = cells.boxes[cell, last, m]
     cells.rod_slot[moved] = slot
     cells.counts[cell] = last
     cells.rod_cell[i] = -1
@@ -111,12 +135,15 @@ def remove_rod(i, cells):
 
 
 @no_refcount_kernel
-def move_rod(i, x, y, cells):
-    """Update the cell of rod ``i`` after its centre moved to (x, y)."""
+def move_rod(i, x, y, hx, hy, cells):
+    """Update the cell and bounding box of rod ``i`` after it moved to centre (x, y), half extents (hx, hy)
+    (a rod not listed yet joins the list)."""
     cell = cell_of(x, y, cells.grid)
     if cell != cells.rod_cell[i]:
-        remove_rod(i, cells)
+        if cells.rod_cell[i] >= 0:
+            remove_rod(i, cells)
         insert_rod(i, cell, cells)
+    _set_box(cell, cells.rod_slot[i], x, y, hx, hy, cells)
 
 
 @no_refcount_kernel
@@ -135,9 +162,14 @@ def cells_in_range(x_low, x_high, y_low, y_high, grid, periodic, out):
         col_high = min(col_high, grid.n_cols - 1)
     row_low = max(int(np.floor(y_low / grid.width_y)), 0)
     row_high = min(int(np.floor(y_high / grid.width_y)), grid.n_rows - 1)
+    first_col = col_low % grid.n_cols  # the one division: the columns are then counted on, wrapping
     count = 0
     for row in range(row_low, row_high + 1):
-        for col in range(col_low, col_high + 1):
-            out[count] = row * grid.n_cols + col % grid.n_cols
+        col = first_col
+        for _ in range(col_high - col_low + 1):
+            out[count] = row * grid.n_cols + col
             count += 1
+            col += 1
+            if col == grid.n_cols:
+                col = 0
     return count

@@ -191,8 +191,18 @@ def _separating_axis(x1, y1, c1, s1, hl1, hd1, x2, y2, c2, s2, hl2, hd2):
 
 @njit(cache=True)
 def _rectangle_separation(x1, y1, c1, s1, hl1, hd1, x2, y2, c2, s2, hl2, hd2):
-    """Separating-axis margin of two rectangles (see :func:`_separating_axis`)."""
-    return _separating_axis(x1, y1, c1, s1, hl1, hd1, x2, y2, c2, s2, hl2, hd2)[0]
+    """Separating-axis margin of two rectangles: the margin of :func:`_separating_axis` (the same
+    number), without its axis, as a maximum rather than a search."""
+    dx = x2 - x1
+    dy = y2 - y1
+    cos_rel = abs(c1 * c2 + s1 * s2)
+    sin_rel = abs(c1 * s2 - s1 * c2)
+    return max(
+        abs(dx * c1 + dy * s1) - (hl1 + cos_rel * hl2 + sin_rel * hd2),
+        abs(dx * -s1 + dy * c1) - (hd1 + sin_rel * hl2 + cos_rel * hd2),
+        abs(dx * c2 + dy * s2) - (hl2 + cos_rel * hl1 + sin_rel * hd1),
+        abs(dx * -s2 + dy * c2) - (hd2 + sin_rel * hl1 + cos_rel * hd1),
+    )
 
 
 @njit(cache=True)
@@ -228,6 +238,14 @@ def gap_lower_bound_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, lengt
     (float, float, float)
     """
     return _separating_axis(
+        x1, y1, c1, s1, 0.5 * length1, 0.5 * diameter1, x2, y2, c2, s2, 0.5 * length2, 0.5 * diameter2
+    )
+
+
+@njit(cache=True)
+def gap_margin_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2, diameter2):
+    """The margin of :func:`gap_lower_bound_cs` alone (the same number, found more cheaply)."""
+    return _rectangle_separation(
         x1, y1, c1, s1, 0.5 * length1, 0.5 * diameter1, x2, y2, c2, s2, 0.5 * length2, 0.5 * diameter2
     )
 

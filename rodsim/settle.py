@@ -41,10 +41,11 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
-from rodsim.cells import cell_of, cells_in_range, insert_rod, move_rod, no_refcount_kernel
+from rodsim.cells import cell_of, cells_in_range, fill_boxes, move_rod, no_refcount_kernel
 from rodsim.geometry import (
     box_clearance_extents,
     gap_lower_bound_cs,
+    gap_margin_cs,
     half_extents_cs,
     rod_gap_cs,
     rod_gap_given_bound_cs,
@@ -112,10 +113,10 @@ def gather_candidates(i, x, y, half_x, half_y, rods, box, cells, cell_scratch, o
         cell = cell_scratch[b]
         for k in range(cells.counts[cell]):
             j = cells.members[cell, k]
+            xj, yj, hxj, hyj = cells.boxes[cell, k, 0], cells.boxes[cell, k, 1], cells.boxes[cell, k, 2], cells.boxes[cell, k, 3]
             # branch-free (the test is a coin toss to the branch predictor): j is written, and kept if it passes
             out[count] = j
-            count += ((j != i) & (abs(_offset_x(rods.x[j] - x, box)) < half_x + rods.hx[j])
-                      & (abs(rods.y[j] - y) < half_y + rods.hy[j]))
+            count += (j != i) & (abs(_offset_x(xj - x, box)) < half_x + hxj) & (abs(yj - y) < half_y + hyj)
     return count
 
 
@@ -253,11 +254,11 @@ def _start_bounds(here, reach, n_cand, candidates, bounds, rods, box):
     first = 0  # where the smallest bound kept so far is
     for k in range(n_cand):
         j = candidates[k]
-        bound = gap_lower_bound_cs(
+        bound = gap_margin_cs(
             0.0, 0.0, here[2], here[3], box.length, box.diameter,
             _offset_x(rods.x[j] - here[0], box), rods.y[j] - here[1], rods.cos[j], rods.sin[j],
             box.length, box.diameter,
-        )[0]
+        )
         candidates[kept] = j
         bounds[kept] = bound
         if bound < bounds[first]:  # never true for a rod dropped next, unless nothing is kept yet
@@ -480,7 +481,7 @@ def commit_move(i, t, dx, dy, dtheta, rods, box, cells):
     if box.periodic:
         x = x % box.width
     set_pose(i, x, rods.y[i] + t * dy, rods.theta[i] + t * dtheta, rods, box)
-    move_rod(i, rods.x[i], rods.y[i], cells)
+    move_rod(i, rods.x[i], rods.y[i], rods.hx[i], rods.hy[i], cells)
 
 
 @njit(cache=True)
@@ -514,6 +515,7 @@ def attempt_move(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, 
         Whether the rod moved at all, and the height its centre lost (D).
     """
     earlier = np.full(blockers.size, -1, dtype=np.int64)
+    fill_boxes(rods.x, rods.y, rods.hx, rods.hy, cells)
     return _attempt_move(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, np.empty(candidates.size),
                          blockers, earlier)
 
@@ -569,6 +571,7 @@ def settle(active, rods, box, cells, window, energy_tol, max_attempts, seed):
     history = np.empty(window)
     bounds = np.empty(n)
     earlier = np.full(n, -1, dtype=np.int64)
+    fill_boxes(rods.x, rods.y, rods.hx, rods.hy, cells)
     return _settle_moves(active, rods, box, cells, window, energy_tol, max_attempts, cell_scratch, candidates, bounds,
                          blockers, earlier, history)
 
@@ -612,6 +615,7 @@ def place_rods(first, count, y_low, y_high, min_gap, max_tries, rods, box, cells
     np.random.seed(seed)
     cell_scratch = np.empty(cells.counts.size, dtype=np.int64)
     candidates = np.empty(rods.x.size, dtype=np.int64)
+    fill_boxes(rods.x, rods.y, rods.hx, rods.hy, cells)
     return _place_rods(first, count, y_low, y_high, min_gap, max_tries, rods, box, cells, cell_scratch, candidates)
 
 
@@ -648,7 +652,7 @@ def _place_rods(first, count, y_low, y_high, min_gap, max_tries, rods, box, cell
                     break
             if clear:
                 set_pose(i, x, y, theta, rods, box)
-                insert_rod(i, cell_of(x, y, cells.grid), cells)
+                move_rod(i, x, y, hx, hy, cells)
                 placed = True
                 break
         if not placed:
