@@ -12,7 +12,7 @@ from rodsim.cli import main as rodsim_main
 from rodsim.errors import InputError
 from rodsim.geometry import SHAPES
 from rodsim.pile import build_pile, pile_state, write_pile
-from rodsim.settle import TRIAL_STEP_D, attempt_move, draw_move
+from rodsim.settle import TRIAL_STEP_D, attempt_move, draw_move, settle
 
 
 def _outline(row, shape):
@@ -134,6 +134,22 @@ def test_moves_never_raise_a_centre_and_move_one_rod_only(shape):
         {"x": rods.x, "y": rods.y, "angle_deg": np.rad2deg(rods.theta), "length": 12.0, "diameter": 1.0}
     )
     _assert_valid_pile(type(pile)(moved_table, pile.meta), shape)
+
+
+@pytest.mark.parametrize("periodic", [False, True])
+def test_the_cell_list_keeps_every_rods_bounding_box_beside_it(periodic):
+    pile = build_pile(12, seed=2, n_rods=80, periodic=periodic)
+    rods, box, cells = pile_state(pile.table, pile.meta)
+    attempted, accepted, _, _ = settle(np.arange(rods.x.size), rods, box, cells, 20000, -np.inf, 20000, 5)
+    assert accepted > 1000
+    listed = []
+    for cell in range(cells.counts.size):
+        for k in range(cells.counts[cell]):
+            j = cells.members[cell, k]
+            listed.append(j)
+            assert cells.rod_cell[j] == cell and cells.rod_slot[j] == k
+            assert tuple(cells.boxes[cell, k]) == (rods.x[j], rods.y[j], rods.hx[j], rods.hy[j])
+    assert sorted(listed) == list(range(rods.x.size))
 
 
 @pytest.mark.parametrize("alpha", [12, 100])
