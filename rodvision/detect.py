@@ -65,6 +65,9 @@ MIN_LINE_LEVEL = 0.1
 #: :mod:`rodsim.render`, the cell's wall seen through the mirrored outside leaves a thin dark
 #: seam at the region's edge, see :func:`rodvision.pile_region.mirror_outside_cell`).
 MIN_EDGE_DISTANCE_D = 0.2
+#: On photos of thin rods, with a length prior, a line crossing the edge of the region looked
+#: at by this many degrees or more is cut there (:func:`_clip_to_mask`).
+MIN_CROSSING_DEG = 10.0
 #: Two lines of one rod (see :func:`_take_longer_ends`) lie within this many diameters and
 #: degrees of each other, and together no longer than this fraction of the length prior.
 DUPLICATE_OFFSET_D = 0.35
@@ -293,9 +296,10 @@ def _line_candidates(seen, noise, level_image, diameter_px, length_px, mask, zoo
     transformed, see :func:`_views`) on a grid ``zoom`` times finer than the photo (sizes in its
     pixels). ``noise`` is the pixel noise of ``seen`` (in units of the photo's pixels). The line
     level of each candidate is measured on ``level_image`` (smoothed as ``seen`` is) if given,
-    else on ``seen`` smoothed; on photos of thin rods (``zoom`` above 1), where the bright line
-    fades before the rod's tips, the candidates are then stretched over their rods' dark bodies
-    (:func:`_extend_to_dark_extent`). With a length prior, the columns of
+    else on ``seen`` smoothed; on photos of thin rods (``zoom`` above 1), with a length prior,
+    lines running through the edge of ``mask`` are cut there (:func:`_clip_to_mask`) and, as the
+    bright line fades before the rod's tips, the candidates are then stretched over their rods'
+    dark bodies (:func:`_extend_to_dark_extent`). With a length prior, the columns of
     :data:`BESIDE_OFFSETS_D` hold the line level at those offsets across each line
     (:func:`_level_beside`; only :func:`_move_beside` and :func:`_is_seam`, which need the prior,
     read them).
@@ -316,13 +320,17 @@ def _line_candidates(seen, noise, level_image, diameter_px, length_px, mask, zoo
     point_chain = np.where(point_segment >= 0, chain_of_segment[np.maximum(point_segment, 0)], -1)
     rods = refine.rods_from_chains(field_, points, point_chain, diameter_px, length_px,
                                    _min_length_px(diameter_px, length_px), ridges.flank_px(diameter_px, zoom))
+    inside = None  # where given, the distance (pixels) from the outside of the region looked at
+    if length_px and zoom > 1 and mask is not None:
+        inside = cv2.distanceTransform(mask.astype(np.uint8), cv2.DIST_L2, 5)
+        rods = _clip_to_mask(rods, inside)
     rods["seen_length_px"] = rods["length_px"]
     smoothed_level = field_.smoothed
     if level_image is not None:
         smoothed_level = ridges.smooth(level_image, sigma_px)
         rods["line_level"] = _median_along_middle(smoothed_level, rods)
     if length_px and zoom > 1:
-        rods = _extend_to_dark_extent(smoothed_level, rods, length_px)
+        rods = _extend_to_dark_extent(smoothed_level, rods, length_px, inside)
     if length_px:
         for name, offset_d in BESIDE_OFFSETS_D.items():
             rods[name] = _level_beside(smoothed_level, rods, offset_d * diameter_px)
@@ -337,7 +345,40 @@ def _level_beside(smoothed, rods, offset_px):
     return _median_along_middle(smoothed, moved)
 
 
-def _extend_to_dark_extent(smoothed, rods, length_px):
+def _clip_to_mask(rods, inside):
+    """Each line that crosses the edge of the region looked at (at ``MIN_CROSSING_DEG`` or
+    more), cut where it leaves the region. ``inside``: the distance (pixels, float32) from the
+    outside of the region, 0 outside.
+
+    A rod touching a wall ends there; beyond it, on the photo mirrored outside the cell
+    (:func:`rodvision.pile_region.mirror_outside_cell`), lies its mirror image, so its line
+    runs on through the wall and its middle would lie off the rod's. (A line running along the
+    edge is the edge itself, see ``MIN_EDGE_DISTANCE_D``, and is left whole.)
+    """
+    if rods.empty:
+        return rods
+    x, y, ux, uy, half = segments.line_geometry(rods, "length_px")
+    quarter = 0.5 * half
+    rise = np.abs(ridges.sample_bilinear(inside, x + quarter * ux, y + quarter * uy)
+                  - ridges.sample_bilinear(inside, x - quarter * ux, y - quarter * uy))
+    crossing = rise >= np.sin(np.deg2rad(MIN_CROSSING_DEG)) * 2.0 * quarter
+    steps = np.arange(0.0, np.ceil(half.max()) + 1.0)
+    ends = []
+    for sign in (-1.0, 1.0):
+        s = sign * np.minimum(steps[None, :], half[:, None])
+        out = ridges.sample_bilinear(inside, x[:, None] + s * ux[:, None], y[:, None] + s * uy[:, None]) < 0.5
+        # The last step inside before the first one outside (all of it when the middle is outside).
+        cut = crossing & out.any(axis=1) & ~out[:, 0]
+        ends.append(sign * np.where(cut, np.minimum(steps[np.maximum(np.argmax(out, axis=1) - 1, 0)], half), half))
+    start, stop = ends
+    rods = rods.copy()
+    rods["x_px"] = x + 0.5 * (start + stop) * ux
+    rods["y_px"] = y + 0.5 * (start + stop) * uy
+    rods["length_px"] = stop - start
+    return rods
+
+
+def _extend_to_dark_extent(smoothed, rods, length_px, inside=None):
     """Lines seen on the dark rod bodies, stretched along their axis over the whole dark body.
 
     The look at the bodies fades where a neighbour lies alongside a rod (the rod's surround is
@@ -345,9 +386,10 @@ def _extend_to_dark_extent(smoothed, rods, length_px):
     off centre. Along the line's axis, though, the rod stays dark up to its tip. Both ends of a
     line shorter than ``length_px`` are moved out to where ``smoothed`` (the image whose
     brightness along a line is its line level; the background is 1) turns brighter than the
-    line's level plus ``DARK_FRACTION`` of the way to the background, if the line so stretched
-    is no longer than ``length_px``; else (rods end to end, a line across several rods) the line
-    stays as seen.
+    line's level plus ``DARK_FRACTION`` of the way to the background, or leaves the region
+    looked at (``inside``, as in :func:`_clip_to_mask`: a rod ends at a wall), if the line so
+    stretched is no longer than ``length_px``; else (rods end to end, a line across several
+    rods) the line stays as seen.
 
     The length seen on the bodies stays in ``seen_length_px``, which the fragment cut and the
     score judge (:func:`_finish`): a line across a bundle of rods is dark all along too, and
@@ -367,8 +409,10 @@ def _extend_to_dark_extent(smoothed, rods, length_px):
     moves = []
     for sign in (-1.0, 1.0):
         s = sign * (0.5 * length[:, None] + steps[None, :])
-        seen = ridges.sample_bilinear(smoothed, x[:, None] + s * ux[:, None], y[:, None] + s * uy[:, None])
-        bright = (seen >= cut[:, None]) | (steps[None, :] > reach[:, None])
+        xs, ys = x[:, None] + s * ux[:, None], y[:, None] + s * uy[:, None]
+        bright = (ridges.sample_bilinear(smoothed, xs, ys) >= cut[:, None]) | (steps[None, :] > reach[:, None])
+        if inside is not None:
+            bright |= ridges.sample_bilinear(inside, xs, ys) < 0.5  # the rod ends at the edge
         # The body ends one step before the first bright step out.
         moves.append(steps[np.argmax(bright, axis=1)] - 1.0)
     back, front = moves

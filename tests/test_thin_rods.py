@@ -4,6 +4,7 @@ import numpy as np
 import pandas as pd
 
 from rodsim.render import render_photo
+from rodvision.analyze import detect_in_photo
 from rodvision.detect import detect_rods
 from rodvision.matching import match_rods
 
@@ -33,3 +34,29 @@ def test_two_upright_rods_side_by_side_half_a_pixel_off_the_grid_come_back_as_tw
     assert len(detection.rods) == 4
     assert match.n_matched == 4
     assert np.abs(match.across_error_d).max() <= 0.2
+
+
+#: A patch of a settled pile (``rodsim.pile.build_pile(8, 1, width_d=32.0, n_rods=250)``): the
+#: rods within 1.5 rod lengths of three lying side by side against the right wall (rows 13,
+#: 15 and 17, their tips at x = 32 D).
+WALL_PATCH = pd.DataFrame({
+    "x": [22.667, 18.373, 16.559, 28.657, 21.036, 19.313, 18.164, 30.627, 21.540, 30.603, 22.872, 27.297,
+          19.084, 27.986, 23.568, 27.984, 25.183, 27.955, 28.261, 31.479, 30.095],
+    "y": [45.877, 47.163, 49.294, 41.178, 54.070, 56.679, 53.771, 48.185, 47.532, 43.781, 57.200, 43.696,
+          54.322, 53.835, 47.797, 52.778, 59.430, 54.837, 59.344, 59.236, 59.269],
+    "angle_deg": [36.724, 28.049, 54.570, -41.180, -37.892, -37.896, -37.892, -77.217, 36.724, -76.849,
+                  -80.979, -41.177, -37.896, -1.874, 36.725, -2.068, 88.127, -1.875, 75.913, 89.698, 88.124],
+}).assign(length=8.0, diameter=1.0)
+
+
+def test_rods_lying_against_a_wall_end_at_the_wall():
+    # Beyond the wall the detector sees the cell mirrored (rodvision.pile_region.mirror_outside_cell),
+    # so a rod's line runs on through the wall into its mirror image. (Before the lines were cut
+    # at the wall: the top rod of the three against it was placed 0.4 L out, through the wall,
+    # and missed; 18 of 21 rods found. The middle one of the three, whose line the two beside
+    # it hide, is still missed.)
+    photo = render_photo(WALL_PATCH, PX_PER_D, box_width_d=32.0, seed=1)
+    _, detection = detect_in_photo(photo.image.astype(float) / 255.0, diameter_px=PX_PER_D, length_px=8.0 * PX_PER_D)
+    match = match_rods(detection.rods, photo.truth)
+    assert {13, 17} <= set(match.truth_index.tolist())
+    assert match.n_matched >= 19
