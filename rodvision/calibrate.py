@@ -175,18 +175,22 @@ def coarse_diameter_px(image, mask=None):
     bodies too.
 
     The bodies show thin rods whose bright line is too faint, but on wide rods a small trial
-    takes each of the two dark rims beside the line for a rod. So the bodies' guess (among
-    trials below half the lines' guess) is taken where the lines give none or one under
-    ``BODY_SEARCH_BELOW_PX``, or where it rests on more than ``BODY_COUNT_RATIO`` times as many
-    lines (rims give at most two per rod; bundles of thin rods whose lines are not seen look
-    like a few wide rods). A guess rests on the most long lines that one trial measuring its
+    takes each of the two dark rims beside the line for a rod. So the bodies' guess is taken
+    where the lines give none, one under ``BODY_SEARCH_BELOW_PX``, or one that no trial agrees
+    with (it rests on support alone: on a typical 3 px/D photo of alpha-40 rods lying in bundles
+    of three, no trial of the lines measured its own width, and the bundles' 9.3 px, at five
+    trials on 93 long lines, outweighed the 4.7 px of the two smallest on 81, while the bodies
+    measured 3.3 px at three trials on 239); otherwise the bodies' guess among trials below half
+    the lines' guess, where it rests on more than ``BODY_COUNT_RATIO`` times as many lines
+    (rims give at most two per rod; bundles of thin rods whose lines are not seen look like a
+    few wide rods). A guess rests on the most long lines that one trial measuring its
     width found, not on those of the trial that won: of the trials measuring 8 px rods, the
     winner may have found 45 lines and its neighbour 103, while a small trial took the rims
     for 152 rods.
     """
     trials = coarse_trials(image, mask)
     on_lines = _best_trial(trials["lines"])
-    if on_lines is None or on_lines[0] < BODY_SEARCH_BELOW_PX:
+    if on_lines is None or on_lines[0] < BODY_SEARCH_BELOW_PX or not on_lines[2]:
         with_bodies = _best_trial(trials["bodies"])
         if with_bodies is None:
             raise InputError("image: no rods seen (no straight bright lines with dark rims)")
@@ -339,7 +343,7 @@ def _best_trial(trials):
     agrees with itself (``SELF_CONSISTENT_LOG``) and whose width has the most support (the long
     lines found by all the trials measuring that width, within ``PLATEAU_FRACTION``), then the
     one whose width is closest to itself: (that width, the most long lines one trial measuring
-    it found), or None without trials.
+    it found, whether that trial agrees with itself), or None without trials.
 
     At the right trial the lines are rods' lines and their width is the trial; too small a
     trial breaks lines apart, too large a one blurs them away, and the widths disagree.
@@ -356,8 +360,8 @@ def _best_trial(trials):
             measuring = counts[np.abs(widths / width - 1.0) <= PLATEAU_FRACTION]
             credible.append((mismatch > SELF_CONSISTENT_LOG, -int(measuring.sum()), mismatch, width,
                              int(measuring.max())))
-    *_, width_px, most_measuring = min(credible)
-    return float(width_px), most_measuring
+    disagrees, *_, width_px, most_measuring = min(credible)
+    return float(width_px), most_measuring, not disagrees
 
 
 def _darkness_sums(image, mask):

@@ -5,6 +5,7 @@ import pytest
 
 from rodsim.pile import build_pile
 from rodsim.render import CONDITIONS, render_photo
+from rodvision import calibrate
 from rodvision.calibrate import estimate_rod_size_px
 from rodvision.pile_region import find_cell, mirror_outside_cell
 
@@ -79,3 +80,20 @@ def test_wide_rods_rims_are_not_taken_for_thin_rods_when_the_winning_trial_saw_f
     assert info["coarse_diameter_px"] == pytest.approx(px_per_d, rel=0.1)
     assert diameter_px == pytest.approx(px_per_d, rel=0.03)
     assert length_px == pytest.approx(alpha * px_per_d, rel=0.02)
+
+
+def test_thin_rods_in_bundles_are_not_taken_for_rods_when_no_trial_of_the_lines_agrees(monkeypatch):
+    # The coarse trials (trial D, long lines found, width measured beside them; px) of a typical
+    # 3 px/D photo of alpha-40 rods lying in bundles of three (detect_accuracy --full, seed 1, a
+    # pile settled before c1011fd's faster settling). No trial of the bright-line look measures
+    # its own width: five measure the bundles' 9.3 px (93 long lines in all), two 4.7 px (81),
+    # and D was once taken as 7.83 px, L 126 px (the photo's F1 near 0). A guess that rests on
+    # support alone is no guess; the dark bodies measure the rods' own 3.3 px.
+    trials = {
+        "lines": [(2.5, 47, 4.62), (3.25, 34, 4.70), (4.23, 13, 9.32), (5.49, 35, 9.45),
+                  (7.14, 18, 9.32), (9.28, 12, 9.24), (12.07, 15, 8.86)],
+        "bodies": [(2.5, 85, 4.61), (3.25, 34, 4.70), (4.23, 43, 3.32), (5.49, 137, 3.27),
+                   (7.14, 59, 3.33), (9.28, 12, 9.24), (12.07, 15, 8.86)],
+    }
+    monkeypatch.setattr(calibrate, "coarse_trials", lambda image, mask=None: trials)
+    assert calibrate.coarse_diameter_px(np.ones((64, 64))) == pytest.approx(3.27)
