@@ -181,24 +181,35 @@ def coarse_diameter_px(image, mask=None):
     of three, no trial of the lines measured its own width, and the bundles' 9.3 px, at five
     trials on 93 long lines, outweighed the 4.7 px of the two smallest on 81, while the bodies
     measured 3.3 px at three trials on 239); otherwise the bodies' guess among trials below half
-    the lines' guess, where it rests on more than ``BODY_COUNT_RATIO`` times as many lines
-    (rims give at most two per rod; bundles of thin rods whose lines are not seen look like a
-    few wide rods). A guess rests on the most long lines that one trial measuring its
+    the lines' guess. A bodies' guess under half the lines' (rims, or single rods of bundles
+    that the lines see whole) is taken only where it rests on more than ``BODY_COUNT_RATIO``
+    times as many lines (rims give at most two per rod; on a clean 5 px/D photo of alpha-12
+    rods the lines measured 5.0 px on 97 lines and the bodies the rims' 1.5 px on 147, and D was
+    once taken as 1.67 px). A guess rests on the most long lines that one trial measuring its
     width found, not on those of the trial that won: of the trials measuring 8 px rods, the
     winner may have found 45 lines and its neighbour 103, while a small trial took the rims
     for 152 rods.
     """
     trials = coarse_trials(image, mask)
     on_lines = _best_trial(trials["lines"])
-    if on_lines is None or on_lines[0] < BODY_SEARCH_BELOW_PX or not on_lines[2]:
-        with_bodies = _best_trial(trials["bodies"])
+    with_bodies = _best_trial(trials["bodies"])
+    if on_lines is None:
         if with_bodies is None:
             raise InputError("image: no rods seen (no straight bright lines with dark rims)")
         return with_bodies[0]
+    if with_bodies is not None and (on_lines[0] < BODY_SEARCH_BELOW_PX or not on_lines[2]):
+        if with_bodies[0] > 0.5 * on_lines[0] or _outnumbers(with_bodies, on_lines):
+            return with_bodies[0]
     with_bodies = _best_trial([trial for trial in trials["bodies"] if trial[0] <= 0.5 * on_lines[0]])
-    if with_bodies is not None and with_bodies[1] > BODY_COUNT_RATIO * on_lines[1]:
+    if with_bodies is not None and _outnumbers(with_bodies, on_lines):
         return with_bodies[0]
     return on_lines[0]
+
+
+def _outnumbers(thinner, wider):
+    """Whether a thinner guess (width, support, ...) rests on more than ``BODY_COUNT_RATIO``
+    times the support of a wider one."""
+    return thinner[1] > BODY_COUNT_RATIO * wider[1]
 
 
 def coarse_trials(image, mask=None):

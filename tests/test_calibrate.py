@@ -97,3 +97,18 @@ def test_thin_rods_in_bundles_are_not_taken_for_rods_when_no_trial_of_the_lines_
     }
     monkeypatch.setattr(calibrate, "coarse_trials", lambda image, mask=None: trials)
     assert calibrate.coarse_diameter_px(np.ones((64, 64))) == pytest.approx(3.27)
+
+
+def test_rims_are_not_taken_for_rods_when_the_lines_measure_thin_rods():
+    # On this clean 5 px/D photo the bright lines' trials measure the rods' 5.0 px (at trials of
+    # 2.5, 3.25 and 7.1 px, on 97 long lines at most); the dark bodies' smallest trials measure
+    # 1.5 px on 147 lines: the rims, three times thinner than the rods. The bodies' guess was
+    # once taken whenever the lines' was under 6.5 px, and D came out 1.67 px (detect_accuracy
+    # --full: F1 on this photo 0.78). A bodies' guess under half the lines' must rest on more
+    # than three times as many lines, whatever the lines' guess.
+    px_per_d, alpha = 5.0, 12.0
+    image, mask = _photo_in_cell(alpha, 250, px_per_d, "clean", seed=1)
+    diameter_px, length_px, info = estimate_rod_size_px(image, mask)
+    assert info["coarse_diameter_px"] == pytest.approx(px_per_d, rel=0.1)
+    assert diameter_px == pytest.approx(px_per_d, rel=0.03)
+    assert length_px == pytest.approx(alpha * px_per_d, rel=0.02)
