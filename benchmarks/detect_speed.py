@@ -1,8 +1,8 @@
 """Speed (and memory) of rod detection, against OpenCV's line segment detector on the same photo.
 
 A pile of 2000 rods (alpha 12, poured and settled by ``rodsim.pile.build_pile`` in a box 200 D
-wide) is rendered at 8 px/D (1632 x 2160 px, 3.5 Mpx, with the settling of commit 97ba9a5; issue 4
-speaks of about 2.6 Mpx). In the same process, interleaved, this script times
+wide) is rendered at 8 px/D (about 1632 x 2160 px, 3.5 Mpx, the height depending on how the pile
+settles; issue 4 speaks of about 2.6 Mpx). In the same process, interleaved, this script times
 
 - the baseline: ``cv2.createLineSegmentDetector().detect`` on the 8-bit photo,
 - ``rodvision.detect.detect_rods`` with the rod size given, and with it calibrated from the photo,

@@ -20,66 +20,49 @@ def _photo_in_cell(alpha, n_rods, px_per_d, condition, seed=1):
     return mirror_outside_cell(image, cell), cell.interior_mask()
 
 
-def test_clean_thin_rods_are_measured_beside_their_bright_lines_not_in_the_gaps():
-    # On a clean photo at 5 px/D the dark-body look finds many more "rods" than there are (in the
-    # gaps between rods); the width measured beside those (1.7 px) was once taken for D.
-    px_per_d, alpha = 5.0, 20.0
-    image, mask = _photo_in_cell(alpha, 120, px_per_d, "clean")
+# Settled piles whose calibration once went wrong, as (px/D, alpha, rods, condition, seed) and the
+# relative tolerances on the coarse guess, D and L (None: not checked):
+CASES = {
+    # clean 5 px/D: the dark-body look finds many more "rods" than there are (in the gaps
+    # between rods); the width measured beside those (1.7 px) was once taken for D.
+    "gaps of clean thin rods": ((5.0, 20.0, 120, "clean", 1), (None, 0.05, 0.03)),
+    # hard 5 px/D: four coarse trials measure bundles of rods about 11.5 px wide, on 43 long
+    # lines in all; three measure the rods' own 5.1 px, on 126. The rods' width wins when the
+    # support of a width counts the lines, not the trials (D was once 12.3 px, F1 0.12).
+    "bundles on a hard photo": ((5.0, 20.0, 80, "hard", 4), (0.1, 0.06, None)),
+    # alpha 40 at 5 px/D: a rod is 200 px long, so the coarse search's 40 D windows hold only
+    # about 20-35 long lines, most cut by the window's edges (D was once 1.75 px). A window that
+    # holds too few long lines, long for it, is doubled until it holds enough.
+    "long rods, small windows": ((5.0, 40.0, 120, "typical", 1), (0.1, 0.06, 0.03)),
+    # alpha 100 at 5 px/D: a rod is 500 px long, half the 1024 px sample window, and the mode
+    # of the lines' lengths was once 480.6 px. Where the first estimate is more than a third of
+    # the window, the lines are found again on a window three lengths wide.
+    "rods longer than a third of the window": ((5.0, 100.0, 60, "typical", 1), (None, 0.06, 0.02)),
+    # typical 8 px/D: the trial that measured the rods' 8.2 px found 45 long lines (its
+    # neighbours measuring the same width 72, 27, 103 and 51); the smallest trial took the rims
+    # for 152 rods 2.8 px wide, more than three times 45 (D was once 2.78 px, F1 0.757). Each
+    # guess is weighed by the most lines that one trial measuring its width found (103).
+    "rims of wide rods": ((8.0, 20.0, 250, "typical", 2), (0.1, 0.03, 0.02)),
+    # clean 5 px/D: the bright lines' trials measure the rods' 5.0 px (97 long lines at most),
+    # the bodies' smallest trials the rims' 1.5 px on 147. The bodies' guess was once taken
+    # whenever the lines' was under 6.5 px (D 1.67 px, F1 0.78). A bodies' guess under half the
+    # lines' must rest on more than three times as many lines, whatever the lines' guess.
+    "rims of thin rods": ((5.0, 12.0, 250, "clean", 1), (0.1, 0.03, 0.02)),
+}
+
+
+@pytest.mark.parametrize("pile, tolerances", CASES.values(), ids=CASES.keys())
+def test_rod_size_is_calibrated_where_it_once_went_wrong(pile, tolerances):
+    px_per_d, alpha, n_rods, condition, seed = pile
+    coarse_rel, diameter_rel, length_rel = tolerances
+    image, mask = _photo_in_cell(alpha, n_rods, px_per_d, condition, seed=seed)
     diameter_px, length_px, info = estimate_rod_size_px(image, mask)
-    assert diameter_px == pytest.approx(px_per_d, rel=0.05)
-    assert length_px == pytest.approx(alpha * px_per_d, rel=0.03)
     assert info["diameter"]["source"] == "auto"
-
-
-def test_thin_rods_in_bundles_calibrate_to_one_rod_on_a_hard_photo():
-    # On this hard 5 px/D photo four trials of the coarse search measure bundles of rods about
-    # 11.5 px wide, on 43 long lines in all; three measure the rods' own 5.1 px, on 126. The
-    # rods' width wins when the support of a width counts the lines, not the trials (D was once
-    # taken as 12.3 px, and detect_accuracy's F1 on this photo was 0.12).
-    px_per_d = 5.0
-    image, mask = _photo_in_cell(20.0, 80, px_per_d, "hard", seed=4)
-    diameter_px, _, info = estimate_rod_size_px(image, mask)
-    assert info["coarse_diameter_px"] == pytest.approx(px_per_d, rel=0.1)
-    assert diameter_px == pytest.approx(px_per_d, rel=0.06)
-
-
-def test_long_rods_are_measured_on_a_window_that_holds_enough_of_them():
-    # At alpha 40 a rod is 200 px long at 5 px/D, so the coarse search's 40 D windows hold only
-    # about 20-35 long lines, most cut by the window's edges, and their widths measure whatever
-    # few bundles they hold (D was once taken as 1.75 px here). A window that holds too few long
-    # lines, long for it, is doubled until it holds enough.
-    px_per_d, alpha = 5.0, 40.0
-    image, mask = _photo_in_cell(alpha, 120, px_per_d, "typical")
-    diameter_px, length_px, info = estimate_rod_size_px(image, mask)
-    assert info["coarse_diameter_px"] == pytest.approx(px_per_d, rel=0.1)
-    assert diameter_px == pytest.approx(px_per_d, rel=0.06)
-    assert length_px == pytest.approx(alpha * px_per_d, rel=0.03)
-
-
-def test_rods_longer_than_a_third_of_the_sample_window_are_measured_whole():
-    # At alpha 100 and 5 px/D a rod is 500 px long, half the 1024 px sample window: most rods
-    # there are cut by its edges and the mode of the lines' lengths was once 480.6 px. Where the
-    # first estimate is more than a third of the window, the lines are found again on a window
-    # three lengths wide.
-    px_per_d, alpha = 5.0, 100.0
-    image, mask = _photo_in_cell(alpha, 60, px_per_d, "typical")
-    diameter_px, length_px, _ = estimate_rod_size_px(image, mask)
-    assert diameter_px == pytest.approx(px_per_d, rel=0.06)
-    assert length_px == pytest.approx(alpha * px_per_d, rel=0.02)
-
-
-def test_wide_rods_rims_are_not_taken_for_thin_rods_when_the_winning_trial_saw_few_lines():
-    # On this typical 8 px/D photo the trial that measured the rods' 8.2 px found 45 long lines
-    # (its neighbours measuring the same width 72, 27, 103 and 51); the smallest trial took the
-    # rods' rims for 152 rods 2.8 px wide, more than three times 45, and D was once taken as
-    # 2.78 px (detect_accuracy --full: F1 on this photo 0.757, Q error -0.094). Each guess is
-    # weighed by the most lines that one trial measuring its width found (103 against 152).
-    px_per_d, alpha = 8.0, 20.0
-    image, mask = _photo_in_cell(alpha, 250, px_per_d, "typical", seed=2)
-    diameter_px, length_px, info = estimate_rod_size_px(image, mask)
-    assert info["coarse_diameter_px"] == pytest.approx(px_per_d, rel=0.1)
-    assert diameter_px == pytest.approx(px_per_d, rel=0.03)
-    assert length_px == pytest.approx(alpha * px_per_d, rel=0.02)
+    assert diameter_px == pytest.approx(px_per_d, rel=diameter_rel)
+    if coarse_rel is not None:
+        assert info["coarse_diameter_px"] == pytest.approx(px_per_d, rel=coarse_rel)
+    if length_rel is not None:
+        assert length_px == pytest.approx(alpha * px_per_d, rel=length_rel)
 
 
 def test_thin_rods_in_bundles_are_not_taken_for_rods_when_no_trial_of_the_lines_agrees(monkeypatch):
@@ -97,18 +80,3 @@ def test_thin_rods_in_bundles_are_not_taken_for_rods_when_no_trial_of_the_lines_
     }
     monkeypatch.setattr(calibrate, "coarse_trials", lambda image, mask=None: trials)
     assert calibrate.coarse_diameter_px(np.ones((64, 64))) == pytest.approx(3.27)
-
-
-def test_rims_are_not_taken_for_rods_when_the_lines_measure_thin_rods():
-    # On this clean 5 px/D photo the bright lines' trials measure the rods' 5.0 px (at trials of
-    # 2.5, 3.25 and 7.1 px, on 97 long lines at most); the dark bodies' smallest trials measure
-    # 1.5 px on 147 lines: the rims, three times thinner than the rods. The bodies' guess was
-    # once taken whenever the lines' was under 6.5 px, and D came out 1.67 px (detect_accuracy
-    # --full: F1 on this photo 0.78). A bodies' guess under half the lines' must rest on more
-    # than three times as many lines, whatever the lines' guess.
-    px_per_d, alpha = 5.0, 12.0
-    image, mask = _photo_in_cell(alpha, 250, px_per_d, "clean", seed=1)
-    diameter_px, length_px, info = estimate_rod_size_px(image, mask)
-    assert info["coarse_diameter_px"] == pytest.approx(px_per_d, rel=0.1)
-    assert diameter_px == pytest.approx(px_per_d, rel=0.03)
-    assert length_px == pytest.approx(alpha * px_per_d, rel=0.02)
