@@ -28,8 +28,8 @@ Cells.__doc__ = """The cell list: its :data:`Grid` and the member arrays.
 counts[c] rods live in cell c, listed in members[c, :counts[c]]; rod i lives in cell rod_cell[i]
 at position rod_slot[i] of that list (-1 for rods not in the list yet). boxes[c, k] is the
 bounding box of rod members[c, k]: centre x, y and half extents hx, hy (D), kept beside the
-member so that a lookup reads one contiguous row (they are set by :func:`fill_boxes`, then kept
-up to date by :func:`move_rod`).
+member so that a lookup reads one contiguous row (written when a rod joins the list and kept up
+to date by :func:`move_rod`).
 """
 
 
@@ -39,13 +39,14 @@ def cell_capacity(cell_width_x, cell_width_y, rod_radius, rod_area, n_rods):
     return int(min(n_rods, np.ceil(reach_area / rod_area) + 1))
 
 
-def make_cells(x, y, n_placed, box_width, y_top, min_width, rod_radius, rod_area):
+def make_cells(x, y, hx, hy, n_placed, box_width, y_top, min_width, rod_radius, rod_area):
     """Build the cell list of the first ``n_placed`` rods.
 
     Parameters
     ----------
-    x, y : ndarray
-        Rod centres (D); the arrays may be longer than ``n_placed`` (room for rods to come).
+    x, y, hx, hy : ndarray
+        Rod centres and bounding-box half extents (D); the arrays may be longer than
+        ``n_placed`` (room for rods to come).
     n_placed : int
         Rods 0 .. n_placed - 1 go into the list.
     box_width : float
@@ -69,15 +70,15 @@ def make_cells(x, y, n_placed, box_width, y_top, min_width, rod_radius, rod_area
         np.full(x.size, -1, dtype=np.int64),
         np.full(x.size, -1, dtype=np.int64),
     )
-    fill_cells(x, y, n_placed, cells)
+    fill_cells(x, y, hx, hy, n_placed, cells)
     return cells
 
 
 @njit(cache=True)
-def fill_cells(x, y, n_placed, cells):
-    """Put rods 0 .. n_placed - 1 into an empty cell list."""
+def fill_cells(x, y, hx, hy, n_placed, cells):
+    """Put rods 0 .. n_placed - 1 (centres, half extents) into an empty cell list."""
     for i in range(n_placed):
-        insert_rod(i, cell_of(x[i], y[i], cells.grid), cells)
+        move_rod(i, x[i], y[i], hx[i], hy[i], cells)
 
 
 @no_refcount_kernel
@@ -86,15 +87,6 @@ def cell_of(x, y, grid):
     col = min(max(int(np.floor(x / grid.width_x)), 0), grid.n_cols - 1)
     row = min(max(int(np.floor(y / grid.width_y)), 0), grid.n_rows - 1)
     return row * grid.n_cols + col
-
-
-@no_refcount_kernel
-def fill_boxes(x, y, hx, hy, cells):
-    """Write the bounding box (centre x, y, half extents hx, hy, per rod) of every listed rod into ``cells.boxes``."""
-    for cell in range(cells.counts.size):
-        for k in range(cells.counts[cell]):
-            j = cells.members[cell, k]
-            _set_box(cell, k, x[j], y[j], hx[j], hy[j], cells)
 
 
 @njit(cache=True, inline="always")

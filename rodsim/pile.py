@@ -115,8 +115,8 @@ def pile_state(table, meta):
     rods = Rods(*[np.zeros(n) for _ in Rods._fields])
     for i, (x, y, angle_deg) in enumerate(zip(table.x, table.y, table.angle_deg)):
         set_pose(i, x, y, np.deg2rad(angle_deg), rods, box)
-    cells = make_cells(rods.x, rods.y, n, box.width, rods.y.max() + box.radius, _cell_width(box), box.radius,
-                       _rod_area(box))
+    cells = make_cells(rods.x, rods.y, rods.hx, rods.hy, n, box.width, rods.y.max() + box.radius, _cell_width(box),
+                       box.radius, _rod_area(box))
     return rods, box, cells
 
 
@@ -270,7 +270,7 @@ def build_pile(
         pile_top = float((rods.y[:n_placed] + rods.hy[:n_placed]).max(initial=0.0))
         y_low = pile_top + radius + PLACEMENT_GAP_D
         y_high = y_low + max(count / (placement_density * width), 2 * radius)
-        cells = make_cells(rods.x, rods.y, n_placed, width, y_high, cell_width, radius, rod_area)
+        cells = make_cells(rods.x, rods.y, rods.hx, rods.hy, n_placed, width, y_high, cell_width, radius, rod_area)
         place_seed, settle_seed = _group_seeds(seed, len(groups))
         placed = place_rods(n_placed, count, y_low, y_high, PLACEMENT_GAP_D, PLACEMENT_TRIES, rods, box, cells, place_seed)
         if placed < count:

@@ -41,7 +41,7 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
-from rodsim.cells import cell_of, cells_in_range, fill_boxes, move_rod, no_refcount_kernel
+from rodsim.cells import cells_in_range, move_rod, no_refcount_kernel
 from rodsim.geometry import (
     box_clearance_extents,
     gap_lower_bound_cs,
@@ -515,7 +515,6 @@ def attempt_move(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, 
         Whether the rod moved at all, and the height its centre lost (D).
     """
     earlier = np.full(blockers.size, -1, dtype=np.int64)
-    fill_boxes(rods.x, rods.y, rods.hx, rods.hy, cells)
     return _attempt_move(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, np.empty(candidates.size),
                          blockers, earlier)
 
@@ -571,7 +570,6 @@ def settle(active, rods, box, cells, window, energy_tol, max_attempts, seed):
     history = np.empty(window)
     bounds = np.empty(n)
     earlier = np.full(n, -1, dtype=np.int64)
-    fill_boxes(rods.x, rods.y, rods.hx, rods.hy, cells)
     return _settle_moves(active, rods, box, cells, window, energy_tol, max_attempts, cell_scratch, candidates, bounds,
                          blockers, earlier, history)
 
@@ -615,7 +613,6 @@ def place_rods(first, count, y_low, y_high, min_gap, max_tries, rods, box, cells
     np.random.seed(seed)
     cell_scratch = np.empty(cells.counts.size, dtype=np.int64)
     candidates = np.empty(rods.x.size, dtype=np.int64)
-    fill_boxes(rods.x, rods.y, rods.hx, rods.hy, cells)
     return _place_rods(first, count, y_low, y_high, min_gap, max_tries, rods, box, cells, cell_scratch, candidates)
 
 
