@@ -158,6 +158,21 @@ def _corners_to_rectangle_distance2(xa, ya, ca, sa, hla, hda, xb, yb, cb, sb, hl
     return best
 
 
+@njit(cache=True, inline="always")
+def _edge_normals(c1, s1, hl1, hd1, c2, s2, hl2, hd2):
+    """The four edge normals of two rectangles (angle cosines and sines, half lengths and half
+    widths), each as (ux, uy, reach): the unit normal and the sum of the two rectangles'
+    projected half widths on it."""
+    cos_rel = abs(c1 * c2 + s1 * s2)
+    sin_rel = abs(c1 * s2 - s1 * c2)
+    return (
+        (c1, s1, hl1 + cos_rel * hl2 + sin_rel * hd2),
+        (-s1, c1, hd1 + sin_rel * hl2 + cos_rel * hd2),
+        (c2, s2, hl2 + cos_rel * hl1 + sin_rel * hd1),
+        (-s2, c2, hd2 + sin_rel * hl1 + cos_rel * hd1),
+    )
+
+
 @njit(cache=True)
 def _separating_axis(x1, y1, c1, s1, hl1, hd1, x2, y2, c2, s2, hl2, hd2):
     """Best separating axis of two rectangles.
@@ -172,15 +187,8 @@ def _separating_axis(x1, y1, c1, s1, hl1, hd1, x2, y2, c2, s2, hl2, hd2):
     """
     dx = x2 - x1
     dy = y2 - y1
-    cos_rel = abs(c1 * c2 + s1 * s2)
-    sin_rel = abs(c1 * s2 - s1 * c2)
     best, nx, ny = -np.inf, 0.0, 0.0
-    for ux, uy, reach in (
-        (c1, s1, hl1 + cos_rel * hl2 + sin_rel * hd2),
-        (-s1, c1, hd1 + sin_rel * hl2 + cos_rel * hd2),
-        (c2, s2, hl2 + cos_rel * hl1 + sin_rel * hd1),
-        (-s2, c2, hd2 + sin_rel * hl1 + cos_rel * hd1),
-    ):
+    for ux, uy, reach in _edge_normals(c1, s1, hl1, hd1, c2, s2, hl2, hd2):
         along = dx * ux + dy * uy
         margin = abs(along) - reach
         if margin > best:
@@ -195,13 +203,12 @@ def _rectangle_separation(x1, y1, c1, s1, hl1, hd1, x2, y2, c2, s2, hl2, hd2):
     number), without its axis, as a maximum rather than a search."""
     dx = x2 - x1
     dy = y2 - y1
-    cos_rel = abs(c1 * c2 + s1 * s2)
-    sin_rel = abs(c1 * s2 - s1 * c2)
+    a, b, c, d = _edge_normals(c1, s1, hl1, hd1, c2, s2, hl2, hd2)
     return max(
-        abs(dx * c1 + dy * s1) - (hl1 + cos_rel * hl2 + sin_rel * hd2),
-        abs(dx * -s1 + dy * c1) - (hd1 + sin_rel * hl2 + cos_rel * hd2),
-        abs(dx * c2 + dy * s2) - (hl2 + cos_rel * hl1 + sin_rel * hd1),
-        abs(dx * -s2 + dy * c2) - (hd2 + sin_rel * hl1 + cos_rel * hd1),
+        abs(dx * a[0] + dy * a[1]) - a[2],
+        abs(dx * b[0] + dy * b[1]) - b[2],
+        abs(dx * c[0] + dy * c[1]) - c[2],
+        abs(dx * d[0] + dy * d[1]) - d[2],
     )
 
 
