@@ -200,9 +200,9 @@ def coarse_diameter_px(image, mask=None):
     if with_bodies is not None and (on_lines[0] < BODY_SEARCH_BELOW_PX or not on_lines[2]):
         if with_bodies[0] > 0.5 * on_lines[0] or _outnumbers(with_bodies, on_lines):
             return with_bodies[0]
-    with_bodies = _best_trial([trial for trial in trials["bodies"] if trial[0] <= 0.5 * on_lines[0]])
-    if with_bodies is not None and _outnumbers(with_bodies, on_lines):
-        return with_bodies[0]
+    thinner = _best_trial([trial for trial in trials["bodies"] if trial[0] <= 0.5 * on_lines[0]])
+    if thinner is not None and _outnumbers(thinner, on_lines):
+        return thinner[0]
     return on_lines[0]
 
 

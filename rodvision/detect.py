@@ -339,10 +339,15 @@ def _line_candidates(seen, noise, level_image, diameter_px, length_px, mask, zoo
 
 def _level_beside(smoothed, rods, offset_px):
     """:func:`_median_along_middle` of ``smoothed`` along each rod's line moved ``offset_px``
-    across it, along its normal (-uy, ux) (see :func:`rodvision.segments.line_geometry`)."""
+    across it (:func:`_moved_across`)."""
+    return _median_along_middle(smoothed, _moved_across(rods, offset_px))
+
+
+def _moved_across(rods, offset_px):
+    """A copy of ``rods`` with each line moved ``offset_px`` across itself, along its normal
+    (-uy, ux) (see :func:`rodvision.segments.line_geometry`)."""
     theta = np.deg2rad(rods["angle_deg"].to_numpy())
-    moved = rods.assign(x_px=rods["x_px"] + offset_px * np.sin(theta), y_px=rods["y_px"] + offset_px * np.cos(theta))
-    return _median_along_middle(smoothed, moved)
+    return rods.assign(x_px=rods["x_px"] + offset_px * np.sin(theta), y_px=rods["y_px"] + offset_px * np.cos(theta))
 
 
 def _clip_to_mask(rods, inside):
@@ -551,7 +556,7 @@ def _is_seam(rods, slit_cut):
     edge of a bundle, whose weak line the bodies see, the background outside it is brighter
     than the neighbour on its other side).
     """
-    looks = rods.get("look", pd.Series("plain", index=rods.index)).to_numpy()
+    looks = _looks(rods).to_numpy()
     if not (looks == "body").any():
         return np.zeros(len(rods), bool)
     half = rods[["level_half_plus", "level_half_minus"]].to_numpy()
@@ -565,15 +570,18 @@ def _seam_sides(seams, diameter_px):
     """The two lines of the rods beside each seam (:func:`_is_seam`): moved half a diameter to
     either side, each with the level on its axis as its ``line_level``, the seam's score and
     extent kept."""
-    theta = np.deg2rad(seams["angle_deg"].to_numpy())
-    return [seams.assign(x_px=seams["x_px"] + sign * 0.5 * diameter_px * np.sin(theta),
-                         y_px=seams["y_px"] + sign * 0.5 * diameter_px * np.cos(theta), line_level=seams[name])
+    return [_moved_across(seams, sign * 0.5 * diameter_px).assign(line_level=seams[name])
             for sign, name in ((1.0, "level_half_plus"), (-1.0, "level_half_minus"))]
+
+
+def _looks(rods):
+    """The look that saw each line (its ``look`` column; "plain" for a table without one)."""
+    return rods.get("look", pd.Series("plain", index=rods.index))
 
 
 def _rank(rods):
     """Each line's score times the ``LOOK_RANK`` of the look that saw it (plain without looks)."""
-    return rods["score"] * rods.get("look", pd.Series("plain", index=rods.index)).map(LOOK_RANK)
+    return rods["score"] * _looks(rods).map(LOOK_RANK)
 
 
 def _move_beside(rods, dropped_by, diameter_px, slit_cut):
@@ -595,7 +603,7 @@ def _move_beside(rods, dropped_by, diameter_px, slit_cut):
         Per row, whether it was moved.
     """
     moved = np.zeros(len(rods), bool)
-    looks = rods.get("look", pd.Series("plain", index=rods.index)).to_numpy()
+    looks = _looks(rods).to_numpy()
     loser = np.flatnonzero((dropped_by >= 0) & (looks == "body"))
     winner = dropped_by[loser]
     x, y, ux, uy, _ = segments.line_geometry(rods, "length_px")
