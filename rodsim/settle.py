@@ -113,7 +113,8 @@ def gather_candidates(i, x, y, half_x, half_y, rods, box, cells, cell_scratch, o
         cell = cell_scratch[b]
         for k in range(cells.counts[cell]):
             j = cells.members[cell, k]
-            xj, yj, hxj, hyj = cells.boxes[cell, k, 0], cells.boxes[cell, k, 1], cells.boxes[cell, k, 2], cells.boxes[cell, k, 3]
+            xj, yj = cells.boxes[cell, k, 0], cells.boxes[cell, k, 1]
+            hxj, hyj = cells.boxes[cell, k, 2], cells.boxes[cell, k, 3]
             # branch-free (the test is a coin toss to the branch predictor): j is written, and kept if it passes
             out[count] = j
             count += (j != i) & (abs(_offset_x(xj - x, box)) < half_x + hxj) & (abs(yj - y) < half_y + hyj)

@@ -94,7 +94,8 @@ def load_photo(path, *, max_pixels=MAX_PIXELS, dtype=np.float64):
     grey_raw, conversion = _to_grey(raw, channel_order, path)
     grey, bit_depth = _to_unit_range(grey_raw, raw.dtype, path)
     return Photo(
-        image=grey.astype(dtype, copy=False), path=path, bit_depth=bit_depth, original_shape=tuple(raw.shape), color_conversion=conversion
+        image=grey.astype(dtype, copy=False), path=path, bit_depth=bit_depth, original_shape=tuple(raw.shape),
+        color_conversion=conversion,
     )
 
 

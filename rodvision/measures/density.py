@@ -125,7 +125,8 @@ def _covered_fraction(terms, region):
     for sign, pieces in terms:
         inside = shapely.intersects(region, pieces)
         whole = shapely.contains(region, pieces)
-        clipped = shapely.area(pieces[whole]).sum() + shapely.area(shapely.intersection(pieces[inside & ~whole], region)).sum()
+        clipped = (shapely.area(pieces[whole]).sum()
+                   + shapely.area(shapely.intersection(pieces[inside & ~whole], region)).sum())
         covered += sign * clipped
     return float(covered / region.area)
 
