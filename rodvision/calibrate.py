@@ -70,10 +70,19 @@ COARSE_PATIENCE = 2
 #: Lines shorter than this many diameters do not take part in the calibration.
 MIN_LINE_D = 4.0
 #: When the coarse search on the bright lines alone finds rods thinner than this (pixels), or
-#: none, the one on the dark bodies is taken; otherwise that one only if it rests on this many
-#: times as many lines (see :func:`coarse_diameter_px`).
+#: none, the one on the dark bodies is taken; otherwise a thinner one only where its lines lie
+#: side by side more often (see :func:`coarse_diameter_px`).
 BODY_SEARCH_BELOW_PX = 6.5
-BODY_COUNT_RATIO = 3.0
+#: A line's neighbour beside it is within ``SIDE_BY_SIDE_DEG`` of parallel and overlaps it along
+#: (their centres less than ``SIDE_BY_SIDE_OVERLAP`` of their summed lengths apart along the
+#: first); where the nearest is ``SIDE_BY_SIDE_SPACING`` widths to its side, they lie side by side
+#: as touching rods of that width do. A thinner guess is taken over a wider one where more than
+#: ``SIDE_BY_SIDE_RATIO`` times as many lines lie side by side one of its widths apart (see
+#: :func:`_lies_side_by_side`).
+SIDE_BY_SIDE_DEG = 8.0
+SIDE_BY_SIDE_OVERLAP = 0.4
+SIDE_BY_SIDE_SPACING = (0.75, 1.25)
+SIDE_BY_SIDE_RATIO = 4.0
 #: Half-widths are sampled this far from each line's axis, in diameters of the current guess.
 PROFILE_REACH_D = 1.2
 
@@ -182,34 +191,61 @@ def coarse_diameter_px(image, mask=None):
     trials on 93 long lines, outweighed the 4.7 px of the two smallest on 81, while the bodies
     measured 3.3 px at three trials on 239); otherwise the bodies' guess among trials below half
     the lines' guess. A bodies' guess under half the lines' (rims, or single rods of bundles
-    that the lines see whole) is taken only where it rests on more than ``BODY_COUNT_RATIO``
-    times as many lines (rims give at most two per rod; on a clean 5 px/D photo of alpha-12
-    rods the lines measured 5.0 px on 97 lines and the bodies the rims' 1.5 px on 147, and D was
-    once taken as 1.67 px). A guess rests on the most long lines that one trial measuring its
-    width found, not on those of the trial that won: of the trials measuring 8 px rods, the
-    winner may have found 45 lines and its neighbour 103, while a small trial took the rims
-    for 152 rods.
+    that the lines see whole) is taken only where more lines lie side by side one of its widths
+    apart than one of the lines' widths apart (:func:`_lies_side_by_side`): touching rods do, in
+    bundles or not; a rod's two rims lie two of their widths apart, and bundles seldom touch.
     """
     trials = coarse_trials(image, mask)
+    seen = trials["lines"] + trials["bodies"]
     on_lines = _best_trial(trials["lines"])
     with_bodies = _best_trial(trials["bodies"])
     if on_lines is None:
         if with_bodies is None:
             raise InputError("image: no rods seen (no straight bright lines with dark rims)")
         return with_bodies[0]
-    if with_bodies is not None and (on_lines[0] < BODY_SEARCH_BELOW_PX or not on_lines[2]):
-        if with_bodies[0] > 0.5 * on_lines[0] or _outnumbers(with_bodies, on_lines):
+    if with_bodies is not None and (on_lines[0] < BODY_SEARCH_BELOW_PX or not on_lines[1]):
+        if with_bodies[0] > 0.5 * on_lines[0] or _lies_side_by_side(seen, with_bodies[0], on_lines[0]):
             return with_bodies[0]
     thinner = _best_trial([trial for trial in trials["bodies"] if trial[0] <= 0.5 * on_lines[0]])
-    if thinner is not None and _outnumbers(thinner, on_lines):
+    if thinner is not None and _lies_side_by_side(seen, thinner[0], on_lines[0]):
         return thinner[0]
     return on_lines[0]
 
 
-def _outnumbers(thinner, wider):
-    """Whether a thinner guess (width, support, ...) rests on more than ``BODY_COUNT_RATIO``
-    times the support of a wider one."""
-    return thinner[1] > BODY_COUNT_RATIO * wider[1]
+def _lies_side_by_side(trials, thinner_px, wider_px):
+    """Whether the coarse trials saw more than ``SIDE_BY_SIDE_RATIO`` times as many lines side
+    by side one thinner width apart as one wider width apart, and one more
+    (:func:`_most_side_by_side`): whether the rods have the thinner width.
+
+    Touching rods lie so, wherever rods lie close, and bundles of them seldom: on a clean
+    3 px/D photo of alpha-40 rods, many in bundles of three, 36 of the 46 long lines of the
+    3.25 px trial have their nearest neighbour one rod width (3.15 px) to the side, none of the
+    20 of the 9.3 px trial one bundle width. But the rims of wide rods lying side by side do
+    too, a little less often than the rods: a hard 12 px/D photo of alpha-30 rods, 71 lines
+    one rim width (4.2 px) apart, 53 one rod width (12.1 px); a typical 8 px/D photo of
+    alpha-20 rods, 3 and 28. On 13 photos (3-12 px/D, alpha 8-40) the thinner width was the
+    rods' where the ratio was 13 or more, the rims' where it was 1.4 or less. The lines found
+    do not tell them apart (the bundles' 43, the rods' 118, under three times as many, and D
+    was once taken as 9.27 px), nor always the widths measured beside them: on a typical 3 px/D
+    photo of alpha-40 rods, the trials that resolve rods side by side measured 4.7 px, a side
+    touching another rod climbing towards its bright line.
+    """
+    return _most_side_by_side(trials, thinner_px) > SIDE_BY_SIDE_RATIO * (_most_side_by_side(trials, wider_px) + 1)
+
+
+def _most_side_by_side(trials, width_px):
+    """How many long lines the coarse trial nearest ``width_px`` found (with either look) whose
+    nearest neighbour lies beside them one width away (``SIDE_BY_SIDE_SPACING`` widths:
+    :func:`_nearest_beside_px`).
+
+    The trial nearest the width, because a trial finds no two lines much closer than itself:
+    trials wider than the rods find every second or third one, smaller trials break wide rods'
+    lines apart.
+    """
+    offset = np.array([abs(np.log(trial[0] / width_px)) for trial in trials])
+    low, high = SIDE_BY_SIDE_SPACING
+    return max(int(((nearest_px >= low * width_px) & (nearest_px <= high * width_px)).sum())
+               for (*_, nearest_px), off in zip(trials, offset) if off == offset.min())
 
 
 def coarse_trials(image, mask=None):
@@ -226,8 +262,9 @@ def coarse_trials(image, mask=None):
     Returns
     -------
     dict
-        ``lines`` and ``bodies``: lists of (trial diameter, long lines found, width measured),
-        all in photo pixels; a trial whose lines show too few edges is left out.
+        ``lines`` and ``bodies``: lists of (trial diameter, long lines found, width measured,
+        each long line's distance to its nearest neighbour beside it), all in photo pixels
+        (:func:`_measured_trial`); a trial whose lines show too few edges is left out.
     """
     trials = {"lines": [], "bodies": []}
     darkness = _darkness_sums(image, mask)
@@ -332,47 +369,64 @@ def _cut_by_window(tables, d_px, window_px):
 
 def _measured_trial(normalised, lines, trial_d):
     """One trial of :func:`coarse_trials`: (trial diameter, long lines found, width measured
-    beside them on ``normalised``, :func:`_edge_profile_image` of the window), or None where
-    the lines show too few edges."""
+    beside them on ``normalised``, :func:`_edge_profile_image` of the window, and how far each
+    of those lines lies from its nearest neighbour beside it, :func:`_nearest_beside_px`), or
+    None where the lines show too few edges."""
     try:
         width_px = diameter_from_edges(None, lines, trial_d, normalised)[0]
     except InputError:
         return None
-    return float(trial_d), int((lines["length_px"] >= MIN_LINE_D * trial_d).sum()), width_px
+    long_lines = lines[lines["length_px"] >= MIN_LINE_D * trial_d]
+    return float(trial_d), len(long_lines), width_px, _nearest_beside_px(long_lines)
+
+
+def _nearest_beside_px(lines):
+    """How far (pixels, across) each line lies from the nearest line beside it: within
+    ``SIDE_BY_SIDE_DEG`` of parallel and overlapping along (``SIDE_BY_SIDE_OVERLAP``); inf where
+    none is."""
+    x_px, y_px = lines["x_px"].to_numpy(dtype=float), lines["y_px"].to_numpy(dtype=float)
+    angle_deg = lines["angle_deg"].to_numpy(dtype=float)
+    length_px = lines["length_px"].to_numpy(dtype=float)
+    theta = np.deg2rad(angle_deg)
+    ux, uy = np.cos(theta)[:, None], -np.sin(theta)[:, None]
+    dx, dy = x_px[None, :] - x_px[:, None], y_px[None, :] - y_px[:, None]
+    turn_deg = np.abs((angle_deg[None, :] - angle_deg[:, None] + 90.0) % 180.0 - 90.0)
+    beside = ((turn_deg < SIDE_BY_SIDE_DEG)
+              & (np.abs(dx * ux + dy * uy) < SIDE_BY_SIDE_OVERLAP * (length_px[:, None] + length_px[None, :])))
+    np.fill_diagonal(beside, False)
+    return np.where(beside, np.abs(dy * ux - dx * uy), np.inf).min(axis=1, initial=np.inf)
 
 
 def _faded(trials):
     """Whether the last ``COARSE_PATIENCE`` trials all found under a third of the most lines."""
     if len(trials) <= COARSE_PATIENCE:
         return False
-    most = max(count for _, count, _ in trials)
-    return all(count < most / 3.0 for _, count, _ in trials[-COARSE_PATIENCE:])
+    most = max(trial[1] for trial in trials)
+    return all(trial[1] < most / 3.0 for trial in trials[-COARSE_PATIENCE:])
 
 
 def _best_trial(trials):
     """Among trials that found at least a third as many long lines as the best, the one that
     agrees with itself (``SELF_CONSISTENT_LOG``) and whose width has the most support (the long
     lines found by all the trials measuring that width, within ``PLATEAU_FRACTION``), then the
-    one whose width is closest to itself: (that width, the most long lines one trial measuring
-    it found, whether that trial agrees with itself), or None without trials.
+    one whose width is closest to itself: (that width, whether that trial agrees with itself),
+    or None without trials.
 
     At the right trial the lines are rods' lines and their width is the trial; too small a
     trial breaks lines apart, too large a one blurs them away, and the widths disagree.
     """
     if not trials:
         return None
-    most = max(count for _, count, _ in trials)
-    widths = np.array([width for _, _, width in trials])
-    counts = np.array([count for _, count, _ in trials])
+    counts = np.array([trial[1] for trial in trials])
+    widths = np.array([trial[2] for trial in trials])
     credible = []
-    for trial, count, width in trials:
-        if count >= most / 3.0:
+    for trial, count, width, _ in trials:
+        if count >= counts.max() / 3.0:
             mismatch = abs(np.log(width / trial))
-            measuring = counts[np.abs(widths / width - 1.0) <= PLATEAU_FRACTION]
-            credible.append((mismatch > SELF_CONSISTENT_LOG, -int(measuring.sum()), mismatch, width,
-                             int(measuring.max())))
-    disagrees, *_, width_px, most_measuring = min(credible)
-    return float(width_px), most_measuring, not disagrees
+            measuring = np.abs(widths / width - 1.0) <= PLATEAU_FRACTION
+            credible.append((mismatch > SELF_CONSISTENT_LOG, -int(counts[measuring].sum()), mismatch, width))
+    disagrees, *_, width_px = min(credible)
+    return float(width_px), not disagrees
 
 
 def _darkness_sums(image, mask):

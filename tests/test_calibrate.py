@@ -1,6 +1,7 @@
 """Calibration of the rod size from the photo (rodvision.calibrate), on rendered settled piles."""
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from rodsim.pile import build_pile
@@ -48,6 +49,12 @@ CASES = {
     # whenever the lines' was under 6.5 px (D 1.67 px, F1 0.78). A bodies' guess under half the
     # lines' must rest on more than three times as many lines, whatever the lines' guess.
     "rims of thin rods": ((5.0, 12.0, 250, "clean", 1), (0.1, 0.03, 0.02)),
+    # clean 3 px/D, alpha 40: rods lie side by side, many in bundles of three. The bright lines'
+    # trials measure the bundles' 9.3 px (agreeing with themselves, 43 long lines at most), the
+    # bodies' small trials the rods' own 3.15 px on 118, under three times as many: D was once
+    # 9.27 px (F1 0.17). The rods' lines have their nearest neighbour one width to the side, the
+    # bundles' seldom.
+    "rods side by side, in bundles": ((3.0, 40.0, 250, "clean", 1), (0.1, 0.06, 0.03)),
 }
 
 
@@ -65,18 +72,20 @@ def test_rod_size_is_calibrated_where_it_once_went_wrong(pile, tolerances):
         assert length_px == pytest.approx(alpha * px_per_d, rel=length_rel)
 
 
-def test_thin_rods_in_bundles_are_not_taken_for_rods_when_no_trial_of_the_lines_agrees(monkeypatch):
-    # The coarse trials (trial D, long lines found, width measured beside them; px) of a typical
-    # 3 px/D photo of alpha-40 rods lying in bundles of three (detect_accuracy --full, seed 1, a
-    # pile settled before c1011fd's faster settling). No trial of the bright-line look measures
-    # its own width: five measure the bundles' 9.3 px (93 long lines in all), two 4.7 px (81),
-    # and D was once taken as 7.83 px, L 126 px (the photo's F1 near 0). A guess that rests on
-    # support alone is no guess; the dark bodies measure the rods' own 3.3 px.
-    trials = {
-        "lines": [(2.5, 47, 4.62), (3.25, 34, 4.70), (4.23, 13, 9.32), (5.49, 35, 9.45),
-                  (7.14, 18, 9.32), (9.28, 12, 9.24), (12.07, 15, 8.86)],
-        "bodies": [(2.5, 85, 4.61), (3.25, 34, 4.70), (4.23, 43, 3.32), (5.49, 137, 3.27),
-                   (7.14, 59, 3.33), (9.28, 12, 9.24), (12.07, 15, 8.86)],
-    }
-    monkeypatch.setattr(calibrate, "coarse_trials", lambda image, mask=None: trials)
-    assert calibrate.coarse_diameter_px(np.ones((64, 64))) == pytest.approx(3.27)
+def test_lines_beside_each_other_are_measured_across():
+    # Three parallel lines 3 px apart, overlapping along (the third shifted by a third of its
+    # length); one crossing them; one in line with the first but beyond its end; one turned by
+    # 4 deg, 34 px below the third. Each line's nearest neighbour beside it is measured across
+    # its own axis, in pixels.
+    lines = pd.DataFrame({
+        "x_px": [50.0, 50.0, 60.0, 50.0, 110.0, 50.0],
+        "y_px": [50.0, 53.0, 56.0, 50.0, 50.0, 90.0],
+        "angle_deg": [0.0, 0.0, 180.0, 90.0, 0.0, 4.0],
+        "length_px": [30.0, 30.0, 30.0, 30.0, 30.0, 30.0],
+    })
+    nearest_px = calibrate._nearest_beside_px(lines)
+    assert nearest_px[:3] == pytest.approx([3.0, 3.0, 3.0])
+    assert np.isinf(nearest_px[3])  # crossing, not beside
+    assert np.isinf(nearest_px[4])  # beyond the first's end, along it
+    turn = np.deg2rad(4.0)
+    assert nearest_px[5] == pytest.approx(34.0 * np.cos(turn) - 10.0 * np.sin(turn))
