@@ -70,8 +70,8 @@ COARSE_PATIENCE = 2
 #: Lines shorter than this many diameters do not take part in the calibration.
 MIN_LINE_D = 4.0
 #: When the coarse search on the bright lines alone finds rods thinner than this (pixels), or
-#: none, the one on the dark bodies is taken; otherwise a thinner one only where its lines lie
-#: side by side more often (see :func:`coarse_diameter_px`).
+#: none, the one on the dark bodies is taken; otherwise a thinner one only where many more of
+#: its lines lie side by side (``SIDE_BY_SIDE_RATIO``; see :func:`coarse_diameter_px`).
 BODY_SEARCH_BELOW_PX = 6.5
 #: A line's neighbour beside it is within ``SIDE_BY_SIDE_DEG`` of parallel and overlaps it along
 #: (their centres less than ``SIDE_BY_SIDE_OVERLAP`` of their summed lengths apart along the
