@@ -107,6 +107,9 @@ BESIDE_OFFSETS_D = {"level_beside_plus": 1.0, "level_beside_minus": -1.0, "level
 #: A line of the dark bodies is the seam between two rods side by side when the photo half a
 #: diameter to either side of it (their axes) is brighter than along it by this much.
 SEAM_CONTRAST = 0.1
+#: Otsu's threshold on the line levels parts off rods whose line does not show when at least
+#: this fraction of the lines below it were seen on the dark bodies only (see :func:`_parts_bodies`).
+BODIES_BELOW = 0.75
 #: Rods scoring below this are dropped.
 MIN_SCORE = 0.3
 #: A line seen on the dark rod bodies is stretched along its axis while the photo there stays
@@ -459,7 +462,10 @@ def _finish(candidates, diameter_px, length_px):
                 & (rods["line_level"] >= MIN_LINE_LEVEL) & (rods["edge_distance_px"] >= MIN_EDGE_DISTANCE_D * diameter_px)]
     if rods.empty:
         return pd.DataFrame(columns=FOUND_COLUMNS, dtype=float)
-    cut = slit_level_cut(rods["line_level"].to_numpy())
+    # Without the length prior (the calibration's trials) the lines of the bodies are not told
+    # apart in the cut: there it took a trial diameter a third of the rods' on a photo at 8 px/D.
+    on_bodies = _looks(rods).to_numpy() == "body" if length_px else None
+    cut = slit_level_cut(rods["line_level"].to_numpy(), on_bodies)
     rods = rods[rods["line_level"] <= cut]
     if rods.empty:
         return pd.DataFrame(columns=FOUND_COLUMNS, dtype=float)
@@ -489,14 +495,16 @@ def _reference_strength(rods):
     return reference
 
 
-def slit_level_cut(line_level):
+def slit_level_cut(line_level, on_bodies=None):
     """Brightness above which a line is a slit of background between two rods, not a rod's line.
 
     A rod's line, seen through the rod, is dimmer than the clear background (1 after the
     illumination is divided out) and about equally bright on every rod; a slit is the
     background itself. The cut is Otsu's threshold between the two groups, kept between ``SLIT_MARGIN``
     above the rods' level (the lower quartile of all lines) and halfway from it to the background,
-    and never above ``MAX_LINE_LEVEL``.
+    and never above ``MAX_LINE_LEVEL``. Where Otsu's threshold parts rods whose line does not show
+    (seen on the dark bodies, ``on_bodies``: per line, whether it was) from the rods' lines
+    (:func:`_parts_bodies`), the cut is judged again on the lines above it.
     """
     from skimage.filters import threshold_otsu
 
@@ -504,7 +512,32 @@ def slit_level_cut(line_level):
     low, high = rod_level + SLIT_MARGIN, min(0.5 * (rod_level + 1.0), MAX_LINE_LEVEL)
     if len(line_level) < 4 or np.ptp(line_level) < 1e-6:
         return high
-    return float(min(np.clip(threshold_otsu(line_level), low, max(low, high)), MAX_LINE_LEVEL))
+    threshold = threshold_otsu(line_level)
+    if on_bodies is not None and _parts_bodies(line_level, on_bodies, threshold):
+        above = line_level > threshold
+        return slit_level_cut(line_level[above], on_bodies[above])
+    return float(min(np.clip(threshold, low, max(low, high)), MAX_LINE_LEVEL))
+
+
+def _parts_bodies(line_level, on_bodies, threshold):
+    """Whether ``threshold`` parts the lines of rods whose line does not show from the rods'
+    lines (see :func:`slit_level_cut`), not the rods from the slits.
+
+    On a photo of thin rods the look at the dark bodies finds many rods whose bright line does
+    not show (a rod half a pixel off the grid, where the photo averages line and rims): darker
+    than the rods' lines, they make a group of their own, and where the slits are few, Otsu's
+    threshold parts them from the rods' lines. Then at least ``BODIES_BELOW`` of the lines below
+    the threshold were seen on the bodies only, and those above it are as alike as the lines of
+    one kind of rod (their interquartile range under ``SLIT_MARGIN``; beside few rods' lines,
+    slits, as wide as the gaps between rods, vary more). (Without this, on the photos of
+    ``benchmarks/detect_accuracy.py --full`` at 3 px/D, size given, the cut dropped nearly every
+    rod whose line shows on 3 of the 45: 1 rod in 6 to 2 in 3 missed.)
+    """
+    below = line_level <= threshold
+    if not below.any() or (~below).sum() < 4:
+        return False
+    lower, upper = np.percentile(line_level[~below], [25, 75])
+    return bool(np.mean(on_bodies[below]) >= BODIES_BELOW and upper - lower < SLIT_MARGIN)
 
 
 def _drop_overlaps(rods, diameter_px, length_px=None, slit_cut=MAX_LINE_LEVEL):

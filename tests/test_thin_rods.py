@@ -5,7 +5,7 @@ import pandas as pd
 
 from rodsim.render import render_photo
 from rodvision.analyze import detect_in_photo
-from rodvision.detect import detect_rods
+from rodvision.detect import detect_rods, slit_level_cut
 from rodvision.matching import match_rods
 
 PX_PER_D = 3.0
@@ -60,3 +60,33 @@ def test_rods_lying_against_a_wall_end_at_the_wall():
     match = match_rods(detection.rods, photo.truth)
     assert {13, 17} <= set(match.truth_index.tolist())
     assert match.n_matched >= 19
+
+
+def _levels(rng, groups):
+    """Line levels and, per line, whether the dark bodies' look alone saw it: ``groups`` of
+    (count, low, high, on_bodies), each spread evenly (by ``rng``) between low and high."""
+    levels = np.concatenate([rng.uniform(low, high, count) for count, low, high, _ in groups])
+    on_bodies = np.concatenate([np.full(count, seen) for count, _, _, seen in groups])
+    return levels, on_bodies
+
+
+def test_the_slit_cut_keeps_the_rods_lines_beside_many_rods_whose_line_does_not_show():
+    # The line levels of a photo of thin rods at 3 px/D where most rods' bright lines show and
+    # few slits lie between the rods (benchmarks/detect_accuracy.py --full, typical, alpha 30,
+    # seed 2, size given): the dark bodies' look also finds rods whose line does not show, much
+    # darker. (Before, Otsu's threshold parted those from the rods' lines, and the cut, at 0.41,
+    # dropped every rod whose line shows: 89 rods found of 250.)
+    levels, on_bodies = _levels(np.random.default_rng(1), [(130, 0.24, 0.31, True), (200, 0.44, 0.52, False),
+                                                           (25, 0.70, 0.85, False)])
+    cut = slit_level_cut(levels, on_bodies)
+    assert 0.52 < cut < 0.70
+
+
+def test_the_slit_cut_drops_the_slits_where_the_rods_lines_do_not_show():
+    # Under a weak bright line ("hard" photos at 3 px/D) the rods' lines are as dark as their
+    # bodies on every look, and the brighter lines are slits of every width: the cut parts the
+    # rods from the slits.
+    levels, on_bodies = _levels(np.random.default_rng(2), [(300, 0.24, 0.31, True), (80, 0.24, 0.31, False),
+                                                           (200, 0.55, 0.85, False)])
+    cut = slit_level_cut(levels, on_bodies)
+    assert 0.31 < cut < 0.55
