@@ -78,6 +78,10 @@ EXCLUSION_D = 0.8
 #: Lines with fewer ridge points than this per pixel of their length are gaps bridged by the
 #: profile, not lines.
 MIN_SUPPORT = 0.5
+#: A line of the dark bodies with a parallel line at most this many diameters beside it (and
+#: at least ``EXCLUSION_D``) is a rod in a bundle, judged by its length stretched over its dark
+#: body (see :func:`_finish`).
+NEIGHBOUR_MAX_D = 1.3
 #: Two lines crossing this many diameters inside both their ends cannot both be rods.
 CROSS_INSET_D = 1.0
 #: In the overlap exclusion, a line found on each look at the photo ranks as if its score were
@@ -401,7 +405,9 @@ def _extend_to_dark_extent(smoothed, rods, length_px, inside=None):
 
     The length seen on the bodies stays in ``seen_length_px``, which the fragment cut and the
     score judge (:func:`_finish`): a line across a bundle of rods is dark all along too, and
-    must not gain by being stretched.
+    must not gain by being stretched. The score judges the stretched length only of a line with
+    a rod's line parallel to it one diameter or so beside it (:func:`_beside_a_neighbour`),
+    seen on part of it for that neighbour.
     """
     if rods.empty:
         return rods
@@ -471,7 +477,8 @@ def _finish(candidates, diameter_px, length_px):
         return pd.DataFrame(columns=FOUND_COLUMNS, dtype=float)
     contrast = np.clip(rods["strength"] / (0.5 * _reference_strength(rods)), 0.0, 1.0)
     if length_px:
-        length_fit = np.exp(-0.5 * ((rods["seen_length_px"] / length_px - 1.0) / 0.35) ** 2)
+        judged_px = np.where(_beside_a_neighbour(rods, diameter_px), rods["length_px"], rods["seen_length_px"])
+        length_fit = np.exp(-0.5 * ((judged_px / length_px - 1.0) / 0.35) ** 2)
         length_fit = np.where(rods["seen_length_px"] > length_px, np.maximum(length_fit, 0.5), length_fit)
     else:
         length_fit = 1.0
@@ -482,6 +489,32 @@ def _finish(candidates, diameter_px, length_px):
     rods = rods[rods["score"] >= MIN_SCORE]
     rods = _drop_overlaps(rods, diameter_px, length_px, cut)
     return rods[FOUND_COLUMNS].reset_index(drop=True)
+
+
+def _beside_a_neighbour(rods, diameter_px):
+    """Per row, whether the line is one of the dark bodies' with a line parallel to it
+    ``EXCLUSION_D`` to ``NEIGHBOUR_MAX_D`` diameters beside it along at least half its length
+    (stretched, see :func:`_extend_to_dark_extent`): a rod in a bundle, and its neighbour.
+
+    The score of such a line judges its stretched length, not the length seen: the bodies' look
+    fades where the neighbour lies alongside. (On the photos of ``benchmarks/detect_accuracy.py
+    --full`` at 3 px/D, size given, judged by the length seen, the second rod of a pair side by
+    side was the most common miss on "hard" photos: 17 of 35 on alpha 20, seed 1. Judging
+    every line of the bodies by its stretched length instead let in lines across bundles of
+    short rods.)
+    """
+    beside = np.zeros(len(rods), bool)
+    body = _looks(rods).to_numpy() == "body"
+    if not body.any():
+        return beside
+    lines, i, j = _lines_and_near_pairs(rods, diameter_px)
+    half = lines[4]
+    for a, b in ((i, j), (j, i)):
+        common, across = _common_stretch(*lines, a, b)
+        near = (body[a] & _is_parallel(lines[2], lines[3], a, b) & (np.abs(across) >= EXCLUSION_D * diameter_px)
+                & (np.abs(across) <= NEIGHBOUR_MAX_D * diameter_px) & (common >= half[a]))
+        beside[a[near]] = True
+    return beside
 
 
 def _reference_strength(rods):

@@ -3,7 +3,7 @@
 import numpy as np
 import pandas as pd
 
-from rodsim.render import render_photo
+from rodsim.render import CONDITIONS, render_photo
 from rodvision.analyze import detect_in_photo
 from rodvision.detect import detect_rods, slit_level_cut
 from rodvision.matching import match_rods
@@ -90,3 +90,26 @@ def test_the_slit_cut_drops_the_slits_where_the_rods_lines_do_not_show():
                                                            (200, 0.55, 0.85, False)])
     cut = slit_level_cut(levels, on_bodies)
     assert 0.31 < cut < 0.55
+
+
+#: A patch of a settled pile (``rodsim.pile.build_pile(20, 1, width_d=80.0, n_rods=250)``): the
+#: rods within 0.8 rod lengths of row 74, the middle one of three lying side by side at -45
+#: degrees (rows 64, 74 and 79 of the pile; here rows 6, 8 and 11), moved 20 D down.
+BUNDLE_PATCH = pd.DataFrame({
+    "x": [61.959, 69.471, 66.679, 62.567, 70.539, 76.208, 69.093, 58.476, 69.179, 77.113, 78.392, 67.668, 66.051],
+    "y": [14.511, 13.869, 12.674, 15.541, 9.044, 24.716, 23.775, 25.857, 22.160, 26.049, 24.817, 21.928, 35.468],
+    "angle_deg": [2.742, 2.742, 2.258, 2.743, 25.759, -84.794, -45.879, -81.537, -45.469, -84.920, -86.014, -44.093,
+                  44.224],
+}).assign(length=20.0, diameter=1.0)
+
+
+def test_a_rod_in_a_bundle_seen_on_part_of_its_dark_body_is_found():
+    # Under a weak bright line ("hard") the look at the dark bodies sees the middle rod of the
+    # three only where its neighbours do not lie alongside, a third of its length; stretched over
+    # its dark body it is a whole rod, and the rods beside it show it is one of a bundle. (Before
+    # it was judged by the length seen, scored too low and missed: 11 of 13 rods found.)
+    photo = render_photo(BUNDLE_PATCH, PX_PER_D, box_width_d=80.0, seed=1, **CONDITIONS["hard"])
+    _, detection = detect_in_photo(photo.image.astype(float) / 255.0, diameter_px=PX_PER_D, length_px=20.0 * PX_PER_D)
+    match = match_rods(detection.rods, photo.truth)
+    assert 8 in set(match.truth_index.tolist())
+    assert match.n_matched >= 12
