@@ -78,6 +78,10 @@ EXCLUSION_D = 0.8
 #: Lines with fewer ridge points than this per pixel of their length are gaps bridged by the
 #: profile, not lines.
 MIN_SUPPORT = 0.5
+#: A line of the dark bodies with a parallel line at most this many diameters beside it (and
+#: at least ``EXCLUSION_D``) is a rod in a bundle, judged by its length stretched over its dark
+#: body (see :func:`_finish`).
+NEIGHBOUR_MAX_D = 1.3
 #: Two lines crossing this many diameters inside both their ends cannot both be rods.
 CROSS_INSET_D = 1.0
 #: In the overlap exclusion, a line found on each look at the photo ranks as if its score were
@@ -107,6 +111,9 @@ BESIDE_OFFSETS_D = {"level_beside_plus": 1.0, "level_beside_minus": -1.0, "level
 #: A line of the dark bodies is the seam between two rods side by side when the photo half a
 #: diameter to either side of it (their axes) is brighter than along it by this much.
 SEAM_CONTRAST = 0.1
+#: Otsu's threshold on the line levels parts off rods whose line does not show when at least
+#: this fraction of the lines below it were seen on the dark bodies only (see :func:`_parts_bodies`).
+BODIES_BELOW = 0.75
 #: Rods scoring below this are dropped.
 MIN_SCORE = 0.3
 #: A line seen on the dark rod bodies is stretched along its axis while the photo there stays
@@ -398,7 +405,9 @@ def _extend_to_dark_extent(smoothed, rods, length_px, inside=None):
 
     The length seen on the bodies stays in ``seen_length_px``, which the fragment cut and the
     score judge (:func:`_finish`): a line across a bundle of rods is dark all along too, and
-    must not gain by being stretched.
+    must not gain by being stretched. The score judges the stretched length only of a line with
+    a rod's line parallel to it one diameter or so beside it (:func:`_beside_a_neighbour`),
+    seen on part of it for that neighbour.
     """
     if rods.empty:
         return rods
@@ -459,13 +468,17 @@ def _finish(candidates, diameter_px, length_px):
                 & (rods["line_level"] >= MIN_LINE_LEVEL) & (rods["edge_distance_px"] >= MIN_EDGE_DISTANCE_D * diameter_px)]
     if rods.empty:
         return pd.DataFrame(columns=FOUND_COLUMNS, dtype=float)
-    cut = slit_level_cut(rods["line_level"].to_numpy())
+    # Without the length prior (the calibration's trials) the lines of the bodies are not told
+    # apart in the cut: there it took a trial diameter a third of the rods' on a photo at 8 px/D.
+    on_bodies = _looks(rods).to_numpy() == "body" if length_px else None
+    cut = slit_level_cut(rods["line_level"].to_numpy(), on_bodies)
     rods = rods[rods["line_level"] <= cut]
     if rods.empty:
         return pd.DataFrame(columns=FOUND_COLUMNS, dtype=float)
     contrast = np.clip(rods["strength"] / (0.5 * _reference_strength(rods)), 0.0, 1.0)
     if length_px:
-        length_fit = np.exp(-0.5 * ((rods["seen_length_px"] / length_px - 1.0) / 0.35) ** 2)
+        judged_px = np.where(_beside_a_neighbour(rods, diameter_px), rods["length_px"], rods["seen_length_px"])
+        length_fit = np.exp(-0.5 * ((judged_px / length_px - 1.0) / 0.35) ** 2)
         length_fit = np.where(rods["seen_length_px"] > length_px, np.maximum(length_fit, 0.5), length_fit)
     else:
         length_fit = 1.0
@@ -476,6 +489,32 @@ def _finish(candidates, diameter_px, length_px):
     rods = rods[rods["score"] >= MIN_SCORE]
     rods = _drop_overlaps(rods, diameter_px, length_px, cut)
     return rods[FOUND_COLUMNS].reset_index(drop=True)
+
+
+def _beside_a_neighbour(rods, diameter_px):
+    """Per row, whether the line is one of the dark bodies' with a line parallel to it
+    ``EXCLUSION_D`` to ``NEIGHBOUR_MAX_D`` diameters beside it along at least half its length
+    (stretched, see :func:`_extend_to_dark_extent`): a rod in a bundle, and its neighbour.
+
+    The score of such a line judges its stretched length, not the length seen: the bodies' look
+    fades where the neighbour lies alongside. (On the photos of ``benchmarks/detect_accuracy.py
+    --full`` at 3 px/D, size given, judged by the length seen, the second rod of a pair side by
+    side was the most common miss on "hard" photos: 17 of 35 on alpha 20, seed 1. Judging
+    every line of the bodies by its stretched length instead let in lines across bundles of
+    short rods.)
+    """
+    beside = np.zeros(len(rods), bool)
+    body = _looks(rods).to_numpy() == "body"
+    if not body.any():
+        return beside
+    lines, i, j = _lines_and_near_pairs(rods, diameter_px)
+    half = lines[4]
+    for a, b in ((i, j), (j, i)):
+        common, across = _common_stretch(*lines, a, b)
+        near = (body[a] & _is_parallel(lines[2], lines[3], a, b) & (np.abs(across) >= EXCLUSION_D * diameter_px)
+                & (np.abs(across) <= NEIGHBOUR_MAX_D * diameter_px) & (common >= half[a]))
+        beside[a[near]] = True
+    return beside
 
 
 def _reference_strength(rods):
@@ -489,14 +528,16 @@ def _reference_strength(rods):
     return reference
 
 
-def slit_level_cut(line_level):
+def slit_level_cut(line_level, on_bodies=None):
     """Brightness above which a line is a slit of background between two rods, not a rod's line.
 
     A rod's line, seen through the rod, is dimmer than the clear background (1 after the
     illumination is divided out) and about equally bright on every rod; a slit is the
     background itself. The cut is Otsu's threshold between the two groups, kept between ``SLIT_MARGIN``
     above the rods' level (the lower quartile of all lines) and halfway from it to the background,
-    and never above ``MAX_LINE_LEVEL``.
+    and never above ``MAX_LINE_LEVEL``. Where Otsu's threshold parts rods whose line does not show
+    (seen on the dark bodies, ``on_bodies``: per line, whether it was) from the rods' lines
+    (:func:`_parts_bodies`), the cut is judged again on the lines above it.
     """
     from skimage.filters import threshold_otsu
 
@@ -504,7 +545,32 @@ def slit_level_cut(line_level):
     low, high = rod_level + SLIT_MARGIN, min(0.5 * (rod_level + 1.0), MAX_LINE_LEVEL)
     if len(line_level) < 4 or np.ptp(line_level) < 1e-6:
         return high
-    return float(min(np.clip(threshold_otsu(line_level), low, max(low, high)), MAX_LINE_LEVEL))
+    threshold = threshold_otsu(line_level)
+    if on_bodies is not None and _parts_bodies(line_level, on_bodies, threshold):
+        above = line_level > threshold
+        return slit_level_cut(line_level[above], on_bodies[above])
+    return float(min(np.clip(threshold, low, max(low, high)), MAX_LINE_LEVEL))
+
+
+def _parts_bodies(line_level, on_bodies, threshold):
+    """Whether ``threshold`` parts the lines of rods whose line does not show from the rods'
+    lines (see :func:`slit_level_cut`), not the rods from the slits.
+
+    On a photo of thin rods the look at the dark bodies finds many rods whose bright line does
+    not show (a rod half a pixel off the grid, where the photo averages line and rims): darker
+    than the rods' lines, they make a group of their own, and where the slits are few, Otsu's
+    threshold parts them from the rods' lines. Then at least ``BODIES_BELOW`` of the lines below
+    the threshold were seen on the bodies only, and those above it are as alike as the lines of
+    one kind of rod (their interquartile range under ``SLIT_MARGIN``; beside few rods' lines,
+    slits, as wide as the gaps between rods, vary more). (Without this, on the photos of
+    ``benchmarks/detect_accuracy.py --full`` at 3 px/D, size given, the cut dropped nearly every
+    rod whose line shows on 3 of the 45: 1 rod in 6 to 2 in 3 missed.)
+    """
+    below = line_level <= threshold
+    if not below.any() or (~below).sum() < 4:
+        return False
+    lower, upper = np.percentile(line_level[~below], [25, 75])
+    return bool(np.mean(on_bodies[below]) >= BODIES_BELOW and upper - lower < SLIT_MARGIN)
 
 
 def _drop_overlaps(rods, diameter_px, length_px=None, slit_cut=MAX_LINE_LEVEL):

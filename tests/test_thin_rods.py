@@ -3,9 +3,9 @@
 import numpy as np
 import pandas as pd
 
-from rodsim.render import render_photo
+from rodsim.render import CONDITIONS, render_photo
 from rodvision.analyze import detect_in_photo
-from rodvision.detect import detect_rods
+from rodvision.detect import detect_rods, slit_level_cut
 from rodvision.matching import match_rods
 
 PX_PER_D = 3.0
@@ -60,3 +60,56 @@ def test_rods_lying_against_a_wall_end_at_the_wall():
     match = match_rods(detection.rods, photo.truth)
     assert {13, 17} <= set(match.truth_index.tolist())
     assert match.n_matched >= 19
+
+
+def _levels(rng, groups):
+    """Line levels and, per line, whether the dark bodies' look alone saw it: ``groups`` of
+    (count, low, high, on_bodies), each spread evenly (by ``rng``) between low and high."""
+    levels = np.concatenate([rng.uniform(low, high, count) for count, low, high, _ in groups])
+    on_bodies = np.concatenate([np.full(count, seen) for count, _, _, seen in groups])
+    return levels, on_bodies
+
+
+def test_the_slit_cut_keeps_the_rods_lines_beside_many_rods_whose_line_does_not_show():
+    # The line levels of a photo of thin rods at 3 px/D where most rods' bright lines show and
+    # few slits lie between the rods (benchmarks/detect_accuracy.py --full, typical, alpha 30,
+    # seed 2, size given): the dark bodies' look also finds rods whose line does not show, much
+    # darker. (Before, Otsu's threshold parted those from the rods' lines, and the cut, at 0.41,
+    # dropped every rod whose line shows: 89 rods found of 250.)
+    levels, on_bodies = _levels(np.random.default_rng(1), [(130, 0.24, 0.31, True), (200, 0.44, 0.52, False),
+                                                           (25, 0.70, 0.85, False)])
+    cut = slit_level_cut(levels, on_bodies)
+    assert 0.52 < cut < 0.70
+
+
+def test_the_slit_cut_drops_the_slits_where_the_rods_lines_do_not_show():
+    # Under a weak bright line ("hard" photos at 3 px/D) the rods' lines are as dark as their
+    # bodies on every look, and the brighter lines are slits of every width: the cut parts the
+    # rods from the slits.
+    levels, on_bodies = _levels(np.random.default_rng(2), [(300, 0.24, 0.31, True), (80, 0.24, 0.31, False),
+                                                           (200, 0.55, 0.85, False)])
+    cut = slit_level_cut(levels, on_bodies)
+    assert 0.31 < cut < 0.55
+
+
+#: A patch of a settled pile (``rodsim.pile.build_pile(20, 1, width_d=80.0, n_rods=250)``): the
+#: rods within 0.8 rod lengths of row 74, the middle one of three lying side by side at -45
+#: degrees (rows 64, 74 and 79 of the pile; here rows 6, 8 and 11), moved 20 D down.
+BUNDLE_PATCH = pd.DataFrame({
+    "x": [61.959, 69.471, 66.679, 62.567, 70.539, 76.208, 69.093, 58.476, 69.179, 77.113, 78.392, 67.668, 66.051],
+    "y": [14.511, 13.869, 12.674, 15.541, 9.044, 24.716, 23.775, 25.857, 22.160, 26.049, 24.817, 21.928, 35.468],
+    "angle_deg": [2.742, 2.742, 2.258, 2.743, 25.759, -84.794, -45.879, -81.537, -45.469, -84.920, -86.014, -44.093,
+                  44.224],
+}).assign(length=20.0, diameter=1.0)
+
+
+def test_a_rod_in_a_bundle_seen_on_part_of_its_dark_body_is_found():
+    # Under a weak bright line ("hard") the look at the dark bodies sees the middle rod of the
+    # three only where its neighbours do not lie alongside, a third of its length; stretched over
+    # its dark body it is a whole rod, and the rods beside it show it is one of a bundle. (Before
+    # it was judged by the length seen, scored too low and missed: 11 of 13 rods found.)
+    photo = render_photo(BUNDLE_PATCH, PX_PER_D, box_width_d=80.0, seed=1, **CONDITIONS["hard"])
+    _, detection = detect_in_photo(photo.image.astype(float) / 255.0, diameter_px=PX_PER_D, length_px=20.0 * PX_PER_D)
+    match = match_rods(detection.rods, photo.truth)
+    assert 8 in set(match.truth_index.tolist())
+    assert match.n_matched >= 12
