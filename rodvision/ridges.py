@@ -291,16 +291,13 @@ def sample_bilinear(image, x_px, y_px):
     return out.ravel()[:n].reshape(shape)
 
 
-def _flank_drop(field, rows, cols, flank_px):
-    """How much darker the smoothed image is ``flank_px`` either side of a point's sub-pixel
-    centre, along the normal, than at that centre (the lesser of the two sides)."""
-    nx, ny = field.normal_x[rows, cols], field.normal_y[rows, cols]
-    offset = field.offset_px[rows, cols]
-    centre_y, centre_x = rows + offset * ny, cols + offset * nx
-    values = [
-        sample_bilinear(field.smoothed, centre_x + step * nx, centre_y + step * ny) for step in (0.0, -flank_px, flank_px)
-    ]
-    return values[0] - np.maximum(values[1], values[2])
+def _flank_drop(smoothed, x_px, y_px, nx, ny, flank_px):
+    """How much darker ``smoothed`` is ``flank_px`` either side of the points ``x_px``, ``y_px``,
+    along their normals ``nx``, ``ny``, than at the points (the lesser of the two sides)."""
+    steps = (0.0, -flank_px, flank_px)
+    centre, before, after = sample_bilinear(smoothed, np.stack([x_px + step * nx for step in steps]),
+                                            np.stack([y_px + step * ny for step in steps]))
+    return centre - np.maximum(before, after)
 
 
 def noise_strength(noise, sigma_px):
@@ -325,16 +322,28 @@ def noise_units(noise, sigma_px, zoom=1):
 
 
 @numba.njit(cache=True)
-def _centres(strength, normal_x, normal_y, offset, low):
-    """1 where a pixel is stronger than ``low`` and the line through its sub-pixel centre crosses
-    its square, else 0 (uint8)."""
+def _centres(strength, normal_x, normal_y, offset, low, mask):
+    """The pixels stronger than ``low`` (and in ``mask``, if given) whose line through their
+    sub-pixel centre crosses their square: an image, 1 there and 0 elsewhere (uint8), and their
+    rows and columns in raster order."""
     rows, cols = strength.shape
     out = np.zeros((rows, cols), np.uint8)
+    n = 0
     for r in range(rows):
         for c in range(cols):
+            if mask is not None and not mask[r, c]:
+                continue
             if strength[r, c] > low and abs(offset[r, c]) <= 0.5 * (abs(normal_x[r, c]) + abs(normal_y[r, c])):
                 out[r, c] = 1
-    return out
+                n += 1
+    centre_rows, centre_cols = np.empty(n, np.int64), np.empty(n, np.int64)
+    k = 0
+    for r in range(rows):
+        for c in range(cols):
+            if out[r, c]:
+                centre_rows[k], centre_cols[k] = r, c
+                k += 1
+    return out, centre_rows, centre_cols
 
 
 def ridge_points(field, low, high, flank_px, min_drop, mask=None):
@@ -352,28 +361,26 @@ def ridge_points(field, low, high, flank_px, min_drop, mask=None):
         ``row``, ``col`` (pixel), ``x_px``, ``y_px`` (sub-pixel centre), ``direction_deg``
         (line direction as seen, in (-90, 90]), ``strength``.
     """
-    centre = _centres(field.strength, field.normal_x, field.normal_y, field.offset_px, np.float32(low))
-    if mask is not None:
-        centre &= mask.astype(np.uint8)
-    rows, cols = np.nonzero(centre)
-    drop = _flank_drop(field, rows, cols, flank_px)
+    centre, rows, cols = _centres(field.strength, field.normal_x, field.normal_y, field.offset_px, np.float32(low), mask)
+    nx, ny, offset, strength = (values[rows, cols] for values in (field.normal_x, field.normal_y, field.offset_px, field.strength))
+    x_px, y_px = cols + offset * nx, rows + offset * ny
+    drop = _flank_drop(field.smoothed, x_px, y_px, nx, ny, flank_px)
     centre[rows[drop < min_drop], cols[drop < min_drop]] = 0
-    rows, cols = rows[drop >= min_drop], cols[drop >= min_drop]
+    flanked = drop >= min_drop
     n_labels, labels = cv2.connectedComponents(centre, connectivity=8)
-    label = labels[rows, cols]
-    peak = np.zeros(n_labels, np.float32)
-    np.maximum.at(peak, label, field.strength[rows, cols])
-    keep = peak[label] >= high
-    rows, cols = rows[keep], cols[keep]
-    nx, ny = field.normal_x[rows, cols], field.normal_y[rows, cols]
-    offset = field.offset_px[rows, cols]
+    label = labels[rows[flanked], cols[flanked]]
+    # A group is kept if its peak strength reaches ``high``: if any of its points does.
+    reaches_high = np.zeros(n_labels, bool)
+    reaches_high[label[strength[flanked] >= high]] = True
+    keep = np.flatnonzero(flanked)[reaches_high[label]]
+    rows, cols, nx, ny, offset, strength = (values[keep] for values in (rows, cols, nx, ny, offset, strength))
     # The line runs perpendicular to the normal: (-ny, nx) in pixels; angle as seen has y up.
     direction_deg = normalize_angle_deg(np.rad2deg(np.arctan2(-nx.astype(np.float64), -ny.astype(np.float64))))
     return {
         "row": rows,
         "col": cols,
-        "x_px": cols + offset * nx,
-        "y_px": rows + offset * ny,
+        "x_px": x_px[keep],
+        "y_px": y_px[keep],
         "direction_deg": direction_deg,
-        "strength": field.strength[rows, cols],
+        "strength": strength,
     }

@@ -28,6 +28,9 @@ def _grow_regions(rows, cols, x_px, y_px, direction_rad, order, shape, reach_px,
     queue = np.empty(n, np.int64)
     n_labels = 0
     cos_tol = np.cos(tol_rad)
+    # Each point's direction vector, computed once (a point is looked at by all its neighbours).
+    dir_x = np.cos(direction_rad)
+    dir_y = -np.sin(direction_rad)
     for seed in order:
         if label[seed] >= 0:
             continue
@@ -40,7 +43,7 @@ def _grow_regions(rows, cols, x_px, y_px, direction_rad, order, shape, reach_px,
         sx, sy = x_px[seed], y_px[seed]
         sxx, syy, sxy = sx * sx, sy * sy, sx * sy
         c2, s2 = np.cos(2.0 * direction_rad[seed]), np.sin(2.0 * direction_rad[seed])
-        ux, uy = np.cos(direction_rad[seed]), -np.sin(direction_rad[seed])
+        ux, uy = dir_x[seed], dir_y[seed]
         while head < tail:
             k = queue[head]
             head += 1
@@ -55,8 +58,7 @@ def _grow_regions(rows, cols, x_px, y_px, direction_rad, order, shape, reach_px,
                     j = index[r, c]
                     if j < 0 or label[j] >= 0:
                         continue
-                    vx, vy = np.cos(direction_rad[j]), -np.sin(direction_rad[j])
-                    if abs(vx * ux + vy * uy) < cos_tol:
+                    if abs(dir_x[j] * ux + dir_y[j] * uy) < cos_tol:
                         continue
                     offset = abs((x_px[j] - sx / s0) * uy - (y_px[j] - sy / s0) * ux)
                     if offset > max_offset_px:
@@ -103,7 +105,7 @@ def group_ridge_points(points, shape, diameter_px):
     numpy.ndarray
         Segment label of each point.
     """
-    order = np.argsort(-points["strength"], kind="stable")
+    order = _strongest_first(points["strength"])
     reach_px = 1 if diameter_px < 6 else 2
     max_offset_px = max(0.8, 0.15 * diameter_px)
     return _grow_regions(
@@ -112,13 +114,29 @@ def group_ridge_points(points, shape, diameter_px):
         points["x_px"].astype(np.float64),
         points["y_px"].astype(np.float64),
         np.deg2rad(points["direction_deg"]).astype(np.float64),
-        order.astype(np.int64),
+        order,
         tuple(int(v) for v in shape),
         reach_px,
         max_offset_px,
         np.deg2rad(DIRECTION_TOL_DEG),
         max(4.0, diameter_px**2 / 4.0),
     )
+
+
+def _strongest_first(strength):
+    """Indices of the float32 values ``strength`` (no NaN) from the largest down, ties in index
+    order: ``np.argsort(-strength, kind="stable")``, as one sort of distinct 64-bit keys
+    (several times faster than the stable sort of floats).
+
+    A key's high half is the value's IEEE bits, made to fall as the value rises (the value bits
+    of a positive float are flipped; those of a negative one already grow as it falls), its low
+    half the index.
+    """
+    bits = (np.asarray(strength, np.float32) + np.float32(0.0)).view(np.uint32).astype(np.uint64)  # -0 as +0
+    falling = np.where(bits >> 31, bits, bits ^ 0x7FFFFFFF)
+    key = (falling << 32) | np.arange(bits.size, dtype=np.uint64)
+    key.sort()
+    return (key & 0xFFFFFFFF).astype(np.int64)
 
 
 def line_geometry(table, length_column):
