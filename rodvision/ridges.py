@@ -194,6 +194,7 @@ def noise_sigma(image):
     return max(1.4826 * mad / np.sqrt(2.0), MIN_NOISE)
 
 
+
 @dataclass(frozen=True)
 class RidgeField:
     """The ridge filter's output over an image.
@@ -235,41 +236,49 @@ def ridge_field(image, sigma_px):
 
 @numba.njit(cache=True)
 def _hessian_ridges(smoothed):
-    """Per pixel, from central differences of the smoothed image: ridge strength (minus the most
-    negative Hessian eigenvalue, where negative), its eigenvector (the line's normal) and the
-    sub-pixel offset of the line's centre along it (the zero of the first derivative)."""
+    """Per pixel, from central differences of the smoothed image (the edge pixels repeated
+    beyond the border): ridge strength (minus the most negative Hessian eigenvalue, where
+    negative), its eigenvector (the line's normal) and the sub-pixel offset of the line's centre
+    along it (the zero of the first derivative); see :func:`_ridge_at`."""
     rows, cols = smoothed.shape
-    strength = np.zeros((rows, cols), np.float32)
-    normal_x = np.ones((rows, cols), np.float32)
-    normal_y = np.zeros((rows, cols), np.float32)
-    offset = np.full((rows, cols), np.float32(_NO_CENTRE_PX))
+    strength = np.empty((rows, cols), np.float32)
+    normal_x = np.empty((rows, cols), np.float32)
+    normal_y = np.empty((rows, cols), np.float32)
+    offset = np.empty((rows, cols), np.float32)
     for r in range(rows):
-        up, down = max(r - 1, 0), min(r + 1, rows - 1)
-        for c in range(cols):
-            left, right = max(c - 1, 0), min(c + 1, cols - 1)
-            centre = smoothed[r, c]
-            gx = 0.5 * (smoothed[r, right] - smoothed[r, left])
-            gy = 0.5 * (smoothed[down, c] - smoothed[up, c])
-            hxx = smoothed[r, right] - 2.0 * centre + smoothed[r, left]
-            hyy = smoothed[down, c] - 2.0 * centre + smoothed[up, c]
-            hxy = 0.25 * (smoothed[down, right] - smoothed[down, left] - smoothed[up, right] + smoothed[up, left])
-            lam = 0.5 * (hxx + hyy) - np.sqrt(0.25 * (hxx - hyy) ** 2 + hxy * hxy)
-            if lam >= 0.0:
-                continue
-            # Eigenvector of lam: (hxy, lam - hxx) or (lam - hyy, hxy), the better conditioned.
-            ax, ay = hxy, lam - hxx
-            bx, by = lam - hyy, hxy
-            if bx * bx + by * by > ax * ax + ay * ay:
-                ax, ay = bx, by
-            norm = np.sqrt(ax * ax + ay * ay)
-            if norm < 1e-12:
-                continue
-            ax, ay = ax / norm, ay / norm
-            strength[r, c] = -lam
-            normal_x[r, c] = ax
-            normal_y[r, c] = ay
-            offset[r, c] = (gx * ax + gy * ay) / lam * -1.0
+        above, row, below = smoothed[max(r - 1, 0)], smoothed[r], smoothed[min(r + 1, rows - 1)]
+        # The first and last columns (clamped neighbours), then the inner ones: a loop without
+        # clamping runs more than twice as fast.
+        for c in range(0, cols, max(cols - 1, 1)):
+            strength[r, c], normal_x[r, c], normal_y[r, c], offset[r, c] = _ridge_at(above, row, below, max(c - 1, 0), c,
+                                                                                     min(c + 1, cols - 1))
+        for c in range(1, cols - 1):
+            strength[r, c], normal_x[r, c], normal_y[r, c], offset[r, c] = _ridge_at(above, row, below, c - 1, c, c + 1)
     return strength, normal_x, normal_y, offset
+
+
+@numba.njit(cache=True)
+def _ridge_at(above, row, below, left, c, right):
+    """:func:`_hessian_ridges` at column ``c`` of ``row`` (neighbour columns ``left`` and
+    ``right``, neighbour rows ``above`` and ``below``): strength, normal x and y, and offset;
+    0, (1, 0) and ``_NO_CENTRE_PX`` where the image does not curve like a bright ridge."""
+    centre = row[c]
+    gx = 0.5 * (row[right] - row[left])
+    gy = 0.5 * (below[c] - above[c])
+    hxx = row[right] - 2.0 * centre + row[left]
+    hyy = below[c] - 2.0 * centre + above[c]
+    hxy = 0.25 * (below[right] - below[left] - above[right] + above[left])
+    lam = 0.5 * (hxx + hyy) - np.sqrt(0.25 * (hxx - hyy) ** 2 + hxy * hxy)
+    # Eigenvector of lam: (hxy, lam - hxx) or (lam - hyy, hxy), the better conditioned.
+    ax, ay = hxy, lam - hxx
+    bx, by = lam - hyy, hxy
+    if bx * bx + by * by > ax * ax + ay * ay:
+        ax, ay = bx, by
+    norm = np.sqrt(ax * ax + ay * ay)
+    if lam >= 0.0 or norm < 1e-12:
+        return np.float32(0.0), np.float32(1.0), np.float32(0.0), np.float32(_NO_CENTRE_PX)
+    ax, ay = ax / norm, ay / norm
+    return np.float32(-lam), np.float32(ax), np.float32(ay), np.float32((gx * ax + gy * ay) / lam * -1.0)
 
 
 def sample_bilinear(image, x_px, y_px):
