@@ -17,13 +17,34 @@ DIRECTION_TOL_DEG = 20.0
 
 
 @numba.njit(cache=True)
-def _grow_regions(rows, cols, x_px, y_px, direction_rad, order, shape, reach_px, max_offset_px, tol_rad, min_spread_px2):
-    """Label ridge points by region growing; returns a segment label per point (-1: none)."""
+def _neighbours(rows, cols, shape, reach_px):
+    """The other points within ``reach_px`` rows and columns of each point, row by row: those of
+    point ``k`` are ``found[start[k]:start[k + 1]]`` (a compact list, faster to go through
+    than a look-up image around every point)."""
     height, width = shape
     n = rows.size
     index = np.full((height, width), -1, np.int32)
     for k in range(n):
         index[rows[k], cols[k]] = k
+    start = np.zeros(n + 1, np.int64)
+    found = np.empty(n * ((2 * reach_px + 1) ** 2 - 1), np.int32)  # pages never written cost nothing
+    m = 0
+    for k in range(n):
+        for r in range(max(rows[k] - reach_px, 0), min(rows[k] + reach_px + 1, height)):
+            for c in range(max(cols[k] - reach_px, 0), min(cols[k] + reach_px + 1, width)):
+                j = index[r, c]
+                if j >= 0 and j != k:
+                    found[m] = j
+                    m += 1
+        start[k + 1] = m
+    return start, found
+
+
+@numba.njit(cache=True)
+def _grow_regions(rows, cols, x_px, y_px, direction_rad, order, shape, reach_px, max_offset_px, tol_rad, min_spread_px2):
+    """Label ridge points by region growing; returns a segment label per point (-1: none)."""
+    start, found = _neighbours(rows, cols, shape, reach_px)
+    n = rows.size
     label = -np.ones(n, np.int64)
     queue = np.empty(n, np.int64)
     n_labels = 0
@@ -41,48 +62,42 @@ def _grow_regions(rows, cols, x_px, y_px, direction_rad, order, shape, reach_px,
         # vectors; the axis comes from the moments once the segment is a few pixels long.
         s0 = 1.0
         sx, sy = x_px[seed], y_px[seed]
+        mean_x, mean_y = sx / s0, sy / s0
         sxx, syy, sxy = sx * sx, sy * sy, sx * sy
         c2, s2 = np.cos(2.0 * direction_rad[seed]), np.sin(2.0 * direction_rad[seed])
         ux, uy = dir_x[seed], dir_y[seed]
         while head < tail:
             k = queue[head]
             head += 1
-            for dr in range(-reach_px, reach_px + 1):
-                r = rows[k] + dr
-                if r < 0 or r >= height:
+            for j in found[start[k]:start[k + 1]]:
+                if label[j] >= 0:
                     continue
-                for dc in range(-reach_px, reach_px + 1):
-                    c = cols[k] + dc
-                    if c < 0 or c >= width:
-                        continue
-                    j = index[r, c]
-                    if j < 0 or label[j] >= 0:
-                        continue
-                    if abs(dir_x[j] * ux + dir_y[j] * uy) < cos_tol:
-                        continue
-                    offset = abs((x_px[j] - sx / s0) * uy - (y_px[j] - sy / s0) * ux)
-                    if offset > max_offset_px:
-                        continue
-                    label[j] = n_labels
-                    queue[tail] = j
-                    tail += 1
-                    s0 += 1.0
-                    sx += x_px[j]
-                    sy += y_px[j]
-                    sxx += x_px[j] * x_px[j]
-                    syy += y_px[j] * y_px[j]
-                    sxy += x_px[j] * y_px[j]
-                    c2 += np.cos(2.0 * direction_rad[j])
-                    s2 += np.sin(2.0 * direction_rad[j])
-                    cxx = sxx / s0 - (sx / s0) ** 2
-                    cyy = syy / s0 - (sy / s0) ** 2
-                    cxy = sxy / s0 - (sx / s0) * (sy / s0)
-                    if cxx + cyy > min_spread_px2:
-                        theta = 0.5 * np.arctan2(2.0 * cxy, cxx - cyy)
-                        ux, uy = np.cos(theta), np.sin(theta)
-                    else:
-                        theta = 0.5 * np.arctan2(s2, c2)
-                        ux, uy = np.cos(theta), -np.sin(theta)
+                if abs(dir_x[j] * ux + dir_y[j] * uy) < cos_tol:
+                    continue
+                offset = abs((x_px[j] - mean_x) * uy - (y_px[j] - mean_y) * ux)
+                if offset > max_offset_px:
+                    continue
+                label[j] = n_labels
+                queue[tail] = j
+                tail += 1
+                s0 += 1.0
+                sx += x_px[j]
+                sy += y_px[j]
+                sxx += x_px[j] * x_px[j]
+                syy += y_px[j] * y_px[j]
+                sxy += x_px[j] * y_px[j]
+                c2 += np.cos(2.0 * direction_rad[j])
+                s2 += np.sin(2.0 * direction_rad[j])
+                mean_x, mean_y = sx / s0, sy / s0
+                cxx = sxx / s0 - mean_x**2
+                cyy = syy / s0 - mean_y**2
+                cxy = sxy / s0 - mean_x * mean_y
+                if cxx + cyy > min_spread_px2:
+                    theta = 0.5 * np.arctan2(2.0 * cxy, cxx - cyy)
+                    ux, uy = np.cos(theta), np.sin(theta)
+                else:
+                    theta = 0.5 * np.arctan2(s2, c2)
+                    ux, uy = np.cos(theta), -np.sin(theta)
         n_labels += 1
     return label
 
