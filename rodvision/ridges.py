@@ -261,8 +261,8 @@ def _hessian_ridges(smoothed):
         # The first and last columns (clamped neighbours), then the inner ones: a loop without
         # clamping runs more than twice as fast.
         for c in range(0, cols, max(cols - 1, 1)):
-            strength[r, c], normal_x[r, c], normal_y[r, c], offset[r, c] = _ridge_at(above, row, below, max(c - 1, 0), c,
-                                                                                     min(c + 1, cols - 1))
+            strength[r, c], normal_x[r, c], normal_y[r, c], offset[r, c] = _ridge_at(
+                above, row, below, max(c - 1, 0), c, min(c + 1, cols - 1))
         for c in range(1, cols - 1):
             strength[r, c], normal_x[r, c], normal_y[r, c], offset[r, c] = _ridge_at(above, row, below, c - 1, c, c + 1)
     return strength, normal_x, normal_y, offset
@@ -381,8 +381,10 @@ def ridge_points(field, low, high, flank_px, min_drop, mask=None):
         ``row``, ``col`` (pixel), ``x_px``, ``y_px`` (sub-pixel centre), ``direction_deg``
         (line direction as seen, in (-90, 90]), ``strength``.
     """
-    centre, rows, cols = _centres(field.strength, field.normal_x, field.normal_y, field.offset_px, np.float32(low), mask)
-    nx, ny, offset, strength = (values[rows, cols] for values in (field.normal_x, field.normal_y, field.offset_px, field.strength))
+    centre, rows, cols = _centres(field.strength, field.normal_x, field.normal_y, field.offset_px, np.float32(low),
+                                  mask)
+    nx, ny, offset, strength = (values[rows, cols]
+                                for values in (field.normal_x, field.normal_y, field.offset_px, field.strength))
     x_px, y_px = cols + offset * nx, rows + offset * ny
     drop = _flank_drop(field.smoothed, x_px, y_px, nx, ny, flank_px)
     centre[rows[drop < min_drop], cols[drop < min_drop]] = 0

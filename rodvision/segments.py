@@ -124,11 +124,11 @@ def group_ridge_points(points, shape, diameter_px):
     reach_px = 1 if diameter_px < 6 else 2
     max_offset_px = max(0.8, 0.15 * diameter_px)
     return _grow_regions(
-        points["row"].astype(np.int64),
-        points["col"].astype(np.int64),
-        points["x_px"].astype(np.float64),
-        points["y_px"].astype(np.float64),
-        np.deg2rad(points["direction_deg"]).astype(np.float64),
+        points["row"].astype(np.int64, copy=False),
+        points["col"].astype(np.int64, copy=False),
+        points["x_px"].astype(np.float64, copy=False),
+        points["y_px"].astype(np.float64, copy=False),
+        np.deg2rad(points["direction_deg"]).astype(np.float64, copy=False),
         order,
         tuple(int(v) for v in shape),
         reach_px,
@@ -140,18 +140,37 @@ def group_ridge_points(points, shape, diameter_px):
 
 def _strongest_first(strength):
     """Indices of the float32 values ``strength`` (no NaN) from the largest down, ties in index
-    order: ``np.argsort(-strength, kind="stable")``, as one sort of distinct 64-bit keys
-    (several times faster than the stable sort of floats).
-
-    A key's high half is the value's IEEE bits, made to fall as the value rises (the value bits
-    of a positive float are flipped; those of a negative one already grow as it falls), its low
-    half the index.
-    """
-    bits = (np.asarray(strength, np.float32) + np.float32(0.0)).view(np.uint32).astype(np.uint64)  # -0 as +0
-    falling = np.where(bits >> 31, bits, bits ^ 0x7FFFFFFF)
-    key = (falling << 32) | np.arange(bits.size, dtype=np.uint64)
+    order: ``np.argsort(-strength, kind="stable")``, as one sort of distinct 64-bit keys (the
+    value's :func:`_rising_bits` flipped, above the index; several times faster than the stable
+    sort of floats)."""
+    key = ((_rising_bits(strength) ^ 0xFFFFFFFF) << 32) | np.arange(np.size(strength), dtype=np.uint64)
     key.sort()
     return (key & 0xFFFFFFFF).astype(np.int64)
+
+
+def _group_medians(values, label, count):
+    """Median of the float32 ``values`` of each group (labels ``0 .. count.size - 1``, ``count``
+    members each; no NaN), as pandas' groupby median gives it: the middle value, or the mean of
+    the two middle ones, in float64 (NaN for an empty group). One sort of 64-bit keys, the
+    label above the value's :func:`_rising_bits`."""
+    if label.size == 0:
+        return np.full(count.size, np.nan)
+    key = (label.astype(np.uint64) << 32) | _rising_bits(values)
+    key.sort()
+    rising = key & 0xFFFFFFFF
+    ranked = np.where(rising >> 31, rising ^ 0x80000000, rising ^ 0xFFFFFFFF).astype(np.uint32).view(np.float32)
+    start = np.cumsum(count) - count
+    lower, upper = (ranked[np.clip(start + middle, 0, ranked.size - 1)].astype(np.float64)
+                    for middle in ((count - 1) // 2, count // 2))
+    return np.where(count > 0, (lower + upper) / 2.0, np.nan)
+
+
+def _rising_bits(values):
+    """Keys (uint64, below 2**32) that rise with the float32 ``values`` (no NaN; -0 taken as +0):
+    the IEEE bits, with the sign bit set for a positive value and every bit flipped for a
+    negative one."""
+    bits = (np.asarray(values, np.float32) + np.float32(0.0)).view(np.uint32).astype(np.uint64)
+    return np.where(bits >> 31, bits ^ 0xFFFFFFFF, bits | 0x80000000)
 
 
 def line_geometry(table, length_column):
@@ -219,7 +238,7 @@ def fit_segments(points, label, min_points=3):
     np.minimum.at(s_min, label, along)
     np.maximum.at(s_max, label, along)
     residual = np.sqrt(np.bincount(label, across * across, n_labels) / np.maximum(count, 1))
-    strength = pd.Series(kept["strength"].astype(float)).groupby(label).median().reindex(range(n_labels)).to_numpy()
+    strength = _group_medians(kept["strength"], label, count)
     mid = 0.5 * (s_min + s_max)
     table = pd.DataFrame(
         {
