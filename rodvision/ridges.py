@@ -190,8 +190,20 @@ def noise_sigma(image):
     """Robust estimate of the pixel noise of an image (MAD of neighbour differences), at least
     ``MIN_NOISE``."""
     diff = np.diff(np.asarray(image, dtype=np.float32)[::NOISE_ROW_STEP], axis=1).ravel()
-    mad = float(np.median(np.abs(diff - np.median(diff))))
+    mad = float(_median_reordering(np.abs(diff - _median_reordering(diff))))
     return max(1.4826 * mad / np.sqrt(2.0), MIN_NOISE)
+
+
+def _median_reordering(values):
+    """``np.median`` of a 1-D float array without NaN (the same value and dtype, up to the sign
+    of a zero), found by one partition of the array in place (its order is lost): the middle
+    value, or the mean of the two middle ones."""
+    half = values.size // 2
+    if values.size % 2:
+        values.partition(half)
+        return values[half]
+    values.partition(half - 1)
+    return (values[half - 1] + values[half:].min()) / 2
 
 
 @dataclass(frozen=True)
@@ -235,41 +247,49 @@ def ridge_field(image, sigma_px):
 
 @numba.njit(cache=True)
 def _hessian_ridges(smoothed):
-    """Per pixel, from central differences of the smoothed image: ridge strength (minus the most
-    negative Hessian eigenvalue, where negative), its eigenvector (the line's normal) and the
-    sub-pixel offset of the line's centre along it (the zero of the first derivative)."""
+    """Per pixel, from central differences of the smoothed image (the edge pixels repeated
+    beyond the border): ridge strength (minus the most negative Hessian eigenvalue, where
+    negative), its eigenvector (the line's normal) and the sub-pixel offset of the line's centre
+    along it (the zero of the first derivative); see :func:`_ridge_at`."""
     rows, cols = smoothed.shape
-    strength = np.zeros((rows, cols), np.float32)
-    normal_x = np.ones((rows, cols), np.float32)
-    normal_y = np.zeros((rows, cols), np.float32)
-    offset = np.full((rows, cols), np.float32(_NO_CENTRE_PX))
+    strength = np.empty((rows, cols), np.float32)
+    normal_x = np.empty((rows, cols), np.float32)
+    normal_y = np.empty((rows, cols), np.float32)
+    offset = np.empty((rows, cols), np.float32)
     for r in range(rows):
-        up, down = max(r - 1, 0), min(r + 1, rows - 1)
-        for c in range(cols):
-            left, right = max(c - 1, 0), min(c + 1, cols - 1)
-            centre = smoothed[r, c]
-            gx = 0.5 * (smoothed[r, right] - smoothed[r, left])
-            gy = 0.5 * (smoothed[down, c] - smoothed[up, c])
-            hxx = smoothed[r, right] - 2.0 * centre + smoothed[r, left]
-            hyy = smoothed[down, c] - 2.0 * centre + smoothed[up, c]
-            hxy = 0.25 * (smoothed[down, right] - smoothed[down, left] - smoothed[up, right] + smoothed[up, left])
-            lam = 0.5 * (hxx + hyy) - np.sqrt(0.25 * (hxx - hyy) ** 2 + hxy * hxy)
-            if lam >= 0.0:
-                continue
-            # Eigenvector of lam: (hxy, lam - hxx) or (lam - hyy, hxy), the better conditioned.
-            ax, ay = hxy, lam - hxx
-            bx, by = lam - hyy, hxy
-            if bx * bx + by * by > ax * ax + ay * ay:
-                ax, ay = bx, by
-            norm = np.sqrt(ax * ax + ay * ay)
-            if norm < 1e-12:
-                continue
-            ax, ay = ax / norm, ay / norm
-            strength[r, c] = -lam
-            normal_x[r, c] = ax
-            normal_y[r, c] = ay
-            offset[r, c] = (gx * ax + gy * ay) / lam * -1.0
+        above, row, below = smoothed[max(r - 1, 0)], smoothed[r], smoothed[min(r + 1, rows - 1)]
+        # The first and last columns (clamped neighbours), then the inner ones: a loop without
+        # clamping runs more than twice as fast.
+        for c in range(0, cols, max(cols - 1, 1)):
+            strength[r, c], normal_x[r, c], normal_y[r, c], offset[r, c] = _ridge_at(
+                above, row, below, max(c - 1, 0), c, min(c + 1, cols - 1))
+        for c in range(1, cols - 1):
+            strength[r, c], normal_x[r, c], normal_y[r, c], offset[r, c] = _ridge_at(above, row, below, c - 1, c, c + 1)
     return strength, normal_x, normal_y, offset
+
+
+@numba.njit(cache=True)
+def _ridge_at(above, row, below, left, c, right):
+    """:func:`_hessian_ridges` at column ``c`` of ``row`` (neighbour columns ``left`` and
+    ``right``, neighbour rows ``above`` and ``below``): strength, normal x and y, and offset;
+    0, (1, 0) and ``_NO_CENTRE_PX`` where the image does not curve like a bright ridge."""
+    centre = row[c]
+    gx = 0.5 * (row[right] - row[left])
+    gy = 0.5 * (below[c] - above[c])
+    hxx = row[right] - 2.0 * centre + row[left]
+    hyy = below[c] - 2.0 * centre + above[c]
+    hxy = 0.25 * (below[right] - below[left] - above[right] + above[left])
+    lam = 0.5 * (hxx + hyy) - np.sqrt(0.25 * (hxx - hyy) ** 2 + hxy * hxy)
+    # Eigenvector of lam: (hxy, lam - hxx) or (lam - hyy, hxy), the better conditioned.
+    ax, ay = hxy, lam - hxx
+    bx, by = lam - hyy, hxy
+    if bx * bx + by * by > ax * ax + ay * ay:
+        ax, ay = bx, by
+    norm = np.sqrt(ax * ax + ay * ay)
+    if lam >= 0.0 or norm < 1e-12:
+        return np.float32(0.0), np.float32(1.0), np.float32(0.0), np.float32(_NO_CENTRE_PX)
+    ax, ay = ax / norm, ay / norm
+    return np.float32(-lam), np.float32(ax), np.float32(ay), np.float32((gx * ax + gy * ay) / lam * -1.0)
 
 
 def sample_bilinear(image, x_px, y_px):
@@ -291,16 +311,13 @@ def sample_bilinear(image, x_px, y_px):
     return out.ravel()[:n].reshape(shape)
 
 
-def _flank_drop(field, rows, cols, flank_px):
-    """How much darker the smoothed image is ``flank_px`` either side of a point's sub-pixel
-    centre, along the normal, than at that centre (the lesser of the two sides)."""
-    nx, ny = field.normal_x[rows, cols], field.normal_y[rows, cols]
-    offset = field.offset_px[rows, cols]
-    centre_y, centre_x = rows + offset * ny, cols + offset * nx
-    values = [
-        sample_bilinear(field.smoothed, centre_x + step * nx, centre_y + step * ny) for step in (0.0, -flank_px, flank_px)
-    ]
-    return values[0] - np.maximum(values[1], values[2])
+def _flank_drop(smoothed, x_px, y_px, nx, ny, flank_px):
+    """How much darker ``smoothed`` is ``flank_px`` either side of the points ``x_px``, ``y_px``,
+    along their normals ``nx``, ``ny``, than at the points (the lesser of the two sides)."""
+    steps = (0.0, -flank_px, flank_px)
+    centre, before, after = sample_bilinear(smoothed, np.stack([x_px + step * nx for step in steps]),
+                                            np.stack([y_px + step * ny for step in steps]))
+    return centre - np.maximum(before, after)
 
 
 def noise_strength(noise, sigma_px):
@@ -325,16 +342,28 @@ def noise_units(noise, sigma_px, zoom=1):
 
 
 @numba.njit(cache=True)
-def _centres(strength, normal_x, normal_y, offset, low):
-    """1 where a pixel is stronger than ``low`` and the line through its sub-pixel centre crosses
-    its square, else 0 (uint8)."""
+def _centres(strength, normal_x, normal_y, offset, low, mask):
+    """The pixels stronger than ``low`` (and in ``mask``, if given) whose line through their
+    sub-pixel centre crosses their square: an image, 1 there and 0 elsewhere (uint8), and their
+    rows and columns in raster order."""
     rows, cols = strength.shape
     out = np.zeros((rows, cols), np.uint8)
+    n = 0
     for r in range(rows):
         for c in range(cols):
+            if mask is not None and not mask[r, c]:
+                continue
             if strength[r, c] > low and abs(offset[r, c]) <= 0.5 * (abs(normal_x[r, c]) + abs(normal_y[r, c])):
                 out[r, c] = 1
-    return out
+                n += 1
+    centre_rows, centre_cols = np.empty(n, np.int64), np.empty(n, np.int64)
+    k = 0
+    for r in range(rows):
+        for c in range(cols):
+            if out[r, c]:
+                centre_rows[k], centre_cols[k] = r, c
+                k += 1
+    return out, centre_rows, centre_cols
 
 
 def ridge_points(field, low, high, flank_px, min_drop, mask=None):
@@ -352,28 +381,28 @@ def ridge_points(field, low, high, flank_px, min_drop, mask=None):
         ``row``, ``col`` (pixel), ``x_px``, ``y_px`` (sub-pixel centre), ``direction_deg``
         (line direction as seen, in (-90, 90]), ``strength``.
     """
-    centre = _centres(field.strength, field.normal_x, field.normal_y, field.offset_px, np.float32(low))
-    if mask is not None:
-        centre &= mask.astype(np.uint8)
-    rows, cols = np.nonzero(centre)
-    drop = _flank_drop(field, rows, cols, flank_px)
+    centre, rows, cols = _centres(field.strength, field.normal_x, field.normal_y, field.offset_px, np.float32(low),
+                                  mask)
+    nx, ny, offset, strength = (values[rows, cols]
+                                for values in (field.normal_x, field.normal_y, field.offset_px, field.strength))
+    x_px, y_px = cols + offset * nx, rows + offset * ny
+    drop = _flank_drop(field.smoothed, x_px, y_px, nx, ny, flank_px)
     centre[rows[drop < min_drop], cols[drop < min_drop]] = 0
-    rows, cols = rows[drop >= min_drop], cols[drop >= min_drop]
+    flanked = drop >= min_drop
     n_labels, labels = cv2.connectedComponents(centre, connectivity=8)
-    label = labels[rows, cols]
-    peak = np.zeros(n_labels, np.float32)
-    np.maximum.at(peak, label, field.strength[rows, cols])
-    keep = peak[label] >= high
-    rows, cols = rows[keep], cols[keep]
-    nx, ny = field.normal_x[rows, cols], field.normal_y[rows, cols]
-    offset = field.offset_px[rows, cols]
+    label = labels[rows[flanked], cols[flanked]]
+    # A group is kept if its peak strength reaches ``high``: if any of its points does.
+    reaches_high = np.zeros(n_labels, bool)
+    reaches_high[label[strength[flanked] >= high]] = True
+    keep = np.flatnonzero(flanked)[reaches_high[label]]
+    rows, cols, nx, ny, offset, strength = (values[keep] for values in (rows, cols, nx, ny, offset, strength))
     # The line runs perpendicular to the normal: (-ny, nx) in pixels; angle as seen has y up.
     direction_deg = normalize_angle_deg(np.rad2deg(np.arctan2(-nx.astype(np.float64), -ny.astype(np.float64))))
     return {
         "row": rows,
         "col": cols,
-        "x_px": cols + offset * nx,
-        "y_px": rows + offset * ny,
+        "x_px": x_px[keep],
+        "y_px": y_px[keep],
         "direction_deg": direction_deg,
-        "strength": field.strength[rows, cols],
+        "strength": strength,
     }

@@ -17,17 +17,41 @@ DIRECTION_TOL_DEG = 20.0
 
 
 @numba.njit(cache=True)
-def _grow_regions(rows, cols, x_px, y_px, direction_rad, order, shape, reach_px, max_offset_px, tol_rad, min_spread_px2):
-    """Label ridge points by region growing; returns a segment label per point (-1: none)."""
+def _neighbours(rows, cols, shape, reach_px):
+    """The other points within ``reach_px`` rows and columns of each point, row by row: those of
+    point ``k`` are ``found[start[k]:start[k + 1]]`` (a compact list, faster to go through
+    than a look-up image around every point)."""
     height, width = shape
     n = rows.size
     index = np.full((height, width), -1, np.int32)
     for k in range(n):
         index[rows[k], cols[k]] = k
+    start = np.zeros(n + 1, np.int64)
+    found = np.empty(n * ((2 * reach_px + 1) ** 2 - 1), np.int32)  # pages never written cost nothing
+    m = 0
+    for k in range(n):
+        for r in range(max(rows[k] - reach_px, 0), min(rows[k] + reach_px + 1, height)):
+            for c in range(max(cols[k] - reach_px, 0), min(cols[k] + reach_px + 1, width)):
+                j = index[r, c]
+                if j >= 0 and j != k:
+                    found[m] = j
+                    m += 1
+        start[k + 1] = m
+    return start, found
+
+
+@numba.njit(cache=True)
+def _grow_regions(rows, cols, x_px, y_px, direction_rad, order, shape, reach_px, max_offset_px, tol_rad, min_spread_px2):
+    """Label ridge points by region growing; returns a segment label per point (-1: none)."""
+    start, found = _neighbours(rows, cols, shape, reach_px)
+    n = rows.size
     label = -np.ones(n, np.int64)
     queue = np.empty(n, np.int64)
     n_labels = 0
     cos_tol = np.cos(tol_rad)
+    # Each point's direction vector, computed once (a point is looked at by all its neighbours).
+    dir_x = np.cos(direction_rad)
+    dir_y = -np.sin(direction_rad)
     for seed in order:
         if label[seed] >= 0:
             continue
@@ -38,49 +62,42 @@ def _grow_regions(rows, cols, x_px, y_px, direction_rad, order, shape, reach_px,
         # vectors; the axis comes from the moments once the segment is a few pixels long.
         s0 = 1.0
         sx, sy = x_px[seed], y_px[seed]
+        mean_x, mean_y = sx / s0, sy / s0
         sxx, syy, sxy = sx * sx, sy * sy, sx * sy
         c2, s2 = np.cos(2.0 * direction_rad[seed]), np.sin(2.0 * direction_rad[seed])
-        ux, uy = np.cos(direction_rad[seed]), -np.sin(direction_rad[seed])
+        ux, uy = dir_x[seed], dir_y[seed]
         while head < tail:
             k = queue[head]
             head += 1
-            for dr in range(-reach_px, reach_px + 1):
-                r = rows[k] + dr
-                if r < 0 or r >= height:
+            for j in found[start[k]:start[k + 1]]:
+                if label[j] >= 0:
                     continue
-                for dc in range(-reach_px, reach_px + 1):
-                    c = cols[k] + dc
-                    if c < 0 or c >= width:
-                        continue
-                    j = index[r, c]
-                    if j < 0 or label[j] >= 0:
-                        continue
-                    vx, vy = np.cos(direction_rad[j]), -np.sin(direction_rad[j])
-                    if abs(vx * ux + vy * uy) < cos_tol:
-                        continue
-                    offset = abs((x_px[j] - sx / s0) * uy - (y_px[j] - sy / s0) * ux)
-                    if offset > max_offset_px:
-                        continue
-                    label[j] = n_labels
-                    queue[tail] = j
-                    tail += 1
-                    s0 += 1.0
-                    sx += x_px[j]
-                    sy += y_px[j]
-                    sxx += x_px[j] * x_px[j]
-                    syy += y_px[j] * y_px[j]
-                    sxy += x_px[j] * y_px[j]
-                    c2 += np.cos(2.0 * direction_rad[j])
-                    s2 += np.sin(2.0 * direction_rad[j])
-                    cxx = sxx / s0 - (sx / s0) ** 2
-                    cyy = syy / s0 - (sy / s0) ** 2
-                    cxy = sxy / s0 - (sx / s0) * (sy / s0)
-                    if cxx + cyy > min_spread_px2:
-                        theta = 0.5 * np.arctan2(2.0 * cxy, cxx - cyy)
-                        ux, uy = np.cos(theta), np.sin(theta)
-                    else:
-                        theta = 0.5 * np.arctan2(s2, c2)
-                        ux, uy = np.cos(theta), -np.sin(theta)
+                if abs(dir_x[j] * ux + dir_y[j] * uy) < cos_tol:
+                    continue
+                offset = abs((x_px[j] - mean_x) * uy - (y_px[j] - mean_y) * ux)
+                if offset > max_offset_px:
+                    continue
+                label[j] = n_labels
+                queue[tail] = j
+                tail += 1
+                s0 += 1.0
+                sx += x_px[j]
+                sy += y_px[j]
+                sxx += x_px[j] * x_px[j]
+                syy += y_px[j] * y_px[j]
+                sxy += x_px[j] * y_px[j]
+                c2 += np.cos(2.0 * direction_rad[j])
+                s2 += np.sin(2.0 * direction_rad[j])
+                mean_x, mean_y = sx / s0, sy / s0
+                cxx = sxx / s0 - mean_x**2
+                cyy = syy / s0 - mean_y**2
+                cxy = sxy / s0 - mean_x * mean_y
+                if cxx + cyy > min_spread_px2:
+                    theta = 0.5 * np.arctan2(2.0 * cxy, cxx - cyy)
+                    ux, uy = np.cos(theta), np.sin(theta)
+                else:
+                    theta = 0.5 * np.arctan2(s2, c2)
+                    ux, uy = np.cos(theta), -np.sin(theta)
         n_labels += 1
     return label
 
@@ -103,22 +120,57 @@ def group_ridge_points(points, shape, diameter_px):
     numpy.ndarray
         Segment label of each point.
     """
-    order = np.argsort(-points["strength"], kind="stable")
+    order = _strongest_first(points["strength"])
     reach_px = 1 if diameter_px < 6 else 2
     max_offset_px = max(0.8, 0.15 * diameter_px)
     return _grow_regions(
-        points["row"].astype(np.int64),
-        points["col"].astype(np.int64),
-        points["x_px"].astype(np.float64),
-        points["y_px"].astype(np.float64),
-        np.deg2rad(points["direction_deg"]).astype(np.float64),
-        order.astype(np.int64),
+        points["row"].astype(np.int64, copy=False),
+        points["col"].astype(np.int64, copy=False),
+        points["x_px"].astype(np.float64, copy=False),
+        points["y_px"].astype(np.float64, copy=False),
+        np.deg2rad(points["direction_deg"]).astype(np.float64, copy=False),
+        order,
         tuple(int(v) for v in shape),
         reach_px,
         max_offset_px,
         np.deg2rad(DIRECTION_TOL_DEG),
         max(4.0, diameter_px**2 / 4.0),
     )
+
+
+def _strongest_first(strength):
+    """Indices of the float32 values ``strength`` (no NaN) from the largest down, ties in index
+    order: ``np.argsort(-strength, kind="stable")``, as one sort of distinct 64-bit keys (the
+    value's :func:`_rising_bits` flipped, above the index; several times faster than the stable
+    sort of floats)."""
+    key = ((_rising_bits(strength) ^ 0xFFFFFFFF) << 32) | np.arange(np.size(strength), dtype=np.uint64)
+    key.sort()
+    return (key & 0xFFFFFFFF).astype(np.int64)
+
+
+def _group_medians(values, label, count):
+    """Median of the float32 ``values`` of each group (labels ``0 .. count.size - 1``, ``count``
+    members each; no NaN), as pandas' groupby median gives it: the middle value, or the mean of
+    the two middle ones, in float64 (NaN for an empty group). One sort of 64-bit keys, the
+    label above the value's :func:`_rising_bits`."""
+    if label.size == 0:
+        return np.full(count.size, np.nan)
+    key = (label.astype(np.uint64) << 32) | _rising_bits(values)
+    key.sort()
+    rising = key & 0xFFFFFFFF
+    ranked = np.where(rising >> 31, rising ^ 0x80000000, rising ^ 0xFFFFFFFF).astype(np.uint32).view(np.float32)
+    start = np.cumsum(count) - count
+    lower, upper = (ranked[np.clip(start + middle, 0, ranked.size - 1)].astype(np.float64)
+                    for middle in ((count - 1) // 2, count // 2))
+    return np.where(count > 0, (lower + upper) / 2.0, np.nan)
+
+
+def _rising_bits(values):
+    """Keys (uint64, below 2**32) that rise with the float32 ``values`` (no NaN; -0 taken as +0):
+    the IEEE bits, with the sign bit set for a positive value and every bit flipped for a
+    negative one."""
+    bits = (np.asarray(values, np.float32) + np.float32(0.0)).view(np.uint32).astype(np.uint64)
+    return np.where(bits >> 31, bits ^ 0xFFFFFFFF, bits | 0x80000000)
 
 
 def line_geometry(table, length_column):
@@ -186,7 +238,7 @@ def fit_segments(points, label, min_points=3):
     np.minimum.at(s_min, label, along)
     np.maximum.at(s_max, label, along)
     residual = np.sqrt(np.bincount(label, across * across, n_labels) / np.maximum(count, 1))
-    strength = pd.Series(kept["strength"].astype(float)).groupby(label).median().reindex(range(n_labels)).to_numpy()
+    strength = _group_medians(kept["strength"], label, count)
     mid = 0.5 * (s_min + s_max)
     table = pd.DataFrame(
         {
