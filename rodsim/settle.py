@@ -65,6 +65,7 @@ MARGIN_D = 0.5 * TRIAL_STEP_D
 NEAR_D = CREEP_STEP_D + MARGIN_D
 NO_OVERLAP = -2  # what _first_overlap returns for a free pose (-1 is the floor or a wall)
 BOUND_SLACK_D = 1e-7  # far above the rounding of a gap bound (D), far below MARGIN_D
+STRETCH_D = 0.5  # after the probe, candidates are gathered this far (D) first, twice as far each time after
 
 Rods = namedtuple("Rods", "x y theta cos sin hx hy")
 Rods.__doc__ = "Per-rod arrays: centre (D), angle (rad), its cosine and sine, bounding-box half extents (D)."
@@ -239,17 +240,16 @@ def _swap(candidates, bounds, a, b):
 
 
 @no_refcount_kernel
-def _start_bounds(here, reach, n_cand, candidates, bounds, rods, box):
-    """Lower bounds on the gaps from the pose ``here`` to the first ``n_cand`` candidates, in ``bounds``;
-    return how many candidates are kept.
+def _start_bounds(here, reach, travelled, n_cand, candidates, bounds, rods, box):
+    """Lower bounds on the gaps from the pose ``here`` to the first ``n_cand`` candidates, plus
+    ``travelled`` (see :func:`_follow_path`), in ``bounds``; return how many candidates are kept.
 
     Each bound is the separating-axis margin (see :func:`gap_lower_bound_cs`). A rod at least
-    ``reach`` away is dropped (for the whole path, its length plus ``NEAR_D``: on it the rod
-    can neither come near nor lower a cap). The candidate with the smallest bound is swapped to
-    the front, so that the next sub-step looks at it first: the cap it sets lets the bounds of
-    the others skip them, and it is the likeliest to overlap a trial pose. The cap is a minimum
-    over the candidates, so their order changes at most which overlapping rod is named as the
-    blocker (a hint), never how far the rod gets.
+    ``reach`` away is dropped. The candidate with the smallest bound is swapped to the front, so
+    that the next sub-step looks at it first: the cap it sets lets the bounds of the others skip
+    them, and it is the likeliest to overlap a trial pose. The cap is a minimum over the
+    candidates, so their order changes at most which overlapping rod is named as the blocker (a
+    hint), never how far the rod gets.
     """
     kept = 0
     first = 0  # where the smallest bound kept so far is
@@ -261,13 +261,29 @@ def _start_bounds(here, reach, n_cand, candidates, bounds, rods, box):
             box.length, box.diameter,
         )
         candidates[kept] = j
-        bounds[kept] = bound
-        if bound < bounds[first]:  # never true for a rod dropped next, unless nothing is kept yet
+        bounds[kept] = bound + travelled
+        if bound + travelled < bounds[first]:  # never true for a rod dropped next, unless nothing is kept yet
             first = kept
         kept += bound - BOUND_SLACK_D < reach  # branch-free: dropped rods are overwritten
     if kept > 0:
         _swap(candidates, bounds, 0, first)
     return kept
+
+
+@no_refcount_kernel
+def _gather_within(i, here, reach, travelled, rods, box, cells, cell_scratch, candidates, bounds):
+    """Every rod (other than ``i``) less than ``reach`` from the pose ``here`` into ``candidates``,
+    with its bound (see :func:`_start_bounds`; ``travelled`` is the distance the rod has
+    travelled so far); return how many.
+
+    Read from the cells: the rods whose bounding boxes come within ``reach`` of that of
+    ``here`` (grown by ``BOUND_SLACK_D``, far above the rounding), then those whose bounds are
+    less than ``reach``. Any other rod is at least ``reach`` away.
+    """
+    grown = reach + BOUND_SLACK_D
+    n_cand = gather_candidates(i, here[0], here[1], here[4] + grown, here[5] + grown, rods, box, cells, cell_scratch,
+                               candidates)
+    return _start_bounds(here, reach, travelled, n_cand, candidates, bounds, rods, box)
 
 
 @no_refcount_kernel
@@ -376,8 +392,14 @@ def _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, 
     It first tests the pose ``TRIAL_STEP_D`` along, and the rod stops where it is if that
     overlaps: a rod at rest touches its neighbours, and most moves (most attempts in a settled
     pile) push it into one of them. Most of the rest stop within the probe too. Later sub-steps
-    work through the candidates that the whole path can reach, dropping those it can no longer
-    reach.
+    work through candidates gathered around the pose reached, dropping those the rest of the
+    path can no longer reach: first every rod less than ``STRETCH_D`` away, then twice as far
+    each time (at most the rest of the path plus ``NEAR_D``) once a rod not gathered could be
+    near the rod or lower the cap, and the sub-step is looked at again. A moving rod mostly
+    stops within a fraction of D (alpha 1000: three in four moves past the probe within 0.1
+    D, of a path up to L / 6), so it looks at the few rods near it rather than at every rod
+    its whole path could reach; the rods not gathered are too far to change the cap, so the
+    answer is the same.
 
     Once a sub-step is near something (the floor, a wall or a rod), its step is a creep step
     of ``CREEP_STEP_D`` whatever the other rods allow: the rest are not looked at for their
@@ -424,23 +446,31 @@ def _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, 
     t = 0.0
     left = travel
     travelled = 0.0  # distance (D) any point of the rod may have moved so far, at most
-    n_cand = -1  # candidates for the whole path not gathered yet
+    n_cand = -1  # nothing gathered yet
+    reach = 0.0  # of the last gather (D)
+    complete = 0.0  # the candidates hold every rod less than complete - travelled (D) away
     while True:
         here = next_here
         creep = min(CREEP_STEP_D, left)
         t_creep = _fraction_at(t, CREEP_STEPS, travel)
         probe = n_cand < 0
         if probe:  # a creep step: only the rods it can reach matter
-            reach = creep + BOUND_SLACK_D
-            n_cand = gather_candidates(i, x0, y0, here[4] + reach, here[5] + reach, rods, box, cells, cell_scratch,
-                                       candidates)
-            n_cand = _start_bounds(here, reach, n_cand, candidates, bounds, rods, box)
+            reach = creep
+            n_cand = _gather_within(i, here, reach, travelled, rods, box, cells, cell_scratch, candidates, bounds)
+            complete = travelled + reach
             near = True
         else:
+            if complete - travelled < NEAR_D:  # a rod not gathered may be near: gather farther
+                reach = min(max(2.0 * reach, STRETCH_D), left + NEAR_D)
+                n_cand = _gather_within(i, here, reach, travelled, rods, box, cells, cell_scratch, candidates, bounds)
+                complete = travelled + reach
             cap = _box_cap(here, motion, left + MARGIN_D, box)
             near = cap < 0.0
             n_cand, cap, near = _clearance_cap(here, motion, cap, near, travelled, left, n_cand, candidates, bounds,
                                                rods, box)
+            if not near and complete - travelled < cap:  # a rod not gathered may lower the cap: gather, look again
+                complete = travelled
+                continue
         there = here
         if near:
             k_free = 0
@@ -456,15 +486,6 @@ def _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, 
         step = creep if near else cap - MARGIN_D
         if step >= left:
             return 1.0, -1
-        if probe:  # every rod the rest of the path may reach: its bounding box along the path, grown
-            sweep = travel + 2.0 * NEAR_D
-            n_cand = gather_candidates(
-                i, x0 + 0.5 * dx, y0 + 0.5 * dy,
-                0.5 * abs(dx) + min(box.radius, here[4] + abs(dtheta) * box.radius) + sweep,
-                0.5 * abs(dy) + min(box.radius, here[5] + abs(dtheta) * box.radius) + sweep,
-                rods, box, cells, cell_scratch, candidates,
-            )
-            n_cand = _start_bounds(here, travel + NEAR_D, n_cand, candidates, bounds, rods, box)
         if near:  # on the grid of trial steps from where the rod came near
             t = t_creep
             next_here = there
