@@ -270,7 +270,7 @@ def _start_bounds(here, reach, travelled, n_cand, candidates, bounds, rods, box)
     return kept
 
 
-@no_refcount_kernel
+@njit(cache=True, inline="always")
 def _gather_within(i, here, reach, travelled, rods, box, cells, cell_scratch, candidates, bounds):
     """Every rod (other than ``i``) less than ``reach`` from the pose ``here`` into ``candidates``,
     with its bound (see :func:`_start_bounds`; ``travelled`` is the distance the rod has
@@ -459,9 +459,10 @@ def _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, 
             n_cand = _gather_within(i, here, reach, travelled, rods, box, cells, cell_scratch, candidates, bounds)
             complete = travelled + reach
             near = True
+            wanted = STRETCH_D if n_cand > 0 else travel  # a rod touching nothing is likely to fly: its whole path
         else:
             if complete - travelled < NEAR_D:  # a rod not gathered may be near: gather farther
-                reach = min(max(2.0 * reach, STRETCH_D), left + NEAR_D)
+                reach = min(max(2.0 * reach, wanted), left + NEAR_D)
                 n_cand = _gather_within(i, here, reach, travelled, rods, box, cells, cell_scratch, candidates, bounds)
                 complete = travelled + reach
             cap = _box_cap(here, motion, left + MARGIN_D, box)
@@ -470,6 +471,7 @@ def _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, 
                                                rods, box)
             if not near and complete - travelled < cap:  # a rod not gathered may lower the cap: gather, look again
                 complete = travelled
+                wanted = cap
                 continue
         there = here
         if near:
