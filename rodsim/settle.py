@@ -56,7 +56,9 @@ from rodsim.geometry import (
 # arrays but never allocate: they are compiled without numba's reference counting
 # (``_nrt=False``), which otherwise increments and decrements every array of the Rods and Cells
 # tuples (atomically) on each call, a third of a move's time. The arithmetic is untouched, so the
-# moves are the same bit for bit.
+# moves are the same bit for bit. For the same reason the kernels of every move (_attempt_move,
+# _follow_path, draw_move ...) are inlined into their callers (``inline="always"``, compiled with
+# the caller's flags): a call hands over every array of those tuples, word by word.
 
 TRIAL_STEP_D = 1e-3  # resolution of a stop: a rod rests closer than this (D) to what stopped it
 CREEP_STEPS = 10  # a step near contact is this many trial steps
@@ -122,7 +124,7 @@ def gather_candidates(i, x, y, half_x, half_y, rods, box, cells, cell_scratch, o
     return count
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def path_length(dx, dy, dtheta, box):
     """Longest distance any point of a rod travels on the path (dx, dy, dtheta), at most."""
     return np.sqrt(dx * dx + dy * dy) + abs(dtheta) * box.radius
@@ -383,7 +385,7 @@ def _clearance_cap(here, motion, cap, near, travelled, left, n_cand, candidates,
     return kept, cap, near
 
 
-@no_refcount_kernel
+@njit(cache=True, inline="always")
 def _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, bounds, hint, hint2):
     """How far rod ``i`` gets along the path (dx, dy, dtheta) before it would overlap something.
 
@@ -508,7 +510,7 @@ def commit_move(i, t, dx, dy, dtheta, rods, box, cells):
     move_rod(i, rods.x[i], rods.y[i], rods.hx[i], rods.hy[i], cells)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def draw_move(x, y, box):
     """A random move of a rod centred at (x, y): (dx, dy, dtheta), never upward, no point travelling > max_step."""
     r = box.max_step * np.sqrt(np.random.random())
@@ -543,7 +545,7 @@ def attempt_move(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, 
                          blockers, earlier)
 
 
-@no_refcount_kernel
+@njit(cache=True, inline="always")
 def _attempt_move(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, bounds, blockers, earlier):
     """:func:`attempt_move` with the scratch array of :func:`_follow_path`; ``earlier[i]`` is the
     rod that stopped rod ``i`` before ``blockers[i]`` did (the second hint)."""
