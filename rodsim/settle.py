@@ -67,7 +67,7 @@ MARGIN_D = 0.5 * TRIAL_STEP_D
 NEAR_D = CREEP_STEP_D + MARGIN_D
 NO_OVERLAP = -2  # what _first_overlap returns for a free pose (-1 is the floor or a wall)
 BOUND_SLACK_D = 1e-7  # far above the rounding of a gap bound (D), far below MARGIN_D
-STRETCH_D = 0.5  # after the probe, candidates are gathered this far (D) first, twice as far each time after
+STRETCH_D = 0.5  # after the probe, candidates are gathered this far (D) first (see _follow_path)
 
 Rods = namedtuple("Rods", "x y theta cos sin hx hy")
 Rods.__doc__ = "Per-rod arrays: centre (D), angle (rad), its cosine and sine, bounding-box half extents (D)."
@@ -395,13 +395,14 @@ def _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, 
     overlaps: a rod at rest touches its neighbours, and most moves (most attempts in a settled
     pile) push it into one of them. Most of the rest stop within the probe too. Later sub-steps
     work through candidates gathered around the pose reached, dropping those the rest of the
-    path can no longer reach: first every rod less than ``STRETCH_D`` away, then twice as far
-    each time (at most the rest of the path plus ``NEAR_D``) once a rod not gathered could be
-    near the rod or lower the cap, and the sub-step is looked at again. A moving rod mostly
-    stops within a fraction of D (alpha 1000: three in four moves past the probe within 0.1
-    D, of a path up to L / 6), so it looks at the few rods near it rather than at every rod
-    its whole path could reach; the rods not gathered are too far to change the cap, so the
-    answer is the same.
+    path can no longer reach: first every rod less than ``STRETCH_D`` away (the rest of the path
+    plus ``NEAR_D`` if the probe found no rod within its step: such a rod is likely to fly),
+    then, once a rod not gathered could be near the rod or lower the cap, twice as far or as
+    far as that cap (at most the rest of the path plus ``NEAR_D``), and the sub-step is looked
+    at again. A moving rod mostly stops within a fraction of D (alpha 1000: three in four moves
+    past the probe within 0.1 D, of a path up to L / 6), so it looks at the few rods near it
+    rather than at every rod its whole path could reach; the rods not gathered are too far to
+    change the cap, so the answer is the same.
 
     Once a sub-step is near something (the floor, a wall or a rod), its step is a creep step
     of ``CREEP_STEP_D`` whatever the other rods allow: the rest are not looked at for their
