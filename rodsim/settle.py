@@ -41,7 +41,7 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
-from rodsim.cells import cells_in_range, move_rod, no_refcount_kernel
+from rodsim.cells import cells_in_range, inlined_kernel, move_rod, no_refcount_kernel
 from rodsim.geometry import (
     box_clearance_extents,
     gap_lower_bound_cs,
@@ -56,7 +56,9 @@ from rodsim.geometry import (
 # arrays but never allocate: they are compiled without numba's reference counting
 # (``_nrt=False``), which otherwise increments and decrements every array of the Rods and Cells
 # tuples (atomically) on each call, a third of a move's time. The arithmetic is untouched, so the
-# moves are the same bit for bit.
+# moves are the same bit for bit. For the same reason the kernels every move calls are inlined
+# into their callers (inlined_kernel, from rodsim.cells): a call hands over every array of those
+# tuples, word by word.
 
 TRIAL_STEP_D = 1e-3  # resolution of a stop: a rod rests closer than this (D) to what stopped it
 CREEP_STEPS = 10  # a step near contact is this many trial steps
@@ -65,6 +67,7 @@ MARGIN_D = 0.5 * TRIAL_STEP_D
 NEAR_D = CREEP_STEP_D + MARGIN_D
 NO_OVERLAP = -2  # what _first_overlap returns for a free pose (-1 is the floor or a wall)
 BOUND_SLACK_D = 1e-7  # far above the rounding of a gap bound (D), far below MARGIN_D
+STRETCH_D = 0.5  # after the probe, candidates are gathered this far (D) first (see _follow_path)
 
 Rods = namedtuple("Rods", "x y theta cos sin hx hy")
 Rods.__doc__ = "Per-rod arrays: centre (D), angle (rad), its cosine and sine, bounding-box half extents (D)."
@@ -74,7 +77,7 @@ Box.__doc__ = """The pile's fixed parameters: rod length and diameter (D), shape
 periodic sides, bounding radius of a rod (D), lattice spacing (D, 0 for none), longest move (D)."""
 
 
-@no_refcount_kernel
+@inlined_kernel
 def set_pose(i, x, y, theta, rods, box):
     """Write a pose into the arrays of rod ``i`` (cosine, sine and extents follow)."""
     c = np.cos(theta)
@@ -89,7 +92,7 @@ def set_pose(i, x, y, theta, rods, box):
     rods.hy[i] = hy
 
 
-@njit(cache=True, inline="always")
+@inlined_kernel
 def _offset_x(dx, box):
     """Horizontal offset between two centres, through the nearest periodic image if periodic."""
     if box.periodic:
@@ -97,7 +100,7 @@ def _offset_x(dx, box):
     return dx
 
 
-@no_refcount_kernel
+@inlined_kernel
 def gather_candidates(i, x, y, half_x, half_y, rods, box, cells, cell_scratch, out):
     """Rods other than ``i`` whose bounding boxes reach within (half_x, half_y) of (x, y); return how many.
 
@@ -121,13 +124,13 @@ def gather_candidates(i, x, y, half_x, half_y, rods, box, cells, cell_scratch, o
     return count
 
 
-@njit(cache=True)
+@inlined_kernel
 def path_length(dx, dy, dtheta, box):
     """Longest distance any point of a rod travels on the path (dx, dy, dtheta), at most."""
     return np.sqrt(dx * dx + dy * dy) + abs(dtheta) * box.radius
 
 
-@njit(cache=True, inline="always")
+@inlined_kernel
 def _pose(t, x0, y0, theta0, dx, dy, dtheta, box):
     """The pose at fraction ``t`` of a path: centre, cosine, sine and bounding-box half extents."""
     c = np.cos(theta0 + t * dtheta)
@@ -136,7 +139,7 @@ def _pose(t, x0, y0, theta0, dx, dy, dtheta, box):
     return x0 + t * dx, y0 + t * dy, c, s, hx, hy
 
 
-@njit(cache=True, inline="always")
+@inlined_kernel
 def _directed_cap(clearance, approach, travel):
     """The clearance cap (in D at full speed) that a clearance approached at ``approach`` allows.
 
@@ -149,7 +152,7 @@ def _directed_cap(clearance, approach, travel):
     return MARGIN_D + (clearance - MARGIN_D) * travel / approach
 
 
-@njit(cache=True)
+@inlined_kernel
 def _rod_clearance(xj, yj, cj, sj, hxj, hyj, here, motion, cap, box):
     """The clearance cap after looking at rod j (centre, cosine, sine, half extents) from ``here``.
 
@@ -191,7 +194,7 @@ def _rod_clearance(xj, yj, cj, sj, hxj, hyj, here, motion, cap, box):
     return min(cap, max(gap, directed)), max(gap, margin)
 
 
-@njit(cache=True)
+@inlined_kernel
 def _box_cap(here, motion, cap, box):
     """The clearance cap after looking at the floor and walls from ``here``; -1.0 when near.
 
@@ -214,7 +217,7 @@ def _box_cap(here, motion, cap, box):
     return cap
 
 
-@njit(cache=True, inline="always")
+@inlined_kernel
 def _trial_overlaps(there, x_from, j, rods, box):
     """Whether the trial pose ``there`` (centre, cosine, sine, half extents) overlaps rod ``j``,
     taken at its periodic image nearest ``x_from``.
@@ -231,25 +234,24 @@ def _trial_overlaps(there, x_from, j, rods, box):
     )
 
 
-@njit(cache=True, inline="always")
+@inlined_kernel
 def _swap(candidates, bounds, a, b):
     """Swap entries ``a`` and ``b`` of the candidates and their bounds."""
     candidates[a], candidates[b] = candidates[b], candidates[a]
     bounds[a], bounds[b] = bounds[b], bounds[a]
 
 
-@no_refcount_kernel
-def _start_bounds(here, reach, n_cand, candidates, bounds, rods, box):
-    """Lower bounds on the gaps from the pose ``here`` to the first ``n_cand`` candidates, in ``bounds``;
-    return how many candidates are kept.
+@inlined_kernel
+def _start_bounds(here, reach, travelled, n_cand, candidates, bounds, rods, box):
+    """Lower bounds on the gaps from the pose ``here`` to the first ``n_cand`` candidates, plus
+    ``travelled`` (see :func:`_follow_path`), in ``bounds``; return how many candidates are kept.
 
     Each bound is the separating-axis margin (see :func:`gap_lower_bound_cs`). A rod at least
-    ``reach`` away is dropped (for the whole path, its length plus ``NEAR_D``: on it the rod
-    can neither come near nor lower a cap). The candidate with the smallest bound is swapped to
-    the front, so that the next sub-step looks at it first: the cap it sets lets the bounds of
-    the others skip them, and it is the likeliest to overlap a trial pose. The cap is a minimum
-    over the candidates, so their order changes at most which overlapping rod is named as the
-    blocker (a hint), never how far the rod gets.
+    ``reach`` away is dropped. The candidate with the smallest bound is swapped to the front, so
+    that the next sub-step looks at it first: the cap it sets lets the bounds of the others skip
+    them, and it is the likeliest to overlap a trial pose. The cap is a minimum over the
+    candidates, so their order changes at most which overlapping rod is named as the blocker (a
+    hint), never how far the rod gets.
     """
     kept = 0
     first = 0  # where the smallest bound kept so far is
@@ -261,8 +263,8 @@ def _start_bounds(here, reach, n_cand, candidates, bounds, rods, box):
             box.length, box.diameter,
         )
         candidates[kept] = j
-        bounds[kept] = bound
-        if bound < bounds[first]:  # never true for a rod dropped next, unless nothing is kept yet
+        bounds[kept] = bound + travelled
+        if bound + travelled < bounds[first]:  # never true for a rod dropped next, unless nothing is kept yet
             first = kept
         kept += bound - BOUND_SLACK_D < reach  # branch-free: dropped rods are overwritten
     if kept > 0:
@@ -270,7 +272,23 @@ def _start_bounds(here, reach, n_cand, candidates, bounds, rods, box):
     return kept
 
 
-@no_refcount_kernel
+@inlined_kernel
+def _gather_within(i, here, reach, travelled, rods, box, cells, cell_scratch, candidates, bounds):
+    """Every rod (other than ``i``) less than ``reach`` from the pose ``here`` into ``candidates``,
+    with its bound (see :func:`_start_bounds`; ``travelled`` is the distance the rod has
+    travelled so far); return how many.
+
+    Read from the cells: the rods whose bounding boxes come within ``reach`` of that of
+    ``here`` (grown by ``BOUND_SLACK_D``, far above the rounding), then those whose bounds are
+    less than ``reach``. Any other rod is at least ``reach`` away.
+    """
+    grown = reach + BOUND_SLACK_D
+    n_cand = gather_candidates(i, here[0], here[1], here[4] + grown, here[5] + grown, rods, box, cells, cell_scratch,
+                               candidates)
+    return _start_bounds(here, reach, travelled, n_cand, candidates, bounds, rods, box)
+
+
+@inlined_kernel
 def _first_overlap(pose, x_from, candidates, n_cand, rods, box):
     """What the pose (centre, cosine, sine, half extents) overlaps: the floor or a wall (-1), else
     the first of ``candidates[:n_cand]`` it overlaps (rods taken at their images nearest
@@ -283,13 +301,13 @@ def _first_overlap(pose, x_from, candidates, n_cand, rods, box):
     return NO_OVERLAP
 
 
-@njit(cache=True, inline="always")
+@inlined_kernel
 def _fraction_at(t_from, k, travel):
     """The fraction ``k`` trial steps (``TRIAL_STEP_D``) along a path of ``travel`` from ``t_from``, at most 1."""
     return min(t_from + k * (TRIAL_STEP_D / travel), 1.0)
 
 
-@no_refcount_kernel
+@inlined_kernel
 def _last_free(t_from, k_free, blocker, path, candidates, n_cand, rods, box):
     """The last free pose of a creep step from ``t_from``: the creep pose is blocked by ``blocker``.
 
@@ -318,7 +336,7 @@ def _last_free(t_from, k_free, blocker, path, candidates, n_cand, rods, box):
     return _fraction_at(t_from, k_free, travel), blocker
 
 
-@no_refcount_kernel
+@inlined_kernel
 def _clearance_cap(here, motion, cap, near, travelled, left, n_cand, candidates, bounds, rods, box):
     """Look at the candidates from the pose ``here`` after the first sub-step: lower the cap, or find one near.
 
@@ -367,7 +385,7 @@ def _clearance_cap(here, motion, cap, near, travelled, left, n_cand, candidates,
     return kept, cap, near
 
 
-@no_refcount_kernel
+@inlined_kernel
 def _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, bounds, hint, hint2):
     """How far rod ``i`` gets along the path (dx, dy, dtheta) before it would overlap something.
 
@@ -376,8 +394,15 @@ def _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, 
     It first tests the pose ``TRIAL_STEP_D`` along, and the rod stops where it is if that
     overlaps: a rod at rest touches its neighbours, and most moves (most attempts in a settled
     pile) push it into one of them. Most of the rest stop within the probe too. Later sub-steps
-    work through the candidates that the whole path can reach, dropping those it can no longer
-    reach.
+    work through candidates gathered around the pose reached, dropping those the rest of the
+    path can no longer reach: first every rod less than ``STRETCH_D`` away (the rest of the path
+    plus ``NEAR_D`` if the probe found no rod within its step: such a rod is likely to fly),
+    then, once a rod not gathered could be near the rod or lower the cap, twice as far or as
+    far as that cap (at most the rest of the path plus ``NEAR_D``), and the sub-step is looked
+    at again. A moving rod mostly stops within a fraction of D (alpha 1000: three in four moves
+    past the probe within 0.1 D, of a path up to L / 6), so it looks at the few rods near it
+    rather than at every rod its whole path could reach; the rods not gathered are too far to
+    change the cap, so the answer is the same.
 
     Once a sub-step is near something (the floor, a wall or a rod), its step is a creep step
     of ``CREEP_STEP_D`` whatever the other rods allow: the rest are not looked at for their
@@ -424,23 +449,33 @@ def _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, 
     t = 0.0
     left = travel
     travelled = 0.0  # distance (D) any point of the rod may have moved so far, at most
-    n_cand = -1  # candidates for the whole path not gathered yet
+    n_cand = -1  # nothing gathered yet
+    reach = 0.0  # of the last gather (D)
+    complete = 0.0  # the candidates hold every rod less than complete - travelled (D) away
     while True:
         here = next_here
         creep = min(CREEP_STEP_D, left)
         t_creep = _fraction_at(t, CREEP_STEPS, travel)
         probe = n_cand < 0
         if probe:  # a creep step: only the rods it can reach matter
-            reach = creep + BOUND_SLACK_D
-            n_cand = gather_candidates(i, x0, y0, here[4] + reach, here[5] + reach, rods, box, cells, cell_scratch,
-                                       candidates)
-            n_cand = _start_bounds(here, reach, n_cand, candidates, bounds, rods, box)
+            reach = creep
+            n_cand = _gather_within(i, here, reach, travelled, rods, box, cells, cell_scratch, candidates, bounds)
+            complete = travelled + reach
             near = True
+            wanted = STRETCH_D if n_cand > 0 else travel  # a rod touching nothing is likely to fly: its whole path
         else:
+            if complete - travelled < NEAR_D:  # a rod not gathered may be near: gather farther
+                reach = min(max(2.0 * reach, wanted), left + NEAR_D)
+                n_cand = _gather_within(i, here, reach, travelled, rods, box, cells, cell_scratch, candidates, bounds)
+                complete = travelled + reach
             cap = _box_cap(here, motion, left + MARGIN_D, box)
             near = cap < 0.0
             n_cand, cap, near = _clearance_cap(here, motion, cap, near, travelled, left, n_cand, candidates, bounds,
                                                rods, box)
+            if not near and complete - travelled < cap:  # a rod not gathered may lower the cap: gather, look again
+                complete = travelled
+                wanted = cap
+                continue
         there = here
         if near:
             k_free = 0
@@ -456,15 +491,6 @@ def _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, 
         step = creep if near else cap - MARGIN_D
         if step >= left:
             return 1.0, -1
-        if probe:  # every rod the rest of the path may reach: its bounding box along the path, grown
-            sweep = travel + 2.0 * NEAR_D
-            n_cand = gather_candidates(
-                i, x0 + 0.5 * dx, y0 + 0.5 * dy,
-                0.5 * abs(dx) + min(box.radius, here[4] + abs(dtheta) * box.radius) + sweep,
-                0.5 * abs(dy) + min(box.radius, here[5] + abs(dtheta) * box.radius) + sweep,
-                rods, box, cells, cell_scratch, candidates,
-            )
-            n_cand = _start_bounds(here, travel + NEAR_D, n_cand, candidates, bounds, rods, box)
         if near:  # on the grid of trial steps from where the rod came near
             t = t_creep
             next_here = there
@@ -475,7 +501,7 @@ def _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, 
         travelled += step
 
 
-@no_refcount_kernel
+@inlined_kernel
 def commit_move(i, t, dx, dy, dtheta, rods, box, cells):
     """Move rod ``i`` to the fraction ``t`` of its path and update its cell."""
     x = rods.x[i] + t * dx
@@ -485,7 +511,7 @@ def commit_move(i, t, dx, dy, dtheta, rods, box, cells):
     move_rod(i, rods.x[i], rods.y[i], rods.hx[i], rods.hy[i], cells)
 
 
-@njit(cache=True)
+@inlined_kernel
 def draw_move(x, y, box):
     """A random move of a rod centred at (x, y): (dx, dy, dtheta), never upward, no point travelling > max_step."""
     r = box.max_step * np.sqrt(np.random.random())
@@ -520,7 +546,7 @@ def attempt_move(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, 
                          blockers, earlier)
 
 
-@no_refcount_kernel
+@inlined_kernel
 def _attempt_move(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, bounds, blockers, earlier):
     """:func:`attempt_move` with the scratch array of :func:`_follow_path`; ``earlier[i]`` is the
     rod that stopped rod ``i`` before ``blockers[i]`` did (the second hint)."""
