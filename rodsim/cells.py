@@ -18,9 +18,6 @@ from numba import njit
 # Kernels that update the cell list in the move loop: no allocation, so compiled without numba's
 # (atomic) reference counting of the arrays they are handed (see rodsim.settle).
 no_refcount_kernel = njit(cache=True, _nrt=False)
-# Kernels that every move calls: inlined into their callers, where they are compiled with the
-# caller's flags (a call would hand over every array of the tuples it is given, word by word).
-inlined_kernel = njit(cache=True, inline="always")
 
 Grid = namedtuple("Grid", "width_x width_y n_cols n_rows")
 Grid.__doc__ = "Cell width and height (D) and the number of cell columns and rows."
@@ -84,7 +81,7 @@ def fill_cells(x, y, hx, hy, n_placed, cells):
         move_rod(i, x[i], y[i], hx[i], hy[i], cells)
 
 
-@inlined_kernel
+@no_refcount_kernel
 def cell_of(x, y, grid):
     """Index of the cell holding the point (x, y); points outside are clamped to the edge cells."""
     col = min(max(int(np.floor(x / grid.width_x)), 0), grid.n_cols - 1)
@@ -92,7 +89,7 @@ def cell_of(x, y, grid):
     return row * grid.n_cols + col
 
 
-@inlined_kernel
+@njit(cache=True, inline="always")
 def _set_box(cell, slot, x, y, hx, hy, cells):
     """Write one bounding box into ``cells.boxes[cell, slot]``."""
     cells.boxes[cell, slot, 0] = x
@@ -101,7 +98,7 @@ def _set_box(cell, slot, x, y, hx, hy, cells):
     cells.boxes[cell, slot, 3] = hy
 
 
-@inlined_kernel
+@no_refcount_kernel
 def insert_rod(i, cell, cells):
     """Put rod ``i`` into ``cell``."""
     slot = cells.counts[cell]
@@ -113,7 +110,7 @@ def insert_rod(i, cell, cells):
     cells.rod_slot[i] = slot
 
 
-@inlined_kernel
+@no_refcount_kernel
 def remove_rod(i, cells):
     """Take rod ``i`` out of its cell (the cell's last member fills its slot)."""
     cell = cells.rod_cell[i]
@@ -129,7 +126,7 @@ def remove_rod(i, cells):
     cells.rod_slot[i] = -1
 
 
-@inlined_kernel
+@no_refcount_kernel
 def move_rod(i, x, y, hx, hy, cells):
     """Update the cell and bounding box of rod ``i`` after it moved to centre (x, y), half extents (hx, hy)
     (a rod not listed yet joins the list)."""
@@ -141,7 +138,7 @@ def move_rod(i, x, y, hx, hy, cells):
     _set_box(cell, cells.rod_slot[i], x, y, hx, hy, cells)
 
 
-@inlined_kernel
+@no_refcount_kernel
 def cells_in_range(x_low, x_high, y_low, y_high, grid, periodic, out):
     """Write the distinct cells that meet the rectangle [x_low, x_high] x [y_low, y_high] into
     ``out`` (room for every cell); return how many.

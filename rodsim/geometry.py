@@ -1,8 +1,7 @@
 """Exact geometry of two-dimensional rods: distance, overlap, floor and walls.
 
 Every function here is a numba kernel (``@njit(cache=True)``) so that the Monte-Carlo simulator
-and the pile measures share one definition of a rod; those the simulator calls on every move
-are inlined into their callers (``inline="always"``). Units are rod diameters D; angles are in
+and the pile measures share one definition of a rod. Units are rod diameters D; angles are in
 **radians** (the rod table holds degrees: convert with ``numpy.deg2rad``).
 
 A rod is given by its centre ``(x, y)``, its angle ``theta`` counter-clockwise from horizontal,
@@ -79,7 +78,7 @@ def half_extents(theta, length, diameter, shape):
     return half_extents_cs(np.cos(theta), np.sin(theta), length, diameter, shape)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def half_extents_cs(c, s, length, diameter, shape):
     """:func:`half_extents` with the angle given by its cosine and sine."""
     c = abs(c)
@@ -198,7 +197,7 @@ def _separating_axis(x1, y1, c1, s1, hl1, hd1, x2, y2, c2, s2, hl2, hd2):
     return best, nx, ny
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _rectangle_separation(x1, y1, c1, s1, hl1, hd1, x2, y2, c2, s2, hl2, hd2):
     """Separating-axis margin of two rectangles: the margin of :func:`_separating_axis` (the same
     number), without its axis, as a maximum rather than a search."""
@@ -250,7 +249,7 @@ def gap_lower_bound_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, lengt
     )
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def gap_margin_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2, diameter2):
     """The margin of :func:`gap_lower_bound_cs` alone (the same number, found more cheaply)."""
     return _rectangle_separation(
@@ -283,7 +282,7 @@ def rod_gap_given_bound_cs(margin, x1, y1, c1, s1, length1, diameter1, x2, y2, c
     return rod_gap_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2, diameter2, shape)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def rods_overlap_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2, diameter2, shape):
     """:func:`rods_overlap` with each angle given by its cosine and sine."""
     if shape == RECTANGLE:
@@ -381,7 +380,7 @@ def box_clearance(x, y, theta, length, diameter, shape, box_width, periodic):
     return box_clearance_extents(x, y, hx, hy, box_width, periodic)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def box_clearance_extents(x, y, hx, hy, box_width, periodic):
     """:func:`box_clearance` of a rod given by its centre and bounding-box half extents."""
     clearance = y - hy

@@ -41,7 +41,7 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
-from rodsim.cells import cells_in_range, inlined_kernel, move_rod, no_refcount_kernel
+from rodsim.cells import cells_in_range, move_rod, no_refcount_kernel
 from rodsim.geometry import (
     box_clearance_extents,
     gap_lower_bound_cs,
@@ -56,9 +56,9 @@ from rodsim.geometry import (
 # arrays but never allocate: they are compiled without numba's reference counting
 # (``_nrt=False``), which otherwise increments and decrements every array of the Rods and Cells
 # tuples (atomically) on each call, a third of a move's time. The arithmetic is untouched, so the
-# moves are the same bit for bit. For the same reason the kernels every move calls are inlined
-# into their callers (inlined_kernel, from rodsim.cells): a call hands over every array of those
-# tuples, word by word.
+# moves are the same bit for bit. For the same reason the kernels of every move (_attempt_move,
+# _follow_path, draw_move ...) are inlined into their callers (``inline="always"``, compiled with
+# the caller's flags): a call hands over every array of those tuples, word by word.
 
 TRIAL_STEP_D = 1e-3  # resolution of a stop: a rod rests closer than this (D) to what stopped it
 CREEP_STEPS = 10  # a step near contact is this many trial steps
@@ -77,7 +77,7 @@ Box.__doc__ = """The pile's fixed parameters: rod length and diameter (D), shape
 periodic sides, bounding radius of a rod (D), lattice spacing (D, 0 for none), longest move (D)."""
 
 
-@inlined_kernel
+@no_refcount_kernel
 def set_pose(i, x, y, theta, rods, box):
     """Write a pose into the arrays of rod ``i`` (cosine, sine and extents follow)."""
     c = np.cos(theta)
@@ -92,7 +92,7 @@ def set_pose(i, x, y, theta, rods, box):
     rods.hy[i] = hy
 
 
-@inlined_kernel
+@njit(cache=True, inline="always")
 def _offset_x(dx, box):
     """Horizontal offset between two centres, through the nearest periodic image if periodic."""
     if box.periodic:
@@ -100,7 +100,7 @@ def _offset_x(dx, box):
     return dx
 
 
-@inlined_kernel
+@no_refcount_kernel
 def gather_candidates(i, x, y, half_x, half_y, rods, box, cells, cell_scratch, out):
     """Rods other than ``i`` whose bounding boxes reach within (half_x, half_y) of (x, y); return how many.
 
@@ -124,13 +124,13 @@ def gather_candidates(i, x, y, half_x, half_y, rods, box, cells, cell_scratch, o
     return count
 
 
-@inlined_kernel
+@njit(cache=True, inline="always")
 def path_length(dx, dy, dtheta, box):
     """Longest distance any point of a rod travels on the path (dx, dy, dtheta), at most."""
     return np.sqrt(dx * dx + dy * dy) + abs(dtheta) * box.radius
 
 
-@inlined_kernel
+@njit(cache=True, inline="always")
 def _pose(t, x0, y0, theta0, dx, dy, dtheta, box):
     """The pose at fraction ``t`` of a path: centre, cosine, sine and bounding-box half extents."""
     c = np.cos(theta0 + t * dtheta)
@@ -139,7 +139,7 @@ def _pose(t, x0, y0, theta0, dx, dy, dtheta, box):
     return x0 + t * dx, y0 + t * dy, c, s, hx, hy
 
 
-@inlined_kernel
+@njit(cache=True, inline="always")
 def _directed_cap(clearance, approach, travel):
     """The clearance cap (in D at full speed) that a clearance approached at ``approach`` allows.
 
@@ -152,7 +152,7 @@ def _directed_cap(clearance, approach, travel):
     return MARGIN_D + (clearance - MARGIN_D) * travel / approach
 
 
-@inlined_kernel
+@njit(cache=True)
 def _rod_clearance(xj, yj, cj, sj, hxj, hyj, here, motion, cap, box):
     """The clearance cap after looking at rod j (centre, cosine, sine, half extents) from ``here``.
 
@@ -194,7 +194,7 @@ def _rod_clearance(xj, yj, cj, sj, hxj, hyj, here, motion, cap, box):
     return min(cap, max(gap, directed)), max(gap, margin)
 
 
-@inlined_kernel
+@njit(cache=True)
 def _box_cap(here, motion, cap, box):
     """The clearance cap after looking at the floor and walls from ``here``; -1.0 when near.
 
@@ -217,7 +217,7 @@ def _box_cap(here, motion, cap, box):
     return cap
 
 
-@inlined_kernel
+@njit(cache=True, inline="always")
 def _trial_overlaps(there, x_from, j, rods, box):
     """Whether the trial pose ``there`` (centre, cosine, sine, half extents) overlaps rod ``j``,
     taken at its periodic image nearest ``x_from``.
@@ -234,14 +234,14 @@ def _trial_overlaps(there, x_from, j, rods, box):
     )
 
 
-@inlined_kernel
+@njit(cache=True, inline="always")
 def _swap(candidates, bounds, a, b):
     """Swap entries ``a`` and ``b`` of the candidates and their bounds."""
     candidates[a], candidates[b] = candidates[b], candidates[a]
     bounds[a], bounds[b] = bounds[b], bounds[a]
 
 
-@inlined_kernel
+@no_refcount_kernel
 def _start_bounds(here, reach, travelled, n_cand, candidates, bounds, rods, box):
     """Lower bounds on the gaps from the pose ``here`` to the first ``n_cand`` candidates, plus
     ``travelled`` (see :func:`_follow_path`), in ``bounds``; return how many candidates are kept.
@@ -272,7 +272,7 @@ def _start_bounds(here, reach, travelled, n_cand, candidates, bounds, rods, box)
     return kept
 
 
-@inlined_kernel
+@njit(cache=True, inline="always")
 def _gather_within(i, here, reach, travelled, rods, box, cells, cell_scratch, candidates, bounds):
     """Every rod (other than ``i``) less than ``reach`` from the pose ``here`` into ``candidates``,
     with its bound (see :func:`_start_bounds`; ``travelled`` is the distance the rod has
@@ -288,7 +288,7 @@ def _gather_within(i, here, reach, travelled, rods, box, cells, cell_scratch, ca
     return _start_bounds(here, reach, travelled, n_cand, candidates, bounds, rods, box)
 
 
-@inlined_kernel
+@no_refcount_kernel
 def _first_overlap(pose, x_from, candidates, n_cand, rods, box):
     """What the pose (centre, cosine, sine, half extents) overlaps: the floor or a wall (-1), else
     the first of ``candidates[:n_cand]`` it overlaps (rods taken at their images nearest
@@ -301,13 +301,13 @@ def _first_overlap(pose, x_from, candidates, n_cand, rods, box):
     return NO_OVERLAP
 
 
-@inlined_kernel
+@njit(cache=True, inline="always")
 def _fraction_at(t_from, k, travel):
     """The fraction ``k`` trial steps (``TRIAL_STEP_D``) along a path of ``travel`` from ``t_from``, at most 1."""
     return min(t_from + k * (TRIAL_STEP_D / travel), 1.0)
 
 
-@inlined_kernel
+@no_refcount_kernel
 def _last_free(t_from, k_free, blocker, path, candidates, n_cand, rods, box):
     """The last free pose of a creep step from ``t_from``: the creep pose is blocked by ``blocker``.
 
@@ -336,7 +336,7 @@ def _last_free(t_from, k_free, blocker, path, candidates, n_cand, rods, box):
     return _fraction_at(t_from, k_free, travel), blocker
 
 
-@inlined_kernel
+@no_refcount_kernel
 def _clearance_cap(here, motion, cap, near, travelled, left, n_cand, candidates, bounds, rods, box):
     """Look at the candidates from the pose ``here`` after the first sub-step: lower the cap, or find one near.
 
@@ -385,7 +385,7 @@ def _clearance_cap(here, motion, cap, near, travelled, left, n_cand, candidates,
     return kept, cap, near
 
 
-@inlined_kernel
+@njit(cache=True, inline="always")
 def _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, bounds, hint, hint2):
     """How far rod ``i`` gets along the path (dx, dy, dtheta) before it would overlap something.
 
@@ -501,7 +501,7 @@ def _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, 
         travelled += step
 
 
-@inlined_kernel
+@no_refcount_kernel
 def commit_move(i, t, dx, dy, dtheta, rods, box, cells):
     """Move rod ``i`` to the fraction ``t`` of its path and update its cell."""
     x = rods.x[i] + t * dx
@@ -511,7 +511,7 @@ def commit_move(i, t, dx, dy, dtheta, rods, box, cells):
     move_rod(i, rods.x[i], rods.y[i], rods.hx[i], rods.hy[i], cells)
 
 
-@inlined_kernel
+@njit(cache=True, inline="always")
 def draw_move(x, y, box):
     """A random move of a rod centred at (x, y): (dx, dy, dtheta), never upward, no point travelling > max_step."""
     r = box.max_step * np.sqrt(np.random.random())
@@ -546,7 +546,7 @@ def attempt_move(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, 
                          blockers, earlier)
 
 
-@inlined_kernel
+@njit(cache=True, inline="always")
 def _attempt_move(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, bounds, blockers, earlier):
     """:func:`attempt_move` with the scratch array of :func:`_follow_path`; ``earlier[i]`` is the
     rod that stopped rod ``i`` before ``blockers[i]`` did (the second hint)."""
