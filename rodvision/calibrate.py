@@ -53,6 +53,9 @@ COARSE_SHRINK_FROM_PX = 12.0
 #: for one) at few, on fewer lines.
 SELF_CONSISTENT_LOG = 0.15
 PLATEAU_FRACTION = 0.1
+#: A trial nearly agrees with itself when its measured width is within this (natural log) of it
+#: (the grid's step, and a little): the rods' width lies between two trials, one step apart.
+NEAR_AGREEMENT_LOG = 0.3
 #: Steps 2 and 3 look at the darkest window of the photo this many pixels wide, or this many
 #: diameters if that is more (a few hundred rods; the whole photo would take longer, no better).
 SAMPLE_WINDOW_PX = 1024
@@ -189,11 +192,13 @@ def coarse_diameter_px(image, mask=None):
     with (it rests on support alone: on a typical 3 px/D photo of alpha-40 rods lying in bundles
     of three, no trial of the lines measured its own width, and the bundles' 9.3 px, at five
     trials on 93 long lines, outweighed the 4.7 px of the two smallest on 81, while the bodies
-    measured 3.3 px at three trials on 239); otherwise the bodies' guess among trials below half
-    the lines' guess. A bodies' guess under half the lines' (rims, or single rods of bundles
-    that the lines see whole) is taken only where more lines lie side by side one of its widths
-    apart than one of the lines' widths apart (:func:`_lies_side_by_side`): touching rods do, in
-    bundles or not; a rod's two rims lie two of their widths apart, and bundles seldom touch.
+    measured 3.3 px at three trials on 239); there, the bodies' guess is the width whose lines
+    lie side by side most (:func:`_most_side_by_side_px`). Otherwise the bodies' guess among
+    trials below half the lines' guess. A bodies' guess under half the lines' (rims, or single
+    rods of bundles that the lines see whole) is taken only where more lines lie side by side
+    one of its widths apart than one of the lines' widths apart (:func:`_lies_side_by_side`):
+    touching rods do, in bundles or not; a rod's two rims lie two of their widths apart, and
+    bundles seldom touch.
     """
     trials = coarse_trials(image, mask)
     seen = trials["lines"] + trials["bodies"]
@@ -204,12 +209,38 @@ def coarse_diameter_px(image, mask=None):
             raise InputError("image: no rods seen (no straight bright lines with dark rims)")
         return with_bodies[0]
     if with_bodies is not None and (on_lines[0] < BODY_SEARCH_BELOW_PX or not on_lines[1]):
-        if with_bodies[0] > 0.5 * on_lines[0] or _lies_side_by_side(seen, with_bodies[0], on_lines[0]):
-            return with_bodies[0]
+        bodies_px = _most_side_by_side_px(trials["bodies"], seen, with_bodies[0], 0.5 * on_lines[0])
+        if bodies_px > 0.5 * on_lines[0] or _lies_side_by_side(seen, bodies_px, on_lines[0]):
+            return bodies_px
     thinner = _best_trial([trial for trial in trials["bodies"] if trial[0] <= 0.5 * on_lines[0]])
     if thinner is not None and _lies_side_by_side(seen, thinner[0], on_lines[0]):
         return thinner[0]
     return on_lines[0]
+
+
+def _most_side_by_side_px(bodies, trials, best_px, above_px):
+    """The bodies' guess for thin rods: among ``best_px`` (:func:`_best_trial` of the bodies'
+    trials) and the widths over ``above_px`` and more than ``SELF_CONSISTENT_LOG`` from it that
+    credible bodies' trials (:func:`_credible`) nearly agreeing with themselves
+    (``NEAR_AGREEMENT_LOG``) measured, the one at which the coarse ``trials`` saw the most lines
+    side by side one width apart (:func:`_most_side_by_side`), ``best_px`` where that is as many.
+
+    Thin rods touching a neighbour climb, on that side, towards its bright line, so the smallest
+    trials measure them half as wide again, and the trials that measure their width may not be
+    the ones nearest it: on a clean 3 px/D photo of alpha-30 rods, the trials of 2.5 and
+    3.25 px measured 4.85 px, the 4.23 px trial 3.26 px on 140 long lines, and the 7.14 px one
+    6.25 px, agreeing with itself, on 57; 43 lines lie side by side 3.26 px apart, 19 6.25 px
+    (D was once 9.25 px, F1 0.16). A trial twice the width it measures sees no rods of that
+    width (on a typical 3 px/D photo of alpha-8 rods, the 5.49 px trial measured 2.73 px, and
+    52 lines of the 2.5 px trial lie side by side that far apart, the rods' own 3.2 px among
+    them); and rims, under half the lines' guess (``above_px``), lie side by side as often as wide
+    rods do (on a hard 5 px/D photo of alpha-8 rods, 45 lines 2.13 px apart, 29 5 px apart).
+    """
+    widths_px = [width for trial_d, _, width, _ in _credible(bodies)
+                 if abs(np.log(width / trial_d)) <= NEAR_AGREEMENT_LOG
+                 and abs(np.log(width / best_px)) > SELF_CONSISTENT_LOG and width > above_px]
+    return max([best_px] + widths_px,
+               key=lambda width: (_most_side_by_side(trials, width), width == best_px))
 
 
 def _lies_side_by_side(trials, thinner_px, wider_px):
@@ -419,14 +450,19 @@ def _best_trial(trials):
         return None
     counts = np.array([trial[1] for trial in trials])
     widths = np.array([trial[2] for trial in trials])
-    credible = []
-    for trial, count, width, _ in trials:
-        if count >= counts.max() / 3.0:
-            mismatch = abs(np.log(width / trial))
-            measuring = np.abs(widths / width - 1.0) <= PLATEAU_FRACTION
-            credible.append((mismatch > SELF_CONSISTENT_LOG, -int(counts[measuring].sum()), mismatch, width))
-    disagrees, *_, width_px = min(credible)
+    ranked = []
+    for trial, _, width, _ in _credible(trials):
+        mismatch = abs(np.log(width / trial))
+        measuring = np.abs(widths / width - 1.0) <= PLATEAU_FRACTION
+        ranked.append((mismatch > SELF_CONSISTENT_LOG, -int(counts[measuring].sum()), mismatch, width))
+    disagrees, *_, width_px = min(ranked)
     return float(width_px), not disagrees
+
+
+def _credible(trials):
+    """The trials that found at least a third as many long lines as the one that found most."""
+    most = max(trial[1] for trial in trials)
+    return [trial for trial in trials if trial[1] >= most / 3.0]
 
 
 def _darkness_sums(image, mask):

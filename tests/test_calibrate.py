@@ -55,6 +55,12 @@ CASES = {
     # 9.27 px (F1 0.17). The rods' lines have their nearest neighbour one width to the side, the
     # bundles' seldom.
     "rods side by side, in bundles": ((3.0, 40.0, 250, "clean", 1), (0.1, 0.06, 0.03)),
+    # clean 3 px/D, alpha 30: rods touching a neighbour measure 4.85 px at the smallest trials
+    # (a side climbing towards the neighbour's bright line), 3.26 px at the 4.23 px trial; the
+    # 7.14 px trial measured 6.25 px, agreeing with itself, and was taken (D 9.25 px, F1 0.16).
+    # 43 lines lie side by side 3.26 px apart, 19 6.25 px apart. (Rods 3 px wide measure 3.1 to
+    # 3.3 px, the blur widening them.)
+    "rods side by side, wider chance agreement": ((3.0, 30.0, 250, "clean", 3), (0.1, 0.1, 0.03)),
 }
 
 
