@@ -42,6 +42,13 @@ HIGH_NOISE_UNITS = 3.0
 #: A line's centre must be brighter than the smoothed image D/3 either side by this many
 #: noise standard deviations (of the smoothed image).
 FLANK_NOISE_UNITS = 0.5
+#: Within this many diameters of the floor, on photos of thin rods with a length prior, a ridge
+#: point of a line along the floor needs a dark rim on its lower side only
+#: (:func:`rodvision.ridges.ridge_points`): below the floor the photo is mirrored, so a rod lying
+#: on it has a dark band twice as wide below, its line's centre shifts towards the upper, narrow
+#: rim, and that rim blurs into the background at 3 px/D. (Along the walls, where the mirrored
+#: wall leaves a dark seam, one rim joined the lines of rods standing on one another there.)
+ONE_RIM_EDGE_D = 1.0
 #: Large photos are processed in tiles with cores this many pixels wide (of the filter's grid).
 TILE_CORE_PX = 2048
 #: Illumination is estimated over blocks of this many diameters (at least).
@@ -314,9 +321,12 @@ def _line_candidates(seen, noise, level_image, diameter_px, length_px, mask, zoo
     sigma_px = ridges.ridge_sigma_px(diameter_px, zoom)
     field_ = ridges.ridge_field(seen, sigma_px)
     unit, smoothed_noise = ridges.noise_units(noise, sigma_px, zoom)
+    inside = None  # where given, the distance (pixels) from the outside of the region looked at
+    if length_px and zoom > 1 and mask is not None:
+        inside = cv2.distanceTransform(mask.astype(np.uint8), cv2.DIST_L2, 5)
     points = ridges.ridge_points(
         field_, LOW_NOISE_UNITS * unit, HIGH_NOISE_UNITS * unit, ridges.flank_px(diameter_px, zoom),
-        FLANK_NOISE_UNITS * smoothed_noise, mask,
+        FLANK_NOISE_UNITS * smoothed_noise, mask, inside, ONE_RIM_EDGE_D * diameter_px,
     )
     point_segment = segments.group_ridge_points(points, seen.shape, diameter_px)
     segs = segments.fit_segments(points, point_segment)
@@ -327,9 +337,7 @@ def _line_candidates(seen, noise, level_image, diameter_px, length_px, mask, zoo
     point_chain = np.where(point_segment >= 0, chain_of_segment[np.maximum(point_segment, 0)], -1)
     rods = refine.rods_from_chains(field_, points, point_chain, diameter_px, length_px,
                                    _min_length_px(diameter_px, length_px), ridges.flank_px(diameter_px, zoom))
-    inside = None  # where given, the distance (pixels) from the outside of the region looked at
-    if length_px and zoom > 1 and mask is not None:
-        inside = cv2.distanceTransform(mask.astype(np.uint8), cv2.DIST_L2, 5)
+    if inside is not None:
         rods = _clip_to_mask(rods, inside)
     rods["seen_length_px"] = rods["length_px"]
     smoothed_level = field_.smoothed

@@ -311,13 +311,30 @@ def sample_bilinear(image, x_px, y_px):
     return out.ravel()[:n].reshape(shape)
 
 
-def _flank_drop(smoothed, x_px, y_px, nx, ny, flank_px):
+def _flank_drop(smoothed, x_px, y_px, nx, ny, flank_px, inside=None, one_rim_px=0.0):
     """How much darker ``smoothed`` is ``flank_px`` either side of the points ``x_px``, ``y_px``,
-    along their normals ``nx``, ``ny``, than at the points (the lesser of the two sides)."""
+    along their normals ``nx``, ``ny``, than at the points: the lesser of the two sides, but the
+    lower side (greater y) at the points of lines along the floor (:func:`_along_floor`; with
+    ``inside`` only)."""
     steps = (0.0, -flank_px, flank_px)
-    centre, before, after = sample_bilinear(smoothed, np.stack([x_px + step * nx for step in steps]),
-                                            np.stack([y_px + step * ny for step in steps]))
-    return centre - np.maximum(before, after)
+    xs, ys = np.stack([x_px + step * nx for step in steps]), np.stack([y_px + step * ny for step in steps])
+    centre, before, after = sample_bilinear(smoothed, xs, ys)
+    rim = np.maximum(before, after)
+    if inside is not None:
+        lower = np.where(ny > 0, after, before)
+        rim = np.where(_along_floor(inside, xs, ys, nx, ny, flank_px, one_rim_px), lower, rim)
+    return centre - rim
+
+
+def _along_floor(inside, xs, ys, nx, ny, flank_px, one_rim_px):
+    """Which points (centres and flanks ``xs``, ``ys`` as in :func:`_flank_drop`) lie on lines
+    within 45 degrees of level, closer than ``one_rim_px`` to the region's outside (``inside``:
+    an image of the distance from it, pixels), with their lower flank nearer it than the upper
+    by more than ``flank_px``: along the floor, not along a wall."""
+    inside_centre, inside_before, inside_after = sample_bilinear(inside, xs, ys)
+    down = ny > 0
+    inside_lower, inside_upper = np.where(down, inside_after, inside_before), np.where(down, inside_before, inside_after)
+    return (inside_centre < one_rim_px) & (inside_lower < inside_upper - flank_px) & (np.abs(ny) > np.abs(nx))
 
 
 def noise_strength(noise, sigma_px):
@@ -366,14 +383,16 @@ def _centres(strength, normal_x, normal_y, offset, low, mask):
     return out, centre_rows, centre_cols
 
 
-def ridge_points(field, low, high, flank_px, min_drop, mask=None):
+def ridge_points(field, low, high, flank_px, min_drop, mask=None, inside=None, one_rim_px=0.0):
     """Ridge-centre pixels kept by hysteresis on ridge strength.
 
     A pixel is a ridge centre when the line through its sub-pixel centre crosses the pixel's
     square (so a line leaves an unbroken 8-connected chain of centres) and the smoothed image ``flank_px`` away on both sides
     along the normal is darker than the centre by at least ``min_drop`` (a rod's line has dark
-    rims on both sides; the bright side of a rod's edge has them on one side only). Centres with
-    strength above ``low`` are kept if their 8-connected group reaches ``high``.
+    rims on both sides; the bright side of a rod's edge has them on one side only); on lines
+    along the floor closer than ``one_rim_px`` to the region's outside (``inside``: an image of
+    the distance from it, pixels), the rim on the lower side suffices. Centres with strength
+    above ``low`` are kept if their 8-connected group reaches ``high``.
 
     Returns
     -------
@@ -386,7 +405,7 @@ def ridge_points(field, low, high, flank_px, min_drop, mask=None):
     nx, ny, offset, strength = (values[rows, cols]
                                 for values in (field.normal_x, field.normal_y, field.offset_px, field.strength))
     x_px, y_px = cols + offset * nx, rows + offset * ny
-    drop = _flank_drop(field.smoothed, x_px, y_px, nx, ny, flank_px)
+    drop = _flank_drop(field.smoothed, x_px, y_px, nx, ny, flank_px, inside, one_rim_px)
     centre[rows[drop < min_drop], cols[drop < min_drop]] = 0
     flanked = drop >= min_drop
     n_labels, labels = cv2.connectedComponents(centre, connectivity=8)

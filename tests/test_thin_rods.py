@@ -3,6 +3,7 @@
 import numpy as np
 import pandas as pd
 
+from rodsim.pile import build_pile
 from rodsim.render import CONDITIONS, render_photo
 from rodvision.analyze import detect_in_photo
 from rodvision.detect import detect_rods, slit_level_cut
@@ -113,3 +114,19 @@ def test_a_rod_in_a_bundle_seen_on_part_of_its_dark_body_is_found():
     match = match_rods(detection.rods, photo.truth)
     assert 8 in set(match.truth_index.tolist())
     assert match.n_matched >= 12
+
+
+def test_rods_lying_flat_on_the_floor_are_found():
+    # Below the floor the detector sees the cell mirrored, so a rod lying on it has a dark rim
+    # twice as wide on that side; its line's centre shifts towards the other, narrow rim, which
+    # at 3 px/D blurs into the background, so the line's points lack a dark rim on that side.
+    # Along the region's edge one rim suffices. (Before, on this photo of
+    # benchmarks/detect_accuracy.py --full, size given, the three rods lying flat were missed.)
+    pile = build_pile(20, 1, width_d=80.0, n_rods=250)
+    photo = render_photo(pile.table, PX_PER_D, box_width_d=pile.meta["box_width"], seed=1, **CONDITIONS["typical"])
+    _, detection = detect_in_photo(photo.image.astype(float) / 255.0, diameter_px=PX_PER_D, length_px=20.0 * PX_PER_D)
+    match = match_rods(detection.rods, photo.truth)
+    flat = np.flatnonzero((photo.truth["y"] < 0.501) & (photo.truth["angle_deg"].abs() < 0.01))
+    assert len(flat) == 3
+    assert set(flat) & set(match.truth_index.tolist())
+    assert match.n_matched >= 0.9 * len(photo.truth)
