@@ -148,23 +148,6 @@ def _strongest_first(strength):
     return (key & 0xFFFFFFFF).astype(np.int64)
 
 
-def _group_medians(values, label, count):
-    """Median of the float32 ``values`` of each group (labels ``0 .. count.size - 1``, ``count``
-    members each; no NaN), as pandas' groupby median gives it: the middle value, or the mean of
-    the two middle ones, in float64 (NaN for an empty group). One sort of 64-bit keys, the
-    label above the value's :func:`_rising_bits`."""
-    if label.size == 0:
-        return np.full(count.size, np.nan)
-    key = (label.astype(np.uint64) << 32) | _rising_bits(values)
-    key.sort()
-    rising = key & 0xFFFFFFFF
-    ranked = np.where(rising >> 31, rising ^ 0x80000000, rising ^ 0xFFFFFFFF).astype(np.uint32).view(np.float32)
-    start = np.cumsum(count) - count
-    lower, upper = (ranked[np.clip(start + middle, 0, ranked.size - 1)].astype(np.float64)
-                    for middle in ((count - 1) // 2, count // 2))
-    return np.where(count > 0, (lower + upper) / 2.0, np.nan)
-
-
 def _rising_bits(values):
     """Keys (uint64, below 2**32) that rise with the float32 ``values`` (no NaN; -0 taken as +0):
     the IEEE bits, with the sign bit set for a positive value and every bit flipped for a
@@ -238,7 +221,7 @@ def fit_segments(points, label, min_points=3):
     np.minimum.at(s_min, label, along)
     np.maximum.at(s_max, label, along)
     residual = np.sqrt(np.bincount(label, across * across, n_labels) / np.maximum(count, 1))
-    strength = _group_medians(kept["strength"], label, count)
+    strength = pd.Series(kept["strength"].astype(float)).groupby(label).median().reindex(range(n_labels)).to_numpy()
     mid = 0.5 * (s_min + s_max)
     table = pd.DataFrame(
         {
