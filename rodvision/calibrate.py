@@ -21,7 +21,7 @@ import pandas as pd
 from scipy.ndimage import convolve1d
 
 from rodsim.errors import InputError
-from rodvision import ridges
+from rodvision import ridges, segments
 
 #: Trial diameters (pixels) of the coarse search.
 COARSE_DIAMETERS_PX = 2.5 * 1.3 ** np.arange(12)
@@ -415,25 +415,22 @@ def _nearest_beside_px(lines):
     """How far (pixels, across) each line lies from the nearest line beside it: within
     ``SIDE_BY_SIDE_DEG`` of parallel and overlapping along (``SIDE_BY_SIDE_OVERLAP``); inf where
     none is."""
-    x_px, y_px = lines["x_px"].to_numpy(dtype=float), lines["y_px"].to_numpy(dtype=float)
-    angle_deg = lines["angle_deg"].to_numpy(dtype=float)
-    length_px = lines["length_px"].to_numpy(dtype=float)
-    theta = np.deg2rad(angle_deg)
-    ux, uy = np.cos(theta)[:, None], -np.sin(theta)[:, None]
+    x_px, y_px, ux, uy, half_px = segments.line_geometry(lines, "length_px")
+    ux, uy = ux[:, None], uy[:, None]
     dx, dy = x_px[None, :] - x_px[:, None], y_px[None, :] - y_px[:, None]
+    angle_deg = lines["angle_deg"].to_numpy()
     turn_deg = np.abs((angle_deg[None, :] - angle_deg[:, None] + 90.0) % 180.0 - 90.0)
-    beside = ((turn_deg < SIDE_BY_SIDE_DEG)
-              & (np.abs(dx * ux + dy * uy) < SIDE_BY_SIDE_OVERLAP * (length_px[:, None] + length_px[None, :])))
+    summed_length_px = 2.0 * (half_px[:, None] + half_px[None, :])
+    beside = (turn_deg < SIDE_BY_SIDE_DEG) & (np.abs(dx * ux + dy * uy) < SIDE_BY_SIDE_OVERLAP * summed_length_px)
     np.fill_diagonal(beside, False)
     return np.where(beside, np.abs(dy * ux - dx * uy), np.inf).min(axis=1, initial=np.inf)
 
 
 def _faded(trials):
-    """Whether the last ``COARSE_PATIENCE`` trials all found under a third of the most lines."""
+    """Whether the last ``COARSE_PATIENCE`` trials are none of them credible (:func:`_is_credible`)."""
     if len(trials) <= COARSE_PATIENCE:
         return False
-    most = max(trial[1] for trial in trials)
-    return all(trial[1] < most / 3.0 for trial in trials[-COARSE_PATIENCE:])
+    return not any(_is_credible(trials)[-COARSE_PATIENCE:])
 
 
 def _best_trial(trials):
@@ -461,8 +458,13 @@ def _best_trial(trials):
 
 def _credible(trials):
     """The trials that found at least a third as many long lines as the one that found most."""
+    return [trial for trial, credible in zip(trials, _is_credible(trials)) if credible]
+
+
+def _is_credible(trials):
+    """Per trial, whether it found at least a third as many long lines as the one that found most."""
     most = max(trial[1] for trial in trials)
-    return [trial for trial in trials if trial[1] >= most / 3.0]
+    return [trial[1] >= most / 3.0 for trial in trials]
 
 
 def _darkness_sums(image, mask):
