@@ -170,10 +170,11 @@ def lines_and_diameter_px(image, guess_px, mask=None):
     from rodvision.detect import line_and_body_rods
 
     on_lines, with_bodies = line_and_body_rods(image, guess_px, None, mask)
+    seen = _edge_profile_image(image, guess_px)
     measured, failure = [], None
     for lines in [on_lines] if with_bodies is on_lines else [on_lines, with_bodies]:
         try:
-            measured.append((lines, diameter_from_edges(image, lines, guess_px)))
+            measured.append((lines, diameter_from_edges(image, lines, guess_px, seen)))
         except InputError as error:
             failure = error
     if not measured:
@@ -342,10 +343,10 @@ def _trial_in_window(image, mask, darkness, trial_d, shrink, size_px):
             work_mask = cv2.resize(window_mask.astype(np.uint8), shape, interpolation=cv2.INTER_NEAREST) > 0
     on_lines, with_bodies = line_and_body_rods(work, trial_d / shrink, None, work_mask)
     scale_xy = (window.shape[1] / work.shape[1], window.shape[0] / work.shape[0])
-    normalised = _edge_profile_image(window, trial_d)
-    measured = {"lines": _measured_trial(normalised, _scaled_lines(on_lines, *scale_xy), trial_d)}
+    seen = _edge_profile_image(window, trial_d)
+    measured = {"lines": _measured_trial(seen, _scaled_lines(on_lines, *scale_xy), trial_d)}
     # Where the bodies do not help, find_rods keeps the lines alone: the same measurement.
-    measured["bodies"] = (_measured_trial(normalised, _scaled_lines(with_bodies, *scale_xy), trial_d)
+    measured["bodies"] = (_measured_trial(seen, _scaled_lines(with_bodies, *scale_xy), trial_d)
                           if bodies_help(on_lines, with_bodies) else measured["lines"])
     return measured, _cut_by_window([on_lines, with_bodies], trial_d / shrink, min(work.shape))
 
@@ -398,13 +399,13 @@ def _cut_by_window(tables, d_px, window_px):
     return lengths_px.size > 0 and np.quantile(lengths_px, 0.75) >= COARSE_CUT_FRACTION * window_px
 
 
-def _measured_trial(normalised, lines, trial_d):
+def _measured_trial(seen, lines, trial_d):
     """One trial of :func:`coarse_trials`: (trial diameter, long lines found, width measured
-    beside them on ``normalised``, :func:`_edge_profile_image` of the window, and how far each
+    beside them on ``seen``, :func:`_edge_profile_image` of the window, and how far each
     of those lines lies from its nearest neighbour beside it, :func:`_nearest_beside_px`), or
     None where the lines show too few edges."""
     try:
-        width_px = diameter_from_edges(None, lines, trial_d, normalised)[0]
+        width_px = diameter_from_edges(None, lines, trial_d, seen)[0]
     except InputError:
         return None
     long_lines = lines[lines["length_px"] >= MIN_LINE_D * trial_d]
@@ -497,11 +498,14 @@ def _busiest_window(image, mask, size_px, sums=None):
 
 def _edge_profile_image(image, guess_px):
     """The photo as :func:`diameter_from_edges` samples it: illumination-normalised over blocks
-    8 diameters of ``guess_px`` wide."""
-    return ridges.normalise_illumination(image, 8.0 * guess_px)
+    8 diameters of ``guess_px`` wide, and its background level there (the median of its pixels
+    over 0.8; 1 where there are none)."""
+    normalised = ridges.normalise_illumination(image, 8.0 * guess_px)
+    bright = normalised[normalised > 0.8]
+    return normalised, float(np.median(bright)) if bright.size else 1.0
 
 
-def diameter_from_edges(image, lines, guess_px, normalised=None):
+def diameter_from_edges(image, lines, guess_px, seen=None):
     """Rod diameter from where the photo climbs back to the background beside each line.
 
     For each line at least ``MIN_LINE_D`` long, the illumination-normalised photo is averaged
@@ -509,6 +513,9 @@ def diameter_from_edges(image, lines, guess_px, normalised=None):
     the offset where it climbs most steeply (the rod's edge, wherever the blur puts the levels)
     is a half-width. Sides where another rod touches do not climb back and give nothing (or too
     much); the mode of the half-widths is that of the free sides.
+
+    ``seen`` is :func:`_edge_profile_image` of ``image`` at ``guess_px``, if already computed
+    (the image is then not read).
 
     Returns
     -------
@@ -520,9 +527,7 @@ def diameter_from_edges(image, lines, guess_px, normalised=None):
     lines = lines[lines["length_px"] >= MIN_LINE_D * guess_px]
     if lines.empty:
         raise InputError("image: no rods seen (no straight bright lines found)")
-    if normalised is None:
-        normalised = _edge_profile_image(image, guess_px)
-    background = float(np.median(normalised[normalised > 0.8])) if (normalised > 0.8).any() else 1.0
+    normalised, background = _edge_profile_image(image, guess_px) if seen is None else seen
     step_px = max(guess_px / 40.0, 0.05)
     offsets = np.arange(step_px, PROFILE_REACH_D * guess_px, step_px)
     along_fraction = np.linspace(-0.3, 0.3, 15)
