@@ -68,8 +68,11 @@ LENGTH_WINDOW_L = 3.0
 #: than this fraction (at most ``MAX_REFINEMENTS`` times); the lengths come from that last run.
 CONVERGED_FRACTION = 0.03
 MAX_REFINEMENTS = 3
-#: The coarse search stops once this many trials in a row find under a third of the most lines.
-COARSE_PATIENCE = 2
+#: The coarse search stops once this many trials in a row find under a third of the most lines
+#: (with either look). One: waiting for a second (the largest trial of the search, on the largest
+#: window) changed no calibration of the 72 photos of the calibration grid (3-12 px/D, alpha
+#: 8-40, every condition), and saved 5 % of the calibration of the benchmark photo.
+COARSE_PATIENCE = 1
 #: Lines shorter than this many diameters do not take part in the calibration.
 MIN_LINE_D = 4.0
 #: When the coarse search on the bright lines alone finds rods thinner than this (pixels), or
