@@ -124,10 +124,11 @@ def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
     image = _checked_image(image)
     mask = _checked_mask(mask, image.shape)
     info = {}
+    darkness = _darkness_sums(image, mask)
     if diameter_px is None:
-        guess = coarse_diameter_px(image, mask)
+        guess = coarse_diameter_px(image, mask, darkness)
         info["coarse_diameter_px"] = guess
-        sample, sample_mask = _busiest_window(image, mask, int(max(SAMPLE_WINDOW_PX, SAMPLE_WINDOW_D * guess)))
+        sample, sample_mask = _busiest_window(image, mask, int(max(SAMPLE_WINDOW_PX, SAMPLE_WINDOW_D * guess)), darkness)
         for _ in range(MAX_REFINEMENTS):
             lines, (estimate, spread, n_used) = lines_and_diameter_px(sample, guess, sample_mask)
             converged = abs(estimate - guess) <= CONVERGED_FRACTION * guess
@@ -141,13 +142,14 @@ def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
     else:
         info["diameter"] = {"source": "given", "value_px": float(diameter_px), "spread_px": 0.0, "n_used": 0}
         info["coarse_diameter_px"] = None
-        sample, sample_mask = _busiest_window(image, mask, int(max(SAMPLE_WINDOW_PX, SAMPLE_WINDOW_D * diameter_px)))
+        sample, sample_mask = _busiest_window(image, mask, int(max(SAMPLE_WINDOW_PX, SAMPLE_WINDOW_D * diameter_px)),
+                                              darkness)
         lines = find_rods(sample, diameter_px, None, sample_mask)
     length_px, spread, n_used = length_from_lines(lines["length_px"].to_numpy(), diameter_px)
     size_px = int(LENGTH_WINDOW_L * length_px)
     if size_px > min(sample.shape) and sample.shape != image.shape:
         # Rods this long are mostly cut by the sample window's edges, their lines shorter.
-        sample, sample_mask = _busiest_window(image, mask, size_px)
+        sample, sample_mask = _busiest_window(image, mask, size_px, darkness)
         lines = find_rods(sample, diameter_px, None, sample_mask)
         length_px, spread, n_used = length_from_lines(lines["length_px"].to_numpy(), diameter_px)
     info["length"] = {"source": "auto", "value_px": length_px, "spread_px": spread, "n_used": n_used}
@@ -185,7 +187,7 @@ def lines_and_diameter_px(image, guess_px, mask=None):
     return min(measured, key=lambda found: abs(np.log(found[1][0] / guess_px)))
 
 
-def coarse_diameter_px(image, mask=None):
+def coarse_diameter_px(image, mask=None, darkness=None):
     """First guess of the rod diameter: the trial diameter that agrees best with itself
     (:func:`coarse_trials`, :func:`_best_trial`), on the bright lines alone or on the dark
     bodies too.
@@ -203,8 +205,10 @@ def coarse_diameter_px(image, mask=None):
     one of its widths apart than one of the lines' widths apart (:func:`_lies_side_by_side`):
     touching rods do, in bundles or not; a rod's two rims lie two of their widths apart, and
     bundles seldom touch.
+
+    ``darkness`` is :func:`_darkness_sums` of the photo and mask, if already computed.
     """
-    trials = coarse_trials(image, mask)
+    trials = coarse_trials(image, mask, darkness)
     seen = trials["lines"] + trials["bodies"]
     on_lines = _best_trial(trials["lines"])
     with_bodies = _best_trial(trials["bodies"])
@@ -283,7 +287,7 @@ def _most_side_by_side(trials, width_px):
                for (*_, nearest_px), off in zip(trials, offset) if off == offset.min())
 
 
-def coarse_trials(image, mask=None):
+def coarse_trials(image, mask=None, darkness=None):
     """The rods' width measured at each trial diameter of a geometric grid.
 
     For each trial, the detector (without a length prior) runs on the darkest window of the
@@ -293,6 +297,7 @@ def coarse_trials(image, mask=None):
     and those :func:`rodvision.detect.find_rods` keeps (found with the dark bodies too where that
     finds many more rods). A window too small for the rods (:func:`_cut_by_window`) is doubled
     until it holds enough of them. The search stops once larger trials find few lines either way.
+    ``darkness`` is :func:`_darkness_sums` of the photo and mask, if already computed.
 
     Returns
     -------
@@ -302,7 +307,8 @@ def coarse_trials(image, mask=None):
         (:func:`_measured_trial`); a trial whose lines show too few edges is left out.
     """
     trials = {"lines": [], "bodies": []}
-    darkness = _darkness_sums(image, mask)
+    if darkness is None:
+        darkness = _darkness_sums(image, mask)
     for trial_d in COARSE_DIAMETERS_PX:
         if 4 * trial_d > min(image.shape):
             break
