@@ -6,12 +6,13 @@ settles; issue 4 speaks of about 2.6 Mpx). In the same process, interleaved, thi
 
 - the baseline: ``cv2.createLineSegmentDetector().detect`` on the 8-bit photo,
 - ``rodvision.detect.detect_rods`` with the rod size given, and with it calibrated from the photo,
+- that calibration alone (``rodvision.calibrate.estimate_rod_size_px``),
 - the whole ``rodvision analyze`` of the photo as a PNG file, size calibrated
   (:func:`rodvision.analyze.analyze_photo` and :func:`rodvision.analyze.write_photo_outputs`:
   loading, cell, calibration, detection, measures, rod table, voids and overlay written),
 
 and prints the median CPU time (``time.process_time``, every thread of the process counted) of
-several runs of each, the runs of the four taken in turn, and their ratios to the baseline (the
+several runs of each, the runs of the five taken in turn, and their ratios to the baseline (the
 targets of issue 4: detection at most twice LSD, the whole analyze at most four times). With
 ``--parts`` it also prints the CPU time of each step of that analyze around the detector
 (loading, finding the cell, the pile measures, writing the rod table, voids and overlay). With
@@ -74,6 +75,7 @@ def speed(photo, repeats):
 
     from rodsim.render import write_photo
     from rodvision.analyze import analyze_photo, write_photo_outputs
+    from rodvision.calibrate import estimate_rod_size_px
     from rodvision.detect import detect_rods
     from rodvision.matching import detection_scores
 
@@ -93,6 +95,7 @@ def speed(photo, repeats):
             "cv2 LSD detect (baseline)": lambda: lsd.detect(image),
             "rodvision detect_rods, size given": lambda: detect_rods(image, **given),
             "rodvision detect_rods, size calibrated": lambda: detect_rods(image),
+            "  of which the calibration": lambda: estimate_rod_size_px(image),
             "rodvision analyze, size calibrated": analyze,
         }
         results = interleaved_cpu_times(runs, repeats)
