@@ -68,8 +68,11 @@ LENGTH_WINDOW_L = 3.0
 #: than this fraction (at most ``MAX_REFINEMENTS`` times); the lengths come from that last run.
 CONVERGED_FRACTION = 0.03
 MAX_REFINEMENTS = 3
-#: The coarse search stops once this many trials in a row find under a third of the most lines.
-COARSE_PATIENCE = 2
+#: The coarse search stops once this many trials in a row find under a third of the most lines
+#: (with either look). One: waiting for a second (the largest trial of the search, on the largest
+#: window) changed no calibration of the 72 photos of the calibration grid (3-12 px/D, alpha
+#: 8-40, every condition), and saved 5 % of the calibration of the benchmark photo.
+COARSE_PATIENCE = 1
 #: Lines shorter than this many diameters do not take part in the calibration.
 MIN_LINE_D = 4.0
 #: When the coarse search on the bright lines alone finds rods thinner than this (pixels), or
@@ -121,10 +124,11 @@ def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
     image = _checked_image(image)
     mask = _checked_mask(mask, image.shape)
     info = {}
+    darkness = _darkness_sums(image, mask)
     if diameter_px is None:
-        guess = coarse_diameter_px(image, mask)
+        guess = coarse_diameter_px(image, mask, darkness)
         info["coarse_diameter_px"] = guess
-        sample, sample_mask = _busiest_window(image, mask, int(max(SAMPLE_WINDOW_PX, SAMPLE_WINDOW_D * guess)))
+        sample, sample_mask = _busiest_window(image, mask, int(max(SAMPLE_WINDOW_PX, SAMPLE_WINDOW_D * guess)), darkness)
         for _ in range(MAX_REFINEMENTS):
             lines, (estimate, spread, n_used) = lines_and_diameter_px(sample, guess, sample_mask)
             converged = abs(estimate - guess) <= CONVERGED_FRACTION * guess
@@ -138,13 +142,14 @@ def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
     else:
         info["diameter"] = {"source": "given", "value_px": float(diameter_px), "spread_px": 0.0, "n_used": 0}
         info["coarse_diameter_px"] = None
-        sample, sample_mask = _busiest_window(image, mask, int(max(SAMPLE_WINDOW_PX, SAMPLE_WINDOW_D * diameter_px)))
+        sample, sample_mask = _busiest_window(image, mask, int(max(SAMPLE_WINDOW_PX, SAMPLE_WINDOW_D * diameter_px)),
+                                              darkness)
         lines = find_rods(sample, diameter_px, None, sample_mask)
     length_px, spread, n_used = length_from_lines(lines["length_px"].to_numpy(), diameter_px)
     size_px = int(LENGTH_WINDOW_L * length_px)
     if size_px > min(sample.shape) and sample.shape != image.shape:
         # Rods this long are mostly cut by the sample window's edges, their lines shorter.
-        sample, sample_mask = _busiest_window(image, mask, size_px)
+        sample, sample_mask = _busiest_window(image, mask, size_px, darkness)
         lines = find_rods(sample, diameter_px, None, sample_mask)
         length_px, spread, n_used = length_from_lines(lines["length_px"].to_numpy(), diameter_px)
     info["length"] = {"source": "auto", "value_px": length_px, "spread_px": spread, "n_used": n_used}
@@ -170,10 +175,11 @@ def lines_and_diameter_px(image, guess_px, mask=None):
     from rodvision.detect import line_and_body_rods
 
     on_lines, with_bodies = line_and_body_rods(image, guess_px, None, mask)
+    seen = _edge_profile_image(image, guess_px)
     measured, failure = [], None
     for lines in [on_lines] if with_bodies is on_lines else [on_lines, with_bodies]:
         try:
-            measured.append((lines, diameter_from_edges(image, lines, guess_px)))
+            measured.append((lines, diameter_from_edges(image, lines, guess_px, seen)))
         except InputError as error:
             failure = error
     if not measured:
@@ -181,7 +187,7 @@ def lines_and_diameter_px(image, guess_px, mask=None):
     return min(measured, key=lambda found: abs(np.log(found[1][0] / guess_px)))
 
 
-def coarse_diameter_px(image, mask=None):
+def coarse_diameter_px(image, mask=None, darkness=None):
     """First guess of the rod diameter: the trial diameter that agrees best with itself
     (:func:`coarse_trials`, :func:`_best_trial`), on the bright lines alone or on the dark
     bodies too.
@@ -199,8 +205,10 @@ def coarse_diameter_px(image, mask=None):
     one of its widths apart than one of the lines' widths apart (:func:`_lies_side_by_side`):
     touching rods do, in bundles or not; a rod's two rims lie two of their widths apart, and
     bundles seldom touch.
+
+    ``darkness`` is :func:`_darkness_sums` of the photo and mask, if already computed.
     """
-    trials = coarse_trials(image, mask)
+    trials = coarse_trials(image, mask, darkness)
     seen = trials["lines"] + trials["bodies"]
     on_lines = _best_trial(trials["lines"])
     with_bodies = _best_trial(trials["bodies"])
@@ -279,7 +287,7 @@ def _most_side_by_side(trials, width_px):
                for (*_, nearest_px), off in zip(trials, offset) if off == offset.min())
 
 
-def coarse_trials(image, mask=None):
+def coarse_trials(image, mask=None, darkness=None):
     """The rods' width measured at each trial diameter of a geometric grid.
 
     For each trial, the detector (without a length prior) runs on the darkest window of the
@@ -289,6 +297,7 @@ def coarse_trials(image, mask=None):
     and those :func:`rodvision.detect.find_rods` keeps (found with the dark bodies too where that
     finds many more rods). A window too small for the rods (:func:`_cut_by_window`) is doubled
     until it holds enough of them. The search stops once larger trials find few lines either way.
+    ``darkness`` is :func:`_darkness_sums` of the photo and mask, if already computed.
 
     Returns
     -------
@@ -298,7 +307,8 @@ def coarse_trials(image, mask=None):
         (:func:`_measured_trial`); a trial whose lines show too few edges is left out.
     """
     trials = {"lines": [], "bodies": []}
-    darkness = _darkness_sums(image, mask)
+    if darkness is None:
+        darkness = _darkness_sums(image, mask)
     for trial_d in COARSE_DIAMETERS_PX:
         if 4 * trial_d > min(image.shape):
             break
@@ -342,10 +352,10 @@ def _trial_in_window(image, mask, darkness, trial_d, shrink, size_px):
             work_mask = cv2.resize(window_mask.astype(np.uint8), shape, interpolation=cv2.INTER_NEAREST) > 0
     on_lines, with_bodies = line_and_body_rods(work, trial_d / shrink, None, work_mask)
     scale_xy = (window.shape[1] / work.shape[1], window.shape[0] / work.shape[0])
-    normalised = _edge_profile_image(window, trial_d)
-    measured = {"lines": _measured_trial(normalised, _scaled_lines(on_lines, *scale_xy), trial_d)}
+    seen = _edge_profile_image(window, trial_d)
+    measured = {"lines": _measured_trial(seen, _scaled_lines(on_lines, *scale_xy), trial_d)}
     # Where the bodies do not help, find_rods keeps the lines alone: the same measurement.
-    measured["bodies"] = (_measured_trial(normalised, _scaled_lines(with_bodies, *scale_xy), trial_d)
+    measured["bodies"] = (_measured_trial(seen, _scaled_lines(with_bodies, *scale_xy), trial_d)
                           if bodies_help(on_lines, with_bodies) else measured["lines"])
     return measured, _cut_by_window([on_lines, with_bodies], trial_d / shrink, min(work.shape))
 
@@ -398,13 +408,13 @@ def _cut_by_window(tables, d_px, window_px):
     return lengths_px.size > 0 and np.quantile(lengths_px, 0.75) >= COARSE_CUT_FRACTION * window_px
 
 
-def _measured_trial(normalised, lines, trial_d):
+def _measured_trial(seen, lines, trial_d):
     """One trial of :func:`coarse_trials`: (trial diameter, long lines found, width measured
-    beside them on ``normalised``, :func:`_edge_profile_image` of the window, and how far each
+    beside them on ``seen``, :func:`_edge_profile_image` of the window, and how far each
     of those lines lies from its nearest neighbour beside it, :func:`_nearest_beside_px`), or
     None where the lines show too few edges."""
     try:
-        width_px = diameter_from_edges(None, lines, trial_d, normalised)[0]
+        width_px = diameter_from_edges(None, lines, trial_d, seen)[0]
     except InputError:
         return None
     long_lines = lines[lines["length_px"] >= MIN_LINE_D * trial_d]
@@ -497,11 +507,14 @@ def _busiest_window(image, mask, size_px, sums=None):
 
 def _edge_profile_image(image, guess_px):
     """The photo as :func:`diameter_from_edges` samples it: illumination-normalised over blocks
-    8 diameters of ``guess_px`` wide."""
-    return ridges.normalise_illumination(image, 8.0 * guess_px)
+    8 diameters of ``guess_px`` wide, and its background level there (the median of its pixels
+    over 0.8; 1 where there are none)."""
+    normalised = ridges.normalise_illumination(image, 8.0 * guess_px)
+    bright = normalised[normalised > 0.8]
+    return normalised, float(np.median(bright)) if bright.size else 1.0
 
 
-def diameter_from_edges(image, lines, guess_px, normalised=None):
+def diameter_from_edges(image, lines, guess_px, seen=None):
     """Rod diameter from where the photo climbs back to the background beside each line.
 
     For each line at least ``MIN_LINE_D`` long, the illumination-normalised photo is averaged
@@ -509,6 +522,9 @@ def diameter_from_edges(image, lines, guess_px, normalised=None):
     the offset where it climbs most steeply (the rod's edge, wherever the blur puts the levels)
     is a half-width. Sides where another rod touches do not climb back and give nothing (or too
     much); the mode of the half-widths is that of the free sides.
+
+    ``seen`` is :func:`_edge_profile_image` of ``image`` at ``guess_px``, if already computed
+    (the image is then not read).
 
     Returns
     -------
@@ -520,9 +536,7 @@ def diameter_from_edges(image, lines, guess_px, normalised=None):
     lines = lines[lines["length_px"] >= MIN_LINE_D * guess_px]
     if lines.empty:
         raise InputError("image: no rods seen (no straight bright lines found)")
-    if normalised is None:
-        normalised = _edge_profile_image(image, guess_px)
-    background = float(np.median(normalised[normalised > 0.8])) if (normalised > 0.8).any() else 1.0
+    normalised, background = _edge_profile_image(image, guess_px) if seen is None else seen
     step_px = max(guess_px / 40.0, 0.05)
     offsets = np.arange(step_px, PROFILE_REACH_D * guess_px, step_px)
     along_fraction = np.linspace(-0.3, 0.3, 15)
