@@ -472,7 +472,19 @@ def _min_length_px(diameter_px, length_px):
 def _finish(candidates, diameter_px, length_px):
     """Score candidates, drop fragments, weak lines and duplicates; return the rod table."""
     rods = candidates.copy()
-    rods = rods[(rods["seen_length_px"] >= _min_length_px(diameter_px, length_px)) & (rods["support"] >= MIN_SUPPORT)
+    # A line of the dark bodies stretched over a whole rod (to 0.95 of the length prior or more)
+    # is judged, in the fragment cut and the score, by its stretched length where the rods are
+    # long enough that a line seen on part of one rod in a bundle and pulled towards its
+    # neighbour, one diameter over the rod's length, is off by less than 4 degrees (atan(D / L);
+    # on shorter rods such lines, stretched, ran across pairs of rods and won against the rods'
+    # own lines). On "hard" 5 px/D photos of benchmarks/detect_accuracy.py --full, where the
+    # bright line is weak, 99 of the 176 rods missed had a line so stretched but seen on under
+    # half their length: mostly rods of a pair side by side, more often near horizontal.
+    whole = pd.Series(False, index=rods.index)
+    if length_px and np.rad2deg(np.arctan(diameter_px / length_px)) < 4.0:
+        whole = (_looks(rods) == "body") & (rods["length_px"] >= 0.95 * length_px)
+    judged_px = rods["length_px"].where(whole, rods["seen_length_px"])
+    rods = rods[(judged_px >= _min_length_px(diameter_px, length_px)) & (rods["support"] >= MIN_SUPPORT)
                 & (rods["line_level"] >= MIN_LINE_LEVEL) & (rods["edge_distance_px"] >= MIN_EDGE_DISTANCE_D * diameter_px)]
     if rods.empty:
         return pd.DataFrame(columns=FOUND_COLUMNS, dtype=float)
@@ -485,7 +497,8 @@ def _finish(candidates, diameter_px, length_px):
         return pd.DataFrame(columns=FOUND_COLUMNS, dtype=float)
     contrast = np.clip(rods["strength"] / (0.5 * _reference_strength(rods)), 0.0, 1.0)
     if length_px:
-        judged_px = np.where(_beside_a_neighbour(rods, diameter_px), rods["length_px"], rods["seen_length_px"])
+        judged_px = np.where(_beside_a_neighbour(rods, diameter_px) | whole[rods.index], rods["length_px"],
+                             rods["seen_length_px"])
         length_fit = np.exp(-0.5 * ((judged_px / length_px - 1.0) / 0.35) ** 2)
         length_fit = np.where(rods["seen_length_px"] > length_px, np.maximum(length_fit, 0.5), length_fit)
     else:
