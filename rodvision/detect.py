@@ -479,19 +479,22 @@ def _finish(candidates, diameter_px, length_px):
     # on shorter rods such lines, stretched, ran across pairs of rods and won against the rods'
     # own lines). On "hard" 5 px/D photos of benchmarks/detect_accuracy.py --full, where the
     # bright line is weak, 99 of the 176 rods missed had a line so stretched but seen on under
-    # half their length: mostly rods of a pair side by side, more often near horizontal.
+    # half their length: mostly rods of a pair side by side, more often near horizontal. The
+    # slit cut is judged on the lines seen long enough only (with these too, it let the lines of
+    # a photo of fans of long rods leaning together at 3 px/D pass for seams between rods).
     whole = pd.Series(False, index=rods.index)
     if length_px and np.rad2deg(np.arctan(diameter_px / length_px)) < 4.0:
         whole = (_looks(rods) == "body") & (rods["length_px"] >= 0.95 * length_px)
-    judged_px = rods["length_px"].where(whole, rods["seen_length_px"])
-    rods = rods[(judged_px >= _min_length_px(diameter_px, length_px)) & (rods["support"] >= MIN_SUPPORT)
+    seen_long = rods["seen_length_px"] >= _min_length_px(diameter_px, length_px)
+    rods = rods[(seen_long | whole) & (rods["support"] >= MIN_SUPPORT)
                 & (rods["line_level"] >= MIN_LINE_LEVEL) & (rods["edge_distance_px"] >= MIN_EDGE_DISTANCE_D * diameter_px)]
     if rods.empty:
         return pd.DataFrame(columns=FOUND_COLUMNS, dtype=float)
     # Without the length prior (the calibration's trials) the lines of the bodies are not told
     # apart in the cut: there it took a trial diameter a third of the rods' on a photo at 8 px/D.
-    on_bodies = _looks(rods).to_numpy() == "body" if length_px else None
-    cut = slit_level_cut(rods["line_level"].to_numpy(), on_bodies)
+    judged = seen_long[rods.index].to_numpy() if seen_long[rods.index].any() else np.ones(len(rods), bool)
+    on_bodies = _looks(rods).to_numpy()[judged] == "body" if length_px else None
+    cut = slit_level_cut(rods["line_level"].to_numpy()[judged], on_bodies)
     rods = rods[rods["line_level"] <= cut]
     if rods.empty:
         return pd.DataFrame(columns=FOUND_COLUMNS, dtype=float)
