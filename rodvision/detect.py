@@ -473,17 +473,17 @@ def _finish(candidates, diameter_px, length_px):
     """Score candidates, drop fragments, weak lines and duplicates; return the rod table."""
     rods = candidates.copy()
     # A line of the dark bodies stretched over a whole rod (to 0.95 of the length prior or more)
-    # is judged, in the fragment cut and the score, by its stretched length where the rods are
-    # long enough that a line seen on part of one rod in a bundle and pulled towards its
-    # neighbour, one diameter over the rod's length, is off by less than 4 degrees (atan(D / L);
-    # on shorter rods such lines, stretched, ran across pairs of rods and won against the rods'
-    # own lines). On "hard" 5 px/D photos of benchmarks/detect_accuracy.py --full, where the
-    # bright line is weak, 99 of the 176 rods missed had a line so stretched but seen on under
-    # half their length: mostly rods of a pair side by side, more often near horizontal. The
-    # slit cut is judged on the lines seen long enough only (with these too, it let the lines of
-    # a photo of fans of long rods leaning together at 3 px/D pass for seams between rods).
+    # passes the fragment cut and the score cut by its stretched length, but ranks in the overlap
+    # exclusion by the score of the length seen (on short rods such a line, seen on part of one
+    # rod in a bundle and pulled towards its neighbour, can run across the pair, and it must not
+    # win against the rods' own lines). On "hard" 5 px/D photos of benchmarks/detect_accuracy.py
+    # --full, where the bright line is weak, 99 of the 176 rods missed had a line so stretched
+    # but seen on under half their length: mostly rods of a pair side by side, more often near
+    # horizontal. The slit cut is judged on the lines seen long enough only (with these too, it
+    # let the lines of a photo of fans of long rods leaning together at 3 px/D pass for seams
+    # between rods).
     whole = pd.Series(False, index=rods.index)
-    if length_px and np.rad2deg(np.arctan(diameter_px / length_px)) < 4.0:
+    if length_px:
         whole = (_looks(rods) == "body") & (rods["length_px"] >= 0.95 * length_px)
     seen_long = rods["seen_length_px"] >= _min_length_px(diameter_px, length_px)
     rods = rods[(seen_long | whole) & (rods["support"] >= MIN_SUPPORT)
@@ -499,20 +499,27 @@ def _finish(candidates, diameter_px, length_px):
     if rods.empty:
         return pd.DataFrame(columns=FOUND_COLUMNS, dtype=float)
     contrast = np.clip(rods["strength"] / (0.5 * _reference_strength(rods)), 0.0, 1.0)
+    length_fit = whole_fit = 1.0  # judged by the length seen, and stretched for the lines kept whole
     if length_px:
-        judged_px = np.where(_beside_a_neighbour(rods, diameter_px) | whole[rods.index], rods["length_px"],
-                             rods["seen_length_px"])
-        length_fit = np.exp(-0.5 * ((judged_px / length_px - 1.0) / 0.35) ** 2)
-        length_fit = np.where(rods["seen_length_px"] > length_px, np.maximum(length_fit, 0.5), length_fit)
-    else:
-        length_fit = 1.0
+        beside = _beside_a_neighbour(rods, diameter_px)
+        length_fit, whole_fit = (_length_fit(rods, judged, length_px) for judged in (beside, beside | whole[rods.index]))
     rod_level = float(np.percentile(rods["line_level"], 25))
     brightness_fit = np.clip(1.0 - (rods["line_level"] - rod_level) / max(cut - rod_level, 1e-3), 0.0, 1.0)
-    rods["score"] = np.clip(contrast * rods["fill"] * length_fit * np.sqrt(brightness_fit), 0.0, 1.0)
+    sureness = contrast * rods["fill"] * np.sqrt(brightness_fit)
+    rods["score"] = np.clip(sureness * length_fit, 0.0, 1.0)
     rods["diameter_px"] = diameter_px
-    rods = rods[rods["score"] >= MIN_SCORE]
+    rods = rods[sureness * whole_fit >= MIN_SCORE]
     rods = _drop_overlaps(rods, diameter_px, length_px, cut)
     return rods[FOUND_COLUMNS].reset_index(drop=True)
+
+
+def _length_fit(rods, stretched, length_px):
+    """Per row, how well the line's length fits the length prior (1 at ``length_px``, a
+    Gaussian of relative width 0.35 about it, at least 0.5 for a line seen longer), judged by
+    its stretched length (``length_px`` column) where ``stretched``, else by the length seen."""
+    judged_px = np.where(stretched, rods["length_px"], rods["seen_length_px"])
+    fit = np.exp(-0.5 * ((judged_px / length_px - 1.0) / 0.35) ** 2)
+    return np.where(rods["seen_length_px"] > length_px, np.maximum(fit, 0.5), fit)
 
 
 def _beside_a_neighbour(rods, diameter_px):

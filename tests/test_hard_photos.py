@@ -6,7 +6,7 @@ import pytest
 from rodsim.pile import build_pile
 from rodsim.render import CONDITIONS, render_photo
 from rodvision.analyze import detect_in_photo
-from rodvision.matching import match_rods
+from rodvision.matching import detection_scores, match_rods
 
 PX_PER_D = 5.0
 ALPHA = 20
@@ -31,6 +31,17 @@ def test_long_rods_seen_on_part_of_their_dark_body_are_kept_whole(seed):
     detection, truth, match = _detect_given_size(ALPHA, seed, PX_PER_D, 80)
     assert match.n_matched >= len(truth) - 2
     assert len(detection.rods) - match.n_matched <= 1
+
+
+def test_the_order_of_a_pile_of_short_rods_comes_back_within_a_hundredth():
+    # Issue 4's target, Q = <cos 2 theta> of the rods found within 0.01 of the truth's, on a pile
+    # of 250 rods 12 D long. Lines of the dark bodies kept whole for their stretched length rank
+    # by the length seen: on short rods such a line can run across a pair of rods side by side,
+    # and must not win against the rods' own lines. (Where short rods' lines were not kept whole,
+    # rods of pairs lying near horizontal were missed: Q error -0.012.)
+    detection, truth, match = _detect_given_size(12, 1, PX_PER_D, 250)
+    assert abs(detection_scores(detection.rods, truth, match)["q_error"]) <= 0.01
+    assert match.n_matched >= 0.96 * len(truth)
 
 
 def test_long_rods_leaning_together_are_not_split_into_rods_beside_rods():
