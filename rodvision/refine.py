@@ -88,44 +88,101 @@ def chain_segments(segments, diameter_px, keep_side_by_side_apart=True):
     return _join_chains(n, i[order], j[order], apart)
 
 
-def _pair_geometry(x, y, ux, uy, half, i, j):
-    """For segment pairs ``i``, ``j``: whether they lie on one line (within
-    ``CHAIN_ANGLE_TOL_DEG``, and each centre within ``CHAIN_OFFSET_TOL_D`` of the other's line,
-    returned as the larger offset in pixels), and the gap between their ends along ``i``."""
-    cos_between = np.abs(ux[i] * ux[j] + uy[i] * uy[j])
-    dx, dy = x[j] - x[i], y[j] - y[i]
-    lateral = np.maximum(np.abs(-dx * uy[i] + dy * ux[i]), np.abs(-dx * uy[j] + dy * ux[j]))
-    gap = np.abs(dx * ux[i] + dy * uy[i]) - half[i] - half[j]
-    return cos_between >= np.cos(np.deg2rad(CHAIN_ANGLE_TOL_DEG)), lateral, gap
+@numba.njit(cache=True)
+def _pair_geometry(x, y, ux, uy, half, a, b, cos_tol):
+    """For segments ``a``, ``b``: whether they lie on one line (the cosine of the angle between
+    them at least ``cos_tol``; each centre's offset from the other's line returned as the larger
+    one, in pixels), and the gap between their ends along ``a``."""
+    cos_between = abs(ux[a] * ux[b] + uy[a] * uy[b])
+    dx, dy = x[b] - x[a], y[b] - y[a]
+    lateral = max(abs(-dx * uy[a] + dy * ux[a]), abs(-dx * uy[b] + dy * ux[b]))
+    gap = abs(dx * ux[a] + dy * uy[a]) - half[a] - half[b]
+    return cos_between >= cos_tol, lateral, gap
+
+
+@numba.njit(cache=True)
+def _is_link(aligned, lateral, gap, offset_tol_px, gap_max_px, overlap_max_px):
+    """Whether two segments of :func:`_pair_geometry` are fragments of one line."""
+    return aligned and lateral <= offset_tol_px and -overlap_max_px <= gap <= gap_max_px
+
+
+@numba.njit(cache=True)
+def _cells_of(px, py, cell_px):
+    """Grid cell of each point (cells ``cell_px`` wide), as a key ordered row by row; the points'
+    order by key, each key's first place in that order, and the grid's width in cells."""
+    cx = np.floor((px - px.min()) / cell_px).astype(np.int64)
+    cy = np.floor((py - py.min()) / cell_px).astype(np.int64)
+    width = cx.max() + 3  # a free column each side, so that neighbouring keys never wrap
+    key = (cy + 1) * width + cx + 1
+    order = np.argsort(key, kind="mergesort")
+    first = np.searchsorted(key[order], np.arange((cy.max() + 3) * width + 1))
+    return key, order, first, width
+
+
+@numba.njit(cache=True)
+def _linked_pair_keys(x, y, ux, uy, half, reach_px, cos_tol, offset_tol_px, gap_max_px, overlap_max_px):
+    """Keys ``i * n + j`` (``i < j``, repeated where several of their ends are near) of the
+    segment pairs with an end of one within ``reach_px`` of an end of the other that
+    :func:`_is_link` links, found cell by cell of a grid ``reach_px`` wide."""
+    n = len(x)
+    px = np.concatenate((x - half * ux, x + half * ux))
+    py = np.concatenate((y - half * uy, y + half * uy))
+    # Cells a hair wider than the reach: rounding never puts two ends within reach two cells apart.
+    key, order, first, width = _cells_of(px, py, reach_px * (1.0 + 1e-9))
+    reach2 = reach_px * reach_px
+    keys = []
+    for k in range(2 * n):
+        for row in (-width, 0, width):
+            for cell in range(key[k] + row - 1, key[k] + row + 2):
+                for place in range(first[cell], first[cell + 1]):
+                    m = order[place]
+                    a, b = min(k % n, m % n), max(k % n, m % n)
+                    if m <= k or a == b or (px[m] - px[k]) ** 2 + (py[m] - py[k]) ** 2 > reach2:
+                        continue
+                    aligned, lateral, gap = _pair_geometry(x, y, ux, uy, half, a, b, cos_tol)
+                    if _is_link(aligned, lateral, gap, offset_tol_px, gap_max_px, overlap_max_px):
+                        keys.append(a * n + b)
+    return np.array(keys, dtype=np.int64)
+
+
+@numba.njit(cache=True)
+def _pairs_geometry(x, y, ux, uy, half, i, j, cos_tol):
+    """:func:`_pair_geometry` of each pair ``i[k]``, ``j[k]``, as three arrays."""
+    aligned = np.zeros(len(i), np.bool_)
+    lateral, gap = np.zeros(len(i)), np.zeros(len(i))
+    for k in range(len(i)):
+        aligned[k], lateral[k], gap[k] = _pair_geometry(x, y, ux, uy, half, i[k], j[k], cos_tol)
+    return aligned, lateral, gap
+
+
+def _chain_cos_tol():
+    """Cosine of ``CHAIN_ANGLE_TOL_DEG``: the smallest between two fragments of one line."""
+    return np.cos(np.deg2rad(CHAIN_ANGLE_TOL_DEG))
 
 
 def _collinear_links(x, y, ux, uy, half, diameter_px):
-    """Pairs ``i < j`` of segments that are fragments of one line (ends close together, on one
-    line, overlapping by at most half a diameter), and the gap between their ends (pixels)."""
-    n = len(x)
-    ends = np.column_stack([np.r_[x - half * ux, x + half * ux], np.r_[y - half * uy, y + half * uy]])
-    near = cKDTree(ends).query_pairs((CHAIN_GAP_D + 0.5) * diameter_px, output_type="ndarray")
-    segment_pairs = np.sort(near % n, axis=1) if len(near) else np.zeros((0, 2), np.int64)
-    key = np.unique(segment_pairs[:, 0] * n + segment_pairs[:, 1])
-    i, j = key // n, key % n
-    i, j = i[i != j], j[i != j]
-    aligned, lateral, gap = _pair_geometry(x, y, ux, uy, half, i, j)
-    linked = (aligned & (lateral <= CHAIN_OFFSET_TOL_D * diameter_px) & (gap <= CHAIN_GAP_D * diameter_px)
-              & (gap >= -0.5 * diameter_px))
-    return i[linked], j[linked], gap[linked]
+    """Pairs ``i < j`` of segments that are fragments of one line (an end of one within
+    ``CHAIN_GAP_D + 0.5`` diameters of an end of the other, on one line, overlapping by at most
+    half a diameter), in the order of ``i * n + j``, and the gap between their ends (pixels)."""
+    n, cos_tol = len(x), _chain_cos_tol()
+    keys = np.unique(_linked_pair_keys(x, y, ux, uy, half, (CHAIN_GAP_D + 0.5) * diameter_px, cos_tol,
+                                       CHAIN_OFFSET_TOL_D * diameter_px, CHAIN_GAP_D * diameter_px, 0.5 * diameter_px))
+    i, j = keys // n, keys % n
+    return i, j, _pairs_geometry(x, y, ux, uy, half, i, j, cos_tol)[2]
 
 
 def _side_by_side_pairs(x, y, ux, uy, half, reach, diameter_px):
-    """Pairs of segments of one group of ``reach`` (linked through any path) that cannot lie in
-    one chain: overlapping along by more than half a diameter, but not on one line (see
-    :func:`_pair_geometry`). Returns, per segment, the set of those it pairs with."""
+    """Pairs of segments of one group of ``reach`` (linked through any path) and within
+    ``2 * (longest half) + D`` of each other that cannot lie in one chain: overlapping along by
+    more than half a diameter, but not on one line (see :func:`_pair_geometry`). Returns, per
+    segment, the set of those it pairs with."""
     grouped = np.flatnonzero(np.bincount(reach)[reach] > 1)
-    pairs = cKDTree(np.column_stack([x[grouped], y[grouped]])).query_pairs(
-        2.0 * half[grouped].max() + diameter_px, output_type="ndarray")
+    radius_px = 2.0 * half[grouped].max() + diameter_px
+    # Each group on its own plane, planes farther apart than the radius: pairs within a group only.
+    planes = reach[grouped] * (2.0 * radius_px)
+    pairs = cKDTree(np.column_stack([x[grouped], y[grouped], planes])).query_pairs(radius_px, output_type="ndarray")
     i, j = grouped[pairs[:, 0]], grouped[pairs[:, 1]]
-    same = reach[i] == reach[j]
-    i, j = i[same], j[same]
-    aligned, lateral, gap = _pair_geometry(x, y, ux, uy, half, i, j)
+    aligned, lateral, gap = _pairs_geometry(x, y, ux, uy, half, i, j, _chain_cos_tol())
     side_by_side = (gap < -0.5 * diameter_px) & ~(aligned & (lateral <= CHAIN_OFFSET_TOL_D * diameter_px))
     apart = {}
     for a, b in zip(i[side_by_side].tolist(), j[side_by_side].tolist()):
