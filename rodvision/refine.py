@@ -108,14 +108,15 @@ def _is_link(aligned, lateral, gap, offset_tol_px, gap_max_px, overlap_max_px):
 
 @numba.njit(cache=True)
 def _cells_of(px, py, cell_px):
-    """Grid cell of each point (cells ``cell_px`` wide), as a key ordered row by row; the points'
-    order by key, each key's first place in that order, and the grid's width in cells."""
+    """Grid cell of each point (cells ``cell_px`` wide) as a key, ordered row by row with a free
+    column each side; the points' order by key, each key's first place in that order, and the
+    grid's width in cells."""
     cx = np.floor((px - px.min()) / cell_px).astype(np.int64)
     cy = np.floor((py - py.min()) / cell_px).astype(np.int64)
-    width = cx.max() + 3  # a free column each side, so that neighbouring keys never wrap
-    key = (cy + 1) * width + cx + 1
+    width = cx.max() + 3
+    key = cy * width + cx + 1
     order = np.argsort(key, kind="mergesort")
-    first = np.searchsorted(key[order], np.arange((cy.max() + 3) * width + 1))
+    first = np.searchsorted(key[order], np.arange((cy.max() + 2) * width + 1))
     return key, order, first, width
 
 
@@ -129,19 +130,20 @@ def _linked_pair_keys(x, y, ux, uy, half, reach_px, cos_tol, offset_tol_px, gap_
     py = np.concatenate((y - half * uy, y + half * uy))
     # Cells a hair wider than the reach: rounding never puts two ends within reach two cells apart.
     key, order, first, width = _cells_of(px, py, reach_px * (1.0 + 1e-9))
+    px, py, segment = px[order], py[order], order % n
     reach2 = reach_px * reach_px
     keys = []
-    for k in range(2 * n):
-        for row in (-width, 0, width):
-            for cell in range(key[k] + row - 1, key[k] + row + 2):
-                for place in range(first[cell], first[cell + 1]):
-                    m = order[place]
-                    a, b = min(k % n, m % n), max(k % n, m % n)
-                    if m <= k or a == b or (px[m] - px[k]) ** 2 + (py[m] - py[k]) ** 2 > reach2:
-                        continue
-                    aligned, lateral, gap = _pair_geometry(x, y, ux, uy, half, a, b, cos_tol)
-                    if _is_link(aligned, lateral, gap, offset_tol_px, gap_max_px, overlap_max_px):
-                        keys.append(a * n + b)
+    for p in range(2 * n):
+        # Each pair of ends once: the rest of this cell and the next, and the three cells of the next row.
+        cell = key[order[p]]
+        for start, stop in ((p + 1, first[cell + 2]), (first[cell + width - 1], first[cell + width + 2])):
+            for q in range(start, stop):
+                if segment[q] == segment[p] or (px[q] - px[p]) ** 2 + (py[q] - py[p]) ** 2 > reach2:
+                    continue
+                a, b = min(segment[p], segment[q]), max(segment[p], segment[q])
+                aligned, lateral, gap = _pair_geometry(x, y, ux, uy, half, a, b, cos_tol)
+                if _is_link(aligned, lateral, gap, offset_tol_px, gap_max_px, overlap_max_px):
+                    keys.append(a * n + b)
     return np.array(keys, dtype=np.int64)
 
 
