@@ -78,5 +78,5 @@ def test_a_line_broken_into_pieces_among_many_tiny_segments_chains_in_bounded_cp
     refine.chain_segments(segments.iloc[:50], 12.0)  # compiled once, not timed
     started = time.process_time()
     chain = refine.chain_segments(segments, 12.0)
-    assert time.process_time() - started < 10.0
+    assert time.process_time() - started < 2.5  # 0.3 to 0.6 s; 5 to 6 s when every pair of ends near was kept
     assert len(np.unique(chain[:40])) == 1
