@@ -1,7 +1,6 @@
 """Chaining segments into lines (rodvision.refine): the pair searches against all pairs in plain
-numpy, and on a photo broken into many tiny segments, in bounded CPU time."""
-
-import time
+numpy, and a line broken into pieces among many tiny segments. (Their speed:
+benchmarks/detect_speed.py and the hard 12 px/D photos of benchmarks/detect_accuracy.py --full.)"""
 
 import numpy as np
 import pandas as pd
@@ -66,7 +65,7 @@ def test_side_by_side_pairs_are_every_overlapping_pair_off_line_within_a_group(s
     assert refine._side_by_side_pairs(*lines, reach, DIAMETER_PX) == expected
 
 
-def test_a_line_broken_into_pieces_among_many_tiny_segments_chains_in_bounded_cpu_time():
+def test_a_line_broken_into_pieces_among_many_tiny_segments_chains_as_one():
     # 60 000 segments 3 px long at random across 1500 x 1500 px (about 230 ends within reach of
     # each end, 12 px/D), and one line of 40 fragments 10 px long with 5 px gaps along y = 755.
     rng = np.random.default_rng(4)
@@ -75,8 +74,5 @@ def test_a_line_broken_into_pieces_among_many_tiny_segments_chains_in_bounded_cp
                           "angle_deg": rng.uniform(-90, 90, n), "extent_px": 3.0})
     line = pd.DataFrame({"x_px": 100.0 + 15.0 * np.arange(40), "y_px": 755.0, "angle_deg": 0.0, "extent_px": 10.0})
     segments = pd.concat([line, noise], ignore_index=True)
-    refine.chain_segments(segments.iloc[:50], 12.0)  # compiled once, not timed
-    started = time.process_time()
     chain = refine.chain_segments(segments, 12.0)
-    assert time.process_time() - started < 2.5  # 0.3 to 0.6 s; 5 to 6 s when every pair of ends near was kept
     assert len(np.unique(chain[:40])) == 1
