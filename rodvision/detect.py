@@ -106,6 +106,19 @@ BODY_GAIN = 1.4
 #: clean and typical ones at 5. (Without the length prior, as in the calibration's trials, this
 #: gain would take the bodies at too small a trial diameter on 8 px/D photos.)
 SIZED_BODY_GAIN = 1.15
+#: With a length prior, on thin rods (photos upsampled 3 times or more), the look at the dark
+#: bodies compares each pixel's disc with a ring out to this many diameters
+#: (:func:`rodvision.ridges.body_darkness`), not one: out to one diameter the ring takes in the
+#: bright line of a neighbour touching the rod as soon as the diameter given is a few per cent
+#: too large, as the calibration measures it on blurred photos of thin rods (3.24-3.30 px for
+#: 3). On a typical 3 px/D photo of 80 alpha-8 rods, given 1.00, 1.08 and 1.10 times the true
+#: diameter: F1 0.847, 0.757, 0.765 out to one diameter; 0.906, 0.901, 0.910 out to 0.9. On
+#: ``benchmarks/detect_accuracy.py --full --scales 3`` (calibrated) F1 clean, typical, hard
+#: 0.912, 0.889, 0.945 -> 0.934, 0.935, 0.936: on hard photos, whose bright line is weak, a
+#: pair side by side shows as one dark band two diameters wide, which a ring out to one
+#: diameter measures better. (Without the prior, in the calibration's trials, the narrower ring
+#: cut the lines of short rods: a length a third short at alpha 8.)
+SIZED_BODY_RING_D = 0.9
 #: A line of the dark bodies that a sharper line this many diameters or more beside it drops
 #: is moved to one diameter from that line (see :func:`_move_beside`).
 BESIDE_MIN_D = 0.4
@@ -267,9 +280,10 @@ def _tile_lines(image, diameter_px, length_px, mask):
     # The noise is that of the photo's own pixels (upsampling correlates neighbours).
     noise = ridges.noise_sigma(ridges.normalise_illumination(image, block_px))
     sizes = (diameter_px * zoom, None if length_px is None else length_px * zoom)
+    ring_d = SIZED_BODY_RING_D if length_px and zoom >= 3 else 1.0
     found = pd.concat([_line_candidates(*view, *sizes, big_mask, zoom).assign(look=look)
                        for look, view in _views(ridges.normalise_illumination(big, block_px * zoom), noise,
-                                                sizes[0], zoom).items()], ignore_index=True)
+                                                sizes[0], zoom, ring_d).items()], ignore_index=True)
     # Pixel centres: original x maps to zoom * x + (zoom - 1) / 2 on the upsampled grid.
     for name in ("x_px", "y_px"):
         found[name] = (found[name] - 0.5 * (zoom - 1)) / zoom
@@ -279,14 +293,15 @@ def _tile_lines(image, diameter_px, length_px, mask):
     return found
 
 
-def _views(normalised, noise, diameter_px, zoom):
+def _views(normalised, noise, diameter_px, zoom, ring_d=1.0):
     """The looks (keys of ``LOOK_RANK``) at a photo of thin rods upsampled ``zoom`` times.
 
     Thin lines lie on few pixels: the photo is looked at as it is ("plain"); averaged along the
     rods ("along", :func:`rodvision.ridges.smooth_along_lines`: weak lines show up, the noise
     falls by about the square root of the photo pixels averaged); and, averaged so, at the rods'
-    dark bodies ("body", :func:`rodvision.ridges.body_darkness`, brightest on each rod's axis:
-    for lines too weak to see). The overlap exclusion keeps the best of a clash.
+    dark bodies ("body", :func:`rodvision.ridges.body_darkness` with its ring out to ``ring_d``
+    diameters, brightest on each rod's axis: for lines too weak to see). The overlap exclusion
+    keeps the best of a clash.
 
     Returns
     -------
@@ -298,7 +313,7 @@ def _views(normalised, noise, diameter_px, zoom):
     along_noise = noise / np.sqrt(2.0 * ridges.ALONG_SMOOTHING_D * diameter_px / zoom + 1.0)
     body_noise = along_noise / (0.5 * np.sqrt(np.pi) * diameter_px / zoom)
     return {"plain": (normalised, noise, None), "along": (along, along_noise, None),
-            "body": (ridges.body_darkness(along, diameter_px), body_noise, along)}
+            "body": (ridges.body_darkness(along, diameter_px, ring_d), body_noise, along)}
 
 
 def _background_block_px(diameter_px, length_px):

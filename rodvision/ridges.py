@@ -93,9 +93,9 @@ def smooth_along_lines(image, diameter_px):
     return _average_along(image, np.cos(theta).astype(np.float32), np.sin(theta).astype(np.float32), reach)
 
 
-def body_darkness(image, diameter_px):
+def body_darkness(image, diameter_px, ring_d=1.0):
     """How much darker the photo is over a disc one diameter wide around each pixel than over
-    the ring around that disc, out to one diameter from the pixel.
+    the ring around that disc, out to ``ring_d`` diameters from the pixel.
 
     The mean of the ring minus that of the disc (the background being 1): a matched filter for
     the whole dark body of a rod, whatever its bright line does. On a rod's axis the disc holds
@@ -104,11 +104,12 @@ def body_darkness(image, diameter_px):
     the gap between them, becomes a bright ridge.
     """
     radius_px = 0.5 * diameter_px
-    reach = int(np.ceil(diameter_px))
+    outer_px = ring_d * diameter_px
+    reach = int(np.ceil(outer_px))
     y, x = np.mgrid[-reach:reach + 1, -reach:reach + 1]
     distance_sq = x * x + y * y
     disc = (distance_sq <= radius_px**2).astype(np.float32)
-    ring = ((distance_sq > radius_px**2) & (distance_sq <= diameter_px**2)).astype(np.float32)
+    ring = ((distance_sq > radius_px**2) & (distance_sq <= outer_px**2)).astype(np.float32)
     kernel = ring / ring.sum() - disc / disc.sum()
     return cv2.filter2D(np.asarray(image, dtype=np.float32), -1, kernel, borderType=cv2.BORDER_REFLECT)
 

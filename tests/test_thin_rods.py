@@ -7,7 +7,7 @@ from rodsim.pile import build_pile
 from rodsim.render import CONDITIONS, render_photo
 from rodvision.analyze import detect_in_photo
 from rodvision.detect import detect_rods, slit_level_cut
-from rodvision.matching import match_rods
+from rodvision.matching import detection_scores, match_rods
 
 PX_PER_D = 3.0
 ALPHA = 10.0
@@ -130,3 +130,19 @@ def test_rods_lying_flat_on_the_floor_are_found():
     assert len(flat) == 3
     assert set(flat) & set(match.truth_index.tolist())
     assert match.n_matched >= 0.9 * len(photo.truth)
+
+
+def test_thin_rods_are_found_as_well_with_the_diameter_given_8_percent_large():
+    # The calibration measures thin rods on blurred photos a few per cent too wide (3.24-3.30 px
+    # for 3). (Before the look at the dark bodies narrowed its ring to 0.9 D: F1 0.847 at the
+    # true diameter, 0.757 at 1.08 times it, rods side by side lost to the neighbour's bright
+    # line inside the ring.)
+    pile = build_pile(8, 1, width_d=32.0, n_rods=80)
+    photo = render_photo(pile.table, PX_PER_D, box_width_d=pile.meta["box_width"], seed=1, **CONDITIONS["typical"])
+    image = photo.image.astype(float) / 255.0
+    f1 = {}
+    for factor in (1.0, 1.08):
+        _, detection = detect_in_photo(image, diameter_px=factor * PX_PER_D, length_px=0.95 * 8 * PX_PER_D)
+        f1[factor] = detection_scores(detection.rods, photo.truth)["f1"]
+    assert f1[1.0] >= 0.88
+    assert f1[1.08] >= f1[1.0] - 0.03
