@@ -134,8 +134,12 @@ SEAM_CONTRAST = 0.1
 #: Otsu's threshold on the line levels parts off rods whose line does not show when at least
 #: this fraction of the lines below it were seen on the dark bodies only (see :func:`_parts_bodies`).
 BODIES_BELOW = 0.75
-#: Rods scoring below this are dropped.
+#: Rods scoring below this are dropped; a line of the dark bodies kept whole is judged here by
+#: its stretched length, but its score (by the length seen) may be lower (see :func:`_finish`).
 MIN_SCORE = 0.3
+#: A line of the dark bodies stretched to this fraction of the length prior or more spans a
+#: whole rod (see :func:`_finish`).
+WHOLE_ROD_FRACTION = 0.95
 #: A line seen on the dark rod bodies is stretched along its axis while the photo there stays
 #: darker than its line level plus this fraction of the way to the background (see
 #: :func:`_extend_to_dark_extent`).
@@ -487,7 +491,7 @@ def _min_length_px(diameter_px, length_px):
 def _finish(candidates, diameter_px, length_px):
     """Score candidates, drop fragments, weak lines and duplicates; return the rod table."""
     rods = candidates.copy()
-    # A line of the dark bodies stretched over a whole rod (to 0.95 of the length prior or more)
+    # A line of the dark bodies stretched over a whole rod (WHOLE_ROD_FRACTION of the length prior)
     # passes the fragment cut and the score cut by its stretched length, but ranks in the overlap
     # exclusion by the score of the length seen (on short rods such a line, seen on part of one
     # rod in a bundle and pulled towards its neighbour, can run across the pair, and it must not
@@ -499,7 +503,7 @@ def _finish(candidates, diameter_px, length_px):
     # between rods).
     whole = pd.Series(False, index=rods.index)
     if length_px:
-        whole = (_looks(rods) == "body") & (rods["length_px"] >= 0.95 * length_px)
+        whole = (_looks(rods) == "body") & (rods["length_px"] >= WHOLE_ROD_FRACTION * length_px)
     seen_long = rods["seen_length_px"] >= _min_length_px(diameter_px, length_px)
     rods = rods[(seen_long | whole) & (rods["support"] >= MIN_SUPPORT)
                 & (rods["line_level"] >= MIN_LINE_LEVEL) & (rods["edge_distance_px"] >= MIN_EDGE_DISTANCE_D * diameter_px)]
@@ -517,7 +521,8 @@ def _finish(candidates, diameter_px, length_px):
     length_fit = whole_fit = 1.0  # judged by the length seen, and stretched for the lines kept whole
     if length_px:
         beside = _beside_a_neighbour(rods, diameter_px)
-        length_fit, whole_fit = (_length_fit(rods, judged, length_px) for judged in (beside, beside | whole[rods.index]))
+        length_fit, whole_fit = (_length_fit(rods, stretched, length_px)
+                                 for stretched in (beside, beside | whole[rods.index]))
     rod_level = float(np.percentile(rods["line_level"], 25))
     brightness_fit = np.clip(1.0 - (rods["line_level"] - rod_level) / max(cut - rod_level, 1e-3), 0.0, 1.0)
     sureness = contrast * rods["fill"] * np.sqrt(brightness_fit)
