@@ -9,7 +9,9 @@ settles; issue 4 speaks of about 2.6 Mpx). In the same process, interleaved, thi
 - that calibration alone (``rodvision.calibrate.estimate_rod_size_px``),
 - the whole ``rodvision analyze`` of the photo as a PNG file, size calibrated
   (:func:`rodvision.analyze.analyze_photo` and :func:`rodvision.analyze.write_photo_outputs`:
-  loading, cell, calibration, detection, measures, rod table, voids and overlay written),
+  loading, cell, calibration, detection, measures, rod table, voids and overlay written), and
+  with the size given (``--diameter-px``, ``--length-px``: a batch of photos of one set-up
+  calibrated once),
 
 and prints the median CPU time (``time.process_time``, every thread of the process counted) of
 several runs of each, the runs of the five taken in turn, and their ratios to the baseline (the
@@ -86,8 +88,8 @@ def speed(photo, repeats):
     with tempfile.TemporaryDirectory() as folder:
         photo_path = write_photo(photo, Path(folder) / "pile.png")["image"]
 
-        def analyze():
-            analysis = analyze_photo(photo_path)
+        def analyze(**size):
+            analysis = analyze_photo(photo_path, **size)
             write_photo_outputs(analysis, folder)
             return analysis
 
@@ -97,6 +99,7 @@ def speed(photo, repeats):
             "rodvision detect_rods, size calibrated": lambda: detect_rods(image),
             "  of which the calibration": lambda: estimate_rod_size_px(image),
             "rodvision analyze, size calibrated": analyze,
+            "rodvision analyze, size given": lambda: analyze(**given),
         }
         results = interleaved_cpu_times(runs, repeats)
     baseline = results["cv2 LSD detect (baseline)"][0]
