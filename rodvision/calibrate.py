@@ -10,9 +10,12 @@
    nearer the guess: :func:`lines_and_diameter_px`); across each line it finds, the photo
    climbs from the dark rim back to the background at the rod's edge, D/2 from its axis,
    wherever no other rod touches that side. The most common half-width, doubled, is D. (Step 2 repeats at the new value until it settles.)
-3. The length L: the most common length of the lines found at that D (fragments are shorter,
-   rods lying end to end are longer, so the mode, not the mean), on a window a few rods long
-   (re-found on a wider one where the sample window of step 2 is too narrow for the rods).
+3. The length L, tip to tip: along the axis of each line found at that D, beyond each of its
+   ends, the photo climbs from the dark rod back to the background at the rod's tip, wherever
+   no other rod touches it there (the line itself may stop short of the tip, where the bright
+   line fades, or run on past it, on the dark body's blur). The most common length of the
+   lines with both tips free is L (the mode, as for D), on a window a few rods long (re-found
+   on a wider one where the sample window of step 2 is too narrow for the rods).
 """
 
 import cv2
@@ -64,6 +67,18 @@ SAMPLE_WINDOW_D = 128.0
 #: wide: where the sample window is narrower, the lines are found again on one that wide (in the
 #: narrower one most rods are cut by its edges, and their lines are shorter than the rods).
 LENGTH_WINDOW_L = 3.0
+#: A line's tip is looked for along its axis from ``TIP_REACH_IN_D`` diameters inside each of its
+#: ends to ``TIP_REACH_OUT_D`` beyond, on the photo averaged over ``TIP_ACROSS_D`` diameters either
+#: side of the axis (on a hard 5 px/D photo the lines on the weak bright line stop 2-3 px short
+#: of each tip, those on the dark bodies run 1-2 px past it); whether the photo climbs back to
+#: the background beyond it, over ``TIP_WIDTH_D`` either side (the whole rod, its dark rims
+#: with its bright line).
+TIP_REACH_IN_D = 1.0
+TIP_REACH_OUT_D = 1.5
+TIP_ACROSS_D = 0.15
+TIP_WIDTH_D = 0.4
+#: Where fewer than this many lines have both tips free, L is the mode of the lines' own lengths.
+MIN_FREE_TIPS = 10
 #: The diameter is re-measured with lines found at the last estimate until it moves by less
 #: than this fraction (at most ``MAX_REFINEMENTS`` times); the lengths come from that last run.
 CONVERGED_FRACTION = 0.03
@@ -145,13 +160,13 @@ def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
         sample, sample_mask = _busiest_window(image, mask, int(max(SAMPLE_WINDOW_PX, SAMPLE_WINDOW_D * diameter_px)),
                                               darkness)
         lines = find_rods(sample, diameter_px, None, sample_mask)
-    length_px, spread, n_used = length_from_lines(lines["length_px"].to_numpy(), diameter_px)
+    length_px, spread, n_used = length_from_lines(sample, lines, diameter_px)
     size_px = int(LENGTH_WINDOW_L * length_px)
     if size_px > min(sample.shape) and sample.shape != image.shape:
         # Rods this long are mostly cut by the sample window's edges, their lines shorter.
         sample, sample_mask = _busiest_window(image, mask, size_px, darkness)
         lines = find_rods(sample, diameter_px, None, sample_mask)
-        length_px, spread, n_used = length_from_lines(lines["length_px"].to_numpy(), diameter_px)
+        length_px, spread, n_used = length_from_lines(sample, lines, diameter_px)
     info["length"] = {"source": "auto", "value_px": length_px, "spread_px": spread, "n_used": n_used}
     return float(diameter_px), float(length_px), info
 
@@ -575,8 +590,10 @@ def diameter_from_edges(image, lines, guess_px, seen=None):
     return value, spread, n_used
 
 
-def length_from_lines(lengths_px, diameter_px):
-    """Rod length from the lengths of the lines found: their mode (longer lines weigh more).
+def length_from_lines(image, lines, diameter_px):
+    """Rod length, tip to tip, from the lines found on a photo: the mode of the lengths between
+    the two tips of the lines whose tips are both free (:func:`tip_to_tip_px`; longer lines weigh
+    more), or of the lines' own lengths where fewer than ``MIN_FREE_TIPS`` are.
 
     Returns
     -------
@@ -584,11 +601,61 @@ def length_from_lines(lengths_px, diameter_px):
         The mode, and the robust spread of the lengths near it.
     n_used : int
     """
-    lengths_px = np.asarray(lengths_px, dtype=float)
-    lengths_px = lengths_px[lengths_px >= MIN_LINE_D * diameter_px]
-    if lengths_px.size == 0:
+    lines = lines[lines["length_px"] >= MIN_LINE_D * diameter_px]
+    if lines.empty:
         raise InputError("image: no rods seen (no line is several diameters long)")
+    lengths_px = tip_to_tip_px(_edge_profile_image(image, diameter_px), lines, diameter_px)
+    if lengths_px.size < MIN_FREE_TIPS:
+        lengths_px = lines["length_px"].to_numpy(dtype=float)
     return _mode_of(lengths_px, bin_px=0.25 * diameter_px, weights=lengths_px)
+
+
+def tip_to_tip_px(seen, lines, diameter_px):
+    """The length between a line's two tips, for each line whose tips are both free.
+
+    Along the line's axis beyond each end (from ``TIP_REACH_IN_D`` inside it to
+    ``TIP_REACH_OUT_D`` beyond), the illumination-normalised photo ``seen``
+    (:func:`_edge_profile_image`: the photo and its background level) is sampled across the
+    rod's width (``TIP_WIDTH_D`` either side of the axis). Near the axis (``TIP_ACROSS_D``) it is
+    darkest on the rod; beyond that, where it climbs most steeply is the tip. The tip is free
+    where, across the whole width, the photo beyond it climbs back at least half way to the
+    background from its darkest before it, and that darkest is at least half as dark as the
+    line's middle (the line's end lies on its rod). Another rod touching the tip keeps it dark
+    across its width, even where its own bright line lies on the axis; so does the edge of the
+    photo.
+
+    Returns
+    -------
+    numpy.ndarray
+        Tip-to-tip lengths (pixels) of the lines with both tips free.
+    """
+    normalised, background = seen
+    step_px = max(diameter_px / 20.0, 0.05)
+    offsets = np.arange(-TIP_REACH_IN_D * diameter_px, TIP_REACH_OUT_D * diameter_px, step_px)
+    across = np.linspace(-TIP_WIDTH_D, TIP_WIDTH_D, 9) * diameter_px
+    near_axis = np.abs(across) <= TIP_ACROSS_D * diameter_px
+    x_px, y_px, ux, uy, half_px = (column[:, None, None] for column in segments.line_geometry(lines, "length_px"))
+
+    def profiles(along_px):
+        """The photo near the axis and across the width (each lines x points), ``along_px``
+        (lines x points) from each line's centre along it."""
+        xs = x_px + along_px[:, None, :] * ux - across[None, :, None] * uy
+        ys = y_px + along_px[:, None, :] * uy + across[None, :, None] * ux
+        samples = ridges.sample_bilinear(normalised, xs, ys)
+        return samples[:, near_axis].mean(axis=1), samples.mean(axis=1)
+
+    middle = np.median(profiles(np.linspace(-0.25, 0.25, 11)[None, :] * 2.0 * half_px[:, 0, 0, None])[1], axis=1)
+    points = np.arange(offsets.size)[None, :]
+    length_px, free = 0.0, True
+    for sign in (-1.0, 1.0):
+        on_axis, across_width = profiles(sign * (half_px[:, 0] + offsets[None, :]))
+        darkest_at = np.argmin(np.where(offsets <= 0.0, on_axis, np.inf), axis=1)
+        tip_at = np.argmax(np.where(points[:, :-1] >= darkest_at[:, None], np.diff(on_axis, axis=1), -np.inf), axis=1)
+        darkest = np.where(points <= tip_at[:, None], across_width, np.inf).min(axis=1)
+        climbs_back = np.where(points > tip_at[:, None], across_width, -np.inf).max(axis=1) - darkest
+        free = free & (climbs_back >= 0.5 * (background - darkest)) & (background - darkest >= 0.5 * (background - middle))
+        length_px = length_px + half_px[:, 0, 0] + offsets[tip_at] + 0.5 * step_px
+    return length_px[free]
 
 
 def _mode_of(values, bin_px, weights=None):

@@ -61,6 +61,12 @@ CASES = {
     # 43 lines lie side by side 3.26 px apart, 19 6.25 px apart. (Rods 3 px wide measure 3.1 to
     # 3.3 px, the blur widening them.)
     "rods side by side, wider chance agreement": ((3.0, 30.0, 250, "clean", 3), (0.1, 0.1, 0.03)),
+    # hard 5 px/D, alpha 12: the lines on the weak bright line stop 2-3 px short of each tip,
+    # those on the dark bodies run 1-2 px past it; the mode of the lines' lengths fell between
+    # (L was once 54.3 px, and 55.3 px on the bundled hard sample photo: its rods 8 % short).
+    "lines short of the tips, and past them": ((5.0, 12.0, 250, "hard", 2), (None, 0.06, 0.02)),
+    # clean 3 px/D, alpha 8: the lines stop short of the tips (L was once 21.6 px).
+    "short thin rods": ((3.0, 8.0, 250, "clean", 1), (None, 0.1, 0.02)),
 }
 
 
@@ -95,3 +101,20 @@ def test_lines_beside_each_other_are_measured_across():
     assert np.isinf(nearest_px[4])  # beyond the first's end, along it
     turn = np.deg2rad(4.0)
     assert nearest_px[5] == pytest.approx(34.0 * np.cos(turn) - 10.0 * np.sin(turn))
+
+
+def test_lengths_are_measured_from_tip_to_tip_of_free_rods():
+    # Four rods 10 D long at 6 px/D: one alone, seen on a line 1 D short of each tip; one alone,
+    # turned by 30 deg, on a line 0.5 D past each tip; two end to end, touching at their tips,
+    # on their own lines. The lone rods measure their length between their tips; the two
+    # touching rods have a tip that does not climb back to the background, and give nothing.
+    px_per_d, length_d = 6.0, 10.0
+    rods = pd.DataFrame({"x": [10.0, 25.0, 9.0, 19.0], "y": [5.0, 8.0, 16.0, 16.0],
+                         "angle_deg": [0.0, 30.0, 0.0, 0.0], "length": length_d, "diameter": 1.0})
+    photo = render_photo(rods, px_per_d, box_width_d=35.0, **CONDITIONS["typical"], seed=1)
+    image = photo.image.astype(np.float64) / np.iinfo(photo.image.dtype).max
+    lines = photo.truth[["x_px", "y_px", "angle_deg", "length_px"]].copy()
+    lines["length_px"] += np.array([-2.0, 1.0, 0.0, 0.0]) * px_per_d
+    seen = calibrate._edge_profile_image(image.astype(np.float32), px_per_d)
+    lengths_px = calibrate.tip_to_tip_px(seen, lines, px_per_d)
+    assert lengths_px == pytest.approx([length_d * px_per_d] * 2, abs=0.5)
