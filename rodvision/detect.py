@@ -285,7 +285,8 @@ def _tile_lines(image, diameter_px, length_px, mask):
     noise = ridges.noise_sigma(ridges.normalise_illumination(image, block_px))
     sizes = (diameter_px * zoom, None if length_px is None else length_px * zoom)
     ring_d = SIZED_BODY_RING_D if length_px and zoom >= 3 else 1.0
-    found = pd.concat([_line_candidates(*view, *sizes, big_mask, zoom).assign(look=look)
+    inside = _inside_px(big_mask) if length_px else None  # the same for every look
+    found = pd.concat([_line_candidates(*view, *sizes, big_mask, zoom, inside).assign(look=look)
                        for look, view in _views(ridges.normalise_illumination(big, block_px * zoom), noise,
                                                 sizes[0], zoom, ring_d).items()], ignore_index=True)
     # Pixel centres: original x maps to zoom * x + (zoom - 1) / 2 on the upsampled grid.
@@ -295,6 +296,12 @@ def _tile_lines(image, diameter_px, length_px, mask):
         found[name] = found[name] / zoom
     found["strength"] = found["strength"] * zoom**2
     return found
+
+
+def _inside_px(mask):
+    """The distance (pixels, float32) of each pixel of ``mask`` from its outside, or None
+    without a mask."""
+    return None if mask is None else cv2.distanceTransform(mask.astype(np.uint8), cv2.DIST_L2, 5)
 
 
 def _views(normalised, noise, diameter_px, zoom, ring_d=1.0):
@@ -324,7 +331,7 @@ def _background_block_px(diameter_px, length_px):
     return max(BACKGROUND_BLOCK_D * diameter_px, length_px or 0.0)
 
 
-def _line_candidates(seen, noise, level_image, diameter_px, length_px, mask, zoom=1):
+def _line_candidates(seen, noise, level_image, diameter_px, length_px, mask, zoom=1, inside=None):
     """:func:`rod_candidates` on an image ``seen`` of the photo (illumination-normalised, maybe
     transformed, see :func:`_views`) on a grid ``zoom`` times finer than the photo (sizes in its
     pixels). ``noise`` is the pixel noise of ``seen`` (in units of the photo's pixels). The line
@@ -335,14 +342,12 @@ def _line_candidates(seen, noise, level_image, diameter_px, length_px, mask, zoo
     dark bodies (:func:`_extend_to_dark_extent`). With a length prior, the columns of
     :data:`BESIDE_OFFSETS_D` hold the line level at those offsets across each line
     (:func:`_level_beside`; only :func:`_move_beside` and :func:`_is_seam`, which need the prior,
-    read them).
+    read them). ``inside`` (:func:`_inside_px` of ``mask``, given only on those photos) is where
+    the lines are cut and stretched to.
     """
     sigma_px = ridges.ridge_sigma_px(diameter_px, zoom)
     field_ = ridges.ridge_field(seen, sigma_px)
     unit, smoothed_noise = ridges.noise_units(noise, sigma_px, zoom)
-    inside = None  # where given, the distance (pixels) from the outside of the region looked at
-    if length_px and zoom > 1 and mask is not None:
-        inside = cv2.distanceTransform(mask.astype(np.uint8), cv2.DIST_L2, 5)
     points = ridges.ridge_points(
         field_, LOW_NOISE_UNITS * unit, HIGH_NOISE_UNITS * unit, ridges.flank_px(diameter_px, zoom),
         FLANK_NOISE_UNITS * smoothed_noise, mask, inside, ONE_RIM_EDGE_D * diameter_px,
