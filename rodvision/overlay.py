@@ -93,9 +93,16 @@ def draw_overlay(image, rods, cell=None):
 
 
 def write_overlay(path, canvas):
-    """Write an overlay image (as from :func:`draw_overlay`) to a PNG file, atomically."""
+    """Write an overlay image (as from :func:`draw_overlay`) to a PNG file, atomically.
+
+    The PNG is stored without deflate compression or row filters: the dimmed photo's noise
+    barely compresses (with OpenCV's default deflate the benchmark's 3.5 Mpx overlay is 5.9 MB, stored 10.6 MB)
+    and deflating it takes about five times as long as the rest of the writing. The pixels are
+    the same either way.
+    """
     import cv2
 
+    stored = [cv2.IMWRITE_PNG_COMPRESSION, 0, cv2.IMWRITE_PNG_FILTER, cv2.IMWRITE_PNG_FILTER_NONE]
     with atomic_output(path) as tmp:
-        if not cv2.imwrite(str(tmp), canvas):
+        if not cv2.imwrite(str(tmp), canvas, stored):
             raise OSError(f"{path}: could not write the overlay image")
