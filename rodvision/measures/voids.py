@@ -22,7 +22,8 @@ import shapely
 
 from rodsim.errors import InputError
 from rodsim.frame import ImageFrame
-from rodvision.measures.rods import check_gap_tolerance, rod_arrays, union_of_rods
+from rodvision.measures.arrangement import union_rings
+from rodvision.measures.rods import check_gap_tolerance, rod_arrays, rod_polygons, union_of_rods
 
 VOID_COLUMNS = ("area_d2", "area_L2", "x", "y")
 _SLIVER_AREA_D2 = 1e-9  # holes this small are round-off of the polygon union, not voids
@@ -43,17 +44,53 @@ def _void_table(area_d2, x, y, length_d):
     )
 
 
-def _enclosed_regions(parts):
-    """The holes of a union of polygons (its parts), less any part that lies inside a hole."""
-    rings = [ring for part in parts for ring in part.interiors]
-    if not rings:
-        return np.empty(0, dtype=object)
-    holes = shapely.polygons(rings)
-    part_index, hole_index = shapely.STRtree(holes).query(shapely.point_on_surface(parts), predicate="within")
+def _enclosed_regions(holes, shells, material_points):
+    """The holes of a union of polygons, less any part of the union that lies inside a hole.
+
+    Parameters
+    ----------
+    holes : numpy.ndarray of shapely.Polygon
+        The holes of the union's parts.
+    shells, material_points : numpy.ndarray of shapely.Geometry
+        Per part of the union: its outline without holes, and a point of it outside its holes.
+    """
+    if holes.size == 0:
+        return holes
+    part_index, hole_index = shapely.STRtree(holes).query(material_points, predicate="within")
     for hole in np.unique(hole_index):
-        islands = shapely.polygons(shapely.get_exterior_ring(parts[part_index[hole_index == hole]]))
-        holes[hole] = shapely.difference(holes[hole], shapely.union_all(islands))
+        holes[hole] = shapely.difference(holes[hole], shapely.union_all(shells[part_index[hole_index == hole]]))
     return holes[shapely.area(holes) > _SLIVER_AREA_D2]
+
+
+def _union_holes(rods, shape, grow_d, quad_segs):
+    """The enclosed regions (:func:`_enclosed_regions`) of the union of the rods grown by ``grow_d``.
+
+    The union's rings come from the arrangement of the convex outlines' edges
+    (:func:`rodvision.measures.arrangement.union_rings`), or, where that is not generic (edges
+    that touch or run along each other), from the general union (:func:`union_of_rods`).
+    """
+    rings = union_rings(rod_polygons(rods, shape, grow_d=grow_d, quad_segs=quad_segs))
+    if rings is None:
+        parts = shapely.get_parts(union_of_rods(rods, shape, grow_d=grow_d, quad_segs=quad_segs))
+        interiors = [ring for part in parts for ring in part.interiors]
+        holes = shapely.polygons(interiors) if interiors else np.empty(0, dtype=object)
+        return _enclosed_regions(holes, shapely.polygons(shapely.get_exterior_ring(parts)), shapely.point_on_surface(parts))
+    vertices, ring_index, signed_area = rings
+    polygons = shapely.polygons(shapely.linearrings(vertices, indices=ring_index))
+    first_vertex = np.searchsorted(ring_index, np.flatnonzero(signed_area > 0))
+    return _enclosed_regions(polygons[signed_area < 0], polygons[signed_area > 0], shapely.points(vertices[first_vertex]))
+
+
+def _grown_back(holes, grow_d, quad_segs):
+    """The holes grown by ``grow_d``, each first written in one standard way: anticlockwise from
+    its lowest left vertex.
+
+    GEOS simplifies a buffer's input ring a little (vertices off line by under 1 % of the
+    distance), in a way that depends on where the ring starts and which way it runs; without
+    the standard form the grown area of a void (by up to about 1e-3 of it) would depend on how
+    the union traced its hole.
+    """
+    return shapely.buffer(shapely.reverse(shapely.normalize(holes)), grow_d, quad_segs=quad_segs)
 
 
 def voids_from_table(table, gap_tol_d, shape="rectangle", quad_segs=4):
@@ -78,9 +115,8 @@ def voids_from_table(table, gap_tol_d, shape="rectangle", quad_segs=4):
     check_gap_tolerance(gap_tol_d)
     rods = rod_arrays(table)
     grow = 0.5 * gap_tol_d
-    union = union_of_rods(rods, shape, grow_d=grow, quad_segs=quad_segs)
-    holes = _enclosed_regions(shapely.get_parts(union))
-    voids = shapely.buffer(holes, grow, quad_segs=quad_segs) if grow > 0 else holes
+    holes = _union_holes(rods, shape, grow, quad_segs)
+    voids = _grown_back(holes, grow, quad_segs) if grow > 0 else holes
     centroids = shapely.centroid(voids)
     return _void_table(shapely.area(voids), shapely.get_x(centroids), shapely.get_y(centroids), rods.mean_length)
 

@@ -1,0 +1,293 @@
+"""The boundary of a union of convex polygons, traced through the arrangement of their edges.
+
+For the voids of a rod table (:func:`rodvision.measures.voids.voids_from_table`) the union of
+a few thousand grown rod outlines is needed only for its rings. Each outline is convex, so the
+boundary of the union is made of the pieces of the outlines' edges that lie inside no other
+outline, joined where two edges cross: split every edge where it crosses an edge of another
+outline, drop the pieces whose midpoint another outline covers, and follow what is left (a
+piece that ends on a crossing goes on along the other edge there). That is several times faster
+than a general polygon union (GEOS), which must also handle shapes that are not convex, and it
+gives the same rings to rounding (the crossings are the same points).
+
+Only the generic case is handled: when two edges touch or run along each other, or a piece's
+midpoint lies on another outline's edge, within :data:`TOLERANCE_D`, :func:`union_rings` returns
+None and the caller takes the general union instead.
+"""
+
+import numba
+import numpy as np
+import shapely
+
+TOLERANCE_D = 1e-9
+"""Distance (D) within which a vertex, a crossing or a midpoint counts as on another edge."""
+
+
+def union_rings(outlines):
+    """The rings of the boundary of the union of convex polygons.
+
+    Parameters
+    ----------
+    outlines : numpy.ndarray of shapely.Polygon
+        Convex polygons without holes, in either orientation.
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray, numpy.ndarray) or None
+        The rings' vertices (k, 2), the ring of each vertex (k,) and each ring's signed area
+        (positive: a shell, anticlockwise; negative: a hole, clockwise). None when the
+        arrangement is not generic (see the module docstring).
+    """
+    rings = shapely.get_exterior_ring(outlines)
+    counts = shapely.get_num_coordinates(rings) - 1  # the closing vertex repeats the first
+    coords = shapely.get_coordinates(rings)
+    keep = np.ones(len(coords), dtype=bool)
+    keep[np.cumsum(counts + 1) - 1] = False
+    start = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    first, second = shapely.STRtree(outlines).query(outlines)
+    later = first < second
+    pairs = np.column_stack([first[later], second[later]]).astype(np.int64)
+    x, y = _anticlockwise(coords[keep, 0].copy(), coords[keep, 1].copy(), start)
+    rings, generic = _traced_rings(x, y, start, pairs, TOLERANCE_D)
+    return rings if generic else None
+
+
+@numba.njit(cache=True)
+def _anticlockwise(x, y, start):
+    """The polygons' vertices (concatenated, polygon p at ``start[p]:start[p + 1]``), each
+    polygon reversed where it runs clockwise."""
+    for p in range(start.size - 1):
+        lo, hi = start[p], start[p + 1]
+        area = 0.0
+        for v in range(lo, hi):
+            w = v + 1 if v + 1 < hi else lo
+            area += x[v] * y[w] - x[w] * y[v]
+        if area < 0.0:
+            x[lo:hi] = x[lo:hi][::-1].copy()
+            y[lo:hi] = y[lo:hi][::-1].copy()
+    return x, y
+
+
+@numba.njit(cache=True)
+def _edge_geometry(x, y, start):
+    """Per edge (vertex v to the next vertex of its polygon): its end vertex, length and
+    bounding box; per polygon its bounding box (rows x_min, x_max, y_min, y_max)."""
+    n_edges = x.size
+    end = np.empty(n_edges, dtype=np.int64)
+    length = np.empty(n_edges)
+    edge_box = np.empty((4, n_edges))
+    polygon_box = np.empty((4, start.size - 1))
+    for p in range(start.size - 1):
+        for v in range(start[p], start[p + 1]):
+            w = v + 1 if v + 1 < start[p + 1] else start[p]
+            end[v] = w
+            length[v] = np.hypot(x[w] - x[v], y[w] - y[v])
+            edge_box[0, v], edge_box[1, v] = min(x[v], x[w]), max(x[v], x[w])
+            edge_box[2, v], edge_box[3, v] = min(y[v], y[w]), max(y[v], y[w])
+        for row in range(4):
+            polygon_box[row, p] = (edge_box[row, start[p] : start[p + 1]].min() if row % 2 == 0
+                                   else edge_box[row, start[p] : start[p + 1]].max())
+    return end, length, edge_box, polygon_box
+
+
+@numba.njit(cache=True)
+def _boxes_meet(box, i, other, j, tol):
+    """Whether box column i of ``box`` and column j of ``other`` overlap, or come within ``tol``."""
+    return not (box[1, i] < other[0, j] - tol or other[1, j] < box[0, i] - tol
+                or box[3, i] < other[2, j] - tol or other[3, j] < box[2, i] - tol)
+
+
+@numba.njit(cache=True)
+def _side(x, y, end, length, v, px, py):
+    """Signed distance of (px, py) from the line of edge v (positive on the left)."""
+    w = end[v]
+    return ((x[w] - x[v]) * (py - y[v]) - (y[w] - y[v]) * (px - x[v])) / length[v]
+
+
+@numba.njit(cache=True)
+def _edges_near(start, edge_box, polygon_box, polygon, other, tol):
+    """The edges of ``polygon`` whose boxes meet the box of ``other``."""
+    near = np.empty(start[polygon + 1] - start[polygon], dtype=np.int64)
+    n = 0
+    for v in range(start[polygon], start[polygon + 1]):
+        if _boxes_meet(edge_box, v, polygon_box, other, tol):
+            near[n] = v
+            n += 1
+    return near[:n]
+
+
+@numba.njit(cache=True)
+def _crossings(x, y, start, geometry, pairs, tol):
+    """Every crossing of an edge of one polygon of a pair with an edge of the other.
+
+    Returns
+    -------
+    (edges, params, entering, points, ok)
+        ``edges`` (c, 2): the two edges of each crossing, ``params`` (c, 2): where along each
+        (0 to 1), ``entering`` (c, 2): whether each edge enters the other's polygon there,
+        ``points`` (c, 2): the crossing; ``ok`` False when two edges touch or run within
+        ``tol`` of each other.
+    """
+    end, length, edge_box, polygon_box = geometry
+    capacity = 0
+    for k in range(pairs.shape[0]):
+        a, b = pairs[k, 0], pairs[k, 1]
+        capacity += (start[a + 1] - start[a]) + (start[b + 1] - start[b])
+    edges = np.empty((capacity, 2), dtype=np.int64)
+    params = np.empty((capacity, 2))
+    entering = np.empty((capacity, 2), dtype=np.bool_)
+    points = np.empty((capacity, 2))
+    n = 0
+    for k in range(pairs.shape[0]):
+        a, b = pairs[k, 0], pairs[k, 1]
+        edges_b = _edges_near(start, edge_box, polygon_box, b, a, tol)
+        if edges_b.size == 0:
+            continue
+        for e in _edges_near(start, edge_box, polygon_box, a, b, tol):
+            for f in edges_b:
+                if not _boxes_meet(edge_box, e, edge_box, f, tol):
+                    continue
+                d1 = _side(x, y, end, length, f, x[e], y[e])
+                d2 = _side(x, y, end, length, f, x[end[e]], y[end[e]])
+                if (d1 > tol and d2 > tol) or (d1 < -tol and d2 < -tol):
+                    continue
+                d3 = _side(x, y, end, length, e, x[f], y[f])
+                d4 = _side(x, y, end, length, e, x[end[f]], y[end[f]])
+                if (d3 > tol and d4 > tol) or (d3 < -tol and d4 < -tol):
+                    continue
+                if min(abs(d1), abs(d2), abs(d3), abs(d4)) <= tol or n == capacity:
+                    return edges[:0], params[:0], entering[:0], points[:0], False
+                t = d1 / (d1 - d2)
+                edges[n, 0], edges[n, 1] = e, f
+                params[n, 0], params[n, 1] = t, d3 / (d3 - d4)
+                entering[n, 0], entering[n, 1] = d1 < 0.0, d3 < 0.0  # from outside the edge's line
+                points[n, 0], points[n, 1] = x[e] + t * (x[end[e]] - x[e]), y[e] + t * (y[end[e]] - y[e])
+                n += 1
+    return edges[:n], params[:n], entering[:n], points[:n], True
+
+
+@numba.njit(cache=True)
+def _covered(px, py, polygon, x, y, start, geometry, tol):
+    """1 if the point lies inside the anticlockwise convex polygon, 0 if outside, -1 if
+    within ``tol`` of its boundary."""
+    end, length, _, polygon_box = geometry
+    if not (polygon_box[0, polygon] - tol <= px <= polygon_box[1, polygon] + tol
+            and polygon_box[2, polygon] - tol <= py <= polygon_box[3, polygon] + tol):
+        return 0
+    near = False
+    for v in range(start[polygon], start[polygon + 1]):
+        distance = _side(x, y, end, length, v, px, py)
+        if distance < -tol:
+            return 0
+        if distance <= tol:
+            near = True
+    return -1 if near else 1
+
+
+@numba.njit(cache=True)
+def _neighbour_lists(n_polygons, pairs):
+    """The other polygon of every pair, per polygon: (offsets, neighbours) in CSR form."""
+    offsets = np.zeros(n_polygons + 1, dtype=np.int64)
+    for k in range(pairs.shape[0]):
+        offsets[pairs[k, 0] + 1] += 1
+        offsets[pairs[k, 1] + 1] += 1
+    offsets = np.cumsum(offsets)
+    neighbours = np.empty(2 * pairs.shape[0], dtype=np.int64)
+    filled = offsets[:-1].copy()
+    for k in range(pairs.shape[0]):
+        for a, b in ((pairs[k, 0], pairs[k, 1]), (pairs[k, 1], pairs[k, 0])):
+            neighbours[filled[a]] = b
+            filled[a] += 1
+    return offsets, neighbours
+
+
+@numba.njit(cache=True)
+def _boundary_pieces(x, y, start, geometry, pairs, tol):
+    """The edges cut at their crossings into pieces, and which pieces are on the union's boundary.
+
+    Edge e holds pieces ``first_split[e] + e`` to ``first_split[e + 1] + e``, in order along
+    it. How many other polygons cover a piece is counted at each polygon's first vertex and
+    carried round the polygon, one up or down at each crossing (the polygons are convex: an
+    edge crosses into or out of the other polygon there); a piece covered by none is on the
+    boundary.
+
+    Returns
+    -------
+    (start_x, start_y, next_piece, on_boundary, ok)
+        Where each piece starts, the piece the boundary goes on with after it (along the same
+        polygon, or at a crossing along the other edge), whether it is on the boundary; ``ok``
+        False when the arrangement is not generic.
+    """
+    n_polygons, n_edges = start.size - 1, x.size
+    edges, params, entering, points, ok = _crossings(x, y, start, geometry, pairs, tol)
+    split_edge, crossing_entering = edges.ravel(), entering.ravel()
+    by_param = np.argsort(params.ravel(), kind="mergesort")
+    order = by_param[np.argsort(split_edge[by_param], kind="mergesort")]  # by edge, then along it
+    position = np.empty(order.size, dtype=np.int64)  # where each end of a crossing sits in `order`
+    position[order] = np.arange(order.size)
+    first_split = np.searchsorted(split_edge[order], np.arange(n_edges + 1))
+    n_pieces = n_edges + order.size
+    start_x, start_y = np.empty(n_pieces), np.empty(n_pieces)
+    next_piece = np.empty(n_pieces, dtype=np.int64)
+    on_boundary = np.empty(n_pieces, dtype=np.bool_)
+    offsets, neighbours = _neighbour_lists(n_polygons, pairs)
+    for p in range(n_polygons):
+        if not ok:
+            break
+        cover = 0
+        for k in range(offsets[p], offsets[p + 1]):
+            inside = _covered(x[start[p]], y[start[p]], neighbours[k], x, y, start, geometry, tol)
+            ok &= inside >= 0
+            cover += max(inside, 0)
+        first_cover = cover
+        for e in range(start[p], start[p + 1]):
+            for s in range(first_split[e], first_split[e + 1] + 1):
+                piece = s + e
+                if s == first_split[e]:
+                    start_x[piece], start_y[piece] = x[e], y[e]
+                else:
+                    start_x[piece], start_y[piece] = points[order[s - 1] // 2, 0], points[order[s - 1] // 2, 1]
+                on_boundary[piece] = cover == 0
+                if s == first_split[e + 1]:
+                    next_piece[piece] = first_split[geometry[0][e]] + geometry[0][e]
+                else:  # it ends on the crossing `order[s]`: go on along the other edge there
+                    other = position[order[s] ^ 1]
+                    next_piece[piece] = other + split_edge[order[other]] + 1
+                    cover += 1 if crossing_entering[order[s]] else -1
+                    ok &= cover >= 0
+        ok &= cover == first_cover
+    return start_x, start_y, next_piece, on_boundary, ok
+
+
+@numba.njit(cache=True)
+def _traced_rings(x, y, start, pairs, tol):
+    """:func:`union_rings` on the anticlockwise polygons' vertex arrays and candidate pairs
+    (every pair, i < j, whose polygons may meet); with it, whether the arrangement is generic
+    (if not, the rings are empty)."""
+    no_rings = np.empty((0, 2)), np.empty(0, dtype=np.int64), np.empty(0)
+    start_x, start_y, next_piece, on_boundary, ok = _boundary_pieces(x, y, start, _edge_geometry(x, y, start), pairs, tol)
+    if not ok:
+        return no_rings, False
+    n_pieces = next_piece.size
+    ring_of = np.full(n_pieces, -1, dtype=np.int64)
+    vertices = np.empty((n_pieces, 2))
+    ring_index = np.empty(n_pieces, dtype=np.int64)
+    areas = np.zeros(n_pieces)
+    n_vertices, n_rings = 0, 0
+    for piece in range(n_pieces):
+        if not on_boundary[piece] or ring_of[piece] >= 0:
+            continue
+        current = piece
+        while ring_of[current] < 0:
+            following = next_piece[current]
+            if not on_boundary[current] or np.hypot(start_x[following] - start_x[current], start_y[following] - start_y[current]) <= tol:
+                return no_rings, False  # the boundary runs into a covered piece, or a piece is too short
+            ring_of[current] = n_rings
+            vertices[n_vertices, 0], vertices[n_vertices, 1] = start_x[current], start_y[current]
+            ring_index[n_vertices] = n_rings
+            areas[n_rings] += 0.5 * (start_x[current] * start_y[following] - start_x[following] * start_y[current])
+            n_vertices += 1
+            current = following
+        if current != piece:
+            return no_rings, False  # two pieces run into one
+        n_rings += 1
+    return (vertices[:n_vertices], ring_index[:n_vertices], areas[:n_rings]), True

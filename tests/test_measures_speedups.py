@@ -1,0 +1,78 @@
+"""The fast routes of the measures against the straightforward computations they replace."""
+
+import numpy as np
+import pandas as pd
+import pytest
+import shapely
+
+from rodvision.measures import voids, voids_from_table
+from rodvision.measures.arrangement import union_rings
+from rodvision.measures.rods import rod_arrays, rod_polygons
+
+
+def _random_table(seed, n_rods=250, width_d=50.0, height_d=35.0, length_d=8.0):
+    rng = np.random.default_rng(seed)
+    return pd.DataFrame({
+        "x": rng.uniform(0.0, width_d, n_rods),
+        "y": rng.uniform(0.0, height_d, n_rods),
+        "angle_deg": rng.uniform(-90.0, 90.0, n_rods),
+        "length": length_d,
+        "diameter": 1.0,
+    })
+
+
+@pytest.mark.parametrize("seed, shape, grow_d", [(0, "rectangle", 0.0), (1, "rectangle", 0.2), (2, "spherocylinder", 0.0),
+                                                 (3, "spherocylinder", 0.15), (4, "rectangle", 0.5)])
+def test_union_rings_match_the_shapely_union(seed, shape, grow_d):
+    outlines = rod_polygons(rod_arrays(_random_table(seed)), shape, grow_d=grow_d, quad_segs=4)
+    vertices, ring_index, signed_area = union_rings(outlines)
+    union = shapely.union_all(outlines)
+    parts = shapely.get_parts(union)
+    holes = np.sort([shapely.Polygon(ring).area for part in parts for ring in part.interiors])
+    shells = np.sort(shapely.area(shapely.polygons(shapely.get_exterior_ring(parts))))
+    assert holes.size > 20  # a real test: the table has many holes
+    np.testing.assert_allclose(np.sort(-signed_area[signed_area < 0]), holes, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(np.sort(signed_area[signed_area > 0]), shells, rtol=1e-9, atol=1e-9)
+    rings = shapely.polygons(shapely.linearrings(vertices, indices=ring_index))
+    assert shapely.area(shapely.symmetric_difference(shapely.union_all(rings[signed_area > 0]).difference(
+        shapely.union_all(rings[signed_area < 0])), union)) < 1e-9
+
+
+@pytest.mark.parametrize("polygons", [
+    [shapely.box(0, 0, 1, 1), shapely.box(1, 0, 2, 1)],  # a shared edge
+    [shapely.box(0, 0, 2, 1), shapely.box(1, 0, 3, 1)],  # edges along each other
+    [shapely.box(0, 0, 1, 1), shapely.Polygon([(1, 0.5), (2, 0), (2, 1)])],  # a vertex on an edge
+    [shapely.box(0, 0, 1, 1), shapely.box(0, 0, 1, 1)],  # the same square twice
+])
+def test_union_rings_give_up_where_the_arrangement_is_not_generic(polygons):
+    assert union_rings(np.array(polygons, dtype=object)) is None
+
+
+def test_union_rings_of_crossing_squares():
+    square = shapely.box(0, 0, 2, 2)
+    diamond = shapely.Polygon([(1, -0.5), (2.5, 1), (1, 2.5), (-0.5, 1)])
+    vertices, ring_index, signed_area = union_rings(np.array([square, diamond.reverse()], dtype=object))
+    assert signed_area.tolist() == pytest.approx([square.union(diamond).area])
+    assert np.unique(ring_index).tolist() == [0]
+    assert shapely.Polygon(vertices).symmetric_difference(square.union(diamond)).area < 1e-12
+
+
+@pytest.mark.parametrize("seed, shape, gap_tol_d", [(5, "rectangle", 0.25), (6, "spherocylinder", 0.1), (7, "rectangle", 0.0)])
+def test_voids_are_those_of_the_general_union(monkeypatch, seed, shape, gap_tol_d):
+    table = _random_table(seed, n_rods=300)
+    fast = voids_from_table(table, gap_tol_d, shape)
+    monkeypatch.setattr(voids, "union_rings", lambda outlines: None)  # always the general union
+    general = voids_from_table(table, gap_tol_d, shape)
+    assert len(fast) == len(general) > 50
+    pd.testing.assert_frame_equal(fast, general, check_exact=False, rtol=1e-9, atol=0.0)
+
+
+def test_voids_of_an_axis_aligned_frame_take_the_general_union():
+    # four rods whose ends lie flush with their neighbours' sides: edges run along each other
+    frame = pd.DataFrame({"x": [5.0, 5.0, 0.5, 9.5], "y": [0.5, 9.5, 5.0, 5.0], "angle_deg": [0.0, 0.0, 90.0, 90.0],
+                          "length": 10.0, "diameter": 1.0})
+    assert union_rings(rod_polygons(rod_arrays(frame))) is None
+    found = voids_from_table(frame, 0.0)
+    assert len(found) == 1
+    assert found["area_d2"].iloc[0] == pytest.approx(64.0)
+    assert found[["x", "y"]].iloc[0].tolist() == pytest.approx([5.0, 5.0])
