@@ -96,14 +96,18 @@ def _ks_scan(sorted_x, log_x, min_tail):
 
     A coarse pass over every 16th candidate first finds a good distance, so that the full pass
     can abandon most tails after a few points, each tail first looked at where the one before
-    gave up; the minimum found is the same.
+    gave up; the minimum found is the same. Both passes go from the smallest tail to the
+    largest: the distance usually falls as the tail shrinks towards the part that follows the
+    power law, and taken the other way each such step would be a new best, its tail scanned to
+    the end (four times the work on a sample of 1600 void areas). Of two tails at exactly the
+    same distance the smaller is kept.
     """
     n = sorted_x.size
     suffix_log = _suffix_sums(log_x)
     best_k, best_beta, best_d = -1, np.nan, np.inf
     probe = -1
     for stride in (16, 1):
-        for k in range(0, n - min_tail + 1, stride):
+        for k in range((n - min_tail) // stride * stride, -1, -stride):
             if k > 0 and sorted_x[k] == sorted_x[k - 1]:
                 continue
             beta, distance, probe = _tail_ks(log_x, suffix_log, k, log_x[k], best_d, probe)
