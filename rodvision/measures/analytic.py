@@ -20,11 +20,38 @@ from rodsim.geometry import bounding_radius, rod_gap, shape_code
 
 
 @njit(cache=True)
-def _gaps_to_fixed_rod(x, y, theta, length, diameter, shape):
-    gaps = np.empty(x.size)
-    for k in range(x.size):
-        gaps[k] = rod_gap(0.0, 0.0, 0.0, length, diameter, x[k], y[k], theta[k], length, diameter, shape)
-    return gaps
+def _allowed(x, y, theta, diameter, shape):
+    """Whether a unit rod centred at (x, y) at angle theta misses the fixed rod (gap > 0)."""
+    return rod_gap(0.0, 0.0, 0.0, 1.0, diameter, x, y, theta, 1.0, diameter, shape) > 0.0
+
+
+@njit(cache=True)
+def _allowed_grid(x, y, theta, diameter, shape):
+    """:func:`_allowed` at every centre (x[i, j], y[i, j]) and every angle theta[k]: (i, j, k)."""
+    state = np.empty((x.shape[0], x.shape[1], theta.size), dtype=np.bool_)
+    for i in range(x.shape[0]):
+        for j in range(x.shape[1]):
+            for k in range(theta.size):
+                state[i, j, k] = _allowed(x[i, j], y[i, j], theta[k], diameter, shape)
+    return state
+
+
+@njit(cache=True)
+def _interval_ends(x, y, a, b, leaving, diameter, shape, bisections):
+    """Bisect each cell [a, b] of theta (centre (x, y)) to where the allowed state changes; the
+    state at a is ``leaving`` (allowed there, not at b) or its opposite. Returns the mid-points
+    of the last brackets."""
+    ends = np.empty(a.size)
+    for c in range(a.size):
+        lo, hi = a[c], b[c]
+        for _ in range(bisections):
+            mid = 0.5 * (lo + hi)
+            if _allowed(x[c], y[c], mid, diameter, shape) == leaving[c]:
+                lo = mid
+            else:
+                hi = mid
+        ends[c] = 0.5 * (lo + hi)
+    return ends
 
 
 def touching_range(alpha=None, shape="rectangle"):
@@ -83,35 +110,27 @@ def analytic_correlation(r_over_L, alpha=None, shape="rectangle", n_phi=48, n_th
     if active.size == 0:
         return result
 
-    def allowed(r_values, phi, theta):
-        gaps = _gaps_to_fixed_rod(r_values * np.cos(phi), r_values * np.sin(phi), theta, 1.0, diameter, code)
-        return gaps > 0.0
-
     phi = np.arange(n_phi + 1) * (0.5 * np.pi / n_phi)  # trapezoid rule, ends at 0 and pi/2
     phi_weight = np.ones(n_phi + 1)
     phi_weight[[0, -1]] = 0.5
     theta = -0.5 * np.pi + np.arange(n_theta + 1) * (np.pi / n_theta)  # cyclic: last = first + pi
-    rr, pp, tt = np.meshgrid(r[active], phi, theta[:-1], indexing="ij")
-    state = allowed(rr.ravel(), pp.ravel(), tt.ravel()).reshape(rr.shape)
+    centre_x = r[active][:, None] * np.cos(phi)[None, :]
+    centre_y = r[active][:, None] * np.sin(phi)[None, :]
+    state = _allowed_grid(centre_x, centre_y, theta[:-1], diameter, code)
     state = np.concatenate([state, state[..., :1]], axis=-1)  # theta + pi is the same rod
     lo, hi = state[..., :-1], state[..., 1:]
-    theta_lo = np.broadcast_to(theta[:-1], lo.shape)
-    theta_hi = np.broadcast_to(theta[1:], lo.shape)
+    theta_lo, theta_hi = theta[:-1], theta[1:]
     # Fully allowed cells, then the allowed part of each cell whose state changes.
-    integral = np.where(lo & hi, 0.5 * (np.sin(2 * theta_hi) - np.sin(2 * theta_lo)), 0.0).sum(axis=2)
-    measure = np.where(lo & hi, theta_hi - theta_lo, 0.0).sum(axis=2)
+    whole = lo & hi
+    integral = np.where(whole, 0.5 * (np.sin(2 * theta_hi) - np.sin(2 * theta_lo)), 0.0).sum(axis=2)
+    measure = np.where(whole, theta_hi - theta_lo, 0.0).sum(axis=2)
     change = np.nonzero(lo != hi)
     if change[0].size:
-        a, b = theta_lo[change].copy(), theta_hi[change].copy()
         leaving = lo[change]  # allowed at a, not at b
-        r_cell, phi_cell = r[active][change[0]], phi[change[1]]
-        for _ in range(bisections):
-            mid = 0.5 * (a + b)
-            same_as_a = allowed(r_cell, phi_cell, mid) == leaving
-            a, b = np.where(same_as_a, mid, a), np.where(same_as_a, b, mid)
-        end = 0.5 * (a + b)
-        start_part = np.where(leaving, theta_lo[change], end)
-        stop_part = np.where(leaving, end, theta_hi[change])
+        start, stop = theta_lo[change[2]], theta_hi[change[2]]
+        end = _interval_ends(centre_x[change[:2]], centre_y[change[:2]], start, stop, leaving, diameter, code, bisections)
+        start_part = np.where(leaving, start, end)
+        stop_part = np.where(leaving, end, stop)
         np.add.at(integral, change[:2], 0.5 * (np.sin(2 * stop_part) - np.sin(2 * start_part)))
         np.add.at(measure, change[:2], stop_part - start_part)
     integral, measure = integral @ phi_weight, measure @ phi_weight
