@@ -7,6 +7,7 @@ import shapely
 
 from rodvision.measures import powerlaw, voids, voids_from_table
 from rodvision.measures.arrangement import union_rings
+from rodvision.measures.convex import convex_intersections
 from rodvision.measures.rods import rod_arrays, rod_polygons
 
 
@@ -105,3 +106,27 @@ def test_ks_scan_finds_the_tail_of_the_full_scan(seed):
     assert k == k_full
     assert beta == pytest.approx(beta_full, rel=1e-12)
     assert distance == pytest.approx(distance_full, rel=1e-12)
+
+
+def test_convex_intersections_match_shapely():
+    rng = np.random.default_rng(8)
+    rods = rod_arrays(_random_table(9, n_rods=120, width_d=20.0, height_d=20.0))
+    rectangles = rod_polygons(rods)
+    stadiums = rod_polygons(rods, "spherocylinder", quad_segs=8)
+    first = np.concatenate([rectangles, stadiums, shapely.reverse(rectangles)])
+    second = np.concatenate([rectangles[rng.permutation(120)], rectangles[rng.permutation(120)], stadiums[rng.permutation(120)]])
+    found, positive = convex_intersections(first, second)
+    expected = shapely.intersection(first, second)
+    assert positive.tolist() == (shapely.area(expected) > 1e-12).tolist()
+    assert 40 < positive.sum() < 360  # some pairs overlap, some do not
+    np.testing.assert_allclose(shapely.area(found), shapely.area(expected[positive]), rtol=1e-9)
+    assert (shapely.area(shapely.symmetric_difference(found, expected[positive])) < 1e-9).all()
+
+
+def test_convex_intersections_of_touching_and_nested_squares():
+    unit = shapely.box(0, 0, 1, 1)
+    pairs = [(unit, shapely.box(1, 0, 2, 1)), (unit, shapely.box(2, 2, 3, 3)), (unit, shapely.box(0.25, 0.25, 0.5, 0.5)),
+             (shapely.box(-1, -1, 2, 2), unit)]
+    found, positive = convex_intersections(*(np.array(side, dtype=object) for side in zip(*pairs)))
+    assert positive.tolist() == [False, False, True, True]
+    assert shapely.area(found).tolist() == pytest.approx([0.0625, 1.0])

@@ -18,6 +18,8 @@ import numba
 import numpy as np
 import shapely
 
+from rodvision.measures.convex import vertex_arrays
+
 TOLERANCE_D = 1e-9
 """Distance (D) within which a vertex, a crossing or a midpoint counts as on another edge."""
 
@@ -37,16 +39,11 @@ def union_rings(outlines):
         (positive: a shell, anticlockwise; negative: a hole, clockwise). None when the
         arrangement is not generic (see the module docstring).
     """
-    rings = shapely.get_exterior_ring(outlines)
-    counts = shapely.get_num_coordinates(rings) - 1  # the closing vertex repeats the first
-    coords = shapely.get_coordinates(rings)
-    keep = np.ones(len(coords), dtype=bool)
-    keep[np.cumsum(counts + 1) - 1] = False
-    start = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    x, y, start = vertex_arrays(outlines)
     first, second = shapely.STRtree(outlines).query(outlines)
     later = first < second
     pairs = np.column_stack([first[later], second[later]]).astype(np.int64)
-    x, y = _anticlockwise(coords[keep, 0].copy(), coords[keep, 1].copy(), start)
+    x, y = _anticlockwise(x, y, start)
     rings, generic = _traced_rings(x, y, start, pairs, TOLERANCE_D)
     return rings if generic else None
 

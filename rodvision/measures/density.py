@@ -8,6 +8,7 @@ import shapely
 
 from rodsim.geometry import shape_code
 from rodvision.measures.contacts import contacts
+from rodvision.measures.convex import convex_intersections
 from rodvision.measures.rods import rod_arrays, rod_polygons
 
 CAP_SEGMENTS = 32  # per quarter circle of a spherocylinder's caps: their area is 0.04 % short
@@ -108,10 +109,9 @@ def _overlap_terms(polygons, i, j):
         members = sets[parent, :-1]
         ok = np.isin(members * n + added[:, None], pair_keys).all(axis=1)
         parent, added = parent[ok], added[ok]
-        grown = shapely.intersection(pieces[parent], polygons[added])
-        positive = shapely.area(grown) > 0
+        grown, positive = convex_intersections(pieces[parent], polygons[added])
         sets = np.column_stack([sets[parent[positive]], added[positive]])
-        pieces, sign = grown[positive], -sign
+        pieces, sign = grown, -sign
     return terms
 
 
