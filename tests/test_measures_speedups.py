@@ -5,7 +5,7 @@ import pandas as pd
 import pytest
 import shapely
 
-from rodvision.measures import powerlaw, voids, voids_from_table
+from rodvision.measures import orientational_correlation, powerlaw, voids, voids_from_table
 from rodvision.measures.arrangement import union_rings
 from rodvision.measures.convex import convex_intersections
 from rodvision.measures.rods import rod_arrays, rod_polygons
@@ -130,3 +130,21 @@ def test_convex_intersections_of_touching_and_nested_squares():
     found, positive = convex_intersections(*(np.array(side, dtype=object) for side in zip(*pairs)))
     assert positive.tolist() == [False, False, True, True]
     assert shapely.area(found).tolist() == pytest.approx([0.0625, 1.0])
+
+
+@pytest.mark.parametrize("seed, r_max_L, dr_L", [(10, 3.0, 0.05), (11, 0.6, 0.1), (12, 20.0, 0.5)])
+def test_orientational_correlation_matches_every_pair(seed, r_max_L, dr_L):
+    table = _random_table(seed, n_rods=200)
+    found = orientational_correlation(table, r_max_L=r_max_L, dr_L=dr_L)
+    i, j = np.triu_indices(len(table), k=1)
+    x, y, theta = table["x"].to_numpy(), table["y"].to_numpy(), np.deg2rad(table["angle_deg"].to_numpy())
+    n_bins = len(found)
+    r_L = np.hypot(x[i] - x[j], y[i] - y[j]) / table["length"].mean()
+    near = r_L <= n_bins * dr_L
+    index = np.minimum((r_L[near] / dr_L).astype(int), n_bins - 1)
+    counts = np.bincount(index, minlength=n_bins)
+    sums = np.bincount(index, weights=np.cos(2.0 * (theta[i] - theta[j]))[near], minlength=n_bins)
+    assert found["pairs"].tolist() == counts.tolist()
+    assert counts.sum() > 500
+    with np.errstate(invalid="ignore"):
+        np.testing.assert_allclose(found["Q_tilde"], sums / counts, rtol=1e-9, atol=1e-12)
