@@ -97,7 +97,7 @@ def main():
 
     t_q, _ = best_time(lambda: orientational_correlation(table), args.repeat)
     t_q_base, _ = best_time(lambda: correlation_by_rod_loop(table), 1)
-    print(f"Q~(r), r <= 3 L: cKDTree + bincount {t_q:.4f} s  vs  O(n^2) rod loop {t_q_base:.4f} s   ratio {t_q_base / t_q:.1f}x")
+    print(f"Q~(r), r <= 3 L: cell lists (numba) {t_q:.4f} s  vs  O(n^2) rod loop {t_q_base:.4f} s   ratio {t_q_base / t_q:.1f}x")
 
     t_c, found = best_time(lambda: len(contacts(table, 0.05)), args.repeat)
     t_c_base, found_base = best_time(lambda: contacts_all_pairs(table, 0.05), 1)

@@ -7,8 +7,8 @@ import shapely
 
 from rodvision.measures import orientational_correlation, powerlaw, voids, voids_from_table
 from rodvision.measures.arrangement import union_rings
-from rodvision.measures.convex import convex_intersections
-from rodvision.measures.rods import rod_arrays, rod_polygons
+from rodvision.measures.convex import convex_intersections, vertex_arrays
+from rodvision.measures.rods import outline_vertices, rod_arrays, rod_polygons
 
 
 def _random_table(seed, n_rods=250, width_d=50.0, height_d=35.0, length_d=8.0):
@@ -26,7 +26,7 @@ def _random_table(seed, n_rods=250, width_d=50.0, height_d=35.0, length_d=8.0):
                                                  (3, "spherocylinder", 0.15), (4, "rectangle", 0.5)])
 def test_union_rings_match_the_shapely_union(seed, shape, grow_d):
     outlines = rod_polygons(rod_arrays(_random_table(seed)), shape, grow_d=grow_d, quad_segs=4)
-    vertices, ring_index, signed_area = union_rings(outlines)
+    vertices, ring_index, signed_area = union_rings(*vertex_arrays(outlines))
     union = shapely.union_all(outlines)
     parts = shapely.get_parts(union)
     holes = np.sort([shapely.Polygon(ring).area for part in parts for ring in part.interiors])
@@ -46,13 +46,13 @@ def test_union_rings_match_the_shapely_union(seed, shape, grow_d):
     [shapely.box(0, 0, 1, 1), shapely.box(0, 0, 1, 1)],  # the same square twice
 ])
 def test_union_rings_give_up_where_the_arrangement_is_not_generic(polygons):
-    assert union_rings(np.array(polygons, dtype=object)) is None
+    assert union_rings(*vertex_arrays(np.array(polygons, dtype=object))) is None
 
 
 def test_union_rings_of_crossing_squares():
     square = shapely.box(0, 0, 2, 2)
     diamond = shapely.Polygon([(1, -0.5), (2.5, 1), (1, 2.5), (-0.5, 1)])
-    vertices, ring_index, signed_area = union_rings(np.array([square, diamond.reverse()], dtype=object))
+    vertices, ring_index, signed_area = union_rings(*vertex_arrays(np.array([square, diamond.reverse()], dtype=object)))
     assert signed_area.tolist() == pytest.approx([square.union(diamond).area])
     assert np.unique(ring_index).tolist() == [0]
     assert shapely.Polygon(vertices).symmetric_difference(square.union(diamond)).area < 1e-12
@@ -62,7 +62,7 @@ def test_union_rings_of_crossing_squares():
 def test_voids_are_those_of_the_general_union(monkeypatch, seed, shape, gap_tol_d):
     table = _random_table(seed, n_rods=300)
     fast = voids_from_table(table, gap_tol_d, shape)
-    monkeypatch.setattr(voids, "union_rings", lambda outlines: None)  # always the general union
+    monkeypatch.setattr(voids, "union_rings", lambda x, y, start: None)  # always the general union
     general = voids_from_table(table, gap_tol_d, shape)
     assert len(fast) == len(general) > 50
     pd.testing.assert_frame_equal(fast, general, check_exact=False, rtol=1e-9, atol=0.0)
@@ -72,7 +72,7 @@ def test_voids_of_an_axis_aligned_frame_take_the_general_union():
     # four rods whose ends lie flush with their neighbours' sides: edges run along each other
     frame = pd.DataFrame({"x": [5.0, 5.0, 0.5, 9.5], "y": [0.5, 9.5, 5.0, 5.0], "angle_deg": [0.0, 0.0, 90.0, 90.0],
                           "length": 10.0, "diameter": 1.0})
-    assert union_rings(rod_polygons(rod_arrays(frame))) is None
+    assert union_rings(*outline_vertices(rod_arrays(frame))) is None
     found = voids_from_table(frame, 0.0)
     assert len(found) == 1
     assert found["area_d2"].iloc[0] == pytest.approx(64.0)
@@ -106,6 +106,17 @@ def test_ks_scan_finds_the_tail_of_the_full_scan(seed):
     assert k == k_full
     assert beta == pytest.approx(beta_full, rel=1e-12)
     assert distance == pytest.approx(distance_full, rel=1e-12)
+
+
+@pytest.mark.parametrize("shape, grow_d", [("rectangle", 0.0), ("rectangle", 0.3), ("spherocylinder", 0.0), ("spherocylinder", 0.1)])
+def test_outline_vertices_are_the_shapely_outlines(shape, grow_d):
+    rods = rod_arrays(_random_table(13, n_rods=50))
+    x, y, start = outline_vertices(rods, shape, grow_d=grow_d, quad_segs=4)
+    expected = rod_polygons(rods, shape, grow_d=grow_d, quad_segs=4)
+    assert np.diff(start).tolist() == (shapely.get_num_coordinates(expected) - 1).tolist()
+    found = shapely.polygons(shapely.linearrings(np.column_stack([x, y]), indices=np.repeat(np.arange(rods.n), np.diff(start))))
+    assert (shapely.area(shapely.symmetric_difference(found, expected)) < 1e-11).all()
+    assert (shapely.is_ccw(shapely.get_exterior_ring(found))).all()
 
 
 def test_convex_intersections_match_shapely():

@@ -18,19 +18,19 @@ import numba
 import numpy as np
 import shapely
 
-from rodvision.measures.convex import vertex_arrays
-
 TOLERANCE_D = 1e-9
 """Distance (D) within which a vertex, a crossing or a midpoint counts as on another edge."""
 
 
-def union_rings(outlines):
+def union_rings(x, y, start):
     """The rings of the boundary of the union of convex polygons.
 
     Parameters
     ----------
-    outlines : numpy.ndarray of shapely.Polygon
-        Convex polygons without holes, in either orientation.
+    x, y, start : numpy.ndarray
+        The polygons' vertices, concatenated (polygon k at ``start[k]:start[k + 1]``, not
+        closed), each polygon convex, in either orientation (as from
+        :func:`rodvision.measures.convex.vertex_arrays`).
 
     Returns
     -------
@@ -39,12 +39,14 @@ def union_rings(outlines):
         (positive: a shell, anticlockwise; negative: a hole, clockwise). None when the
         arrangement is not generic (see the module docstring).
     """
-    x, y, start = vertex_arrays(outlines)
-    first, second = shapely.STRtree(outlines).query(outlines)
+    first_vertex = start[:-1]
+    boxes = shapely.box(np.minimum.reduceat(x, first_vertex), np.minimum.reduceat(y, first_vertex),
+                        np.maximum.reduceat(x, first_vertex), np.maximum.reduceat(y, first_vertex))
+    first, second = shapely.STRtree(boxes).query(boxes)
     later = first < second
     pairs = np.column_stack([first[later], second[later]]).astype(np.int64)
-    x, y = _anticlockwise(x, y, start)
-    rings, generic = _traced_rings(x, y, start, pairs, TOLERANCE_D)
+    x, y = _anticlockwise(np.array(x, dtype=float), np.array(y, dtype=float), np.asarray(start, dtype=np.int64))
+    rings, generic = _traced_rings(x, y, np.asarray(start, dtype=np.int64), pairs, TOLERANCE_D)
     return rings if generic else None
 
 

@@ -86,6 +86,41 @@ def rod_polygons(rods, shape="rectangle", grow_d=0.0, quad_segs=4):
     return shapely.buffer(cores, radii, quad_segs=quad_segs)
 
 
+def outline_vertices(rods, shape="rectangle", grow_d=0.0, quad_segs=4):
+    """The vertices of :func:`rod_polygons` (same arguments), computed directly, anticlockwise.
+
+    Every outline is a few arcs about points fixed in the rod: a grown rectangle a quarter
+    circle of ``quad_segs`` segments about each corner (just the corners when ``grow_d`` is 0),
+    a spherocylinder a half circle of ``2 * quad_segs`` segments about each end of its axis;
+    the polygons GEOS draws for those buffers, to rounding.
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray, numpy.ndarray)
+        ``x``, ``y`` of all vertices (rod k's at ``start[k]:start[k + 1]``, not closed) and
+        ``start``.
+    """
+    shape_code(shape)
+    half_l, half_d = 0.5 * rods.length, 0.5 * rods.diameter
+    if shape == "spherocylinder":
+        along = np.stack([half_l - half_d, half_d - half_l], axis=1)  # the right end's cap first
+        across = np.zeros_like(along)
+        first_turn, sweep, n_segments, radius = np.array([-0.5, 0.5]) * np.pi, np.pi, 2 * quad_segs, half_d + grow_d
+    else:  # the corners from the lower right, anticlockwise
+        along = np.stack([half_l, half_l, -half_l, -half_l], axis=1)
+        across = np.stack([-half_d, half_d, half_d, -half_d], axis=1)
+        first_turn, sweep = np.array([-0.5, 0.0, 0.5, 1.0]) * np.pi, 0.5 * np.pi
+        n_segments, radius = (quad_segs, np.full(rods.n, float(grow_d))) if grow_d > 0 else (0, np.zeros(rods.n))
+    turn = first_turn[:, None] + np.arange(n_segments + 1) * (sweep / max(n_segments, 1))  # (arc, point)
+    cos_t, sin_t = np.cos(rods.theta_rad)[:, None], np.sin(rods.theta_rad)[:, None]
+    centre_x = rods.x[:, None] + along * cos_t - across * sin_t
+    centre_y = rods.y[:, None] + along * sin_t + across * cos_t
+    angle = rods.theta_rad[:, None, None] + turn[None, :, :]
+    x = (centre_x[:, :, None] + radius[:, None, None] * np.cos(angle)).reshape(rods.n, -1)
+    y = (centre_y[:, :, None] + radius[:, None, None] * np.sin(angle)).reshape(rods.n, -1)
+    return x.ravel(), y.ravel(), np.arange(rods.n + 1, dtype=np.int64) * x.shape[1]
+
+
 def union_of_rods(rods, shape="rectangle", grow_d=0.0, quad_segs=4):
     """The union of :func:`rod_polygons` (same arguments), as one shapely geometry.
 

@@ -23,7 +23,7 @@ import shapely
 from rodsim.errors import InputError
 from rodsim.frame import ImageFrame
 from rodvision.measures.arrangement import union_rings
-from rodvision.measures.rods import check_gap_tolerance, rod_arrays, rod_polygons, union_of_rods
+from rodvision.measures.rods import check_gap_tolerance, outline_vertices, rod_arrays, union_of_rods
 
 VOID_COLUMNS = ("area_d2", "area_L2", "x", "y")
 _SLIVER_AREA_D2 = 1e-9  # holes this small are round-off of the polygon union, not voids
@@ -69,7 +69,7 @@ def _union_holes(rods, shape, grow_d, quad_segs):
     (:func:`rodvision.measures.arrangement.union_rings`), or, where that is not generic (edges
     that touch or run along each other), from the general union (:func:`union_of_rods`).
     """
-    rings = union_rings(rod_polygons(rods, shape, grow_d=grow_d, quad_segs=quad_segs))
+    rings = union_rings(*outline_vertices(rods, shape, grow_d=grow_d, quad_segs=quad_segs))
     if rings is None:
         parts = shapely.get_parts(union_of_rods(rods, shape, grow_d=grow_d, quad_segs=quad_segs))
         interiors = [ring for part in parts for ring in part.interiors]
