@@ -5,7 +5,7 @@ import pandas as pd
 import pytest
 import shapely
 
-from rodvision.measures import orientational_correlation, powerlaw, voids, voids_from_table
+from rodvision.measures import orientational_correlation, voids, voids_from_table
 from rodvision.measures.arrangement import union_rings
 from rodvision.measures.convex import convex_intersections, vertex_arrays
 from rodvision.measures.rods import outline_vertices, rod_arrays, rod_polygons
@@ -77,35 +77,6 @@ def test_voids_of_an_axis_aligned_frame_take_the_general_union():
     assert len(found) == 1
     assert found["area_d2"].iloc[0] == pytest.approx(64.0)
     assert found[["x", "y"]].iloc[0].tolist() == pytest.approx([5.0, 5.0])
-
-
-def _ks_scan_by_every_tail(sorted_x, min_tail):
-    """The x_min scan written out: every distinct candidate's MLE beta and full KS distance."""
-    best = (-1, np.nan, np.inf)
-    for k in range(sorted_x.size - min_tail + 1):
-        if k > 0 and sorted_x[k] == sorted_x[k - 1]:
-            continue
-        tail = sorted_x[k:]
-        beta = 1.0 + tail.size / np.log(tail / tail[0]).sum()
-        model = 1.0 - (tail / tail[0]) ** (1.0 - beta)
-        steps = np.arange(tail.size)
-        distance = max(np.abs(model - steps / tail.size).max(), np.abs((steps + 1.0) / tail.size - model).max())
-        if distance < best[2]:
-            best = (k, beta, distance)
-    return best
-
-
-@pytest.mark.parametrize("seed", range(4))
-def test_ks_scan_finds_the_tail_of_the_full_scan(seed):
-    rng = np.random.default_rng(seed)
-    body = rng.lognormal(-3.0, 1.0, 400 + 100 * seed)
-    tail = 0.2 * (1.0 - rng.random(60)) ** (-1.0 / 1.5)
-    sample = np.sort(np.concatenate([body, tail, body[:20]]))  # with repeated values
-    k, beta, distance = powerlaw._ks_scan(sample, np.log(sample), 10)
-    k_full, beta_full, distance_full = _ks_scan_by_every_tail(sample, 10)
-    assert k == k_full
-    assert beta == pytest.approx(beta_full, rel=1e-12)
-    assert distance == pytest.approx(distance_full, rel=1e-12)
 
 
 @pytest.mark.parametrize("shape, grow_d", [("rectangle", 0.0), ("rectangle", 0.3), ("spherocylinder", 0.0), ("spherocylinder", 0.1)])

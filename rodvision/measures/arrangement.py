@@ -4,14 +4,16 @@ For the voids of a rod table (:func:`rodvision.measures.voids.voids_from_table`)
 a few thousand grown rod outlines is needed only for its rings. Each outline is convex, so the
 boundary of the union is made of the pieces of the outlines' edges that lie inside no other
 outline, joined where two edges cross: split every edge where it crosses an edge of another
-outline, drop the pieces whose midpoint another outline covers, and follow what is left (a
-piece that ends on a crossing goes on along the other edge there). That is several times faster
-than a general polygon union (GEOS), which must also handle shapes that are not convex, and it
-gives the same rings to rounding (the crossings are the same points).
+outline, drop the pieces that another outline covers (counted at each outline's first vertex,
+then one up or down at each crossing along its boundary), and follow what is left (a piece that
+ends on a crossing goes on along the other edge there). That is several times faster than a
+general polygon union (GEOS), which must also handle shapes that are not convex, and it gives
+the same rings to rounding (the crossings are the same points).
 
-Only the generic case is handled: when two edges touch or run along each other, or a piece's
-midpoint lies on another outline's edge, within :data:`TOLERANCE_D`, :func:`union_rings` returns
-None and the caller takes the general union instead.
+Only the generic case is handled: when two edges touch or run along each other, or an
+outline's first vertex lies on another outline's edge, within :data:`TOLERANCE_D` (or the
+count of covering outlines comes out inconsistent), :func:`union_rings` returns None and the
+caller takes the general union instead.
 """
 
 import numba
@@ -39,14 +41,15 @@ def union_rings(x, y, start):
         (positive: a shell, anticlockwise; negative: a hole, clockwise). None when the
         arrangement is not generic (see the module docstring).
     """
+    x, y, start = np.array(x, dtype=float), np.array(y, dtype=float), np.asarray(start, dtype=np.int64)
     first_vertex = start[:-1]
     boxes = shapely.box(np.minimum.reduceat(x, first_vertex), np.minimum.reduceat(y, first_vertex),
                         np.maximum.reduceat(x, first_vertex), np.maximum.reduceat(y, first_vertex))
     first, second = shapely.STRtree(boxes).query(boxes)
     later = first < second
     pairs = np.column_stack([first[later], second[later]]).astype(np.int64)
-    x, y = _anticlockwise(np.array(x, dtype=float), np.array(y, dtype=float), np.asarray(start, dtype=np.int64))
-    rings, generic = _traced_rings(x, y, np.asarray(start, dtype=np.int64), pairs, TOLERANCE_D)
+    x, y = _anticlockwise(x, y, start)
+    rings, generic = _traced_rings(x, y, start, pairs, TOLERANCE_D)
     return rings if generic else None
 
 
