@@ -13,6 +13,11 @@ also its own public function of a rod table (units and conventions in their docs
 - voids: :func:`voids_from_table`, :func:`voids_from_image` (with :func:`cell_mask` and
   :func:`opening_radius_px`), :func:`void_distribution`
 - power law: :func:`fit_power_law`
+
+Each of those functions of a rod table also takes the table's
+:class:`~rodvision.measures.rods.RodArrays` (from :func:`~rodvision.measures.rods.rod_arrays`),
+as :func:`measure_pile` gives them so that the table is checked once (:func:`measure_pile`
+itself needs the table: its default gap tolerance reads the pixel columns).
 """
 
 from dataclasses import dataclass, field
@@ -23,7 +28,6 @@ import pandas as pd
 
 from rodsim.errors import InputError
 from rodsim.files import atomic_output, write_json
-from rodsim.rodtable import PILE_COLUMNS
 from rodvision.measures.analytic import analytic_correlation, touching_range
 from rodvision.measures.contacts import contact_distribution, contact_numbers, contacts
 from rodvision.measures.correlation import orientational_correlation
@@ -179,30 +183,29 @@ def measure_pile(
     rods = rod_arrays(table)
     if gap_tol_d is None:
         gap_tol_d = default_gap_tol_d(table)
-    table = table[list(PILE_COLUMNS)]  # valid (rod_arrays checked it); the measures need no more
     length_d, diameter_d = rods.mean_length, float(rods.diameter.mean())
     width_d = box_width(rods, shape, box_width_d)
     surface = free_surface(rods, width_d, shape)
     window = bulk_window(surface, length_d, margin_L)
     in_bulk = window.contains(rods.x, rods.y)
 
-    q, q_err = order_parameter(table)
-    angles = angle_distribution(table, bins=angle_bins)
+    q, q_err = order_parameter(rods)
+    angles = angle_distribution(rods, bins=angle_bins)
     q_inf = q_infinity(angles)
-    correlation = orientational_correlation(table, r_max_L=r_max_L, dr_L=dr_L, q_inf=q_inf)
+    correlation = orientational_correlation(rods, r_max_L=r_max_L, dr_L=dr_L, q_inf=q_inf)
     correlation["Q_tilde_analytic"] = analytic_correlation(correlation["r_L"], alpha=length_d / diameter_d, shape=shape)
 
-    touching = contacts(table, gap_tol_d, shape)
+    touching = contacts(rods, gap_tol_d, shape)
     numbers = contact_numbers(rods.n, touching)[in_bulk]
     contact_number = float(numbers.mean()) if numbers.size else np.nan
-    density = number_density(table, window)
+    density = number_density(rods, window)
 
-    voids = voids_from_table(table, gap_tol_d, shape)
+    voids = voids_from_table(rods, gap_tol_d, shape)
     overlapping = touching[touching["gap_d"] <= 0.0]  # the contacts at gap 0
     if window.is_empty:
-        phi_bulk, (phi_whole,) = np.nan, packing_fractions(table, [surface.region()], shape, overlapping)
+        phi_bulk, (phi_whole,) = np.nan, packing_fractions(rods, [surface.region()], shape, overlapping)
     else:
-        phi_bulk, phi_whole = packing_fractions(table, [window.polygon(), surface.region()], shape, overlapping)
+        phi_bulk, phi_whole = packing_fractions(rods, [window.polygon(), surface.region()], shape, overlapping)
     scalars = {
         "n_rods": rods.n,
         "alpha": length_d / diameter_d,
@@ -238,7 +241,7 @@ def measure_pile(
     }
     curves = {
         "angle_distribution": angles,
-        "order_vs_height": order_vs_height(table, dh_L=dh_L),
+        "order_vs_height": order_vs_height(rods, dh_L=dh_L),
         "orientational_correlation": correlation,
         "void_distribution": void_distribution(voids["area_L2"], bins_per_decade=void_bins_per_decade),
         "contact_distribution": contact_distribution(numbers),

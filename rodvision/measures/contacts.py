@@ -13,7 +13,7 @@ def contacts(table, gap_tol_d, shape="rectangle"):
 
     Parameters
     ----------
-    table : pandas.DataFrame
+    table : pandas.DataFrame or RodArrays
         A rod table (D).
     gap_tol_d : float
         Gap tolerance in D: a pair with gap <= ``gap_tol_d`` touches (overlapping rods, gap 0,

@@ -53,7 +53,7 @@ def orientational_correlation(table, r_max_L=3.0, dr_L=0.05, q_inf=None, angle_b
 
     Parameters
     ----------
-    table : pandas.DataFrame
+    table : pandas.DataFrame or RodArrays
         A rod table.
     r_max_L, dr_L : float
         Largest separation and bin width, in rod lengths L (mean length of the table).

@@ -20,7 +20,7 @@ def packing_fraction(table, region, shape="rectangle"):
 
     Parameters
     ----------
-    table : pandas.DataFrame
+    table : pandas.DataFrame or RodArrays
         A rod table.
     region : shapely.Geometry
         In pile coordinates (D): a :meth:`Window.polygon` or :meth:`FreeSurface.region`.

@@ -38,7 +38,7 @@ def angle_distribution(table, bins=36):
 
     Parameters
     ----------
-    table : pandas.DataFrame
+    table : pandas.DataFrame or RodArrays
         A rod table.
     bins : int
         Number of equal bins over the 180 degrees.
@@ -93,7 +93,7 @@ def order_vs_height(table, dh_L=0.25):
 
     Parameters
     ----------
-    table : pandas.DataFrame
+    table : pandas.DataFrame or RodArrays
         A rod table.
     dh_L : float
         Height bin, in rod lengths L (mean length of the table).

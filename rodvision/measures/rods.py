@@ -37,13 +37,16 @@ class RodArrays:
 
 
 def rod_arrays(table, source="rod table"):
-    """Validate a rod table and return its columns as :class:`RodArrays`.
+    """Validate a rod table and return its columns as :class:`RodArrays` (which are returned as
+    they are).
 
     Raises
     ------
     InputError
         The table breaks the rod-table contract or has no rows.
     """
+    if isinstance(table, RodArrays):
+        return table
     table = validate_rod_table(table, source=source)
     if table.empty:
         raise InputError(f"{source}: rod table has no rows")

@@ -98,7 +98,7 @@ def voids_from_table(table, gap_tol_d, shape="rectangle", quad_segs=4):
 
     Parameters
     ----------
-    table : pandas.DataFrame
+    table : pandas.DataFrame or RodArrays
         A rod table (D).
     gap_tol_d : float
         Gap tolerance in D: a gap narrower than this between rods seals the space on either side.
