@@ -106,15 +106,15 @@ def _side(x, y, end, length, v, px, py):
 
 
 @numba.njit(cache=True)
-def _edges_near(start, edge_box, polygon_box, polygon, other, tol):
-    """The edges of ``polygon`` whose boxes meet the box of ``other``."""
-    near = np.empty(start[polygon + 1] - start[polygon], dtype=np.int64)
+def _edges_near(start, edge_box, polygon_box, polygon, other, tol, near):
+    """The edges of ``polygon`` whose boxes meet the box of ``other``: written into ``near``,
+    their count returned."""
     n = 0
     for v in range(start[polygon], start[polygon + 1]):
         if _boxes_meet(edge_box, v, polygon_box, other, tol):
             near[n] = v
             n += 1
-    return near[:n]
+    return n
 
 
 @numba.njit(cache=True)
@@ -138,14 +138,16 @@ def _crossings(x, y, start, geometry, pairs, tol):
     params = np.empty((capacity, 2))
     entering = np.empty((capacity, 2), dtype=np.bool_)
     points = np.empty((capacity, 2))
+    most = np.diff(start).max() if start.size > 1 else 0
+    near_a, near_b = np.empty(most, dtype=np.int64), np.empty(most, dtype=np.int64)
     n = 0
     for k in range(pairs.shape[0]):
         a, b = pairs[k, 0], pairs[k, 1]
-        edges_b = _edges_near(start, edge_box, polygon_box, b, a, tol)
-        if edges_b.size == 0:
+        n_b = _edges_near(start, edge_box, polygon_box, b, a, tol, near_b)
+        if n_b == 0:
             continue
-        for e in _edges_near(start, edge_box, polygon_box, a, b, tol):
-            for f in edges_b:
+        for e in near_a[: _edges_near(start, edge_box, polygon_box, a, b, tol, near_a)]:
+            for f in near_b[:n_b]:
                 if not _boxes_meet(edge_box, e, edge_box, f, tol):
                     continue
                 d1 = _side(x, y, end, length, f, x[e], y[e])
