@@ -170,10 +170,11 @@ def _with_pile_columns(detected, frame):
 
 
 def _measure(rods, box_width_d):
-    """The pile measures of a rod table in its box."""
+    """The pile measures of a rod table in its box: the scalars and voids that analyze writes
+    (no curves: measure the rod table with :func:`rodvision.measures.measure_pile` for them)."""
     from rodvision.measures import measure_pile
 
-    return measure_pile(rods, box_width_d=box_width_d)
+    return measure_pile(rods, box_width_d=box_width_d, with_curves=False)
 
 
 def _plain(value):

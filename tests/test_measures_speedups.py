@@ -5,7 +5,7 @@ import pandas as pd
 import pytest
 import shapely
 
-from rodvision.measures import orientational_correlation, voids, voids_from_table
+from rodvision.measures import measure_pile, orientational_correlation, voids, voids_from_table
 from rodvision.measures.arrangement import union_rings
 from rodvision.measures.convex import convex_intersections, vertex_arrays
 from rodvision.measures.rods import outline_vertices, rod_arrays, rod_polygons
@@ -130,3 +130,12 @@ def test_orientational_correlation_matches_every_pair(seed, r_max_L, dr_L):
     assert counts.sum() > 500
     with np.errstate(invalid="ignore"):
         np.testing.assert_allclose(found["Q_tilde"], sums / counts, rtol=1e-9, atol=1e-12)
+
+
+def test_measures_without_curves_are_the_same_scalars_and_voids():
+    table = _random_table(14, n_rods=300)
+    full = measure_pile(table, box_width_d=50.0, n_bootstrap=20)
+    bare = measure_pile(table, box_width_d=50.0, n_bootstrap=20, with_curves=False)
+    assert bare.curves == {} and len(full.curves) == 5
+    assert bare.scalars == full.scalars
+    pd.testing.assert_frame_equal(bare.voids, full.voids)

@@ -144,6 +144,7 @@ def measure_pile(
     seed=0,
     min_tail=10,
     progress=False,
+    with_curves=True,
 ):
     """Every measure of a pile, from its rod table.
 
@@ -165,6 +166,9 @@ def measure_pile(
         Of the void power-law fit (:func:`fit_power_law`, on ``area_L2``).
     progress : bool
         Progress bar over the bootstrap.
+    with_curves : bool
+        Also the curves; without them (``curves`` empty) the scalars and voids alone, as
+        ``rodvision analyze`` writes them.
 
     Returns
     -------
@@ -192,8 +196,6 @@ def measure_pile(
     q, q_err = order_parameter(rods)
     angles = angle_distribution(rods, bins=angle_bins)
     q_inf = q_infinity(angles)
-    correlation = orientational_correlation(rods, r_max_L=r_max_L, dr_L=dr_L, q_inf=q_inf)
-    correlation["Q_tilde_analytic"] = analytic_correlation(correlation["r_L"], alpha=length_d / diameter_d, shape=shape)
 
     touching = contacts(rods, gap_tol_d, shape)
     numbers = contact_numbers(rods.n, touching)[in_bulk]
@@ -239,11 +241,15 @@ def measure_pile(
         "dr_L": float(dr_L),
         "void_bins_per_decade": int(void_bins_per_decade),
     }
-    curves = {
-        "angle_distribution": angles,
-        "order_vs_height": order_vs_height(rods, dh_L=dh_L),
-        "orientational_correlation": correlation,
-        "void_distribution": void_distribution(voids["area_L2"], bins_per_decade=void_bins_per_decade),
-        "contact_distribution": contact_distribution(numbers),
-    }
+    curves = {}
+    if with_curves:
+        correlation = orientational_correlation(rods, r_max_L=r_max_L, dr_L=dr_L, q_inf=q_inf)
+        correlation["Q_tilde_analytic"] = analytic_correlation(correlation["r_L"], alpha=length_d / diameter_d, shape=shape)
+        curves = {
+            "angle_distribution": angles,
+            "order_vs_height": order_vs_height(rods, dh_L=dh_L),
+            "orientational_correlation": correlation,
+            "void_distribution": void_distribution(voids["area_L2"], bins_per_decade=void_bins_per_decade),
+            "contact_distribution": contact_distribution(numbers),
+        }
     return PileMeasures(scalars=scalars, curves=curves, voids=voids)
