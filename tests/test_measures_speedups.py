@@ -139,3 +139,18 @@ def test_measures_without_curves_are_the_same_scalars_and_voids():
     assert bare.curves == {} and len(full.curves) == 5
     assert bare.scalars == full.scalars
     pd.testing.assert_frame_equal(bare.voids, full.voids)
+
+
+def test_a_tilted_rod_inside_a_tilted_cage_takes_the_arrangement():
+    from test_measures_cases import cage, rod_table
+
+    gap_tol_d = 0.1
+    frame = cage(tilt_deg=27.0)
+    frame.loc[:1, "length"] += 1.0  # the long rods' ends no longer flush with the short rods' sides
+    with_island = pd.concat([frame, rod_table(30.0, 20.0, 10.0, 4.0)], ignore_index=True)
+    assert union_rings(*outline_vertices(rod_arrays(with_island), grow_d=0.5 * gap_tol_d, quad_segs=64)) is not None
+    found = voids_from_table(with_island, gap_tol_d=gap_tol_d, quad_segs=64)
+    opened_cage_d2 = 12.0 * 8.0 - (4.0 - np.pi) * (0.5 * gap_tol_d) ** 2  # its corners rounded by the opening
+    assert len(found) == 1
+    assert found["area_d2"].iloc[0] == pytest.approx(opened_cage_d2 - 4.0, rel=1e-7)
+    assert found[["x", "y"]].iloc[0].tolist() == pytest.approx([30.0, 20.0], abs=1e-6)

@@ -4,7 +4,7 @@ One definition for both routes: the empty space is opened by a disc of radius g 
 (a morphological opening), so a gap between rods narrower than the tolerance does not join two
 voids, and a void is a connected part of that opened space which is not open to the free
 surface, a wall or the edge of the picture. From a rod table the opening is exact at any alpha
-(shapely): the holes of the union of the rods each grown by g, each hole grown back by g. From a
+(polygons): the holes of the union of the rods each grown by g, each hole grown back by g. From a
 photo it is the same on a raster: the bright background eroded by a disc of radius g,
 labelled, the labels that reach outside the pile mask dropped, and the rest dilated back; the
 disc is at least wide enough to remove the rods' bright axial line, so on a photo the
@@ -52,7 +52,8 @@ def _enclosed_regions(holes, shells, material_points):
     holes : numpy.ndarray of shapely.Polygon
         The holes of the union's parts.
     shells, material_points : numpy.ndarray of shapely.Geometry
-        Per part of the union: its outline without holes, and a point of it outside its holes.
+        Per part of the union: its outline without holes, and a point of it outside its own
+        holes (a vertex of that outline will do: the rings of a union do not meet).
     """
     if holes.size == 0:
         return holes
