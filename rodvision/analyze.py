@@ -55,6 +55,8 @@ class PhotoAnalysis:
         The detector's calibration details (``diameter`` and ``length``, each with its
         ``spread_px``).
     measures : rodvision.measures.PileMeasures
+        The scalars and the voids that analyze writes; its ``curves`` are empty (measured
+        without them: ``rodvision measure`` on the rod table gives them).
     """
 
     path: Path
