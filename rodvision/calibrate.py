@@ -4,7 +4,8 @@
    width measured beside the lines found (step 2) best agrees with the trial; lines found on
    the bright lines alone, or on the dark rod bodies too for thin rods whose line is faint
    (:func:`coarse_diameter_px`). The window each trial looks at grows where it holds too few
-   long lines, most cut by its edges (long rods).
+   long lines, most cut by its edges (long rods). The search runs up from the second trial,
+   stops once past the rods' width, and runs the smallest trial only for thin rods.
 2. The diameter proper, rim to rim: the detector is run at that guess without a length prior
    (its lines found on the bright lines alone or with the dark bodies too, whichever measures
    nearer the guess: :func:`lines_and_diameter_px`); across each line it finds, the photo
@@ -88,6 +89,12 @@ MAX_REFINEMENTS = 3
 #: window) changed no calibration of the 72 photos of the calibration grid (3-12 px/D, alpha
 #: 8-40, every condition), and saved 5 % of the calibration of the benchmark photo.
 COARSE_PATIENCE = 1
+#: The coarse search runs up the grid from this trial (:func:`coarse_trials`); the smaller ones,
+#: the dearest (the detector upsamples a 2.5 px trial's window 4 times, and runs three looks on
+#: it), only where they may change the guess (:func:`_thinner_may_matter`): on the calibration
+#: grid the 2.5 px trial changed no guess of a photo of 5 px/D or more, and was a fifth of the
+#: coarse search's time.
+COARSE_FIRST_TRIAL = 1
 #: Lines shorter than this many diameters do not take part in the calibration.
 MIN_LINE_D = 4.0
 #: When the coarse search on the bright lines alone finds rods thinner than this (pixels), or
@@ -221,16 +228,53 @@ def coarse_diameter_px(image, mask=None, darkness=None):
     touching rods do, in bundles or not; a rod's two rims lie two of their widths apart, and
     bundles seldom touch.
 
+    The trials below ``COARSE_FIRST_TRIAL`` are run, one at a time and the smallest last, only
+    while they may change the guess (:func:`_thinner_may_matter`).
+
     ``darkness`` is :func:`_darkness_sums` of the photo and mask, if already computed.
     """
+    if darkness is None:
+        darkness = _darkness_sums(image, mask)
     trials = coarse_trials(image, mask, darkness)
+    guess = _guess_from_trials(trials)
+    for smallest in range(COARSE_FIRST_TRIAL, 0, -1):
+        if not _thinner_may_matter(trials, guess, COARSE_DIAMETERS_PX[smallest]):
+            break
+        for look, trial in _coarse_trial(image, mask, darkness, COARSE_DIAMETERS_PX[smallest - 1]).items():
+            if trial is not None:
+                trials[look].insert(0, trial)
+        guess = _guess_from_trials(trials)
+    if guess is None:
+        raise InputError("image: no rods seen (no straight bright lines with dark rims)")
+    return guess
+
+
+def _thinner_may_matter(trials, guess, smallest_d):
+    """Whether a trial thinner than the smallest run (``smallest_d``) may change the coarse
+    guess: unless the best of the bright lines' trials (:func:`_best_trial`) agrees with itself,
+    the guess lies more than ``NEAR_AGREEMENT_LOG`` above ``smallest_d``, and the trial of
+    ``smallest_d`` found fewer long lines than another with each look.
+
+    A guess resting on support alone may change with the support of a thinner trial: on a clean
+    3 px/D photo of alpha-30 rods, the 2.5 and 3.25 px trials found 65 and 66 of the bright
+    lines, measuring 4.85 px; without the 2.5 px trial, the 9.26 px that the 4.23 px trial
+    measured beside bundles of rods, on 55, outweighed it, and the guess was 9.25 px, not 3.2.
+    """
+    on_lines = _best_trial(trials["lines"])
+    if guess is None or on_lines is None or not on_lines[1] or np.log(guess / smallest_d) <= NEAR_AGREEMENT_LOG:
+        return True
+    return any(found_at and found_at[0][0] == smallest_d and found_at[0][1] == max(trial[1] for trial in found_at)
+               for found_at in trials.values())
+
+
+def _guess_from_trials(trials):
+    """The guess of :func:`coarse_diameter_px` from the coarse trials (:func:`coarse_trials`),
+    or None where no trial measured a width."""
     seen = trials["lines"] + trials["bodies"]
     on_lines = _best_trial(trials["lines"])
     with_bodies = _best_trial(trials["bodies"])
     if on_lines is None:
-        if with_bodies is None:
-            raise InputError("image: no rods seen (no straight bright lines with dark rims)")
-        return with_bodies[0]
+        return None if with_bodies is None else with_bodies[0]
     if with_bodies is not None and (on_lines[0] < BODY_SEARCH_BELOW_PX or not on_lines[1]):
         bodies_px = _most_side_by_side_px(trials["bodies"], seen, with_bodies[0], 0.5 * on_lines[0])
         if bodies_px > 0.5 * on_lines[0] or _lies_side_by_side(seen, bodies_px, on_lines[0]):
@@ -311,8 +355,10 @@ def coarse_trials(image, mask=None, darkness=None):
     (:func:`diameter_from_edges`): those on the bright lines alone,
     and those :func:`rodvision.detect.find_rods` keeps (found with the dark bodies too where that
     finds many more rods). A window too small for the rods (:func:`_cut_by_window`) is doubled
-    until it holds enough of them. The search stops once larger trials find few lines either way.
-    ``darkness`` is :func:`_darkness_sums` of the photo and mask, if already computed.
+    until it holds enough of them. The search runs up the grid from ``COARSE_FIRST_TRIAL``, and
+    stops once larger trials find few lines either way, or once it is past the rods' width
+    (:func:`_past_the_rods`). ``darkness`` is :func:`_darkness_sums` of the photo and mask, if
+    already computed.
 
     Returns
     -------
@@ -324,23 +370,47 @@ def coarse_trials(image, mask=None, darkness=None):
     trials = {"lines": [], "bodies": []}
     if darkness is None:
         darkness = _darkness_sums(image, mask)
-    for trial_d in COARSE_DIAMETERS_PX:
+    for trial_d in COARSE_DIAMETERS_PX[COARSE_FIRST_TRIAL:]:
         if 4 * trial_d > min(image.shape):
             break
-        shrink = _trial_shrink(trial_d)
-        size_px = int(max(COARSE_WINDOW_PX, COARSE_WINDOW_D * trial_d))
-        largest_px = min(COARSE_MAX_WINDOW_D * trial_d,
-                         COARSE_MAX_WORK_PX * max(1, int(trial_d // COARSE_WORK_DIAMETER_PX)))
-        measured, cut = _trial_in_window(image, mask, darkness, trial_d, shrink, size_px)
-        while cut and size_px < max(image.shape) and 2 * size_px <= largest_px:
-            size_px *= 2
-            measured, cut = _trial_in_window(image, mask, darkness, trial_d, shrink, size_px)
+        measured = _coarse_trial(image, mask, darkness, trial_d)
         for look, trial in measured.items():
             if trial is not None:
                 trials[look].append(trial)
-        if all(_faded(found_at) for found_at in trials.values()):
+        if all(_faded(found_at) for found_at in trials.values()) or _past_the_rods(trials["lines"], measured["lines"]):
             break  # larger trials only blur the lines further away
     return trials
+
+
+def _coarse_trial(image, mask, darkness, trial_d):
+    """One trial of :func:`coarse_trials` (:func:`_trial_in_window`), on a window doubled while
+    it is too small for the rods (:func:`_cut_by_window`), up to ``COARSE_MAX_WINDOW_D`` trial
+    diameters and ``COARSE_MAX_WORK_PX``."""
+    shrink = _trial_shrink(trial_d)
+    size_px = int(max(COARSE_WINDOW_PX, COARSE_WINDOW_D * trial_d))
+    largest_px = min(COARSE_MAX_WINDOW_D * trial_d,
+                     COARSE_MAX_WORK_PX * max(1, int(trial_d // COARSE_WORK_DIAMETER_PX)))
+    measured, cut = _trial_in_window(image, mask, darkness, trial_d, shrink, size_px)
+    while cut and size_px < max(image.shape) and 2 * size_px <= largest_px:
+        size_px *= 2
+        measured, cut = _trial_in_window(image, mask, darkness, trial_d, shrink, size_px)
+    return measured
+
+
+def _past_the_rods(on_lines, last):
+    """Whether the coarse search has gone past the rods' width: the best of the bright lines'
+    trials ``on_lines`` (:func:`_best_trial`) agrees with itself, and the ``last`` trial of them,
+    wider than its width, does not (``SELF_CONSISTENT_LOG``).
+
+    Larger trials changed no guess of the calibration grid's 72 photos (3-12 px/D, alpha 8-40,
+    every condition; nor did every trial of the grid, run to the largest), and were a sixth of
+    the coarse search's time on the benchmark photo (8 px/D).
+    """
+    best = _best_trial(on_lines)
+    if best is None or not best[1] or last is None:
+        return False
+    trial_d, _, width_px, _ = last
+    return trial_d > best[0] and abs(np.log(width_px / trial_d)) > SELF_CONSISTENT_LOG
 
 
 def _trial_in_window(image, mask, darkness, trial_d, shrink, size_px):

@@ -1,0 +1,91 @@
+"""Which trials the coarse search of the rod diameter runs (rodvision.calibrate.coarse_trials and
+coarse_diameter_px), and that it still finds the rods' width where it once went wrong."""
+
+import numpy as np
+import pytest
+
+from rodvision import calibrate
+from rodvision.calibrate import estimate_rod_size_px
+from test_calibrate import _photo_in_cell
+
+NO_NEIGHBOURS = np.array([])
+
+
+def _trial(trial_d, n_long, width_px):
+    """A coarse trial as :func:`rodvision.calibrate._measured_trial` gives it."""
+    return float(trial_d), n_long, width_px, NO_NEIGHBOURS
+
+
+# The bright lines' trials on the benchmark photo (8 px/D): the 7.14 px trial measures 8.13 px,
+# agreeing with itself; the 9.28 px trial measures 13.06 px beside lines along pairs of rods.
+ON_LINES = [_trial(4.23, 25, 8.08), _trial(5.49, 44, 8.10), _trial(7.14, 70, 8.13)]
+
+
+def test_search_stops_at_the_first_trial_past_an_agreeing_width():
+    beyond = _trial(9.28, 116, 13.06)
+    assert calibrate._past_the_rods(ON_LINES + [beyond], beyond)
+    # Not while the last trial is narrower than the width, nor where it agrees with itself.
+    assert not calibrate._past_the_rods(ON_LINES, ON_LINES[-1])
+    agreeing = _trial(9.28, 116, 9.0)
+    assert not calibrate._past_the_rods(ON_LINES + [agreeing], agreeing)
+    # Nor where no trial agrees with itself (the width rests on support alone).
+    unsure = [_trial(3.25, 66, 4.84), _trial(4.23, 55, 9.26), _trial(5.49, 14, 9.32)]
+    assert not calibrate._past_the_rods(unsure, unsure[-1])
+    assert not calibrate._past_the_rods(unsure, None)
+
+
+def test_thinner_trials_are_run_only_where_they_may_change_the_guess():
+    smallest_d = ON_LINES[0][0]
+    bodies = [_trial(4.23, 45, 2.82), _trial(7.14, 92, 16.1)]
+    assert not calibrate._thinner_may_matter({"lines": ON_LINES, "bodies": bodies}, 8.13, smallest_d)
+    assert calibrate._thinner_may_matter({"lines": ON_LINES, "bodies": bodies}, None, smallest_d)
+    assert calibrate._thinner_may_matter({"lines": ON_LINES, "bodies": bodies}, 5.0, smallest_d)
+    most_at_smallest = [_trial(4.23, 140, 3.26), _trial(7.14, 92, 16.1)]
+    assert calibrate._thinner_may_matter({"lines": ON_LINES, "bodies": most_at_smallest}, 8.13, smallest_d)
+
+
+@pytest.fixture
+def trials_run(monkeypatch):
+    """The trial diameters the coarse search runs (each window of each trial), in order."""
+    run = []
+    looked = calibrate._trial_in_window
+
+    def spied(image, mask, darkness, trial_d, shrink, size_px):
+        run.append(float(trial_d))
+        return looked(image, mask, darkness, trial_d, shrink, size_px)
+
+    monkeypatch.setattr(calibrate, "_trial_in_window", spied)
+    return run
+
+
+# Photos of wide rods, as (px/D, alpha, rods, condition, seed): clean; rims of wide rods once
+# taken for thin rods (see tests/test_calibrate.py).
+WIDE = {"clean": (8.0, 20.0, 250, "clean", 1), "rims of wide rods": (8.0, 20.0, 250, "typical", 2)}
+
+
+@pytest.mark.parametrize("pile", WIDE.values(), ids=WIDE.keys())
+def test_search_of_wide_rods_runs_neither_the_smallest_trial_nor_far_past_the_rods(pile, trials_run):
+    px_per_d, alpha, n_rods, condition, seed = pile
+    image, mask = _photo_in_cell(alpha, n_rods, px_per_d, condition, seed=seed)
+    diameter_px, _, info = estimate_rod_size_px(image, mask)
+    assert diameter_px == pytest.approx(px_per_d, rel=0.06)
+    assert info["coarse_diameter_px"] == pytest.approx(px_per_d, rel=0.1)
+    assert min(trials_run) == pytest.approx(calibrate.COARSE_DIAMETERS_PX[calibrate.COARSE_FIRST_TRIAL])
+    # The largest trial run is the first one step (1.3 times) or more wider than the rods.
+    assert px_per_d * 1.1 < max(trials_run) < px_per_d * 1.3**2
+
+
+# Photos of thin rods side by side whose calibration once went wrong: in bundles of three;
+# measured wider at the smallest trials, and a wider chance agreement.
+THIN = {"rods side by side, in bundles": (3.0, 40.0, 250, "clean", 1),
+        "rods side by side, wider chance agreement": (3.0, 30.0, 250, "clean", 3)}
+
+
+@pytest.mark.parametrize("pile", THIN.values(), ids=THIN.keys())
+def test_search_of_thin_rods_runs_the_smallest_trial_and_finds_them(pile, trials_run):
+    px_per_d, alpha, n_rods, condition, seed = pile
+    image, mask = _photo_in_cell(alpha, n_rods, px_per_d, condition, seed=seed)
+    diameter_px, _, info = estimate_rod_size_px(image, mask)
+    assert calibrate.COARSE_DIAMETERS_PX[0] in trials_run
+    assert info["coarse_diameter_px"] == pytest.approx(px_per_d, rel=0.1)
+    assert diameter_px == pytest.approx(px_per_d, rel=0.1)
