@@ -15,8 +15,9 @@
    ends, the photo climbs from the dark rod back to the background at the rod's tip, wherever
    no other rod touches it there (the line itself may stop short of the tip, where the bright
    line fades, or run on past it, on the dark body's blur). The most common length of the
-   lines with both tips free is L (the mode, as for D), on a window a few rods long (re-found
-   on a wider one where the sample window of step 2 is too narrow for the rods).
+   lines with both tips free is L (the mode, as for D), on a window a few rods long (steps 2
+   and 3 done again on a wider window where the sample window is under four rods long, and
+   the lines re-found on one three rods long where it is narrower still).
 """
 
 import cv2
@@ -61,9 +62,18 @@ PLATEAU_FRACTION = 0.1
 #: (the grid's step, and a little): the rods' width lies between two trials, one step apart.
 NEAR_AGREEMENT_LOG = 0.3
 #: Steps 2 and 3 look at the darkest window of the photo this many pixels wide, or this many
-#: diameters if that is more (a few hundred rods; the whole photo would take longer, no better).
-SAMPLE_WINDOW_PX = 1024
-SAMPLE_WINDOW_D = 128.0
+#: diameters if that is more (a few hundred rods; more would take longer, no better: on the
+#: benchmark photo of ``benchmarks/detect_speed.py``, 8 px/D, D came out 8.178 px on a 1024 px
+#: window, about 800 rods, and 8.179 px on this one).
+SAMPLE_WINDOW_PX = 640
+SAMPLE_WINDOW_D = 80.0
+#: Where the first estimate of the length is over ``1 / SAMPLE_WINDOW_L`` of the sample window,
+#: steps 2 and 3 are done again on one ``LONG_SAMPLE_SCALE`` times as wide (1024 px or 128 D):
+#: on the calibration grid, D moved by 0.2 % at most (against that wider window) on windows 4
+#: rod lengths wide or more, by 0.4-0.8 % on windows 2.7-3.2 lengths wide, and on a clean
+#: 8 px/D photo of alpha-40 rods, 2 lengths wide, D came out 5.3 px, not 8.0.
+SAMPLE_WINDOW_L = 4.0
+LONG_SAMPLE_SCALE = 1.6
 #: The length is measured on a window at least this many (first estimates of the) rod lengths
 #: wide: where the sample window is narrower, the lines are found again on one that wide (in the
 #: narrower one most rods are cut by its edges, and their lines are shorter than the rods).
@@ -147,27 +157,21 @@ def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
     mask = _checked_mask(mask, image.shape)
     info = {}
     darkness = _darkness_sums(image, mask)
+    guess = None if diameter_px is not None else coarse_diameter_px(image, mask, darkness)
+    info["coarse_diameter_px"] = guess
+    size_px = int(max(SAMPLE_WINDOW_PX, SAMPLE_WINDOW_D * (guess or diameter_px)))
+    sample, sample_mask, lines, measured = _sample_lines(image, mask, darkness, size_px, diameter_px, guess)
+    length_px, spread, n_used = length_from_lines(sample, lines, measured[0])
+    if SAMPLE_WINDOW_L * length_px > min(sample.shape) and sample.shape != image.shape:
+        # Long rods: most are cut by the window's edges, and few sides are free.
+        sample, sample_mask, lines, measured = _sample_lines(image, mask, darkness, int(LONG_SAMPLE_SCALE * size_px),
+                                                             diameter_px, guess)
+        length_px, spread, n_used = length_from_lines(sample, lines, measured[0])
     if diameter_px is None:
-        guess = coarse_diameter_px(image, mask, darkness)
-        info["coarse_diameter_px"] = guess
-        sample, sample_mask = _busiest_window(image, mask, int(max(SAMPLE_WINDOW_PX, SAMPLE_WINDOW_D * guess)), darkness)
-        for _ in range(MAX_REFINEMENTS):
-            lines, (estimate, spread, n_used) = lines_and_diameter_px(sample, guess, sample_mask)
-            converged = abs(estimate - guess) <= CONVERGED_FRACTION * guess
-            guess = estimate
-            if converged:
-                break
-        else:
-            lines = lines_and_diameter_px(sample, estimate, sample_mask)[0]
-        diameter_px = estimate
-        info["diameter"] = {"source": "auto", "value_px": estimate, "spread_px": spread, "n_used": n_used}
+        diameter_px = measured[0]
+        info["diameter"] = {"source": "auto", "value_px": measured[0], "spread_px": measured[1], "n_used": measured[2]}
     else:
         info["diameter"] = {"source": "given", "value_px": float(diameter_px), "spread_px": 0.0, "n_used": 0}
-        info["coarse_diameter_px"] = None
-        sample, sample_mask = _busiest_window(image, mask, int(max(SAMPLE_WINDOW_PX, SAMPLE_WINDOW_D * diameter_px)),
-                                              darkness)
-        lines = find_rods(sample, diameter_px, None, sample_mask)
-    length_px, spread, n_used = length_from_lines(sample, lines, diameter_px)
     size_px = int(LENGTH_WINDOW_L * length_px)
     if size_px > min(sample.shape) and sample.shape != image.shape:
         # Rods this long are mostly cut by the sample window's edges, their lines shorter.
@@ -176,6 +180,28 @@ def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
         length_px, spread, n_used = length_from_lines(sample, lines, diameter_px)
     info["length"] = {"source": "auto", "value_px": length_px, "spread_px": spread, "n_used": n_used}
     return float(diameter_px), float(length_px), info
+
+
+def _sample_lines(image, mask, darkness, size_px, diameter_px=None, guess_px=None):
+    """Steps 2 and 3 on the darkest window ``size_px`` wide (:func:`_busiest_window`): the
+    window and its mask, the lines found there (at ``diameter_px`` if given, else at the
+    diameter measured beside them, refined from ``guess_px``) and that diameter as
+    :func:`diameter_from_edges` gives it (``diameter_px`` itself, spread 0, none used, if given).
+    """
+    from rodvision.detect import find_rods
+
+    sample, sample_mask = _busiest_window(image, mask, size_px, darkness)
+    if diameter_px is not None:
+        return sample, sample_mask, find_rods(sample, diameter_px, None, sample_mask), (float(diameter_px), 0.0, 0)
+    for _ in range(MAX_REFINEMENTS):
+        lines, measured = lines_and_diameter_px(sample, guess_px, sample_mask)
+        converged = abs(measured[0] - guess_px) <= CONVERGED_FRACTION * guess_px
+        guess_px = measured[0]
+        if converged:
+            break
+    else:
+        lines = lines_and_diameter_px(sample, guess_px, sample_mask)[0]
+    return sample, sample_mask, lines, measured
 
 
 def lines_and_diameter_px(image, guess_px, mask=None):

@@ -89,3 +89,13 @@ def test_search_of_thin_rods_runs_the_smallest_trial_and_finds_them(pile, trials
     assert calibrate.COARSE_DIAMETERS_PX[0] in trials_run
     assert info["coarse_diameter_px"] == pytest.approx(px_per_d, rel=0.1)
     assert diameter_px == pytest.approx(px_per_d, rel=0.1)
+
+
+def test_long_rods_are_measured_on_a_window_several_rods_long():
+    # A clean 8 px/D photo of alpha-40 rods (320 px long): on a 640 px sample window, two rods
+    # long, most rods are cut by its edges and D came out 5.3 px. Where the first length is over
+    # a quarter of the sample window, D is measured again on a wider one.
+    image, mask = _photo_in_cell(40.0, 250, 8.0, "clean", seed=1)
+    diameter_px, length_px, _ = estimate_rod_size_px(image, mask)
+    assert diameter_px == pytest.approx(8.0, rel=0.03)
+    assert length_px == pytest.approx(320.0, rel=0.02)
