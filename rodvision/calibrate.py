@@ -4,7 +4,8 @@
    width measured beside the lines found (step 2) best agrees with the trial; lines found on
    the bright lines alone, or on the dark rod bodies too for thin rods whose line is faint
    (:func:`coarse_diameter_px`). The window each trial looks at grows where it holds too few
-   long lines, most cut by its edges (long rods).
+   long lines, most cut by its edges (long rods). The search runs up from the second trial,
+   stops once past the rods' width, and runs the smallest trial only for thin rods.
 2. The diameter proper, rim to rim: the detector is run at that guess without a length prior
    (its lines found on the bright lines alone or with the dark bodies too, whichever measures
    nearer the guess: :func:`lines_and_diameter_px`); across each line it finds, the photo
@@ -14,8 +15,9 @@
    ends, the photo climbs from the dark rod back to the background at the rod's tip, wherever
    no other rod touches it there (the line itself may stop short of the tip, where the bright
    line fades, or run on past it, on the dark body's blur). The most common length of the
-   lines with both tips free is L (the mode, as for D), on a window a few rods long (re-found
-   on a wider one where the sample window of step 2 is too narrow for the rods).
+   lines with both tips free is L (the mode, as for D), on a window a few rods long (steps 2
+   and 3 done again on a wider window where the sample window is under four rods long, and
+   the lines re-found on one three rods long where it is narrower still).
 """
 
 import cv2
@@ -60,9 +62,18 @@ PLATEAU_FRACTION = 0.1
 #: (the grid's step, and a little): the rods' width lies between two trials, one step apart.
 NEAR_AGREEMENT_LOG = 0.3
 #: Steps 2 and 3 look at the darkest window of the photo this many pixels wide, or this many
-#: diameters if that is more (a few hundred rods; the whole photo would take longer, no better).
-SAMPLE_WINDOW_PX = 1024
-SAMPLE_WINDOW_D = 128.0
+#: diameters if that is more (a few hundred rods; more would take longer, no better: on the
+#: benchmark photo of ``benchmarks/detect_speed.py``, 8 px/D, D came out 8.178 px on a 1024 px
+#: window, about 800 rods, and 8.179 px on this one).
+SAMPLE_WINDOW_PX = 640
+SAMPLE_WINDOW_D = 80.0
+#: Where the first estimate of the length is over ``1 / SAMPLE_WINDOW_L`` of the sample window,
+#: steps 2 and 3 are done again on one ``LONG_SAMPLE_SCALE`` times as wide (1024 px or 128 D):
+#: on the calibration grid, D moved by 0.2 % at most (against that wider window) on windows 4
+#: rod lengths wide or more, by 0.4-0.8 % on windows 2.7-3.2 lengths wide, and on a clean
+#: 8 px/D photo of alpha-40 rods, 2 lengths wide, D came out 5.3 px, not 8.0.
+SAMPLE_WINDOW_L = 4.0
+LONG_SAMPLE_SCALE = 1.6
 #: The length is measured on a window at least this many (first estimates of the) rod lengths
 #: wide: where the sample window is narrower, the lines are found again on one that wide (in the
 #: narrower one most rods are cut by its edges, and their lines are shorter than the rods).
@@ -88,6 +99,12 @@ MAX_REFINEMENTS = 3
 #: window) changed no calibration of the 72 photos of the calibration grid (3-12 px/D, alpha
 #: 8-40, every condition), and saved 5 % of the calibration of the benchmark photo.
 COARSE_PATIENCE = 1
+#: The coarse search runs up the grid from this trial (:func:`coarse_trials`); the smaller ones,
+#: the dearest (the detector upsamples a 2.5 px trial's window 4 times, and runs three looks on
+#: it), only where they may change the guess (:func:`_thinner_may_matter`): on the calibration
+#: grid the 2.5 px trial changed no guess of a photo of 5 px/D or more, and was a fifth of the
+#: coarse search's time.
+COARSE_FIRST_TRIAL = 1
 #: Lines shorter than this many diameters do not take part in the calibration.
 MIN_LINE_D = 4.0
 #: When the coarse search on the bright lines alone finds rods thinner than this (pixels), or
@@ -140,27 +157,21 @@ def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
     mask = _checked_mask(mask, image.shape)
     info = {}
     darkness = _darkness_sums(image, mask)
+    guess = None if diameter_px is not None else coarse_diameter_px(image, mask, darkness)
+    info["coarse_diameter_px"] = guess
+    size_px = int(max(SAMPLE_WINDOW_PX, SAMPLE_WINDOW_D * (guess or diameter_px)))
+    sample, sample_mask, lines, measured = _sample_lines(image, mask, darkness, size_px, diameter_px, guess)
+    length_px, spread, n_used = length_from_lines(sample, lines, measured[0])
+    if SAMPLE_WINDOW_L * length_px > min(sample.shape) and sample.shape != image.shape:
+        # Long rods: most are cut by the window's edges, and few sides are free.
+        sample, sample_mask, lines, measured = _sample_lines(image, mask, darkness, int(LONG_SAMPLE_SCALE * size_px),
+                                                             diameter_px, guess)
+        length_px, spread, n_used = length_from_lines(sample, lines, measured[0])
     if diameter_px is None:
-        guess = coarse_diameter_px(image, mask, darkness)
-        info["coarse_diameter_px"] = guess
-        sample, sample_mask = _busiest_window(image, mask, int(max(SAMPLE_WINDOW_PX, SAMPLE_WINDOW_D * guess)), darkness)
-        for _ in range(MAX_REFINEMENTS):
-            lines, (estimate, spread, n_used) = lines_and_diameter_px(sample, guess, sample_mask)
-            converged = abs(estimate - guess) <= CONVERGED_FRACTION * guess
-            guess = estimate
-            if converged:
-                break
-        else:
-            lines = lines_and_diameter_px(sample, estimate, sample_mask)[0]
-        diameter_px = estimate
-        info["diameter"] = {"source": "auto", "value_px": estimate, "spread_px": spread, "n_used": n_used}
+        diameter_px = measured[0]
+        info["diameter"] = {"source": "auto", "value_px": measured[0], "spread_px": measured[1], "n_used": measured[2]}
     else:
         info["diameter"] = {"source": "given", "value_px": float(diameter_px), "spread_px": 0.0, "n_used": 0}
-        info["coarse_diameter_px"] = None
-        sample, sample_mask = _busiest_window(image, mask, int(max(SAMPLE_WINDOW_PX, SAMPLE_WINDOW_D * diameter_px)),
-                                              darkness)
-        lines = find_rods(sample, diameter_px, None, sample_mask)
-    length_px, spread, n_used = length_from_lines(sample, lines, diameter_px)
     size_px = int(LENGTH_WINDOW_L * length_px)
     if size_px > min(sample.shape) and sample.shape != image.shape:
         # Rods this long are mostly cut by the sample window's edges, their lines shorter.
@@ -169,6 +180,28 @@ def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
         length_px, spread, n_used = length_from_lines(sample, lines, diameter_px)
     info["length"] = {"source": "auto", "value_px": length_px, "spread_px": spread, "n_used": n_used}
     return float(diameter_px), float(length_px), info
+
+
+def _sample_lines(image, mask, darkness, size_px, diameter_px=None, guess_px=None):
+    """Steps 2 and 3 on the darkest window ``size_px`` wide (:func:`_busiest_window`): the
+    window and its mask, the lines found there (at ``diameter_px`` if given, else at the
+    diameter measured beside them, refined from ``guess_px``) and that diameter as
+    :func:`diameter_from_edges` gives it (``diameter_px`` itself, spread 0, none used, if given).
+    """
+    from rodvision.detect import find_rods
+
+    sample, sample_mask = _busiest_window(image, mask, size_px, darkness)
+    if diameter_px is not None:
+        return sample, sample_mask, find_rods(sample, diameter_px, None, sample_mask), (float(diameter_px), 0.0, 0)
+    for _ in range(MAX_REFINEMENTS):
+        lines, measured = lines_and_diameter_px(sample, guess_px, sample_mask)
+        converged = abs(measured[0] - guess_px) <= CONVERGED_FRACTION * guess_px
+        guess_px = measured[0]
+        if converged:
+            break
+    else:
+        lines = lines_and_diameter_px(sample, guess_px, sample_mask)[0]
+    return sample, sample_mask, lines, measured
 
 
 def lines_and_diameter_px(image, guess_px, mask=None):
@@ -221,16 +254,53 @@ def coarse_diameter_px(image, mask=None, darkness=None):
     touching rods do, in bundles or not; a rod's two rims lie two of their widths apart, and
     bundles seldom touch.
 
+    The trials below ``COARSE_FIRST_TRIAL`` are run, one at a time and the smallest last, only
+    while they may change the guess (:func:`_thinner_may_matter`).
+
     ``darkness`` is :func:`_darkness_sums` of the photo and mask, if already computed.
     """
+    if darkness is None:
+        darkness = _darkness_sums(image, mask)
     trials = coarse_trials(image, mask, darkness)
+    guess = _guess_from_trials(trials)
+    for smallest in range(COARSE_FIRST_TRIAL, 0, -1):
+        if not _thinner_may_matter(trials, guess, COARSE_DIAMETERS_PX[smallest]):
+            break
+        for look, trial in _coarse_trial(image, mask, darkness, COARSE_DIAMETERS_PX[smallest - 1]).items():
+            if trial is not None:
+                trials[look].insert(0, trial)
+        guess = _guess_from_trials(trials)
+    if guess is None:
+        raise InputError("image: no rods seen (no straight bright lines with dark rims)")
+    return guess
+
+
+def _thinner_may_matter(trials, guess, smallest_d):
+    """Whether a trial thinner than the smallest run (``smallest_d``) may change the coarse
+    guess: unless the best of the bright lines' trials (:func:`_best_trial`) agrees with itself,
+    the guess lies more than ``NEAR_AGREEMENT_LOG`` above ``smallest_d``, and the trial of
+    ``smallest_d`` found fewer long lines than another with each look.
+
+    A guess resting on support alone may change with the support of a thinner trial: on a clean
+    3 px/D photo of alpha-30 rods, the 2.5 and 3.25 px trials found 65 and 66 of the bright
+    lines, measuring 4.85 px; without the 2.5 px trial, the 9.26 px that the 4.23 px trial
+    measured beside bundles of rods, on 55, outweighed it, and the guess was 9.25 px, not 3.2.
+    """
+    on_lines = _best_trial(trials["lines"])
+    if guess is None or on_lines is None or not on_lines[1] or np.log(guess / smallest_d) <= NEAR_AGREEMENT_LOG:
+        return True
+    return any(found_at and found_at[0][0] == smallest_d and found_at[0][1] == max(trial[1] for trial in found_at)
+               for found_at in trials.values())
+
+
+def _guess_from_trials(trials):
+    """The guess of :func:`coarse_diameter_px` from the coarse trials (:func:`coarse_trials`),
+    or None where no trial measured a width."""
     seen = trials["lines"] + trials["bodies"]
     on_lines = _best_trial(trials["lines"])
     with_bodies = _best_trial(trials["bodies"])
     if on_lines is None:
-        if with_bodies is None:
-            raise InputError("image: no rods seen (no straight bright lines with dark rims)")
-        return with_bodies[0]
+        return None if with_bodies is None else with_bodies[0]
     if with_bodies is not None and (on_lines[0] < BODY_SEARCH_BELOW_PX or not on_lines[1]):
         bodies_px = _most_side_by_side_px(trials["bodies"], seen, with_bodies[0], 0.5 * on_lines[0])
         if bodies_px > 0.5 * on_lines[0] or _lies_side_by_side(seen, bodies_px, on_lines[0]):
@@ -311,8 +381,10 @@ def coarse_trials(image, mask=None, darkness=None):
     (:func:`diameter_from_edges`): those on the bright lines alone,
     and those :func:`rodvision.detect.find_rods` keeps (found with the dark bodies too where that
     finds many more rods). A window too small for the rods (:func:`_cut_by_window`) is doubled
-    until it holds enough of them. The search stops once larger trials find few lines either way.
-    ``darkness`` is :func:`_darkness_sums` of the photo and mask, if already computed.
+    until it holds enough of them. The search runs up the grid from ``COARSE_FIRST_TRIAL``, and
+    stops once larger trials find few lines either way, or once it is past the rods' width
+    (:func:`_past_the_rods`). ``darkness`` is :func:`_darkness_sums` of the photo and mask, if
+    already computed.
 
     Returns
     -------
@@ -324,23 +396,47 @@ def coarse_trials(image, mask=None, darkness=None):
     trials = {"lines": [], "bodies": []}
     if darkness is None:
         darkness = _darkness_sums(image, mask)
-    for trial_d in COARSE_DIAMETERS_PX:
+    for trial_d in COARSE_DIAMETERS_PX[COARSE_FIRST_TRIAL:]:
         if 4 * trial_d > min(image.shape):
             break
-        shrink = _trial_shrink(trial_d)
-        size_px = int(max(COARSE_WINDOW_PX, COARSE_WINDOW_D * trial_d))
-        largest_px = min(COARSE_MAX_WINDOW_D * trial_d,
-                         COARSE_MAX_WORK_PX * max(1, int(trial_d // COARSE_WORK_DIAMETER_PX)))
-        measured, cut = _trial_in_window(image, mask, darkness, trial_d, shrink, size_px)
-        while cut and size_px < max(image.shape) and 2 * size_px <= largest_px:
-            size_px *= 2
-            measured, cut = _trial_in_window(image, mask, darkness, trial_d, shrink, size_px)
+        measured = _coarse_trial(image, mask, darkness, trial_d)
         for look, trial in measured.items():
             if trial is not None:
                 trials[look].append(trial)
-        if all(_faded(found_at) for found_at in trials.values()):
+        if all(_faded(found_at) for found_at in trials.values()) or _past_the_rods(trials["lines"], measured["lines"]):
             break  # larger trials only blur the lines further away
     return trials
+
+
+def _coarse_trial(image, mask, darkness, trial_d):
+    """One trial of :func:`coarse_trials` (:func:`_trial_in_window`), on a window doubled while
+    it is too small for the rods (:func:`_cut_by_window`), up to ``COARSE_MAX_WINDOW_D`` trial
+    diameters and ``COARSE_MAX_WORK_PX``."""
+    shrink = _trial_shrink(trial_d)
+    size_px = int(max(COARSE_WINDOW_PX, COARSE_WINDOW_D * trial_d))
+    largest_px = min(COARSE_MAX_WINDOW_D * trial_d,
+                     COARSE_MAX_WORK_PX * max(1, int(trial_d // COARSE_WORK_DIAMETER_PX)))
+    measured, cut = _trial_in_window(image, mask, darkness, trial_d, shrink, size_px)
+    while cut and size_px < max(image.shape) and 2 * size_px <= largest_px:
+        size_px *= 2
+        measured, cut = _trial_in_window(image, mask, darkness, trial_d, shrink, size_px)
+    return measured
+
+
+def _past_the_rods(on_lines, last):
+    """Whether the coarse search has gone past the rods' width: the best of the bright lines'
+    trials ``on_lines`` (:func:`_best_trial`) agrees with itself, and the ``last`` trial of them,
+    wider than its width, does not (``SELF_CONSISTENT_LOG``).
+
+    Larger trials changed no guess of the calibration grid's 72 photos (3-12 px/D, alpha 8-40,
+    every condition; nor did every trial of the grid, run to the largest), and were a sixth of
+    the coarse search's time on the benchmark photo (8 px/D).
+    """
+    best = _best_trial(on_lines)
+    if best is None or not best[1] or last is None:
+        return False
+    trial_d, _, width_px, _ = last
+    return trial_d > best[0] and abs(np.log(width_px / trial_d)) > SELF_CONSISTENT_LOG
 
 
 def _trial_in_window(image, mask, darkness, trial_d, shrink, size_px):
