@@ -106,7 +106,7 @@ BODY_GAIN = 1.4
 #: clean and typical ones at 5. (Without the length prior, as in the calibration's trials, this
 #: gain would take the bodies at too small a trial diameter on 8 px/D photos.)
 SIZED_BODY_GAIN = 1.15
-#: With a length prior, on thin rods (photos upsampled 3 times or more), the look at the dark
+#: With a length prior, on thin rods (under ``SIZED_BODY_RING_BELOW_PX``), the look at the dark
 #: bodies compares each pixel's disc with a ring out to this many diameters
 #: (:func:`rodvision.ridges.body_darkness`), not one: out to one diameter the ring takes in the
 #: bright line of a neighbour touching the rod as soon as the diameter given is a few per cent
@@ -119,6 +119,9 @@ SIZED_BODY_GAIN = 1.15
 #: diameter measures better. (Without the prior, in the calibration's trials, the narrower ring
 #: cut the lines of short rods: a length a third short at alpha 8.)
 SIZED_BODY_RING_D = 0.9
+#: Rods thinner than this (pixels of the photo) are looked at with ``SIZED_BODY_RING_D``: those
+#: that the integer zoom ceil(8 / D), for which it was tuned, upsampled 3 times or more.
+SIZED_BODY_RING_BELOW_PX = 0.5 * ridges.MIN_FILTER_DIAMETER_PX
 #: A line of the dark bodies that a sharper line this many diameters or more beside it drops
 #: is moved to one diameter from that line (see :func:`_move_beside`).
 BESIDE_MIN_D = 0.4
@@ -284,7 +287,7 @@ def _tile_lines(image, diameter_px, length_px, mask):
     # The noise is that of the photo's own pixels (upsampling correlates neighbours).
     noise = ridges.noise_sigma(ridges.normalise_illumination(image, block_px))
     sizes = (diameter_px * zoom, None if length_px is None else length_px * zoom)
-    ring_d = SIZED_BODY_RING_D if length_px and zoom >= 3 else 1.0
+    ring_d = SIZED_BODY_RING_D if length_px and diameter_px < SIZED_BODY_RING_BELOW_PX else 1.0
     inside = _inside_px(big_mask) if length_px else None  # the same for every look
     found = pd.concat([_line_candidates(*view, *sizes, big_mask, zoom, inside).assign(look=look)
                        for look, view in _views(ridges.normalise_illumination(big, block_px * zoom), noise,

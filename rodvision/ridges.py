@@ -35,32 +35,81 @@ MIN_FLANK_PX = 1.0
 ALONG_SMOOTHING_D = 0.75
 #: Rods thinner than this (pixels) are looked for on an upsampled copy of the photo.
 MIN_FILTER_DIAMETER_PX = 8.0
+#: Below ``MIN_FILTER_DIAMETER_PX``, :func:`filter_zoom` interpolates log-linearly between these
+#: zooms at these rod diameters (pixels of the photo); below the first, the filter sees the rods
+#: ``MIN_FILTER_DIAMETER_PX`` wide. The integer zoom ceil(8 / D) was tuned where photos of 3 and
+#: 5 px/D calibrate and are given (3 at 2.67-4 px, 2 at 4.9-5.5 px: the calibration's coarse
+#: trial of 5.49 px, upsampled 1.81 times instead of 2, took the bundles of a hard 3 px/D
+#: alpha-30 photo for rods, D 8.18 px; rods 5 px wide on hard photos upsampled 2.3-2.6 times
+#: lost the look at the dark bodies, 68-75 of 80 found instead of 78); between those it
+#: jumped. A zoom of 8 / D (the filter seeing every thin rod 8 px wide) lost F1 at 3 px/D
+#: (``benchmarks/detect_accuracy.py --full --scales 3``, calibrated: clean, typical, hard
+#: 0.947, 0.940, 0.932 with ceil(8 / D); 0.925, 0.915, 0.908).
+ZOOM_KNOTS_PX = (8.0 / 3.0, 4.0, 4.9, 5.5, MIN_FILTER_DIAMETER_PX)
+ZOOM_KNOTS = (3.0, 3.0, 2.0, 2.0, 1.0)
 
 
 def upsample_for_filter(image, diameter_px, mask=None):
-    """Upsample (bilinear: no overshoot at sharp edges, which would look like lines) a photo of thin rods so that each is at least ``MIN_FILTER_DIAMETER_PX``.
+    """Upsample (bilinear: no overshoot at sharp edges, which would look like lines) a photo of thin rods so that each is at least ``MIN_FILTER_DIAMETER_PX`` wide.
 
     The ridge filter's finite differences then resolve a line about one pixel wide at any angle.
-    A point ``x`` of the photo lies at ``zoom * x + (zoom - 1) / 2`` on the upsampled grid.
+    The factor need not be an integer (:func:`filter_zoom`): a point ``x`` of the photo lies at
+    ``zoom * x + (zoom - 1) / 2`` on the upsampled grid, along both axes.
 
     Returns
     -------
     image, mask, zoom
-        The upsampled image and mask (unchanged when ``zoom`` is 1) and the integer factor.
+        The upsampled image and mask (unchanged when ``zoom`` is 1) and the factor.
     """
     zoom = filter_zoom(diameter_px)
     if zoom <= 1:
         return image, mask, 1
-    height, width = image.shape
-    big = cv2.resize(np.asarray(image, dtype=np.float32), (width * zoom, height * zoom), interpolation=cv2.INTER_LINEAR)
+    rows, cols = (_source_coordinates(size, zoom) for size in image.shape)
+    big = _bilinear_grid(np.asarray(image, dtype=np.float32), *rows, *cols)
     if mask is not None:
-        mask = cv2.resize(mask.astype(np.uint8), (width * zoom, height * zoom), interpolation=cv2.INTER_NEAREST) > 0
+        mask = np.asarray(mask, dtype=bool)[np.ix_(*(_nearest(*axis) for axis in (rows, cols)))]
     return big, mask, zoom
 
 
+def _source_coordinates(size, zoom):
+    """Where the pixel centres of a grid upsampled ``zoom`` times fall on ``size`` pixels of the
+    photo, clamped to its first and last pixel: the pixel at or before each (int) and the
+    weight of the one after (float32). The grid covers the photo's pixels to the nearest of
+    its own (``round(size * zoom)`` of them)."""
+    source = np.clip((np.arange(int(round(size * zoom))) - 0.5 * (zoom - 1.0)) / zoom, 0.0, size - 1.0)
+    first = np.minimum(np.floor(source).astype(np.intp), max(size - 2, 0))
+    return first, (source - first).astype(np.float32)
+
+
+def _nearest(first, weight):
+    """The pixel nearest to each place given as by :func:`_source_coordinates`."""
+    return first + (weight > 0.5)
+
+
+@numba.njit(cache=True)
+def _bilinear_grid(image, row_first, row_weight, col_first, col_weight):
+    """The image at rows ``row_first + row_weight`` and columns ``col_first + col_weight``
+    (every pair), interpolated bilinearly: along each row first, then across."""
+    rows, cols = image.shape
+    out = np.empty((row_first.size, col_first.size), dtype=np.float32)
+    for r in range(row_first.size):
+        r0, fy = row_first[r], row_weight[r]
+        r1 = min(r0 + 1, rows - 1)
+        for c in range(col_first.size):
+            c0, fx = col_first[c], col_weight[c]
+            c1 = min(c0 + 1, cols - 1)
+            upper = (1 - fx) * image[r0, c0] + fx * image[r0, c1]
+            lower = (1 - fx) * image[r1, c0] + fx * image[r1, c1]
+            out[r, c] = (1 - fy) * upper + fy * lower
+    return out
+
+
 def filter_zoom(diameter_px):
-    """How many times :func:`upsample_for_filter` upsamples a photo of rods ``diameter_px`` wide."""
-    return int(np.ceil(MIN_FILTER_DIAMETER_PX / diameter_px))
+    """How many times :func:`upsample_for_filter` upsamples a photo of rods ``diameter_px`` wide
+    (1: not at all), continuous in the diameter (see ``ZOOM_KNOTS``); never so little that the
+    filter sees the rods less than ``MIN_FILTER_DIAMETER_PX`` wide."""
+    knots = np.interp(np.log(diameter_px), np.log(ZOOM_KNOTS_PX), np.log(ZOOM_KNOTS))
+    return float(max(MIN_FILTER_DIAMETER_PX / diameter_px, np.exp(knots)))
 
 
 def flank_px(diameter_px, zoom=1):
