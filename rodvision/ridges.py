@@ -64,44 +64,16 @@ def upsample_for_filter(image, diameter_px, mask=None):
     zoom = filter_zoom(diameter_px)
     if zoom <= 1:
         return image, mask, 1
-    rows, cols = (_source_coordinates(size, zoom) for size in image.shape)
-    big = _bilinear_grid(np.asarray(image, dtype=np.float32), *rows, *cols)
+    height, width = image.shape
+    shape = (int(round(width * zoom)), int(round(height * zoom)))
+    offset = 0.5 * (zoom - 1.0)
+    to_big = np.float64([[zoom, 0.0, offset], [0.0, zoom, offset]])
+    big = cv2.warpAffine(np.asarray(image, dtype=np.float32), to_big, shape, flags=cv2.INTER_LINEAR,
+                         borderMode=cv2.BORDER_REPLICATE)
     if mask is not None:
-        mask = np.asarray(mask, dtype=bool)[np.ix_(*(_nearest(*axis) for axis in (rows, cols)))]
+        mask = cv2.warpAffine(mask.astype(np.uint8), to_big, shape, flags=cv2.INTER_NEAREST,
+                              borderMode=cv2.BORDER_REPLICATE) > 0
     return big, mask, zoom
-
-
-def _source_coordinates(size, zoom):
-    """Where the pixel centres of a grid upsampled ``zoom`` times fall on ``size`` pixels of the
-    photo, clamped to its first and last pixel: the pixel at or before each (int) and the
-    weight of the one after (float32). The grid covers the photo's pixels to the nearest of
-    its own (``round(size * zoom)`` of them)."""
-    source = np.clip((np.arange(int(round(size * zoom))) - 0.5 * (zoom - 1.0)) / zoom, 0.0, size - 1.0)
-    first = np.minimum(np.floor(source).astype(np.intp), max(size - 2, 0))
-    return first, (source - first).astype(np.float32)
-
-
-def _nearest(first, weight):
-    """The pixel nearest to each place given as by :func:`_source_coordinates`."""
-    return first + (weight > 0.5)
-
-
-@numba.njit(cache=True)
-def _bilinear_grid(image, row_first, row_weight, col_first, col_weight):
-    """The image at rows ``row_first + row_weight`` and columns ``col_first + col_weight``
-    (every pair), interpolated bilinearly: along each row first, then across."""
-    rows, cols = image.shape
-    out = np.empty((row_first.size, col_first.size), dtype=np.float32)
-    for r in range(row_first.size):
-        r0, fy = row_first[r], row_weight[r]
-        r1 = min(r0 + 1, rows - 1)
-        for c in range(col_first.size):
-            c0, fx = col_first[c], col_weight[c]
-            c1 = min(c0 + 1, cols - 1)
-            upper = (1 - fx) * image[r0, c0] + fx * image[r0, c1]
-            lower = (1 - fx) * image[r1, c0] + fx * image[r1, c1]
-            out[r, c] = (1 - fy) * upper + fy * lower
-    return out
 
 
 def filter_zoom(diameter_px):
