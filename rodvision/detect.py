@@ -499,6 +499,10 @@ def _min_length_px(diameter_px, length_px):
 def _finish(candidates, diameter_px, length_px):
     """Score candidates, drop fragments, weak lines and duplicates; return the rod table."""
     rods = candidates.copy()
+    # (The masks and scores are worked out on the columns' arrays: pandas' overhead per
+    # operation was a third of this function's time on the calibration's trials.)
+    column = {name: rods[name].to_numpy() for name in ("length_px", "seen_length_px", "support", "line_level",
+                                                        "edge_distance_px")}
     # A line of the dark bodies stretched over a whole rod (WHOLE_ROD_FRACTION of the length prior)
     # passes the fragment cut and the score cut by its stretched length, but ranks in the overlap
     # exclusion by the score of the length seen (on short rods such a line, seen on part of one
@@ -509,31 +513,34 @@ def _finish(candidates, diameter_px, length_px):
     # horizontal. The slit cut is judged on the lines seen long enough only (with these too, it
     # let the lines of a photo of fans of long rods leaning together at 3 px/D pass for seams
     # between rods).
-    whole = pd.Series(False, index=rods.index)
+    whole = np.zeros(len(rods), bool)
     if length_px:
-        whole = (_looks(rods) == "body") & (rods["length_px"] >= WHOLE_ROD_FRACTION * length_px)
-    seen_long = rods["seen_length_px"] >= _min_length_px(diameter_px, length_px)
-    rods = rods[(seen_long | whole) & (rods["support"] >= MIN_SUPPORT)
-                & (rods["line_level"] >= MIN_LINE_LEVEL) & (rods["edge_distance_px"] >= MIN_EDGE_DISTANCE_D * diameter_px)]
+        whole = (_looks(rods).to_numpy() == "body") & (column["length_px"] >= WHOLE_ROD_FRACTION * length_px)
+    seen_long = column["seen_length_px"] >= _min_length_px(diameter_px, length_px)
+    kept = ((seen_long | whole) & (column["support"] >= MIN_SUPPORT) & (column["line_level"] >= MIN_LINE_LEVEL)
+            & (column["edge_distance_px"] >= MIN_EDGE_DISTANCE_D * diameter_px))
+    rods, seen_long, whole = rods[kept], seen_long[kept], whole[kept]
     if rods.empty:
         return pd.DataFrame(columns=FOUND_COLUMNS, dtype=float)
     # Without the length prior (the calibration's trials) the lines of the bodies are not told
     # apart in the cut: there it took a trial diameter a third of the rods' on a photo at 8 px/D.
-    judged = seen_long[rods.index].to_numpy() if seen_long[rods.index].any() else np.ones(len(rods), bool)
+    judged = seen_long if seen_long.any() else np.ones(len(rods), bool)
     on_bodies = _looks(rods).to_numpy()[judged] == "body" if length_px else None
     cut = slit_level_cut(rods["line_level"].to_numpy()[judged], on_bodies)
-    rods = rods[rods["line_level"] <= cut]
+    below_cut = rods["line_level"].to_numpy() <= cut
+    rods, whole = rods[below_cut], whole[below_cut]
     if rods.empty:
         return pd.DataFrame(columns=FOUND_COLUMNS, dtype=float)
-    contrast = np.clip(rods["strength"] / (0.5 * _reference_strength(rods)), 0.0, 1.0)
+    contrast = np.clip(rods["strength"].to_numpy() / (0.5 * _reference_strength(rods)), 0.0, 1.0)
     length_fit = whole_fit = 1.0  # judged by the length seen, and stretched for the lines kept whole
     if length_px:
         beside = _beside_a_neighbour(rods, diameter_px)
         length_fit, whole_fit = (_length_fit(rods, stretched, length_px)
-                                 for stretched in (beside, beside | whole[rods.index]))
-    rod_level = float(np.percentile(rods["line_level"], 25))
-    brightness_fit = np.clip(1.0 - (rods["line_level"] - rod_level) / max(cut - rod_level, 1e-3), 0.0, 1.0)
-    sureness = contrast * rods["fill"] * np.sqrt(brightness_fit)
+                                 for stretched in (beside, beside | whole))
+    line_level = rods["line_level"].to_numpy()
+    rod_level = float(np.percentile(line_level, 25))
+    brightness_fit = np.clip(1.0 - (line_level - rod_level) / max(cut - rod_level, 1e-3), 0.0, 1.0)
+    sureness = contrast * rods["fill"].to_numpy() * np.sqrt(brightness_fit)
     rods["score"] = np.clip(sureness * length_fit, 0.0, 1.0)
     rods["diameter_px"] = diameter_px
     rods = rods[sureness * whole_fit >= MIN_SCORE]
@@ -701,12 +708,13 @@ def _seam_sides(seams, diameter_px):
 
 def _looks(rods):
     """The look that saw each line (its ``look`` column; "plain" for a table without one)."""
-    return rods.get("look", pd.Series("plain", index=rods.index))
+    return rods["look"] if "look" in rods else pd.Series("plain", index=rods.index)
 
 
 def _rank(rods):
     """Each line's score times the ``LOOK_RANK`` of the look that saw it (plain without looks)."""
-    return rods["score"] * _looks(rods).map(LOOK_RANK)
+    looks = _looks(rods).to_numpy()
+    return rods["score"].to_numpy() * np.select([looks == look for look in LOOK_RANK], list(LOOK_RANK.values()), np.nan)
 
 
 def _move_beside(rods, dropped_by, diameter_px, slit_cut):
@@ -795,7 +803,7 @@ def _lines_and_near_pairs(rods, diameter_px):
     pairs = cKDTree(np.column_stack([x, y])).query_pairs(2.0 * lines[4].max() + diameter_px, output_type="ndarray")
     if len(pairs) == 0:
         return lines, np.zeros(0, np.intp), np.zeros(0, np.intp)
-    return lines, pairs.min(axis=1), pairs.max(axis=1)
+    return lines, np.minimum(pairs[:, 0], pairs[:, 1]), np.maximum(pairs[:, 0], pairs[:, 1])
 
 
 def _drop_clashing(rods, rank, diameter_px, clashes):
@@ -808,7 +816,7 @@ def _drop_clashing(rods, rank, diameter_px, clashes):
 def _clash_winners(rods, rank, diameter_px, clashes):
     """The rods sorted by decreasing ``rank`` (rows renumbered from 0) and, per rod, the row of
     the first better rod kept that ``clashes`` with it (-1: it is kept), see :func:`_drop_clashing`."""
-    rods = rods.iloc[np.argsort(-rank.to_numpy(), kind="stable")].reset_index(drop=True)
+    rods = rods.iloc[np.argsort(-rank, kind="stable")].reset_index(drop=True)
     dropped_by = np.full(len(rods), -1)
     lines, i, j = _lines_and_near_pairs(rods, diameter_px)  # i ranks higher
     if len(i) == 0:
