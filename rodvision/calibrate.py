@@ -4,8 +4,8 @@
    width measured beside the lines found (step 2) best agrees with the trial; lines found on
    the bright lines alone, or on the dark rod bodies too for thin rods whose line is faint
    (:func:`coarse_diameter_px`). The window each trial looks at grows where it holds too few
-   long lines, most cut by its edges (long rods). The search runs up from the second trial,
-   stops once past the rods' width, and runs the smallest trial only for thin rods.
+   long lines, most cut by its edges (long rods). The search runs up from the third trial,
+   stops once past the rods' width, and runs the two smallest trials only for thin rods.
 2. The diameter proper, rim to rim: the detector is run at that guess without a length prior
    (its lines found on the bright lines alone or with the dark bodies too, whichever measures
    nearer the guess: :func:`lines_and_diameter_px`); across each line it finds, the photo
@@ -100,11 +100,19 @@ MAX_REFINEMENTS = 3
 #: 8-40, every condition), and saved 5 % of the calibration of the benchmark photo.
 COARSE_PATIENCE = 1
 #: The coarse search runs up the grid from this trial (:func:`coarse_trials`); the smaller ones,
-#: the dearest (the detector upsamples a 2.5 px trial's window 4 times, and runs three looks on
-#: it), only where they may change the guess (:func:`_thinner_may_matter`): on the calibration
-#: grid the 2.5 px trial changed no guess of a photo of 5 px/D or more, and was a fifth of the
-#: coarse search's time.
-COARSE_FIRST_TRIAL = 1
+#: the dearest (the detector upsamples a 2.5 px trial's window 4 times, a 3.25 px one's 3 times,
+#: and runs three looks on them), only where they may change the guess (:func:`_thinner_may_matter`):
+#: on the calibration grid the 2.5 px trial changed no guess of a photo of 5 px/D or more, and
+#: was a fifth of the coarse search's time; the 3.25 px trial changed none where the guess's
+#: lines lie side by side (``SINGLE_RODS_SIDE_BY_SIDE``), and was a fifth of the calibration's
+#: time on the benchmark photo.
+COARSE_FIRST_TRIAL = 2
+#: A coarse guess is the width of single rods, not of bundles of thinner ones, where at least
+#: this many lines lie side by side one of its widths apart (:func:`_most_side_by_side`: rods
+#: touch their neighbours, bundles seldom do). Without the 3.25 px trial, on the calibration
+#: grid's 3 px/D photos the guesses of bundles (8.5-23 px) had at most 4 such lines; those of
+#: rods of 5-12 px/D at least 24 (the rods' own width: the 3.25 px trial changed none of them).
+SINGLE_RODS_SIDE_BY_SIDE = 10
 #: Lines shorter than this many diameters do not take part in the calibration.
 MIN_LINE_D = 4.0
 #: When the coarse search on the bright lines alone finds rods thinner than this (pixels), or
@@ -278,8 +286,9 @@ def coarse_diameter_px(image, mask=None, darkness=None):
 def _thinner_may_matter(trials, guess, smallest_d):
     """Whether a trial thinner than the smallest run (``smallest_d``) may change the coarse
     guess: unless the best of the bright lines' trials (:func:`_best_trial`) agrees with itself,
-    the guess lies more than ``NEAR_AGREEMENT_LOG`` above ``smallest_d``, and the trial of
-    ``smallest_d`` found fewer long lines than another with each look.
+    the guess lies more than ``NEAR_AGREEMENT_LOG`` above ``smallest_d``, at least
+    ``SINGLE_RODS_SIDE_BY_SIDE`` lines lie side by side one guessed width apart (single rods, not
+    bundles), and the trial of ``smallest_d`` found fewer long lines than another with each look.
 
     A guess resting on support alone may change with the support of a thinner trial: on a clean
     3 px/D photo of alpha-30 rods, the 2.5 and 3.25 px trials found 65 and 66 of the bright
@@ -289,6 +298,8 @@ def _thinner_may_matter(trials, guess, smallest_d):
     on_lines = _best_trial(trials["lines"])
     if guess is None or on_lines is None or not on_lines[1] or np.log(guess / smallest_d) <= NEAR_AGREEMENT_LOG:
         return True
+    if _most_side_by_side(trials["lines"] + trials["bodies"], guess) < SINGLE_RODS_SIDE_BY_SIDE:
+        return True  # bundles of thin rods, maybe: only the thinner trials resolve their rods
     return any(found_at and found_at[0][0] == smallest_d and found_at[0][1] == max(trial[1] for trial in found_at)
                for found_at in trials.values())
 

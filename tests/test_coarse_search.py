@@ -11,14 +11,16 @@ from test_calibrate import _photo_in_cell
 NO_NEIGHBOURS = np.array([])
 
 
-def _trial(trial_d, n_long, width_px):
+def _trial(trial_d, n_long, width_px, nearest_px=NO_NEIGHBOURS):
     """A coarse trial as :func:`rodvision.calibrate._measured_trial` gives it."""
-    return float(trial_d), n_long, width_px, NO_NEIGHBOURS
+    return float(trial_d), n_long, width_px, nearest_px
 
 
 # The bright lines' trials on the benchmark photo (8 px/D): the 7.14 px trial measures 8.13 px,
-# agreeing with itself; the 9.28 px trial measures 13.06 px beside lines along pairs of rods.
-ON_LINES = [_trial(4.23, 25, 8.08), _trial(5.49, 44, 8.10), _trial(7.14, 70, 8.13)]
+# agreeing with itself, and 48 of its lines lie one rod width beside another; the 9.28 px trial
+# measures 13.06 px beside lines along pairs of rods.
+ROD_WIDTH_APART = np.r_[np.full(48, 8.0), np.full(22, np.inf)]
+ON_LINES = [_trial(4.23, 25, 8.08), _trial(5.49, 44, 8.10), _trial(7.14, 70, 8.13, ROD_WIDTH_APART)]
 
 
 def test_search_stops_at_the_first_trial_past_an_agreeing_width():
@@ -42,6 +44,10 @@ def test_thinner_trials_are_run_only_where_they_may_change_the_guess():
     assert calibrate._thinner_may_matter({"lines": ON_LINES, "bodies": bodies}, 5.0, smallest_d)
     most_at_smallest = [_trial(4.23, 140, 3.26), _trial(7.14, 92, 16.1)]
     assert calibrate._thinner_may_matter({"lines": ON_LINES, "bodies": most_at_smallest}, 8.13, smallest_d)
+    # Lines that seldom lie side by side one guessed width apart may be along bundles of thinner
+    # rods, which only the thinner trials resolve.
+    apart = ON_LINES[:-1] + [_trial(7.14, 70, 8.13)]
+    assert calibrate._thinner_may_matter({"lines": apart, "bodies": bodies}, 8.13, smallest_d)
 
 
 @pytest.fixture
@@ -64,13 +70,14 @@ WIDE = {"clean": (8.0, 20.0, 250, "clean", 1), "rims of wide rods": (8.0, 20.0, 
 
 
 @pytest.mark.parametrize("pile", WIDE.values(), ids=WIDE.keys())
-def test_search_of_wide_rods_runs_neither_the_smallest_trial_nor_far_past_the_rods(pile, trials_run):
+def test_search_of_wide_rods_runs_neither_the_two_smallest_trials_nor_far_past_the_rods(pile, trials_run):
     px_per_d, alpha, n_rods, condition, seed = pile
     image, mask = _photo_in_cell(alpha, n_rods, px_per_d, condition, seed=seed)
     diameter_px, _, info = estimate_rod_size_px(image, mask)
     assert diameter_px == pytest.approx(px_per_d, rel=0.06)
     assert info["coarse_diameter_px"] == pytest.approx(px_per_d, rel=0.1)
-    assert min(trials_run) == pytest.approx(calibrate.COARSE_DIAMETERS_PX[calibrate.COARSE_FIRST_TRIAL])
+    # Neither the 2.5 px trial nor the 3.25 px one: the 4.23 px trial is the smallest.
+    assert min(trials_run) == pytest.approx(calibrate.COARSE_DIAMETERS_PX[2])
     # The largest trial run is the first one step (1.3 times) or more wider than the rods.
     assert px_per_d * 1.1 < max(trials_run) < px_per_d * 1.3**2
 
