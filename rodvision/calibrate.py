@@ -110,7 +110,7 @@ COARSE_FIRST_TRIAL = 2
 #: A coarse guess is the width of single rods, not of bundles of thinner ones, where at least
 #: this many lines lie side by side one of its widths apart (:func:`_most_side_by_side`: rods
 #: touch their neighbours, bundles seldom do). Without the 3.25 px trial, on the calibration
-#: grid's 3 px/D photos the guesses of bundles (8.5-23 px) had at most 4 such lines; those of
+#: grid's 3 px/D photos the guesses of bundles (7.9-23 px) had at most 4 such lines; those of
 #: rods of 5-12 px/D at least 24 (the rods' own width: the 3.25 px trial changed none of them).
 SINGLE_RODS_SIDE_BY_SIDE = 10
 #: Lines shorter than this many diameters do not take part in the calibration.
