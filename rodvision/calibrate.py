@@ -633,7 +633,7 @@ def _edge_profile_image(image, guess_px):
     over 0.8; 1 where there are none)."""
     normalised = ridges.normalise_illumination(image, 8.0 * guess_px)
     bright = normalised[normalised > 0.8]  # a copy: its median may reorder it (5 times quicker)
-    return normalised, float(ridges._median_reordering(bright)) if bright.size else 1.0
+    return normalised, float(ridges.median_reordering(bright)) if bright.size else 1.0
 
 
 def diameter_from_edges(image, lines, guess_px, seen=None):

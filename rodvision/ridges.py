@@ -216,11 +216,11 @@ def noise_sigma(image):
     """Robust estimate of the pixel noise of an image (MAD of neighbour differences), at least
     ``MIN_NOISE``."""
     diff = np.diff(np.asarray(image, dtype=np.float32)[::NOISE_ROW_STEP], axis=1).ravel()
-    mad = float(_median_reordering(np.abs(diff - _median_reordering(diff))))
+    mad = float(median_reordering(np.abs(diff - median_reordering(diff))))
     return max(1.4826 * mad / np.sqrt(2.0), MIN_NOISE)
 
 
-def _median_reordering(values):
+def median_reordering(values):
     """``np.median`` of a 1-D float array without NaN (the same value and dtype, up to the sign
     of a zero), found by one partition of the array in place (its order is lost): the middle
     value, or the mean of the two middle ones."""
