@@ -4,8 +4,9 @@
    width measured beside the lines found (step 2) best agrees with the trial; lines found on
    the bright lines alone, or on the dark rod bodies too for thin rods whose line is faint
    (:func:`coarse_diameter_px`). The window each trial looks at grows where it holds too few
-   long lines, most cut by its edges (long rods). The search runs up from the third trial,
-   stops once past the rods' width, and runs the two smallest trials only for thin rods.
+   long lines, most cut by its edges (long rods). The search runs up from the fourth trial,
+   stops once past the rods' width, and runs the three smallest trials only where they may
+   change the guess.
 2. The diameter proper, rim to rim: the detector is run at that guess without a length prior
    (its lines found on the bright lines alone or with the dark bodies too, whichever measures
    nearer the guess: :func:`lines_and_diameter_px`); across each line it finds, the photo
@@ -105,8 +106,9 @@ COARSE_PATIENCE = 1
 #: on the calibration grid the 2.5 px trial changed no guess of a photo of 5 px/D or more, and
 #: was a fifth of the coarse search's time; the 3.25 px trial changed none where the guess's
 #: lines lie side by side (``SINGLE_RODS_SIDE_BY_SIDE``), and was a fifth of the calibration's
-#: time on the benchmark photo.
-COARSE_FIRST_TRIAL = 2
+#: time on the benchmark photo; the 4.23 px trial, run the same way, changed no calibration of
+#: the grid (D and L identical on its 72 photos) and was a fifth of what was left.
+COARSE_FIRST_TRIAL = 3
 #: A coarse guess is the width of single rods, not of bundles of thinner ones, where at least
 #: this many lines lie side by side one of its widths apart (:func:`_most_side_by_side`: rods
 #: touch their neighbours, bundles seldom do). Without the 3.25 px trial, on the calibration

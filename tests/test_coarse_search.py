@@ -70,14 +70,14 @@ WIDE = {"clean": (8.0, 20.0, 250, "clean", 1), "rims of wide rods": (8.0, 20.0, 
 
 
 @pytest.mark.parametrize("pile", WIDE.values(), ids=WIDE.keys())
-def test_search_of_wide_rods_runs_neither_the_two_smallest_trials_nor_far_past_the_rods(pile, trials_run):
+def test_search_of_wide_rods_runs_none_of_the_three_smallest_trials_nor_far_past_the_rods(pile, trials_run):
     px_per_d, alpha, n_rods, condition, seed = pile
     image, mask = _photo_in_cell(alpha, n_rods, px_per_d, condition, seed=seed)
     diameter_px, _, info = estimate_rod_size_px(image, mask)
     assert diameter_px == pytest.approx(px_per_d, rel=0.06)
     assert info["coarse_diameter_px"] == pytest.approx(px_per_d, rel=0.1)
-    # Neither the 2.5 px trial nor the 3.25 px one: the 4.23 px trial is the smallest.
-    assert min(trials_run) == pytest.approx(calibrate.COARSE_DIAMETERS_PX[2])
+    # Not the 2.5, 3.25 or 4.23 px trial: the 5.49 px trial is the smallest.
+    assert min(trials_run) == pytest.approx(calibrate.COARSE_DIAMETERS_PX[3])
     # The largest trial run is the first one step (1.3 times) or more wider than the rods.
     assert px_per_d * 1.1 < max(trials_run) < px_per_d * 1.3**2
 
