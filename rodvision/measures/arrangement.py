@@ -20,6 +20,8 @@ import numba
 import numpy as np
 import shapely
 
+from rodvision.measures.convex import signed_area
+
 TOLERANCE_D = 1e-9
 """Distance (D) within which a vertex, a crossing or a midpoint counts as on another edge."""
 
@@ -59,11 +61,7 @@ def _anticlockwise(x, y, start):
     polygon reversed where it runs clockwise."""
     for p in range(start.size - 1):
         lo, hi = start[p], start[p + 1]
-        area = 0.0
-        for v in range(lo, hi):
-            w = v + 1 if v + 1 < hi else lo
-            area += x[v] * y[w] - x[w] * y[v]
-        if area < 0.0:
+        if signed_area(x, y, lo, hi) < 0.0:
             x[lo:hi] = x[lo:hi][::-1].copy()
             y[lo:hi] = y[lo:hi][::-1].copy()
     return x, y

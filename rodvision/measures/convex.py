@@ -48,7 +48,9 @@ def vertex_arrays(polygons):
 
 
 @numba.njit(cache=True)
-def _signed_area(x, y, lo, hi):
+def signed_area(x, y, lo, hi):
+    """The signed area of the polygon of vertices ``lo:hi`` of ``x, y`` (positive when it
+    runs anticlockwise)."""
     area = 0.0
     for v in range(lo, hi):
         w = v + 1 if v + 1 < hi else lo
@@ -95,7 +97,7 @@ def _clipped(first_x, first_y, first_start, second_x, second_y, second_start):
         qx, qy = np.empty(room), np.empty(room)
         n = hi - lo
         px[:n], py[:n] = first_x[lo:hi], first_y[lo:hi]
-        sign = 1.0 if _signed_area(second_x, second_y, clip_lo, clip_hi) > 0.0 else -1.0
+        sign = 1.0 if signed_area(second_x, second_y, clip_lo, clip_hi) > 0.0 else -1.0
         for v in range(clip_lo, clip_hi):
             if n == 0:
                 break
@@ -103,7 +105,7 @@ def _clipped(first_x, first_y, first_start, second_x, second_y, second_start):
             n = _clip_by_line(px, py, n, second_x[v], second_y[v], second_x[w], second_y[w], sign, qx, qy)
             px, qx, py, qy = qx, px, qy, py
         x[size : size + n], y[size : size + n] = px[:n], py[:n]
-        area[k] = abs(_signed_area(x, y, size, size + n)) if n >= 3 else 0.0
+        area[k] = abs(signed_area(x, y, size, size + n)) if n >= 3 else 0.0
         size += n
         start[k + 1] = size
     return x[:size], y[:size], start, area
