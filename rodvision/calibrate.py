@@ -177,11 +177,9 @@ def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
         sample, sample_mask, lines, measured = _sample_lines(image, mask, darkness, int(LONG_SAMPLE_SCALE * size_px),
                                                              diameter_px, guess)
         length_px, spread, n_used = length_from_lines(sample, lines, measured[0])
-    if diameter_px is None:
-        diameter_px = measured[0]
-        info["diameter"] = {"source": "auto", "value_px": measured[0], "spread_px": measured[1], "n_used": measured[2]}
-    else:
-        info["diameter"] = {"source": "given", "value_px": float(diameter_px), "spread_px": 0.0, "n_used": 0}
+    info["diameter"] = {"source": "auto" if diameter_px is None else "given", "value_px": measured[0],
+                        "spread_px": measured[1], "n_used": measured[2]}
+    diameter_px = measured[0]
     size_px = int(LENGTH_WINDOW_L * length_px)
     if size_px > min(sample.shape) and sample.shape != image.shape:
         # Rods this long are mostly cut by the sample window's edges, their lines shorter.
