@@ -64,9 +64,8 @@ def load_photo(path, *, max_pixels=MAX_PIXELS, dtype=np.float64):
     max_pixels : int
         Refuse images with more pixels than this rather than run out of memory.
     dtype : numpy float type
-        Of the image returned. The grey levels are always worked out in float64 and then
-        rounded to ``dtype``: float32 gives the same values as casting the float64 image, in
-        half the memory.
+        Of the image returned. float32 gives the same values as working in float64 and
+        rounding, in half the memory (see :func:`_working_dtype`).
 
     Returns
     -------
@@ -91,7 +90,7 @@ def load_photo(path, *, max_pixels=MAX_PIXELS, dtype=np.float64):
         raise InputError(f"{path}: image has zero size {raw.shape}")
     if raw.shape[0] * raw.shape[1] > max_pixels:
         raise InputError(f"{path}: image of {raw.shape[1]} x {raw.shape[0]} pixels exceeds the limit of {max_pixels} pixels")
-    grey_raw, conversion = _to_grey(raw, channel_order, path)
+    grey_raw, conversion = _to_grey(raw, channel_order, path, _working_dtype(raw.dtype, dtype))
     grey, bit_depth = _to_unit_range(grey_raw, raw.dtype, path)
     return Photo(
         image=grey.astype(dtype, copy=False), path=path, bit_depth=bit_depth, original_shape=tuple(raw.shape),
@@ -145,6 +144,21 @@ def _decode(path):
     return raw, "RGB"
 
 
+def _working_dtype(sample_dtype, dtype):
+    """The float type in which the grey levels of a photo of ``sample_dtype`` samples are worked
+    out, for an image of ``dtype``.
+
+    ``dtype`` itself where it holds every sample exactly (8- and 16-bit integers, float32 in
+    float32), float64 otherwise. A grey photo is then scaled by one division in ``dtype``,
+    which rounds as the division in float64 rounded to ``dtype`` does (double rounding is
+    innocuous for a division when the wider type has at least 2p + 2 bits of significand, p
+    those of the narrower: 53 >= 2 * 24 + 2 for float32; S. Figueroa, "When is double rounding
+    innocuous?", SIGNUM Newsl. 30, 1995), without a float64 copy of the photo. Colour is
+    always weighted in float64 (:func:`_to_grey`).
+    """
+    return np.dtype(dtype) if np.can_cast(sample_dtype, dtype, "safe") else np.dtype(np.float64)
+
+
 def _to_unit_range(grey, dtype, path):
     """Scale grey samples decoded as ``dtype`` into [0, 1] (in place); return them and the bit depth."""
     if dtype in (np.uint8, np.uint16):
@@ -163,19 +177,20 @@ def _to_unit_range(grey, dtype, path):
     raise InputError(f"{path}: unsupported sample type {dtype} (expected 8- or 16-bit integers or floats)")
 
 
-def _to_grey(raw, channel_order, path):
-    """Turn a decoded (H, W) or (H, W, C) image into a float64 grey image in its own units.
+def _to_grey(raw, channel_order, path, grey_dtype=np.float64):
+    """Turn a decoded (H, W) or (H, W, C) image into a float grey image in its own units.
 
-    Colour is weighted channel by channel so that no float copy of all channels is ever held
+    A grey image comes back as ``grey_dtype``, a colour one as float64. Colour is weighted
+    channel by channel so that no float copy of all channels is ever held
     (a 24 Mpx RGB photo stays well under 1 GB). Returns the image and a note of the conversion.
     """
     if raw.ndim == 2:
-        return raw.astype(np.float64), "none (grey)"
+        return raw.astype(grey_dtype), "none (grey)"
     if raw.ndim != 3 or raw.shape[2] not in (1, 2, 3, 4):
         raise InputError(f"{path}: unsupported image layout {raw.shape} (expected grey, RGB or RGBA; one page)")
     channels = raw.shape[2]
     if channels in (1, 2):
-        return raw[:, :, 0].astype(np.float64), "grey channel" + (", alpha dropped" if channels == 2 else "")
+        return raw[:, :, 0].astype(grey_dtype), "grey channel" + (", alpha dropped" if channels == 2 else "")
     rgb_index = (2, 1, 0) if channel_order == "BGR" else (0, 1, 2)
     grey = np.zeros(raw.shape[:2])
     for weight, index in zip(LUMA_WEIGHTS_RGB, rgb_index):

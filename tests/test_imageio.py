@@ -62,6 +62,22 @@ def test_float32_photos_are_the_float64_ones_rounded(tmp_path, colour, dtype):
     assert np.array_equal(single, load_photo(path).image.astype(np.float32))
 
 
+@pytest.mark.parametrize("dtype", [np.uint8, np.uint16, np.float32])
+def test_float32_grey_photos_are_the_float64_ones_rounded_at_every_level(tmp_path, dtype):
+    # a grey photo is scaled in float32 itself: every level must round as in float64
+    if dtype == np.float32:  # floats above 1 are divided by their maximum
+        levels = np.random.default_rng(1).uniform(0.0, 3.0, 256 * 256).astype(np.float32)
+        path = tmp_path / "photo.tif"
+        tifffile.imwrite(path, levels.reshape(256, 256))
+    else:
+        levels = np.arange(np.iinfo(dtype).max + 1, dtype=np.int64).astype(dtype)
+        path = tmp_path / "photo.png"
+        cv2.imwrite(str(path), np.resize(levels, (256, levels.size // 256 + 1)))
+    single = load_photo(path, dtype=np.float32).image
+    assert single.dtype == np.float32
+    assert np.array_equal(single, load_photo(path).image.astype(np.float32))
+
+
 def test_rgba_png_drops_alpha(tmp_path):
     rgb, luma = _rgb_unit()
     bgra = np.dstack([rgb[..., ::-1], np.full((H, W), 0.2)])
