@@ -102,16 +102,18 @@ def analyze_photo(path, *, diameter_px=None, length_px=None):
         the message names the file or the parameter.
     """
     from rodvision.imageio import load_photo
-    from rodvision.pile_region import find_pile_region
+    from rodvision.pile_region import find_cell, find_pile_region
 
     diameter_px = _checked_size_px(diameter_px, "diameter_px")
     length_px = _checked_size_px(length_px, "length_px")
     photo = load_photo(path, dtype=np.float32)  # the cell, the detector and the overlay work in float32
     with _errors_naming(photo.path):
-        cell, detection = detect_in_photo(photo.image, diameter_px=diameter_px, length_px=length_px)
+        cell = find_cell(photo.image)
+        interior = cell.interior_mask()  # for the detector and the pile region
+        detection = _detect_in_cell(photo.image, cell, interior, diameter_px, length_px)
         if len(detection.rods) == 0:
             raise InputError(f"{photo.path}: no rods found in the photo")
-        region = find_pile_region(photo.image, detection.diameter_px, cell)
+        region = find_pile_region(photo.image, detection.diameter_px, cell, interior)
         rods = _with_pile_columns(detection.rods, region.frame)
         measures = _measure(rods, region.box_width_d)
     return PhotoAnalysis(
@@ -152,12 +154,19 @@ def detect_in_photo(image, *, diameter_px=None, length_px=None):
     -------
     (rodvision.pile_region.Cell, rodvision.detect.Detection)
     """
-    from rodvision.detect import detect_rods
-    from rodvision.pile_region import find_cell, mirror_outside_cell
+    from rodvision.pile_region import find_cell
 
     cell = find_cell(image)
+    return cell, _detect_in_cell(image, cell, cell.interior_mask(), diameter_px, length_px)
+
+
+def _detect_in_cell(image, cell, interior, diameter_px, length_px):
+    """:func:`detect_in_photo` in a cell already found (``interior`` its interior mask)."""
+    from rodvision.detect import detect_rods
+    from rodvision.pile_region import mirror_outside_cell
+
     mirrored = mirror_outside_cell(image, cell)
-    return cell, detect_rods(mirrored, diameter_px=diameter_px, length_px=length_px, mask=cell.interior_mask())
+    return detect_rods(mirrored, diameter_px=diameter_px, length_px=length_px, mask=interior)
 
 
 def _with_pile_columns(detected, frame):

@@ -44,6 +44,8 @@ STRIP_PX = 64
 """Height (walls) or width (floor) of the strips in which the edges are found again, in pixels."""
 MIN_ROTATION_DEG = 0.02
 """A smaller tilt is not turned out before the edges are measured (it moves them < 0.2 px per 600 px)."""
+MASK_BLOCK_ROWS = 64
+"""Rows of the image whose cell coordinates :meth:`Cell.interior_mask` holds at a time."""
 
 
 @dataclass(frozen=True)
@@ -96,9 +98,17 @@ class Cell:
         return self.origin_y_px - (np.asarray(x_px, dtype=float) - self.origin_x_px) * np.tan(np.deg2rad(self.rotation_deg))
 
     def interior_mask(self):
-        """Boolean image: pixels whose centre lies between the walls and above the floor."""
-        x_px, y_px = self.cell_xy_px()
-        return (x_px > 0) & (x_px < self.width_px) & (y_px > 0)
+        """Boolean image: pixels whose centre lies between the walls and above the floor.
+
+        Worked out :data:`MASK_BLOCK_ROWS` rows at a time (the coordinates of a block stay in
+        the cache: half the time of the whole image at once, the same mask).
+        """
+        mask = np.empty(self.shape_px, dtype=bool)
+        for start in range(0, self.shape_px[0], MASK_BLOCK_ROWS):
+            rows = slice(start, start + MASK_BLOCK_ROWS)
+            x_px, y_px = self.cell_xy_px(rows)
+            mask[rows] = (x_px > 0) & (x_px < self.width_px) & (y_px > 0)
+        return mask
 
     def edges_px(self):
         """The three edges as pixel segments, each ((x0, y0), (x1, y1)): left wall, right wall, floor."""
@@ -407,7 +417,7 @@ def surface_rows(image, interior, diameter_px):
     return top_small[small_col] * factor
 
 
-def find_pile_region(image, diameter_px, cell=None):
+def find_pile_region(image, diameter_px, cell=None, interior=None):
     """Find the pile in a photo and build the map from its pixels to pile coordinates.
 
     Parameters
@@ -418,6 +428,8 @@ def find_pile_region(image, diameter_px, cell=None):
         Calibrated rod diameter in pixels: the scale of the frame.
     cell : Cell, optional
         The cell, if already found by :func:`find_cell`.
+    interior : numpy.ndarray of bool, optional
+        ``cell.interior_mask()``, if already worked out (then ``cell`` must be given).
 
     Returns
     -------
@@ -433,7 +445,7 @@ def find_pile_region(image, diameter_px, cell=None):
     check_size_px("diameter_px", diameter_px)
     cell = find_cell(image) if cell is None else cell
     rows, cols = cell.shape_px
-    interior = cell.interior_mask()
+    interior = cell.interior_mask() if interior is None else interior
     top_row = surface_rows(image, interior, diameter_px)
     floor_y_px = cell.floor_y_px(np.arange(cols))
     surface_y_px = np.where(interior.any(axis=0), np.minimum(top_row - 0.5, floor_y_px), np.nan)
