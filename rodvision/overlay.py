@@ -72,9 +72,8 @@ def draw_overlay(image, rods, cell=None):
     """
     import cv2
 
-    grey = np.multiply(np.asarray(image, dtype=np.float32), np.float32(255.0 * DIM))
-    np.clip(grey, 0, 255, out=grey)  # in place: one float copy of the photo, not three
-    canvas = cv2.cvtColor(grey.astype(np.uint8), cv2.COLOR_GRAY2BGR)
+    grey = np.clip(np.asarray(image, dtype=np.float32) * (255.0 * DIM), 0, 255).astype(np.uint8)
+    canvas = cv2.cvtColor(grey, cv2.COLOR_GRAY2BGR)
     shift = 4  # sub-pixel drawing: coordinates in 1/16 pixel
     scale = 1 << shift
     if cell is not None:
