@@ -107,6 +107,30 @@ def test_free_surface_is_the_top_of_the_rods_and_the_mask_holds_them(px_per_d):
     assert not region.pile_mask[int(region.cell.origin_y_px) + 1 :].any()  # the floor band
 
 
+def test_the_interior_mask_holds_the_pixels_whose_centres_lie_inside_the_cell():
+    # the mask is worked out in blocks of rows: each of them (the last one short) must agree
+    from rodvision.pile_region import MASK_BLOCK_ROWS, Cell
+
+    rows, cols = 2 * MASK_BLOCK_ROWS + 22, 90
+    cell = Cell(origin_x_px=10.3, origin_y_px=rows - 9.4, width_px=71.7, rotation_deg=2.5, shape_px=(rows, cols),
+                found={"left_wall": True, "right_wall": True, "floor": True})
+    x_px, y_px = cell.frame().pixel_to_pile_xy(np.arange(cols)[None, :], np.arange(rows)[:, None])
+    inside = (x_px > 0) & (x_px < cell.width_px) & (y_px > 0)
+    clear = (np.abs(x_px) > 1e-3) & (np.abs(x_px - cell.width_px) > 1e-3) & (np.abs(y_px) > 1e-3)  # of float32 rounding
+    mask = cell.interior_mask()
+    assert mask.dtype == bool and mask.shape == (rows, cols)
+    assert np.array_equal(mask[clear], inside[clear]) and 0 < inside.sum() < inside.size
+
+
+def test_the_pile_region_is_the_same_with_the_interior_mask_given():
+    photo = _render(5, "typical", rotation_deg=1.5)
+    image = _unit(photo.image)
+    cell = find_cell(image)
+    found, given = find_pile_region(image, 5.0), find_pile_region(image, 5.0, cell, cell.interior_mask())
+    assert found.cell == given.cell and np.array_equal(found.pile_mask, given.pile_mask)
+    assert np.array_equal(found.surface_y_px, given.surface_y_px, equal_nan=True)
+
+
 def test_a_photo_cropped_inside_the_cell_reports_no_walls():
     photo = _render(5)
     inside = photo.image[:, 20:-20]  # the walls are 2 D = 10 px wide
