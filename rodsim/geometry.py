@@ -283,15 +283,27 @@ def rod_gap_given_bound_cs(margin, x1, y1, c1, s1, length1, diameter1, x2, y2, c
 
 
 @njit(cache=True)
-def rods_overlap_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2, diameter2, shape):
-    """:func:`rods_overlap` with each angle given by its cosine and sine."""
+def rod_separation_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2, diameter2, shape):
+    """A signed separation of two rods (angles given by cosine and sine): negative exactly when
+    they overlap (:func:`rods_overlap_cs` tests its sign).
+
+    Rectangles: their separating-axis margin; spherocylinders: the distance between their axis
+    segments less the mean diameter. Either changes by at most a few times the distance the
+    points of a rod move (D), so a pose known to that accuracy decides the sign of a separation
+    much farther from zero.
+    """
     if shape == RECTANGLE:
-        margin = _rectangle_separation(
+        return _rectangle_separation(
             x1, y1, c1, s1, 0.5 * length1, 0.5 * diameter1, x2, y2, c2, s2, 0.5 * length2, 0.5 * diameter2
         )
-        return margin < 0.0
     axes = _axis_distance_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2, diameter2, shape)
-    return axes < 0.5 * (diameter1 + diameter2)
+    return axes - 0.5 * (diameter1 + diameter2)
+
+
+@njit(cache=True)
+def rods_overlap_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2, diameter2, shape):
+    """:func:`rods_overlap` with each angle given by its cosine and sine."""
+    return rod_separation_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2, diameter2, shape) < 0.0
 
 
 @njit(cache=True)

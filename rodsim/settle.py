@@ -49,6 +49,7 @@ from rodsim.geometry import (
     half_extents_cs,
     rod_gap_cs,
     rod_gap_given_bound_cs,
+    rod_separation_cs,
     rods_overlap_cs,
 )
 
@@ -59,6 +60,13 @@ from rodsim.geometry import (
 # moves are the same bit for bit. For the same reason the kernels of every move (_attempt_move,
 # _follow_path, draw_move ...) are inlined into their callers (``inline="always"``, compiled with
 # the caller's flags): a call hands over every array of those tuples, word by word.
+#
+# Most attempted moves (eight in ten while a pile is built) end at once: the first trial pose
+# overlaps the floor, a wall or one of the two rods that last blocked the rod (the hints of
+# _follow_path). The move loop decides that on an estimate of that pose worked out without a
+# library call (_estimated_blocker: sines and cosines took a quarter of the move loop's time), and
+# only a separation too close to zero to tell (FINE_TOLERANCE_D, far above the error of the
+# estimate) or a move that goes on is worked out exactly: the same answers, bit for bit.
 
 TRIAL_STEP_D = 1e-3  # resolution of a stop: a rod rests closer than this (D) to what stopped it
 CREEP_STEPS = 10  # a step near contact is this many trial steps
@@ -68,6 +76,8 @@ NEAR_D = CREEP_STEP_D + MARGIN_D
 NO_OVERLAP = -2  # what _first_overlap returns for a free pose (-1 is the floor or a wall)
 BOUND_SLACK_D = 1e-7  # far above the rounding of a gap bound (D), far below MARGIN_D
 STRETCH_D = 0.5  # after the probe, candidates are gathered this far (D) first (see _follow_path)
+FINE_TOLERANCE_D = 1e-9  # an estimated first trial pose decides only separations farther than this from 0 (D)
+UNSURE = -3  # what _estimated_blocker returns when the estimate cannot decide
 
 Rods = namedtuple("Rods", "x y theta cos sin hx hy")
 Rods.__doc__ = "Per-rod arrays: centre (D), angle (rad), its cosine and sine, bounding-box half extents (D)."
@@ -512,13 +522,21 @@ def commit_move(i, t, dx, dy, dtheta, rods, box, cells):
 
 
 @njit(cache=True, inline="always")
-def draw_move(x, y, box):
-    """A random move of a rod centred at (x, y): (dx, dy, dtheta), never upward, no point travelling > max_step."""
+def _draw(box):
+    """The random numbers of a move: distance (D), direction (rad, in [-pi, 0]) and rotation (rad),
+    before :func:`_scaled_move` scales them."""
     r = box.max_step * np.sqrt(np.random.random())
     direction = -np.pi * np.random.random()
+    dtheta = (2.0 * np.random.random() - 1.0) * box.max_step / box.radius
+    return r, direction, dtheta
+
+
+@njit(cache=True, inline="always")
+def _scaled_move(x, y, r, direction, dtheta, box):
+    """The move (dx, dy, dtheta) of a rod centred at (x, y) drawn as (r, direction, dtheta) (see
+    :func:`_draw`), scaled so that no point travels more than max_step (and snapped to the lattice)."""
     dx = r * np.cos(direction)
     dy = r * np.sin(direction)
-    dtheta = (2.0 * np.random.random() - 1.0) * box.max_step / box.radius
     scale = min(1.0, box.max_step / path_length(dx, dy, dtheta, box))
     dx *= scale
     dy = min(dy * scale, 0.0)
@@ -529,6 +547,93 @@ def draw_move(x, y, box):
         dy = np.floor((y + dy) / a + 1e-9) * a - y
         dy = min(dy, 0.0)
     return dx, dy, dtheta
+
+
+@njit(cache=True, inline="always")
+def draw_move(x, y, box):
+    """A random move of a rod centred at (x, y): (dx, dy, dtheta), never upward, no point travelling > max_step."""
+    r, direction, dtheta = _draw(box)
+    return _scaled_move(x, y, r, direction, dtheta, box)
+
+
+@njit(cache=True, inline="always")
+def _cos_sin_below(direction):
+    """Cosine and sine of an angle in [-pi, 0] to within 1e-9, by polynomials (no library call)."""
+    a = direction + 0.5 * np.pi  # cos(direction) = sin(a), sin(direction) = -cos(a), |a| <= pi / 2
+    a2 = a * a  # Taylor series to a**13 and a**14: the first term left out is below 7e-10
+    sin_a = a * (1.0 - a2 / 6.0 * (1.0 - a2 / 20.0 * (1.0 - a2 / 42.0 * (1.0 - a2 / 72.0 * (
+        1.0 - a2 / 110.0 * (1.0 - a2 / 156.0))))))
+    cos_a = 1.0 - a2 / 2.0 * (1.0 - a2 / 12.0 * (1.0 - a2 / 30.0 * (1.0 - a2 / 56.0 * (1.0 - a2 / 90.0 * (
+        1.0 - a2 / 132.0 * (1.0 - a2 / 182.0))))))
+    return sin_a, -cos_a
+
+
+@njit(cache=True, inline="always")
+def _estimated_fine_pose(i, r, direction, dtheta, rods, box):
+    """The first trial pose of the move drawn as (r, direction, dtheta) (see :func:`_draw`): the
+    pose ``TRIAL_STEP_D`` along its path, estimated without a library call, every point within
+    1e-12 D of the exact one (what :func:`_follow_path` works out from :func:`_scaled_move`).
+
+    The scaling of :func:`_scaled_move` cancels out of a step of fixed length; the rotation of
+    at most TRIAL_STEP_D / R is a Taylor series to its cube. Valid only without a lattice and
+    for a path longer than ``2 * TRIAL_STEP_D`` (else the pose is the end of the path).
+    """
+    w = TRIAL_STEP_D / (r + abs(dtheta) * box.radius)
+    c_dir, s_dir = _cos_sin_below(direction)
+    turn = w * dtheta
+    half_turn2 = 0.5 * turn * turn
+    c0, s0 = rods.cos[i], rods.sin[i]
+    c = c0 * (1.0 - half_turn2) - s0 * turn * (1.0 - half_turn2 / 3.0)
+    s = s0 * (1.0 - half_turn2) + c0 * turn * (1.0 - half_turn2 / 3.0)
+    hx, hy = half_extents_cs(c, s, box.length, box.diameter, box.shape)
+    return rods.x[i] + w * r * c_dir, rods.y[i] + w * r * s_dir, c, s, hx, hy
+
+
+@njit(cache=True, inline="always")
+def _sign_within(value):
+    """1 if ``value`` > FINE_TOLERANCE_D, -1 if below minus it, else 0 (undecided)."""
+    return (value > FINE_TOLERANCE_D) - (value < -FINE_TOLERANCE_D)
+
+
+@njit(cache=True, inline="always")
+def _estimated_separation_sign(pose, j, rods, box):
+    """The sign (see :func:`_sign_within`) of the separation of an estimated pose of a rod from rod
+    ``j`` (its image nearest the pose): bounding boxes apart, then :func:`rod_separation_cs`."""
+    ox = _offset_x(rods.x[j] - pose[0], box)
+    oy = rods.y[j] - pose[1]
+    if max(abs(ox) - pose[4] - rods.hx[j], abs(oy) - pose[5] - rods.hy[j]) > FINE_TOLERANCE_D:
+        return 1
+    return _sign_within(rod_separation_cs(
+        0.0, 0.0, pose[2], pose[3], box.length, box.diameter,
+        ox, oy, rods.cos[j], rods.sin[j], box.length, box.diameter, box.shape,
+    ))
+
+
+@njit(cache=True, inline="always")
+def _estimated_blocker(i, r, direction, dtheta, hint, hint2, rods, box):
+    """What :func:`_follow_path` finds blocking the first trial pose of the move drawn as (r,
+    direction, dtheta) among the floor and walls (-1), ``hint`` and ``hint2``, decided from the
+    estimated pose (:func:`_estimated_fine_pose`): that, :data:`NO_OVERLAP` when none of them
+    blocks it, or :data:`UNSURE` (a separation within FINE_TOLERANCE_D of zero, far above the
+    error of the estimate and of the rounding, a lattice, or a short path).
+
+    A clearance or a separation (bounding boxes apart, or :func:`rod_separation_cs`) moves no
+    more than a few times as far as the rod's points do, so one farther than FINE_TOLERANCE_D
+    from zero at the estimate has the same sign at the exact pose, however rounded: the answer
+    is the one :func:`_follow_path` would give.
+    """
+    if box.lattice > 0.0 or min(r + abs(dtheta) * box.radius, box.max_step) <= 2.0 * TRIAL_STEP_D:
+        return UNSURE
+    fine = _estimated_fine_pose(i, r, direction, dtheta, rods, box)
+    verdict = _sign_within(box_clearance_extents(fine[0], fine[1], fine[4], fine[5], box.width, box.periodic))
+    if verdict <= 0:
+        return -1 if verdict < 0 else UNSURE
+    for h in (hint, hint2):
+        if h >= 0:
+            verdict = _estimated_separation_sign(fine, h, rods, box)
+            if verdict <= 0:
+                return h if verdict < 0 else UNSURE
+    return NO_OVERLAP
 
 
 @njit(cache=True)
@@ -550,11 +655,9 @@ def attempt_move(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, 
 def _attempt_move(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, bounds, blockers, earlier):
     """:func:`attempt_move` with the scratch array of :func:`_follow_path`; ``earlier[i]`` is the
     rod that stopped rod ``i`` before ``blockers[i]`` did (the second hint)."""
-    last = blockers[i]
-    t, blocker = _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, bounds, last, earlier[i])
-    blockers[i] = blocker
-    if last >= 0 and last != blocker:
-        earlier[i] = last
+    t, blocker = _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, bounds, blockers[i],
+                              earlier[i])
+    _record_blocker(i, blocker, blockers, earlier)
     if box.lattice > 0.0 and t < 1.0:
         t = 0.0
     if t <= 0.0:
@@ -562,6 +665,15 @@ def _attempt_move(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates,
     y_before = rods.y[i]
     commit_move(i, t, dx, dy, dtheta, rods, box, cells)
     return True, y_before - rods.y[i]
+
+
+@njit(cache=True, inline="always")
+def _record_blocker(i, blocker, blockers, earlier):
+    """Rod ``i`` was stopped by ``blocker``: the hints of its next move (see :func:`_attempt_move`)."""
+    last = blockers[i]
+    blockers[i] = blocker
+    if last >= 0 and last != blocker:
+        earlier[i] = last
 
 
 @njit(cache=True)
@@ -615,9 +727,15 @@ def _settle_moves(active, rods, box, cells, window, energy_tol, max_attempts, ce
             return attempted, accepted, drop_total, True
         history[slot] = drop_total
         i = active[np.random.randint(n_active)]
-        dx, dy, dtheta = draw_move(rods.x[i], rods.y[i], box)
-        moved, drop = _attempt_move(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, bounds, blockers,
-                                    earlier)
+        r, direction, dtheta = _draw(box)
+        blocker = _estimated_blocker(i, r, direction, dtheta, blockers[i], earlier[i], rods, box)
+        if blocker == UNSURE or blocker == NO_OVERLAP:
+            dx, dy, dtheta = _scaled_move(rods.x[i], rods.y[i], r, direction, dtheta, box)
+            moved, drop = _attempt_move(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, bounds,
+                                        blockers, earlier)
+        else:  # the move stops where it starts
+            _record_blocker(i, blocker, blockers, earlier)
+            moved, drop = False, 0.0
         accepted += moved
         drop_total += drop
         attempted += 1

@@ -15,7 +15,9 @@ from rodsim.geometry import (
     lowest_point,
     rod_gap,
     rod_gaps,
+    rod_separation_cs,
     rods_overlap,
+    rods_overlap_cs,
     shape_code,
 )
 
@@ -174,6 +176,28 @@ def test_touching_is_not_overlap(shape):
     assert _gap(rod1, rod2, shape) == 0.0
     assert not _overlap(rod1, rod2, shape)
     assert _overlap(rod1, (3.0, 1.4, 0.0, 10.0, 1.0), shape)
+
+
+def _separation(rod1, rod2, shape):
+    (x1, y1, t1, l1, d1), (x2, y2, t2, l2, d2) = rod1, rod2
+    args = (x1, y1, np.cos(t1), np.sin(t1), l1, d1, x2, y2, np.cos(t2), np.sin(t2), l2, d2, SHAPES[shape])
+    return rod_separation_cs(*args), rods_overlap_cs(*args)
+
+
+@pytest.mark.parametrize("shape", list(SHAPES))
+def test_separation_is_negative_exactly_on_overlap_and_moves_no_faster_than_a_few_times_the_rod(shape):
+    rng = np.random.default_rng(17)
+    pairs = _random_pairs(rng, 1000) + _special_pairs(rng, 1000)
+    step = 1e-6  # no point of rod 2 moves farther than this (D)
+    for rod1, rod2 in pairs:
+        separation, overlap = _separation(rod1, rod2, shape)
+        assert (separation < 0.0) == overlap
+        assert separation <= _gap(rod1, rod2, shape) + 1e-12  # a lower bound on the gap
+        x, y, theta, length, diameter = rod2
+        direction = rng.uniform(0.0, 2.0 * np.pi)
+        turn = rng.uniform(-1.0, 1.0) * step / np.hypot(length, diameter)  # bounding radius R: R * turn + shift <= step
+        moved = (x + 0.5 * step * np.cos(direction), y + 0.5 * step * np.sin(direction), theta + turn, length, diameter)
+        assert abs(_separation(rod1, moved, shape)[0] - separation) <= 4.0 * step
 
 
 def test_rod_gaps_is_the_vectorised_rod_gap():

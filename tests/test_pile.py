@@ -6,6 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import shapely
+from numba import njit
 from shapely.geometry import LineString, Polygon
 
 from rodsim.cli import main as rodsim_main
@@ -134,6 +135,32 @@ def test_moves_never_raise_a_centre_and_move_one_rod_only(shape):
         {"x": rods.x, "y": rods.y, "angle_deg": np.rad2deg(rods.theta), "length": 12.0, "diameter": 1.0}
     )
     _assert_valid_pile(type(pile)(moved_table, pile.meta), shape)
+
+
+@njit
+def _moves_one_by_one(active, rods, box, cells, n_moves, seed):
+    """The moves of ``settle`` (same seed, no energy window) made through draw_move and attempt_move."""
+    np.random.seed(seed)
+    n = rods.x.size
+    cell_scratch, candidates, blockers = np.empty(cells.counts.size, np.int64), np.empty(n, np.int64), np.full(n, -1)
+    for _ in range(n_moves):
+        i = active[np.random.randint(active.size)]
+        dx, dy, dtheta = draw_move(rods.x[i], rods.y[i], box)
+        attempt_move(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, blockers)
+
+
+@pytest.mark.parametrize("shape, periodic", [("rectangle", False), ("spherocylinder", False), ("rectangle", True)])
+def test_the_move_loops_shortcut_changes_no_move(shape, periodic):
+    # settle decides most moves on an estimate of their first trial pose (no sine or cosine):
+    # the same moves, bit for bit, as working each one out exactly.
+    pile = build_pile(12, seed=3, shape=shape, n_rods=80, periodic=periodic)
+    fast, slow = pile_state(pile.table, pile.meta), pile_state(pile.table, pile.meta)
+    active = np.arange(len(pile.table))
+    attempted, accepted, _, _ = settle(active, *fast, 20000, -np.inf, 20000, 7)
+    _moves_one_by_one(active, *slow, 20000, 7)
+    assert attempted == 20000 and accepted > 500
+    for ours, exact in zip(fast[0], slow[0]):
+        np.testing.assert_array_equal(ours, exact)
 
 
 @pytest.mark.parametrize("periodic", [False, True])
