@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
+from numba import njit
 
 from rodsim import __version__
 from rodsim.cells import make_cells
@@ -120,8 +121,9 @@ def pile_state(table, meta):
     return rods, box, cells
 
 
+@njit(cache=True)
 def _column_tops(rods, n, box, column_width):
-    """Highest point of the rods over each column of the box (0 where a column is empty).
+    """Highest point of the first ``n`` rods over each column of the box (0 where a column is empty).
 
     Within a column, a rod reaches at most its upper edge line (centre height + slope times the
     distance along x + half its thickness measured vertically) at the column's higher side, and
@@ -129,23 +131,19 @@ def _column_tops(rods, n, box, column_width):
     """
     n_columns = max(1, int(np.ceil(box.width / column_width)))
     tops = np.zeros(n_columns)
-    x, y, c, s = rods.x[:n], rods.y[:n], rods.cos[:n], rods.sin[:n]
-    left, right = x - rods.hx[:n], x + rods.hx[:n]
-    box_top = y + rods.hy[:n]
-    abs_c = np.maximum(np.abs(c), 1e-12)
-    slope = s / np.where(c < 0, -abs_c, abs_c)
-    first = np.floor(left / column_width).astype(np.int64)
-    last = np.floor(right / column_width).astype(np.int64)
-    for offset in range(int((last - first).max(initial=0)) + 1):
-        column = first + offset
-        keep = column <= last
-        lo = np.maximum(column[keep] * column_width, left[keep])
-        hi = np.minimum((column[keep] + 1) * column_width, right[keep])
-        high_x = np.where(slope[keep] > 0, hi, lo)
-        edge = y[keep] + slope[keep] * (high_x - x[keep]) + 0.5 * box.diameter / abs_c[keep]
-        top = np.minimum(box_top[keep], edge)
-        column = column[keep] % n_columns if box.periodic else np.clip(column[keep], 0, n_columns - 1)
-        np.maximum.at(tops, column, top)
+    for i in range(n):
+        x, y, c = rods.x[i], rods.y[i], rods.cos[i]
+        left, right = x - rods.hx[i], x + rods.hx[i]
+        abs_c = max(abs(c), 1e-12)
+        slope = rods.sin[i] / (-abs_c if c < 0 else abs_c)
+        for column in range(int(np.floor(left / column_width)), int(np.floor(right / column_width)) + 1):
+            lo = max(column * column_width, left)
+            hi = min((column + 1) * column_width, right)
+            high_x = hi if slope > 0 else lo
+            edge = y + slope * (high_x - x) + 0.5 * box.diameter / abs_c
+            top = min(y + rods.hy[i], edge)
+            k = column % n_columns if box.periodic else min(max(column, 0), n_columns - 1)
+            tops[k] = max(tops[k], top)
     return tops
 
 

@@ -648,15 +648,17 @@ def attempt_move(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, 
     """
     earlier = np.full(blockers.size, -1, dtype=np.int64)
     return _attempt_move(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, np.empty(candidates.size),
-                         blockers, earlier)
+                         blockers, earlier, True)
 
 
 @njit(cache=True, inline="always")
-def _attempt_move(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, bounds, blockers, earlier):
+def _attempt_move(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, bounds, blockers, earlier,
+                  use_hints):
     """:func:`attempt_move` with the scratch array of :func:`_follow_path`; ``earlier[i]`` is the
-    rod that stopped rod ``i`` before ``blockers[i]`` did (the second hint)."""
-    t, blocker = _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, bounds, blockers[i],
-                              earlier[i])
+    rod that stopped rod ``i`` before ``blockers[i]`` did (the second hint); both are looked at
+    first only if ``use_hints`` (else they are known not to block the first trial pose)."""
+    hint, hint2 = (blockers[i], earlier[i]) if use_hints else (-1, -1)
+    t, blocker = _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, bounds, hint, hint2)
     _record_blocker(i, blocker, blockers, earlier)
     if box.lattice > 0.0 and t < 1.0:
         t = 0.0
@@ -721,18 +723,19 @@ def _settle_moves(active, rods, box, cells, window, energy_tol, max_attempts, ce
     drop_total = 0.0
     accepted = 0
     attempted = 0
+    slot = 0  # attempted % window
     while attempted < max_attempts:
-        slot = attempted % window
         if attempted >= window and drop_total - history[slot] < energy_tol:
             return attempted, accepted, drop_total, True
         history[slot] = drop_total
+        slot = slot + 1 if slot + 1 < window else 0
         i = active[np.random.randint(n_active)]
         r, direction, dtheta = _draw(box)
         blocker = _estimated_blocker(i, r, direction, dtheta, blockers[i], earlier[i], rods, box)
         if blocker == UNSURE or blocker == NO_OVERLAP:
             dx, dy, dtheta = _scaled_move(rods.x[i], rods.y[i], r, direction, dtheta, box)
             moved, drop = _attempt_move(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, bounds,
-                                        blockers, earlier)
+                                        blockers, earlier, blocker == UNSURE)
         else:  # the move stops where it starts
             _record_blocker(i, blocker, blockers, earlier)
             moved, drop = False, 0.0
