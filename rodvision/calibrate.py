@@ -4,8 +4,8 @@
    width measured beside the lines found (step 2) best agrees with the trial; lines found on
    the bright lines alone, or on the dark rod bodies too for thin rods whose line is faint
    (:func:`coarse_diameter_px`). The window each trial looks at grows where it holds too few
-   long lines, most cut by its edges (long rods). The search runs up from the fourth trial,
-   stops once past the rods' width, and runs the three smallest trials only where they may
+   long lines, most cut by its edges (long rods). The search runs up from the fifth trial,
+   stops once past the rods' width, and runs the four smallest trials only where they may
    change the guess.
 2. The diameter proper, rim to rim: the detector is run at that guess without a length prior
    (its lines found on the bright lines alone or with the dark bodies too, whichever measures
@@ -107,8 +107,11 @@ COARSE_PATIENCE = 1
 #: was a fifth of the coarse search's time; the 3.25 px trial changed none where the guess's
 #: lines lie side by side (``SINGLE_RODS_SIDE_BY_SIDE``), and was a fifth of the calibration's
 #: time on the benchmark photo; the 4.23 px trial, run the same way, changed no calibration of
-#: the grid (D and L identical on its 72 photos) and was a fifth of what was left.
-COARSE_FIRST_TRIAL = 3
+#: the grid (D and L identical on its 72 photos) and was a fifth of what was left; the 5.49 px
+#: trial (upsampled 1.66 times, three looks), run the same way, changed no guess of the grid's 72
+#: photos nor of 120 others (the same conditions and scales, other piles), and was 29 % of the
+#: calibration of the benchmark photo (8 px/D, where the 7.14 and 9.28 px trials settle it).
+COARSE_FIRST_TRIAL = 4
 #: A coarse guess is the width of single rods, not of bundles of thinner ones, where at least
 #: this many lines lie side by side one of its widths apart (:func:`_most_side_by_side`: rods
 #: touch their neighbours, bundles seldom do). Without the 3.25 px trial, on the calibration
@@ -272,7 +275,7 @@ def coarse_diameter_px(image, mask=None, darkness=None):
     trials = coarse_trials(image, mask, darkness)
     guess = _guess_from_trials(trials)
     for smallest in range(COARSE_FIRST_TRIAL, 0, -1):
-        if not _thinner_may_matter(trials, guess, COARSE_DIAMETERS_PX[smallest]):
+        if not _thinner_may_matter(trials, guess, *COARSE_DIAMETERS_PX[[smallest, smallest - 1]]):
             break
         for look, trial in _coarse_trial(image, mask, darkness, COARSE_DIAMETERS_PX[smallest - 1]).items():
             if trial is not None:
@@ -283,12 +286,13 @@ def coarse_diameter_px(image, mask=None, darkness=None):
     return guess
 
 
-def _thinner_may_matter(trials, guess, smallest_d):
-    """Whether a trial thinner than the smallest run (``smallest_d``) may change the coarse
-    guess: unless the best of the bright lines' trials (:func:`_best_trial`) agrees with itself,
-    the guess lies more than ``NEAR_AGREEMENT_LOG`` above ``smallest_d``, at least
-    ``SINGLE_RODS_SIDE_BY_SIDE`` lines lie side by side one guessed width apart (single rods, not
-    bundles), and the trial of ``smallest_d`` found fewer long lines than another with each look.
+def _thinner_may_matter(trials, guess, smallest_d, thinner_d):
+    """Whether the trial ``thinner_d``, the next below the smallest run (``smallest_d``), may
+    change the coarse guess: unless the best of the bright lines' trials (:func:`_best_trial`)
+    agrees with itself, the guess lies more than ``NEAR_AGREEMENT_LOG`` above ``thinner_d`` (so
+    that it cannot nearly agree with the rods' width), at least ``SINGLE_RODS_SIDE_BY_SIDE``
+    lines lie side by side one guessed width apart (single rods, not bundles), and the trial of
+    ``smallest_d`` found fewer long lines than another with each look.
 
     A guess resting on support alone may change with the support of a thinner trial: on a clean
     3 px/D photo of alpha-30 rods, the 2.5 and 3.25 px trials found 65 and 66 of the bright
@@ -296,7 +300,7 @@ def _thinner_may_matter(trials, guess, smallest_d):
     measured beside bundles of rods, on 55, outweighed it, and the guess was 9.25 px, not 3.2.
     """
     on_lines = _best_trial(trials["lines"])
-    if guess is None or on_lines is None or not on_lines[1] or np.log(guess / smallest_d) <= NEAR_AGREEMENT_LOG:
+    if guess is None or on_lines is None or not on_lines[1] or np.log(guess / thinner_d) <= NEAR_AGREEMENT_LOG:
         return True
     if _most_side_by_side(trials["lines"] + trials["bodies"], guess) < SINGLE_RODS_SIDE_BY_SIDE:
         return True  # bundles of thin rods, maybe: only the thinner trials resolve their rods

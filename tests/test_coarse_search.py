@@ -37,17 +37,27 @@ def test_search_stops_at_the_first_trial_past_an_agreeing_width():
 
 
 def test_thinner_trials_are_run_only_where_they_may_change_the_guess():
-    smallest_d = ON_LINES[0][0]
+    smallest_d, thinner_d = ON_LINES[0][0], 3.25
     bodies = [_trial(4.23, 45, 2.82), _trial(7.14, 92, 16.1)]
-    assert not calibrate._thinner_may_matter({"lines": ON_LINES, "bodies": bodies}, 8.13, smallest_d)
-    assert calibrate._thinner_may_matter({"lines": ON_LINES, "bodies": bodies}, None, smallest_d)
-    assert calibrate._thinner_may_matter({"lines": ON_LINES, "bodies": bodies}, 5.0, smallest_d)
+    assert not calibrate._thinner_may_matter({"lines": ON_LINES, "bodies": bodies}, 8.13, smallest_d, thinner_d)
+    assert calibrate._thinner_may_matter({"lines": ON_LINES, "bodies": bodies}, None, smallest_d, thinner_d)
     most_at_smallest = [_trial(4.23, 140, 3.26), _trial(7.14, 92, 16.1)]
-    assert calibrate._thinner_may_matter({"lines": ON_LINES, "bodies": most_at_smallest}, 8.13, smallest_d)
+    assert calibrate._thinner_may_matter({"lines": ON_LINES, "bodies": most_at_smallest}, 8.13, smallest_d,
+                                         thinner_d)
     # Lines that seldom lie side by side one guessed width apart may be along bundles of thinner
     # rods, which only the thinner trials resolve.
     apart = ON_LINES[:-1] + [_trial(7.14, 70, 8.13)]
-    assert calibrate._thinner_may_matter({"lines": apart, "bodies": bodies}, 8.13, smallest_d)
+    assert calibrate._thinner_may_matter({"lines": apart, "bodies": bodies}, 8.13, smallest_d, thinner_d)
+
+
+def test_a_thinner_trial_is_run_where_it_may_nearly_agree_with_the_guess():
+    # The benchmark photo's trials from 7.14 px up: the 7.14 px trial measures 8.13 px, agreeing
+    # with itself; the 5.49 px trial, more than NEAR_AGREEMENT_LOG below 8.13 px, is not needed.
+    on_lines = ON_LINES[2:] + [_trial(9.28, 116, 13.06)]
+    trials = {"lines": on_lines, "bodies": on_lines}
+    assert not calibrate._thinner_may_matter(trials, 8.13, 7.14, 5.49)
+    # A guess within NEAR_AGREEMENT_LOG of the thinner trial may be that trial's own width.
+    assert calibrate._thinner_may_matter(trials, 7.0, 7.14, 5.49)
 
 
 @pytest.fixture
@@ -76,10 +86,27 @@ def test_search_of_wide_rods_runs_none_of_the_three_smallest_trials_nor_far_past
     diameter_px, _, info = estimate_rod_size_px(image, mask)
     assert diameter_px == pytest.approx(px_per_d, rel=0.06)
     assert info["coarse_diameter_px"] == pytest.approx(px_per_d, rel=0.1)
-    # Not the 2.5, 3.25 or 4.23 px trial: the 5.49 px trial is the smallest.
+    # Not the 2.5, 3.25 or 4.23 px trial. (The 5.49 px trial is run: the 7.14 px trial found the
+    # most long lines of the dark bodies' look.)
     assert min(trials_run) == pytest.approx(calibrate.COARSE_DIAMETERS_PX[3])
     # The largest trial run is the first one step (1.3 times) or more wider than the rods.
     assert px_per_d * 1.1 < max(trials_run) < px_per_d * 1.3**2
+
+
+# Photos of wide rods whose width the 7.14 px trial measures, agreeing with itself, as in WIDE.
+AGREEING = {"clean": (8.0, 8.0, 250, "clean", 1), "typical": (8.0, 20.0, 250, "typical", 1)}
+
+
+@pytest.mark.parametrize("pile", AGREEING.values(), ids=AGREEING.keys())
+def test_search_of_wide_rods_measured_at_a_trial_runs_none_of_the_four_smallest_trials(pile, trials_run):
+    px_per_d, alpha, n_rods, condition, seed = pile
+    image, mask = _photo_in_cell(alpha, n_rods, px_per_d, condition, seed=seed)
+    diameter_px, _, info = estimate_rod_size_px(image, mask)
+    assert diameter_px == pytest.approx(px_per_d, rel=0.03)
+    assert info["coarse_diameter_px"] == pytest.approx(px_per_d, rel=0.03)
+    # The search runs up from the 7.14 px trial; the 5.49 px one, more than NEAR_AGREEMENT_LOG
+    # below the rods' width, does not nearly agree with it, and is not run.
+    assert trials_run[0] == min(trials_run) == pytest.approx(calibrate.COARSE_DIAMETERS_PX[4])
 
 
 # Photos of thin rods side by side whose calibration once went wrong: in bundles of three;
