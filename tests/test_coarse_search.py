@@ -36,6 +36,17 @@ def test_search_stops_at_the_first_trial_past_an_agreeing_width():
     assert not calibrate._past_the_rods(unsure, None)
 
 
+def test_search_stops_at_its_first_trial_where_the_rods_are_thinner():
+    # The 7.14 px trial on the bundled clean sample photo (5 px/D) measures 4.97 px: the rods are
+    # thinner than every trial up the grid.
+    assert calibrate._thinner_than_the_search([_trial(7.14, 99, 4.97)])
+    assert not calibrate._thinner_than_the_search([_trial(7.14, 74, 8.13)])
+    assert not calibrate._thinner_than_the_search([_trial(7.14, 74, 6.0)])  # nearly agreeing
+    assert not calibrate._thinner_than_the_search([])
+    # Only the search's first trial tells.
+    assert not calibrate._thinner_than_the_search([_trial(7.14, 74, 8.13), _trial(9.28, 116, 5.0)])
+
+
 def test_thinner_trials_are_run_only_where_they_may_change_the_guess():
     smallest_d, thinner_d = ON_LINES[0][0], 3.25
     bodies = [_trial(4.23, 45, 2.82), _trial(7.14, 92, 16.1)]
@@ -107,6 +118,16 @@ def test_search_of_wide_rods_measured_at_a_trial_runs_none_of_the_four_smallest_
     # The search runs up from the 7.14 px trial; the 5.49 px one, more than NEAR_AGREEMENT_LOG
     # below the rods' width, does not nearly agree with it, and is not run.
     assert trials_run[0] == min(trials_run) == pytest.approx(calibrate.COARSE_DIAMETERS_PX[4])
+
+
+def test_search_of_thin_rods_runs_no_trial_above_the_first(trials_run):
+    # A clean 5 px/D photo: the 7.14 px trial measures the rods well under its own width; the
+    # search runs down from there, not up (it once ran the 9.28 and 12.07 px trials too).
+    image, mask = _photo_in_cell(12.0, 250, 5.0, "clean")
+    diameter_px, _, info = estimate_rod_size_px(image, mask)
+    assert diameter_px == pytest.approx(5.0, rel=0.03)
+    assert info["coarse_diameter_px"] == pytest.approx(5.0, rel=0.03)
+    assert trials_run[0] == max(trials_run) == pytest.approx(calibrate.COARSE_DIAMETERS_PX[4])
 
 
 # Photos of thin rods side by side whose calibration once went wrong: in bundles of three;
