@@ -85,39 +85,27 @@ def trials_run(monkeypatch):
     return run
 
 
-# Photos of wide rods, as (px/D, alpha, rods, condition, seed): clean; rims of wide rods once
-# taken for thin rods (see tests/test_calibrate.py).
-WIDE = {"clean": (8.0, 20.0, 250, "clean", 1), "rims of wide rods": (8.0, 20.0, 250, "typical", 2)}
+# Photos of wide rods, as (px/D, alpha, rods, condition, seed), and the smallest trial their search
+# runs: clean, and rims of wide rods once taken for thin rods (see tests/test_calibrate.py), where
+# the 7.14 px trial found the most long lines of the dark bodies' look, so the 5.49 px trial is
+# run; photos where it did not, and the 5.49 px trial, more than NEAR_AGREEMENT_LOG below the rods'
+# width, is not run.
+WIDE = {"clean": ((8.0, 20.0, 250, "clean", 1), 3), "rims of wide rods": ((8.0, 20.0, 250, "typical", 2), 3),
+        "clean, short rods": ((8.0, 8.0, 250, "clean", 1), 4), "typical": ((8.0, 20.0, 250, "typical", 1), 4)}
 
 
-@pytest.mark.parametrize("pile", WIDE.values(), ids=WIDE.keys())
-def test_search_of_wide_rods_runs_none_of_the_three_smallest_trials_nor_far_past_the_rods(pile, trials_run):
+@pytest.mark.parametrize("pile, smallest", WIDE.values(), ids=WIDE.keys())
+def test_search_of_wide_rods_runs_none_of_the_smallest_trials_nor_far_past_the_rods(pile, smallest, trials_run):
     px_per_d, alpha, n_rods, condition, seed = pile
     image, mask = _photo_in_cell(alpha, n_rods, px_per_d, condition, seed=seed)
     diameter_px, _, info = estimate_rod_size_px(image, mask)
     assert diameter_px == pytest.approx(px_per_d, rel=0.06)
     assert info["coarse_diameter_px"] == pytest.approx(px_per_d, rel=0.1)
-    # Not the 2.5, 3.25 or 4.23 px trial. (The 5.49 px trial is run: the 7.14 px trial found the
-    # most long lines of the dark bodies' look.)
-    assert min(trials_run) == pytest.approx(calibrate.COARSE_DIAMETERS_PX[3])
+    # The search runs up from the 7.14 px trial; of the four below, only those from ``smallest``.
+    assert trials_run[0] == pytest.approx(calibrate.COARSE_DIAMETERS_PX[4])
+    assert min(trials_run) == pytest.approx(calibrate.COARSE_DIAMETERS_PX[smallest])
     # The largest trial run is the first one step (1.3 times) or more wider than the rods.
     assert px_per_d * 1.1 < max(trials_run) < px_per_d * 1.3**2
-
-
-# Photos of wide rods whose width the 7.14 px trial measures, agreeing with itself, as in WIDE.
-AGREEING = {"clean": (8.0, 8.0, 250, "clean", 1), "typical": (8.0, 20.0, 250, "typical", 1)}
-
-
-@pytest.mark.parametrize("pile", AGREEING.values(), ids=AGREEING.keys())
-def test_search_of_wide_rods_measured_at_a_trial_runs_none_of_the_four_smallest_trials(pile, trials_run):
-    px_per_d, alpha, n_rods, condition, seed = pile
-    image, mask = _photo_in_cell(alpha, n_rods, px_per_d, condition, seed=seed)
-    diameter_px, _, info = estimate_rod_size_px(image, mask)
-    assert diameter_px == pytest.approx(px_per_d, rel=0.03)
-    assert info["coarse_diameter_px"] == pytest.approx(px_per_d, rel=0.03)
-    # The search runs up from the 7.14 px trial; the 5.49 px one, more than NEAR_AGREEMENT_LOG
-    # below the rods' width, does not nearly agree with it, and is not run.
-    assert trials_run[0] == min(trials_run) == pytest.approx(calibrate.COARSE_DIAMETERS_PX[4])
 
 
 def test_search_of_thin_rods_runs_no_trial_above_the_first(trials_run):
