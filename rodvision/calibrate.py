@@ -5,8 +5,8 @@
    the bright lines alone, or on the dark rod bodies too for thin rods whose line is faint
    (:func:`coarse_diameter_px`). The window each trial looks at grows where it holds too few
    long lines, most cut by its edges (long rods). The search runs up from the fifth trial,
-   stops once past the rods' width, and runs the four smallest trials only where they may
-   change the guess.
+   stops once past the rods' width (at once where that trial measures them much thinner than
+   itself), and runs the four smallest trials only where they may change the guess.
 2. The diameter proper, rim to rim: the detector is run at that guess without a length prior
    (its lines found on the bright lines alone or with the dark bodies too, whichever measures
    nearer the guess: :func:`lines_and_diameter_px`); across each line it finds, the photo
