@@ -49,9 +49,12 @@ def _grow_regions(rows, cols, x_px, y_px, direction_rad, order, shape, reach_px,
     queue = np.empty(n, np.int64)
     n_labels = 0
     cos_tol = np.cos(tol_rad)
-    # Each point's direction vector, computed once (a point is looked at by all its neighbours).
+    # Each point's direction vector and its doubled-angle vector, computed once (a point is
+    # looked at by all its neighbours); pixel axes, y down.
     dir_x = np.cos(direction_rad)
     dir_y = -np.sin(direction_rad)
+    double_x = np.cos(2.0 * direction_rad)
+    double_y = -np.sin(2.0 * direction_rad)
     for seed in order:
         if label[seed] >= 0:
             continue
@@ -64,7 +67,7 @@ def _grow_regions(rows, cols, x_px, y_px, direction_rad, order, shape, reach_px,
         sx, sy = x_px[seed], y_px[seed]
         mean_x, mean_y = sx / s0, sy / s0
         sxx, syy, sxy = sx * sx, sy * sy, sx * sy
-        c2, s2 = np.cos(2.0 * direction_rad[seed]), np.sin(2.0 * direction_rad[seed])
+        c2, s2 = double_x[seed], double_y[seed]
         ux, uy = dir_x[seed], dir_y[seed]
         while head < tail:
             k = queue[head]
@@ -86,20 +89,33 @@ def _grow_regions(rows, cols, x_px, y_px, direction_rad, order, shape, reach_px,
                 sxx += x_px[j] * x_px[j]
                 syy += y_px[j] * y_px[j]
                 sxy += x_px[j] * y_px[j]
-                c2 += np.cos(2.0 * direction_rad[j])
-                s2 += np.sin(2.0 * direction_rad[j])
+                c2 += double_x[j]
+                s2 += double_y[j]
                 mean_x, mean_y = sx / s0, sy / s0
                 cxx = sxx / s0 - mean_x**2
                 cyy = syy / s0 - mean_y**2
                 cxy = sxy / s0 - mean_x * mean_y
                 if cxx + cyy > min_spread_px2:
-                    theta = 0.5 * np.arctan2(2.0 * cxy, cxx - cyy)
-                    ux, uy = np.cos(theta), np.sin(theta)
+                    ux, uy = _half_angle(cxx - cyy, 2.0 * cxy)
                 else:
-                    theta = 0.5 * np.arctan2(s2, c2)
-                    ux, uy = np.cos(theta), -np.sin(theta)
+                    ux, uy = _half_angle(c2, s2)
         n_labels += 1
     return label
+
+
+@numba.njit(cache=True)
+def _half_angle(a, b):
+    """A unit vector (either sign) at half the angle of the vector (``a``, ``b``), that is
+    along ``atan2(b, a) / 2``, by the half-angle formulas (two square roots instead of
+    ``atan2``, ``cos`` and ``sin``); (1, 0) for the zero vector. Of the two vectors along the
+    half angle, (a + r, b) and (b, r - a) (r the length of (a, b)), the one without
+    cancellation."""
+    r = np.sqrt(a * a + b * b)
+    x, y = (a + r, b) if a >= 0.0 else (b, r - a)
+    norm = np.sqrt(x * x + y * y)
+    if norm == 0.0:
+        return 1.0, 0.0
+    return x / norm, y / norm
 
 
 def group_ridge_points(points, shape, diameter_px):

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from rodvision.segments import _strongest_first
+from rodvision.segments import _half_angle, _strongest_first
 
 
 def test_strongest_first_is_the_stable_argsort_of_minus_the_values():
@@ -19,3 +19,18 @@ def test_strongest_first_is_the_stable_argsort_of_minus_the_values():
 def test_strongest_first_of_no_values_is_empty():
     assert _strongest_first(np.zeros(0, np.float32)).size == 0
 
+
+
+def test_half_angle_is_the_unit_vector_along_half_the_angle():
+    rng = np.random.default_rng(5)
+    vectors = [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0), (-1.0, 1e-300), (-1.0, -1e-300), (-3.0, 0.0)]
+    vectors += [tuple(v) for v in rng.normal(size=(200, 2)) * 10.0 ** rng.uniform(-8, 8, (200, 1))]
+    for a, b in vectors:
+        ux, uy = _half_angle(a, b)
+        half = 0.5 * np.arctan2(b, a)
+        assert abs(np.hypot(ux, uy) - 1.0) < 1e-15
+        assert abs(ux * np.sin(half) - uy * np.cos(half)) < 1e-15  # parallel, either sign
+
+
+def test_half_angle_of_the_zero_vector_is_the_x_axis():
+    assert _half_angle(0.0, 0.0) == (1.0, 0.0)
