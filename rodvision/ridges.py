@@ -14,7 +14,6 @@ import cv2
 import numba
 import numpy as np
 
-from rodsim.rodtable import normalize_angle_deg
 
 #: Standard deviation of the Gaussian of the ridge filter, in rod diameters.
 RIDGE_SIGMA_D = 0.1
@@ -423,8 +422,9 @@ def ridge_points(field, low, high, flank_px, min_drop, mask=None, inside=None, o
     Returns
     -------
     dict of numpy.ndarray
-        ``row``, ``col`` (pixel), ``x_px``, ``y_px`` (sub-pixel centre), ``direction_deg``
-        (line direction as seen, in (-90, 90]), ``strength``.
+        ``row``, ``col`` (pixel), ``x_px``, ``y_px`` (sub-pixel centre),
+        ``normal_x``, ``normal_y`` (unit normal across the line, pixel axes, y down; float32),
+        ``strength``.
     """
     centre, rows, cols = _centres(field.strength, field.normal_x, field.normal_y, field.offset_px, np.float32(low),
                                   mask)
@@ -440,14 +440,12 @@ def ridge_points(field, low, high, flank_px, min_drop, mask=None, inside=None, o
     reaches_high = np.zeros(n_labels, bool)
     reaches_high[label[strength[flanked] >= high]] = True
     keep = np.flatnonzero(flanked)[reaches_high[label]]
-    rows, cols, nx, ny, offset, strength = (values[keep] for values in (rows, cols, nx, ny, offset, strength))
-    # The line runs perpendicular to the normal: (-ny, nx) in pixels; angle as seen has y up.
-    direction_deg = normalize_angle_deg(np.rad2deg(np.arctan2(-nx.astype(np.float64), -ny.astype(np.float64))))
     return {
-        "row": rows,
-        "col": cols,
+        "row": rows[keep],
+        "col": cols[keep],
         "x_px": x_px[keep],
         "y_px": y_px[keep],
-        "direction_deg": direction_deg,
-        "strength": strength,
+        "normal_x": nx[keep],
+        "normal_y": ny[keep],
+        "strength": strength[keep],
     }

@@ -41,20 +41,19 @@ def _neighbours(rows, cols, shape, reach_px):
 
 
 @numba.njit(cache=True)
-def _grow_regions(rows, cols, x_px, y_px, direction_rad, order, shape, reach_px, max_offset_px, tol_rad, min_spread_px2):
-    """Label ridge points by region growing; returns a segment label per point (-1: none)."""
+def _grow_regions(rows, cols, x_px, y_px, dir_x, dir_y, order, shape, reach_px, max_offset_px, tol_rad, min_spread_px2):
+    """Label ridge points by region growing; returns a segment label per point (-1: none).
+    ``dir_x``, ``dir_y``: the unit direction of each point's line (either sign)."""
     start, found = _neighbours(rows, cols, shape, reach_px)
     n = rows.size
     label = -np.ones(n, np.int64)
     queue = np.empty(n, np.int64)
     n_labels = 0
     cos_tol = np.cos(tol_rad)
-    # Each point's direction vector and its doubled-angle vector, computed once (a point is
-    # looked at by all its neighbours); pixel axes, y down.
-    dir_x = np.cos(direction_rad)
-    dir_y = -np.sin(direction_rad)
-    double_x = np.cos(2.0 * direction_rad)
-    double_y = -np.sin(2.0 * direction_rad)
+    # Each point's direction vector at twice its angle, computed once (a point is looked at by
+    # all its neighbours); the same for either sign of the direction.
+    double_x = dir_x * dir_x - dir_y * dir_y
+    double_y = 2.0 * dir_x * dir_y
     for seed in order:
         if label[seed] >= 0:
             continue
@@ -124,7 +123,8 @@ def group_ridge_points(points, shape, diameter_px):
     Parameters
     ----------
     points : dict of numpy.ndarray
-        As returned by :func:`rodvision.ridges.ridge_points`.
+        As returned by :func:`rodvision.ridges.ridge_points` (``row``, ``col``, ``x_px``,
+        ``y_px``, ``normal_x``, ``normal_y``, ``strength``).
     shape : tuple of int
         Image shape.
     diameter_px : float
@@ -139,12 +139,16 @@ def group_ridge_points(points, shape, diameter_px):
     order = _strongest_first(points["strength"])
     reach_px = 1 if diameter_px < 6 else 2
     max_offset_px = max(0.8, 0.15 * diameter_px)
+    # The line runs across its normal.
+    nx, ny = points["normal_x"].astype(np.float64), points["normal_y"].astype(np.float64)
+    norm = np.hypot(nx, ny)
     return _grow_regions(
         points["row"].astype(np.int64, copy=False),
         points["col"].astype(np.int64, copy=False),
         points["x_px"].astype(np.float64, copy=False),
         points["y_px"].astype(np.float64, copy=False),
-        np.deg2rad(points["direction_deg"]).astype(np.float64, copy=False),
+        -ny / norm,
+        nx / norm,
         order,
         tuple(int(v) for v in shape),
         reach_px,
