@@ -321,19 +321,35 @@ def sample_bilinear(image, x_px, y_px):
     """Bilinear samples of a float32 image at pixel positions (arrays of one shape); beyond the
     border the nearest edge pixel is used."""
     x_px = np.asarray(x_px, dtype=np.float32)
-    shape = x_px.shape
     n = x_px.size
     if n == 0:
-        return np.zeros(shape, np.float32)
-    width = min(n, 4096)  # cv2.remap wants 2-D maps of bounded width
-    rows = -(-n // width)
-    map_x = np.zeros(rows * width, np.float32)
-    map_y = np.zeros(rows * width, np.float32)
+        return np.zeros(x_px.shape, np.float32)
+    map_x, map_y = _sample_maps(n)
     map_x[:n] = x_px.ravel()
     map_y[:n] = np.asarray(y_px, dtype=np.float32).ravel()
-    out = cv2.remap(np.asarray(image, dtype=np.float32), map_x.reshape(rows, width), map_y.reshape(rows, width),
+    return _remap(image, map_x, map_y)[:n].reshape(x_px.shape)
+
+
+#: Width of the 2-D maps that :func:`_remap` hands to ``cv2.remap`` (which bounds it).
+_MAP_WIDTH = 4096
+
+
+def _sample_maps(n):
+    """Flat float32 maps for ``n`` (at least 1) sample positions of :func:`_remap`, the first
+    ``n`` entries for the caller to fill, the rest (up to a whole row of the map) zero."""
+    size = -(-n // _MAP_WIDTH) * _MAP_WIDTH if n > _MAP_WIDTH else n
+    map_x, map_y = np.empty(size, np.float32), np.empty(size, np.float32)
+    map_x[n:], map_y[n:] = 0.0, 0.0
+    return map_x, map_y
+
+
+def _remap(image, map_x, map_y):
+    """Bilinear samples (flat, float32) of ``image`` at the positions of the maps of
+    :func:`_sample_maps`; beyond the border the nearest edge pixel is used."""
+    width = min(map_x.size, _MAP_WIDTH)
+    out = cv2.remap(np.asarray(image, dtype=np.float32), map_x.reshape(-1, width), map_y.reshape(-1, width),
                     cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-    return out.ravel()[:n].reshape(shape)
+    return out.ravel()
 
 
 def _flank_drop(smoothed, x_px, y_px, nx, ny, flank_px, inside=None, one_rim_px=0.0):
@@ -341,22 +357,31 @@ def _flank_drop(smoothed, x_px, y_px, nx, ny, flank_px, inside=None, one_rim_px=
     along their normals ``nx``, ``ny``, than at the points: the lesser of the two sides, but the
     lower side (greater y) at the points of lines along the floor (:func:`_along_floor`; with
     ``inside`` only)."""
-    steps = (0.0, -flank_px, flank_px)
-    xs, ys = np.stack([x_px + step * nx for step in steps]), np.stack([y_px + step * ny for step in steps])
-    centre, before, after = sample_bilinear(smoothed, xs, ys)
+    n = x_px.size
+    if n == 0:
+        return np.zeros(0, np.float32)
+    # The centres, then the flanks before (minus the step along the normal) and after, each
+    # position rounded once to float32.
+    map_x, map_y = _sample_maps(3 * n)
+    for position, centre, step in ((map_x, x_px, flank_px * nx), (map_y, y_px, flank_px * ny)):
+        position[:n] = centre
+        np.subtract(centre, step, out=position[n:2 * n], casting="unsafe")
+        np.add(centre, step, out=position[2 * n:3 * n], casting="unsafe")
+    centre, before, after = _remap(smoothed, map_x, map_y)[:3 * n].reshape(3, n)
     rim = np.maximum(before, after)
     if inside is not None:
         lower = np.where(ny > 0, after, before)
-        rim = np.where(_along_floor(inside, xs, ys, nx, ny, flank_px, one_rim_px), lower, rim)
+        inside_at = _remap(inside, map_x, map_y)[:3 * n].reshape(3, n)
+        rim = np.where(_along_floor(inside_at, nx, ny, flank_px, one_rim_px), lower, rim)
     return centre - rim
 
 
-def _along_floor(inside, xs, ys, nx, ny, flank_px, one_rim_px):
-    """Which points (centres and flanks ``xs``, ``ys`` as in :func:`_flank_drop`) lie on lines
-    within 45 degrees of level, closer than ``one_rim_px`` to the region's outside (``inside``:
-    an image of the distance from it, pixels), with their lower flank nearer it than the upper
-    by more than ``flank_px``: along the floor, not along a wall."""
-    inside_centre, inside_before, inside_after = sample_bilinear(inside, xs, ys)
+def _along_floor(inside_at, nx, ny, flank_px, one_rim_px):
+    """Which points lie on lines within 45 degrees of level, closer than ``one_rim_px`` to the
+    region's outside, with their lower flank nearer it than the upper by more than
+    ``flank_px``: along the floor, not along a wall. ``inside_at``: the distance from the
+    outside (pixels) at the centres and flanks, as sampled by :func:`_flank_drop`."""
+    inside_centre, inside_before, inside_after = inside_at
     down = ny > 0
     inside_lower, inside_upper = np.where(down, inside_after, inside_before), np.where(down, inside_before, inside_after)
     return (inside_centre < one_rim_px) & (inside_lower < inside_upper - flank_px) & (np.abs(ny) > np.abs(nx))
@@ -386,26 +411,84 @@ def noise_units(noise, sigma_px, zoom=1):
 @numba.njit(cache=True)
 def _centres(strength, normal_x, normal_y, offset, low, mask):
     """The pixels stronger than ``low`` (and in ``mask``, if given) whose line through their
-    sub-pixel centre crosses their square: an image, 1 there and 0 elsewhere (uint8), and their
-    rows and columns in raster order."""
+    sub-pixel centre crosses their square, in raster order: their rows and columns, sub-pixel
+    centres ``x_px``, ``y_px`` (float64 of the float32 offset along the normal), normals and
+    strengths."""
     rows, cols = strength.shape
-    out = np.zeros((rows, cols), np.uint8)
+    is_centre = np.zeros((rows, cols), np.bool_)
     n = 0
     for r in range(rows):
         for c in range(cols):
             if mask is not None and not mask[r, c]:
                 continue
             if strength[r, c] > low and abs(offset[r, c]) <= 0.5 * (abs(normal_x[r, c]) + abs(normal_y[r, c])):
-                out[r, c] = 1
+                is_centre[r, c] = True
                 n += 1
     centre_rows, centre_cols = np.empty(n, np.int64), np.empty(n, np.int64)
+    x_px, y_px = np.empty(n), np.empty(n)
+    nx, ny, centre_strength = np.empty(n, np.float32), np.empty(n, np.float32), np.empty(n, np.float32)
     k = 0
     for r in range(rows):
         for c in range(cols):
-            if out[r, c]:
+            if is_centre[r, c]:
                 centre_rows[k], centre_cols[k] = r, c
+                nx[k], ny[k], centre_strength[k] = normal_x[r, c], normal_y[r, c], strength[r, c]
+                x_px[k] = c + np.float64(offset[r, c] * nx[k])
+                y_px[k] = r + np.float64(offset[r, c] * ny[k])
                 k += 1
-    return out, centre_rows, centre_cols
+    return centre_rows, centre_cols, x_px, y_px, nx, ny, centre_strength
+
+
+@numba.njit(cache=True)
+def _in_groups_reaching(rows, cols, member, reaches):
+    """Which points (in raster order, rows and columns ``rows``, ``cols``) are ``member`` points
+    of an 8-connected group of member points any of which ``reaches``; the groups are found by
+    union-find over the points, each joined to its member neighbours to the left and in the row
+    above."""
+    n = rows.size
+    parent = np.arange(n)
+    above_start, above_end, row_start, p = 0, 0, 0, 0
+    for k in range(n):
+        if k == 0 or rows[k] != rows[k - 1]:
+            above_start, above_end = (row_start, k) if k > 0 and rows[k] == rows[k - 1] + 1 else (k, k)
+            row_start, p = k, above_start
+        if not member[k]:
+            continue
+        if k > row_start and cols[k - 1] == cols[k] - 1 and member[k - 1]:
+            _join(parent, k, k - 1)
+        while p < above_end and cols[p] < cols[k] - 1:
+            p += 1
+        q = p
+        while q < above_end and cols[q] <= cols[k] + 1:
+            if member[q]:
+                _join(parent, k, q)
+            q += 1
+    group_reaches = np.zeros(n, np.bool_)
+    for k in range(n):
+        if member[k] and reaches[k]:
+            group_reaches[_root(parent, k)] = True
+    keep = np.zeros(n, np.bool_)
+    for k in range(n):
+        keep[k] = member[k] and group_reaches[_root(parent, k)]
+    return keep
+
+
+@numba.njit(cache=True)
+def _root(parent, k):
+    """The root of ``k``'s tree in the union-find forest ``parent`` (halving the path)."""
+    while parent[k] != k:
+        parent[k] = parent[parent[k]]
+        k = parent[k]
+    return k
+
+
+@numba.njit(cache=True)
+def _join(parent, i, j):
+    """Join the trees of ``i`` and ``j`` in the union-find forest ``parent`` (the lower root
+    becomes the root)."""
+    i, j = _root(parent, i), _root(parent, j)
+    if i != j:
+        parent[max(i, j)] = min(i, j)
 
 
 def ridge_points(field, low, high, flank_px, min_drop, mask=None, inside=None, one_rim_px=0.0):
@@ -426,20 +509,11 @@ def ridge_points(field, low, high, flank_px, min_drop, mask=None, inside=None, o
         ``normal_x``, ``normal_y`` (unit normal across the line, pixel axes, y down; float32),
         ``strength``.
     """
-    centre, rows, cols = _centres(field.strength, field.normal_x, field.normal_y, field.offset_px, np.float32(low),
-                                  mask)
-    nx, ny, offset, strength = (values[rows, cols]
-                                for values in (field.normal_x, field.normal_y, field.offset_px, field.strength))
-    x_px, y_px = cols + offset * nx, rows + offset * ny
+    rows, cols, x_px, y_px, nx, ny, strength = _centres(field.strength, field.normal_x, field.normal_y,
+                                                        field.offset_px, np.float32(low), mask)
     drop = _flank_drop(field.smoothed, x_px, y_px, nx, ny, flank_px, inside, one_rim_px)
-    centre[rows[drop < min_drop], cols[drop < min_drop]] = 0
-    flanked = drop >= min_drop
-    n_labels, labels = cv2.connectedComponents(centre, connectivity=8)
-    label = labels[rows[flanked], cols[flanked]]
     # A group is kept if its peak strength reaches ``high``: if any of its points does.
-    reaches_high = np.zeros(n_labels, bool)
-    reaches_high[label[strength[flanked] >= high]] = True
-    keep = np.flatnonzero(flanked)[reaches_high[label]]
+    keep = _in_groups_reaching(rows, cols, drop >= min_drop, strength >= high)
     return {
         "row": rows[keep],
         "col": cols[keep],
