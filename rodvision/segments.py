@@ -236,12 +236,9 @@ def fit_segments(points, label, min_points=3):
     dx, dy = kept["x_px"] - mx[label], kept["y_px"] - my[label]
     along = dx * ux[label] + dy * uy[label]
     across = -dx * uy[label] + dy * ux[label]
-    s_min = np.full(n_labels, np.inf)
-    s_max = np.full(n_labels, -np.inf)
-    np.minimum.at(s_min, label, along)
-    np.maximum.at(s_max, label, along)
+    s_min, s_max = group_range(label, along, n_labels)
     residual = np.sqrt(np.bincount(label, across * across, n_labels) / np.maximum(count, 1))
-    strength = pd.Series(kept["strength"].astype(float)).groupby(label).median().reindex(range(n_labels)).to_numpy()
+    strength = _group_medians(label, kept["strength"].astype(float), n_labels)
     mid = 0.5 * (s_min + s_max)
     table = pd.DataFrame(
         {
@@ -256,6 +253,64 @@ def fit_segments(points, label, min_points=3):
         }
     )
     return table[table["n_points"] >= min_points].reset_index(drop=True)
+
+
+@numba.njit(cache=True)
+def group_range(label, values, n_labels):
+    """The least and greatest of the values (no NaN) of each group ``0 .. n_labels - 1``
+    (``label``: the group of each value); inf and -inf for an empty group."""
+    low, high = np.full(n_labels, np.inf), np.full(n_labels, -np.inf)
+    for i in range(label.size):
+        low[label[i]] = min(low[label[i]], values[i])
+        high[label[i]] = max(high[label[i]], values[i])
+    return low, high
+
+
+@numba.njit(cache=True)
+def _group_medians(label, values, n_labels):
+    """The median of the values (float64, no NaN) of each group ``0 .. n_labels - 1``
+    (``label``: the group of each value), as ``np.median`` gives it; NaN for an empty group."""
+    start = np.zeros(n_labels + 1, np.int64)
+    for g in label:
+        start[g + 1] += 1
+    start = np.cumsum(start)
+    by_group = np.empty(label.size)  # the values, group after group
+    filled = start[:-1].copy()
+    for i in range(label.size):
+        by_group[filled[label[i]]] = values[i]
+        filled[label[i]] += 1
+    medians = np.full(n_labels, np.nan)
+    for g in range(n_labels):
+        size = start[g + 1] - start[g]
+        if size:
+            group = by_group[start[g]:start[g + 1]]
+            half = size // 2
+            medians[g] = _select(group, half) if size % 2 else (_select(group, half - 1) + group[half:].min()) / 2
+    return medians
+
+
+@numba.njit(cache=True)
+def _select(values, k):
+    """The ``k``-th smallest of ``values`` (no NaN), by Wirth's selection in place: afterwards it
+    is ``values[k]``, none after it smaller."""
+    low, high = 0, values.size - 1
+    while low < high:
+        pivot = values[k]
+        i, j = low, high
+        while i <= j:
+            while values[i] < pivot:
+                i += 1
+            while pivot < values[j]:
+                j -= 1
+            if i <= j:
+                values[i], values[j] = values[j], values[i]
+                i += 1
+                j -= 1
+        if j < k:
+            low = i
+        if k < i:
+            high = j
+    return values[k]
 
 
 def _angle_as_seen_deg(ux, uy):

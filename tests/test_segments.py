@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from rodvision.segments import _half_angle, _strongest_first
+from rodvision.segments import _group_medians, _half_angle, _select, _strongest_first, group_range
 
 
 def test_strongest_first_is_the_stable_argsort_of_minus_the_values():
@@ -34,3 +34,30 @@ def test_half_angle_is_the_unit_vector_along_half_the_angle():
 
 def test_half_angle_of_the_zero_vector_is_the_x_axis():
     assert _half_angle(0.0, 0.0) == (1.0, 0.0)
+
+
+def test_group_medians_and_ranges_are_those_of_each_group():
+    rng = np.random.default_rng(6)
+    n_labels = 40
+    label = rng.integers(0, n_labels - 3, 3000)  # the last three groups empty
+    values = rng.normal(size=label.size).round(1)  # many ties
+    values[label == 5] = 2.5  # a group of one value
+    medians = _group_medians(label, values, n_labels)
+    low, high = group_range(label, values, n_labels)
+    for g in range(n_labels):
+        members = values[label == g]
+        if members.size:
+            assert medians[g] == np.median(members)
+            assert (low[g], high[g]) == (members.min(), members.max())
+        else:
+            assert np.isnan(medians[g]) and (low[g], high[g]) == (np.inf, -np.inf)
+
+
+def test_select_is_the_kth_smallest():
+    rng = np.random.default_rng(7)
+    for size in (1, 2, 5, 64, 301):
+        values = rng.integers(0, 10, size).astype(float)
+        for k in (0, size // 2, size - 1):
+            shuffled = rng.permutation(values)
+            assert _select(shuffled, k) == np.sort(values)[k]
+            assert shuffled[k:].min() == shuffled[k] and np.array_equal(np.sort(shuffled), np.sort(values))
