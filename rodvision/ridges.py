@@ -505,7 +505,7 @@ def ridge_points(field, low, high, flank_px, min_drop, mask=None, inside=None, o
     Returns
     -------
     dict of numpy.ndarray
-        ``row``, ``col`` (pixel), ``x_px``, ``y_px`` (sub-pixel centre),
+        ``row``, ``col`` (pixel; in raster order), ``x_px``, ``y_px`` (sub-pixel centre),
         ``normal_x``, ``normal_y`` (unit normal across the line, pixel axes, y down; float32),
         ``strength``.
     """

@@ -20,24 +20,55 @@ DIRECTION_TOL_DEG = 20.0
 def _neighbours(rows, cols, shape, reach_px):
     """The other points within ``reach_px`` rows and columns of each point, row by row: those of
     point ``k`` are ``found[start[k]:start[k + 1]]`` (a compact list, faster to go through
-    than a look-up image around every point)."""
+    than a look-up image around every point).
+
+    The points must be in raster order (by row, then column; no pixel twice), as
+    :func:`rodvision.ridges.ridge_points` gives them. Each point looks up only the half of its
+    window that comes later in raster order (the rest of its row, the rows below): a point's
+    neighbours are then those earlier points that found it, in the order they did, followed by
+    the later ones it found.
+    """
     height, width = shape
     n = rows.size
+    for k in range(1, n):
+        if rows[k] < rows[k - 1] or (rows[k] == rows[k - 1] and cols[k] <= cols[k - 1]):
+            raise ValueError("ridge points not in raster order")
     index = np.full((height, width), -1, np.int32)
     for k in range(n):
         index[rows[k], cols[k]] = k
-    start = np.zeros(n + 1, np.int64)
-    found = np.empty(n * ((2 * reach_px + 1) ** 2 - 1), np.int32)  # pages never written cost nothing
+    later = np.empty(n * (2 * reach_px * (reach_px + 1)), np.int32)  # pages never written cost nothing
+    later_start = np.zeros(n + 1, np.int64)  # point k's later neighbours: later[later_start[k]:later_start[k + 1]]
+    n_earlier = np.zeros(n, np.int64)
     m = 0
     for k in range(n):
-        for r in range(max(rows[k] - reach_px, 0), min(rows[k] + reach_px + 1, height)):
+        for c in range(cols[k] + 1, min(cols[k] + reach_px + 1, width)):  # the rest of its row
+            m = _note_later(index[rows[k], c], later, m, n_earlier)
+        for r in range(rows[k] + 1, min(rows[k] + reach_px + 1, height)):  # the rows below
             for c in range(max(cols[k] - reach_px, 0), min(cols[k] + reach_px + 1, width)):
-                j = index[r, c]
-                if j >= 0 and j != k:
-                    found[m] = j
-                    m += 1
-        start[k + 1] = m
+                m = _note_later(index[r, c], later, m, n_earlier)
+        later_start[k + 1] = m
+    start = np.zeros(n + 1, np.int64)
+    start[1:] = np.cumsum(n_earlier + np.diff(later_start))
+    found = np.empty(start[n], np.int32)
+    earlier_placed = start[:-1].copy()
+    for k in range(n):
+        for i in range(later_start[k], later_start[k + 1]):
+            found[earlier_placed[later[i]]] = k
+            earlier_placed[later[i]] += 1
+        for i in range(later_start[k], later_start[k + 1]):
+            found[start[k] + n_earlier[k] + i - later_start[k]] = later[i]
     return start, found
+
+
+@numba.njit(cache=True)
+def _note_later(j, later, m, n_earlier):
+    """For :func:`_neighbours`: note point ``j`` (none if negative) at ``later[m]``, count one more
+    earlier neighbour of it, and return where the next one goes."""
+    if j < 0:
+        return m
+    later[m] = j
+    n_earlier[j] += 1
+    return m + 1
 
 
 @numba.njit(cache=True)
@@ -123,8 +154,8 @@ def group_ridge_points(points, shape, diameter_px):
     Parameters
     ----------
     points : dict of numpy.ndarray
-        As returned by :func:`rodvision.ridges.ridge_points` (``row``, ``col``, ``x_px``,
-        ``y_px``, ``normal_x``, ``normal_y``, ``strength``).
+        As returned by :func:`rodvision.ridges.ridge_points` (``row``, ``col``, in raster
+        order, ``x_px``, ``y_px``, ``normal_x``, ``normal_y``, ``strength``).
     shape : tuple of int
         Image shape.
     diameter_px : float

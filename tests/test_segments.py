@@ -1,8 +1,9 @@
 """Grouping of ridge points into segments (rodvision.segments): fast paths equal their plain forms."""
 
 import numpy as np
+import pytest
 
-from rodvision.segments import _group_medians, _half_angle, _select, _strongest_first, group_range
+from rodvision.segments import _group_medians, _half_angle, _neighbours, _select, _strongest_first, group_range
 
 
 def test_strongest_first_is_the_stable_argsort_of_minus_the_values():
@@ -61,3 +62,19 @@ def test_select_is_the_kth_smallest():
             shuffled = rng.permutation(values)
             assert _select(shuffled, k) == np.sort(values)[k]
             assert shuffled[k:].min() == shuffled[k] and np.array_equal(np.sort(shuffled), np.sort(values))
+
+
+def test_neighbours_are_the_points_of_each_window_row_by_row():
+    rng = np.random.default_rng(8)
+    shape = (30, 45)
+    rows, cols = np.nonzero(rng.random(shape) < 0.3)  # raster order
+    for reach in (1, 2):
+        start, found = _neighbours(rows, cols, shape, reach)
+        for k in range(rows.size):
+            near = np.flatnonzero((np.abs(rows - rows[k]) <= reach) & (np.abs(cols - cols[k]) <= reach))
+            assert np.array_equal(found[start[k]:start[k + 1]], near[near != k])
+
+
+def test_neighbours_want_points_in_raster_order():
+    with pytest.raises(ValueError, match="raster order"):
+        _neighbours(np.array([3, 2]), np.array([0, 0]), (5, 5), 1)
