@@ -233,18 +233,37 @@ def fit_lines(points, label, n_labels):
         Weighted centroid ``mx``, ``my`` and unit axis direction ``ux``, ``uy`` (pixel axes,
         y down) per group (0 and the x axis for an empty group).
     """
-    w = points["strength"].astype(np.float64)
-    x, y = points["x_px"], points["y_px"]
-    weight = np.bincount(label, w, n_labels)
-    weight = np.where(weight > 0, weight, 1.0)
-    mx = np.bincount(label, w * x, n_labels) / weight
-    my = np.bincount(label, w * y, n_labels) / weight
-    dx, dy = x - mx[label], y - my[label]
-    cxx = np.bincount(label, w * dx * dx, n_labels)
-    cyy = np.bincount(label, w * dy * dy, n_labels)
-    cxy = np.bincount(label, w * dx * dy, n_labels)
+    mx, my, cxx, cyy, cxy = _weighted_moments(np.asarray(label), points["strength"].astype(np.float64),
+                                              np.asarray(points["x_px"], np.float64),
+                                              np.asarray(points["y_px"], np.float64), n_labels)
     theta = 0.5 * np.arctan2(2.0 * cxy, cxx - cyy)
     return mx, my, np.cos(theta), np.sin(theta)
+
+
+@numba.njit(cache=True)
+def _weighted_moments(label, w, x, y, n_labels):
+    """For :func:`fit_lines`: per group, the weighted centroid and the weighted second moments
+    about it (``cxx``, ``cyy``, ``cxy``, not normalised), each sum taken in the order of the
+    points (as ``np.bincount`` takes it); an empty or weightless group has weight 1."""
+    for g in label:
+        if g < 0 or g >= n_labels:
+            raise ValueError("label out of range")
+    weight, sum_x, sum_y = np.zeros(n_labels), np.zeros(n_labels), np.zeros(n_labels)
+    for i in range(label.size):
+        weight[label[i]] += w[i]
+        sum_x[label[i]] += w[i] * x[i]
+        sum_y[label[i]] += w[i] * y[i]
+    for g in range(n_labels):
+        if not weight[g] > 0:
+            weight[g] = 1.0
+    mx, my = sum_x / weight, sum_y / weight
+    cxx, cyy, cxy = np.zeros(n_labels), np.zeros(n_labels), np.zeros(n_labels)
+    for i in range(label.size):
+        dx, dy = x[i] - mx[label[i]], y[i] - my[label[i]]
+        cxx[label[i]] += w[i] * dx * dx
+        cyy[label[i]] += w[i] * dy * dy
+        cxy[label[i]] += w[i] * dx * dy
+    return mx, my, cxx, cyy, cxy
 
 
 def fit_segments(points, label, min_points=3):
@@ -264,11 +283,8 @@ def fit_segments(points, label, min_points=3):
     n_labels = int(label.max()) + 1 if label.size else 0
     count = np.bincount(label, minlength=n_labels)
     mx, my, ux, uy = fit_lines(kept, label, n_labels)
-    dx, dy = kept["x_px"] - mx[label], kept["y_px"] - my[label]
-    along = dx * ux[label] + dy * uy[label]
-    across = -dx * uy[label] + dy * ux[label]
-    s_min, s_max = group_range(label, along, n_labels)
-    residual = np.sqrt(np.bincount(label, across * across, n_labels) / np.maximum(count, 1))
+    s_min, s_max, across_sq = _spread_about_lines(label, kept["x_px"], kept["y_px"], mx, my, ux, uy)
+    residual = np.sqrt(across_sq / np.maximum(count, 1))
     strength = _group_medians(label, kept["strength"].astype(float), n_labels)
     mid = 0.5 * (s_min + s_max)
     table = pd.DataFrame(
@@ -287,14 +303,21 @@ def fit_segments(points, label, min_points=3):
 
 
 @numba.njit(cache=True)
-def group_range(label, values, n_labels):
-    """The least and greatest of the values (no NaN) of each group ``0 .. n_labels - 1``
-    (``label``: the group of each value); inf and -inf for an empty group."""
-    low, high = np.full(n_labels, np.inf), np.full(n_labels, -np.inf)
+def _spread_about_lines(label, x, y, mx, my, ux, uy):
+    """For :func:`fit_segments`: per group (``label``: the group of each point), the least and
+    greatest position of its points along its line (through ``mx``, ``my``, along ``ux``,
+    ``uy``; inf and -inf for an empty group) and the sum of their squared distances from it."""
+    n_labels = mx.size
+    s_min, s_max, across_sq = np.full(n_labels, np.inf), np.full(n_labels, -np.inf), np.zeros(n_labels)
     for i in range(label.size):
-        low[label[i]] = min(low[label[i]], values[i])
-        high[label[i]] = max(high[label[i]], values[i])
-    return low, high
+        g = label[i]
+        dx, dy = x[i] - mx[g], y[i] - my[g]
+        along = dx * ux[g] + dy * uy[g]
+        across = -dx * uy[g] + dy * ux[g]
+        s_min[g] = min(s_min[g], along)
+        s_max[g] = max(s_max[g], along)
+        across_sq[g] += across * across
+    return s_min, s_max, across_sq
 
 
 @numba.njit(cache=True)

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from rodvision.segments import _group_medians, _half_angle, _neighbours, _select, _strongest_first, group_range
+from rodvision.segments import (_group_medians, _half_angle, _neighbours, _select, _spread_about_lines,
+                                _strongest_first, _weighted_moments)
 
 
 def test_strongest_first_is_the_stable_argsort_of_minus_the_values():
@@ -37,21 +38,49 @@ def test_half_angle_of_the_zero_vector_is_the_x_axis():
     assert _half_angle(0.0, 0.0) == (1.0, 0.0)
 
 
-def test_group_medians_and_ranges_are_those_of_each_group():
+def test_group_medians_are_those_of_each_group():
     rng = np.random.default_rng(6)
     n_labels = 40
     label = rng.integers(0, n_labels - 3, 3000)  # the last three groups empty
     values = rng.normal(size=label.size).round(1)  # many ties
     values[label == 5] = 2.5  # a group of one value
     medians = _group_medians(label, values, n_labels)
-    low, high = group_range(label, values, n_labels)
     for g in range(n_labels):
         members = values[label == g]
-        if members.size:
-            assert medians[g] == np.median(members)
-            assert (low[g], high[g]) == (members.min(), members.max())
+        assert medians[g] == np.median(members) if members.size else np.isnan(medians[g])
+
+
+def test_moments_and_spread_about_lines_are_their_numpy_sums():
+    """The same sums, in the same order, as np.bincount takes them; an empty group has weight 1
+    and no extent."""
+    rng = np.random.default_rng(10)
+    n_labels = 30
+    label = rng.integers(0, n_labels - 2, 2000)
+    w, x, y = rng.random(label.size), rng.normal(size=label.size) * 50, rng.normal(size=label.size) * 50
+    mx, my, cxx, cyy, cxy = _weighted_moments(label, w, x, y, n_labels)
+    weight = np.bincount(label, w, n_labels)
+    weight = np.where(weight > 0, weight, 1.0)
+    assert np.array_equal(mx, np.bincount(label, w * x, n_labels) / weight)
+    assert np.array_equal(my, np.bincount(label, w * y, n_labels) / weight)
+    dx, dy = x - mx[label], y - my[label]
+    for moment, product in ((cxx, w * dx * dx), (cyy, w * dy * dy), (cxy, w * dx * dy)):
+        assert np.array_equal(moment, np.bincount(label, product, n_labels))
+    theta = rng.uniform(0, np.pi, n_labels)
+    ux, uy = np.cos(theta), np.sin(theta)
+    s_min, s_max, across_sq = _spread_about_lines(label, x, y, mx, my, ux, uy)
+    along, across = dx * ux[label] + dy * uy[label], -dx * uy[label] + dy * ux[label]
+    for g in range(n_labels):
+        members = label == g
+        if members.any():
+            assert (s_min[g], s_max[g]) == (along[members].min(), along[members].max())
         else:
-            assert np.isnan(medians[g]) and (low[g], high[g]) == (np.inf, -np.inf)
+            assert (s_min[g], s_max[g]) == (np.inf, -np.inf)
+    assert np.array_equal(across_sq, np.bincount(label, across * across, n_labels))
+
+
+def test_weighted_moments_want_labels_in_range():
+    with pytest.raises(ValueError, match="out of range"):
+        _weighted_moments(np.array([0, 3]), np.ones(2), np.zeros(2), np.zeros(2), 3)
 
 
 def test_select_is_the_kth_smallest():
