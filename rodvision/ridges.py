@@ -513,7 +513,7 @@ def ridge_points(field, low, high, flank_px, min_drop, mask=None, inside=None, o
                                                         field.offset_px, np.float32(low), mask)
     drop = _flank_drop(field.smoothed, x_px, y_px, nx, ny, flank_px, inside, one_rim_px)
     # A group is kept if its peak strength reaches ``high``: if any of its points does.
-    keep = _in_groups_reaching(rows, cols, drop >= min_drop, strength >= high)
+    keep = np.flatnonzero(_in_groups_reaching(rows, cols, drop >= min_drop, strength >= high))  # faster than the mask
     return {
         "row": rows[keep],
         "col": cols[keep],
