@@ -20,38 +20,71 @@ DIRECTION_TOL_DEG = 20.0
 def _neighbours(rows, cols, shape, reach_px):
     """The other points within ``reach_px`` rows and columns of each point, row by row: those of
     point ``k`` are ``found[start[k]:start[k + 1]]`` (a compact list, faster to go through
-    than a look-up image around every point)."""
+    than a look-up image around every point).
+
+    The points must be in raster order (by row, then column; no pixel twice), as
+    :func:`rodvision.ridges.ridge_points` gives them. Each point looks up only the half of its
+    window that comes later in raster order (the rest of its row, the rows below): a point's
+    neighbours are then those earlier points that found it, in the order they did, followed by
+    the later ones it found.
+    """
     height, width = shape
     n = rows.size
+    for k in range(1, n):
+        if rows[k] < rows[k - 1] or (rows[k] == rows[k - 1] and cols[k] <= cols[k - 1]):
+            raise ValueError("ridge points not in raster order")
     index = np.full((height, width), -1, np.int32)
     for k in range(n):
         index[rows[k], cols[k]] = k
-    start = np.zeros(n + 1, np.int64)
-    found = np.empty(n * ((2 * reach_px + 1) ** 2 - 1), np.int32)  # pages never written cost nothing
+    later = np.empty(n * (2 * reach_px * (reach_px + 1)), np.int32)  # pages never written cost nothing
+    later_start = np.zeros(n + 1, np.int64)  # point k's later neighbours: later[later_start[k]:later_start[k + 1]]
+    n_earlier = np.zeros(n, np.int64)
     m = 0
     for k in range(n):
-        for r in range(max(rows[k] - reach_px, 0), min(rows[k] + reach_px + 1, height)):
+        for c in range(cols[k] + 1, min(cols[k] + reach_px + 1, width)):  # the rest of its row
+            m = _note_later(index[rows[k], c], later, m, n_earlier)
+        for r in range(rows[k] + 1, min(rows[k] + reach_px + 1, height)):  # the rows below
             for c in range(max(cols[k] - reach_px, 0), min(cols[k] + reach_px + 1, width)):
-                j = index[r, c]
-                if j >= 0 and j != k:
-                    found[m] = j
-                    m += 1
-        start[k + 1] = m
+                m = _note_later(index[r, c], later, m, n_earlier)
+        later_start[k + 1] = m
+    start = np.zeros(n + 1, np.int64)
+    start[1:] = np.cumsum(n_earlier + np.diff(later_start))
+    found = np.empty(start[n], np.int32)
+    earlier_placed = start[:-1].copy()
+    for k in range(n):
+        for i in range(later_start[k], later_start[k + 1]):
+            found[earlier_placed[later[i]]] = k
+            earlier_placed[later[i]] += 1
+        for i in range(later_start[k], later_start[k + 1]):
+            found[start[k] + n_earlier[k] + i - later_start[k]] = later[i]
     return start, found
 
 
 @numba.njit(cache=True)
-def _grow_regions(rows, cols, x_px, y_px, direction_rad, order, shape, reach_px, max_offset_px, tol_rad, min_spread_px2):
-    """Label ridge points by region growing; returns a segment label per point (-1: none)."""
+def _note_later(j, later, m, n_earlier):
+    """For :func:`_neighbours`: note point ``j`` (none if negative) at ``later[m]``, count one more
+    earlier neighbour of it, and return where the next one goes."""
+    if j < 0:
+        return m
+    later[m] = j
+    n_earlier[j] += 1
+    return m + 1
+
+
+@numba.njit(cache=True)
+def _grow_regions(rows, cols, x_px, y_px, dir_x, dir_y, order, shape, reach_px, max_offset_px, tol_rad, min_spread_px2):
+    """Label ridge points by region growing; returns a segment label per point (-1: none).
+    ``dir_x``, ``dir_y``: the unit direction of each point's line (either sign)."""
     start, found = _neighbours(rows, cols, shape, reach_px)
     n = rows.size
     label = -np.ones(n, np.int64)
     queue = np.empty(n, np.int64)
     n_labels = 0
     cos_tol = np.cos(tol_rad)
-    # Each point's direction vector, computed once (a point is looked at by all its neighbours).
-    dir_x = np.cos(direction_rad)
-    dir_y = -np.sin(direction_rad)
+    # Each point's direction vector at twice its angle, computed once (a point is looked at by
+    # all its neighbours); the same for either sign of the direction.
+    double_x = dir_x * dir_x - dir_y * dir_y
+    double_y = 2.0 * dir_x * dir_y
     for seed in order:
         if label[seed] >= 0:
             continue
@@ -64,7 +97,7 @@ def _grow_regions(rows, cols, x_px, y_px, direction_rad, order, shape, reach_px,
         sx, sy = x_px[seed], y_px[seed]
         mean_x, mean_y = sx / s0, sy / s0
         sxx, syy, sxy = sx * sx, sy * sy, sx * sy
-        c2, s2 = np.cos(2.0 * direction_rad[seed]), np.sin(2.0 * direction_rad[seed])
+        c2, s2 = double_x[seed], double_y[seed]
         ux, uy = dir_x[seed], dir_y[seed]
         while head < tail:
             k = queue[head]
@@ -86,20 +119,33 @@ def _grow_regions(rows, cols, x_px, y_px, direction_rad, order, shape, reach_px,
                 sxx += x_px[j] * x_px[j]
                 syy += y_px[j] * y_px[j]
                 sxy += x_px[j] * y_px[j]
-                c2 += np.cos(2.0 * direction_rad[j])
-                s2 += np.sin(2.0 * direction_rad[j])
+                c2 += double_x[j]
+                s2 += double_y[j]
                 mean_x, mean_y = sx / s0, sy / s0
                 cxx = sxx / s0 - mean_x**2
                 cyy = syy / s0 - mean_y**2
                 cxy = sxy / s0 - mean_x * mean_y
                 if cxx + cyy > min_spread_px2:
-                    theta = 0.5 * np.arctan2(2.0 * cxy, cxx - cyy)
-                    ux, uy = np.cos(theta), np.sin(theta)
+                    ux, uy = _half_angle(cxx - cyy, 2.0 * cxy)
                 else:
-                    theta = 0.5 * np.arctan2(s2, c2)
-                    ux, uy = np.cos(theta), -np.sin(theta)
+                    ux, uy = _half_angle(c2, s2)
         n_labels += 1
     return label
+
+
+@numba.njit(cache=True)
+def _half_angle(a, b):
+    """A unit vector (either sign) at half the angle of the vector (``a``, ``b``), that is
+    along ``atan2(b, a) / 2``, by the half-angle formulas (two square roots instead of
+    ``atan2``, ``cos`` and ``sin``); (1, 0) for the zero vector. Of the two vectors along the
+    half angle, (a + r, b) and (b, r - a) (r the length of (a, b)), the one without
+    cancellation."""
+    r = np.sqrt(a * a + b * b)
+    x, y = (a + r, b) if a >= 0.0 else (b, r - a)
+    norm = np.sqrt(x * x + y * y)
+    if norm == 0.0:
+        return 1.0, 0.0
+    return x / norm, y / norm
 
 
 def group_ridge_points(points, shape, diameter_px):
@@ -108,7 +154,8 @@ def group_ridge_points(points, shape, diameter_px):
     Parameters
     ----------
     points : dict of numpy.ndarray
-        As returned by :func:`rodvision.ridges.ridge_points`.
+        As returned by :func:`rodvision.ridges.ridge_points` (``row``, ``col``, in raster
+        order, ``x_px``, ``y_px``, ``normal_x``, ``normal_y``, ``strength``).
     shape : tuple of int
         Image shape.
     diameter_px : float
@@ -123,12 +170,16 @@ def group_ridge_points(points, shape, diameter_px):
     order = _strongest_first(points["strength"])
     reach_px = 1 if diameter_px < 6 else 2
     max_offset_px = max(0.8, 0.15 * diameter_px)
+    # The line runs across its normal.
+    nx, ny = points["normal_x"].astype(np.float64), points["normal_y"].astype(np.float64)
+    norm = np.hypot(nx, ny)
     return _grow_regions(
         points["row"].astype(np.int64, copy=False),
         points["col"].astype(np.int64, copy=False),
         points["x_px"].astype(np.float64, copy=False),
         points["y_px"].astype(np.float64, copy=False),
-        np.deg2rad(points["direction_deg"]).astype(np.float64, copy=False),
+        -ny / norm,
+        nx / norm,
         order,
         tuple(int(v) for v in shape),
         reach_px,
@@ -182,18 +233,37 @@ def fit_lines(points, label, n_labels):
         Weighted centroid ``mx``, ``my`` and unit axis direction ``ux``, ``uy`` (pixel axes,
         y down) per group (0 and the x axis for an empty group).
     """
-    w = points["strength"].astype(np.float64)
-    x, y = points["x_px"], points["y_px"]
-    weight = np.bincount(label, w, n_labels)
-    weight = np.where(weight > 0, weight, 1.0)
-    mx = np.bincount(label, w * x, n_labels) / weight
-    my = np.bincount(label, w * y, n_labels) / weight
-    dx, dy = x - mx[label], y - my[label]
-    cxx = np.bincount(label, w * dx * dx, n_labels)
-    cyy = np.bincount(label, w * dy * dy, n_labels)
-    cxy = np.bincount(label, w * dx * dy, n_labels)
+    mx, my, cxx, cyy, cxy = _weighted_moments(np.asarray(label), points["strength"].astype(np.float64),
+                                              np.asarray(points["x_px"], np.float64),
+                                              np.asarray(points["y_px"], np.float64), n_labels)
     theta = 0.5 * np.arctan2(2.0 * cxy, cxx - cyy)
     return mx, my, np.cos(theta), np.sin(theta)
+
+
+@numba.njit(cache=True)
+def _weighted_moments(label, w, x, y, n_labels):
+    """For :func:`fit_lines`: per group, the weighted centroid and the weighted second moments
+    about it (``cxx``, ``cyy``, ``cxy``, not normalised), each sum taken in the order of the
+    points (as ``np.bincount`` takes it); an empty or weightless group has weight 1."""
+    for g in label:
+        if g < 0 or g >= n_labels:
+            raise ValueError("label out of range")
+    weight, sum_x, sum_y = np.zeros(n_labels), np.zeros(n_labels), np.zeros(n_labels)
+    for i in range(label.size):
+        weight[label[i]] += w[i]
+        sum_x[label[i]] += w[i] * x[i]
+        sum_y[label[i]] += w[i] * y[i]
+    for g in range(n_labels):
+        if not weight[g] > 0:
+            weight[g] = 1.0
+    mx, my = sum_x / weight, sum_y / weight
+    cxx, cyy, cxy = np.zeros(n_labels), np.zeros(n_labels), np.zeros(n_labels)
+    for i in range(label.size):
+        dx, dy = x[i] - mx[label[i]], y[i] - my[label[i]]
+        cxx[label[i]] += w[i] * dx * dx
+        cyy[label[i]] += w[i] * dy * dy
+        cxy[label[i]] += w[i] * dx * dy
+    return mx, my, cxx, cyy, cxy
 
 
 def fit_segments(points, label, min_points=3):
@@ -213,15 +283,9 @@ def fit_segments(points, label, min_points=3):
     n_labels = int(label.max()) + 1 if label.size else 0
     count = np.bincount(label, minlength=n_labels)
     mx, my, ux, uy = fit_lines(kept, label, n_labels)
-    dx, dy = kept["x_px"] - mx[label], kept["y_px"] - my[label]
-    along = dx * ux[label] + dy * uy[label]
-    across = -dx * uy[label] + dy * ux[label]
-    s_min = np.full(n_labels, np.inf)
-    s_max = np.full(n_labels, -np.inf)
-    np.minimum.at(s_min, label, along)
-    np.maximum.at(s_max, label, along)
-    residual = np.sqrt(np.bincount(label, across * across, n_labels) / np.maximum(count, 1))
-    strength = pd.Series(kept["strength"].astype(float)).groupby(label).median().reindex(range(n_labels)).to_numpy()
+    s_min, s_max, across_sq = _spread_about_lines(label, kept["x_px"], kept["y_px"], mx, my, ux, uy)
+    residual = np.sqrt(across_sq / np.maximum(count, 1))
+    strength = _group_medians(label, kept["strength"].astype(float), n_labels)
     mid = 0.5 * (s_min + s_max)
     table = pd.DataFrame(
         {
@@ -236,6 +300,71 @@ def fit_segments(points, label, min_points=3):
         }
     )
     return table[table["n_points"] >= min_points].reset_index(drop=True)
+
+
+@numba.njit(cache=True)
+def _spread_about_lines(label, x, y, mx, my, ux, uy):
+    """For :func:`fit_segments`: per group (``label``: the group of each point), the least and
+    greatest position of its points along its line (through ``mx``, ``my``, along ``ux``,
+    ``uy``; inf and -inf for an empty group) and the sum of their squared distances from it."""
+    n_labels = mx.size
+    s_min, s_max, across_sq = np.full(n_labels, np.inf), np.full(n_labels, -np.inf), np.zeros(n_labels)
+    for i in range(label.size):
+        g = label[i]
+        dx, dy = x[i] - mx[g], y[i] - my[g]
+        along = dx * ux[g] + dy * uy[g]
+        across = -dx * uy[g] + dy * ux[g]
+        s_min[g] = min(s_min[g], along)
+        s_max[g] = max(s_max[g], along)
+        across_sq[g] += across * across
+    return s_min, s_max, across_sq
+
+
+@numba.njit(cache=True)
+def _group_medians(label, values, n_labels):
+    """The median of the values (float64, no NaN) of each group ``0 .. n_labels - 1``
+    (``label``: the group of each value), as ``np.median`` gives it; NaN for an empty group."""
+    start = np.zeros(n_labels + 1, np.int64)
+    for g in label:
+        start[g + 1] += 1
+    start = np.cumsum(start)
+    by_group = np.empty(label.size)  # the values, group after group
+    filled = start[:-1].copy()
+    for i in range(label.size):
+        by_group[filled[label[i]]] = values[i]
+        filled[label[i]] += 1
+    medians = np.full(n_labels, np.nan)
+    for g in range(n_labels):
+        size = start[g + 1] - start[g]
+        if size:
+            group = by_group[start[g]:start[g + 1]]
+            half = size // 2
+            medians[g] = _select(group, half) if size % 2 else (_select(group, half - 1) + group[half:].min()) / 2
+    return medians
+
+
+@numba.njit(cache=True)
+def _select(values, k):
+    """The ``k``-th smallest of ``values`` (no NaN), by Wirth's selection in place: afterwards it
+    is ``values[k]``, none after it smaller."""
+    low, high = 0, values.size - 1
+    while low < high:
+        pivot = values[k]
+        i, j = low, high
+        while i <= j:
+            while values[i] < pivot:
+                i += 1
+            while pivot < values[j]:
+                j -= 1
+            if i <= j:
+                values[i], values[j] = values[j], values[i]
+                i += 1
+                j -= 1
+        if j < k:
+            low = i
+        if k < i:
+            high = j
+    return values[k]
 
 
 def _angle_as_seen_deg(ux, uy):
