@@ -324,32 +324,90 @@ def _run_fill(profile, a, b, level):
     return out
 
 
+@numba.njit(cache=True)
+def _positions_along(x, y, chain, mx, my, ux, uy):
+    """Each point's position along its chain's line (centre ``mx``, ``my``, direction ``ux``,
+    ``uy``), and per chain the least and greatest of them (infinite for a chain without points)."""
+    along = np.empty(x.size)
+    s_min = np.full(mx.size, np.inf)
+    s_max = np.full(mx.size, -np.inf)
+    for k in range(x.size):
+        c = chain[k]
+        along[k] = (x[k] - mx[c]) * ux[c] + (y[k] - my[c]) * uy[c]
+        s_min[c] = min(s_min[c], along[k])
+        s_max[c] = max(s_max[c], along[k])
+    return along, s_min, s_max
+
+
+@numba.njit(cache=True)
+def _point_runs(chain, along, run_chain, s_first, s_last, n_chains):
+    """The run of each point's chain that covers the point's position ``along`` the chain's
+    line, from the run's first position ``s_first`` to its last ``s_last``, both included (-1:
+    none). The runs are in order of ``run_chain``, and of position along each chain (as
+    :func:`_cut_runs` gives them), and those of one chain do not overlap."""
+    first_run = np.searchsorted(run_chain, np.arange(n_chains + 1))
+    point_run = np.full(chain.size, -1, np.int64)
+    for k in range(chain.size):
+        lo, hi = first_run[chain[k]], first_run[chain[k] + 1]
+        run = lo + np.searchsorted(s_first[lo:hi], along[k], side="right") - 1
+        if run >= lo and along[k] <= s_last[run]:
+            point_run[k] = run
+    return point_run
+
+
+@numba.njit(cache=True)
+def _sample_positions(mx, my, ux, uy, s_start, n_samples, flank_px):
+    """Where :func:`_line_profiles` samples: along each line (centre ``mx``, ``my``, direction
+    ``ux``, ``uy``) from ``s_start`` in ``n_samples`` steps of ``PROFILE_STEP_PX``, on the line
+    and ``flank_px`` to either side of it (rows 0, 1, 2: offsets 0, -``flank_px``, ``flank_px``
+    along the normal (-uy, ux)); pixel positions ``x``, ``y`` (float32, three rows)."""
+    x = np.empty((3, n_samples.sum()), np.float32)
+    y = np.empty_like(x)
+    k = 0
+    for line in range(n_samples.size):
+        for offset in range(n_samples[line]):
+            s = s_start[line] + offset * PROFILE_STEP_PX
+            on_x, on_y = mx[line] + s * ux[line], my[line] + s * uy[line]
+            for row, step in enumerate((0.0, -flank_px, flank_px)):
+                x[row, k] = on_x + step * -uy[line]
+                y[row, k] = on_y + step * ux[line]
+            k += 1
+    return x, y
+
+
+@numba.njit(cache=True)
+def _spread_profiles(centre, flanks, strength, n_samples, first, total):
+    """The strength (where ``centre`` is flanked, see :func:`_line_profiles`; else 0) and
+    brightness of each line's samples, spread out to the line's place from ``first`` in arrays
+    ``total`` long, zero between the lines."""
+    profile = np.zeros(total)
+    brightness = np.zeros(total)
+    tolerance = np.float32(FLANK_TOLERANCE)
+    k = 0
+    for line in range(n_samples.size):
+        for offset in range(n_samples[line]):
+            if centre[k] > max(flanks[0, k], flanks[1, k]) - tolerance:
+                profile[first[line] + offset] = strength[k]
+            brightness[first[line] + offset] = centre[k]
+            k += 1
+    return profile, brightness
+
+
 def _line_profiles(field, mx, my, ux, uy, s_start, n_samples, flank_px, smoothing):
     """Line strength and brightness sampled along many lines at once.
 
     The strength is the ridge strength where the smoothed photo is brighter there than
-    ``flank_px`` to both sides, else 0: just beyond a rod's tip the ridge filter still answers
-    the rod's dark end, but nothing there is flanked by darker rims. Returns the concatenated
-    strength (smoothed along each line), brightness, and each line's first sample.
+    ``flank_px`` to both sides (less ``FLANK_TOLERANCE``), else 0: just beyond a rod's tip the
+    ridge filter still answers the rod's dark end, but nothing there is flanked by darker rims.
+    Returns the concatenated strength (smoothed along each line), brightness, and each line's
+    first sample.
     """
     first = np.concatenate([[0], np.cumsum(n_samples + PROFILE_GAP)])[:-1]
     total = int(first[-1] + n_samples[-1] + PROFILE_GAP) if len(first) else 0
-    line = np.repeat(np.arange(len(n_samples)), n_samples)
-    offset = np.arange(line.size) - np.repeat(np.cumsum(n_samples) - n_samples, n_samples)
-    s = s_start[line] + offset * PROFILE_STEP_PX
-    x, y = mx[line] + s * ux[line], my[line] + s * uy[line]
-    nx, ny = -uy[line], ux[line]
-
-    def sample(image, step):
-        return sample_bilinear(image, x + step * nx, y + step * ny)
-
-    centre = sample(field.smoothed, 0.0)
-    flanked = centre > np.maximum(sample(field.smoothed, -flank_px), sample(field.smoothed, flank_px)) - FLANK_TOLERANCE
-    where = np.repeat(first, n_samples) + offset
-    profile = np.zeros(total)
-    profile[where] = np.where(flanked, sample(field.strength, 0.0), 0.0)
-    brightness = np.zeros(total)
-    brightness[where] = centre
+    x, y = _sample_positions(mx, my, ux, uy, s_start, n_samples, flank_px)
+    smoothed = sample_bilinear(field.smoothed, x, y)
+    strength = sample_bilinear(field.strength, x[0], y[0])
+    profile, brightness = _spread_profiles(smoothed[0], smoothed[1:], strength, n_samples, first, total)
     return gaussian_filter1d(profile, smoothing, mode="constant"), brightness, first
 
 
@@ -386,17 +444,13 @@ def rods_from_chains(field, points, point_chain, diameter_px, length_px=None, mi
     columns = ["x_px", "y_px", "angle_deg", "length_px", "strength", "fill", "line_level", "residual_px", "n_points",
                "support"]
     keep = point_chain >= 0
-    pts = {name: values[keep] for name, values in points.items()}
+    pts = {name: points[name][keep] for name in ("x_px", "y_px", "strength")}
     chain = point_chain[keep]
     n_chains = int(chain.max()) + 1 if chain.size else 0
     if n_chains == 0:
         return pd.DataFrame(columns=columns, dtype=float)
     mx, my, ux, uy = fit_lines(pts, chain, n_chains)
-    along = (pts["x_px"] - mx[chain]) * ux[chain] + (pts["y_px"] - my[chain]) * uy[chain]
-    s_min = np.full(n_chains, np.inf)
-    s_max = np.full(n_chains, -np.inf)
-    np.minimum.at(s_min, chain, along)
-    np.maximum.at(s_max, chain, along)
+    along, s_min, s_max = _positions_along(pts["x_px"], pts["y_px"], chain, mx, my, ux, uy)
     margin = 1.5 * diameter_px
     inset_px = LINE_END_INSET_D * diameter_px + LINE_END_INSET_PX
     used = np.flatnonzero((s_max - s_min) + 2.0 * margin + 2.0 * inset_px >= min_length_px)
@@ -417,15 +471,8 @@ def rods_from_chains(field, points, point_chain, diameter_px, length_px=None, mi
     run_chain = used[run_line]
     s_first = s_start[run_line] + (run_first - first[run_line]) * PROFILE_STEP_PX
     s_last = s_start[run_line] + (run_last - first[run_line]) * PROFILE_STEP_PX
-    # Each ridge point belongs to the run of its chain that covers its position along the line.
-    order = np.lexsort((s_first, run_chain))
-    run_key_chain, run_key_first = run_chain[order], s_first[order]
-    slot = np.searchsorted(run_key_chain * 1e7 + run_key_first, chain * 1e7 + along, side="right") - 1
-    valid = slot >= 0
-    slot = np.where(valid, slot, 0)
-    run_of_point = order[slot]
-    valid &= (run_chain[run_of_point] == chain) & (along <= s_last[run_of_point])
-    point_run = np.where(valid, run_of_point, -1)
+    point_run = _point_runs(chain, along, run_chain, s_first, s_last, n_chains)
+    valid = point_run >= 0
     n_points = np.bincount(point_run[valid], minlength=run_line.size)
     ok = n_points >= 3
     fx, fy, fux, fuy = fit_lines({name: pts[name][valid] for name in ("x_px", "y_px", "strength")}, point_run[valid], run_line.size)
