@@ -126,7 +126,7 @@ SIZED_BODY_RING_BELOW_PX = 0.5 * ridges.MIN_FILTER_DIAMETER_PX
 #: is moved to one diameter from that line (see :func:`_move_beside`).
 BESIDE_MIN_D = 0.4
 #: The line level is also measured this many diameters across each line, along its normal
-#: (see :func:`_level_beside`): one diameter out, where a neighbour in a bundle lies
+#: (see :func:`_median_along_middle`): one diameter out, where a neighbour in a bundle lies
 #: (:func:`_move_beside`); half a diameter and three quarters out, where the axes and the outer
 #: rims of two rods lie if the line is the seam between them (:func:`_is_seam`).
 BESIDE_OFFSETS_D = {"level_beside_plus": 1.0, "level_beside_minus": -1.0, "level_half_plus": 0.5,
@@ -344,7 +344,7 @@ def _line_candidates(seen, noise, level_image, diameter_px, length_px, mask, zoo
     bright line fades before the rod's tips, the candidates are then stretched over their rods'
     dark bodies (:func:`_extend_to_dark_extent`). With a length prior, the columns of
     :data:`BESIDE_OFFSETS_D` hold the line level at those offsets across each line
-    (:func:`_level_beside`; only :func:`_move_beside` and :func:`_is_seam`, which need the prior,
+    (:func:`_median_along_middle`; only :func:`_move_beside` and :func:`_is_seam`, which need the prior,
     read them). ``inside`` (:func:`_inside_px` of ``mask``, given only on those photos) is where
     the lines are cut and stretched to.
     """
@@ -374,15 +374,10 @@ def _line_candidates(seen, noise, level_image, diameter_px, length_px, mask, zoo
     if length_px and zoom > 1:
         rods = _extend_to_dark_extent(smoothed_level, rods, length_px, inside)
     if length_px:
-        for name, offset_d in BESIDE_OFFSETS_D.items():
-            rods[name] = _level_beside(smoothed_level, rods, offset_d * diameter_px)
+        offsets_px = np.array(list(BESIDE_OFFSETS_D.values())) * diameter_px
+        for name, level in zip(BESIDE_OFFSETS_D, _median_along_middle(smoothed_level, rods, offsets_px)):
+            rods[name] = level
     return rods
-
-
-def _level_beside(smoothed, rods, offset_px):
-    """:func:`_median_along_middle` of ``smoothed`` along each rod's line moved ``offset_px``
-    across it (:func:`_moved_across`)."""
-    return _median_along_middle(smoothed, _moved_across(rods, offset_px))
 
 
 def _moved_across(rods, offset_px):
@@ -473,13 +468,20 @@ def _extend_to_dark_extent(smoothed, rods, length_px, inside=None):
     return rods
 
 
-def _median_along_middle(image, rods):
-    """Median of ``image`` (bilinear samples) along the middle half of each rod's line."""
+def _median_along_middle(image, rods, across_px=0.0):
+    """Median of ``image`` (bilinear samples) along the middle half of each rod's line, the line
+    moved ``across_px`` across itself along its normal (-uy, ux), as :func:`_moved_across` moves
+    it; per rod, or with several offsets ``across_px`` (a 1-D array) one row per offset."""
     theta = np.deg2rad(rods["angle_deg"].to_numpy())
+    offsets_px = np.asarray(across_px, dtype=float)[..., None]
+    if len(rods) == 0:
+        return np.zeros(offsets_px.shape[:-1] + (0,))
+    x = rods["x_px"].to_numpy() + offsets_px * np.sin(theta)
+    y = rods["y_px"].to_numpy() + offsets_px * np.cos(theta)
     along = np.linspace(-0.25, 0.25, 11)[None, :] * rods["length_px"].to_numpy()[:, None]
-    xs = rods["x_px"].to_numpy()[:, None] + along * np.cos(theta)[:, None]
-    ys = rods["y_px"].to_numpy()[:, None] - along * np.sin(theta)[:, None]
-    return np.median(ridges.sample_bilinear(image, xs, ys), axis=1) if len(rods) else np.zeros(0)
+    xs = x[..., None] + along * np.cos(theta)[:, None]
+    ys = y[..., None] - along * np.sin(theta)[:, None]
+    return np.median(ridges.sample_bilinear(image, xs, ys), axis=-1)
 
 
 def _edge_distance_px(mask, rods):
