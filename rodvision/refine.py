@@ -343,16 +343,32 @@ def _positions_along(x, y, chain, mx, my, ux, uy):
 def _point_runs(chain, along, run_chain, s_first, s_last, n_chains):
     """The run of each point's chain that covers the point's position ``along`` the chain's
     line, from the run's first position ``s_first`` to its last ``s_last``, both included (-1:
-    none). The runs are in order of ``run_chain``, and of position along each chain (as
-    :func:`_cut_runs` gives them), and those of one chain do not overlap."""
+    none), and the number of points of each run. The runs are in order of ``run_chain``, and of
+    position along each chain (as :func:`_cut_runs` gives them), and those of one chain do not
+    overlap."""
     first_run = np.searchsorted(run_chain, np.arange(n_chains + 1))
     point_run = np.full(chain.size, -1, np.int64)
+    n_points = np.zeros(run_chain.size, np.int64)
     for k in range(chain.size):
         lo, hi = first_run[chain[k]], first_run[chain[k] + 1]
         run = lo + np.searchsorted(s_first[lo:hi], along[k], side="right") - 1
         if run >= lo and along[k] <= s_last[run]:
             point_run[k] = run
-    return point_run
+            n_points[run] += 1
+    return point_run, n_points
+
+
+@numba.njit(cache=True)
+def _squared_distances(x, y, point_run, mx, my, ux, uy):
+    """Per run, the sum of the squared distances of its points (``point_run``; -1: none) from
+    its line (centre ``mx``, ``my``, direction ``ux``, ``uy``)."""
+    total = np.zeros(mx.size)
+    for k in range(x.size):
+        r = point_run[k]
+        if r >= 0:
+            distance = (x[k] - mx[r]) * uy[r] - (y[k] - my[r]) * ux[r]
+            total[r] += distance * distance
+    return total
 
 
 @numba.njit(cache=True)
@@ -471,21 +487,23 @@ def rods_from_chains(field, points, point_chain, diameter_px, length_px=None, mi
     run_chain = used[run_line]
     s_first = s_start[run_line] + (run_first - first[run_line]) * PROFILE_STEP_PX
     s_last = s_start[run_line] + (run_last - first[run_line]) * PROFILE_STEP_PX
-    point_run = _point_runs(chain, along, run_chain, s_first, s_last, n_chains)
-    valid = point_run >= 0
-    n_points = np.bincount(point_run[valid], minlength=run_line.size)
+    point_run, n_points = _point_runs(chain, along, run_chain, s_first, s_last, n_chains)
+    # Runs of fewer than 3 points are no rods: dropped here, the points' runs renumbered (the
+    # last entry, -1, is that of points of no run).
     ok = n_points >= 3
-    fx, fy, fux, fuy = fit_lines({name: pts[name][valid] for name in ("x_px", "y_px", "strength")}, point_run[valid], run_line.size)
+    point_run = np.append(np.where(ok, np.cumsum(ok) - 1, -1), -1)[point_run]
+    run_chain, a, b, level, s_first, s_last, n_points = (
+        values[ok] for values in (run_chain, a, b, level, s_first, s_last, n_points))
+    valid = point_run >= 0
+    fx, fy, fux, fuy = fit_lines({name: pts[name][valid] for name in ("x_px", "y_px", "strength")}, point_run[valid], run_chain.size)
     flip = fux * ux[run_chain] + fuy * uy[run_chain] < 0
     fux, fuy = np.where(flip, -fux, fux), np.where(flip, -fuy, fuy)
     # The run's midpoint, found on the chain's line, projected onto the run's own line.
     mid = 0.5 * (s_first + s_last)
     cx, cy = mx[run_chain] + mid * ux[run_chain], my[run_chain] + mid * uy[run_chain]
     t = (cx - fx) * fux + (cy - fy) * fuy
-    px, py, pr = pts["x_px"][valid], pts["y_px"][valid], point_run[valid]
-    distance_sq = ((px - fx[pr]) * fuy[pr] - (py - fy[pr]) * fux[pr]) ** 2
-    residual = np.sqrt(np.bincount(pr, distance_sq, run_line.size) / np.maximum(n_points, 1))
-    table = pd.DataFrame({
+    residual = np.sqrt(_squared_distances(pts["x_px"], pts["y_px"], point_run, fx, fy, fux, fuy) / n_points)
+    return pd.DataFrame({
         "x_px": fx + t * fux,
         "y_px": fy + t * fuy,
         "angle_deg": _angle_as_seen_deg(fux, fuy),
@@ -497,4 +515,3 @@ def rods_from_chains(field, points, point_chain, diameter_px, length_px=None, mi
         "n_points": n_points,
         "support": n_points / np.maximum(s_last - s_first, 1.0),
     })
-    return table[ok].reset_index(drop=True)
