@@ -115,8 +115,16 @@ def _cells_of(px, py, cell_px):
     cy = np.floor((py - py.min()) / cell_px).astype(np.int64)
     width = cx.max() + 3
     key = cy * width + cx + 1
-    order = np.argsort(key, kind="mergesort")
-    first = np.searchsorted(key[order], np.arange((cy.max() + 2) * width + 1))
+    # A counting sort (stable, so each cell's points keep their order).
+    first = np.zeros((cy.max() + 2) * width + 1, np.int64)
+    for k in key:
+        first[k] += 1
+    first = np.cumsum(first) - first
+    order = np.empty(key.size, np.int64)
+    place = first.copy()
+    for p in range(key.size):
+        order[place[key[p]]] = p
+        place[key[p]] += 1
     return key, order, first, width
 
 
@@ -197,17 +205,20 @@ def _join_chains(n, i, j, apart):
     """Chain labels of ``n`` segments joined along the links ``i``, ``j`` in their order, a link
     being skipped where it would put two segments of ``apart`` (per segment, the set of those it
     must not share a chain with) into one chain."""
-    members = [[k] for k in range(n)]
     label = np.arange(n)
+    # The segments of each chain of several (a segment alone is the chain of its own label): a
+    # list per segment would cost more than the joins on photos with few links.
+    members = {}
     for a, b in zip(i.tolist(), j.tolist()):
-        la, lb = label[a], label[b]
-        if len(members[la]) < len(members[lb]):
+        la, lb = int(label[a]), int(label[b])
+        if len(members.get(la, (la,))) < len(members.get(lb, (lb,))):
             la, lb = lb, la
-        if la == lb or any(label[q] == la for p in members[lb] for q in apart.get(p, ())):
+        joined = members.get(lb, [lb])
+        if la == lb or any(label[q] == la for p in joined for q in apart.get(p, ())):
             continue
-        label[members[lb]] = la
-        members[la].extend(members[lb])
-        members[lb] = []
+        label[joined] = la
+        members[la] = members.get(la, [la]) + joined
+        members.pop(lb, None)
     return np.unique(label, return_inverse=True)[1]
 
 
