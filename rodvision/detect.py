@@ -662,8 +662,10 @@ def _drop_overlaps(rods, diameter_px, length_px=None, slit_cut=MAX_LINE_LEVEL):
     diameter) lines are neither stretched nor moved by one diameter, which would set the
     spacing being measured.
     """
-    rods = _drop_clashing(rods, _rank(rods), diameter_px, _cross)
-    rods, dropped_by = _clash_winners(rods, _rank(rods), diameter_px, _side_by_side)
+    rods, crossed_by, near = _clash_winners(rods, _rank(rods), diameter_px, _cross)
+    # The lines kept stay in rank order, and their near pairs are among those found.
+    rods, near = rods[crossed_by < 0].reset_index(drop=True), _near_pairs_kept(near, crossed_by < 0, diameter_px)
+    dropped_by = _first_clashes(near, diameter_px, _side_by_side)
     if not length_px:
         return rods[dropped_by < 0]
     rods = _take_longer_ends(rods, dropped_by, diameter_px, length_px)
@@ -672,7 +674,7 @@ def _drop_overlaps(rods, diameter_px, length_px=None, slit_cut=MAX_LINE_LEVEL):
     if moved.any() or seams.any():
         rods = pd.concat([rods[((dropped_by < 0) | moved) & ~seams], *_seam_sides(rods[seams], diameter_px)],
                          ignore_index=True)
-        rods, dropped_by = _clash_winners(rods, _rank(rods), diameter_px, _side_by_side)
+        rods, dropped_by, _ = _clash_winners(rods, _rank(rods), diameter_px, _side_by_side)
     return rods[dropped_by < 0]
 
 
@@ -808,27 +810,44 @@ def _lines_and_near_pairs(rods, diameter_px):
     return lines, np.minimum(pairs[:, 0], pairs[:, 1]), np.maximum(pairs[:, 0], pairs[:, 1])
 
 
-def _drop_clashing(rods, rank, diameter_px, clashes):
-    """The rods sorted by decreasing ``rank``, without those that ``clashes`` (a function of
-    the lines' geometry and a pair of index arrays, see :func:`_cross`) with a better one kept."""
-    rods, dropped_by = _clash_winners(rods, rank, diameter_px, clashes)
-    return rods[dropped_by < 0]
+def _near_pairs_kept(near, kept, diameter_px):
+    """:func:`_lines_and_near_pairs` of the rows ``kept`` (renumbered from 0), from ``near``,
+    those of all rows: the pairs of rows kept, within the reach the lines kept set."""
+    lines, i, j = near
+    lines = tuple(values[kept] for values in lines)
+    both = kept[i] & kept[j]
+    if not both.any():
+        return lines, i[both], j[both]
+    renumbered = np.cumsum(kept) - 1
+    i, j = renumbered[i[both]], renumbered[j[both]]
+    x, y, reach_px = lines[0], lines[1], 2.0 * lines[4].max() + diameter_px
+    within = (x[j] - x[i]) ** 2 + (y[j] - y[i]) ** 2 <= reach_px**2
+    return lines, i[within], j[within]
 
 
 def _clash_winners(rods, rank, diameter_px, clashes):
-    """The rods sorted by decreasing ``rank`` (rows renumbered from 0) and, per rod, the row of
-    the first better rod kept that ``clashes`` with it (-1: it is kept), see :func:`_drop_clashing`."""
+    """The rods sorted by decreasing ``rank`` (rows renumbered from 0), per rod the row of the
+    first better rod kept that ``clashes`` with it (:func:`_first_clashes`), and the sorted
+    rods' lines and near pairs (:func:`_lines_and_near_pairs`)."""
     rods = rods.iloc[np.argsort(-rank, kind="stable")].reset_index(drop=True)
-    dropped_by = np.full(len(rods), -1)
-    lines, i, j = _lines_and_near_pairs(rods, diameter_px)  # i ranks higher
+    near = _lines_and_near_pairs(rods, diameter_px)
+    return rods, _first_clashes(near, diameter_px, clashes), near
+
+
+def _first_clashes(near, diameter_px, clashes):
+    """Per line of ``near`` (lines in decreasing rank and their near pairs ``i < j``, see
+    :func:`_lines_and_near_pairs`), the first better line kept that ``clashes`` (a function of
+    the lines' geometry and a pair of index arrays, see :func:`_cross`) with it (-1: it is kept)."""
+    lines, i, j = near  # i ranks higher
+    dropped_by = np.full(len(lines[0]), -1)
     if len(i) == 0:
-        return rods, dropped_by
+        return dropped_by
     clash = clashes(*lines, i, j, diameter_px)
     order = np.lexsort((j[clash], i[clash]))
     for a, b in zip(i[clash][order], j[clash][order]):
         if dropped_by[a] < 0 and dropped_by[b] < 0:
             dropped_by[b] = a
-    return rods, dropped_by
+    return dropped_by
 
 
 def _is_parallel(ux, uy, i, j):
