@@ -94,3 +94,14 @@ def test_near_pairs_of_the_lines_kept_are_those_found_among_them(seed):
     for got, expected in zip(lines, expected_lines):
         assert np.array_equal(got, expected)
     assert set(zip(i.tolist(), j.tolist())) == set(zip(expected_i.tolist(), expected_j.tolist()))
+
+
+@pytest.mark.parametrize("n", [1, 3, 11])
+def test_row_medians_are_numpys_medians_ties_included(n):
+    rng = np.random.default_rng(n)
+    samples = rng.random((500, n)).astype(np.float32)
+    samples[::3, 0] = samples[::3, -1]
+    samples[::5] = np.round(samples[::5] * 3.0) / 3.0  # few values, many ties
+    got = detect._row_medians(samples)
+    assert got.dtype == np.float32
+    assert np.array_equal(got, np.median(samples, axis=1))
