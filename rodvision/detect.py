@@ -451,22 +451,36 @@ def _extend_to_dark_extent(smoothed, rods, length_px, inside=None):
     x, y = rods["x_px"].to_numpy(), rods["y_px"].to_numpy()
     level = rods["line_level"].to_numpy()
     cut = level + DARK_FRACTION * (1.0 - level)
-    moves = []
-    for sign in (-1.0, 1.0):
-        s = sign * (0.5 * length[:, None] + steps[None, :])
-        xs, ys = x[:, None] + s * ux[:, None], y[:, None] + s * uy[:, None]
-        bright = (ridges.sample_bilinear(smoothed, xs, ys) >= cut[:, None]) | (steps[None, :] > reach[:, None])
-        if inside is not None:
-            bright |= ridges.sample_bilinear(inside, xs, ys) < 0.5  # the rod ends at the edge
-        # The body ends one step before the first bright step out.
-        moves.append(steps[np.argmax(bright, axis=1)] - 1.0)
-    back, front = moves
+    # The body ends one step before the first bright step out.
+    back, front = (steps[_first_bright_steps(smoothed, inside, x, y, sign * ux, sign * uy, 0.5 * length, steps, cut, reach)]
+                   - 1.0 for sign in (-1.0, 1.0))
     stretch = (back < reach) & (front < reach) & (back + front <= reach)
     back, front = np.where(stretch, back, 0.0), np.where(stretch, front, 0.0)
     rods["x_px"] = x + 0.5 * (front - back) * ux
     rods["y_px"] = y + 0.5 * (front - back) * uy
     rods["length_px"] = length + back + front
     return rods
+
+
+def _first_bright_steps(smoothed, inside, x, y, ux, uy, start, steps, cut, reach):
+    """Per line (centre ``x``, ``y``), the first of ``steps`` out along ``ux``, ``uy`` from
+    ``start`` where ``smoothed`` is at least ``cut``, or beyond ``reach``, or outside ``inside``
+    (if given; see :func:`_extend_to_dark_extent`). Walked a few steps at a time (more each
+    time) for the lines whose end is still not found: most bodies end within a few steps."""
+    first = np.zeros(len(x), np.intp)
+    todo = np.arange(len(x))
+    done, size = 0, 8
+    while todo.size:
+        chunk = steps[done:done + size]
+        s = start[todo, None] + chunk[None, :]
+        xs, ys = x[todo, None] + s * ux[todo, None], y[todo, None] + s * uy[todo, None]
+        bright = (ridges.sample_bilinear(smoothed, xs, ys) >= cut[todo, None]) | (chunk[None, :] > reach[todo, None])
+        if inside is not None:
+            bright |= ridges.sample_bilinear(inside, xs, ys) < 0.5  # the rod ends at the edge
+        found = bright.any(axis=1)
+        first[todo[found]] = done + np.argmax(bright[found], axis=1)
+        todo, done, size = todo[~found], done + size, 2 * size
+    return first
 
 
 def _median_along_middle(image, rods, across_px=0.0):

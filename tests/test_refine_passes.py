@@ -1,13 +1,15 @@
-"""The numba passes of rodvision.refine and the pair bookkeeping of rodvision.detect against
-plain numpy (each written the obvious way), on random inputs: positions along the chains, each
-point's run, the grid of segment ends, the line levels beside the lines, and the near pairs of
-the lines kept after the crossing clashes."""
+"""The numba passes of rodvision.refine and the bookkeeping of rodvision.detect against plain
+numpy (each written the obvious way), on random inputs: positions along the chains, each
+point's run, the grid of segment ends, the line levels beside the lines, the medians of their
+samples, the near pairs of the lines kept after the crossing clashes, and the walk out to the
+end of a rod's dark body."""
 
 import numpy as np
 import pandas as pd
 import pytest
 
 from rodvision import detect, refine
+from rodvision.ridges import sample_bilinear
 
 
 @pytest.mark.parametrize("seed", [1, 2])
@@ -105,3 +107,28 @@ def test_row_medians_are_numpys_medians_ties_included(n):
     got = detect._row_medians(samples)
     assert got.dtype == np.float32
     assert np.array_equal(got, np.median(samples, axis=1))
+
+
+@pytest.mark.parametrize("with_inside", [False, True])
+def test_first_bright_steps_are_those_of_every_step_sampled_at_once(with_inside):
+    rng = np.random.default_rng(4)
+    n = 300
+    smoothed = rng.random((120, 120)).astype(np.float32) * 0.3
+    smoothed[rng.random((120, 120)) < 0.05] = 1.0  # bright specks here and there
+    inside = np.ones((120, 120), np.float32)
+    inside[:, :10] = 0.0
+    x, y = rng.uniform(0, 120, n), rng.uniform(0, 120, n)
+    theta = rng.uniform(0, np.pi, n)
+    ux, uy, start = np.cos(theta), np.sin(theta), rng.uniform(0, 10, n)
+    reach = rng.uniform(0, 60, n)
+    steps = np.arange(1.0, np.ceil(reach.max()) + 2.0)
+    cut = rng.uniform(0.2, 0.9, n)
+    inside = inside if with_inside else None
+    got = detect._first_bright_steps(smoothed, inside, x, y, ux, uy, start, steps, cut, reach)
+    s = start[:, None] + steps[None, :]
+    xs, ys = x[:, None] + s * ux[:, None], y[:, None] + s * uy[:, None]
+    bright = (sample_bilinear(smoothed, xs, ys) >= cut[:, None]) | (steps[None, :] > reach[:, None])
+    if with_inside:
+        bright |= sample_bilinear(inside, xs, ys) < 0.5
+    assert np.array_equal(got, np.argmax(bright, axis=1))
+    assert (got > 8).any()  # some lines walked on past the first few steps
