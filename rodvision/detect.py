@@ -442,7 +442,6 @@ def _extend_to_dark_extent(smoothed, rods, length_px, inside=None):
     """
     if rods.empty:
         return rods
-    rods = rods.copy()
     length = rods["length_px"].to_numpy()
     reach = np.maximum(length_px - length, 0.0)  # how far the two ends may move out together
     steps = np.arange(1.0, np.ceil(reach.max()) + 2.0)
@@ -456,10 +455,8 @@ def _extend_to_dark_extent(smoothed, rods, length_px, inside=None):
                    - 1.0 for sign in (-1.0, 1.0))
     stretch = (back < reach) & (front < reach) & (back + front <= reach)
     back, front = np.where(stretch, back, 0.0), np.where(stretch, front, 0.0)
-    rods["x_px"] = x + 0.5 * (front - back) * ux
-    rods["y_px"] = y + 0.5 * (front - back) * uy
-    rods["length_px"] = length + back + front
-    return rods
+    return rods.assign(x_px=x + 0.5 * (front - back) * ux, y_px=y + 0.5 * (front - back) * uy,
+                       length_px=length + back + front)
 
 
 def _first_bright_steps(smoothed, inside, x, y, ux, uy, start, steps, cut, reach):
