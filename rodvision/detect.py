@@ -50,7 +50,8 @@ FLANK_NOISE_UNITS = 0.5
 #: rim, and that rim blurs into the background at 3 px/D. (Along the walls, where the mirrored
 #: wall leaves a dark seam, one rim joined the lines of rods standing on one another there.)
 ONE_RIM_EDGE_D = 1.0
-#: Large photos are processed in tiles with cores this many pixels wide (of the filter's grid).
+#: Photos of more pixels than a square this many pixels wide (of the filter's grid) are processed
+#: in tiles with cores that wide (see :func:`rod_candidates`).
 TILE_CORE_PX = 2048
 #: Illumination is estimated over blocks of this many diameters (at least).
 BACKGROUND_BLOCK_D = 8.0
@@ -247,12 +248,15 @@ def rod_candidates(image, diameter_px, length_px=None, mask=None):
 
     A large photo is processed in overlapping tiles (so memory stays bounded): each tile's
     candidates are kept where their centre lies in the tile's own core, and the overlap is wide
-    enough to hold a whole rod around any such centre.
+    enough to hold a whole rod around any such centre. A photo of no more pixels than a tile's
+    core is processed whole, whatever its shape (a tile with its overlap holds more): on the
+    benchmark photo of ``benchmarks/detect_speed.py`` (1632 x 2163 px) a second tile, of the
+    115 rows beyond the first core and the overlap above them, cost a tenth of the detection.
     """
     zoom = ridges.filter_zoom(diameter_px)
     core_px = max(int(TILE_CORE_PX / zoom), 64)
     height, width = image.shape
-    if height <= core_px + 1 and width <= core_px + 1:
+    if height * width <= (core_px + 1) ** 2:
         return _tile_candidates(image, diameter_px, length_px, mask)
     overlap_px = int(np.ceil((length_px or 0.0) / 2.0 + 3.0 * diameter_px + BACKGROUND_BLOCK_D * diameter_px))
     found = []
