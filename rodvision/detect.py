@@ -25,6 +25,7 @@ Pixel coordinates: origin at the centre of the top-left pixel, y down; ``angle_d
 from dataclasses import dataclass, field
 
 import cv2
+import numba
 import numpy as np
 import pandas as pd
 from scipy.spatial import cKDTree
@@ -49,7 +50,8 @@ FLANK_NOISE_UNITS = 0.5
 #: rim, and that rim blurs into the background at 3 px/D. (Along the walls, where the mirrored
 #: wall leaves a dark seam, one rim joined the lines of rods standing on one another there.)
 ONE_RIM_EDGE_D = 1.0
-#: Large photos are processed in tiles with cores this many pixels wide (of the filter's grid).
+#: Photos of more pixels than a square this many pixels wide (of the filter's grid) are processed
+#: in tiles with cores that wide (see :func:`rod_candidates`).
 TILE_CORE_PX = 2048
 #: Illumination is estimated over blocks of this many diameters (at least).
 BACKGROUND_BLOCK_D = 8.0
@@ -126,7 +128,7 @@ SIZED_BODY_RING_BELOW_PX = 0.5 * ridges.MIN_FILTER_DIAMETER_PX
 #: is moved to one diameter from that line (see :func:`_move_beside`).
 BESIDE_MIN_D = 0.4
 #: The line level is also measured this many diameters across each line, along its normal
-#: (see :func:`_level_beside`): one diameter out, where a neighbour in a bundle lies
+#: (see :func:`_median_along_middle`): one diameter out, where a neighbour in a bundle lies
 #: (:func:`_move_beside`); half a diameter and three quarters out, where the axes and the outer
 #: rims of two rods lie if the line is the seam between them (:func:`_is_seam`).
 BESIDE_OFFSETS_D = {"level_beside_plus": 1.0, "level_beside_minus": -1.0, "level_half_plus": 0.5,
@@ -246,12 +248,15 @@ def rod_candidates(image, diameter_px, length_px=None, mask=None):
 
     A large photo is processed in overlapping tiles (so memory stays bounded): each tile's
     candidates are kept where their centre lies in the tile's own core, and the overlap is wide
-    enough to hold a whole rod around any such centre.
+    enough to hold a whole rod around any such centre. A photo of no more pixels than a tile's
+    core is processed whole, whatever its shape (a tile with its overlap holds more): on the
+    benchmark photo of ``benchmarks/detect_speed.py`` (1632 x 2163 px) a second tile, of the
+    115 rows beyond the first core and the overlap above them, cost a tenth of the detection.
     """
     zoom = ridges.filter_zoom(diameter_px)
     core_px = max(int(TILE_CORE_PX / zoom), 64)
     height, width = image.shape
-    if height <= core_px + 1 and width <= core_px + 1:
+    if height * width <= (core_px + 1) ** 2:
         return _tile_candidates(image, diameter_px, length_px, mask)
     overlap_px = int(np.ceil((length_px or 0.0) / 2.0 + 3.0 * diameter_px + BACKGROUND_BLOCK_D * diameter_px))
     found = []
@@ -344,7 +349,7 @@ def _line_candidates(seen, noise, level_image, diameter_px, length_px, mask, zoo
     bright line fades before the rod's tips, the candidates are then stretched over their rods'
     dark bodies (:func:`_extend_to_dark_extent`). With a length prior, the columns of
     :data:`BESIDE_OFFSETS_D` hold the line level at those offsets across each line
-    (:func:`_level_beside`; only :func:`_move_beside` and :func:`_is_seam`, which need the prior,
+    (:func:`_median_along_middle`; only :func:`_move_beside` and :func:`_is_seam`, which need the prior,
     read them). ``inside`` (:func:`_inside_px` of ``mask``, given only on those photos) is where
     the lines are cut and stretched to.
     """
@@ -374,15 +379,10 @@ def _line_candidates(seen, noise, level_image, diameter_px, length_px, mask, zoo
     if length_px and zoom > 1:
         rods = _extend_to_dark_extent(smoothed_level, rods, length_px, inside)
     if length_px:
-        for name, offset_d in BESIDE_OFFSETS_D.items():
-            rods[name] = _level_beside(smoothed_level, rods, offset_d * diameter_px)
+        offsets_px = np.array(list(BESIDE_OFFSETS_D.values())) * diameter_px
+        for name, level in zip(BESIDE_OFFSETS_D, _median_along_middle(smoothed_level, rods, offsets_px)):
+            rods[name] = level
     return rods
-
-
-def _level_beside(smoothed, rods, offset_px):
-    """:func:`_median_along_middle` of ``smoothed`` along each rod's line moved ``offset_px``
-    across it (:func:`_moved_across`)."""
-    return _median_along_middle(smoothed, _moved_across(rods, offset_px))
 
 
 def _moved_across(rods, offset_px):
@@ -446,7 +446,6 @@ def _extend_to_dark_extent(smoothed, rods, length_px, inside=None):
     """
     if rods.empty:
         return rods
-    rods = rods.copy()
     length = rods["length_px"].to_numpy()
     reach = np.maximum(length_px - length, 0.0)  # how far the two ends may move out together
     steps = np.arange(1.0, np.ceil(reach.max()) + 2.0)
@@ -455,31 +454,85 @@ def _extend_to_dark_extent(smoothed, rods, length_px, inside=None):
     x, y = rods["x_px"].to_numpy(), rods["y_px"].to_numpy()
     level = rods["line_level"].to_numpy()
     cut = level + DARK_FRACTION * (1.0 - level)
-    moves = []
-    for sign in (-1.0, 1.0):
-        s = sign * (0.5 * length[:, None] + steps[None, :])
-        xs, ys = x[:, None] + s * ux[:, None], y[:, None] + s * uy[:, None]
-        bright = (ridges.sample_bilinear(smoothed, xs, ys) >= cut[:, None]) | (steps[None, :] > reach[:, None])
-        if inside is not None:
-            bright |= ridges.sample_bilinear(inside, xs, ys) < 0.5  # the rod ends at the edge
-        # The body ends one step before the first bright step out.
-        moves.append(steps[np.argmax(bright, axis=1)] - 1.0)
-    back, front = moves
+    # The body ends one step before the first bright step out.
+    back, front = (steps[_first_bright_steps(smoothed, inside, x, y, sign * ux, sign * uy, 0.5 * length, steps, cut, reach)]
+                   - 1.0 for sign in (-1.0, 1.0))
     stretch = (back < reach) & (front < reach) & (back + front <= reach)
     back, front = np.where(stretch, back, 0.0), np.where(stretch, front, 0.0)
-    rods["x_px"] = x + 0.5 * (front - back) * ux
-    rods["y_px"] = y + 0.5 * (front - back) * uy
-    rods["length_px"] = length + back + front
-    return rods
+    return rods.assign(x_px=x + 0.5 * (front - back) * ux, y_px=y + 0.5 * (front - back) * uy,
+                       length_px=length + back + front)
 
 
-def _median_along_middle(image, rods):
-    """Median of ``image`` (bilinear samples) along the middle half of each rod's line."""
+def _first_bright_steps(smoothed, inside, x, y, ux, uy, start, steps, cut, reach):
+    """Per line (centre ``x``, ``y``), the first of ``steps`` out along ``ux``, ``uy`` from
+    ``start`` where ``smoothed`` is at least ``cut``, or beyond ``reach``, or outside ``inside``
+    (if given; see :func:`_extend_to_dark_extent`). Walked a few steps at a time (more each
+    time) for the lines whose end is still not found: most bodies end within a few steps."""
+    first = np.zeros(len(x), np.intp)
+    todo = np.arange(len(x))
+    done, size = 0, 8
+    while todo.size:
+        chunk = steps[done:done + size]
+        s = start[todo, None] + chunk[None, :]
+        xs, ys = x[todo, None] + s * ux[todo, None], y[todo, None] + s * uy[todo, None]
+        bright = (ridges.sample_bilinear(smoothed, xs, ys) >= cut[todo, None]) | (chunk[None, :] > reach[todo, None])
+        if inside is not None:
+            bright |= ridges.sample_bilinear(inside, xs, ys) < 0.5  # the rod ends at the edge
+        found = bright.any(axis=1)
+        first[todo[found]] = done + np.argmax(bright[found], axis=1)
+        todo, done, size = todo[~found], done + size, 2 * size
+    return first
+
+
+def _median_along_middle(image, rods, across_px=0.0):
+    """Median of ``image`` (bilinear samples) along the middle half of each rod's line, the line
+    moved ``across_px`` across itself along its normal (-uy, ux), as :func:`_moved_across` moves
+    it; per rod, or with several offsets ``across_px`` (a 1-D array) one row per offset."""
     theta = np.deg2rad(rods["angle_deg"].to_numpy())
-    along = np.linspace(-0.25, 0.25, 11)[None, :] * rods["length_px"].to_numpy()[:, None]
-    xs = rods["x_px"].to_numpy()[:, None] + along * np.cos(theta)[:, None]
-    ys = rods["y_px"].to_numpy()[:, None] - along * np.sin(theta)[:, None]
-    return np.median(ridges.sample_bilinear(image, xs, ys), axis=1) if len(rods) else np.zeros(0)
+    offsets_px = np.asarray(across_px, dtype=float)
+    if len(rods) == 0:
+        return np.zeros(offsets_px.shape + (0,))
+    xs, ys = _middle_positions(rods["x_px"].to_numpy(), rods["y_px"].to_numpy(), np.cos(theta), np.sin(theta),
+                               rods["length_px"].to_numpy(), offsets_px.reshape(-1), np.linspace(-0.25, 0.25, 11))
+    return _row_medians(ridges.sample_bilinear(image, xs, ys)).reshape(offsets_px.shape + (len(rods),))
+
+
+@numba.njit(cache=True)
+def _middle_positions(x, y, cos, sin, length, offsets_px, steps):
+    """Where :func:`_median_along_middle` samples: along each line (centre ``x``, ``y``,
+    direction ``cos``, ``-sin``) at ``steps`` times its ``length``, the line moved by each of
+    ``offsets_px`` along its normal; x and y (float32), one row per offset and line."""
+    xs = np.empty((offsets_px.size * x.size, steps.size), np.float32)
+    ys = np.empty_like(xs)
+    for o in range(offsets_px.size):
+        for r in range(x.size):
+            row = o * x.size + r
+            moved_x, moved_y = x[r] + offsets_px[o] * sin[r], y[r] + offsets_px[o] * cos[r]
+            for k in range(steps.size):
+                along = steps[k] * length[r]
+                xs[row, k] = moved_x + along * cos[r]
+                ys[row, k] = moved_y - along * sin[r]
+    return xs, ys
+
+
+@numba.njit(cache=True)
+def _row_medians(samples):
+    """The median of each row of ``samples`` (an odd number of values a row, none NaN), in
+    their dtype: the value with fewer than half the row below it and more than half at or below."""
+    half = samples.shape[1] // 2
+    assert samples.shape[1] % 2 == 1
+    out = np.empty(samples.shape[0], samples.dtype)
+    for r in range(samples.shape[0]):
+        for k in range(samples.shape[1]):
+            below = 0
+            equal = 0
+            for m in range(samples.shape[1]):
+                below += samples[r, m] < samples[r, k]
+                equal += samples[r, m] == samples[r, k]
+            if below <= half < below + equal:
+                out[r] = samples[r, k]
+                break
+    return out
 
 
 def _edge_distance_px(mask, rods):
@@ -660,8 +713,10 @@ def _drop_overlaps(rods, diameter_px, length_px=None, slit_cut=MAX_LINE_LEVEL):
     diameter) lines are neither stretched nor moved by one diameter, which would set the
     spacing being measured.
     """
-    rods = _drop_clashing(rods, _rank(rods), diameter_px, _cross)
-    rods, dropped_by = _clash_winners(rods, _rank(rods), diameter_px, _side_by_side)
+    rods, crossed_by, near = _clash_winners(rods, _rank(rods), diameter_px, _cross)
+    # The lines kept stay in rank order, and their near pairs are among those found.
+    rods, near = rods[crossed_by < 0].reset_index(drop=True), _near_pairs_kept(near, crossed_by < 0, diameter_px)
+    dropped_by = _first_clashes(near, diameter_px, _side_by_side)
     if not length_px:
         return rods[dropped_by < 0]
     rods = _take_longer_ends(rods, dropped_by, diameter_px, length_px)
@@ -670,7 +725,7 @@ def _drop_overlaps(rods, diameter_px, length_px=None, slit_cut=MAX_LINE_LEVEL):
     if moved.any() or seams.any():
         rods = pd.concat([rods[((dropped_by < 0) | moved) & ~seams], *_seam_sides(rods[seams], diameter_px)],
                          ignore_index=True)
-        rods, dropped_by = _clash_winners(rods, _rank(rods), diameter_px, _side_by_side)
+        rods, dropped_by, _ = _clash_winners(rods, _rank(rods), diameter_px, _side_by_side)
     return rods[dropped_by < 0]
 
 
@@ -806,27 +861,44 @@ def _lines_and_near_pairs(rods, diameter_px):
     return lines, np.minimum(pairs[:, 0], pairs[:, 1]), np.maximum(pairs[:, 0], pairs[:, 1])
 
 
-def _drop_clashing(rods, rank, diameter_px, clashes):
-    """The rods sorted by decreasing ``rank``, without those that ``clashes`` (a function of
-    the lines' geometry and a pair of index arrays, see :func:`_cross`) with a better one kept."""
-    rods, dropped_by = _clash_winners(rods, rank, diameter_px, clashes)
-    return rods[dropped_by < 0]
+def _near_pairs_kept(near, kept, diameter_px):
+    """:func:`_lines_and_near_pairs` of the rows ``kept`` (renumbered from 0), from ``near``,
+    those of all rows: the pairs of rows kept, within the reach the lines kept set."""
+    lines, i, j = near
+    lines = tuple(values[kept] for values in lines)
+    both = kept[i] & kept[j]
+    if not both.any():
+        return lines, i[both], j[both]
+    renumbered = np.cumsum(kept) - 1
+    i, j = renumbered[i[both]], renumbered[j[both]]
+    x, y, reach_px = lines[0], lines[1], 2.0 * lines[4].max() + diameter_px
+    within = (x[j] - x[i]) ** 2 + (y[j] - y[i]) ** 2 <= reach_px**2
+    return lines, i[within], j[within]
 
 
 def _clash_winners(rods, rank, diameter_px, clashes):
-    """The rods sorted by decreasing ``rank`` (rows renumbered from 0) and, per rod, the row of
-    the first better rod kept that ``clashes`` with it (-1: it is kept), see :func:`_drop_clashing`."""
+    """The rods sorted by decreasing ``rank`` (rows renumbered from 0), per rod the row of the
+    first better rod kept that ``clashes`` with it (:func:`_first_clashes`), and the sorted
+    rods' lines and near pairs (:func:`_lines_and_near_pairs`)."""
     rods = rods.iloc[np.argsort(-rank, kind="stable")].reset_index(drop=True)
-    dropped_by = np.full(len(rods), -1)
-    lines, i, j = _lines_and_near_pairs(rods, diameter_px)  # i ranks higher
+    near = _lines_and_near_pairs(rods, diameter_px)
+    return rods, _first_clashes(near, diameter_px, clashes), near
+
+
+def _first_clashes(near, diameter_px, clashes):
+    """Per line of ``near`` (lines in decreasing rank and their near pairs ``i < j``, see
+    :func:`_lines_and_near_pairs`), the first better line kept that ``clashes`` (a function of
+    the lines' geometry and a pair of index arrays, see :func:`_cross`) with it (-1: it is kept)."""
+    lines, i, j = near  # i ranks higher
+    dropped_by = np.full(len(lines[0]), -1)
     if len(i) == 0:
-        return rods, dropped_by
+        return dropped_by
     clash = clashes(*lines, i, j, diameter_px)
     order = np.lexsort((j[clash], i[clash]))
     for a, b in zip(i[clash][order], j[clash][order]):
         if dropped_by[a] < 0 and dropped_by[b] < 0:
             dropped_by[b] = a
-    return rods, dropped_by
+    return dropped_by
 
 
 def _is_parallel(ux, uy, i, j):
