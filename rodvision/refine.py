@@ -43,7 +43,8 @@ PROFILE_STEP_PX = 0.5
 #: Along a line, a point counts as flanked by dark rims unless a flank is brighter than it by
 #: more than this (a weak line under blur is barely brighter than its rims).
 FLANK_TOLERANCE = 0.05
-#: Empty samples between the profiles of two lines in one array (so smoothing does not mix them).
+#: Fewest empty samples between the profiles of two lines in one array; more where the smoothing
+#: reaches farther (:func:`_profile_gap`), so that it never mixes two lines.
 PROFILE_GAP = 32
 #: The profile is smoothed along the line (Gaussian sigma, diameters) so that noise does not cut
 #: it; the fade at a joint of two rods end to end is wider and survives.
@@ -420,6 +421,13 @@ def _spread_profiles(centre, flanks, strength, n_samples, first, total):
     return profile, brightness
 
 
+def _profile_gap(smoothing):
+    """Empty samples between two lines' profiles: ``PROFILE_GAP``, or the reach of
+    ``scipy.ndimage.gaussian_filter1d`` of sigma ``smoothing`` samples (4 sigma, rounded) where
+    that is larger (rods over 16 px wide on the filter's grid)."""
+    return max(PROFILE_GAP, int(4.0 * smoothing + 0.5))
+
+
 def _line_profiles(field, mx, my, ux, uy, s_start, n_samples, flank_px, smoothing):
     """Line strength and brightness sampled along many lines at once.
 
@@ -429,8 +437,9 @@ def _line_profiles(field, mx, my, ux, uy, s_start, n_samples, flank_px, smoothin
     Returns the concatenated strength (smoothed along each line), brightness, and each line's
     first sample.
     """
-    first = np.concatenate([[0], np.cumsum(n_samples + PROFILE_GAP)])[:-1]
-    total = int(first[-1] + n_samples[-1] + PROFILE_GAP) if len(first) else 0
+    gap = _profile_gap(smoothing)
+    first = np.concatenate([[0], np.cumsum(n_samples + gap)])[:-1]
+    total = int(first[-1] + n_samples[-1] + gap) if len(first) else 0
     x, y = _sample_positions(mx, my, ux, uy, s_start, n_samples, flank_px)
     smoothed = sample_bilinear(field.smoothed, x, y)
     strength = sample_bilinear(field.strength, x[0], y[0])

@@ -132,3 +132,24 @@ def test_first_bright_steps_are_those_of_every_step_sampled_at_once(with_inside)
         bright |= sample_bilinear(inside, xs, ys) < 0.5
     assert np.array_equal(got, np.argmax(bright, axis=1))
     assert (got > 8).any()  # some lines walked on past the first few steps
+
+
+@pytest.mark.parametrize("diameter_px", [8.0, 40.0])
+def test_smoothed_profiles_of_two_lines_do_not_mix(diameter_px):
+    """The Gaussian along the profiles (sigma PROFILE_SMOOTHING_D diameters) leaves each line's
+    profile as if it had been smoothed alone, however wide the rods: a strong line's smoothing
+    never reaches the next line's samples (at 40 px rods it once did, across a fixed gap)."""
+    from types import SimpleNamespace
+
+    smoothed = np.zeros((300, 400), np.float32)
+    smoothed[[100, 200]] = 1.0  # both lines brighter than their flanks: their strength counts
+    strength = np.zeros_like(smoothed)
+    strength[100] = 1.0  # the first line is strong, the second carries no strength at all
+    field = SimpleNamespace(smoothed=smoothed, strength=strength)
+    n_samples = np.array([400, 400])
+    smoothing = refine.PROFILE_SMOOTHING_D * diameter_px / refine.PROFILE_STEP_PX
+    profile, _, first = refine._line_profiles(field, np.array([200.0, 200.0]), np.array([100.0, 200.0]),
+                                              np.ones(2), np.zeros(2), np.full(2, -100.0), n_samples, 5.0,
+                                              smoothing)
+    assert np.all(profile[first[1]:first[1] + n_samples[1]] == 0.0)
+    assert profile[first[0] + n_samples[0] // 2] == pytest.approx(1.0)
