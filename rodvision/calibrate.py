@@ -375,12 +375,23 @@ def _lies_side_by_side(trials, thinner_px, wider_px):
 def _most_side_by_side(trials, width_px):
     """How many long lines the coarse trial nearest ``width_px`` found (with either look) whose
     nearest neighbour lies beside them one width away (``SIDE_BY_SIDE_SPACING`` widths:
-    :func:`_nearest_beside_px`).
+    :func:`_nearest_beside_px`), among the trials that did not measure the rods more than
+    ``NEAR_AGREEMENT_LOG`` thinner than the width (0 where none is left).
 
     The trial nearest the width, because a trial finds no two lines much closer than itself:
     trials wider than the rods find every second or third one, smaller trials break wide rods'
-    lines apart.
+    lines apart. Not one that measured thinner rods: its lines one width apart are every second
+    or third of those rods, not rods of that width side by side (on a hard 3 px/D photo of
+    alpha-20 rods, the dark bodies' look of the 7.14 px trial measured 3.19 px beside 87 lines,
+    14 of them 8.01 px apart, and the 8.01 px that the 9.28 px trial measured beside 12 lines
+    along bundles passed for single rods, the thinner trials were not run and D was 8.3 px; its
+    bright lines, measuring 8.88 px, have none so). A trial that measured them wider
+    counts: a thin rod's side touching another climbs towards its bright line (see
+    :func:`_lies_side_by_side`).
     """
+    trials = [trial for trial in trials if np.log(width_px / trial[2]) <= NEAR_AGREEMENT_LOG]
+    if not trials:
+        return 0
     offset = np.array([abs(np.log(trial[0] / width_px)) for trial in trials])
     low, high = SIDE_BY_SIDE_SPACING
     return max(int(((nearest_px >= low * width_px) & (nearest_px <= high * width_px)).sum())

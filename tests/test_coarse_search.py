@@ -142,3 +142,35 @@ def test_long_rods_are_measured_on_a_window_several_rods_long():
     diameter_px, length_px, _ = estimate_rod_size_px(image, mask)
     assert diameter_px == pytest.approx(8.0, rel=0.03)
     assert length_px == pytest.approx(320.0, rel=0.02)
+
+
+def _side_by_side(n_long, one_rod_apart, one_bundle_apart):
+    """Each long line's distance to its nearest neighbour beside it: ``one_rod_apart`` lines one
+    3.15 px rod width apart, ``one_bundle_apart`` 8 px apart, the others with none."""
+    return np.r_[np.full(one_rod_apart, 3.15), np.full(one_bundle_apart, 8.0),
+                 np.full(n_long - one_rod_apart - one_bundle_apart, np.inf)]
+
+
+# The coarse trials of a hard 3 px/D photo of alpha-20 rods (seed 2), as (long lines, width
+# measured, lines one rod width apart, one bundle width apart) with the bright lines and with the
+# dark bodies (None: no width measured; the bodies' look the lines' where it is not given). The
+# bright lines measure bundles (7.0-9.2 px), the dark bodies the rods (3.1-3.2 px); 14 lines of the
+# 7.14 px trial's bodies lie one bundle width (8.01 px, the 9.28 px trial's) apart.
+HARD_THIN_TRIALS = {2.5: (None, (128, 3.08, 28, 10)), 3.25: ((27, 7.04, 2, 1), (102, 3.15, 35, 13)),
+                    4.23: ((19, 8.88, 0, 2), (66, 3.10, 2, 11)), 5.49: ((18, 9.16, 0, 1), (73, 3.09, 0, 21)),
+                    7.14: ((19, 8.88, 0, 0), (87, 3.19, 1, 14)), 9.28: ((12, 8.01, 0, 0), None),
+                    12.07: ((5, 9.10, 0, 0), None), 15.69: ((3, 11.12, 0, 0), None)}
+
+
+def test_lines_of_a_trial_measuring_thinner_rods_do_not_make_bundles_single_rods(monkeypatch):
+    # The bodies' lines of the 7.14 px trial, one bundle width apart, are every second or third
+    # of the thin rods it measured, not bundles lying side by side: the guess stays open to the
+    # thinner trials, which find the rods (D was once 8.3 px: the photo's coarse guess 8.01 px).
+    def stored_trial(image, mask, darkness, trial_d):
+        looks = HARD_THIN_TRIALS.get(round(float(trial_d), 2), (None, None))
+        lines, bodies = (None if look is None else _trial(trial_d, look[0], look[1], _side_by_side(look[0], *look[2:]))
+                         for look in looks)
+        return {"lines": lines, "bodies": lines if looks[1] is None else bodies}
+
+    monkeypatch.setattr(calibrate, "_coarse_trial", stored_trial)
+    assert calibrate.coarse_diameter_px(np.ones((592, 252)), None, 0) == pytest.approx(3.0, rel=0.1)
