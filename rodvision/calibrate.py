@@ -121,8 +121,9 @@ SINGLE_RODS_SIDE_BY_SIDE = 10
 #: Lines shorter than this many diameters do not take part in the calibration.
 MIN_LINE_D = 4.0
 #: When the coarse search on the bright lines alone finds rods thinner than this (pixels), or
-#: none, the one on the dark bodies is taken; otherwise a thinner one only where many more of
-#: its lines lie side by side (``SIDE_BY_SIDE_RATIO``; see :func:`coarse_diameter_px`).
+#: none, the one on the dark bodies is taken (a wider one only where it agrees with itself);
+#: otherwise a thinner one only where many more of its lines lie side by side
+#: (``SIDE_BY_SIDE_RATIO``; see :func:`coarse_diameter_px`).
 BODY_SEARCH_BELOW_PX = 6.5
 #: A line's neighbour beside it is within ``SIDE_BY_SIDE_DEG`` of parallel and overlaps it along
 #: (their centres less than ``SIDE_BY_SIDE_OVERLAP`` of their summed lengths apart along the
@@ -258,7 +259,13 @@ def coarse_diameter_px(image, mask=None, darkness=None):
     of three, no trial of the lines measured its own width, and the bundles' 9.3 px, at five
     trials on 93 long lines, outweighed the 4.7 px of the two smallest on 81, while the bodies
     measured 3.3 px at three trials on 239); there, the bodies' guess is the width whose lines
-    lie side by side most (:func:`_most_side_by_side_px`). Otherwise the bodies' guess among
+    lie side by side most (:func:`_most_side_by_side_px`). But not one wider than the lines' that
+    rests on support alone too: the bodies show bundles of thin rods whole (on a clean 3 px/D
+    photo of alpha-40 rods in bundles, the 2.5 and 3.25 px trials measured 4.7 px beside 81 and
+    77 lines, rods touching their neighbours, and the bodies of the 4.23-7.14 px trials the
+    bundles' 9.27 px beside 40-50, no credible trial agreeing with itself; D was 9.23 px, and
+    from the lines' 4.7 px it is 3.20 px; every wider bodies' guess taken on the calibration
+    grid and 120 other photos agreed with itself). Otherwise the bodies' guess among
     trials below half the lines' guess. A bodies' guess under half the lines' (rims, or single
     rods of bundles that the lines see whole) is taken only where more lines lie side by side
     one of its widths apart than one of the lines' widths apart (:func:`_lies_side_by_side`):
@@ -318,7 +325,8 @@ def _guess_from_trials(trials):
         return None if with_bodies is None else with_bodies[0]
     if with_bodies is not None and (on_lines[0] < BODY_SEARCH_BELOW_PX or not on_lines[1]):
         bodies_px = _most_side_by_side_px(trials["bodies"], seen, with_bodies[0], 0.5 * on_lines[0])
-        if bodies_px > 0.5 * on_lines[0] or _lies_side_by_side(seen, bodies_px, on_lines[0]):
+        bundles = bodies_px > on_lines[0] and not with_bodies[1]
+        if not bundles and (bodies_px > 0.5 * on_lines[0] or _lies_side_by_side(seen, bodies_px, on_lines[0])):
             return bodies_px
     thinner = _best_trial([trial for trial in trials["bodies"] if trial[0] <= 0.5 * on_lines[0]])
     if thinner is not None and _lies_side_by_side(seen, thinner[0], on_lines[0]):

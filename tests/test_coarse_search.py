@@ -144,33 +144,65 @@ def test_long_rods_are_measured_on_a_window_several_rods_long():
     assert length_px == pytest.approx(320.0, rel=0.02)
 
 
-def _side_by_side(n_long, one_rod_apart, one_bundle_apart):
-    """Each long line's distance to its nearest neighbour beside it: ``one_rod_apart`` lines one
-    3.15 px rod width apart, ``one_bundle_apart`` 8 px apart, the others with none."""
-    return np.r_[np.full(one_rod_apart, 3.15), np.full(one_bundle_apart, 8.0),
-                 np.full(n_long - one_rod_apart - one_bundle_apart, np.inf)]
+
+def _nearest_beside(n_long, apart):
+    """Each of ``n_long`` lines' distance to its nearest neighbour beside it: ``apart`` maps a
+    distance (pixels) to how many lie that far from theirs; the others have none."""
+    return np.concatenate([np.full(count, float(distance_px)) for distance_px, count in apart.items()] +
+                          [np.full(n_long - sum(apart.values()), np.inf)])
 
 
-# The coarse trials of a hard 3 px/D photo of alpha-20 rods (seed 2), as (long lines, width
-# measured, lines one rod width apart, one bundle width apart) with the bright lines and with the
-# dark bodies (None: no width measured; the bodies' look the lines' where it is not given). The
-# bright lines measure bundles (7.0-9.2 px), the dark bodies the rods (3.1-3.2 px); 14 lines of the
-# 7.14 px trial's bodies lie one bundle width (8.01 px, the 9.28 px trial's) apart.
-HARD_THIN_TRIALS = {2.5: (None, (128, 3.08, 28, 10)), 3.25: ((27, 7.04, 2, 1), (102, 3.15, 35, 13)),
-                    4.23: ((19, 8.88, 0, 2), (66, 3.10, 2, 11)), 5.49: ((18, 9.16, 0, 1), (73, 3.09, 0, 21)),
-                    7.14: ((19, 8.88, 0, 0), (87, 3.19, 1, 14)), 9.28: ((12, 8.01, 0, 0), None),
-                    12.07: ((5, 9.10, 0, 0), None), 15.69: ((3, 11.12, 0, 0), None)}
+def _stored_trials(found_at):
+    """A stand-in for :func:`rodvision.calibrate._coarse_trial` that gives the trials of
+    ``found_at``: for each trial diameter (to 0.01 px), the bright lines' and the dark bodies'
+    look as (long lines, width measured, ``apart`` of :func:`_nearest_beside`), None where no
+    width was measured; the bodies' look the lines' where it is not given."""
+    def look_at(trial_d, look):
+        if look is None:
+            return None
+        n_long, width_px, apart = look
+        return _trial(trial_d, n_long, width_px, _nearest_beside(n_long, apart))
+
+    def stored(image, mask, darkness, trial_d):
+        on_lines, with_bodies = found_at.get(round(float(trial_d), 2), (None, None))
+        lines = look_at(trial_d, on_lines)
+        return {"lines": lines, "bodies": lines if with_bodies is None else look_at(trial_d, with_bodies)}
+    return stored
 
 
-def test_lines_of_a_trial_measuring_thinner_rods_do_not_make_bundles_single_rods(monkeypatch):
-    # The bodies' lines of the 7.14 px trial, one bundle width apart, are every second or third
-    # of the thin rods it measured, not bundles lying side by side: the guess stays open to the
-    # thinner trials, which find the rods (D was once 8.3 px: the photo's coarse guess 8.01 px).
-    def stored_trial(image, mask, darkness, trial_d):
-        looks = HARD_THIN_TRIALS.get(round(float(trial_d), 2), (None, None))
-        lines, bodies = (None if look is None else _trial(trial_d, look[0], look[1], _side_by_side(look[0], *look[2:]))
-                         for look in looks)
-        return {"lines": lines, "bodies": lines if looks[1] is None else bodies}
+# The coarse trials of two 3 px/D photos (as _stored_trials takes them), lines counted one rod
+# width (3.15 or 3 px) and one bundle width apart. A hard one of alpha-20 rods (seed 2): the
+# bright lines measure bundles (7.0-9.2 px), the dark bodies the rods (3.1-3.2 px); 14 lines of
+# the 7.14 px trial's bodies lie one bundle width (8.01 px, the 9.28 px trial's) apart. A clean
+# one of alpha-40 rods in bundles (seed 3): the 2.5 and 3.25 px trials measure the rods touching
+# their neighbours, 4.7 px, none agreeing with itself; the dark bodies of the 4.23-7.14 px
+# trials, the bundles (9.27 px), none agreeing with itself either.
+STORED_TRIALS = {
+    "bundles passing for single rods": {
+        2.5: (None, (128, 3.08, {3.15: 28, 8.0: 10})),
+        3.25: ((27, 7.04, {3.15: 2, 8.0: 1}), (102, 3.15, {3.15: 35, 8.0: 13})),
+        4.23: ((19, 8.88, {8.0: 2}), (66, 3.10, {3.15: 2, 8.0: 11})),
+        5.49: ((18, 9.16, {8.0: 1}), (73, 3.09, {8.0: 21})),
+        7.14: ((19, 8.88, {}), (87, 3.19, {3.15: 1, 8.0: 14})),
+        9.28: ((12, 8.01, {}), None), 12.07: ((5, 9.10, {}), None), 15.69: ((3, 11.12, {}), None)},
+    "bundles on the dark bodies": {
+        2.5: ((81, 4.70, {3.0: 49, 9.27: 3}), None), 3.25: ((77, 4.71, {3.0: 47, 9.27: 1}), None),
+        4.23: ((23, 9.28, {3.0: 1, 9.27: 2}), (40, 9.27, {3.0: 1, 9.27: 1})),
+        5.49: ((20, 9.27, {9.27: 1}), (48, 9.27, {9.27: 11})),
+        7.14: ((13, 9.25, {9.27: 2}), (50, 9.27, {9.27: 19})),
+        9.28: ((18, 9.25, {}), None), 12.07: ((17, 8.66, {9.27: 1}), None), 15.69: ((11, 9.98, {}), None),
+        20.39: ((10, 10.77, {}), None), 26.51: ((7, 15.37, {}), None)},
+}
 
-    monkeypatch.setattr(calibrate, "_coarse_trial", stored_trial)
-    assert calibrate.coarse_diameter_px(np.ones((592, 252)), None, 0) == pytest.approx(3.0, rel=0.1)
+
+@pytest.mark.parametrize("found_at", STORED_TRIALS.values(), ids=STORED_TRIALS.keys())
+def test_bundles_of_thin_rods_are_not_taken_for_rods(found_at, monkeypatch):
+    # The first: the bodies' lines of the 7.14 px trial, one bundle width apart, are every second
+    # or third of the thin rods it measured, not bundles side by side; the guess stays open to
+    # the thinner trials, which find the rods (D was once 8.3 px, the coarse guess 8.01 px). The
+    # second: the bodies' width, twice the lines', rests on support alone (D was once 9.23 px,
+    # the coarse guess 9.27 px; at a guess of 3-4.7 px, D comes out 3.2 px).
+    monkeypatch.setattr(calibrate, "_coarse_trial", _stored_trials(found_at))
+    # The rods' width (3 px), or that of rods touching their neighbours (4.7 px), not the
+    # bundles' (8-9.3 px).
+    assert 0.9 * 3.0 <= calibrate.coarse_diameter_px(np.ones((592, 252)), None, 0) < 1.6 * 3.0
