@@ -11,7 +11,12 @@
    (its lines found on the bright lines alone or with the dark bodies too, whichever measures
    nearer the guess: :func:`lines_and_diameter_px`); across each line it finds, the photo
    climbs from the dark rim back to the background at the rod's edge, D/2 from its axis,
-   wherever no other rod touches that side. The most common half-width, doubled, is D. (Step 2 repeats at the new value until it settles.)
+   wherever no other rod touches that side. The most common half-width, doubled, is D, less
+   twice how far beyond the edge blur (optics and pixels) puts the steepest climb: the rod's
+   cross-section, blurred, fitted to the mean profile beside those lines, shows how far
+   (:func:`_steepest_beyond_edge_px`; taken off where it is at least ``DEBLUR_MARGIN`` of D,
+   so that it does not over-correct where the push is as small as the edge's other errors).
+   (Step 2 repeats at the new value until it settles.)
 3. The length L, tip to tip: along the axis of each line found at that D, beyond each of its
    ends, the photo climbs from the dark rod back to the background at the rod's tip, wherever
    no other rod touches it there (the line itself may stop short of the tip, where the bright
@@ -25,7 +30,9 @@ import cv2
 import numpy as np
 import pandas as pd
 from scipy.ndimage import convolve1d
+from scipy.optimize import least_squares
 
+from rodsim import optics
 from rodsim.errors import InputError
 from rodvision import ridges, segments
 
@@ -135,8 +142,18 @@ SIDE_BY_SIDE_DEG = 8.0
 SIDE_BY_SIDE_OVERLAP = 0.4
 SIDE_BY_SIDE_SPACING = (0.75, 1.25)
 SIDE_BY_SIDE_RATIO = 4.0
+#: How much of the back light a rod lets through across it, 1 on its axis, 0 at its rims (the
+#: bright line of a transparent cylinder), at these impact parameters: the shape of the line in
+#: the rod's cross-section that step 2 fits (:func:`_rod_profile`).
+_LINE_PROFILE = optics.line_profile()
+_LINE_IMPACTS = np.linspace(0.0, 1.0, _LINE_PROFILE.size)
 #: Half-widths are sampled this far from each line's axis, in diameters of the current guess.
 PROFILE_REACH_D = 1.2
+#: The least push of the blur on D (as a fraction of D) that step 2 takes off: the edge's other
+#: errors (noise, JPEG, the illumination's normalisation) move the steepest climb by up to 1 %
+#: either way (hard 8 px/D photos, weak bright line, push 0.7-1 %), and the detector fails just
+#: below the true D, so a smaller push is not told from them and is left on.
+DEBLUR_MARGIN = 0.02
 
 
 def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
@@ -239,7 +256,7 @@ def lines_and_diameter_px(image, guess_px, mask=None):
     measured, failure = [], None
     for lines in [on_lines] if with_bodies is on_lines else [on_lines, with_bodies]:
         try:
-            measured.append((lines, diameter_from_edges(image, lines, guess_px, seen)))
+            measured.append((lines, diameter_from_edges(image, lines, guess_px, seen, deblur=True)))
         except InputError as error:
             failure = error
     if not measured:
@@ -675,14 +692,17 @@ def _edge_profile_image(image, guess_px):
     return normalised, float(ridges.median_reordering(bright)) if bright.size else 1.0
 
 
-def diameter_from_edges(image, lines, guess_px, seen=None):
+def diameter_from_edges(image, lines, guess_px, seen=None, deblur=False):
     """Rod diameter from where the photo climbs back to the background beside each line.
 
     For each line at least ``MIN_LINE_D`` long, the illumination-normalised photo is averaged
     along the middle of the line at offsets across it; on each side, beyond the darkest rim value,
     the offset where it climbs most steeply (the rod's edge, wherever the blur puts the levels)
     is a half-width. Sides where another rod touches do not climb back and give nothing (or too
-    much); the mode of the half-widths is that of the free sides.
+    much); the mode of the half-widths is that of the free sides. With ``deblur``, twice how
+    far beyond the edge the blur puts the steepest climb (:func:`_steepest_beyond_edge_px`, on
+    the mean profile of the sides within 15 % of the mode) is taken off it where it is at least
+    ``DEBLUR_MARGIN`` of D.
 
     ``seen`` is :func:`_edge_profile_image` of ``image`` at ``guess_px``, if already computed
     (the image is then not read).
@@ -690,7 +710,8 @@ def diameter_from_edges(image, lines, guess_px, seen=None):
     Returns
     -------
     diameter_px, spread_px : float
-        Twice the mode of the half-widths, and the robust spread of the diameters they imply.
+        Twice the mode of the half-widths (less the blur's push with ``deblur``), and the robust
+        spread of the diameters they imply.
     n_used : int
         Half-widths that went into the estimate.
     """
@@ -706,7 +727,7 @@ def diameter_from_edges(image, lines, guess_px, seen=None):
     # Sample points: line x along-position x offset.
     along = along_fraction[None, :, None] * lines["length_px"].to_numpy()[:, None, None]
     inner = offsets < 0.6 * guess_px
-    half_widths = []
+    half_widths, free_profiles = [], []
     for sign in (-1.0, 1.0):
         across = sign * offsets[None, None, :]
         xs = lines["x_px"].to_numpy()[:, None, None] + along * ux[:, None, None] - across * uy[:, None, None]
@@ -729,11 +750,55 @@ def diameter_from_edges(image, lines, guess_px, seen=None):
         beyond = (steepest - rim_at[free]).astype(slope.dtype)  # steps from the rim
         beyond[rows] += np.divide(0.5 * (a - c), curvature, out=np.zeros_like(a), where=curvature != 0)
         half_widths.append(offsets[0] + (rim_at[free] + beyond + 0.5) * step_px)
+        free_profiles.append(profile[free])
     half_widths = np.concatenate(half_widths)
     if half_widths.size < 3:
         raise InputError("image: too few rod edges seen to measure the rod diameter")
     value, spread, n_used = _mode_of(2.0 * half_widths, bin_px=max(0.02 * guess_px, 0.05))
-    return value, spread, n_used
+    if not deblur:
+        return value, spread, n_used
+    near = np.abs(2.0 * half_widths - value) <= 0.15 * value
+    mean_profile = np.concatenate(free_profiles)[near].mean(axis=0)
+    push_px = 2.0 * _steepest_beyond_edge_px(offsets, mean_profile, background, 0.5 * value)
+    return value - (push_px if push_px >= DEBLUR_MARGIN * value else 0.0), spread, n_used
+
+
+def _rod_profile(params, offsets_px):
+    """A rod's cross-section as the photo shows it, at offsets from its axis: dark (``contrast``)
+    to its edge ``radius_px`` from the axis, giving back ``line`` of that along its bright line
+    (shaped as a transparent cylinder lets the back light through, :func:`rodsim.optics.line_profile`),
+    all blurred by a Gaussian ``sigma_px``."""
+    background, contrast, line, radius_px, sigma_px = params
+    fine_px = radius_px / 100.0
+    reach_px = np.abs(offsets_px).max() + 4.0 * sigma_px + fine_px
+    xs = np.arange(-reach_px, reach_px + 0.5 * fine_px, fine_px)
+    bright = np.interp(np.abs(xs) / radius_px, _LINE_IMPACTS, _LINE_PROFILE)
+    inside = np.clip((radius_px - np.abs(xs)) / fine_px + 0.5, 0.0, 1.0)  # anti-aliased: smooth in radius_px
+    sharp = 1.0 - inside * contrast * (1.0 - line * bright)
+    half_kernel = int(4.0 * sigma_px / fine_px) + 1
+    kernel = np.exp(-0.5 * (np.arange(-half_kernel, half_kernel + 1) * fine_px / sigma_px) ** 2)
+    blurred = np.convolve(sharp, kernel / kernel.sum(), mode="same")
+    return background * np.interp(offsets_px, xs, blurred)
+
+
+def _steepest_beyond_edge_px(offsets_px, profile, background, radius_px):
+    """How far beyond the rod's edge the photo climbs most steeply: the rod's profile
+    (:func:`_rod_profile`) fitted to ``profile``, and its steepest climb beyond its darkest rim.
+
+    Blur (optics and pixels) mixes the edge's climb with the fall of the bright line inside it,
+    pushing the steepest climb outward by a growing part of the blur's width."""
+    first = [background, 0.9, 0.8, radius_px, 0.2 * radius_px]
+    low = [0.5 * background, 0.1, 0.0, 0.5 * radius_px, 0.02 * radius_px]
+    high = [1.5 * background, 1.0, 1.0, 1.5 * radius_px, radius_px]
+    rim_at = np.argmin(np.where(offsets_px < 1.2 * radius_px, profile, np.inf))
+    top_at = rim_at + np.argmax(profile[rim_at:]) + 1  # beyond the climb's top, neighbours
+    fit = least_squares(lambda p: _rod_profile(p, offsets_px[:top_at]) - profile[:top_at], first,
+                        bounds=(low, high), diff_step=1e-2)
+    fine_px = np.linspace(0.0, offsets_px[-1], 1000)
+    fitted = _rod_profile(fit.x, fine_px)
+    rim_at = np.argmin(np.where(fine_px < fit.x[3], fitted, np.inf))
+    steepest_px = fine_px[rim_at + np.argmax(np.diff(fitted[rim_at:]))] + 0.5 * (fine_px[1] - fine_px[0])
+    return steepest_px - fit.x[3]
 
 
 def length_from_lines(image, lines, diameter_px):

@@ -6,6 +6,7 @@ import pytest
 
 from rodsim.pile import build_pile
 from rodsim.render import CONDITIONS, render_photo
+from rodsim.rodtable import normalize_angle_deg
 from rodvision import calibrate
 from rodvision.calibrate import estimate_rod_size_px
 from rodvision.pile_region import find_cell, mirror_outside_cell
@@ -101,6 +102,24 @@ def test_lines_beside_each_other_are_measured_across():
     assert np.isinf(nearest_px[4])  # beyond the first's end, along it
     turn = np.deg2rad(4.0)
     assert nearest_px[5] == pytest.approx(34.0 * np.cos(turn) - 10.0 * np.sin(turn))
+
+
+@pytest.mark.parametrize("px_per_d, blur_d", [(5.0, 0.3), (8.0, 0.6), (20.0, 0.6), (12.0, 0.0)])
+def test_blur_does_not_widen_the_measured_diameter(px_per_d, blur_d):
+    # 48 rods apart from each other, measured beside their true lines: blur 0.6 D pushes the
+    # steepest climb beside a rod outward (D measured 17-19 % too wide at any scale, 5 % at
+    # 5 px/D and blur 0.3 D); the fitted cross-section takes the push off.
+    rng = np.random.default_rng(0)
+    rods = pd.DataFrame({
+        "x": np.repeat(3.0 + 4.0 * np.arange(8), 6) + rng.uniform(-0.3, 0.3, 48),
+        "y": np.tile(2.0 + 14.0 * np.arange(6), 8) + rng.uniform(0.0, 0.3, 48),
+        "angle_deg": normalize_angle_deg(90.0 + rng.uniform(-20.0, 20.0, 48)),
+        "length": 10.0, "diameter": 1.0,
+    })
+    photo = render_photo(rods, px_per_d, box_width_d=34.0, blur_d=blur_d, seed=1)
+    image = photo.image.astype(np.float64) / np.iinfo(photo.image.dtype).max
+    diameter_px = calibrate.diameter_from_edges(image, photo.truth, px_per_d, deblur=True)[0]
+    assert diameter_px == pytest.approx(px_per_d, rel=0.02)
 
 
 def test_lengths_are_measured_from_tip_to_tip_of_free_rods():
