@@ -46,6 +46,12 @@ MIN_FILTER_DIAMETER_PX = 8.0
 #: 0.947, 0.940, 0.932 with ceil(8 / D); 0.925, 0.915, 0.908).
 ZOOM_KNOTS_PX = (8.0 / 3.0, 4.0, 4.9, 5.5, MIN_FILTER_DIAMETER_PX)
 ZOOM_KNOTS = (3.0, 3.0, 2.0, 2.0, 1.0)
+#: Rods at least this wide (pixels) are looked for on the photo as it is (zoom 1, one look), not
+#: upsampled the 1.0-1.013 times that ``MIN_FILTER_DIAMETER_PX`` asks for: on photos of 250 rods
+#: given D = 7.9 px (clean, typical, hard; alpha 12 and 30; seeds 1-7), the photo as it is gave
+#: mean F1 0.9998 / equal / 0.9991 against 0.9994 / 0.9996 / 0.9979 upsampled with three looks,
+#: at a fifth of the CPU (at 7.5 px it lost rods on 2 of 14 hard photos).
+NATIVE_FROM_PX = 7.9
 
 
 def upsample_for_filter(image, diameter_px, mask=None):
@@ -77,8 +83,11 @@ def upsample_for_filter(image, diameter_px, mask=None):
 
 def filter_zoom(diameter_px):
     """How many times :func:`upsample_for_filter` upsamples a photo of rods ``diameter_px`` wide
-    (1: not at all), continuous in the diameter (see ``ZOOM_KNOTS``); never so little that the
-    filter sees the rods less than ``MIN_FILTER_DIAMETER_PX`` wide."""
+    (1: not at all), continuous in the diameter (see ``ZOOM_KNOTS``) below ``NATIVE_FROM_PX``,
+    1 from it; below it never so little that the filter sees the rods less than
+    ``MIN_FILTER_DIAMETER_PX`` wide."""
+    if diameter_px >= NATIVE_FROM_PX:
+        return 1.0
     knots = np.interp(np.log(diameter_px), np.log(ZOOM_KNOTS_PX), np.log(ZOOM_KNOTS))
     return float(max(MIN_FILTER_DIAMETER_PX / diameter_px, np.exp(knots)))
 

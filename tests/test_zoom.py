@@ -17,14 +17,21 @@ DIAMETERS_PX = (2.0, 2.6, 2.66, 2.67, 2.7, 3.0, 3.9, 3.99, 4.0, 4.01, 5.0, 7.5, 
 def test_the_filter_sees_thin_rods_at_least_at_its_own_diameter(diameter_px):
     zoom = ridges.filter_zoom(diameter_px)
     assert zoom >= 1.0
-    assert diameter_px * zoom >= ridges.MIN_FILTER_DIAMETER_PX * (1.0 - 1e-12)
+    if diameter_px < ridges.NATIVE_FROM_PX:
+        assert diameter_px * zoom >= ridges.MIN_FILTER_DIAMETER_PX * (1.0 - 1e-12)
 
 
 def test_rods_just_thinner_than_the_filter_are_barely_upsampled():
     # (With the zoom rounded up to an integer, rods 7.98 px wide were seen 15.96 px wide, on
     # four times the pixels of rods 8 px wide.)
-    assert ridges.filter_zoom(7.98) == pytest.approx(1.0, abs=0.01)
+    assert ridges.filter_zoom(7.89) == pytest.approx(1.0, abs=0.03)
     assert ridges.filter_zoom(ridges.MIN_FILTER_DIAMETER_PX) == 1.0
+
+
+@pytest.mark.parametrize("diameter_px", [7.9, 7.95, 7.98])
+def test_rods_nearly_as_wide_as_the_filter_are_seen_as_they_are(diameter_px):
+    # (The 1.0-1.013 times upsampling that 8 / D asks for cost three looks and gained nothing.)
+    assert ridges.filter_zoom(diameter_px) == 1.0
 
 
 def test_the_upsampled_pixel_count_is_continuous_in_the_diameter():
