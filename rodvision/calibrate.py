@@ -11,13 +11,13 @@
    (its lines found on the bright lines alone or with the dark bodies too, whichever measures
    nearer the guess: :func:`lines_and_diameter_px`); across each line it finds, the photo
    climbs from the dark rim back to the background at the rod's edge, D/2 from its axis,
-   wherever no other rod touches that side. The most common half-width, doubled, is D, less
+   wherever no other rod touches that side. The most common half-width, doubled, is the
+   width the photo shows (step 2 repeats at the new value until it settles). D is that, less
    twice how far beyond the edge blur (optics and pixels) puts the steepest climb: the rod's
    cross-section, blurred, fitted to the mean profile beside those lines, shows how far
    (:func:`_steepest_beyond_edge_px`; taken off where it is at least ``DEBLUR_MARGIN`` of D,
    so that it does not over-correct where the push is as small as the edge's other errors).
-   (Step 2 repeats at the new value until it settles.)
-3. The length L, tip to tip: along the axis of each line found at that D, beyond each of its
+3. The length L, tip to tip: along the axis of each line found at the width shown, beyond each of its
    ends, the photo climbs from the dark rod back to the background at the rod's tip, wherever
    no other rod touches it there (the line itself may stop short of the tip, where the bright
    line fades, or run on past it, on the dark body's blur). The most common length of the
@@ -191,15 +191,19 @@ def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
     guess = None if diameter_px is not None else coarse_diameter_px(image, mask, darkness)
     info["coarse_diameter_px"] = guess
     size_px = int(max(SAMPLE_WINDOW_PX, SAMPLE_WINDOW_D * (guess or diameter_px)))
-    sample, sample_mask, lines, measured = _sample_lines(image, mask, darkness, size_px, diameter_px, guess)
+    sample, sample_mask, lines, measured, lines_guess = _sample_lines(image, mask, darkness, size_px, diameter_px, guess)
     length_px, spread, n_used = length_from_lines(sample, lines, measured[0])
     if SAMPLE_WINDOW_L * length_px > min(sample.shape) and sample.shape != image.shape:
         # Long rods: most are cut by the window's edges, and few sides are free.
-        sample, sample_mask, lines, measured = _sample_lines(image, mask, darkness, int(LONG_SAMPLE_SCALE * size_px),
-                                                             diameter_px, guess)
+        sample, sample_mask, lines, measured, lines_guess = _sample_lines(
+            image, mask, darkness, int(LONG_SAMPLE_SCALE * size_px), diameter_px, guess)
         length_px, spread, n_used = length_from_lines(sample, lines, measured[0])
-    info["diameter"] = {"source": "auto" if diameter_px is None else "given", "value_px": measured[0],
-                        "spread_px": measured[1], "n_used": measured[2]}
+    # The lines are found, and the length measured, at the width the photo shows; the rods' own
+    # width is that less the blur's push (found at a narrower width, the lines of hard photos of
+    # thin rods break up: hard 5 px/D alpha 40, L 30.6 px for 200).
+    found = measured if diameter_px is not None else diameter_from_edges(sample, lines, lines_guess, deblur=True)
+    info["diameter"] = {"source": "auto" if diameter_px is None else "given", "value_px": found[0],
+                        "spread_px": found[1], "n_used": found[2]}
     diameter_px = measured[0]
     size_px = int(LENGTH_WINDOW_L * length_px)
     if size_px > min(sample.shape) and sample.shape != image.shape:
@@ -208,29 +212,31 @@ def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
         lines = find_rods(sample, diameter_px, None, sample_mask)
         length_px, spread, n_used = length_from_lines(sample, lines, diameter_px)
     info["length"] = {"source": "auto", "value_px": length_px, "spread_px": spread, "n_used": n_used}
-    return float(diameter_px), float(length_px), info
+    return float(found[0]), float(length_px), info
 
 
 def _sample_lines(image, mask, darkness, size_px, diameter_px=None, guess_px=None):
     """Steps 2 and 3 on the darkest window ``size_px`` wide (:func:`_busiest_window`): the
     window and its mask, the lines found there (at ``diameter_px`` if given, else at the
-    diameter measured beside them, refined from ``guess_px``) and that diameter as
-    :func:`diameter_from_edges` gives it (``diameter_px`` itself, spread 0, none used, if given).
+    diameter measured beside them, refined from ``guess_px``), that diameter as
+    :func:`diameter_from_edges` gives it (``diameter_px`` itself, spread 0, none used, if given),
+    and the diameter the lines were found at.
     """
     from rodvision.detect import find_rods
 
     sample, sample_mask = _busiest_window(image, mask, size_px, darkness)
     if diameter_px is not None:
-        return sample, sample_mask, find_rods(sample, diameter_px, None, sample_mask), (float(diameter_px), 0.0, 0)
+        return (sample, sample_mask, find_rods(sample, diameter_px, None, sample_mask), (float(diameter_px), 0.0, 0),
+                float(diameter_px))
     for _ in range(MAX_REFINEMENTS):
         lines, measured = lines_and_diameter_px(sample, guess_px, sample_mask)
         converged = abs(measured[0] - guess_px) <= CONVERGED_FRACTION * guess_px
-        guess_px = measured[0]
         if converged:
             break
+        guess_px = measured[0]
     else:
         lines = lines_and_diameter_px(sample, guess_px, sample_mask)[0]
-    return sample, sample_mask, lines, measured
+    return sample, sample_mask, lines, measured, guess_px
 
 
 def lines_and_diameter_px(image, guess_px, mask=None):
@@ -256,7 +262,7 @@ def lines_and_diameter_px(image, guess_px, mask=None):
     measured, failure = [], None
     for lines in [on_lines] if with_bodies is on_lines else [on_lines, with_bodies]:
         try:
-            measured.append((lines, diameter_from_edges(image, lines, guess_px, seen, deblur=True)))
+            measured.append((lines, diameter_from_edges(image, lines, guess_px, seen)))
         except InputError as error:
             failure = error
     if not measured:
