@@ -11,8 +11,13 @@
    (its lines found on the bright lines alone or with the dark bodies too, whichever measures
    nearer the guess: :func:`lines_and_diameter_px`); across each line it finds, the photo
    climbs from the dark rim back to the background at the rod's edge, D/2 from its axis,
-   wherever no other rod touches that side. The most common half-width, doubled, is D. (Step 2 repeats at the new value until it settles.)
-3. The length L, tip to tip: along the axis of each line found at that D, beyond each of its
+   wherever no other rod touches that side. The most common half-width, doubled, is the
+   width the photo shows (step 2 repeats at the new value until it settles). D is that, less
+   twice how far beyond the edge blur (optics and pixels) puts the steepest climb: the rod's
+   cross-section, blurred, fitted to the mean profile beside those lines, shows how far
+   (:func:`_steepest_beyond_edge_px`; taken off where it is at least ``DEBLUR_MARGIN`` of D,
+   so that it does not over-correct where the push is as small as the edge's other errors).
+3. The length L, tip to tip: along the axis of each line found at the width shown, beyond each of its
    ends, the photo climbs from the dark rod back to the background at the rod's tip, wherever
    no other rod touches it there (the line itself may stop short of the tip, where the bright
    line fades, or run on past it, on the dark body's blur). The most common length of the
@@ -25,7 +30,9 @@ import cv2
 import numpy as np
 import pandas as pd
 from scipy.ndimage import convolve1d
+from scipy.optimize import least_squares
 
+from rodsim import optics
 from rodsim.errors import InputError
 from rodvision import ridges, segments
 
@@ -135,8 +142,18 @@ SIDE_BY_SIDE_DEG = 8.0
 SIDE_BY_SIDE_OVERLAP = 0.4
 SIDE_BY_SIDE_SPACING = (0.75, 1.25)
 SIDE_BY_SIDE_RATIO = 4.0
+#: How much of the back light a rod lets through across it, 1 on its axis, 0 at its rims (the
+#: bright line of a transparent cylinder), at these impact parameters: the shape of the line in
+#: the rod's cross-section that step 2 fits (:func:`_rod_profile`).
+_LINE_PROFILE = optics.line_profile()
+_LINE_IMPACTS = np.linspace(0.0, 1.0, _LINE_PROFILE.size)
 #: Half-widths are sampled this far from each line's axis, in diameters of the current guess.
 PROFILE_REACH_D = 1.2
+#: The least push of the blur on D (as a fraction of D) that step 2 takes off: the edge's other
+#: errors (noise, JPEG, the illumination's normalisation) move the steepest climb by up to 1 %
+#: either way (hard 8 px/D photos, weak bright line, push 0.7-1 %), and the detector fails just
+#: below the true D, so a smaller push is not told from them and is left on.
+DEBLUR_MARGIN = 0.02
 
 
 def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
@@ -174,15 +191,19 @@ def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
     guess = None if diameter_px is not None else coarse_diameter_px(image, mask, darkness)
     info["coarse_diameter_px"] = guess
     size_px = int(max(SAMPLE_WINDOW_PX, SAMPLE_WINDOW_D * (guess or diameter_px)))
-    sample, sample_mask, lines, measured = _sample_lines(image, mask, darkness, size_px, diameter_px, guess)
+    sample, sample_mask, lines, measured, lines_guess = _sample_lines(image, mask, darkness, size_px, diameter_px, guess)
     length_px, spread, n_used = length_from_lines(sample, lines, measured[0])
     if SAMPLE_WINDOW_L * length_px > min(sample.shape) and sample.shape != image.shape:
         # Long rods: most are cut by the window's edges, and few sides are free.
-        sample, sample_mask, lines, measured = _sample_lines(image, mask, darkness, int(LONG_SAMPLE_SCALE * size_px),
-                                                             diameter_px, guess)
+        sample, sample_mask, lines, measured, lines_guess = _sample_lines(
+            image, mask, darkness, int(LONG_SAMPLE_SCALE * size_px), diameter_px, guess)
         length_px, spread, n_used = length_from_lines(sample, lines, measured[0])
-    info["diameter"] = {"source": "auto" if diameter_px is None else "given", "value_px": measured[0],
-                        "spread_px": measured[1], "n_used": measured[2]}
+    # The lines are found, and the length measured, at the width the photo shows; the rods' own
+    # width is that less the blur's push (found at a narrower width, the lines of hard photos of
+    # thin rods break up: hard 5 px/D alpha 40, L 30.6 px for 200).
+    found = measured if diameter_px is not None else diameter_from_edges(sample, lines, lines_guess, deblur=True)
+    info["diameter"] = {"source": "auto" if diameter_px is None else "given", "value_px": found[0],
+                        "spread_px": found[1], "n_used": found[2]}
     diameter_px = measured[0]
     size_px = int(LENGTH_WINDOW_L * length_px)
     if size_px > min(sample.shape) and sample.shape != image.shape:
@@ -191,29 +212,31 @@ def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
         lines = find_rods(sample, diameter_px, None, sample_mask)
         length_px, spread, n_used = length_from_lines(sample, lines, diameter_px)
     info["length"] = {"source": "auto", "value_px": length_px, "spread_px": spread, "n_used": n_used}
-    return float(diameter_px), float(length_px), info
+    return float(found[0]), float(length_px), info
 
 
 def _sample_lines(image, mask, darkness, size_px, diameter_px=None, guess_px=None):
     """Steps 2 and 3 on the darkest window ``size_px`` wide (:func:`_busiest_window`): the
     window and its mask, the lines found there (at ``diameter_px`` if given, else at the
-    diameter measured beside them, refined from ``guess_px``) and that diameter as
-    :func:`diameter_from_edges` gives it (``diameter_px`` itself, spread 0, none used, if given).
+    diameter measured beside them, refined from ``guess_px``), that diameter as
+    :func:`diameter_from_edges` gives it (``diameter_px`` itself, spread 0, none used, if given),
+    and the diameter the lines were found at.
     """
     from rodvision.detect import find_rods
 
     sample, sample_mask = _busiest_window(image, mask, size_px, darkness)
     if diameter_px is not None:
-        return sample, sample_mask, find_rods(sample, diameter_px, None, sample_mask), (float(diameter_px), 0.0, 0)
+        return (sample, sample_mask, find_rods(sample, diameter_px, None, sample_mask), (float(diameter_px), 0.0, 0),
+                float(diameter_px))
     for _ in range(MAX_REFINEMENTS):
         lines, measured = lines_and_diameter_px(sample, guess_px, sample_mask)
         converged = abs(measured[0] - guess_px) <= CONVERGED_FRACTION * guess_px
-        guess_px = measured[0]
         if converged:
             break
+        guess_px = measured[0]
     else:
         lines = lines_and_diameter_px(sample, guess_px, sample_mask)[0]
-    return sample, sample_mask, lines, measured
+    return sample, sample_mask, lines, measured, guess_px
 
 
 def lines_and_diameter_px(image, guess_px, mask=None):
@@ -675,14 +698,17 @@ def _edge_profile_image(image, guess_px):
     return normalised, float(ridges.median_reordering(bright)) if bright.size else 1.0
 
 
-def diameter_from_edges(image, lines, guess_px, seen=None):
+def diameter_from_edges(image, lines, guess_px, seen=None, deblur=False):
     """Rod diameter from where the photo climbs back to the background beside each line.
 
     For each line at least ``MIN_LINE_D`` long, the illumination-normalised photo is averaged
     along the middle of the line at offsets across it; on each side, beyond the darkest rim value,
     the offset where it climbs most steeply (the rod's edge, wherever the blur puts the levels)
     is a half-width. Sides where another rod touches do not climb back and give nothing (or too
-    much); the mode of the half-widths is that of the free sides.
+    much); the mode of the half-widths is that of the free sides. With ``deblur``, twice how
+    far beyond the edge the blur puts the steepest climb (:func:`_steepest_beyond_edge_px`, on
+    the mean profile of the sides within 15 % of the mode) is taken off it where it is at least
+    ``DEBLUR_MARGIN`` of D.
 
     ``seen`` is :func:`_edge_profile_image` of ``image`` at ``guess_px``, if already computed
     (the image is then not read).
@@ -690,7 +716,8 @@ def diameter_from_edges(image, lines, guess_px, seen=None):
     Returns
     -------
     diameter_px, spread_px : float
-        Twice the mode of the half-widths, and the robust spread of the diameters they imply.
+        Twice the mode of the half-widths (less the blur's push with ``deblur``), and the robust
+        spread of the diameters they imply.
     n_used : int
         Half-widths that went into the estimate.
     """
@@ -706,7 +733,7 @@ def diameter_from_edges(image, lines, guess_px, seen=None):
     # Sample points: line x along-position x offset.
     along = along_fraction[None, :, None] * lines["length_px"].to_numpy()[:, None, None]
     inner = offsets < 0.6 * guess_px
-    half_widths = []
+    half_widths, free_profiles = [], []
     for sign in (-1.0, 1.0):
         across = sign * offsets[None, None, :]
         xs = lines["x_px"].to_numpy()[:, None, None] + along * ux[:, None, None] - across * uy[:, None, None]
@@ -729,11 +756,55 @@ def diameter_from_edges(image, lines, guess_px, seen=None):
         beyond = (steepest - rim_at[free]).astype(slope.dtype)  # steps from the rim
         beyond[rows] += np.divide(0.5 * (a - c), curvature, out=np.zeros_like(a), where=curvature != 0)
         half_widths.append(offsets[0] + (rim_at[free] + beyond + 0.5) * step_px)
+        free_profiles.append(profile[free])
     half_widths = np.concatenate(half_widths)
     if half_widths.size < 3:
         raise InputError("image: too few rod edges seen to measure the rod diameter")
     value, spread, n_used = _mode_of(2.0 * half_widths, bin_px=max(0.02 * guess_px, 0.05))
-    return value, spread, n_used
+    if not deblur:
+        return value, spread, n_used
+    near = np.abs(2.0 * half_widths - value) <= 0.15 * value
+    mean_profile = np.concatenate(free_profiles)[near].mean(axis=0)
+    push_px = 2.0 * _steepest_beyond_edge_px(offsets, mean_profile, background, 0.5 * value)
+    return value - (push_px if push_px >= DEBLUR_MARGIN * value else 0.0), spread, n_used
+
+
+def _rod_profile(params, offsets_px):
+    """A rod's cross-section as the photo shows it, at offsets from its axis: dark (``contrast``)
+    to its edge ``radius_px`` from the axis, giving back ``line`` of that along its bright line
+    (shaped as a transparent cylinder lets the back light through, :func:`rodsim.optics.line_profile`),
+    all blurred by a Gaussian ``sigma_px``."""
+    background, contrast, line, radius_px, sigma_px = params
+    fine_px = radius_px / 100.0
+    reach_px = np.abs(offsets_px).max() + 4.0 * sigma_px + fine_px
+    xs = np.arange(-reach_px, reach_px + 0.5 * fine_px, fine_px)
+    bright = np.interp(np.abs(xs) / radius_px, _LINE_IMPACTS, _LINE_PROFILE)
+    inside = np.clip((radius_px - np.abs(xs)) / fine_px + 0.5, 0.0, 1.0)  # anti-aliased: smooth in radius_px
+    sharp = 1.0 - inside * contrast * (1.0 - line * bright)
+    half_kernel = int(4.0 * sigma_px / fine_px) + 1
+    kernel = np.exp(-0.5 * (np.arange(-half_kernel, half_kernel + 1) * fine_px / sigma_px) ** 2)
+    blurred = np.convolve(sharp, kernel / kernel.sum(), mode="same")
+    return background * np.interp(offsets_px, xs, blurred)
+
+
+def _steepest_beyond_edge_px(offsets_px, profile, background, radius_px):
+    """How far beyond the rod's edge the photo climbs most steeply: the rod's profile
+    (:func:`_rod_profile`) fitted to ``profile``, and its steepest climb beyond its darkest rim.
+
+    Blur (optics and pixels) mixes the edge's climb with the fall of the bright line inside it,
+    pushing the steepest climb outward by a growing part of the blur's width."""
+    first = [background, 0.9, 0.8, radius_px, 0.2 * radius_px]
+    low = [0.5 * background, 0.1, 0.0, 0.5 * radius_px, 0.02 * radius_px]
+    high = [1.5 * background, 1.0, 1.0, 1.5 * radius_px, radius_px]
+    rim_at = np.argmin(np.where(offsets_px < 1.2 * radius_px, profile, np.inf))
+    top_at = rim_at + np.argmax(profile[rim_at:]) + 1  # beyond the climb's top, neighbours
+    fit = least_squares(lambda p: _rod_profile(p, offsets_px[:top_at]) - profile[:top_at], first,
+                        bounds=(low, high), diff_step=1e-2)
+    fine_px = np.linspace(0.0, offsets_px[-1], 1000)
+    fitted = _rod_profile(fit.x, fine_px)
+    rim_at = np.argmin(np.where(fine_px < fit.x[3], fitted, np.inf))
+    steepest_px = fine_px[rim_at + np.argmax(np.diff(fitted[rim_at:]))] + 0.5 * (fine_px[1] - fine_px[0])
+    return steepest_px - fit.x[3]
 
 
 def length_from_lines(image, lines, diameter_px):
