@@ -20,7 +20,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from rodvision.ridges import sample_bilinear
-from rodvision.segments import _angle_as_seen_deg, fit_lines, line_geometry
+from rodvision.segments import _angle_as_seen_deg, bucket_order, fit_lines, line_geometry
 
 #: Where the ridge strength along a rod reaches half its plateau, inside each tip:
 #: ``LINE_END_INSET_D * D + LINE_END_INSET_PX``.
@@ -116,17 +116,8 @@ def _cells_of(px, py, cell_px):
     cy = np.floor((py - py.min()) / cell_px).astype(np.int64)
     width = cx.max() + 3
     key = cy * width + cx + 1
-    # A counting sort (stable, so each cell's points keep their order).
-    first = np.zeros((cy.max() + 2) * width + 1, np.int64)
-    for k in key:
-        first[k] += 1
-    first = np.cumsum(first) - first
-    order = np.empty(key.size, np.int64)
-    place = first.copy()
-    for p in range(key.size):
-        order[place[key[p]]] = p
-        place[key[p]] += 1
-    return key, order, first, width
+    order, start = bucket_order(key, (cy.max() + 2) * width + 1)  # stable: each cell's points keep their order
+    return key, order, start[:-1], width
 
 
 @numba.njit(cache=True)
@@ -218,7 +209,7 @@ def _join_chains(n, i, j, apart):
         if la == lb or any(label[q] == la for p in joined for q in apart.get(p, ())):
             continue
         label[joined] = la
-        members[la] = members.get(la, [la]) + joined
+        members.setdefault(la, [la]).extend(joined)  # the larger chain grows in place
         members.pop(lb, None)
     return np.unique(label, return_inverse=True)[1]
 

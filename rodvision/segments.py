@@ -324,15 +324,8 @@ def _spread_about_lines(label, x, y, mx, my, ux, uy):
 def _group_medians(label, values, n_labels):
     """The median of the values (float64, no NaN) of each group ``0 .. n_labels - 1``
     (``label``: the group of each value), as ``np.median`` gives it; NaN for an empty group."""
-    start = np.zeros(n_labels + 1, np.int64)
-    for g in label:
-        start[g + 1] += 1
-    start = np.cumsum(start)
-    by_group = np.empty(label.size)  # the values, group after group
-    filled = start[:-1].copy()
-    for i in range(label.size):
-        by_group[filled[label[i]]] = values[i]
-        filled[label[i]] += 1
+    order, start = bucket_order(label, n_labels)
+    by_group = values[order]  # the values, group after group
     medians = np.full(n_labels, np.nan)
     for g in range(n_labels):
         size = start[g + 1] - start[g]
@@ -341,6 +334,23 @@ def _group_medians(label, values, n_labels):
             half = size // 2
             medians[g] = _select(group, half) if size % 2 else (_select(group, half - 1) + group[half:].min()) / 2
     return medians
+
+
+@numba.njit(cache=True)
+def bucket_order(key, n_keys):
+    """The indices of ``key`` (integers in ``0 .. n_keys - 1``) ordered by key, each key's in
+    their own order (a stable counting sort), and where each key's run starts in that order
+    (``n_keys + 1`` entries, the last the number of keys)."""
+    start = np.zeros(n_keys + 1, np.int64)
+    for k in key:
+        start[k + 1] += 1
+    start = np.cumsum(start)
+    order = np.empty(key.size, np.int64)
+    place = start[:-1].copy()
+    for i in range(key.size):
+        order[place[key[i]]] = i
+        place[key[i]] += 1
+    return order, start
 
 
 @numba.njit(cache=True)
