@@ -12,11 +12,12 @@ The stages, each in its own module:
 4. here: score each rod, drop weak fragments, slits of background between rods (brighter
    than a rod's line seen through the rod) and lines that would make overlapping rods.
 
-Photos of thin rods (under 8 px/D) are upsampled for the filter and looked at three times: as
-they are, averaged along the rods' direction so that weak lines show, and at the rods' dark
-bodies (a centre-surround filter whose ridges are the rods' axes) for lines too weak to see;
-the bodies' rods are kept where they are many more than the lines' (:func:`find_rods`). Large
-photos are processed in overlapping tiles so that memory stays bounded.
+Photos of thin rods (under ``ridges.NATIVE_FROM_PX``, 7.9 px/D) are upsampled for the filter
+and looked at three times: as they are, averaged along the rods' direction so that weak lines
+show, and at the rods' dark bodies (a centre-surround filter whose ridges are the rods' axes)
+for lines too weak to see; the bodies' rods are kept where they are many more than the lines'
+(:func:`find_rods`). Large photos are processed in overlapping tiles so that memory stays
+bounded.
 
 Pixel coordinates: origin at the centre of the top-left pixel, y down; ``angle_deg`` in
 (-90, 90], counter-clockwise as seen (a rod rising to the right has a positive angle).
@@ -855,10 +856,16 @@ def _lines_and_near_pairs(rods, diameter_px):
     x, y = lines[0], lines[1]
     if len(rods) < 2:
         return lines, np.zeros(0, np.intp), np.zeros(0, np.intp)
-    pairs = cKDTree(np.column_stack([x, y])).query_pairs(2.0 * lines[4].max() + diameter_px, output_type="ndarray")
+    pairs = cKDTree(np.column_stack([x, y])).query_pairs(_near_reach_px(lines, diameter_px), output_type="ndarray")
     if len(pairs) == 0:
         return lines, np.zeros(0, np.intp), np.zeros(0, np.intp)
     return lines, np.minimum(pairs[:, 0], pairs[:, 1]), np.maximum(pairs[:, 0], pairs[:, 1])
+
+
+def _near_reach_px(lines, diameter_px):
+    """How far apart (pixels) the centres of two lines of :func:`_lines_and_near_pairs` may be
+    and the lines still come within a diameter of each other: the longest line, and a diameter."""
+    return 2.0 * lines[4].max() + diameter_px
 
 
 def _near_pairs_kept(near, kept, diameter_px):
@@ -871,8 +878,8 @@ def _near_pairs_kept(near, kept, diameter_px):
         return lines, i[both], j[both]
     renumbered = np.cumsum(kept) - 1
     i, j = renumbered[i[both]], renumbered[j[both]]
-    x, y, reach_px = lines[0], lines[1], 2.0 * lines[4].max() + diameter_px
-    within = (x[j] - x[i]) ** 2 + (y[j] - y[i]) ** 2 <= reach_px**2
+    x, y = lines[0], lines[1]
+    within = (x[j] - x[i]) ** 2 + (y[j] - y[i]) ** 2 <= _near_reach_px(lines, diameter_px) ** 2
     return lines, i[within], j[within]
 
 

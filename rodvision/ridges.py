@@ -32,7 +32,8 @@ FLANK_D = 0.25
 MIN_FLANK_PX = 1.0
 #: Half-length (diameters) of the average along the rods' direction (see smooth_along_lines).
 ALONG_SMOOTHING_D = 0.75
-#: Rods thinner than this (pixels) are looked for on an upsampled copy of the photo.
+#: Rods thinner than this (pixels), and than ``NATIVE_FROM_PX``, are looked for on a copy of the
+#: photo upsampled so that the filter sees them at least this wide.
 MIN_FILTER_DIAMETER_PX = 8.0
 #: Below ``MIN_FILTER_DIAMETER_PX``, :func:`filter_zoom` interpolates log-linearly between these
 #: zooms at these rod diameters (pixels of the photo); below the first, the filter sees the rods
