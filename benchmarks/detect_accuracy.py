@@ -9,7 +9,7 @@ bright line). On the same photos, inside the same cell mask, this script runs
   each photo, or with ``--given-size`` the true ones),
 - the baseline: ``cv2.createLineSegmentDetector().detect``, each segment taken as a rod,
 
-matches each to the truth one to one (:func:`rodvision.matching.match_rods`: centre within
+matches each to the truth one to one (:func:`rodvision.detection.matching.match_rods`: centre within
 0.75 D across and 0.25 L along the truth rod, angle within 5 degrees, Hungarian assignment) and
 prints per condition and scale, pooled over the photos: precision, recall, F1, angle RMSE
 (degrees), centre RMSE (D), median absolute relative length error, and the error of
@@ -34,8 +34,8 @@ from rodsim.pile import build_pile
 from rodsim.render import CONDITIONS, render_photo
 from rodsim.rodtable import normalize_angle_deg
 from rodvision.analyze import detect_in_photo
-from rodvision.matching import detection_scores
-from rodvision.pile_region import find_cell
+from rodvision.detection.matching import detection_scores
+from rodvision.detection.pile_region import find_cell
 
 SCALES_PX_PER_D = (3, 5, 8, 12)
 DEFAULT = {"alphas": (8, 20), "seeds": (1,), "rods_per_pile": 80}

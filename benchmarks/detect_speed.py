@@ -5,8 +5,8 @@ wide) is rendered at 8 px/D (about 1632 x 2160 px, 3.5 Mpx, the height depending
 settles; issue 4 speaks of about 2.6 Mpx). In the same process, interleaved, this script times
 
 - the baseline: ``cv2.createLineSegmentDetector().detect`` on the 8-bit photo,
-- ``rodvision.detect.detect_rods`` with the rod size given, and with it calibrated from the photo,
-- that calibration alone (``rodvision.calibrate.estimate_rod_size_px``),
+- ``rodvision.detection.detect_rods`` with the rod size given, and with it calibrated from the photo,
+- that calibration alone (``rodvision.detection.calibrate.estimate_rod_size_px``),
 - the whole ``rodvision analyze`` of the photo as a PNG file, size calibrated
   (:func:`rodvision.analyze.analyze_photo` and :func:`rodvision.analyze.write_photo_outputs`:
   loading, cell, calibration, detection, measures, rod table, voids and overlay written), and
@@ -77,9 +77,9 @@ def speed(photo, repeats):
 
     from rodsim.render import write_photo
     from rodvision.analyze import analyze_photo, write_photo_outputs
-    from rodvision.calibrate import estimate_rod_size_px
-    from rodvision.detect import detect_rods
-    from rodvision.matching import detection_scores
+    from rodvision.detection.calibrate import estimate_rod_size_px
+    from rodvision.detection import detect_rods
+    from rodvision.detection.matching import detection_scores
 
     image = photo.image
     lsd = cv2.createLineSegmentDetector()
@@ -121,10 +121,10 @@ def analyze_parts(photo, repeats):
     from rodsim.render import write_photo
     from rodsim.rodtable import write_rod_table
     from rodvision.analyze import analyze_photo, write_photo_outputs
-    from rodvision.imageio import load_photo
+    from rodvision.detection.imageio import load_photo
     from rodvision.measures import measure_pile
-    from rodvision.overlay import draw_overlay, write_overlay
-    from rodvision.pile_region import find_cell
+    from rodvision.detection.overlay import draw_overlay, write_overlay
+    from rodvision.detection.pile_region import find_cell
 
     with tempfile.TemporaryDirectory() as folder:
         photo_path = write_photo(photo, Path(folder) / "pile.png")["image"]
@@ -161,7 +161,7 @@ def memory_child(path, whole_analyze):
             write_photo_outputs(analysis, folder)
         n_pixels, rods, what = analysis.image.size, analysis.rods, "analyze, size calibrated"
     else:
-        from rodvision.detect import detect_rods
+        from rodvision.detection import detect_rods
 
         image = np.load(path)
         rods = detect_rods(image, diameter_px=PX_PER_D, length_px=ALPHA * PX_PER_D).rods

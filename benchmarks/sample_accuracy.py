@@ -4,7 +4,7 @@ For each ``sample_images/NAME.png`` (or the photos given) with its ``NAME.truth.
 analysis as ``rodvision analyze`` does (rod size calibrated from the photo, camera rotation
 taken out) and the baseline of ``detect_accuracy.py`` (``cv2.createLineSegmentDetector``, each
 segment a rod, inside the same cell), matches both to the truth one to one
-(:func:`rodvision.matching.match_rods`) and prints per photo: the calibrated D and L in pixels
+(:func:`rodvision.detection.matching.match_rods`) and prints per photo: the calibrated D and L in pixels
 beside the true ones, precision, recall, F1, angle RMSE (degrees, as seen in the photo), centre
 RMSE (D), median absolute length error and the error of Q = <cos 2 theta>.
 
@@ -20,7 +20,7 @@ import pandas as pd
 
 from detect_accuracy import lsd_rods
 from rodvision.analyze import analyze_photo
-from rodvision.matching import detection_scores
+from rodvision.detection.matching import detection_scores
 
 SAMPLES = Path(__file__).resolve().parent.parent / "sample_images"
 FIGURES = ("precision", "recall", "f1", "angle_rmse_deg", "centre_rmse_d", "median_abs_length_error", "q_error")

@@ -1,7 +1,7 @@
 """Photo in, rod table and pile measures out: one photo, or a batch with a summary.
 
-:func:`analyze_photo` loads a photo (:mod:`rodvision.imageio`), finds the cell
-(:mod:`rodvision.pile_region`), detects the rods inside it (:func:`rodvision.detect.detect_rods`,
+:func:`analyze_photo` loads a photo (:mod:`rodvision.detection.imageio`), finds the cell
+(:mod:`rodvision.detection.pile_region`), detects the rods inside it (:func:`rodvision.detection.detect_rods`,
 which also calibrates the rod diameter and length unless they are given), adds the pile
 columns through the photo's :class:`~rodsim.frame.ImageFrame` (origin at the floor at the left
 wall, y up, in calibrated diameters D) and measures the pile
@@ -47,7 +47,7 @@ class PhotoAnalysis:
         angle in the pile, camera rotation taken out), pixel columns ``x_px``, ``y_px``,
         ``length_px``, ``diameter_px``, ``angle_seen_deg`` (the angle as seen on the photo), then
         ``score`` and any other column of the detector.
-    region : rodvision.pile_region.PileRegion
+    region : rodvision.detection.pile_region.PileRegion
     diameter_px, length_px : float
         The calibration used.
     diameter_source, length_source : {"auto", "given"}
@@ -74,8 +74,8 @@ class PhotoAnalysis:
 
 def _checked_size_px(value, name):
     """A given size in pixels as a float (None: calibrate from the photo), checked as the
-    detector checks it (:func:`rodvision.detect.check_size_px`) before any photo is read."""
-    from rodvision.detect import check_size_px
+    detector checks it (:func:`rodvision.detection.inputs.check_size_px`) before any photo is read."""
+    from rodvision.detection.inputs import check_size_px
 
     check_size_px(name, value)
     return None if value is None else float(value)
@@ -101,8 +101,8 @@ def analyze_photo(path, *, diameter_px=None, length_px=None):
         The file is not a readable photo, a size is not a positive number, or no rods are found;
         the message names the file or the parameter.
     """
-    from rodvision.imageio import load_photo
-    from rodvision.pile_region import find_cell, find_pile_region
+    from rodvision.detection.imageio import load_photo
+    from rodvision.detection.pile_region import find_cell, find_pile_region
 
     diameter_px = _checked_size_px(diameter_px, "diameter_px")
     length_px = _checked_size_px(length_px, "length_px")
@@ -147,14 +147,14 @@ def detect_in_photo(image, *, diameter_px=None, length_px=None):
     """The detection step of :func:`analyze_photo`: find the cell, then the rods inside it.
 
     The detector sees the photo with the outside of the cell mirrored in from the inside
-    (:func:`rodvision.pile_region.mirror_outside_cell`), so that the edges of the wall and floor
+    (:func:`rodvision.detection.pile_region.mirror_outside_cell`), so that the edges of the wall and floor
     bands are not taken for bright lines, and looks only inside the cell.
 
     Returns
     -------
-    (rodvision.pile_region.Cell, rodvision.detect.Detection)
+    (rodvision.detection.pile_region.Cell, rodvision.detection.detect.Detection)
     """
-    from rodvision.pile_region import find_cell
+    from rodvision.detection.pile_region import find_cell
 
     cell = find_cell(image)
     return cell, _detect_in_cell(image, cell, cell.interior_mask(), diameter_px, length_px)
@@ -162,8 +162,8 @@ def detect_in_photo(image, *, diameter_px=None, length_px=None):
 
 def _detect_in_cell(image, cell, interior, diameter_px, length_px):
     """:func:`detect_in_photo` in a cell already found (``interior`` its interior mask)."""
-    from rodvision.detect import detect_rods
-    from rodvision.pile_region import mirror_outside_cell
+    from rodvision.detection import detect_rods
+    from rodvision.detection.pile_region import mirror_outside_cell
 
     mirrored = mirror_outside_cell(image, cell)
     return detect_rods(mirrored, diameter_px=diameter_px, length_px=length_px, mask=interior)
@@ -237,7 +237,7 @@ def write_photo_outputs(analysis, out_dir):
     Everything is computed before the first file is written, and each file is written
     atomically.
     """
-    from rodvision.overlay import draw_overlay, write_overlay
+    from rodvision.detection.overlay import draw_overlay, write_overlay
 
     paths = output_paths(out_dir, analysis.path)
     as_seen = analysis.rods.assign(angle_deg=analysis.rods["angle_seen_deg"])

@@ -13,9 +13,9 @@ from rodsim.render import CONDITIONS, render_photo, write_photo
 from rodsim.rodtable import read_rod_table
 from rodvision.analyze import analyze_batch, analyze_photo
 from rodvision.cli import main
-from rodvision.matching import match_rods
-from rodvision.overlay import angle_colours_bgr, draw_overlay
-from rodvision.pile_region import find_cell, find_pile_region
+from rodvision.detection.matching import match_rods
+from rodvision.detection.overlay import angle_colours_bgr, draw_overlay
+from rodvision.detection.pile_region import find_cell, find_pile_region
 
 ALPHA = 10.0
 BOX_WIDTH_D = 50.0
@@ -82,7 +82,7 @@ def _assert_cell_matches_the_render(photo, px_per_d, tolerance_px, rotation_tole
 
 def test_band_profiles_are_numpys_percentile_bit_for_bit():
     # the cell's edges come from these profiles: a faster percentile must not move them at all
-    from rodvision.pile_region import _upper_percentile
+    from rodvision.detection.pile_region import _upper_percentile
 
     rng = np.random.default_rng(0)
     for n in [1, 2, 3, 20, 21, 64, 540, 2160]:
@@ -109,7 +109,7 @@ def test_free_surface_is_the_top_of_the_rods_and_the_mask_holds_them(px_per_d):
 
 def test_the_interior_mask_holds_the_pixels_whose_centres_lie_inside_the_cell():
     # the mask is worked out in blocks of rows: each of them (the last one short) must agree
-    from rodvision.pile_region import MASK_BLOCK_ROWS, Cell
+    from rodvision.detection.pile_region import MASK_BLOCK_ROWS, Cell
 
     rows, cols = 2 * MASK_BLOCK_ROWS + 22, 90
     cell = Cell(origin_x_px=10.3, origin_y_px=rows - 9.4, width_px=71.7, rotation_deg=2.5, shape_px=(rows, cols),

@@ -1,4 +1,4 @@
-"""Calibration of the rod size from the photo (rodvision.calibrate), on rendered settled piles."""
+"""Calibration of the rod size from the photo (rodvision.detection.calibrate), on rendered settled piles."""
 
 import numpy as np
 import pandas as pd
@@ -7,9 +7,9 @@ import pytest
 from rodsim.pile import build_pile
 from rodsim.render import CONDITIONS, render_photo
 from rodsim.rodtable import normalize_angle_deg
-from rodvision import calibrate
-from rodvision.calibrate import estimate_rod_size_px
-from rodvision.pile_region import find_cell, mirror_outside_cell
+from rodvision.detection import calibrate
+from rodvision.detection.calibrate import estimate_rod_size_px
+from rodvision.detection.pile_region import find_cell, mirror_outside_cell
 
 
 def _photo_in_cell(alpha, n_rods, px_per_d, condition, seed=1):

@@ -1,4 +1,4 @@
-"""Chaining segments into lines (rodvision.refine): the pair searches against all pairs in plain
+"""Chaining segments into lines (rodvision.detection.refine): the pair searches against all pairs in plain
 numpy, and a line broken into pieces among many tiny segments. (Their speed:
 benchmarks/detect_speed.py and the hard 12 px/D photos of benchmarks/detect_accuracy.py --full.)"""
 
@@ -6,8 +6,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from rodvision import refine
-from rodvision.segments import line_geometry
+from rodvision.detection import refine
+from rodvision.detection.segments import line_geometry
 
 DIAMETER_PX = 6.0
 

@@ -1,18 +1,18 @@
-"""Which trials the coarse search of the rod diameter runs (rodvision.calibrate.coarse_trials and
+"""Which trials the coarse search of the rod diameter runs (rodvision.detection.calibrate.coarse_trials and
 coarse_diameter_px), and that it still finds the rods' width where it once went wrong."""
 
 import numpy as np
 import pytest
 
-from rodvision import calibrate
-from rodvision.calibrate import estimate_rod_size_px
+from rodvision.detection import calibrate
+from rodvision.detection.calibrate import estimate_rod_size_px
 from test_calibrate import _photo_in_cell
 
 NO_NEIGHBOURS = np.array([])
 
 
 def _trial(trial_d, n_long, width_px, nearest_px=NO_NEIGHBOURS):
-    """A coarse trial as :func:`rodvision.calibrate._measured_trial` gives it."""
+    """A coarse trial as :func:`rodvision.detection.calibrate._measured_trial` gives it."""
     return float(trial_d), n_long, width_px, nearest_px
 
 
@@ -153,7 +153,7 @@ def _nearest_beside(n_long, apart):
 
 
 def _stored_trials(found_at):
-    """A stand-in for :func:`rodvision.calibrate._coarse_trial` that gives the trials of
+    """A stand-in for :func:`rodvision.detection.calibrate._coarse_trial` that gives the trials of
     ``found_at``: for each trial diameter (to 0.01 px), the bright lines' and the dark bodies'
     look as (long lines, width measured, ``apart`` of :func:`_nearest_beside`), None where no
     width was measured; the bodies' look the lines' where it is not given."""

@@ -7,9 +7,10 @@ import pytest
 from rodsim.errors import InputError
 from rodsim.geometry import rods_overlap, shape_code
 from rodsim.render import CONDITIONS, render_photo
-from rodvision.calibrate import estimate_rod_size_px
-from rodvision.detect import ROD_COLUMNS, detect_rods
-from rodvision.matching import detection_scores, match_rods
+from rodvision.detection.calibrate import estimate_rod_size_px
+from rodvision.detection import detect_rods
+from rodvision.detection.scoring import ROD_COLUMNS
+from rodvision.detection.matching import detection_scores, match_rods
 
 ALPHA = 10.0
 
@@ -114,7 +115,7 @@ def test_a_slit_between_two_rods_is_not_a_rod():
 
 
 def test_a_rods_line_is_not_chained_with_a_line_beside_it_through_bits_at_its_tip():
-    from rodvision.refine import chain_segments
+    from rodvision.detection.refine import chain_segments
 
     # Segments along x, 10 px/D: a rod's line 400 px long; beside its right half, 0.6 D off, a
     # seam along a neighbour it touches; just past the rod's tip, a bit of line between the two
@@ -129,19 +130,19 @@ def test_a_rods_line_is_not_chained_with_a_line_beside_it_through_bits_at_its_ti
 
 
 def test_a_line_between_two_rods_side_by_side_goes_and_a_rod_found_twice_is_kept_once():
-    from rodvision.detect import _drop_overlaps
+    from rodvision.detection.overlaps import drop_overlaps
 
     # Lines along x, 5 px/D: two rods 1.1 D apart, with a weaker line seen between them, and a
     # third rod found twice (0.1 D apart) beside them.
     lines = pd.DataFrame({"x_px": 100.0, "y_px": [50.0, 55.5, 52.75, 70.0, 70.5], "angle_deg": 0.0,
                           "length_px": 50.0, "score": [0.9, 0.8, 0.6, 0.9, 0.7],
                           "look": ["plain", "plain", "along", "plain", "along"]})
-    kept = _drop_overlaps(lines, 5.0)
+    kept = drop_overlaps(lines, 5.0)
     assert sorted(kept["y_px"]) == [50.0, 55.5, 70.0]
 
 
 def test_a_body_line_beside_a_sharper_line_is_moved_to_the_neighbouring_rod():
-    from rodvision.detect import _drop_overlaps
+    from rodvision.detection.overlaps import drop_overlaps
 
     # Lines along x, 5 px/D: a rod's sharp bright line at y = 52.75, and two lines of the dark
     # bodies 0.55 D either side of it (seen off the axes of a bundle's rods). One diameter
@@ -152,20 +153,21 @@ def test_a_body_line_beside_a_sharper_line_is_moved_to_the_neighbouring_rod():
                           "score": [0.9, 0.8, 0.6], "look": ["body", "body", "plain"], "line_level": 0.5,
                           "level_beside_plus": 0.5, "level_beside_minus": 1.0, "level_half_plus": 0.5,
                           "level_half_minus": 0.5, "level_rim_plus": 0.5, "level_rim_minus": 0.5})
-    kept = _drop_overlaps(lines, 5.0, 50.0, slit_cut=0.7).sort_values("y_px")
+    kept = drop_overlaps(lines, 5.0, 50.0, slit_cut=0.7).sort_values("y_px")
     assert kept["y_px"].tolist() == pytest.approx([52.75, 57.75])
     assert kept["look"].tolist() == ["plain", "body"]
 
 
 def test_a_rod_seen_short_on_its_line_and_whole_on_its_body_keeps_the_whole_length():
-    from rodvision.detect import BESIDE_OFFSETS_D, _drop_overlaps
+    from rodvision.detection.candidates import BESIDE_OFFSETS_D
+    from rodvision.detection.overlaps import drop_overlaps
 
     # One rod along x from 50 to 100 px (5 px/D): its bright line seen from 60 to 85, its dark
     # body over the whole rod 0.2 D beside it; and a second rod end to end with it, seen whole.
     lines = pd.DataFrame({"x_px": [72.5, 75.0, 126.0], "y_px": [40.0, 41.0, 40.0], "angle_deg": 0.0,
                           "length_px": [25.0, 50.0, 50.0], "score": [0.9, 0.9, 0.9], "look": ["plain", "body", "plain"],
                           "line_level": 0.5, **{name: 0.5 for name in BESIDE_OFFSETS_D}})
-    kept = _drop_overlaps(lines, 5.0, 50.0).sort_values("x_px")
+    kept = drop_overlaps(lines, 5.0, 50.0).sort_values("x_px")
     assert kept["x_px"].tolist() == pytest.approx([75.0, 126.0])
     assert kept["y_px"].tolist() == pytest.approx([40.0, 40.0])  # placed across by the sharper look
     assert kept["length_px"].tolist() == pytest.approx([50.0, 50.0])
@@ -302,7 +304,7 @@ def test_tiles_find_the_same_rods_as_the_whole_photo(monkeypatch):
     table = _random_rods(30, 40.0, seed=6)
     photo = render_photo(table, 6.0, box_width_d=40.0, seed=1, **CONDITIONS["typical"])
     whole = detect_rods(photo.image, diameter_px=6.0, length_px=60.0).rods
-    monkeypatch.setattr("rodvision.detect.TILE_CORE_PX", 100)  # about 2 x 2 rod lengths per tile
+    monkeypatch.setattr("rodvision.detection.candidates.TILE_CORE_PX", 100)  # about 2 x 2 rod lengths per tile
     tiled = detect_rods(photo.image, diameter_px=6.0, length_px=60.0).rods
     assert len(tiled) == len(whole)
     match = match_rods(tiled, whole.assign(diameter_px=6.0))

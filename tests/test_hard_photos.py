@@ -6,7 +6,7 @@ import pytest
 from rodsim.pile import build_pile
 from rodsim.render import CONDITIONS, render_photo
 from rodvision.analyze import detect_in_photo
-from rodvision.matching import detection_scores, match_rods
+from rodvision.detection.matching import detection_scores, match_rods
 
 PX_PER_D = 5.0
 ALPHA = 20

@@ -6,7 +6,7 @@ import pytest
 import tifffile
 
 from rodsim.errors import InputError
-from rodvision.imageio import load_photo
+from rodvision.detection.imageio import load_photo
 
 H, W = 24, 40
 

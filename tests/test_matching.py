@@ -7,7 +7,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import maximum_bipartite_matching
 
 from rodsim.errors import InputError
-from rodvision.matching import detection_scores, match_rods
+from rodvision.detection.matching import detection_scores, match_rods
 
 D_PX = 4.0
 L_PX = 48.0

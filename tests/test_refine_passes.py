@@ -1,4 +1,4 @@
-"""The numba passes of rodvision.refine and the bookkeeping of rodvision.detect against plain
+"""The numba passes of rodvision.detection.refine and the bookkeeping of rodvision.detection.detect against plain
 numpy (each written the obvious way), on random inputs: positions along the chains, each
 point's run, the grid of segment ends, the line levels beside the lines, the medians of their
 samples, the near pairs of the lines kept after the crossing clashes, and the walk out to the
@@ -8,8 +8,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from rodvision import detect, refine
-from rodvision.ridges import sample_bilinear
+from rodvision.detection import candidates, overlaps, refine
+from rodvision.detection.ridges import sample_bilinear
 
 
 @pytest.mark.parametrize("seed", [1, 2])
@@ -78,21 +78,21 @@ def test_line_levels_beside_the_lines_are_those_of_the_lines_moved_across():
     rods = _rods(300, 1)
     image = np.random.default_rng(2).random((220, 220)).astype(np.float32)
     offsets_px = np.array([4.0, -4.0, 2.5, -2.5])
-    levels = detect._median_along_middle(image, rods, offsets_px)
+    levels = candidates.median_along_middle(image, rods, offsets_px)
     assert levels.shape == (4, len(rods))
     for offset_px, level in zip(offsets_px, levels):
-        assert np.array_equal(level, detect._median_along_middle(image, detect._moved_across(rods, offset_px)))
-    assert detect._median_along_middle(image, rods.iloc[:0], offsets_px).shape == (4, 0)
+        assert np.array_equal(level, candidates.median_along_middle(image, overlaps.moved_across(rods, offset_px)))
+    assert candidates.median_along_middle(image, rods.iloc[:0], offsets_px).shape == (4, 0)
 
 
 @pytest.mark.parametrize("seed", [1, 2, 3])
 def test_near_pairs_of_the_lines_kept_are_those_found_among_them(seed):
     rods = _rods(400, seed)
-    near = detect._lines_and_near_pairs(rods, 6.0)
+    near = overlaps.lines_and_near_pairs(rods, 6.0)
     kept = np.random.default_rng(seed).random(len(rods)) < 0.6
     kept[np.argmax(rods["length_px"].to_numpy())] = False  # the reach shrinks
-    lines, i, j = detect._near_pairs_kept(near, kept, 6.0)
-    expected_lines, expected_i, expected_j = detect._lines_and_near_pairs(rods[kept].reset_index(drop=True), 6.0)
+    lines, i, j = overlaps.near_pairs_kept(near, kept, 6.0)
+    expected_lines, expected_i, expected_j = overlaps.lines_and_near_pairs(rods[kept].reset_index(drop=True), 6.0)
     for got, expected in zip(lines, expected_lines):
         assert np.array_equal(got, expected)
     assert set(zip(i.tolist(), j.tolist())) == set(zip(expected_i.tolist(), expected_j.tolist()))
@@ -104,7 +104,7 @@ def test_row_medians_are_numpys_medians_ties_included(n):
     samples = rng.random((500, n)).astype(np.float32)
     samples[::3, 0] = samples[::3, -1]
     samples[::5] = np.round(samples[::5] * 3.0) / 3.0  # few values, many ties
-    got = detect._row_medians(samples)
+    got = candidates.row_medians(samples)
     assert got.dtype == np.float32
     assert np.array_equal(got, np.median(samples, axis=1))
 
@@ -124,7 +124,7 @@ def test_first_bright_steps_are_those_of_every_step_sampled_at_once(with_inside)
     steps = np.arange(1.0, np.ceil(reach.max()) + 2.0)
     cut = rng.uniform(0.2, 0.9, n)
     inside = inside if with_inside else None
-    got = detect._first_bright_steps(smoothed, inside, x, y, ux, uy, start, steps, cut, reach)
+    got = candidates.first_bright_steps(smoothed, inside, x, y, ux, uy, start, steps, cut, reach)
     s = start[:, None] + steps[None, :]
     xs, ys = x[:, None] + s * ux[:, None], y[:, None] + s * uy[:, None]
     bright = (sample_bilinear(smoothed, xs, ys) >= cut[:, None]) | (steps[None, :] > reach[:, None])

@@ -1,10 +1,10 @@
-"""Ridge points (rodvision.ridges.ridge_points): their fast paths equal their plain forms, and a
+"""Ridge points (rodvision.detection.ridges.ridge_points): their fast paths equal their plain forms, and a
 line with dark rims gives its centre."""
 
 import cv2
 import numpy as np
 
-from rodvision import ridges
+from rodvision.detection import ridges
 
 
 def _groups_reaching(rows, cols, shape, member, reaches):

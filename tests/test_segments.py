@@ -1,9 +1,9 @@
-"""Grouping of ridge points into segments (rodvision.segments): fast paths equal their plain forms."""
+"""Grouping of ridge points into segments (rodvision.detection.segments): fast paths equal their plain forms."""
 
 import numpy as np
 import pytest
 
-from rodvision.segments import (_group_medians, _half_angle, _neighbours, _select, _spread_about_lines,
+from rodvision.detection.segments import (_group_medians, _half_angle, _neighbours, _select, _spread_about_lines,
                                 _strongest_first, _weighted_moments)
 
 

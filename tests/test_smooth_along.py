@@ -1,8 +1,8 @@
-"""The average of the photo along the rods' direction (rodvision.ridges.smooth_along_lines)."""
+"""The average of the photo along the rods' direction (rodvision.detection.ridges.smooth_along_lines)."""
 
 import numpy as np
 
-from rodvision import ridges
+from rodvision.detection import ridges
 
 
 def _bilinear_mean_along(image, tx, ty, reach):

@@ -6,8 +6,9 @@ import pandas as pd
 from rodsim.pile import build_pile
 from rodsim.render import CONDITIONS, render_photo
 from rodvision.analyze import detect_in_photo
-from rodvision.detect import detect_rods, slit_level_cut
-from rodvision.matching import detection_scores, match_rods
+from rodvision.detection import detect_rods
+from rodvision.detection.scoring import slit_level_cut
+from rodvision.detection.matching import detection_scores, match_rods
 
 PX_PER_D = 3.0
 ALPHA = 10.0
@@ -51,7 +52,7 @@ WALL_PATCH = pd.DataFrame({
 
 
 def test_rods_lying_against_a_wall_end_at_the_wall():
-    # Beyond the wall the detector sees the cell mirrored (rodvision.pile_region.mirror_outside_cell),
+    # Beyond the wall the detector sees the cell mirrored (rodvision.detection.pile_region.mirror_outside_cell),
     # so a rod's line runs on through the wall into its mirror image. (Before the lines were cut
     # at the wall: the top rod of the three against it was placed 0.4 L out, through the wall,
     # and missed; 18 of 21 rods found. The middle one of the three, whose line the two beside

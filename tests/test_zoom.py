@@ -1,13 +1,13 @@
-"""The upsampling of photos of thin rods for the ridge filter (rodvision.ridges.upsample_for_filter)."""
+"""The upsampling of photos of thin rods for the ridge filter (rodvision.detection.ridges.upsample_for_filter)."""
 
 import numpy as np
 import pytest
 
 from rodsim.pile import build_pile
 from rodsim.render import CONDITIONS, render_photo
-from rodvision import ridges
+from rodvision.detection import ridges
 from rodvision.analyze import detect_in_photo
-from rodvision.matching import detection_scores, match_rods
+from rodvision.detection.matching import detection_scores, match_rods
 
 #: Rod diameters (pixels of the photo) either side of where an integer zoom jumped (8, 4, 8/3).
 DIAMETERS_PX = (2.0, 2.6, 2.66, 2.67, 2.7, 3.0, 3.9, 3.99, 4.0, 4.01, 5.0, 7.5, 7.98, 8.0, 8.2, 12.0)

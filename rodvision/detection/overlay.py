@@ -62,7 +62,7 @@ def draw_overlay(image, rods, cell=None):
         2-D grey photo in [0, 1].
     rods : pandas.DataFrame
         Rods with ``x_px``, ``y_px``, ``angle_deg``, ``length_px``, ``diameter_px``.
-    cell : rodvision.pile_region.Cell, optional
+    cell : rodvision.detection.pile_region.Cell, optional
         If given, its wall and floor edges are drawn.
 
     Returns

@@ -19,8 +19,8 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from rodvision.ridges import sample_bilinear
-from rodvision.segments import _angle_as_seen_deg, bucket_order, fit_lines, line_geometry
+from rodvision.detection.ridges import sample_bilinear
+from rodvision.detection.segments import _angle_as_seen_deg, bucket_order, fit_lines, line_geometry
 
 #: Where the ridge strength along a rod reaches half its plateau, inside each tip:
 #: ``LINE_END_INSET_D * D + LINE_END_INSET_PX``.
@@ -64,7 +64,7 @@ def chain_segments(segments, diameter_px, keep_side_by_side_apart=True):
     Parameters
     ----------
     segments : pandas.DataFrame
-        From :func:`rodvision.segments.fit_segments`.
+        From :func:`rodvision.detection.segments.fit_segments`.
     diameter_px : float
         Rod diameter.
     keep_side_by_side_apart : bool
@@ -443,10 +443,10 @@ def rods_from_chains(field, points, point_chain, diameter_px, length_px=None, mi
 
     Parameters
     ----------
-    field : rodvision.ridges.RidgeField
+    field : rodvision.detection.ridges.RidgeField
         The ridge filter output (sampled along the lines).
     points : dict of numpy.ndarray
-        Ridge points (see :func:`rodvision.ridges.ridge_points`).
+        Ridge points (see :func:`rodvision.detection.ridges.ridge_points`).
     point_chain : numpy.ndarray
         Chain label of each point (-1: none).
     diameter_px : float

@@ -28,7 +28,7 @@ import numpy as np
 
 from rodsim.errors import InputError
 from rodsim.frame import ImageFrame
-from rodvision.detect import check_size_px
+from rodvision.detection.inputs import check_size_px
 
 BAND_QUANTILE = 95
 """Percentile of each row or column that the band profiles use (a band is dark all along)."""
@@ -310,7 +310,7 @@ def find_cell(image):
     Parameters
     ----------
     image : numpy.ndarray
-        2-D grey photo, background bright (as from :func:`rodvision.imageio.load_photo`).
+        2-D grey photo, background bright (as from :func:`rodvision.detection.imageio.load_photo`).
 
     Returns
     -------
@@ -391,7 +391,7 @@ def surface_rows(image, interior, diameter_px):
     """
     import cv2
 
-    from rodvision.ridges import normalise_illumination
+    from rodvision.detection.ridges import normalise_illumination
 
     rows, cols = interior.shape
     factor = max(1, int(diameter_px // 2))

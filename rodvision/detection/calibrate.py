@@ -34,7 +34,9 @@ from scipy.optimize import least_squares
 
 from rodsim import optics
 from rodsim.errors import InputError
-from rodvision import ridges, segments
+from rodvision.detection import ridges, segments
+from rodvision.detection.find import bodies_help, find_rods, line_and_body_rods
+from rodvision.detection.inputs import checked_image, checked_mask
 
 #: Trial diameters (pixels) of the coarse search.
 COARSE_DIAMETERS_PX = 2.5 * 1.3 ** np.arange(12)
@@ -56,7 +58,7 @@ COARSE_MAX_WORK_PX = 1024
 #: of trial diameter (see ``COARSE_MAX_WINDOW_D``).
 COARSE_WORK_DIAMETER_PX = 8.0
 #: Trials at least this wide (pixels) look at their window shrunk so that the detector sees the
-#: trial diameter in just over ``rodvision.ridges.MIN_FILTER_DIAMETER_PX`` pixels (see
+#: trial diameter in just over ``rodvision.detection.ridges.MIN_FILTER_DIAMETER_PX`` pixels (see
 #: :func:`_trial_shrink`).
 COARSE_SHRINK_FROM_PX = 12.0
 #: A trial agrees with itself when its measured width is within this (natural log) of it (half
@@ -182,10 +184,9 @@ def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
     InputError
         No rods are seen, so nothing can be estimated.
     """
-    from rodvision.detect import _checked_image, _checked_mask, find_rods
 
-    image = _checked_image(image)
-    mask = _checked_mask(mask, image.shape)
+    image = checked_image(image)
+    mask = checked_mask(mask, image.shape)
     info = {}
     darkness = _darkness_sums(image, mask)
     guess = None if diameter_px is not None else coarse_diameter_px(image, mask, darkness)
@@ -222,7 +223,6 @@ def _sample_lines(image, mask, darkness, size_px, diameter_px=None, guess_px=Non
     :func:`diameter_from_edges` gives it (``diameter_px`` itself, spread 0, none used, if given),
     and the diameter the lines were found at.
     """
-    from rodvision.detect import find_rods
 
     sample, sample_mask = _busiest_window(image, mask, size_px, darkness)
     if diameter_px is not None:
@@ -243,7 +243,7 @@ def lines_and_diameter_px(image, guess_px, mask=None):
     """The lines found at a diameter guess without a length prior, and the diameter measured
     beside them (:func:`diameter_from_edges`).
 
-    Of the two tables of :func:`rodvision.detect.line_and_body_rods` (bright lines alone, dark
+    Of the two tables of :func:`rodvision.detection.find.line_and_body_rods` (bright lines alone, dark
     bodies too), the one whose measured diameter is nearer the guess (in ratio) is kept: on
     photos of clean thin rods the dark-body look can find many more "rods" than there are (in
     the gaps between them), and the width beside those is no rod's (a clean 5 px/D photo of
@@ -255,7 +255,6 @@ def lines_and_diameter_px(image, guess_px, mask=None):
     (diameter_px, spread_px, n_used)
         As :func:`diameter_from_edges` returns them.
     """
-    from rodvision.detect import line_and_body_rods
 
     on_lines, with_bodies = line_and_body_rods(image, guess_px, None, mask)
     seen = _edge_profile_image(image, guess_px)
@@ -436,7 +435,7 @@ def coarse_trials(image, mask=None, darkness=None):
     photo, shrunk so that a trial diameter of 12 pixels or more is seen in 8 (:func:`_trial_shrink`),
     and the rods' width is measured on the window itself beside the lines it finds
     (:func:`diameter_from_edges`): those on the bright lines alone,
-    and those :func:`rodvision.detect.find_rods` keeps (found with the dark bodies too where that
+    and those :func:`rodvision.detection.find.find_rods` keeps (found with the dark bodies too where that
     finds many more rods). A window too small for the rods (:func:`_cut_by_window`) is doubled
     until it holds enough of them. The search runs up the grid from ``COARSE_FIRST_TRIAL``, and
     stops once larger trials find few lines either way, once it is past the rods' width
@@ -525,7 +524,6 @@ def _trial_in_window(image, mask, darkness, trial_d, shrink, size_px):
     cut : bool
         Whether the window is too small for the rods (:func:`_cut_by_window`).
     """
-    from rodvision.detect import bodies_help, line_and_body_rods
 
     window, window_mask = _busiest_window(image, mask, size_px, darkness)
     work, work_mask = window, window_mask
@@ -547,7 +545,7 @@ def _trial_in_window(image, mask, darkness, trial_d, shrink, size_px):
 def _trial_shrink(trial_d):
     """How many times a trial's window is shrunk for the detector: 1 below
     ``COARSE_SHRINK_FROM_PX``; above, so that the detector sees the trial diameter in just over
-    ``rodvision.ridges.MIN_FILTER_DIAMETER_PX`` pixels (which it does not upsample): a 15.7 px
+    ``rodvision.detection.ridges.MIN_FILTER_DIAMETER_PX`` pixels (which it does not upsample): a 15.7 px
     trial on a quarter of the pixels.
 
     Not below: the counts of long lines of the thinner trials decide between close calls. Shrunk

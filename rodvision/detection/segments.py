@@ -23,7 +23,7 @@ def _neighbours(rows, cols, shape, reach_px):
     than a look-up image around every point).
 
     The points must be in raster order (by row, then column; no pixel twice), as
-    :func:`rodvision.ridges.ridge_points` gives them. Each point looks up only the half of its
+    :func:`rodvision.detection.ridges.ridge_points` gives them. Each point looks up only the half of its
     window that comes later in raster order (the rest of its row, the rows below): a point's
     neighbours are then those earlier points that found it, in the order they did, followed by
     the later ones it found.
@@ -154,7 +154,7 @@ def group_ridge_points(points, shape, diameter_px):
     Parameters
     ----------
     points : dict of numpy.ndarray
-        As returned by :func:`rodvision.ridges.ridge_points` (``row``, ``col``, in raster
+        As returned by :func:`rodvision.detection.ridges.ridge_points` (``row``, ``col``, in raster
         order, ``x_px``, ``y_px``, ``normal_x``, ``normal_y``, ``strength``).
     shape : tuple of int
         Image shape.

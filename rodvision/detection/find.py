@@ -1,0 +1,48 @@
+"""The detector proper, for a known rod size: candidates, scored, overlaps resolved.
+
+On photos of thin rods the lines seen on the dark bodies are kept only where they add many rods
+to those seen on the bright lines (:func:`bodies_help`).
+"""
+
+import pandas as pd
+
+from rodvision.detection.candidates import rod_candidates
+from rodvision.detection.scoring import score_candidates
+
+
+#: The lines seen on the dark rod bodies are used only if with them this many times more rods
+#: are found than on the bright lines alone (the lines are too weak to see on many rods); where
+#: the lines show, the bodies add few rods, and some spurious ones.
+BODY_GAIN = 1.4
+#: ``BODY_GAIN`` when the rod length is known too (the length prior judges and places the
+#: bodies' lines, see :func:`drop_overlaps`). On the photos of ``benchmarks/detect_accuracy.py
+#: --full``, size given, the bodies find 1.14 to 1.52 times more rods than the lines on clean
+#: photos at 3 px/D (where a thin rod half a pixel off the grid shows no line), 1.0 to 1.06 on
+#: clean and typical ones at 5. (Without the length prior, as in the calibration's trials, this
+#: gain would take the bodies at too small a trial diameter on 8 px/D photos.)
+SIZED_BODY_GAIN = 1.15
+
+def find_rods(image, diameter_px, length_px=None, mask=None):
+    """The detector proper, for a known rod size (``length_px`` None: no length prior).
+
+    Returns the rod table of :class:`Detection` (``score`` included), plus a ``fill`` column.
+    """
+    on_lines, with_bodies = line_and_body_rods(image, diameter_px, length_px, mask)
+    gain = SIZED_BODY_GAIN if length_px else BODY_GAIN
+    return with_bodies if bodies_help(on_lines, with_bodies, gain) else on_lines
+
+
+def line_and_body_rods(image, diameter_px, length_px=None, mask=None):
+    """The rods found on the bright lines alone, and those found with the dark bodies too
+    (:func:`find_rods` keeps one of the two, see :func:`bodies_help`; the same table twice on
+    photos of rods wide enough not to be looked at for bodies)."""
+    candidates = rod_candidates(image, diameter_px, length_px, mask)
+    body = candidates["look"] == "body" if "look" in candidates else pd.Series(False, index=candidates.index)
+    on_lines = score_candidates(candidates[~body], diameter_px, length_px)
+    return on_lines, score_candidates(candidates, diameter_px, length_px) if body.any() else on_lines
+
+
+def bodies_help(on_lines, with_bodies, gain=BODY_GAIN):
+    """Whether the rods found with the dark bodies are to be kept: more than ``gain`` times as
+    many as on the bright lines alone (``BODY_GAIN``, or ``SIZED_BODY_GAIN`` with a length prior)."""
+    return len(with_bodies) > gain * len(on_lines)
