@@ -127,7 +127,7 @@ def render_photo(
     rim_contrast : float
         Darkness of the rims: 1 - (rim brightness / background).
     rotation_deg : float
-        Camera rotation: the pile appears turned counter-clockwise by this angle (|.| <= 45).
+        Camera rotation: the pile appears turned counter-clockwise by this angle (at most 45 degrees either way).
     jpeg_quality : int or None
         Pass the image through JPEG at this quality (1 to 100; 8-bit only).
     bit_depth : {8, 16}

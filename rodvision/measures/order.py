@@ -78,7 +78,7 @@ def q_infinity(distribution):
     Returns
     -------
     float
-        The double integral by the midpoint rule on the bins. It equals |<exp(2 i theta)>|^2
+        The double integral by the midpoint rule on the bins. It equals ``|<exp(2 i theta)>|^2``
         of the binned angles, the large-separation limit of the orientational correlation.
     """
     theta = np.deg2rad(distribution["theta_deg"].to_numpy(float))
