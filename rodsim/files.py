@@ -1,10 +1,76 @@
-"""Writing output files so that a failure never leaves a partial file that looks complete."""
+"""Writing output files so that a failure never leaves a partial file that looks complete.
+
+Every command checks where it will write before it does any work (:func:`ensure_output_folder`,
+:func:`ensure_output_file`), and every file is written through :func:`atomic_output`; both turn
+an :class:`OSError` into an :class:`~rodsim.errors.InputError` that names the path.
+"""
 
 import json
 import os
 import secrets
 from contextlib import contextmanager
 from pathlib import Path
+
+from rodsim.errors import InputError
+
+
+def ensure_output_folder(folder):
+    """Make an output folder (and its parents) if needed and check that files can be created in it.
+
+    Parameters
+    ----------
+    folder : str or Path
+
+    Returns
+    -------
+    Path
+        ``folder``.
+
+    Raises
+    ------
+    InputError
+        The folder is an existing file, a folder on its path is a file, or it cannot be made or
+        written in (no permission, a read-only file system); the message names the folder.
+    """
+    folder = Path(folder)
+    if folder.exists() and not folder.is_dir():
+        raise InputError(f"{folder}: the output folder is an existing file")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        _new_file_beside(folder / "write-check").unlink()
+    except OSError as exc:
+        raise InputError(_cannot_write(folder, exc, "cannot make or write in the output folder")) from None
+    return folder
+
+
+def ensure_output_file(path):
+    """Check that an output file can be written: it is not a folder, and its folder is writable.
+
+    Its folder is made if needed (:func:`ensure_output_folder`).
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    InputError
+        As for :func:`ensure_output_folder`, or ``path`` is an existing folder.
+    """
+    path = Path(path)
+    if path.is_dir():
+        raise InputError(f"{path}: the output file is an existing folder")
+    ensure_output_folder(path.parent)
+    return path
+
+
+def _cannot_write(path, exc, what="cannot write the file"):
+    """One line naming ``path`` for an :class:`OSError` met while writing it."""
+    blocker = next((parent for parent in Path(path).parents if parent.exists()), None)
+    if blocker is not None and not blocker.is_dir():
+        return f"{path}: {what}: {blocker} is a file, not a folder"
+    return f"{path}: {what} ({exc.strerror or str(exc).removeprefix(f'{path}: ')})"
 
 
 @contextmanager
@@ -18,13 +84,24 @@ def atomic_output(path):
     ----------
     path : str or Path
         The final output file. Its folder is created if needed.
+
+    Raises
+    ------
+    InputError
+        The folder cannot be made or the file cannot be written (any :class:`OSError`, in the
+        block too); the message names ``path``.
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = _new_file_beside(path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = _new_file_beside(path)
+    except OSError as exc:
+        raise InputError(_cannot_write(path, exc)) from None
     try:
         yield tmp
         os.replace(tmp, path)
+    except OSError as exc:
+        raise InputError(_cannot_write(path, exc)) from None
     finally:
         tmp.unlink(missing_ok=True)
 
@@ -61,8 +138,6 @@ def write_json(path, data):
 
 def read_json(path):
     """Read a JSON file, raising :class:`~rodsim.errors.InputError` naming the file on failure."""
-    from rodsim.errors import InputError
-
     path = Path(path)
     try:
         return json.loads(path.read_text())

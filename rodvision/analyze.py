@@ -24,7 +24,7 @@ import numpy as np
 import pandas as pd
 
 from rodsim.errors import InputError
-from rodsim.files import atomic_output, write_json
+from rodsim.files import atomic_output, ensure_output_folder, write_json
 from rodsim.rodtable import PILE_COLUMNS, PIXEL_COLUMNS, write_rod_table
 
 OUTPUT_SUFFIXES = (".rods.csv", ".overlay.png", ".voids.csv")
@@ -361,10 +361,7 @@ def analyze_batch(paths, out_dir, *, diameter_px=None, length_px=None, jobs=1, s
     paths = expand_photo_paths(paths)
     diameter_px = _checked_size_px(diameter_px, "diameter_px")
     length_px = _checked_size_px(length_px, "length_px")
-    out_dir = Path(out_dir)
-    if out_dir.exists() and not out_dir.is_dir():
-        raise InputError(f"{out_dir}: the output folder is an existing file")
-    out_dir.mkdir(parents=True, exist_ok=True)
+    out_dir = ensure_output_folder(out_dir)
     task = functools.partial(_analyze_and_write, out_dir=out_dir, diameter_px=diameter_px, length_px=length_px)
     rows_by_path, failures_by_path = {}, {}
     for path, row, error in map_tasks(task, paths, jobs=jobs, scheduler=scheduler, desc="photos", progress=progress):

@@ -83,8 +83,10 @@ def pile_options(args):
 
 def run(args):
     """Build the pile, write it, print a one-line summary; return 0."""
+    from rodsim.files import ensure_output_file
     from rodsim.pile import build_pile, write_pile
 
+    ensure_output_file(args.out)
     pile = build_pile(args.alpha, args.seed, **pile_options(args), progress=True)
     write_pile(pile, args.out)
     meta = pile.meta

@@ -75,10 +75,12 @@ def run(args):
     """Render the photo and write it with its truth; return 0."""
     from pathlib import Path
 
+    from rodsim.files import ensure_output_file
     from rodsim.render import CONDITIONS, render_photo, write_photo
     from rodsim.rodtable import pile_cell, read_pile_meta, read_rod_table
 
     table_path = Path(args.table)
+    out = ensure_output_file(args.out or table_path.with_suffix(".png"))
     table = read_rod_table(table_path)
     box_width_d, shape = pile_cell(read_pile_meta(table_path), source=table_path.with_suffix(".json"))
     box_width_d = args.box_width_d if args.box_width_d is not None else box_width_d
@@ -91,7 +93,6 @@ def run(args):
                          shape=args.shape or shape, progress=not args.no_progress,
                          **settings)
     photo.meta.update(source_table=str(table_path), condition=args.condition)
-    out = Path(args.out) if args.out else table_path.with_suffix(".png")
     paths = write_photo(photo, out)
     rows, cols = photo.image.shape
     print(f"wrote {paths['image']} ({cols} x {rows} px, {len(table)} rods), {paths['truth']}, {paths['meta']}")

@@ -55,8 +55,10 @@ def add_parser(subparsers):
 
 def run(args):
     """Run the sweep; return 0 if every pile is done, 1 if any failed."""
+    from rodsim.files import ensure_output_folder
     from rodsim.sweep import SUMMARY_FILE, run_sweep
 
+    ensure_output_folder(args.out)
     jobs = args.jobs if args.jobs is not None else len(os.sched_getaffinity(0))
     summary = run_sweep(args.out, args.alpha, args.piles, args.seed, pile_options=pile_options(args), jobs=jobs,
                         scheduler=args.scheduler, progress=not args.no_progress)

@@ -61,8 +61,10 @@ def run(args):
     """Analyse the photos; return 0 if all succeeded, 1 if any failed."""
     from tqdm import tqdm
 
+    from rodsim.files import ensure_output_folder
     from rodvision.analyze import analyze_batch
 
+    ensure_output_folder(args.out)
     summary = analyze_batch(
         args.photos,
         args.out,

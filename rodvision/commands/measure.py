@@ -41,9 +41,11 @@ def run(args):
     """Measure the table and write the outputs; return the exit code."""
     from pathlib import Path
 
+    from rodsim.files import ensure_output_folder
     from rodsim.rodtable import pile_cell, read_pile_meta, read_rod_table
     from rodvision.measures import measure_pile
 
+    ensure_output_folder(args.out)
     table = read_rod_table(args.table)
     box_width_d, shape = pile_cell(read_pile_meta(args.table), source=Path(args.table).with_suffix(".json"))
     box_width_d = args.box_width_d if args.box_width_d is not None else box_width_d

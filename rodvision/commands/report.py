@@ -44,10 +44,12 @@ def add_parser(subparsers):
 def run(args):
     """Build the report and print where it is; return 0."""
     from rodsim.errors import InputError
+    from rodsim.files import ensure_output_folder
     from rodvision.report import build_report
 
     if args.experiment is None and args.simulation is None:
         raise InputError("give --experiment DIR, --simulation DIR or both")
+    ensure_output_folder(args.out)
     report_path = build_report(args.experiment, args.simulation, args.out, jobs=args.jobs,
                                scheduler=args.scheduler, progress=not args.no_progress)
     print(f"report: {report_path}")
