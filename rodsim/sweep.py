@@ -26,7 +26,7 @@ import pandas as pd
 
 from rodsim.errors import InputError
 from rodsim.files import atomic_output, read_json, write_json
-from rodsim.tasks import map_tasks
+from rodsim.tasks import failure_reason, map_tasks
 
 SWEEP_FILE = "sweep.json"
 SUMMARY_FILE = "summary.csv"
@@ -262,7 +262,7 @@ def run_sweep(out_dir, alphas, piles=5, root_seed=None, *, pile_options=None, jo
     for task, row, error in map_tasks(build_and_measure, to_run, jobs=jobs, scheduler=scheduler, desc="piles",
                                       progress=progress):
         rows[task.key] = row if error is None else {"alpha": task.alpha, "pile": task.index, "seed": task.seed,
-                                                "status": "failed", "error": error}
+                                                "status": "failed", "error": failure_reason(task.pile_dir, error)}
     summary = pd.DataFrame([rows[task.key] for task in tasks])
     if "error" not in summary:
         summary["error"] = ""

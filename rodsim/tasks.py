@@ -101,6 +101,23 @@ def _call(func, item):
         return None, _one_line(exc)
 
 
+def failure_reason(label, error):
+    """The one-line reason of a failed task, naming the item: ``"LABEL: what went wrong"``.
+
+    Parameters
+    ----------
+    label : str or Path
+        What the task worked on (a photo, a pile's folder).
+    error : str
+        The error line of :func:`map_tasks`. An :class:`InputError` is given by its message
+        alone, which names its file or parameter; the label is not repeated when it already
+        starts the message.
+    """
+    prefix = f"{InputError.__name__}: "
+    message = error.removeprefix(prefix)
+    return message if message.startswith(f"{label}: ") else f"{label}: {message}"
+
+
 def _one_line(exc):
     """Describe an exception in one line: its type and the first line of its message."""
     message = str(exc).strip().splitlines()

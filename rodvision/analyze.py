@@ -311,14 +311,6 @@ class BatchSummary:
         return len(self.failures)
 
 
-def _one_line_reason(path, error):
-    """The failure of a task as one line naming the file."""
-    prefix = f"{InputError.__name__}: "
-    if error.startswith(prefix):
-        return error[len(prefix) :]  # an InputError already names its file
-    return f"{path}: {error}"
-
-
 def _json_ready(value):
     """NaN and infinities become None: JSON has no such numbers."""
     if isinstance(value, float) and not math.isfinite(value):
@@ -356,7 +348,7 @@ def analyze_batch(paths, out_dir, *, diameter_px=None, length_px=None, jobs=1, s
         No photos, clashing output names, an output folder that is a file, a bad size or a bad
         ``jobs`` / scheduler.
     """
-    from rodsim.tasks import map_tasks
+    from rodsim.tasks import failure_reason, map_tasks
 
     paths = expand_photo_paths(paths)
     diameter_px = _checked_size_px(diameter_px, "diameter_px")
@@ -368,7 +360,7 @@ def analyze_batch(paths, out_dir, *, diameter_px=None, length_px=None, jobs=1, s
         if error is None:
             rows_by_path[path] = row
             continue
-        reason = _one_line_reason(path, error)
+        reason = failure_reason(path, error)
         failures_by_path[path] = {"file": str(path), "error": reason}
         rows_by_path[path] = {"file": str(path), "status": "failed", "error": reason}
         if on_failure is not None:

@@ -224,7 +224,7 @@ def test_cli_batch_writes_outputs_lists_failures_and_exits_non_zero(photo_folder
     with pytest.raises(SystemExit) as exit_info:
         main(["analyze", *(str(folder / name) for name in names), "--out", str(out), "--diameter-px", "8", "--length-px", "80"])
     assert exit_info.value.code == 1
-    errors = [line for line in capsys.readouterr().err.splitlines() if "error:" in line]
+    errors = [line for line in capsys.readouterr().err.splitlines() if line.startswith("rodvision analyze: failed: ")]
     for name, reason in [("empty_cell.png", "no rods"), ("notes.png", "not a readable"), ("zero.png", "empty"), ("missing.png", "no such file")]:
         assert any(name in line and reason in line for line in errors), (name, errors)
 

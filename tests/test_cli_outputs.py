@@ -108,3 +108,13 @@ def test_atomic_output_turns_a_write_error_into_one_line_and_leaves_no_file(tmp_
             tmp.write_text("partial")
             raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(tmp))
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("command", list(PROGRAM))
+def test_every_command_has_the_one_progress_switch(command, capsys):
+    program = PROGRAM[command]
+    with pytest.raises(SystemExit) as exit_info:
+        run_cli(program, "test", f"{program}.commands", [command, "--help"])
+    assert exit_info.value.code == 0
+    help_text = capsys.readouterr().out
+    assert "--no-progress" in help_text and "--quiet" not in help_text

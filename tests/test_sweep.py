@@ -97,8 +97,10 @@ def test_failed_pile_is_reported_and_the_others_finish(tmp_path, capsys):
     assert list(summary["status"]) == ["done", "done", "failed", "done"]
     failed = summary[summary["status"] == "failed"].iloc[0]
     assert failed["alpha"] == 20.0 and failed["pile"] == 0 and failed["error"]
-    output = capsys.readouterr().out
-    assert "1 failed" in output and "failed: alpha 20 pile 0:" in output
+    output = capsys.readouterr()
+    assert "4 piles: 3 built, 0 already done, 1 failed" in output.out
+    assert output.err.splitlines() == [f"rodsim sweep: failed: {failed['error']}"]
+    assert failed["error"].startswith(f"{blocked}: ")
     record = read_json(tmp_path / SWEEP_FILE)
     assert [task["status"] for task in record["tasks"]] == ["done", "done", "failed", "done"]
 

@@ -2,6 +2,8 @@
 
 import argparse
 
+from rodsim.cli_common import add_progress_option
+
 DESCRIPTION = """\
 Build a two-dimensional pile of rods of aspect ratio ALPHA (diameter 1 D, length ALPHA D) the way
 Stokely, Diacou & Franklin (2003) simulated theirs: groups of rods are placed at random above the
@@ -35,6 +37,7 @@ def add_parser(subparsers):
     parser.add_argument("--alpha", type=float, required=True, help="aspect ratio L/D, 1 to 1000")
     parser.add_argument("--out", metavar="PILE.csv", required=True, help="rod table to write (the JSON goes beside it)")
     parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    add_progress_option(parser)
     add_pile_options(parser)
     parser.set_defaults(func=run)
 
@@ -87,7 +90,7 @@ def run(args):
     from rodsim.pile import build_pile, write_pile
 
     ensure_output_file(args.out)
-    pile = build_pile(args.alpha, args.seed, **pile_options(args), progress=True)
+    pile = build_pile(args.alpha, args.seed, **pile_options(args), progress=not args.no_progress)
     write_pile(pile, args.out)
     meta = pile.meta
     print(f"{args.out}: {meta['rods']} rods, box {meta['box_width']:g} D wide, "

@@ -2,6 +2,8 @@
 
 import argparse
 
+from rodsim.cli_common import add_progress_option
+
 CONDITION_NAMES = ("clean", "typical", "hard")
 """The keys of rodsim.render.CONDITIONS (not imported here, so that --help stays quick)."""
 
@@ -64,7 +66,7 @@ def add_parser(subparsers):
                         help="cell width in D (default: from the pile's JSON, else the extent of the rods)")
     parser.add_argument("--shape", choices=("rectangle", "spherocylinder"), default=None,
                         help="rod outline (default: from the pile's JSON, else rectangle)")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_progress_option(parser)
     imaging = parser.add_argument_group("imaging (override --condition)")
     for flag, kind, metavar, text in IMAGING_FLAGS:
         imaging.add_argument(flag, type=kind, default=None, metavar=metavar, help=text)

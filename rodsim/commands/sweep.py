@@ -3,6 +3,8 @@
 import argparse
 import os
 
+from rodsim.cli_common import add_parallel_options, add_progress_option, print_batch_outcome
+
 # PILE_OPTIONS (argparse destination -> build_pile keyword) is also read from here by rodvision.report
 from rodsim.commands.pile import PILE_OPTIONS, add_pile_options, pile_options  # noqa: F401
 
@@ -43,11 +45,8 @@ def add_parser(subparsers):
     parser.add_argument("--out", required=True, metavar="DIR", help="sweep folder (created; reused to resume)")
     parser.add_argument("--seed", type=int, default=None, metavar="ROOT",
                         help="root seed of all piles (default: the folder's previous one, else random and recorded)")
-    parser.add_argument("--jobs", type=int, default=None, metavar="N",
-                        help="worker processes of the local cluster (default: this machine's cores; 1: serial)")
-    parser.add_argument("--scheduler", default=None, metavar="ADDR",
-                        help="existing Dask scheduler, e.g. tcp://host:8786 (default: $DASK_SCHEDULER_ADDRESS)")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_parallel_options(parser, all_cores=True)
+    add_progress_option(parser)
     piles = parser.add_argument_group("pile options (passed to every pile, as in `rodsim pile`; default: its defaults)")
     add_pile_options(piles, defaults_for_sweep=True)
     parser.set_defaults(func=run)
@@ -63,10 +62,11 @@ def run(args):
     summary = run_sweep(args.out, args.alpha, args.piles, args.seed, pile_options=pile_options(args), jobs=jobs,
                         scheduler=args.scheduler, progress=not args.no_progress)
     counts = summary["status"].value_counts()
-    print(f"{len(summary)} piles: {counts.get('done', 0)} built, {counts.get('skipped', 0)} already done, "
-          f"{counts.get('failed', 0)} failed; summary in {os.path.join(args.out, SUMMARY_FILE)}")
-    for failed in summary[summary["status"] == "failed"].itertuples():
-        print(f"failed: alpha {failed.alpha:g} pile {failed.pile}: {failed.error}")
+    print_batch_outcome(
+        "rodsim sweep",
+        f"{len(summary)} piles: {counts.get('done', 0)} built, {counts.get('skipped', 0)} already done, "
+        f"{counts.get('failed', 0)} failed; summary in {os.path.join(args.out, SUMMARY_FILE)}",
+        summary.loc[summary["status"] == "failed", "error"])
     return 1 if counts.get("failed", 0) else 0
 
 

@@ -1,7 +1,8 @@
 """``rodvision analyze``: find every rod in photos of 2-D rod piles and measure the piles."""
 
-import sys
 from pathlib import Path
+
+from rodsim.cli_common import add_parallel_options, add_progress_option, print_batch_outcome
 
 HELP = "find the rods in photos of rod piles; write rod tables, overlays and a batch summary"
 
@@ -20,8 +21,8 @@ For each photo P it writes, in the output folder:
   P.overlay.png  the rods drawn on the photo, coloured by angle
   P.voids.csv    one row a void of the pile
 and for the batch summary.csv (one row per photo) and summary.json (the same, the settings and
-the failures). A photo that cannot be read, or holds no rods, gets a one-line error on stderr;
-the others go on and the exit code is 1.
+the failures). A photo that cannot be read, or holds no rods, is listed at the end with a
+one-line reason on stderr; the others go on and the exit code is 1.
 """
 
 EPILOG = """\
@@ -39,28 +40,20 @@ def add_parser(subparsers):
         "analyze", help=HELP, description=DESCRIPTION, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("photos", nargs="+", metavar="PHOTO", help="photo files, or folders of photos")
-    parser.add_argument("--out", default="results", metavar="DIR", help="output folder (default: %(default)s)")
+    parser.add_argument("--out", required=True, metavar="DIR", help="output folder (created if needed)")
     parser.add_argument(
         "--diameter-px", type=float, default=None, metavar="PX", help="rod diameter in pixels (default: calibrated per photo)"
     )
     parser.add_argument(
         "--length-px", type=float, default=None, metavar="PX", help="rod length in pixels, tip to tip (default: calibrated per photo)"
     )
-    parser.add_argument("--jobs", type=int, default=1, metavar="N", help="worker processes (default: 1, serial)")
-    parser.add_argument(
-        "--scheduler",
-        default=None,
-        metavar="ADDRESS",
-        help="run on an existing Dask cluster, e.g. tcp://host:8786 (default: $DASK_SCHEDULER_ADDRESS if set)",
-    )
-    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_parallel_options(parser)
+    add_progress_option(parser)
     parser.set_defaults(func=run)
 
 
 def run(args):
     """Analyse the photos; return 0 if all succeeded, 1 if any failed."""
-    from tqdm import tqdm
-
     from rodsim.files import ensure_output_folder
     from rodvision.analyze import analyze_batch
 
@@ -72,9 +65,12 @@ def run(args):
         length_px=args.length_px,
         jobs=args.jobs,
         scheduler=args.scheduler,
-        progress=not args.quiet,
-        on_failure=lambda reason: tqdm.write(f"rodvision analyze: error: {reason}", file=sys.stderr),
+        progress=not args.no_progress,
     )
     n_ok = len(summary.rows) - summary.n_failed
-    print(f"{n_ok} of {len(summary.rows)} photos analysed; summary in {Path(args.out) / 'summary.csv'}", file=sys.stderr)
+    print_batch_outcome(
+        "rodvision analyze",
+        f"{len(summary.rows)} photos: {n_ok} analysed, {summary.n_failed} failed; "
+        f"summary in {Path(args.out) / 'summary.csv'}",
+        [failure["error"] for failure in summary.failures])
     return 1 if summary.n_failed else 0

@@ -1,5 +1,7 @@
 """``rodvision measure``: every pile measure of a rod table, written to a folder."""
 
+from rodsim.cli_common import add_progress_option
+
 DESCRIPTION = """\
 Measure a pile from its rod table (a simulated pile.csv or the rods.csv found in a photo):
 packing fraction, order Q and P(theta), Q_h(h), the orientational correlation Q~(r) with its
@@ -34,6 +36,7 @@ def add_parser(subparsers):
     parser.add_argument("--bootstrap", type=int, default=200,
                         help="bootstrap samples for the void power-law p-value (default 200; 0 skips it)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the bootstrap (default 0)")
+    add_progress_option(parser)
     parser.set_defaults(func=run)
 
 
@@ -52,7 +55,7 @@ def run(args):
     shape = args.shape or shape
     measures = measure_pile(
         table, box_width_d=box_width_d, gap_tol_d=args.gap_tol_d, shape=shape, margin_L=args.margin_l,
-        n_bootstrap=args.bootstrap, seed=args.seed, progress=True,
+        n_bootstrap=args.bootstrap, seed=args.seed, progress=not args.no_progress,
     )
     measures.scalars["source"] = str(args.table)
     written = measures.write(args.out)

@@ -2,6 +2,8 @@
 
 import argparse
 
+from rodsim.cli_common import add_parallel_options, add_progress_option
+
 DESCRIPTION = """\
 Measure every rod table of an experiment (the output folder of `rodvision analyze`:
 one P.rods.csv per photo) and of a simulation (the folder of `rodsim sweep`), and
@@ -33,11 +35,8 @@ def add_parser(subparsers):
     parser.add_argument("--experiment", metavar="DIR", help="results folder of `rodvision analyze`")
     parser.add_argument("--simulation", metavar="DIR", help="sweep folder of `rodsim sweep`")
     parser.add_argument("--out", required=True, metavar="DIR", help="report folder (created)")
-    parser.add_argument("--jobs", type=int, default=1, metavar="N",
-                        help="worker processes for measuring the piles (default 1: in this process)")
-    parser.add_argument("--scheduler", default=None, metavar="ADDR",
-                        help="existing Dask scheduler, e.g. tcp://host:8786 (default: $DASK_SCHEDULER_ADDRESS)")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bars")
+    add_parallel_options(parser)
+    add_progress_option(parser)
     parser.set_defaults(func=run)
 
 
