@@ -1,7 +1,7 @@
 """The rod table: the one currency between simulation, rendering, detection and measures.
 
 A rod table is a :class:`pandas.DataFrame`, one row a rod, with the columns of
-``shared/DESIGN.md``:
+``docs/contracts.md``:
 
 =============  ===========================================================================
 ``x``, ``y``   centre in rod diameters D; x to the right, y **up**, y = 0 at the floor and
