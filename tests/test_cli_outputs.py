@@ -118,3 +118,15 @@ def test_every_command_has_the_one_progress_switch(command, capsys):
     assert exit_info.value.code == 0
     help_text = capsys.readouterr().out
     assert "--no-progress" in help_text and "--quiet" not in help_text
+
+
+@pytest.mark.parametrize("label, error, reason", [
+    ("photos/a.png", "InputError: photos/a.png: no rods found in the photo", "photos/a.png: no rods found in the photo"),
+    ("sweep/alpha_0020/pile_00", "InputError: alpha: must be at least 1", "sweep/alpha_0020/pile_00: alpha: must be at least 1"),
+    ("sweep/alpha_0020/pile_00", "NotADirectoryError: [Errno 20] Not a directory",
+     "sweep/alpha_0020/pile_00: NotADirectoryError: [Errno 20] Not a directory"),
+])
+def test_a_failed_item_is_named_once_then_what_went_wrong(label, error, reason):
+    from rodsim.tasks import failure_reason
+
+    assert failure_reason(label, error) == reason

@@ -23,19 +23,19 @@ def add_parser(subparsers):
         "measure", help="pile measures of a rod table", description=DESCRIPTION,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("table", help="rod table CSV (x, y, angle_deg, length, diameter in D)")
-    parser.add_argument("--out", required=True, help="output folder (created if needed)")
-    parser.add_argument("--gap-tol-d", type=float, default=None,
+    parser.add_argument("table", metavar="TABLE.csv", help="rod table CSV (x, y, angle_deg, length, diameter in D)")
+    parser.add_argument("--out", required=True, metavar="DIR", help="output folder (created if needed)")
+    parser.add_argument("--gap-tol-d", type=float, default=None, metavar="D",
                         help="contact and void gap tolerance in D (default 0.05, or 2 pixels for a table from a photo)")
-    parser.add_argument("--box-width-d", type=float, default=None,
+    parser.add_argument("--box-width-d", type=float, default=None, metavar="W",
                         help="box width in D (default: box_width of the pile's JSON, else the rods' extent)")
     parser.add_argument("--shape", choices=("rectangle", "spherocylinder"), default=None,
                         help="rod outline (default: shape of the pile's JSON, else rectangle)")
-    parser.add_argument("--margin-l", type=float, default=1.0,
+    parser.add_argument("--margin-l", type=float, default=1.0, metavar="L",
                         help="bulk window margin from walls, floor and free surface, in rod lengths (default 1)")
-    parser.add_argument("--bootstrap", type=int, default=200,
+    parser.add_argument("--bootstrap", type=int, default=200, metavar="N",
                         help="bootstrap samples for the void power-law p-value (default 200; 0 skips it)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the bootstrap (default 0)")
+    parser.add_argument("--seed", type=int, default=0, metavar="N", help="seed of the bootstrap (default 0)")
     add_progress_option(parser)
     parser.set_defaults(func=run)
 
