@@ -24,7 +24,7 @@ import numpy as np
 import pandas as pd
 
 from rodsim.errors import InputError
-from rodsim.files import atomic_output, write_json
+from rodsim.files import atomic_output, ensure_output_folder, write_json
 from rodsim.rodtable import PILE_COLUMNS, PIXEL_COLUMNS, write_rod_table
 
 OUTPUT_SUFFIXES = (".rods.csv", ".overlay.png", ".voids.csv")
@@ -311,14 +311,6 @@ class BatchSummary:
         return len(self.failures)
 
 
-def _one_line_reason(path, error):
-    """The failure of a task as one line naming the file."""
-    prefix = f"{InputError.__name__}: "
-    if error.startswith(prefix):
-        return error[len(prefix) :]  # an InputError already names its file
-    return f"{path}: {error}"
-
-
 def _json_ready(value):
     """NaN and infinities become None: JSON has no such numbers."""
     if isinstance(value, float) and not math.isfinite(value):
@@ -356,22 +348,19 @@ def analyze_batch(paths, out_dir, *, diameter_px=None, length_px=None, jobs=1, s
         No photos, clashing output names, an output folder that is a file, a bad size or a bad
         ``jobs`` / scheduler.
     """
-    from rodsim.tasks import map_tasks
+    from rodsim.tasks import failure_reason, map_tasks
 
     paths = expand_photo_paths(paths)
     diameter_px = _checked_size_px(diameter_px, "diameter_px")
     length_px = _checked_size_px(length_px, "length_px")
-    out_dir = Path(out_dir)
-    if out_dir.exists() and not out_dir.is_dir():
-        raise InputError(f"{out_dir}: the output folder is an existing file")
-    out_dir.mkdir(parents=True, exist_ok=True)
+    out_dir = ensure_output_folder(out_dir)
     task = functools.partial(_analyze_and_write, out_dir=out_dir, diameter_px=diameter_px, length_px=length_px)
     rows_by_path, failures_by_path = {}, {}
     for path, row, error in map_tasks(task, paths, jobs=jobs, scheduler=scheduler, desc="photos", progress=progress):
         if error is None:
             rows_by_path[path] = row
             continue
-        reason = _one_line_reason(path, error)
+        reason = failure_reason(path, error)
         failures_by_path[path] = {"file": str(path), "error": reason}
         rows_by_path[path] = {"file": str(path), "status": "failed", "error": reason}
         if on_failure is not None:

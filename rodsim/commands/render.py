@@ -2,6 +2,8 @@
 
 import argparse
 
+from rodsim.cli_common import add_progress_option
+
 CONDITION_NAMES = ("clean", "typical", "hard")
 """The keys of rodsim.render.CONDITIONS (not imported here, so that --help stays quick)."""
 
@@ -64,7 +66,7 @@ def add_parser(subparsers):
                         help="cell width in D (default: from the pile's JSON, else the extent of the rods)")
     parser.add_argument("--shape", choices=("rectangle", "spherocylinder"), default=None,
                         help="rod outline (default: from the pile's JSON, else rectangle)")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_progress_option(parser)
     imaging = parser.add_argument_group("imaging (override --condition)")
     for flag, kind, metavar, text in IMAGING_FLAGS:
         imaging.add_argument(flag, type=kind, default=None, metavar=metavar, help=text)
@@ -75,10 +77,12 @@ def run(args):
     """Render the photo and write it with its truth; return 0."""
     from pathlib import Path
 
+    from rodsim.files import ensure_output_file
     from rodsim.render import CONDITIONS, render_photo, write_photo
     from rodsim.rodtable import pile_cell, read_pile_meta, read_rod_table
 
     table_path = Path(args.table)
+    out = ensure_output_file(args.out or table_path.with_suffix(".png"))
     table = read_rod_table(table_path)
     box_width_d, shape = pile_cell(read_pile_meta(table_path), source=table_path.with_suffix(".json"))
     box_width_d = args.box_width_d if args.box_width_d is not None else box_width_d
@@ -91,7 +95,6 @@ def run(args):
                          shape=args.shape or shape, progress=not args.no_progress,
                          **settings)
     photo.meta.update(source_table=str(table_path), condition=args.condition)
-    out = Path(args.out) if args.out else table_path.with_suffix(".png")
     paths = write_photo(photo, out)
     rows, cols = photo.image.shape
     print(f"wrote {paths['image']} ({cols} x {rows} px, {len(table)} rods), {paths['truth']}, {paths['meta']}")
