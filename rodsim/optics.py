@@ -112,7 +112,8 @@ def illumination(shape_px, gradient=0.0, gradient_angle_deg=0.0, vignetting=0.0)
     return light / light.max()
 
 
-def expose(transmission, light, *, blur_px, photon_noise, read_noise, bit_depth, jpeg_quality, rng):
+def expose(transmission, light, *, blur_px, photon_noise, read_noise, bit_depth, jpeg_quality, rng,
+           background_level=BACKGROUND_LEVEL, poisson=False):
     """Take the photo of a transmission map: blur, light, noise, quantise, and optionally JPEG.
 
     Parameters
@@ -131,6 +132,11 @@ def expose(transmission, light, *, blur_px, photon_noise, read_noise, bit_depth,
         If set, the image goes through a JPEG encode/decode at this quality (8-bit only).
     rng : numpy.random.Generator
         Source of the noise.
+    background_level : float
+        Recorded level of the clear, best-lit background, as a fraction of full scale.
+    poisson : bool
+        Draw the shot noise from a Poisson law (``1 / photon_noise**2`` photons at the
+        background level) instead of its Gaussian approximation.
 
     Returns
     -------
@@ -144,11 +150,17 @@ def expose(transmission, light, *, blur_px, photon_noise, read_noise, bit_depth,
         sigma_px = blur_px / FWHM_PER_SIGMA
         signal = cv2.GaussianBlur(signal, (0, 0), sigmaX=sigma_px, sigmaY=sigma_px, borderType=cv2.BORDER_REFLECT)
     signal = signal * light  # in units of the background level
-    if photon_noise > 0 or read_noise > 0:
+    if poisson and photon_noise > 0:
+        photons_at_background = 1.0 / photon_noise**2
+        signal = rng.poisson(np.maximum(signal, 0.0) * photons_at_background).astype(np.float32)
+        signal = signal / np.float32(photons_at_background)
+        if read_noise > 0:
+            signal = signal + np.float32(read_noise) * rng.standard_normal(signal.shape, dtype=np.float32)
+    elif photon_noise > 0 or read_noise > 0:
         sigma = np.sqrt(np.float32(photon_noise) ** 2 * np.maximum(signal, 0.0) + np.float32(read_noise) ** 2)
         signal = signal + sigma * rng.standard_normal(signal.shape, dtype=np.float32)
     full_scale = 2**bit_depth - 1
-    counts = np.clip(np.rint(signal * np.float32(BACKGROUND_LEVEL * full_scale)), 0, full_scale)
+    counts = np.clip(np.rint(signal * np.float32(background_level * full_scale)), 0, full_scale)
     image = counts.astype(np.uint8 if bit_depth == 8 else np.uint16)
     if jpeg_quality is not None:
         ok, encoded = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, int(jpeg_quality)])

@@ -6,8 +6,8 @@ Every pixel is integrated over its area:
   sides and corners are exact); round caps add strips across the cap, each cut exactly by the
   circle (error below 0.002 of a pixel);
 - the straight cell edges have the exact box filter of a half-plane;
-- the bright line along a rod's axis, smooth and zero at the rims, is integrated by regular
-  supersampling.
+- the bright line along a rod's axis (any profile across the rod, sampled on 0 <= b <= 1) is
+  integrated by regular supersampling.
 
 What is accumulated is each rod's *absorbance* (1 - transmission) averaged over the pixel. Rods of
 a real pile never overlap, so summing the absorbance of the rods that share a pixel is exact
@@ -186,7 +186,7 @@ def _body_coverage(u0, v0, half_length, radius, core_half_length, round_caps, st
 
 @njit(cache=True)
 def _line_brightness(u, v, half_length, radius, core_half_length, round_caps, fade_px, profile):
-    """Lens acceptance times end fade at local point (u, v); 0 outside the rod."""
+    """Lens acceptance times end fade at local point (u, v); 0 outside the rod (``fade_px`` 0: no fade)."""
     along = abs(u)
     beyond_core = along - core_half_length
     if round_caps and beyond_core > 0.0:
@@ -195,6 +195,8 @@ def _line_brightness(u, v, half_length, radius, core_half_length, round_caps, fa
         distance = abs(v)
     if distance >= radius or along >= half_length:
         return 0.0
+    if fade_px <= 0.0:
+        return _profile_at(profile, distance / radius)
     fade = min((half_length - along) / fade_px, 1.0)
     return fade * fade * (3.0 - 2.0 * fade) * _profile_at(profile, distance / radius)
 
@@ -212,7 +214,7 @@ def _band_dx(dy, direction_x, direction_y, reach):
 
 @njit(cache=True)
 def add_rods(absorbance, x_px, y_px, angle_deg, length_px, diameter_px, shape, rim_contrast,
-             line_contrast, profile, subsamples):
+             line_contrast, profile, subsamples, fade_d):
     """Add the pixel-averaged absorbance of every rod to ``absorbance`` (rows = y_px, in place).
 
     The dark body of a rod is integrated over each pixel analytically (its coverage); the bright
@@ -235,6 +237,9 @@ def add_rods(absorbance, x_px, y_px, angle_deg, length_px, diameter_px, shape, r
         Lens acceptance across the rod, sampled on 0 <= b <= 1 (see rodsim.optics.line_profile).
     subsamples : int
         Supersampling grid per pixel side for the bright line.
+    fade_d : float
+        The line fades in over this many diameters from each cut end (0: no fade;
+        :data:`END_FADE_DIAMETERS` for the lens model).
     """
     rows, cols = absorbance.shape
     round_caps = shape == SPHEROCYLINDER
@@ -249,7 +254,7 @@ def add_rods(absorbance, x_px, y_px, angle_deg, length_px, diameter_px, shape, r
         half_length = 0.5 * length_px[i]
         radius = 0.5 * diameter_px[i]
         core_half_length = axis_half_length(length_px[i], diameter_px[i], shape)
-        fade_px = END_FADE_DIAMETERS * diameter_px[i]
+        fade_px = fade_d * diameter_px[i]
         reach_x = abs(axis_x) * half_length + abs(across_x) * radius + 1.0
         reach_y = abs(axis_y) * half_length + abs(across_y) * radius + 1.0
         col_first = max(0, int(np.floor(x_px[i] - reach_x)))

@@ -153,8 +153,8 @@ def render_photo(
         line_contrast=line_contrast, rim_contrast=rim_contrast, rotation_deg=rotation_deg,
         jpeg_quality=jpeg_quality, bit_depth=bit_depth, seed=seed,
     )
-    cell = _cell_bounds_d(table, box_width_d, shape)
-    frame, shape_px = _image_frame(cell, px_per_d, rotation_deg)
+    cell = cell_bounds_d(table, box_width_d, shape)
+    frame, shape_px = image_frame(cell, px_per_d, rotation_deg)
 
     truth = frame.add_pixel_columns(table)
     truth["angle_pile_deg"] = table["angle_deg"]
@@ -253,7 +253,7 @@ def _rod_half_extents_d(table, shape):
     )
 
 
-def _cell_bounds_d(table, box_width_d, shape):
+def cell_bounds_d(table, box_width_d, shape):
     """The cell and the top of the pile in D: dict with x_left, x_right, y_floor, y_top."""
     if table.empty:
         if box_width_d is None:
@@ -268,7 +268,7 @@ def _cell_bounds_d(table, box_width_d, shape):
             "y_floor": float(np.min(y - half_y)), "y_top": y_top}
 
 
-def _image_frame(cell, px_per_d, rotation_deg):
+def image_frame(cell, px_per_d, rotation_deg):
     """The frame and the image shape (rows, cols) that show the cell with its walls and margin."""
     corners_x = np.array([cell["x_left"] - WALL_D, cell["x_right"] + WALL_D])
     corners_y = np.array([cell["y_floor"] - WALL_D, cell["y_top"] + TOP_MARGIN_D])
@@ -299,15 +299,15 @@ def _transmission(truth, frame, shape_px, cell, settings, progress):
             rasterize.add_rods(
                 absorbance, *(column[batch] for column in rods), geometry.shape_code(settings["shape"]),
                 float(settings["rim_contrast"]), float(settings["line_contrast"]), profile,
-                rasterize.subsamples_per_side(frame.px_per_d),
+                rasterize.subsamples_per_side(frame.px_per_d), rasterize.END_FADE_DIAMETERS,
             )
             bar.update(len(rods[0][batch]))
     rods_pass = np.clip(1.0 - absorbance, 0.0, 1.0)
-    inside = _cell_coverage(frame, shape_px, cell)
+    inside = cell_coverage(frame, shape_px, cell)
     return (inside * rods_pass + (1.0 - inside) * WALL_TRANSMISSION).astype(np.float32)
 
 
-def _cell_coverage(frame, shape_px, cell):
+def cell_coverage(frame, shape_px, cell):
     """Fraction of each pixel inside the cell (between the walls, above the floor), float32."""
     rows, cols = shape_px
     # The pile coordinates are linear in (column, row): add a row term and a column term.

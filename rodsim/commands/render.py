@@ -5,6 +5,9 @@ import argparse
 CONDITION_NAMES = ("clean", "typical", "hard")
 """The keys of rodsim.render.CONDITIONS (not imported here, so that --help stays quick)."""
 
+LOOK_CHOICES = ("random", "line", "body", "silhouette", "front_lit")
+"""``--look``: any class of rodsim.looks.LOOK_CLASSES, or random (the class drawn from the seed)."""
+
 DESCRIPTION = """\
 Render the photo that the backlit experiment would take of a rod table: bright background,
 each rod dark with a thin bright line along its axis, the cell's walls and floor as dark
@@ -19,6 +22,14 @@ The cell (box width) and the rod shape come from the JSON beside the table (pile
 pile.json, as `rodsim pile` writes it) unless --box-width-d / --shape are given; without
 either, the cell is the extent of the rods.
 
+--look random --look-seed N draws the photo's whole look instead (see rodsim.looks): transparent
+rods with a bright axial line, dark bodies, opaque silhouettes or front-lit rods, any background,
+blur, noise, JPEG, gradient, dust and scratches, camera rotation, and the walls and floor in the
+frame, partly in it or not at all (a window inside the pile; the truth then holds the rods whose
+centre is in the window, in its pixel coordinates). --look CLASS draws a look of that class.
+The drawn look is recorded under "look" in STEM.render.json. The imaging flags and --condition
+do not apply to a drawn look.
+
 --condition starts from a named set of imaging settings; any flag given overrides it:
   clean    no blur, no noise, even light (the defaults)
   typical  --photon-noise 0.03 --blur-d 0.3 --gradient 0.3 --jpeg-quality 85
@@ -29,6 +40,7 @@ EPILOG = """\
 examples:
   rodsim render pile.csv --px-per-d 5 --out photo.png
   rodsim render pile.csv --condition typical --rotation-deg 1.5 --seed 2 --out typical.png
+  rodsim render pile.csv --look random --look-seed 7 --out look7.png
 """
 
 IMAGING_FLAGS = (
@@ -58,8 +70,12 @@ def add_parser(subparsers):
                         help="photo to write (default: the table's name with .png)")
     parser.add_argument("--px-per-d", type=float, default=5.0, metavar="S",
                         help="scale, pixels per D, 2 to 30 (default 5)")
-    parser.add_argument("--condition", choices=CONDITION_NAMES, default="clean",
+    parser.add_argument("--condition", choices=CONDITION_NAMES, default=None,
                         help="named imaging settings to start from (default clean)")
+    parser.add_argument("--look", choices=LOOK_CHOICES, default=None,
+                        help="draw the whole look of the photo from --look-seed (random: the class too)")
+    parser.add_argument("--look-seed", type=int, default=None, metavar="N",
+                        help="seed of the drawn look, a non-negative integer (with --look)")
     parser.add_argument("--box-width-d", type=float, default=None, metavar="W",
                         help="cell width in D (default: from the pile's JSON, else the extent of the rods)")
     parser.add_argument("--shape", choices=("rectangle", "spherocylinder"), default=None,
@@ -75,6 +91,7 @@ def run(args):
     """Render the photo and write it with its truth; return 0."""
     from pathlib import Path
 
+    from rodsim.errors import InputError
     from rodsim.render import CONDITIONS, render_photo, write_photo
     from rodsim.rodtable import pile_cell, read_pile_meta, read_rod_table
 
@@ -82,18 +99,39 @@ def run(args):
     table = read_rod_table(table_path)
     box_width_d, shape = pile_cell(read_pile_meta(table_path), source=table_path.with_suffix(".json"))
     box_width_d = args.box_width_d if args.box_width_d is not None else box_width_d
-    settings = dict(CONDITIONS[args.condition])
+    settings = {}
     for flag, *_ in IMAGING_FLAGS:
         name = flag.lstrip("-").replace("-", "_")
         if getattr(args, name) is not None:
             settings[name] = getattr(args, name)
-    photo = render_photo(table, args.px_per_d, box_width_d=box_width_d,
-                         shape=args.shape or shape, progress=not args.no_progress,
-                         **settings)
-    photo.meta.update(source_table=str(table_path), condition=args.condition)
+    if args.look is not None:
+        photo = _render_drawn_look(args, table, box_width_d, args.shape or shape, settings)
+        photo.meta.update(source_table=str(table_path))
+    else:
+        if args.look_seed is not None:
+            raise InputError("--look-seed: needs --look")
+        condition = args.condition or "clean"
+        photo = render_photo(table, args.px_per_d, box_width_d=box_width_d,
+                             shape=args.shape or shape, progress=not args.no_progress,
+                             **{**CONDITIONS[condition], **settings})
+        photo.meta.update(source_table=str(table_path), condition=condition)
     out = Path(args.out) if args.out else table_path.with_suffix(".png")
     paths = write_photo(photo, out)
     rows, cols = photo.image.shape
-    print(f"wrote {paths['image']} ({cols} x {rows} px, {len(table)} rods), {paths['truth']}, {paths['meta']}")
+    print(f"wrote {paths['image']} ({cols} x {rows} px, {len(photo.truth)} rods), {paths['truth']}, {paths['meta']}")
     return 0
 
+
+def _render_drawn_look(args, table, box_width_d, shape, settings):
+    """The photo in the look drawn from ``--look`` and ``--look-seed`` (no imaging flags allowed)."""
+    from rodsim.errors import InputError
+    from rodsim.looks import draw_look, render_look_photo
+
+    if args.look_seed is None:
+        raise InputError("--look: needs --look-seed N")
+    if settings or args.condition is not None:
+        given = ", ".join(["--condition"] * (args.condition is not None) + ["--" + k.replace("_", "-") for k in settings])
+        raise InputError(f"--look: the drawn look sets every imaging parameter; drop {given}")
+    look = draw_look(args.look_seed, None if args.look == "random" else args.look)
+    return render_look_photo(table, args.px_per_d, look, box_width_d=box_width_d, shape=shape,
+                             progress=not args.no_progress)
