@@ -50,7 +50,11 @@ def lsd_rods(image_u8, mask, diameter_px):
     """The baseline: OpenCV's line segment detector, each segment centred inside the mask as a rod."""
     import cv2
 
-    lines = cv2.createLineSegmentDetector().detect(image_u8)[0]
+    return segment_rods(cv2.createLineSegmentDetector().detect(image_u8)[0], mask, diameter_px)
+
+
+def segment_rods(lines, mask, diameter_px):
+    """Line segments (N x 1 x 4 array of x0, y0, x1, y1, or None) as a rod table, those centred inside the mask."""
     if lines is None:
         return pd.DataFrame(columns=["x_px", "y_px", "angle_deg", "length_px", "diameter_px"])
     x0, y0, x1, y1 = lines.reshape(-1, 4).T.astype(float)

@@ -58,6 +58,7 @@ def test_a_draw_is_reproducible_from_its_seed_and_json_able():
         assert check_look(look) == look
     assert draw_look(1) != draw_look(2)
     assert draw_look(5, "silhouette")["look_class"] == "silhouette"
+    assert draw_look(9, draw_look(9)["look_class"]) == draw_look(9)
 
 
 def test_draws_cover_every_class_and_framing_within_the_family():

@@ -1,0 +1,222 @@
+"""Robustness of rod detection over a randomised family of looks (issue 15): rodvision against LSD.
+
+Each photo is a pile rendered by :func:`rodsim.looks.render_look_photo` in a look drawn by
+:func:`rodsim.looks.draw_look` (transparent rods with a bright line, dark bodies, opaque
+silhouettes, front-lit rods; any background, blur, noise, JPEG, gradient, dust, scratches,
+camera rotation, walls in the frame, partly or not at all). Photo ``k`` has look seed
+``LOOK_SEED_START + k`` (10000 up: no test uses these seeds), look class ``LOOK_CLASSES[k % 4]``
+and scale ``SCALES_PX_PER_D[(k // 4) % 3]``, so every class meets every scale equally often; its
+pile cycles (shifted by one each round of 12 photos) through the piles of every generator in :data:`GENERATORS` (alpha 5 to 60, a few
+hundred rods each, box ``max(4 L, 40 D)`` wide) that imports.
+
+On each photo it runs
+
+- rodvision as ``rodvision analyze`` does (:func:`rodvision.analyze.detect_in_photo`: the cell
+  found by :func:`rodvision.pile_region.find_cell`, rod size calibrated from the photo),
+- OpenCV's LSD (``cv2.createLineSegmentDetector``, each segment a rod, in the same cell), and FLD
+  (``cv2.ximgproc.createFastLineDetector``) if opencv-contrib is installed,
+
+matches each to the truth one to one (:func:`rodvision.matching.detection_scores`) and prints per
+look class and scale: the mean and 5th-percentile F1, the median |D error| and |L error| of the
+calibration and the fraction of photos within 3 %, angle and centre RMSE over the matched rods,
+mean and worst |error of Q|, the median |rotation found - true| where walls show, the fraction of
+photos without walls that report a rotation, the walls and floor reported per photo where none
+shows (false) and not reported where one shows (missed), and the mean F1 of LSD (and FLD). With
+``--csv`` it writes one row per photo.
+
+Run::
+
+    /work/venv/bin/python benchmarks/detect_robustness.py            # 216 photos
+    /work/venv/bin/python benchmarks/detect_robustness.py --quick    # 24 photos of smaller piles
+    /work/venv/bin/python benchmarks/detect_robustness.py --photos 48 --csv robustness.csv
+"""
+
+import argparse
+import importlib
+import time
+
+import numpy as np
+import pandas as pd
+
+from detect_accuracy import lsd_rods, segment_rods
+from rodsim.errors import InputError
+from rodsim.looks import LOOK_CLASSES, draw_look, render_look_photo
+from rodvision.analyze import detect_in_photo
+from rodvision.matching import detection_scores
+from rodvision.pile_region import find_cell
+
+LOOK_SEED_START = 10_000
+"""Look seed of photo 0; tests keep below this."""
+SCALES_PX_PER_D = (3, 5, 8)
+GENERATORS = {
+    # name: (module, function); each is called as function(alpha, seed, n_rods=..., width_d=...)
+    "monte_carlo": ("rodsim.pile", "build_pile"),
+    "rigid": ("rodsim.rigid", "build_rigid_pile"),
+}
+DEFAULT = {"photos": 216, "alphas": (5, 8, 12, 20, 30, 40, 60), "seeds": (1, 2), "rods_per_pile": 200}
+QUICK = {"photos": 24, "alphas": (5, 12, 30, 60), "seeds": (1,), "rods_per_pile": 100}
+BOX_WIDTH_L, MIN_BOX_WIDTH_D = 4.0, 40.0
+PHOTOS_PER_ROUND = len(LOOK_CLASSES) * len(SCALES_PX_PER_D)
+"""Photos in which every class meets every scale once; the pile of photo k is (k + k // this) mod n."""
+WITHIN = 0.03
+"""Calibrated D and L count as right within this relative error (the issue's target)."""
+ROTATION_REPORTED_DEG = 0.05
+"""A photo without walls 'reports a rotation' when the cell finder gives more than this."""
+
+TARGETS = ("targets (issue 15): F1 mean >= 0.98 and 5th percentile >= 0.95 at >= 5 px/D, mean >= 0.90 at 3 px/D; "
+           "D and L within 3 % on 95 % of photos at >= 5 px/D; |Q error| <= 0.01; angle RMSE <= 0.5 deg; "
+           "no wall-less photo reports a rotation; rotation within 0.2 deg where walls show")
+
+
+def available_generators():
+    """The pile generators of :data:`GENERATORS` that import: {name: function}."""
+    found = {}
+    for name, (module, function) in GENERATORS.items():
+        try:
+            found[name] = getattr(importlib.import_module(module), function)
+        except (ImportError, AttributeError) as error:
+            print(f"generator {name}: not available ({module}.{function}: {error})")
+    return found
+
+
+def build_piles(generators, grid):
+    """Every generator's piles: a list of (generator name, alpha, seed, rod table, box width in D)."""
+    piles = []
+    for name, build in generators.items():
+        for alpha in grid["alphas"]:
+            for seed in grid["seeds"]:
+                width_d = max(BOX_WIDTH_L * alpha, MIN_BOX_WIDTH_D)
+                pile = build(alpha, seed, n_rods=grid["rods_per_pile"], width_d=width_d)
+                table = getattr(pile, "table", pile)
+                box_width_d = getattr(pile, "meta", {}).get("box_width", width_d)
+                piles.append((name, alpha, seed, table, box_width_d))
+    return piles
+
+
+def fld_detector():
+    """OpenCV's fast line detector, or None when cv2.ximgproc (opencv-contrib) is not installed."""
+    import cv2
+
+    ximgproc = getattr(cv2, "ximgproc", None)
+    return ximgproc.createFastLineDetector() if ximgproc is not None else None
+
+
+def _as_8bit(image):
+    return image if image.dtype == np.uint8 else (image // 257).astype(np.uint8)
+
+
+def measure_photo(k, pile, fld):
+    """Render photo ``k`` of a pile, detect with rodvision, LSD and FLD; return its row of figures."""
+    generator, alpha, pile_seed, table, box_width_d = pile
+    look_class = LOOK_CLASSES[k % len(LOOK_CLASSES)]
+    scale = SCALES_PX_PER_D[(k // len(LOOK_CLASSES)) % len(SCALES_PX_PER_D)]
+    look = draw_look(LOOK_SEED_START + k, look_class)
+    photo = render_look_photo(table, scale, look, box_width_d=box_width_d)
+    truth = photo.truth
+    image = photo.image.astype(np.float64) / np.iinfo(photo.image.dtype).max
+    walls = photo.meta["walls_in_frame"]
+    row = {"photo": k, "generator": generator, "alpha": alpha, "pile_seed": pile_seed, "look_seed": look["seed"],
+           "look_class": look_class, "framing": look["framing"], "px_per_d": scale, "n_truth": len(truth),
+           "height_px": image.shape[0], "width_px": image.shape[1], "walls_shown": any(walls.values()),
+           "rotation_true_deg": look["rotation_deg"], "error": ""}
+    started = time.process_time()
+    try:
+        cell, detection = detect_in_photo(image)
+        found, diameter_px, length_px = detection.rods, detection.diameter_px, detection.length_px
+    except InputError as error:  # e.g. calibration saw no rods: every rod is missed
+        cell, found, diameter_px, length_px = find_cell(image), truth.iloc[:0], np.nan, np.nan
+        row["error"] = str(error)
+    row["cpu_s"] = time.process_time() - started
+    scores = detection_scores(found, truth)
+    row.update({name: scores[name] for name in ("n_detected", "n_matched", "precision", "recall", "f1",
+                                                 "angle_rmse_deg", "centre_rmse_d", "q_error")})
+    row.update(d_error=diameter_px / scale - 1.0, l_error=length_px / (scale * alpha) - 1.0,
+               rotation_found_deg=cell.rotation_deg,
+               false_walls=sum(cell.found[name] and not shown for name, shown in walls.items()),
+               missed_walls=sum(shown and not cell.found[name] for name, shown in walls.items()))
+    mask, grey = cell.interior_mask(), _as_8bit(photo.image)
+    row["lsd_f1"] = detection_scores(lsd_rods(grey, mask, scale), truth)["f1"]
+    row["fld_f1"] = detection_scores(segment_rods(fld.detect(grey), mask, scale), truth)["f1"] if fld else np.nan
+    return row
+
+
+def _pooled_rms(rmse, weights):
+    """RMS over every matched rod of several photos, from each photo's RMS and its number of matches."""
+    keep = weights > 0
+    return float(np.sqrt(np.sum(weights[keep] * rmse[keep] ** 2) / np.sum(weights[keep]))) if keep.any() else np.nan
+
+
+def summarise(rows):
+    """One line of figures per look class and scale (and 'all' per scale), from the per-photo rows."""
+    lines = []
+    for (look_class, scale), group in _groups(rows):
+        walled, open_ = group[group["walls_shown"]], group[~group["walls_shown"]]
+        lines.append({
+            "class": look_class, "px/D": scale, "photos": len(group),
+            "F1 mean": group["f1"].fillna(0).mean(), "F1 p5": group["f1"].fillna(0).quantile(0.05),
+            "|dD| med": group["d_error"].abs().median(), "D<=3%": (group["d_error"].abs() <= WITHIN).mean(),
+            "|dL| med": group["l_error"].abs().median(), "L<=3%": (group["l_error"].abs() <= WITHIN).mean(),
+            "ang rmse": _pooled_rms(group["angle_rmse_deg"].to_numpy(), group["n_matched"].to_numpy()),
+            "ctr rmse": _pooled_rms(group["centre_rmse_d"].to_numpy(), group["n_matched"].to_numpy()),
+            "|dQ| mean": group["q_error"].abs().mean(), "|dQ| max": group["q_error"].abs().max(),
+            "|drot| wall": (walled["rotation_found_deg"] - walled["rotation_true_deg"]).abs().median(),
+            "rot no wall": (open_["rotation_found_deg"].abs() > ROTATION_REPORTED_DEG).mean() if len(open_) else np.nan,
+            "false walls": group["false_walls"].mean(), "missed walls": group["missed_walls"].mean(),
+            "LSD F1": group["lsd_f1"].fillna(0).mean(), "FLD F1": group["fld_f1"].mean(),
+            "failed": int((group["error"] != "").sum()),
+        })
+    return pd.DataFrame(lines)
+
+
+def _groups(rows):
+    for scale in sorted(rows["px_per_d"].unique()):
+        at_scale = rows[rows["px_per_d"] == scale]
+        for look_class in LOOK_CLASSES:
+            group = at_scale[at_scale["look_class"] == look_class]
+            if len(group):
+                yield (look_class, scale), group
+        yield ("all", scale), at_scale
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--quick", action="store_true", help="24 photos of smaller piles (a few minutes)")
+    parser.add_argument("--photos", type=int, default=None, metavar="N", help="number of photos (default 216; quick 24)")
+    parser.add_argument("--csv", default=None, metavar="PATH", help="write one row per photo to this CSV")
+    args = parser.parse_args(argv)
+    grid = dict(QUICK if args.quick else DEFAULT)
+    if args.photos is not None:
+        if args.photos < 1:
+            parser.error("--photos: must be at least 1")
+        grid["photos"] = args.photos
+    started = time.perf_counter()
+    generators = available_generators()
+    piles = build_piles(generators, grid)
+    fld = fld_detector()
+    print(f"piles: {', '.join(generators)}; alpha {list(grid['alphas'])}, seeds {list(grid['seeds'])}, "
+          f"{grid['rods_per_pile']} rods each, box max({BOX_WIDTH_L:g} L, {MIN_BOX_WIDTH_D:g} D) wide "
+          f"({time.perf_counter() - started:.0f} s)")
+    print(f"photos: {grid['photos']}, look seeds {LOOK_SEED_START} to {LOOK_SEED_START + grid['photos'] - 1}, "
+          f"scales {list(SCALES_PX_PER_D)} px/D; rod size calibrated from each photo")
+    if fld is None:
+        print("FLD: not available (cv2.ximgproc needs opencv-contrib, which is not installed)")
+    rows = []
+    for k in range(grid["photos"]):
+        rows.append(measure_photo(k, piles[(k + k // PHOTOS_PER_ROUND) % len(piles)], fld))
+        row = rows[-1]
+        print(f"  photo {k:3d} {row['look_class']:>10} {row['framing']:>7} {row['px_per_d']} px/D alpha {row['alpha']:>3} "
+              f"{row['width_px']}x{row['height_px']} F1 {row['f1']:.3f} LSD {row['lsd_f1']:.3f} "
+              f"dD {row['d_error']:+.3f} rot {row['rotation_found_deg']:+.2f}/{row['rotation_true_deg']:+.2f}"
+              f"{' ' + row['error'] if row['error'] else ''}", flush=True)
+    table = pd.DataFrame(rows)
+    if args.csv:
+        table.to_csv(args.csv, index=False)
+        print(f"wrote {args.csv}")
+    print(TARGETS)
+    with pd.option_context("display.width", 250, "display.max_columns", 30, "display.float_format", "{:.3f}".format):
+        print(summarise(table).to_string(index=False))
+    print(f"wall time {time.perf_counter() - started:.0f} s")
+
+
+if __name__ == "__main__":
+    main()
