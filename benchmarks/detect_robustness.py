@@ -37,8 +37,8 @@ import time
 
 import numpy as np
 import pandas as pd
-
 from detect_accuracy import lsd_rods, segment_rods
+
 from rodsim.errors import InputError
 from rodsim.looks import LOOK_CLASSES, draw_look, render_look_photo
 from rodvision.analyze import detect_in_photo

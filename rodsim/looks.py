@@ -123,7 +123,7 @@ def draw_look(seed, look_class=None):
     look_class = look_class or drawn_class
     look = {"look_class": look_class, "seed": int(seed)}
     look.update(_CLASS_DRAWS[look_class](rng))
-    look.update(_draw_camera(rng, look_class))
+    look.update(_draw_camera(rng))
     look.update(_draw_framing(rng))
     look.update(_draw_blemishes(rng))
     return check_look(look)
@@ -174,7 +174,8 @@ def _maybe(rng, chance, low, high):
     return value if rng.uniform() < chance else 0.0
 
 
-def _draw_camera(rng, look_class):
+def _draw_camera(rng):
+    """Blur, noise, light fall-off, bit depth, JPEG and camera rotation, the same for every class."""
     bit_depth = 16 if rng.uniform() < 0.25 else 8
     quality = int(rng.integers(60, 101))
     return {"blur_sigma_d": rng.uniform(0.0, 0.35), "photon_noise": rng.uniform(0.0, 0.05),
@@ -185,6 +186,7 @@ def _draw_camera(rng, look_class):
 
 
 def _draw_framing(rng):
+    """The framing, the walls it shows (partial: some but not all) and the window's size and place."""
     framing = FRAMINGS[rng.choice(len(FRAMINGS), p=FRAMING_WEIGHTS)]
     shown = {"cell": (True, True, True), "inside": (False, False, False)}.get(framing)
     partial = [(True, False, True), (False, True, True), (True, False, False), (False, True, False),
@@ -196,6 +198,7 @@ def _draw_framing(rng):
 
 
 def _draw_blemishes(rng):
+    """Densities (per 1000 D^2 of photo), sizes and contrasts of the dust specks and scratches."""
     return {"dust_per_1000_d2": rng.uniform(0.0, 20.0), "dust_radius_max_d": rng.uniform(0.1, 0.5),
             "dust_contrast_max": rng.uniform(0.0, 0.6), "scratches_per_1000_d2": rng.uniform(0.0, 2.0),
             "scratch_width_max_d": rng.uniform(0.03, 0.15), "scratch_length_max_d": rng.uniform(2.0, 40.0),

@@ -8,7 +8,14 @@ import pandas as pd
 import pytest
 
 from rodsim.errors import InputError
-from rodsim.looks import FRAMINGS, LOOK_CLASSES, check_look, draw_look, render_look_photo, rod_profiles
+from rodsim.looks import (
+    FRAMINGS,
+    LOOK_CLASSES,
+    check_look,
+    draw_look,
+    render_look_photo,
+    rod_profiles,
+)
 
 DRAW_SEEDS = range(300)
 
@@ -202,8 +209,8 @@ def test_blemishes_are_drawn_from_the_look_seed():
 ])
 def test_bad_looks_give_an_input_error_naming_the_parameter(change, message):
     with pytest.raises(InputError, match=message):
-        check_look({**draw_look(4, "line"), **{"framing": "cell", "show_left_wall": True, "show_right_wall": True,
-                                               "show_floor": True, "bit_depth": 8}, **change})
+        check_look({**draw_look(4, "line"), "framing": "cell", "show_left_wall": True, "show_right_wall": True,
+                                               "show_floor": True, "bit_depth": 8, **change})
 
 
 def test_bad_draws_and_scales_give_an_input_error():
