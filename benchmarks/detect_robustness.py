@@ -22,7 +22,8 @@ calibration and the fraction of photos within 3 %, angle and centre RMSE over th
 mean and worst |error of Q|, the median |rotation found - true| where walls show, the fraction of
 photos without walls that report a rotation, the walls and floor reported per photo where none
 shows (false) and not reported where one shows (missed), and the mean F1 of LSD (and FLD). With
-``--csv`` it writes one row per photo.
+``--csv`` it writes one row per photo. A photo on which the detector raises counts as all rods
+missed; the reason is printed and counted under ``failed``.
 
 Run::
 
@@ -123,9 +124,9 @@ def measure_photo(k, pile, fld):
     try:
         cell, detection = detect_in_photo(image)
         found, diameter_px, length_px = detection.rods, detection.diameter_px, detection.length_px
-    except InputError as error:  # e.g. calibration saw no rods: every rod is missed
+    except Exception as error:  # noqa: BLE001 (InputError: e.g. no rods seen; anything else is a bug to report)
         cell, found, diameter_px, length_px = find_cell(image), truth.iloc[:0], np.nan, np.nan
-        row["error"] = str(error)
+        row["error"] = str(error) if isinstance(error, InputError) else f"{type(error).__name__}: {error}"
     row["cpu_s"] = time.process_time() - started
     scores = detection_scores(found, truth)
     row.update({name: scores[name] for name in ("n_detected", "n_matched", "precision", "recall", "f1",

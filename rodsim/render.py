@@ -8,6 +8,9 @@ edges and lines are anti-aliased at any angle and sub-pixel position. The truth 
 table with its pixel columns in the coordinates of the image as written (camera rotation
 included), made by :meth:`rodsim.frame.ImageFrame.add_pixel_columns`.
 
+This is one camera and one kind of rod; :mod:`rodsim.looks` draws photos from a wide family of
+looks (other rods, lights, cameras and framings) with the same rasteriser and truth.
+
 Image layout (pile coordinates, D): the cell is ``x_left <= x <= x_right`` above the floor
 ``y = y_floor`` (from the pile's JSON, ``0 .. box_width`` and 0, or else from the extent of the
 rods). The image shows ``WALL_D`` of wall on each side and of floor below, and ``TOP_MARGIN_D``
