@@ -240,3 +240,18 @@ def test_cli_draws_the_look_and_records_it(tmp_path):
     truth = pd.read_csv(tmp_path / "photo.truth.csv")
     assert len(truth) == meta["n_rods"]
     assert run_cli("rodsim", "test", "rodsim.commands", argv + ["--blur-d", "0.1"]) == 2
+
+
+def test_drawn_framings_show_exactly_the_walls_they_name_even_turned_5_degrees():
+    table = _grid_rods(7, n_side=8)
+    checked = 0
+    for seed in range(80):
+        look = draw_look(seed)
+        if look["framing"] == "cell":
+            continue
+        look = check_look({**look, "rotation_deg": 5.0 if seed % 2 else -5.0})
+        walls = render_look_photo(table, 3.0, look, box_width_d=80.0).meta["walls_in_frame"]
+        assert (walls["left_wall"], walls["right_wall"], walls["floor"]) == \
+            (look["show_left_wall"], look["show_right_wall"], look["show_floor"]), seed
+        checked += 1
+    assert checked >= 30
