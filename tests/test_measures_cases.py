@@ -70,6 +70,35 @@ def cage(centre_x=30.0, centre_y=20.0, half_width=6.0, half_height=4.0, junction
     return rod_table(x, y, angles, lengths)
 
 
+def disc_lattice(n_columns=6, n_rows=6, spacing_d=1.0, hexagonal=False):
+    """Unit discs (spherocylinders with L = D) on a lattice resting on the floor at x, y >= 0.5.
+
+    Square: centres ``spacing_d`` apart in rows and columns. Hexagonal: rows
+    ``spacing_d * sqrt(3) / 2`` apart, every other one shifted by half a spacing. At
+    ``spacing_d = 1`` every disc touches its 4 (square) or 6 (hexagonal) neighbours.
+    """
+    column, row = np.meshgrid(np.arange(n_columns), np.arange(n_rows))
+    shift = 0.5 * (row % 2) if hexagonal else 0.0
+    x = 0.5 + spacing_d * (column + shift)
+    y = 0.5 + spacing_d * row * (np.sqrt(3.0) / 2.0 if hexagonal else 1.0)
+    return rod_table(x.ravel(), y.ravel(), 0.0, 1.0)
+
+
+def opened_square_void_area(gap_tol_d, radius=0.5):
+    """The area of the void between four touching discs at the corners of a square of side
+    2 ``radius``, opened by a disc of radius g = ``gap_tol_d`` / 2.
+
+    The square less the discs, less a cusp at each of the 4 points of contact: the part of the
+    triangle (two touching centres, the centre of the g-disc touching both) that none of the
+    three discs covers.
+    """
+    g = 0.5 * gap_tol_d
+    grown = radius + g
+    beta = np.arccos(radius / grown)  # at a disc's centre, between the contact and the g-disc
+    cusp = radius * np.sqrt(grown**2 - radius**2) - radius**2 * beta - 0.5 * g**2 * (np.pi - 2.0 * beta)
+    return (2.0 * radius) ** 2 - np.pi * radius**2 - 4.0 * cusp
+
+
 def ideal_gas(n=3000, length=12.0, width=400.0, height=400.0, seed=0):
     """Rods with independent uniform centres and angles (overlaps allowed): an isotropic pile."""
     rng = np.random.default_rng(seed)

@@ -11,7 +11,8 @@ from rodsim.files import write_json
 from rodsim.rodtable import write_rod_table
 from rodvision.cli import main
 from rodvision.measures import contacts, measure_pile, order_parameter
-from test_measures_cases import brick, sample_corner
+from rodsim.pile import build_pile
+from test_measures_cases import brick, disc_lattice, opened_square_void_area, sample_corner
 
 REQUIRED_KEYS = (
     "n_rods", "Q", "Q_inf", "packing_fraction", "packing_fraction_whole", "contact_number", "number_density",
@@ -49,6 +50,24 @@ def test_brick_pile_measures():
     np.testing.assert_allclose(measures.curves["order_vs_height"]["Q_h"], 1.0)
     assert set(measures.curves) == set(CURVES)
     assert set(REQUIRED_KEYS) <= set(s)
+
+
+def test_a_square_lattice_of_discs_is_measured():
+    table = disc_lattice(12, 12)
+    s = measure_pile(table, box_width_d=12.0, gap_tol_d=0.05, shape="spherocylinder", n_bootstrap=0).scalars
+    assert s["contact_number"] == pytest.approx(4.0) and s["n_rods_bulk"] > 0
+    assert s["void_count"] == 11 * 11
+    assert s["n_rods_bulk"] == 10 * 10  # the window, 1 D in from floor, walls and top, holds whole cells
+    assert s["packing_fraction"] == pytest.approx(np.pi / 4, rel=5e-4)  # caps of 32 segments a quarter
+    assert s["Q"] == pytest.approx(1.0)
+
+
+def test_a_settled_disc_pile_is_measured():
+    # a pile of discs made the fast union of the grown outlines divide by zero (repeated vertices)
+    pile = build_pile(1, seed=1, shape="spherocylinder")
+    s = measure_pile(pile.table, box_width_d=pile.meta["box_width"], shape="spherocylinder", n_bootstrap=0).scalars
+    assert s["void_count"] > 20
+    assert 3.0 < s["contact_number"] < 6.0
 
 
 def test_mirror_leaves_every_measure_unchanged():

@@ -11,7 +11,7 @@ from rodsim.render import render_photo
 from rodvision.measures import void_distribution, voids_from_image, voids_from_table
 from rodvision.measures.rods import rod_arrays, rod_polygons, union_of_rods
 from rodvision.measures.voids import cell_mask, opening_radius_px
-from test_measures_cases import cage, rod_table, sample_corner
+from test_measures_cases import cage, disc_lattice, opened_square_void_area, rod_table, sample_corner
 
 HALF_WIDTH, HALF_HEIGHT = 6.0, 4.0
 BOX_WIDTH_D = 60.0
@@ -40,6 +40,15 @@ def test_cage_void_from_table_has_the_exact_area(tilt_deg, gap_tol_d):
     assert fine == pytest.approx(opened_rectangle_area(gap_tol_d), rel=1e-6)
     assert voids["area_L2"].iloc[0] == pytest.approx(voids["area_d2"].iloc[0] / 11.0**2)  # mean length (14+14+8+8)/4
     assert (voids["x"].iloc[0], voids["y"].iloc[0]) == pytest.approx((30.0, 20.0), abs=1e-9)
+
+
+@pytest.mark.parametrize("gap_tol_d", [0.05, 0.3])
+def test_voids_of_a_square_lattice_of_discs_have_the_exact_area(gap_tol_d):
+    voids = voids_from_table(disc_lattice(5, 4), gap_tol_d, "spherocylinder", quad_segs=64)
+    assert len(voids) == 4 * 3  # one void in each square of four discs
+    # the discs are 256-gons here, 8e-5 D^2 short of circles
+    np.testing.assert_allclose(voids["area_d2"], opened_square_void_area(gap_tol_d), rtol=0.0, atol=1e-4)
+    assert sorted(zip(voids["x"].round(6), voids["y"].round(6))) == [(c + 1.0, r + 1.0) for c in range(4) for r in range(3)]
 
 
 @pytest.mark.parametrize("tilt_deg", [0.0, 27.0, 45.0])

@@ -10,8 +10,9 @@ ends on a crossing goes on along the other edge there). That is several times fa
 general polygon union (GEOS), which must also handle shapes that are not convex, and it gives
 the same rings to rounding (the crossings are the same points).
 
-Only the generic case is handled: when two edges touch or run along each other, or an
-outline's first vertex lies on another outline's edge, within :data:`TOLERANCE_D` (or the
+Only the generic case is handled: when an edge is shorter than :data:`TOLERANCE_D` (a repeated
+vertex), two edges touch or run along each other, or an outline's first vertex lies on another
+outline's edge, within :data:`TOLERANCE_D` (or the
 count of covering outlines comes out inconsistent), :func:`union_rings` returns None and the
 caller takes the general union instead.
 """
@@ -266,7 +267,10 @@ def _traced_rings(x, y, start, pairs, tol):
     (every pair, i < j, whose polygons may meet); with it, whether the arrangement is generic
     (if not, the rings are empty)."""
     no_rings = np.empty((0, 2)), np.empty(0, dtype=np.int64), np.empty(0)
-    start_x, start_y, next_piece, on_boundary, ok = _boundary_pieces(x, y, start, _edge_geometry(x, y, start), pairs, tol)
+    geometry = _edge_geometry(x, y, start)
+    if geometry[1].size and geometry[1].min() <= tol:
+        return no_rings, False  # an edge of no length has no line to measure sides from
+    start_x, start_y, next_piece, on_boundary, ok = _boundary_pieces(x, y, start, geometry, pairs, tol)
     if not ok:
         return no_rings, False
     n_pieces = next_piece.size

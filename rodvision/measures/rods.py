@@ -14,6 +14,9 @@ from rodsim.errors import InputError
 from rodsim.geometry import half_extents_of_all, shape_code
 from rodsim.rodtable import validate_rod_table
 
+REPEATED_VERTEX_D = 1e-12
+"""Distance (D) within which an outline's vertex repeats the one before it and is left out."""
+
 
 @dataclass(frozen=True)
 class RodArrays:
@@ -94,8 +97,9 @@ def outline_vertices(rods, shape="rectangle", grow_d=0.0, quad_segs=4):
 
     Every outline is a few arcs about points fixed in the rod: a grown rectangle a quarter
     circle of ``quad_segs`` segments about each corner (just the corners when ``grow_d`` is 0),
-    a spherocylinder a half circle of ``2 * quad_segs`` segments about each end of its axis;
-    the polygons GEOS draws for those buffers, to rounding.
+    a spherocylinder a half circle of ``2 * quad_segs`` segments about each end of its axis (a
+    disc, whose axis has no length, a circle of ``4 * quad_segs``); the polygons GEOS draws for
+    those buffers, to rounding.
 
     Returns
     -------
@@ -121,7 +125,9 @@ def outline_vertices(rods, shape="rectangle", grow_d=0.0, quad_segs=4):
     angle = rods.theta_rad[:, None, None] + turn[None, :, :]
     x = (centre_x[:, :, None] + radius[:, None, None] * np.cos(angle)).reshape(rods.n, -1)
     y = (centre_y[:, :, None] + radius[:, None, None] * np.sin(angle)).reshape(rods.n, -1)
-    return x.ravel(), y.ravel(), np.arange(rods.n + 1, dtype=np.int64) * x.shape[1]
+    # a disc's two caps share their centre, so each cap's last point is the next one's first
+    kept = np.hypot(x - np.roll(x, 1, axis=1), y - np.roll(y, 1, axis=1)) > REPEATED_VERTEX_D
+    return x[kept], y[kept], np.concatenate([[0], np.cumsum(kept.sum(axis=1))]).astype(np.int64)
 
 
 def union_of_rods(rods, shape="rectangle", grow_d=0.0, quad_segs=4):
