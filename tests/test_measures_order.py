@@ -5,7 +5,9 @@ import pytest
 
 from rodsim.errors import InputError
 from rodsim.rodtable import normalize_angle_deg
-from rodvision.measures import angle_distribution, order_parameter, order_parameter_of_angles, order_vs_height, q_infinity
+from rodvision.measures import (
+    angle_distribution, order_parameter, order_parameter_of_angles, order_vs_height, q_infinity, q_squared_check,
+)
 from test_measures_cases import brick, ideal_gas, rod_table
 
 
@@ -77,3 +79,22 @@ def test_order_parameter_of_angles_alone():
     assert q == pytest.approx(0.0)
     assert order_parameter_of_angles([0.0, 0.0])[0] == pytest.approx(1.0)
     assert np.isnan(order_parameter_of_angles([])[0])
+
+
+def test_q_squared_check_of_isotropic_and_tilted_piles():
+    isotropic = q_squared_check(ideal_gas(n=4000, seed=3))
+    assert isotropic["Q2_plus_S2"] < 0.003 and abs(isotropic["S"]) < 3 * isotropic["S_err"]
+    # all rods at 30 degrees: Q = cos 60, S = sin 60, and Q~_inf = 1 > Q^2 = 1/4
+    tilted = q_squared_check(rod_table(np.arange(50.0), 0, 30.0, 10))
+    assert tilted["Q_squared"] == pytest.approx(0.25) and tilted["S"] == pytest.approx(np.sqrt(3) / 2)
+    assert tilted["Q2_plus_S2"] == pytest.approx(1.0) == q_infinity(angle_distribution(rod_table(np.arange(50.0), 0, 30.0, 10), bins=180))
+
+
+@pytest.mark.parametrize("seed", [4, 5])
+def test_q_squared_check_is_the_unbinned_q_infinity(seed):
+    rng = np.random.default_rng(seed)
+    table = rod_table(0, 0, normalize_angle_deg(rng.normal(20.0, 30.0, 3000)), 10)
+    check = q_squared_check(table)
+    assert check["Q2_plus_S2"] == pytest.approx(abs(np.mean(np.exp(2j * np.deg2rad(table["angle_deg"])))) ** 2)
+    assert check["Q2_plus_S2"] == pytest.approx(q_infinity(angle_distribution(table, bins=360)), abs=2e-4)
+    assert check["S"] > 0.2  # a tilted distribution: Q~_inf well above Q^2

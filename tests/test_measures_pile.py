@@ -12,15 +12,18 @@ from rodsim.rodtable import write_rod_table
 from rodvision.cli import main
 from rodvision.measures import contacts, measure_pile, order_parameter
 from rodsim.pile import build_pile
-from test_measures_cases import brick, disc_lattice, opened_square_void_area, sample_corner
+from test_measures_cases import brick, disc_lattice, sample_corner
 
 REQUIRED_KEYS = (
     "n_rods", "Q", "Q_inf", "packing_fraction", "packing_fraction_whole", "contact_number", "number_density",
     "number_density_L2", "rcm_number_density", "rcm_number_density_rectangle", "rcm_number_density_spherocylinder",
     "void_count", "void_exponent", "void_exponent_err", "void_xmin", "void_ks_pvalue", "gap_tol_d", "window_x_min",
-    "window_x_max", "window_y_min", "window_y_max", "angle_bins", "void_seed", "void_n_bootstrap",
+    "window_x_max", "window_y_min", "window_y_max", "angle_bins", "void_seed", "void_n_bootstrap", "Q_bulk", "Q_bulk_err",
+    "Q_squared", "S", "S_err", "Q2_plus_S2", "contact_number_no_rattlers", "rattler_fraction", "repose_deg",
+    "repose_left_deg", "repose_right_deg",
 )
-CURVES = ("angle_distribution", "order_vs_height", "orientational_correlation", "void_distribution", "contact_distribution")
+CURVES = ("angle_distribution", "order_vs_height", "orientational_correlation", "void_distribution", "contact_distribution",
+          "contacts_vs_gap", "free_surface")
 
 
 def tall_brick():
@@ -54,12 +57,28 @@ def test_brick_pile_measures():
 
 def test_a_square_lattice_of_discs_is_measured():
     table = disc_lattice(12, 12)
-    s = measure_pile(table, box_width_d=12.0, gap_tol_d=0.05, shape="spherocylinder", n_bootstrap=0).scalars
+    measures = measure_pile(table, box_width_d=12.0, gap_tol_d=0.05, shape="spherocylinder", n_bootstrap=0)
+    s = measures.scalars
     assert s["contact_number"] == pytest.approx(4.0) and s["n_rods_bulk"] > 0
     assert s["void_count"] == 11 * 11
     assert s["n_rods_bulk"] == 10 * 10  # the window, 1 D in from floor, walls and top, holds whole cells
     assert s["packing_fraction"] == pytest.approx(np.pi / 4, rel=5e-4)  # caps of 32 segments a quarter
     assert s["Q"] == pytest.approx(1.0)
+    assert s["contact_number_no_rattlers"] == pytest.approx(4.0) and s["rattler_fraction"] == 0.0
+    assert np.isnan(s["repose_deg"])  # a flat top from wall to wall: no flanks
+    by_gap = measures.curves["contacts_vs_gap"].set_index("gap_d")
+    np.testing.assert_allclose(by_gap["contact_number"], [4, 4, 4, 4, 4, 4, 8])  # diagonals at gap sqrt 2 - 1
+    assert (by_gap["n_rods"] == 100).all()
+
+
+def test_bulk_order_is_that_of_the_rods_in_the_window():
+    table = sample_corner()
+    s = measure_pile(table, box_width_d=100.0, n_bootstrap=0).scalars
+    in_window = table["x"].between(s["window_x_min"], s["window_x_max"]) & table["y"].between(s["window_y_min"], s["window_y_max"])
+    cos2 = np.cos(np.deg2rad(2 * table["angle_deg"][in_window]))
+    assert s["Q_bulk"] == pytest.approx(cos2.mean()) and s["Q_bulk_err"] == pytest.approx(cos2.std() / np.sqrt(in_window.sum()), rel=0.01)
+    assert s["Q_inf"] == pytest.approx(s["Q2_plus_S2"], abs=2e-3)  # the binned and unbinned limits
+    assert s["Q_squared"] == pytest.approx(s["Q"] ** 2)
 
 
 def test_a_settled_disc_pile_is_measured():
@@ -76,7 +95,11 @@ def test_mirror_leaves_every_measure_unchanged():
     reference = measure_pile(table, box_width_d=100.0, n_bootstrap=20)
     other = measure_pile(mirrored, box_width_d=100.0, n_bootstrap=20)
     assert reference.scalars["void_count"] > 50
+    mirror = {"S": -reference.scalars["S"], "repose_top_x_d": 100.0 - reference.scalars["repose_top_x_d"]}
+    for left, right in (("repose_left_deg", "repose_right_deg"), ("repose_left_err_deg", "repose_right_err_deg")):
+        mirror[left], mirror[right] = reference.scalars[right], reference.scalars[left]
     for key, value in reference.scalars.items():
+        value = mirror.get(key, value)
         if key.startswith("window_x"):
             continue
         if isinstance(value, float):

@@ -136,7 +136,7 @@ def test_measures_without_curves_are_the_same_scalars_and_voids():
     table = _random_table(14, n_rods=300)
     full = measure_pile(table, box_width_d=50.0, n_bootstrap=20)
     bare = measure_pile(table, box_width_d=50.0, n_bootstrap=20, with_curves=False)
-    assert bare.curves == {} and len(full.curves) == 5
+    assert bare.curves == {} and len(full.curves) == 7
     assert bare.scalars == full.scalars
     pd.testing.assert_frame_equal(bare.voids, full.voids)
 

@@ -4,12 +4,14 @@
 also its own public function of a rod table (units and conventions in their docstrings):
 
 - order: :func:`order_parameter`, :func:`angle_distribution`, :func:`order_vs_height`,
-  :func:`q_infinity`
+  :func:`q_infinity`, :func:`q_squared_check`
 - correlation: :func:`orientational_correlation`; analytic: :func:`analytic_correlation`
-- contacts: :func:`contacts`, :func:`contact_numbers`, :func:`contact_distribution`
+- contacts: :func:`contacts`, :func:`contact_numbers`, :func:`contact_distribution`,
+  :func:`contact_numbers_vs_gap`
 - density: :func:`packing_fraction`, :func:`number_density`, :func:`excluded_area`,
   :func:`rcm_number_density`
-- region: :func:`box_width`, :func:`free_surface`, :func:`bulk_window`
+- region: :func:`box_width`, :func:`free_surface`, :func:`bulk_window`; repose:
+  :func:`angle_of_repose`, :func:`surface_profile`
 - voids: :func:`voids_from_table`, :func:`voids_from_image` (with :func:`cell_mask` and
   :func:`opening_radius_px`), :func:`void_distribution`
 - power law: :func:`fit_power_law`
@@ -29,7 +31,7 @@ import pandas as pd
 from rodsim.errors import InputError
 from rodsim.files import atomic_output, write_json
 from rodvision.measures.analytic import analytic_correlation, touching_range
-from rodvision.measures.contacts import contact_distribution, contact_numbers, contacts
+from rodvision.measures.contacts import CONTACT_GAPS_D, contact_distribution, contact_numbers, contact_numbers_vs_gap, contacts
 from rodvision.measures.correlation import orientational_correlation
 from rodvision.measures.density import excluded_area, number_density, packing_fraction, packing_fractions, rcm_number_density
 from rodvision.measures.order import (
@@ -38,18 +40,20 @@ from rodvision.measures.order import (
     order_parameter_of_angles,
     order_vs_height,
     q_infinity,
+    q_squared_check,
 )
 from rodvision.measures.powerlaw import PowerLawFit, fit_power_law
 from rodvision.measures.region import Window, box_width, bulk_window, free_surface
+from rodvision.measures.repose import angle_of_repose, surface_profile
 from rodvision.measures.rods import rod_arrays
 from rodvision.measures.voids import cell_mask, opening_radius_px, void_distribution, voids_from_image, voids_from_table
 
 __all__ = [
-    "PileMeasures", "PowerLawFit", "Window", "analytic_correlation", "angle_distribution", "box_width",
-    "bulk_window", "cell_mask", "contact_distribution", "contact_numbers", "contacts", "default_gap_tol_d",
+    "PileMeasures", "PowerLawFit", "Window", "analytic_correlation", "angle_distribution", "angle_of_repose", "box_width",
+    "bulk_window", "cell_mask", "contact_distribution", "contact_numbers", "contact_numbers_vs_gap", "contacts", "default_gap_tol_d",
     "excluded_area", "fit_power_law", "free_surface", "measure_pile", "number_density",
     "opening_radius_px", "order_parameter", "order_parameter_of_angles", "order_vs_height", "orientational_correlation", "packing_fraction",
-    "q_infinity", "rcm_number_density", "touching_range", "void_distribution", "voids_from_image",
+    "q_infinity", "q_squared_check", "rcm_number_density", "surface_profile", "touching_range", "void_distribution", "voids_from_image",
     "voids_from_table",
 ]
 
@@ -80,7 +84,7 @@ class PileMeasures:
         Single numbers and every parameter used (keys as in :func:`measure_pile`).
     curves : dict of pandas.DataFrame
         ``angle_distribution``, ``order_vs_height``, ``orientational_correlation``,
-        ``void_distribution``, ``contact_distribution``.
+        ``void_distribution``, ``contact_distribution``, ``contacts_vs_gap``, ``free_surface``.
     voids : pandas.DataFrame
         One row a void (``area_d2``, ``area_L2``, ``x``, ``y``), largest first.
     """
@@ -145,6 +149,8 @@ def measure_pile(
     min_tail=10,
     progress=False,
     with_curves=True,
+    contact_gaps_d=CONTACT_GAPS_D,
+    repose_bin_L=0.5,
 ):
     """Every measure of a pile, from its rod table.
 
@@ -169,15 +175,25 @@ def measure_pile(
     with_curves : bool
         Also the curves; without them (``curves`` empty) the scalars and voids alone, as
         ``rodvision analyze`` writes them.
+    contact_gaps_d : sequence of float
+        Gaps (D) of the ``contacts_vs_gap`` curve (:func:`contact_numbers_vs_gap`, bulk rods).
+    repose_bin_L : float
+        Bin width (L) of the free surface the angle of repose is fitted on (:func:`angle_of_repose`).
 
     Returns
     -------
     PileMeasures
         ``scalars`` keys: ``n_rods``, ``alpha``, ``length_d``, ``diameter_d``, ``shape``,
         ``box_width_d``, ``gap_tol_d``, ``margin_L``, the window (``window_x_min`` ...,
-        ``window_area_d2``, ``n_rods_bulk``), ``Q``, ``Q_err``, ``Q_inf``,
+        ``window_area_d2``, ``n_rods_bulk``), ``Q``, ``Q_err``, ``Q_inf``, ``Q_bulk``,
+        ``Q_bulk_err`` (rods whose centres lie in the bulk window), ``Q_squared``, ``S``,
+        ``S_err``, ``Q2_plus_S2`` (:func:`q_squared_check`: Q~_inf = Q^2 + S^2 without bins),
         ``packing_fraction`` (bulk window), ``packing_fraction_whole`` (under the free surface),
-        ``contact_number`` (mean over bulk rods), ``number_density`` (bulk rods per D^2),
+        ``contact_number`` (mean over bulk rods), ``contact_number_no_rattlers`` (over the bulk
+        rods with at least 2 contacts), ``rattler_fraction`` (of the bulk rods, fewer than 2),
+        the angle of repose (``repose_deg``, ``repose_left_deg``, ``repose_right_deg`` and
+        their ``_err_deg``, ``repose_top_x_d``, ``repose_bin_L``: :func:`angle_of_repose`),
+        ``number_density`` (bulk rods per D^2),
         ``number_density_L2``, ``rcm_number_density`` (Balberg), ``rcm_number_density_rectangle``,
         ``rcm_number_density_spherocylinder`` (per D^2), ``void_count`` and the
         ``void_*`` fields of :class:`PowerLawFit` (``void_exponent``, ``void_exponent_err``,
@@ -197,7 +213,10 @@ def measure_pile(
     angles = angle_distribution(rods, bins=angle_bins)
     q_inf = q_infinity(angles)
 
-    touching = contacts(rods, gap_tol_d, shape)
+    # the contacts out to the widest gap of the curve, from which those at gap_tol_d are taken
+    touching_wide = contacts(rods, max(float(np.max(contact_gaps_d)), gap_tol_d), shape)
+    touching = touching_wide[touching_wide["gap_d"] <= gap_tol_d].reset_index(drop=True)
+    at_tolerance = contact_numbers_vs_gap(rods, [gap_tol_d], shape, counted=in_bulk, touching=touching).iloc[0]
     numbers = contact_numbers(rods.n, touching)[in_bulk]
     contact_number = float(numbers.mean()) if numbers.size else np.nan
     density = number_density(rods, window)
@@ -225,9 +244,14 @@ def measure_pile(
         "Q": q,
         "Q_err": q_err,
         "Q_inf": q_inf,
+        **dict(zip(("Q_bulk", "Q_bulk_err"), order_parameter_of_angles(np.rad2deg(rods.theta_rad[in_bulk])))),
+        **q_squared_check(rods),
         "packing_fraction": phi_bulk,
         "packing_fraction_whole": phi_whole,
         "contact_number": contact_number,
+        "contact_number_no_rattlers": float(at_tolerance["contact_number_no_rattlers"]),
+        "rattler_fraction": float(at_tolerance["rattler_fraction"]),
+        **angle_of_repose(rods, shape, width_d, bin_L=repose_bin_L),
         "number_density": density,
         "number_density_L2": density * length_d**2,
         "rcm_number_density": rcm_number_density(contact_number, length_d),
@@ -251,5 +275,7 @@ def measure_pile(
             "orientational_correlation": correlation,
             "void_distribution": void_distribution(voids["area_L2"], bins_per_decade=void_bins_per_decade),
             "contact_distribution": contact_distribution(numbers),
+            "contacts_vs_gap": contact_numbers_vs_gap(rods, contact_gaps_d, shape, counted=in_bulk, touching=touching_wide),
+            "free_surface": pd.DataFrame(dict(zip(("x_d", "height_d"), surface_profile(rods, shape, width_d, repose_bin_L)))),
         }
     return PileMeasures(scalars=scalars, curves=curves, voids=voids)

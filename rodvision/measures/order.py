@@ -1,4 +1,4 @@
-"""Orientational order: Q, the angle distribution P(theta), Q_h(h) and Q~_inf.
+"""Orientational order: Q, the angle distribution P(theta), Q_h(h), Q~_inf and its check against Q^2.
 
 Angles are those of the rod table: theta in (-90, 90] degrees, counter-clockwise from horizontal.
 Q = <cos 2 theta> is +1 for all horizontal rods, -1 for all vertical, 0 for isotropic.
@@ -86,6 +86,30 @@ def q_infinity(distribution):
         (distribution["theta_hi_deg"] - distribution["theta_lo_deg"]).to_numpy(float)
     )
     return float(np.sum(weight[:, None] * weight[None, :] * np.cos(2.0 * (theta[:, None] - theta[None, :]))))
+
+
+def q_squared_check(table):
+    """Q^2 beside the large-separation limit of Q~(r), the paper's consistency check.
+
+    Q~_inf = integral of P(theta) P(phi) cos 2(theta - phi) dtheta dphi expands, with
+    cos 2(theta - phi) = cos 2theta cos 2phi + sin 2theta sin 2phi, into
+
+        Q~_inf = Q^2 + S^2,  Q = <cos 2 theta>,  S = <sin 2 theta>,
+
+    so Q~_inf >= Q^2, with equality when P(theta) is mirror-symmetric (S = 0). Here the means
+    are over the rods (no bins), so ``Q2_plus_S2`` is :func:`q_infinity` without its binning.
+
+    Returns
+    -------
+    dict
+        ``Q_squared``, ``S``, ``S_err`` (standard error), ``Q2_plus_S2``.
+    """
+    theta = rod_arrays(table).theta_rad
+    q = float(np.cos(2.0 * theta).mean())
+    sin2 = np.sin(2.0 * theta)
+    s = float(sin2.mean())
+    s_err = float(sin2.std(ddof=1) / np.sqrt(sin2.size)) if sin2.size > 1 else np.nan
+    return {"Q_squared": q**2, "S": s, "S_err": s_err, "Q2_plus_S2": q**2 + s**2}
 
 
 def order_vs_height(table, dh_L=0.25):
