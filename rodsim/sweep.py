@@ -7,8 +7,13 @@ A sweep folder holds one subfolder per pile and two files for the whole sweep::
       summary.csv               one row per pile: alpha, pile, seed, status, times, pile measures
       alpha_0010/pile_00/
         pile.csv, pile.json     the rod table and its parameters (rodsim.pile.write_pile)
-        measures/               rodvision.measures.PileMeasures.write
+        measures/               what the measuring step writes
         done.json               written last: the pile's row of summary.csv
+
+The measuring step is named, not imported: ``measure`` is a ``"module:function"`` resolved with
+:mod:`importlib` in the worker (default :data:`DEFAULT_MEASURE`), called as
+``function(table, meta)`` and returning an object with ``scalars`` (a dict, the row's measures)
+and ``write(folder)``. The simulator thus names no package of the measures in an import.
 
 A pile whose ``done.json`` matches its task (same alpha, index, seed and pile options) is complete
 and is not rebuilt, so a killed sweep run again picks up where it stopped. Seeds come from one root
@@ -26,13 +31,15 @@ import pandas as pd
 
 from rodsim.errors import InputError
 from rodsim.files import atomic_output, read_json, write_json
-from rodsim.tasks import map_tasks
+from rodsim.tasks import map_tasks, resolve_function
 
 SWEEP_FILE = "sweep.json"
 SUMMARY_FILE = "summary.csv"
 DONE_FILE = "done.json"
 PILE_FILE = "pile.csv"
 MEASURES_DIR = "measures"
+DEFAULT_MEASURE = "rodvision.measures:measure_simulated"
+"""The measuring step of a sweep unless another is named: ``measure_pile`` with the pile's cell."""
 
 
 @dataclass(frozen=True)
@@ -51,6 +58,8 @@ class PileTask:
         Folder of the pile's files.
     pile_options : dict
         Keyword arguments of :func:`rodsim.pile.build_pile` other than alpha and seed.
+    measure : str
+        The measuring step, ``"module:function"`` (see the module docstring).
     """
 
     alpha: float
@@ -58,11 +67,7 @@ class PileTask:
     seed: int
     pile_dir: str
     pile_options: dict = field(default_factory=dict)
-
-    @property
-    def key(self):
-        """``(alpha, index)``: the pile's place in the sweep."""
-        return self.alpha, self.index
+    measure: str = DEFAULT_MEASURE
 
     def identity(self):
         """The fields a finished pile's marker must match for the pile to count as done."""
@@ -89,7 +94,7 @@ def pile_dir_name(alpha, index):
     return f"alpha_{alpha:04g}/pile_{index:02d}"
 
 
-def plan_sweep(out_dir, alphas, piles, root_seed, pile_options=None):
+def plan_sweep(out_dir, alphas, piles, root_seed, pile_options=None, measure=DEFAULT_MEASURE):
     """List the tasks of a sweep, aspect ratio by aspect ratio.
 
     Parameters
@@ -104,6 +109,8 @@ def plan_sweep(out_dir, alphas, piles, root_seed, pile_options=None):
         Non-negative root seed.
     pile_options : dict, optional
         Passed to :func:`rodsim.pile.build_pile` for every pile.
+    measure : str
+        The measuring step of every pile, ``"module:function"``.
 
     Returns
     -------
@@ -123,7 +130,7 @@ def plan_sweep(out_dir, alphas, piles, root_seed, pile_options=None):
     out_dir = Path(out_dir)
     return [
         PileTask(alpha, index, pile_seed(root_seed, alpha, index), str(out_dir / pile_dir_name(alpha, index)),
-                 dict(pile_options or {}))
+                 dict(pile_options or {}), measure)
         for alpha in alphas
         for index in range(piles)
     ]
@@ -146,17 +153,18 @@ def finished_row(task):
 def build_and_measure(task):
     """Build one pile, write it and its measures, then its ``done.json`` marker, and return its row.
 
-    This is the task that a sweep sends to the workers; it imports the simulator and the measures
-    itself so that a worker process needs nothing but the task.
+    This is the task that a sweep sends to the workers; it imports the simulator and resolves the
+    measuring step itself so that a worker process needs nothing but the task.
 
     Returns
     -------
     dict
         ``alpha, pile, seed, status, build_time_s, measure_time_s`` and the pile's scalar
-        measures (:attr:`rodvision.measures.PileMeasures.scalars`).
+        measures (``scalars`` of what the measuring step returns).
     """
     from rodsim.pile import build_pile, write_pile
 
+    measure = resolve_function(task.measure, "--measure")
     pile_dir = Path(task.pile_dir)
     (pile_dir / DONE_FILE).unlink(missing_ok=True)
     start_s = time.perf_counter()
@@ -164,7 +172,7 @@ def build_and_measure(task):
     build_time_s = time.perf_counter() - start_s
     write_pile(pile, pile_dir / PILE_FILE)
     start_s = time.perf_counter()
-    measures = measure_simulated(pile.table, pile.meta)
+    measures = measure(pile.table, pile.meta)
     measure_time_s = time.perf_counter() - start_s
     measures.write(pile_dir / MEASURES_DIR)
     row = {
@@ -180,38 +188,67 @@ def build_and_measure(task):
     return row
 
 
-def measure_simulated(table, meta, source="pile JSON"):
-    """:func:`rodvision.measures.measure_pile` of a simulated pile, with its box and rod shape.
+def run_pile_tasks(tasks, *, jobs=1, scheduler=None, progress=True, before=None):
+    """Build and measure every task whose pile is not already done; the rows of all of them.
 
     Parameters
     ----------
-    table : pandas.DataFrame
-        The pile's rod table.
-    meta : dict
-        Its parameters (``pile.json``): the cell by :func:`rodsim.rodtable.pile_cell`.
-    source : str
-        What to name if the parameters are bad (the JSON's path).
+    tasks : list of PileTask
+        Each with its own ``pile_dir``.
+    jobs, scheduler, progress :
+        As in :func:`rodsim.tasks.map_tasks`.
+    before : callable, optional
+        Called with the rows of the piles done before (by ``pile_dir``) once they are known and
+        before any pile is built (a sweep records its state then).
 
     Returns
     -------
-    rodvision.measures.PileMeasures
+    dict
+        ``pile_dir`` -> row: that of :func:`build_and_measure` (status ``done``), of the
+        marker (``skipped``), or ``alpha, pile, seed, status failed, error``.
     """
-    from rodsim.rodtable import pile_cell
-    from rodvision.measures import measure_pile
+    rows, to_run = {}, []
+    for task in tasks:
+        row = finished_row(task)
+        if row is None:
+            to_run.append(task)
+        else:
+            rows[task.pile_dir] = {**row, "status": "skipped"}
+    if before is not None:
+        before(rows)
+    # Longest first: build time grows with alpha, so the last tasks to finish are short ones.
+    to_run.sort(key=lambda task: -task.alpha)
+    for task, row, error in map_tasks(build_and_measure, to_run, jobs=jobs, scheduler=scheduler, desc="piles",
+                                      progress=progress):
+        rows[task.pile_dir] = row if error is None else {"alpha": task.alpha, "pile": task.index, "seed": task.seed,
+                                                     "status": "failed", "error": error}
+    return rows
 
-    box_width_d, shape = pile_cell(meta, source)
-    return measure_pile(table, box_width_d=box_width_d, shape=shape)
+
+def summary_frame(tasks, rows):
+    """The rows of the tasks, in the tasks' order, as a table with an ``error`` column ("" if none)."""
+    summary = pd.DataFrame([rows[task.pile_dir] for task in tasks])
+    if "error" not in summary:
+        summary["error"] = ""
+    summary["error"] = summary["error"].fillna("")
+    return summary
 
 
-def run_sweep(out_dir, alphas, piles=5, root_seed=None, *, pile_options=None, jobs=1, scheduler=None,
-              progress=True):
+def write_csv(frame, path):
+    """Write a table atomically, floats to 10 significant digits."""
+    with atomic_output(path) as tmp:
+        frame.to_csv(tmp, index=False, float_format="%.10g")
+
+
+def run_sweep(out_dir, alphas, piles=5, root_seed=None, *, pile_options=None, measure=DEFAULT_MEASURE, jobs=1,
+              scheduler=None, progress=True):
     """Build and measure every pile of a sweep that is not already done, and write the summary.
 
     Parameters
     ----------
     out_dir : str or Path
-        The sweep folder (created if needed). If it already holds a sweep, its root seed and pile
-        options are kept, and piles already done are not rebuilt.
+        The sweep folder (created if needed). If it already holds a sweep, its root seed, pile
+        options and measuring step are kept, and piles already done are not rebuilt.
     alphas : sequence of float
         Aspect ratios L / D.
     piles : int
@@ -221,6 +258,8 @@ def run_sweep(out_dir, alphas, piles=5, root_seed=None, *, pile_options=None, jo
         one (recorded in ``sweep.json``).
     pile_options : dict, optional
         Keyword arguments passed to :func:`rodsim.pile.build_pile` for every pile.
+    measure : str
+        The measuring step, ``"module:function"`` (recorded in ``sweep.json``).
     jobs, scheduler :
         Where the tasks run, as in :func:`rodsim.tasks.map_tasks`.
     progress : bool
@@ -235,67 +274,85 @@ def run_sweep(out_dir, alphas, piles=5, root_seed=None, *, pile_options=None, jo
     Raises
     ------
     InputError
-        Nonsense parameters, or a root seed or pile options that differ from the sweep already
-        in ``out_dir``.
+        Nonsense parameters, a measuring step that cannot be found, or a root seed, pile
+        options or measuring step that differ from the sweep already in ``out_dir``.
     """
     from rodsim import __version__
 
     out_dir = Path(out_dir)
     pile_options = dict(pile_options or {})
-    root_seed = _root_seed(out_dir, root_seed, pile_options)
-    tasks = plan_sweep(out_dir, alphas, piles, root_seed, pile_options)
+    resolve_function(measure, "--measure")
+    root_seed = kept_root_seed(out_dir / SWEEP_FILE, root_seed, pile_options=pile_options, measure=measure)
+    tasks = plan_sweep(out_dir, alphas, piles, root_seed, pile_options, measure)
     parameters = {"root_seed": root_seed, "alphas": list(dict.fromkeys(task.alpha for task in tasks)),
-                  "piles": piles,
-                  "pile_options": pile_options, "version": __version__}
-    rows = {}
-    to_run = []
-    for task in tasks:
-        row = finished_row(task)
-        if row is None:
-            to_run.append(task)
-        else:
-            rows[task.key] = {**row, "status": "skipped"}
-    # Longest first: build time grows with alpha, so the last tasks to finish are short ones.
-    to_run.sort(key=lambda task: -task.alpha)
-    write_json(out_dir / SWEEP_FILE, {**parameters, "state": "running", "tasks": _task_records(tasks, rows, out_dir)})
+                  "piles": piles, "pile_options": pile_options, "measure": measure, "version": __version__}
     start_s = time.perf_counter()
-    for task, row, error in map_tasks(build_and_measure, to_run, jobs=jobs, scheduler=scheduler, desc="piles",
-                                      progress=progress):
-        rows[task.key] = row if error is None else {"alpha": task.alpha, "pile": task.index, "seed": task.seed,
-                                                "status": "failed", "error": error}
-    summary = pd.DataFrame([rows[task.key] for task in tasks])
-    if "error" not in summary:
-        summary["error"] = ""
-    summary["error"] = summary["error"].fillna("")
-    with atomic_output(out_dir / SUMMARY_FILE) as tmp:
-        summary.to_csv(tmp, index=False, float_format="%.10g")
+    rows = run_pile_tasks(tasks, jobs=jobs, scheduler=scheduler, progress=progress, before=lambda done: write_json(
+        out_dir / SWEEP_FILE, {**parameters, "state": "running", "tasks": _task_records(tasks, done, out_dir)}))
+    summary = summary_frame(tasks, rows)
+    write_csv(summary, out_dir / SUMMARY_FILE)
     write_json(out_dir / SWEEP_FILE, {**parameters, "state": "finished", "wall_time_s": time.perf_counter() - start_s,
                                       "tasks": _task_records(tasks, rows, out_dir)})
     return summary
 
 
-def _root_seed(out_dir, root_seed, pile_options):
-    """The root seed to use, checked against a sweep already in ``out_dir``."""
-    sweep_file = out_dir / SWEEP_FILE
-    if sweep_file.is_file():
-        previous = read_json(sweep_file)
+def kept_root_seed(record_file, root_seed, **fixed):
+    """The root seed to use for a sweep or study, checked against the one already recorded.
+
+    Parameters
+    ----------
+    record_file : Path
+        ``sweep.json`` or ``study.json``; if it exists, its root seed is kept and each of
+        ``fixed`` must equal what it records (a measuring step it does not record is
+        :data:`DEFAULT_MEASURE`, as sweeps made before it was recorded).
+    root_seed : int or None
+        The root seed asked for; None: the recorded one, else a fresh random one.
+    **fixed
+        The parameters that must not change within one folder (pile options, measuring step).
+
+    Raises
+    ------
+    InputError
+        A root seed or one of ``fixed`` that differs from the record.
+    """
+    if record_file.is_file():
+        previous = read_json(record_file)
         if root_seed is not None and root_seed != previous.get("root_seed"):
-            raise InputError(f"{sweep_file}: this sweep has root seed {previous.get('root_seed')}, not {root_seed};"
-                             " choose another --out for a new sweep")
-        if previous.get("pile_options", {}) != pile_options:
-            raise InputError(f"{sweep_file}: this sweep has pile options {previous.get('pile_options')},"
-                             f" not {pile_options}; choose another --out for a new sweep")
+            raise InputError(f"{record_file}: this folder has root seed {previous.get('root_seed')}, not {root_seed};"
+                             " choose another --out")
+        for name, value in fixed.items():
+            recorded = previous.get(name, DEFAULT_MEASURE if name == "measure" else {})
+            if recorded != value:
+                raise InputError(f"{record_file}: this folder has {name.replace('_', ' ')} {recorded}, not {value};"
+                                 " choose another --out")
         return int(previous["root_seed"])
     if root_seed is None:
         return int(np.random.SeedSequence().generate_state(1, dtype=np.uint32)[0])
     return root_seed
 
 
+def sweep_command(info):
+    """The ``rodsim sweep`` command line that rebuilds a sweep from its ``sweep.json`` (``info``),
+    ending in ``--out DIR.``; ``"unknown (no sweep.json)."`` without a root seed."""
+    from rodsim.commands.pile import PILE_OPTIONS
+
+    if "root_seed" not in info:
+        return "unknown (no sweep.json)."
+    flag_of = {keyword: "--" + dest.replace("_", "-") for dest, keyword in PILE_OPTIONS.items()}
+    words = ["rodsim sweep", "--alpha", ",".join(f"{alpha:g}" for alpha in info.get("alphas", [])),
+             "--piles", str(info.get("piles")), "--seed", str(info["root_seed"])]
+    for keyword, value in info.get("pile_options", {}).items():
+        words += [flag_of.get(keyword, keyword)] + ([] if value is True else [f"{value}"])
+    if info.get("measure", DEFAULT_MEASURE) != DEFAULT_MEASURE:
+        words += ["--measure", info["measure"]]
+    return " ".join(words + ["--out", "DIR."])
+
+
 def _task_records(tasks, rows, out_dir):
     """Per-pile entries of ``sweep.json``: alpha, pile, seed, folder, status and error."""
     records = []
     for task in tasks:
-        row = rows.get(task.key, {})
+        row = rows.get(task.pile_dir, {})
         records.append({"alpha": task.alpha, "pile": task.index, "seed": task.seed,
                         "dir": str(Path(task.pile_dir).relative_to(out_dir)),
                         "status": row.get("status", "pending"), "error": row.get("error")})

@@ -11,8 +11,12 @@ failed. Where the tasks run is chosen by two parameters and nothing else changes
 - ``scheduler="tcp://host:8786"`` (or the ``DASK_SCHEDULER_ADDRESS`` environment variable): an
   existing Dask cluster; ``jobs`` is then ignored. Files the tasks read or write must be on a
   file system that the workers share with the caller.
+
+A task's work may also be named rather than passed (:func:`resolve_function`), so that a batch
+can call code of a package it does not import.
 """
 
+import importlib
 import logging
 import os
 import warnings
@@ -32,6 +36,36 @@ def scheduler_address(scheduler=None):
         The address, or None for none (an empty variable counts as none).
     """
     return scheduler or os.environ.get(SCHEDULER_ENV) or None
+
+
+def resolve_function(name, option):
+    """The function that ``"module:function"`` names, imported with :mod:`importlib`.
+
+    Parameters
+    ----------
+    name : str
+        For example ``"rodvision.measures:measure_simulated"`` (``function`` may be dotted:
+        an attribute of an attribute).
+    option : str
+        What to name in an error message (the command-line option).
+
+    Raises
+    ------
+    InputError
+        ``name`` is not of that form, its module cannot be imported or it has no such callable.
+    """
+    module_name, _, attribute = str(name).partition(":")
+    if not module_name or not attribute:
+        raise InputError(f"{option}: expected MODULE:FUNCTION, got {name!r}")
+    try:
+        found = importlib.import_module(module_name)
+    except ImportError as exc:
+        raise InputError(f"{option} {name}: cannot import {module_name} ({_one_line(exc)})") from None
+    for part in attribute.split("."):
+        found = getattr(found, part, None)
+    if not callable(found):
+        raise InputError(f"{option} {name}: {module_name} has no function {attribute}")
+    return found
 
 
 def map_tasks(func, items, *, jobs=1, scheduler=None, desc="", progress=True):

@@ -10,7 +10,10 @@ import pytest
 from rodsim.cli import main as rodsim_main
 from rodsim.errors import InputError
 from rodsim.files import read_json
-from rodsim.sweep import DONE_FILE, PILE_FILE, SUMMARY_FILE, SWEEP_FILE, pile_dir_name, pile_seed, plan_sweep, run_sweep
+from rodsim.sweep import (
+    DEFAULT_MEASURE, DONE_FILE, PILE_FILE, SUMMARY_FILE, SWEEP_FILE, pile_dir_name, pile_seed, plan_sweep, run_sweep,
+    sweep_command,
+)
 from rodsim.tasks import SCHEDULER_ENV
 
 ALPHAS = (10.0, 20.0)
@@ -52,6 +55,7 @@ def test_serial_sweep_writes_every_pile_and_the_summary(serial_sweep):
         assert read_json(pile_dir / DONE_FILE)["row"]["seed"] == row.seed
     record = read_json(out / SWEEP_FILE)
     assert record["root_seed"] == 7 and record["state"] == "finished" and record["pile_options"] == TINY
+    assert record["measure"] == DEFAULT_MEASURE
     assert [task["status"] for task in record["tasks"]] == ["done"] * len(summary)
 
 
@@ -135,5 +139,49 @@ def test_help_names_every_option(capsys):
     with pytest.raises(SystemExit):
         rodsim_main(["sweep", "--help"])
     text = capsys.readouterr().out
-    for option in ("--alpha", "--piles", "--out", "--seed", "--jobs", "--scheduler", "--width-d", "--rods"):
+    for option in ("--alpha", "--piles", "--out", "--seed", "--jobs", "--scheduler", "--width-d", "--rods", "--measure"):
         assert option in text
+    assert DEFAULT_MEASURE in text
+
+
+class RodCount:
+    """What :func:`count_rods` returns: the measures of a pile, as a measuring step must."""
+
+    def __init__(self, table, meta):
+        self.scalars = {"n_rods": len(table), "top_d": float(table["y"].max()), "box_width_d": meta["box_width"]}
+
+    def write(self, out_dir):
+        out_dir.mkdir(parents=True, exist_ok=True)
+        (out_dir / "count.txt").write_text(str(self.scalars["n_rods"]))
+
+
+def count_rods(table, meta):
+    """A measuring step of this module, named by the sweep tests as test_sweep:count_rods."""
+    return RodCount(table, meta)
+
+
+def test_the_measuring_step_is_the_named_function(tmp_path):
+    summary = run_sweep(tmp_path, [10.0], 2, 5, pile_options=TINY, measure="test_sweep:count_rods", progress=False)
+    assert list(summary["status"]) == ["done", "done"]
+    assert "Q" not in summary and (summary["n_rods"] > 10).all()
+    for row in summary.itertuples():
+        pile_dir = tmp_path / pile_dir_name(row.alpha, row.pile)
+        assert int((pile_dir / "measures" / "count.txt").read_text()) == len(pd.read_csv(pile_dir / PILE_FILE)) == row.n_rods
+    record = read_json(tmp_path / SWEEP_FILE)
+    assert record["measure"] == "test_sweep:count_rods"
+    assert sweep_command(record).endswith("--measure test_sweep:count_rods --out DIR.")
+    with pytest.raises(InputError, match="measure"):  # one folder, one measuring step
+        run_sweep(tmp_path, [10.0], 2, 5, pile_options=TINY, progress=False)
+
+
+@pytest.mark.parametrize("name, match", [("rodvision.measures", "MODULE:FUNCTION"), ("no_such_module:f", "cannot import"),
+                                         ("rodvision.measures:no_such_function", "no function")])
+def test_a_measuring_step_that_cannot_be_found_is_refused(tmp_path, name, match):
+    with pytest.raises(InputError, match=match):
+        run_sweep(tmp_path, [10.0], 1, 5, pile_options=TINY, measure=name, progress=False)
+    assert not (tmp_path / SWEEP_FILE).exists()
+
+
+def test_sweep_command_rebuilds_the_sweep():
+    info = {"root_seed": 3, "alphas": [10.0, 20.0], "piles": 2, "pile_options": {"n_rods": 30, "periodic": True}}
+    assert sweep_command(info) == "rodsim sweep --alpha 10,20 --piles 2 --seed 3 --rods 30 --periodic --out DIR."

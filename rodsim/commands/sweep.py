@@ -3,13 +3,13 @@
 import argparse
 import os
 
-# PILE_OPTIONS (argparse destination -> build_pile keyword) is also read from here by rodvision.report
-from rodsim.commands.pile import PILE_OPTIONS, add_pile_options, pile_options  # noqa: F401
+from rodsim.commands.pile import add_pile_options, pile_options
 
 
 DESCRIPTION = """\
 Build every pile of an aspect-ratio sweep as an independent task, measure it with
-rodvision.measures, and write the piles, their measures and a summary under --out:
+the function --measure names (default rodvision.measures:measure_simulated), and write
+the piles, their measures and a summary under --out:
 
   OUT/alpha_0010/pile_00/pile.csv, pile.json, measures/, done.json
   OUT/sweep.json    root seed, parameters, status of every pile
@@ -47,24 +47,51 @@ def add_parser(subparsers):
                         help="worker processes of the local cluster (default: this machine's cores; 1: serial)")
     parser.add_argument("--scheduler", default=None, metavar="ADDR",
                         help="existing Dask scheduler, e.g. tcp://host:8786 (default: $DASK_SCHEDULER_ADDRESS)")
+    add_measure_option(parser)
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     piles = parser.add_argument_group("pile options (passed to every pile, as in `rodsim pile`; default: its defaults)")
     add_pile_options(piles, defaults_for_sweep=True)
     parser.set_defaults(func=run)
 
 
+def add_measure_option(parser):
+    """Add ``--measure MODULE:FUNCTION``, the measuring step of every pile (also ``rodsim study``'s);
+    None when not given (:func:`measure_of`)."""
+    parser.add_argument("--measure", default=None, metavar="MODULE:FUNCTION",
+                        help="function(table, meta) that measures each pile and returns its measures "
+                             "(default rodvision.measures:measure_simulated)")
+
+
+def measure_of(args):
+    """``--measure``, or :data:`rodsim.sweep.DEFAULT_MEASURE` when it is not given."""
+    from rodsim.sweep import DEFAULT_MEASURE
+
+    return args.measure or DEFAULT_MEASURE
+
+
+def jobs_of(args):
+    """``--jobs``, or this machine's cores when it is not given."""
+    return args.jobs if args.jobs is not None else len(os.sched_getaffinity(0))
+
+
 def run(args):
     """Run the sweep; return 0 if every pile is done, 1 if any failed."""
     from rodsim.sweep import SUMMARY_FILE, run_sweep
 
-    jobs = args.jobs if args.jobs is not None else len(os.sched_getaffinity(0))
-    summary = run_sweep(args.out, args.alpha, args.piles, args.seed, pile_options=pile_options(args), jobs=jobs,
-                        scheduler=args.scheduler, progress=not args.no_progress)
+    summary = run_sweep(args.out, args.alpha, args.piles, args.seed, pile_options=pile_options(args),
+                        measure=measure_of(args), jobs=jobs_of(args), scheduler=args.scheduler,
+                        progress=not args.no_progress)
+    return report_outcome(summary, os.path.join(args.out, SUMMARY_FILE))
+
+
+def report_outcome(summary, summary_path):
+    """Print the piles built, kept and failed (one line each failure); 1 if any failed, else 0."""
     counts = summary["status"].value_counts()
     print(f"{len(summary)} piles: {counts.get('done', 0)} built, {counts.get('skipped', 0)} already done, "
-          f"{counts.get('failed', 0)} failed; summary in {os.path.join(args.out, SUMMARY_FILE)}")
+          f"{counts.get('failed', 0)} failed; summary in {summary_path}")
     for failed in summary[summary["status"] == "failed"].itertuples():
-        print(f"failed: alpha {failed.alpha:g} pile {failed.pile}: {failed.error}")
+        where = f" {failed.setting}" if "setting" in summary else ""
+        print(f"failed:{where} alpha {failed.alpha:g} pile {failed.pile}: {failed.error}")
     return 1 if counts.get("failed", 0) else 0
 
 

@@ -30,6 +30,7 @@ import pandas as pd
 
 from rodsim.errors import InputError
 from rodsim.files import atomic_output, write_json
+from rodsim.rodtable import pile_cell
 from rodvision.measures.analytic import analytic_correlation, touching_range
 from rodvision.measures.contacts import CONTACT_GAPS_D, contact_distribution, contact_numbers, contact_numbers_vs_gap, contacts
 from rodvision.measures.correlation import orientational_correlation
@@ -51,7 +52,7 @@ from rodvision.measures.voids import cell_mask, opening_radius_px, void_distribu
 __all__ = [
     "PileMeasures", "PowerLawFit", "Window", "analytic_correlation", "angle_distribution", "angle_of_repose", "box_width",
     "bulk_window", "cell_mask", "contact_distribution", "contact_numbers", "contact_numbers_vs_gap", "contacts", "default_gap_tol_d",
-    "excluded_area", "fit_power_law", "free_surface", "measure_pile", "number_density",
+    "excluded_area", "fit_power_law", "free_surface", "measure_pile", "measure_simulated", "number_density",
     "opening_radius_px", "order_parameter", "order_parameter_of_angles", "order_vs_height", "orientational_correlation", "packing_fraction",
     "q_infinity", "q_squared_check", "rcm_number_density", "surface_profile", "touching_range", "void_distribution", "voids_from_image",
     "voids_from_table",
@@ -279,3 +280,24 @@ def measure_pile(
             "free_surface": pd.DataFrame(dict(zip(("x_d", "height_d"), surface_profile(rods, shape, width_d, repose_bin_L)))),
         }
     return PileMeasures(scalars=scalars, curves=curves, voids=voids)
+
+
+def measure_simulated(table, meta, source="pile JSON"):
+    """:func:`measure_pile` of a simulated pile, with its box and rod shape: the measuring step
+    of ``rodsim sweep`` and ``rodsim study`` (``--measure rodvision.measures:measure_simulated``).
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        The pile's rod table.
+    meta : dict
+        Its parameters (``pile.json``): the cell by :func:`rodsim.rodtable.pile_cell`.
+    source : str
+        What to name if the parameters are bad (the JSON's path).
+
+    Returns
+    -------
+    PileMeasures
+    """
+    box_width_d, shape = pile_cell(meta, source)
+    return measure_pile(table, box_width_d=box_width_d, shape=shape)

@@ -19,6 +19,7 @@ import pandas as pd
 
 from rodsim.errors import InputError
 from rodsim.files import atomic_output
+from rodsim.sweep import sweep_command
 from rodvision.report import figures as report_figures
 from rodvision.report import html
 from rodvision.report.inputs import load_experiment, load_simulation
@@ -157,7 +158,7 @@ def _run_description(selection):
         blocks.append(html.paragraph(
             f"Simulation: {len(simulation.samples)} piles from {simulation.folder} (rodsim sweep, root seed "
             f"{info.get('root_seed', 'unknown')}, pile options {info.get('pile_options', {}) or 'defaults'}); "
-            f"the piles beside the experiment are those at α = {alpha_sim:g}. To rebuild them: {_sweep_command(info)}"))
+            f"the piles beside the experiment are those at α = {alpha_sim:g}. To rebuild them: {sweep_command(info)}"))
         per_alpha = [(f"{alpha:g}", len(simulation.at_alpha(alpha)),
                       f"{np.mean([s.measures.scalars['n_rods'] for s in simulation.at_alpha(alpha)]):.0f}")
                      for alpha in simulation.alphas]
@@ -172,20 +173,6 @@ def _run_description(selection):
         f"Built {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} with Python {platform.python_version()}, "
         + ", ".join(f"{name} {_version(name)}" for name in VERSIONED) + "."))
     return blocks
-
-
-def _sweep_command(info):
-    """The ``rodsim sweep`` command line that rebuilds a sweep from its ``sweep.json``."""
-    from rodsim.commands.sweep import PILE_OPTIONS
-
-    if "root_seed" not in info:
-        return "unknown (no sweep.json)."
-    flag_of = {keyword: "--" + dest.replace("_", "-") for dest, keyword in PILE_OPTIONS.items()}
-    words = ["rodsim sweep", "--alpha", ",".join(f"{alpha:g}" for alpha in info.get("alphas", [])),
-             "--piles", str(info.get("piles")), "--seed", str(info["root_seed"])]
-    for keyword, value in info.get("pile_options", {}).items():
-        words += [flag_of.get(keyword, keyword)] + ([] if value is True else [f"{value}"])
-    return " ".join(words + ["--out", "DIR."])
 
 
 def _gap_tolerances(experiment, simulation):

@@ -101,7 +101,8 @@ def measure_simulated_pile(pile_dir):
     Its box width and rod shape come from its ``pile.json``, as in the sweep itself.
     """
     from rodsim.rodtable import read_pile_meta, read_rod_table
-    from rodsim.sweep import PILE_FILE, measure_simulated
+    from rodsim.sweep import PILE_FILE
+    from rodvision.measures import measure_simulated
 
     pile_csv = Path(pile_dir) / PILE_FILE
     table = read_rod_table(pile_csv)
