@@ -288,11 +288,11 @@ def run_sweep(out_dir, alphas, piles=5, root_seed=None, *, pile_options=None, me
                   "piles": piles, "pile_options": pile_options, "measure": measure, "version": __version__}
     start_s = time.perf_counter()
     rows = run_pile_tasks(tasks, jobs=jobs, scheduler=scheduler, progress=progress, before=lambda done: write_json(
-        out_dir / SWEEP_FILE, {**parameters, "state": "running", "tasks": _task_records(tasks, done, out_dir)}))
+        out_dir / SWEEP_FILE, {**parameters, "state": "running", "tasks": task_records(tasks, done, out_dir)}))
     summary = summary_frame(tasks, rows)
     write_csv(summary, out_dir / SUMMARY_FILE)
     write_json(out_dir / SWEEP_FILE, {**parameters, "state": "finished", "wall_time_s": time.perf_counter() - start_s,
-                                      "tasks": _task_records(tasks, rows, out_dir)})
+                                      "tasks": task_records(tasks, rows, out_dir)})
     return summary
 
 
@@ -348,7 +348,7 @@ def sweep_command(info):
     return " ".join(words + ["--out", "DIR."])
 
 
-def _task_records(tasks, rows, out_dir):
+def task_records(tasks, rows, out_dir):
     """Per-pile entries of ``sweep.json``: alpha, pile, seed, folder, status and error."""
     records = []
     for task in tasks:

@@ -37,7 +37,7 @@ def add_parser(subparsers):
     parser = subparsers.add_parser(
         "sweep", help="build and measure piles over a range of aspect ratios (resumable, parallel)",
         description=DESCRIPTION, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--alpha", required=True, type=_alpha_list, metavar="A,B,...",
+    parser.add_argument("--alpha", required=True, type=alpha_list, metavar="A,B,...",
                         help="comma-separated aspect ratios L/D, e.g. 10,20,50")
     parser.add_argument("--piles", type=int, default=5, metavar="N", help="piles per aspect ratio (default 5)")
     parser.add_argument("--out", required=True, metavar="DIR", help="sweep folder (created; reused to resume)")
@@ -95,7 +95,7 @@ def report_outcome(summary, summary_path):
     return 1 if counts.get("failed", 0) else 0
 
 
-def _alpha_list(text):
+def alpha_list(text):
     """Parse ``10,20,50`` into a list of floats."""
     try:
         return [float(part) for part in text.split(",") if part.strip()]

@@ -1,0 +1,94 @@
+"""``rodsim study``: vary one protocol knob at a time around a preset, over aspect ratios."""
+
+import argparse
+import os
+
+from rodsim.commands.pile import add_pile_options, pile_options
+from rodsim.commands.sweep import add_measure_option, alpha_list, jobs_of, measure_of, report_outcome
+
+DESCRIPTION = """\
+A sensitivity study: build and measure the piles of the preset (the baseline) and,
+for each --vary KNOB=V1,V2, of the preset with only that knob changed, at every
+--alpha, --piles piles each, on the machinery of `rodsim sweep` (a local Dask
+cluster, --jobs 1 serial, or --scheduler; resumable: run it again and the piles
+done are kept, and knobs, values or alphas may be added). A knob is any keyword of
+rodsim.pile.build_pile, passed as it is. Writes under --out:
+
+  OUT/study.json     preset, knobs, alphas, piles, root seed, status of every pile
+  OUT/piles.csv      one row per pile: setting, knob, value, alpha, pile, seed, measures
+  OUT/summary.csv    per (knob, value, alpha, measure): n, mean, sd, se, 95 % interval
+  OUT/effects.csv    each knob value's effect on each measure against the baseline at
+                     the same alpha, with its 95 % interval, flagged beyond 2 standard errors
+  OUT/baseline/..., OUT/KNOB=VALUE/...   the piles, as in a sweep folder
+
+`rodvision report --study OUT` draws it. A failed pile is reported and the others
+go on; the exit code is then 1.
+"""
+
+EPILOG = """\
+example:
+  rodsim study --preset project --vary group_size=10,40 --vary lattice_d=0.5,1 \\
+      --alpha 1,2,5,10,20,50,100,1000 --piles 10 --seed 1 --out study/
+"""
+
+
+def add_parser(subparsers):
+    """Add the ``study`` subcommand."""
+    parser = subparsers.add_parser(
+        "study", help="vary one pile-building knob at a time around a preset (resumable, parallel)",
+        description=DESCRIPTION, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--preset", default="project", metavar="NAME",
+                        help="protocol around which the knobs vary (default project: build_pile's defaults)")
+    parser.add_argument("--vary", action="append", required=True, type=knob_values, metavar="KNOB=V1,V2",
+                        help="a build_pile keyword and its values (numbers or words); repeat for more knobs")
+    parser.add_argument("--alpha", required=True, type=alpha_list, metavar="A,B,...",
+                        help="comma-separated aspect ratios L/D, e.g. 1,2,5,10")
+    parser.add_argument("--piles", type=int, default=10, metavar="N", help="piles per setting and alpha (default 10)")
+    parser.add_argument("--out", required=True, metavar="DIR", help="study folder (created; reused to resume)")
+    parser.add_argument("--seed", type=int, default=None, metavar="ROOT",
+                        help="root seed of all piles (default: the folder's previous one, else random and recorded)")
+    parser.add_argument("--jobs", type=int, default=None, metavar="N",
+                        help="worker processes of the local cluster (default: this machine's cores; 1: serial)")
+    parser.add_argument("--scheduler", default=None, metavar="ADDR",
+                        help="existing Dask scheduler, e.g. tcp://host:8786 (default: $DASK_SCHEDULER_ADDRESS)")
+    add_measure_option(parser)
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    piles = parser.add_argument_group("pile options (fixed for every pile, as in `rodsim pile`; default: its defaults)")
+    add_pile_options(piles, defaults_for_sweep=True)
+    parser.set_defaults(func=run)
+
+
+def run(args):
+    """Run the study; return 0 if every pile is done, 1 if any failed."""
+    from rodsim.errors import InputError
+    from rodsim.study import PILES_FILE, run_study
+
+    knobs = {}
+    for knob, values in args.vary:
+        if knob in knobs:
+            raise InputError(f"--vary {knob}: given twice")
+        knobs[knob] = values
+    table = run_study(args.out, knobs, args.alpha, args.piles, args.seed, preset=args.preset,
+                      base_options=pile_options(args), measure=measure_of(args), jobs=jobs_of(args),
+                      scheduler=args.scheduler, progress=not args.no_progress)
+    return report_outcome(table, os.path.join(args.out, PILES_FILE))
+
+
+def knob_values(text):
+    """Parse ``KNOB=V1,V2`` into ``(knob, [values])``: integers, then numbers, else words;
+    dashes in the knob read as underscores (``group-size`` is ``group_size``)."""
+    knob, equals, values = text.partition("=")
+    words = [word.strip() for word in values.split(",") if word.strip()]
+    if not equals or not knob.strip() or not words:
+        raise argparse.ArgumentTypeError(f"expected KNOB=V1,V2,..., got {text!r}")
+    return knob.strip().replace("-", "_"), [_value(word) for word in words]
+
+
+def _value(word):
+    """A knob value from its text: an int, else a float, else the word itself."""
+    for kind in (int, float):
+        try:
+            return kind(word)
+        except ValueError:
+            pass
+    return word
