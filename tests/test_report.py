@@ -22,6 +22,9 @@ from rodvision.report.selection import select
 from rodvision.report.table import our_estimates
 from rodvision.report.paper import AGREEMENT_SIGMA, PAPER_NUMBERS, PaperNumber, verdict
 from rodvision.report.stats import Estimate, bootstrap_estimate, mean_estimate
+from rodvision.report.study import load_study
+from rodvision.report import figures as report_figures
+from rodsim.study import EFFECTS_FILE, STUDY_FILE, SUMMARY_FILE, effects, summarise
 
 FIGURE_STEMS = (
     "fig1_angle_distribution", "fig2_order_vs_height", "fig3_void_distribution", "fig4_orientational_correlation",
@@ -182,7 +185,7 @@ def test_report_without_experiment_says_so(tmp_path):
 
 def test_report_command_refuses_missing_inputs(tmp_path):
     class Args:
-        experiment, simulation, out, jobs, scheduler, no_progress = None, None, str(tmp_path / "out"), 1, None, True
+        experiment, simulation, study, out, jobs, scheduler, no_progress = None, None, None, str(tmp_path / "out"), 1, None, True
 
     with pytest.raises(InputError, match="give --experiment"):
         run_report_command(Args())
@@ -268,3 +271,71 @@ def test_upper_bound_agrees_below_and_differs_above():
     assert verdict(Estimate(0.6, 0.2, 5, ""), bound) == "agrees (below the bound)"
     assert verdict(Estimate(2.1, 0.1, 5, ""), bound) == "agrees (1.0 σ)"
     assert verdict(Estimate(2.9, 0.1, 5, ""), bound) == "differs by +0.9 (9.0 σ)"
+
+
+def write_study(folder):
+    """A `rodsim study`-like folder: its tables from a hand-made pile table (known means)."""
+    rng = np.random.default_rng(5)
+    rows = []
+    for knob, value, shift in (("baseline", "project", 0.0), ("group_size", "10", 0.0), ("group_size", "40", 0.3),
+                               ("window", "500", 0.0)):
+        for alpha in (2.0, 10.0):
+            for pile in range(4):
+                rows.append({"knob": knob, "value": value, "alpha": alpha, "pile": pile, "status": "done",
+                             "Q": 0.1 * np.log10(alpha) + shift + 0.01 * rng.standard_normal(),
+                             "contact_number": 3.5 + 0.05 * rng.standard_normal()})
+    piles = pd.DataFrame(rows)
+    folder.mkdir()
+    summary = summarise(piles)
+    summary.to_csv(folder / SUMMARY_FILE, index=False)
+    effects(summary).to_csv(folder / EFFECTS_FILE, index=False)
+    write_json(folder / STUDY_FILE, {"preset": "project", "knobs": {"group_size": [10, 40], "window": [500]},
+                                     "piles": 4, "root_seed": 3, "base_options": {"n_rods": 30}})
+    return summary
+
+
+def test_study_section_draws_each_knob_and_the_effect_table(tmp_path):
+    summary = write_study(tmp_path / "study")
+    report_path = build_report(None, None, tmp_path / "out", study_dir=tmp_path / "study", progress=False)
+    parsed = parse(report_path)
+    assert parsed.figure_ids == ["study_group_size", "study_window"]
+    assert all((tmp_path / "out" / f"{stem}{suffix}").is_file() for stem in parsed.figure_ids for suffix in (".png", ".pdf"))
+    assert all(base64.b64decode(src.split(",", 1)[1]).startswith(b"\x89PNG") for src in parsed.images)
+    text = " ".join(parsed.text)
+    assert "preset project" in text and "group_size = 10, 40" in text
+    # the effect table: one row per knob value and measure; Q's shift of 0.3 at group_size 40 is flagged
+    html_text = report_path.read_text(encoding="utf-8")
+    found = effects(summary).set_index(["knob", "value", "measure", "alpha"])
+    shifted = found.loc[("group_size", "40", "Q", 10.0)]
+    assert shifted["flagged"] and shifted["effect"] == pytest.approx(0.3, abs=0.03)
+    half = 0.5 * (shifted["ci_hi"] - shifted["ci_lo"])
+    assert f'<td class="differs">{shifted["effect"]:+.3g} ± {half:.2g}</td>' in html_text
+    assert html_text.count('class="differs"') == found["flagged"].sum() >= 2
+    assert parsed.rows == 1 + 3 * 2  # header, then 3 knob values x 2 measures
+
+
+def test_study_figure_plots_the_summary(tmp_path):
+    summary = write_study(tmp_path / "study")
+    drawn = report_figures.figure_study(load_study(tmp_path / "study"), "group_size")
+    q_axes = drawn.figure.axes[0]
+    assert q_axes.get_ylabel() == "Q = ⟨cos 2θ⟩"
+    plotted = {bars.get_label(): (list(bars.lines[0].get_xdata()), list(bars.lines[0].get_ydata()))
+               for bars in q_axes.containers}
+    q = summary[summary["measure"] == "Q"]
+    for label, (knob, value) in (("baseline (project)", ("baseline", "project")), ("group_size = 40", ("group_size", "40"))):
+        cell = q[(q["knob"] == knob) & (q["value"] == value)].sort_values("alpha")
+        assert plotted[label][0] == cell["alpha"].tolist()
+        assert plotted[label][1] == pytest.approx(cell["mean"].tolist())
+    baseline = q[q["knob"] == "baseline"].sort_values("alpha")
+    bars = next(bars for bars in q_axes.containers if bars.get_label() == "baseline (project)")
+    segments = np.array(bars.lines[2][0].get_segments())  # the error bars: (alpha, lo) to (alpha, hi)
+    np.testing.assert_allclose(segments[:, :, 1], baseline[["ci_lo", "ci_hi"]].to_numpy())
+    assert "window = 500" not in plotted
+
+
+def test_a_study_folder_without_its_tables_is_refused(tmp_path):
+    (tmp_path / "study").mkdir()
+    with pytest.raises(InputError, match="no summary.csv"):
+        build_report(None, None, tmp_path / "out", study_dir=tmp_path / "study", progress=False)
+    with pytest.raises(InputError, match="no such folder"):
+        build_report(None, None, tmp_path / "out", study_dir=tmp_path / "nowhere", progress=False)

@@ -14,7 +14,9 @@ write, into --out:
   comparison.csv   the table, for other tools
 
 Either input may be left out; the report then shows what there is and says what is
-missing. Reference: Stokely, Diacou & Franklin, Phys. Rev. E 67, 051302 (2003).
+missing. With --study (the folder of `rodsim study`) it also draws each measure against
+alpha per knob setting with 95 % intervals (study_KNOB.png/.pdf) and the table of each
+knob's effect. Reference: Stokely, Diacou & Franklin, Phys. Rev. E 67, 051302 (2003).
 """
 
 EPILOG = """\
@@ -32,6 +34,7 @@ def add_parser(subparsers):
         description=DESCRIPTION, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--experiment", metavar="DIR", help="results folder of `rodvision analyze`")
     parser.add_argument("--simulation", metavar="DIR", help="sweep folder of `rodsim sweep`")
+    parser.add_argument("--study", metavar="DIR", help="study folder of `rodsim study`")
     parser.add_argument("--out", required=True, metavar="DIR", help="report folder (created)")
     parser.add_argument("--jobs", type=int, default=1, metavar="N",
                         help="worker processes for measuring the piles (default 1: in this process)")
@@ -46,9 +49,9 @@ def run(args):
     from rodsim.errors import InputError
     from rodvision.report import build_report
 
-    if args.experiment is None and args.simulation is None:
-        raise InputError("give --experiment DIR, --simulation DIR or both")
-    report_path = build_report(args.experiment, args.simulation, args.out, jobs=args.jobs,
+    if args.experiment is None and args.simulation is None and args.study is None:
+        raise InputError("give --experiment DIR, --simulation DIR, --study DIR or several")
+    report_path = build_report(args.experiment, args.simulation, args.out, study_dir=args.study, jobs=args.jobs,
                                scheduler=args.scheduler, progress=not args.no_progress)
     print(f"report: {report_path}")
     return 0

@@ -1,11 +1,11 @@
 """The simulation-versus-experiment report: the paper's figures and numbers, with ours.
 
-:func:`build_report` reads a ``rodvision analyze`` results folder and a ``rodsim sweep`` folder
-(either may be missing), measures every pile with :func:`rodvision.measures.measure_pile`, and
-writes into ``out_dir``:
+:func:`build_report` reads a ``rodvision analyze`` results folder, a ``rodsim sweep`` folder and a
+``rodsim study`` folder (any of them may be missing), measures every photo and pile with
+:func:`rodvision.measures.measure_pile`, and writes into ``out_dir``:
 
 - ``report.html``: one self-contained page (figures embedded as PNG; opens offline);
-- ``figN_<name>.png`` and ``.pdf``: each figure;
+- ``figN_<name>.png`` and ``.pdf``: each figure; ``study_<knob>.png`` and ``.pdf`` for a study;
 - ``comparison.csv``: the table of the paper's numbers beside ours, with verdicts.
 """
 
@@ -24,6 +24,7 @@ from rodvision.report import figures as report_figures
 from rodvision.report import html
 from rodvision.report.inputs import load_experiment, load_simulation
 from rodvision.report.selection import select
+from rodvision.report.study import effect_rows, load_study
 from rodvision.report.table import comparison_table, pooled_void_fit
 
 REPORT_FILE = "report.html"
@@ -34,8 +35,8 @@ VERSIONED = ("rodpiles", "numpy", "scipy", "pandas", "numba", "shapely", "opencv
              "dask")
 
 
-def build_report(experiment_dir, simulation_dir, out_dir, *, jobs=1, scheduler=None, progress=True):
-    """Measure both inputs and write the report, its figures and its table into ``out_dir``.
+def build_report(experiment_dir, simulation_dir, out_dir, *, study_dir=None, jobs=1, scheduler=None, progress=True):
+    """Measure the inputs and write the report, its figures and its table into ``out_dir``.
 
     Parameters
     ----------
@@ -45,6 +46,9 @@ def build_report(experiment_dir, simulation_dir, out_dir, *, jobs=1, scheduler=N
         A ``rodsim sweep`` folder, or None.
     out_dir : str or Path
         Created if needed.
+    study_dir : str or Path, optional
+        A ``rodsim study`` folder: its section (each measure against alpha per knob setting,
+        and the table of effects).
     jobs, scheduler :
         Where the piles are measured, as in :func:`rodsim.tasks.map_tasks`.
     progress : bool
@@ -58,13 +62,28 @@ def build_report(experiment_dir, simulation_dir, out_dir, *, jobs=1, scheduler=N
     Raises
     ------
     InputError
-        A given folder does not exist, or neither input holds a single usable pile.
+        A given folder does not exist, or no input holds a single usable pile (nor a study).
     """
     out_dir = Path(out_dir)
     experiment = load_experiment(experiment_dir, jobs, scheduler, progress)
     simulation = load_simulation(simulation_dir, jobs, scheduler, progress)
-    if not experiment.samples and not simulation.samples:
+    study = load_study(study_dir) if study_dir is not None else None
+    if not experiment.samples and not simulation.samples and study is None:
         raise InputError("nothing to report: " + "; ".join(experiment.problems + simulation.problems))
+    blocks = []
+    if experiment.samples or simulation.samples:
+        blocks += _comparison_blocks(experiment, simulation, out_dir)
+    if study is not None:
+        blocks += _study_blocks(study, out_dir)
+    report_path = out_dir / REPORT_FILE
+    with atomic_output(report_path) as tmp:
+        tmp.write_text(html.page("Two-dimensional rod piles: simulation and experiment against the paper", blocks),
+                       encoding="utf-8")
+    return report_path
+
+
+def _comparison_blocks(experiment, simulation, out_dir):
+    """The sections of the experiment and the sweep against the paper; writes their figures and table."""
     selection = select(experiment, simulation)
     rows = comparison_table(selection)
     void_fits = {"experiment": pooled_void_fit(selection.exp_samples),
@@ -94,11 +113,28 @@ def build_report(experiment_dir, simulation_dir, out_dir, *, jobs=1, scheduler=N
         if report_figure is not None:
             blocks.append(_save_figure(report_figure, out_dir))
     _write_table_csv(rows, out_dir / TABLE_FILE)
-    report_path = out_dir / REPORT_FILE
-    with atomic_output(report_path) as tmp:
-        tmp.write_text(html.page("Two-dimensional rod piles: simulation and experiment against the paper", blocks),
-                       encoding="utf-8")
-    return report_path
+    return blocks
+
+
+def _study_blocks(study, out_dir):
+    """The sensitivity study's section: what was varied, a figure per knob and the table of effects."""
+    info = study.info
+    blocks = [html.heading("Sensitivity study"), html.paragraph(
+        f"From {study.folder} (rodsim study): preset {info.get('preset', 'unknown')}, knobs "
+        + "; ".join(f"{knob} = {', '.join(map(str, values))}" for knob, values in info.get("knobs", {}).items())
+        + f", {info.get('piles', '?')} piles a cell, root seed {info.get('root_seed', 'unknown')}, fixed options "
+        f"{info.get('base_options', {}) or 'none'}. Each knob is varied alone, every other choice the preset's; "
+        "pile i of an aspect ratio has the same seed in every setting.")]
+    for knob in study.knobs:
+        drawn = report_figures.figure_study(study, knob)
+        if drawn is not None:
+            blocks.append(_save_figure(drawn, out_dir))
+    header, cells, classes = effect_rows(study)
+    blocks += [html.heading("Effect of each knob", level=3), html.table(header, cells, classes), html.paragraph(
+        "Each cell: the knob value's mean less the baseline's at that α, ± the half-width of its 95 % interval "
+        "(the two settings' standard errors in quadrature, Student's t with Welch's degrees of freedom). "
+        "Shaded: the effect exceeds two standard errors.")]
+    return blocks
 
 
 def _save_figure(report_figure, out_dir):
@@ -107,7 +143,8 @@ def _save_figure(report_figure, out_dir):
         with atomic_output(out_dir / f"{report_figure.stem}{suffix}") as tmp:
             report_figure.figure.savefig(tmp)
     png_bytes = (out_dir / f"{report_figure.stem}.png").read_bytes()
-    caption = f"{report_figure.title} (paper {report_figure.paper_figure}). {report_figure.caption}"
+    paper = f" (paper {report_figure.paper_figure})" if report_figure.paper_figure else ""
+    caption = f"{report_figure.title}{paper}. {report_figure.caption}"
     return html.figure(report_figure.stem, png_bytes, caption)
 
 

@@ -267,6 +267,50 @@ def figure_number_density(selection, rcm_constant):
     return ReportFigure("fig7_number_density", "Fig. 9", "Number density against rod length", caption, figure)
 
 
+def figure_study(study, knob):
+    """Each measure of a sensitivity study against alpha, one line per setting of ``knob`` and the
+    baseline, with the 95 % interval of each cell's mean over its piles as error bars."""
+    from rodsim.study import BASELINE
+    from rodvision.report.study import MEASURE_LABELS
+
+    measures = [measure for measure in study.measures if not study.cells(knob, measure).empty]
+    if not measures:
+        return None
+    columns = 2 if len(measures) > 1 else 1
+    rows = -(-len(measures) // columns)
+    figure = Figure(figsize=(FIGURE_SIZE_IN[0] * (1 + 0.6 * (columns - 1)), 2.3 * rows + 0.6), dpi=150,
+                    layout="constrained")
+    grid = figure.subplots(rows, columns, sharex=True, squeeze=False)
+    settings = list(dict.fromkeys(zip(study.summary["knob"], study.summary["value"])))
+    settings = [setting for setting in settings if setting[0] in (BASELINE, knob)]
+    colours = _alpha_colours(list(range(len(settings))))
+    alphas = sorted(study.summary["alpha"].unique())
+    for index, measure in enumerate(measures):
+        axes = grid[index // columns, index % columns]
+        cells = study.cells(knob, measure)
+        for number, (setting_knob, value) in enumerate(settings):
+            cell = cells[(cells["knob"] == setting_knob) & (cells["value"] == value)]
+            if cell.empty:
+                continue
+            lower = np.nan_to_num(cell["mean"] - cell["ci_lo"])
+            upper = np.nan_to_num(cell["ci_hi"] - cell["mean"])
+            style = {"color": "black", "marker": "s"} if setting_knob == BASELINE else {"color": colours[number], "marker": "o"}
+            label = f"baseline ({value})" if setting_knob == BASELINE else f"{knob} = {value}"
+            axes.errorbar(cell["alpha"], cell["mean"], yerr=[lower, upper], capsize=2, markersize=3, linewidth=0.9,
+                          elinewidth=0.7, label=label, **style)
+        axes.set_ylabel(MEASURE_LABELS.get(measure, measure), fontsize=8)
+        _alpha_axis(axes, alphas)
+    for axes in grid.ravel()[len(measures):]:
+        axes.set_visible(False)
+    grid[0, 0].legend(fontsize=7)
+    for axes in grid[-1]:
+        axes.set_xlabel("aspect ratio α = L / D")
+    caption = (f"Each measure against aspect ratio with {knob} varied and every other choice the preset's "
+               f"(black squares: the baseline). Points: mean over a cell's piles; bars: its 95 % interval "
+               "(Student's t over the piles).")
+    return ReportFigure(f"study_{knob}", None, f"Sensitivity study: {knob}", caption, figure)
+
+
 def _scalar_points(axes, source, key, style):
     """Plot one scalar measure of a source against alpha: mean over samples with standard errors."""
     points = _scalar_by_alpha(source, key)
