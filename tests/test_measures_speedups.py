@@ -44,6 +44,7 @@ def test_union_rings_match_the_shapely_union(seed, shape, grow_d):
     [shapely.box(0, 0, 2, 1), shapely.box(1, 0, 3, 1)],  # edges along each other
     [shapely.box(0, 0, 1, 1), shapely.Polygon([(1, 0.5), (2, 0), (2, 1)])],  # a vertex on an edge
     [shapely.box(0, 0, 1, 1), shapely.box(0, 0, 1, 1)],  # the same square twice
+    [shapely.box(0, 0, 1, 1), shapely.Polygon([(0.5, 0.5), (2, 0.5), (2, 0.5), (2, 2)])],  # an edge of no length
 ])
 def test_union_rings_give_up_where_the_arrangement_is_not_generic(polygons):
     assert union_rings(*vertex_arrays(np.array(polygons, dtype=object))) is None
@@ -68,6 +69,18 @@ def test_voids_are_those_of_the_general_union(monkeypatch, seed, shape, gap_tol_
     pd.testing.assert_frame_equal(fast, general, check_exact=False, rtol=1e-9, atol=0.0)
 
 
+def test_voids_of_a_disc_pile_are_those_of_the_general_union(monkeypatch):
+    from rodsim.pile import build_pile
+
+    table = build_pile(1, seed=2, shape="spherocylinder").table
+    assert union_rings(*outline_vertices(rod_arrays(table), "spherocylinder", grow_d=0.025)) is not None
+    fast = voids_from_table(table, 0.05, "spherocylinder")
+    monkeypatch.setattr(voids, "union_rings", lambda x, y, start: None)
+    general = voids_from_table(table, 0.05, "spherocylinder")
+    assert len(fast) == len(general) > 50
+    pd.testing.assert_frame_equal(fast, general, check_exact=False, rtol=1e-9, atol=0.0)
+
+
 def test_voids_of_an_axis_aligned_frame_take_the_general_union():
     # four rods whose ends lie flush with their neighbours' sides: edges run along each other
     frame = pd.DataFrame({"x": [5.0, 5.0, 0.5, 9.5], "y": [0.5, 9.5, 5.0, 5.0], "angle_deg": [0.0, 0.0, 90.0, 90.0],
@@ -81,7 +94,7 @@ def test_voids_of_an_axis_aligned_frame_take_the_general_union():
 
 @pytest.mark.parametrize("shape, grow_d", [("rectangle", 0.0), ("rectangle", 0.3), ("spherocylinder", 0.0), ("spherocylinder", 0.1)])
 def test_outline_vertices_are_the_shapely_outlines(shape, grow_d):
-    rods = rod_arrays(_random_table(13, n_rods=50))
+    rods = rod_arrays(pd.concat([_random_table(13, n_rods=50), _random_table(14, n_rods=5, length_d=1.0)]))  # discs too
     x, y, start = outline_vertices(rods, shape, grow_d=grow_d, quad_segs=4)
     expected = rod_polygons(rods, shape, grow_d=grow_d, quad_segs=4)
     assert np.diff(start).tolist() == (shapely.get_num_coordinates(expected) - 1).tolist()

@@ -113,16 +113,18 @@ def outline_vertices(rods, shape="rectangle", grow_d=0.0, quad_segs=4):
         along = np.stack([half_l - half_d, half_d - half_l], axis=1)  # the right end's cap first
         across = np.zeros_like(along)
         first_turn, sweep, n_segments, radius = np.array([-0.5, 0.5]) * np.pi, np.pi, 2 * quad_segs, half_d + grow_d
+        theta = np.where(along[:, 0] > 0.0, rods.theta_rad, 0.0)  # a disc: not turned, as GEOS buffers a point
     else:  # the corners from the lower right, anticlockwise
         along = np.stack([half_l, half_l, -half_l, -half_l], axis=1)
         across = np.stack([-half_d, half_d, half_d, -half_d], axis=1)
         first_turn, sweep = np.array([-0.5, 0.0, 0.5, 1.0]) * np.pi, 0.5 * np.pi
         n_segments, radius = (quad_segs, np.full(rods.n, float(grow_d))) if grow_d > 0 else (0, np.zeros(rods.n))
+        theta = rods.theta_rad
     turn = first_turn[:, None] + np.arange(n_segments + 1) * (sweep / max(n_segments, 1))  # (arc, point)
-    cos_t, sin_t = np.cos(rods.theta_rad)[:, None], np.sin(rods.theta_rad)[:, None]
+    cos_t, sin_t = np.cos(theta)[:, None], np.sin(theta)[:, None]
     centre_x = rods.x[:, None] + along * cos_t - across * sin_t
     centre_y = rods.y[:, None] + along * sin_t + across * cos_t
-    angle = rods.theta_rad[:, None, None] + turn[None, :, :]
+    angle = theta[:, None, None] + turn[None, :, :]
     x = (centre_x[:, :, None] + radius[:, None, None] * np.cos(angle)).reshape(rods.n, -1)
     y = (centre_y[:, :, None] + radius[:, None, None] * np.sin(angle)).reshape(rods.n, -1)
     # a disc's two caps share their centre, so each cap's last point is the next one's first
