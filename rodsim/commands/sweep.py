@@ -4,14 +4,13 @@ import argparse
 import os
 
 from rodsim.cli_common import add_parallel_options, add_progress_option, print_batch_outcome
-
-# PILE_OPTIONS (argparse destination -> build_pile keyword) is also read from here by rodvision.report
-from rodsim.commands.pile import PILE_OPTIONS, add_pile_options, pile_options  # noqa: F401
+from rodsim.commands.pile import add_pile_options, pile_options
 
 
 DESCRIPTION = """\
 Build every pile of an aspect-ratio sweep as an independent task, measure it with
-rodvision.measures, and write the piles, their measures and a summary under --out:
+the function --measure names (default rodvision.measures:measure_simulated), and write
+the piles, their measures and a summary under --out:
 
   OUT/alpha_0010/pile_00/pile.csv, pile.json, measures/, done.json
   OUT/sweep.json    root seed, parameters, status of every pile
@@ -39,17 +38,38 @@ def add_parser(subparsers):
     parser = subparsers.add_parser(
         "sweep", help="build and measure piles over a range of aspect ratios (resumable, parallel)",
         description=DESCRIPTION, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--alpha", required=True, type=_alpha_list, metavar="A,B,...",
+    parser.add_argument("--alpha", required=True, type=alpha_list, metavar="A,B,...",
                         help="comma-separated aspect ratios L/D, e.g. 10,20,50")
     parser.add_argument("--piles", type=int, default=5, metavar="N", help="piles per aspect ratio (default 5)")
     parser.add_argument("--out", required=True, metavar="DIR", help="sweep folder (created; reused to resume)")
     parser.add_argument("--seed", type=int, default=None, metavar="ROOT",
                         help="root seed of all piles (default: the folder's previous one, else random and recorded)")
     add_parallel_options(parser, all_cores=True)
+    add_measure_option(parser)
     add_progress_option(parser)
     piles = parser.add_argument_group("pile options (passed to every pile, as in `rodsim pile`; default: its defaults)")
     add_pile_options(piles, defaults_for_sweep=True)
     parser.set_defaults(func=run)
+
+
+def add_measure_option(parser):
+    """Add ``--measure MODULE:FUNCTION``, the measuring step of every pile (also ``rodsim study``'s);
+    None when not given (:func:`measure_of`)."""
+    parser.add_argument("--measure", default=None, metavar="MODULE:FUNCTION",
+                        help="function(table, meta) that measures each pile and returns its measures "
+                             "(default rodvision.measures:measure_simulated)")
+
+
+def measure_of(args):
+    """``--measure``, or :data:`rodsim.sweep.DEFAULT_MEASURE` when it is not given."""
+    from rodsim.sweep import DEFAULT_MEASURE
+
+    return args.measure or DEFAULT_MEASURE
+
+
+def jobs_of(args):
+    """``--jobs``, or this machine's cores when it is not given."""
+    return args.jobs if args.jobs is not None else len(os.sched_getaffinity(0))
 
 
 def run(args):
@@ -58,19 +78,25 @@ def run(args):
     from rodsim.sweep import SUMMARY_FILE, run_sweep
 
     ensure_output_folder(args.out)
-    jobs = args.jobs if args.jobs is not None else len(os.sched_getaffinity(0))
-    summary = run_sweep(args.out, args.alpha, args.piles, args.seed, pile_options=pile_options(args), jobs=jobs,
-                        scheduler=args.scheduler, progress=not args.no_progress)
+    summary = run_sweep(args.out, args.alpha, args.piles, args.seed, pile_options=pile_options(args),
+                        measure=measure_of(args), jobs=jobs_of(args), scheduler=args.scheduler,
+                        progress=not args.no_progress)
+    return report_outcome("rodsim sweep", summary, os.path.join(args.out, SUMMARY_FILE))
+
+
+def report_outcome(prog, summary, summary_path):
+    """End a batch of piles as every batch command ends (:func:`rodsim.cli_common.print_batch_outcome`):
+    the piles built, kept and failed, one line each failure; 1 if any failed, else 0."""
     counts = summary["status"].value_counts()
     print_batch_outcome(
-        "rodsim sweep",
+        prog,
         f"{len(summary)} piles: {counts.get('done', 0)} built, {counts.get('skipped', 0)} already done, "
-        f"{counts.get('failed', 0)} failed; summary in {os.path.join(args.out, SUMMARY_FILE)}",
+        f"{counts.get('failed', 0)} failed; summary in {summary_path}",
         summary.loc[summary["status"] == "failed", "error"])
     return 1 if counts.get("failed", 0) else 0
 
 
-def _alpha_list(text):
+def alpha_list(text):
     """Parse ``10,20,50`` into a list of floats."""
     try:
         return [float(part) for part in text.split(",") if part.strip()]
