@@ -1,4 +1,4 @@
-"""Speed of the Monte-Carlo simulator, against a pymunk rigid-body pile of the same rods.
+"""Speed of the Monte-Carlo simulator, against a rigid-body pile (pymunk) of the same rods.
 
 Prints, after numba has compiled (``cache=True``):
 
@@ -6,8 +6,9 @@ Prints, after numba has compiled (``cache=True``):
    aspect ratios, on one core, with the ratio to alpha = 10 (target: >= 2 M/s, and no slower
    at alpha = 1000 than at 10);
 2. wall time to a finished paper-sized pile (targets: alpha 12 <= 5 s, alpha 1000 <= 60 s);
-3. the pymunk baseline: the same number of alpha = 12 rods in the same box, dropped in and
-   stepped until they rest, beside our pile of those rods (target: ours >= 10 x faster).
+3. the rigid-body baseline: the same number of alpha = 12 rods in the same box, poured the same
+   way and stepped until each group rests (:func:`rodsim.rigid.build_rigid_pile`, friction 0.5),
+   beside our pile of those rods (target: ours >= 10 x faster).
 
 Both the wall time (``perf_counter``) and the CPU time of this process (``process_time``) are
 printed: the machine may be shared, and CPU time is the fairer figure then.
@@ -22,6 +23,7 @@ import time
 import numpy as np
 
 from rodsim.pile import build_pile, pile_state
+from rodsim.rigid import build_rigid_pile
 from rodsim.settle import settle
 
 TIMED_MOVES = 400_000
@@ -48,49 +50,6 @@ def capped_groups(pile):
     return f"{sum(g['settled_by'] != 'energy_window' for g in groups)} of {len(groups)}"
 
 
-def pymunk_pile(alpha, n_rods, width_d, seed=0, dt=1 / 240, rest_speed=0.05, max_time=300.0):
-    """Drop ``n_rods`` rods (length alpha, diameter 1) into a box and step until they rest.
-
-    Rods start on a grid of (alpha + 1) D cells above the floor, at random angles (never
-    overlapping), under gravity 10 D/s^2; the pile rests when no rod moves faster than
-    ``rest_speed`` D/s (or spins faster than rest_speed / L rad/s). Returns (steps, simulated s, rested).
-    """
-    import pymunk
-
-    rng = np.random.default_rng(seed)
-    space = pymunk.Space()
-    space.gravity = (0.0, -10.0)
-    space.iterations = 10
-    walls = [((0, 0), (width_d, 0)), ((0, 0), (0, 1e6)), ((width_d, 0), (width_d, 1e6))]
-    for a, b in walls:
-        segment = pymunk.Segment(space.static_body, a, b, 0.5)
-        segment.friction = 0.5
-        space.add(segment)
-    slot = alpha + 1.0
-    per_row = max(1, int(width_d // slot))
-    bodies = []
-    for k in range(n_rods):
-        row, col = divmod(k, per_row)
-        body = pymunk.Body(1.0, pymunk.moment_for_box(1.0, (alpha, 1.0)))
-        body.position = ((col + 0.5) * slot, (row + 0.5) * slot + 1.0)
-        body.angle = rng.uniform(-np.pi / 2, np.pi / 2)
-        shape = pymunk.Poly.create_box(body, (alpha, 1.0))
-        shape.friction = 0.5
-        space.add(body, shape)
-        bodies.append(body)
-    steps = 0
-    check_every = 60
-    while steps * dt < max_time:
-        for _ in range(check_every):
-            space.step(dt)
-        steps += check_every
-        speed = max(b.velocity.length for b in bodies)
-        spin = max(abs(b.angular_velocity) for b in bodies)
-        if speed < rest_speed and spin * alpha < rest_speed:
-            return steps, steps * dt, True
-    return steps, steps * dt, False
-
-
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="alpha 10 and 100 only, 400 rods for pymunk")
@@ -112,12 +71,14 @@ def main():
               f"{rate_wall / 1e6:>22.2f} {rate_cpu / 1e6:>6.2f} {rate_cpu / reference:>17.2f} {accepted:>8.3f} "
               f"{capped_groups(pile):>13}")
 
-    print("\n3. against pymunk: alpha 12 rods, box 10 L wide")
+    print("\n3. against the rigid-body engine (pymunk): alpha 12 rods, box 10 L wide")
     print(f"{'rods':>5} {'ours wall s':>11} {'ours cpu s':>10} {'pymunk wall s':>13} {'pymunk cpu s':>12} "
           f"{'steps':>7} {'rested':>6} {'ratio (cpu)':>11}")
     for n_rods in pymunk_sizes:
         _, ours_wall, ours_cpu = timed(build_pile, 12, seed=1, n_rods=n_rods, width_d=120.0)
-        (steps, _, rested), theirs_wall, theirs_cpu = timed(pymunk_pile, 12.0, n_rods, 120.0)
+        rigid, theirs_wall, theirs_cpu = timed(build_rigid_pile, 12, seed=1, n_rods=n_rods, width_d=120.0)
+        steps = rigid.meta["steps"]
+        rested = all(group["settled_by"] == "rest" for group in rigid.meta["groups"])
         print(f"{n_rods:>5} {ours_wall:>11.2f} {ours_cpu:>10.2f} {theirs_wall:>13.2f} {theirs_cpu:>12.2f} "
               f"{steps:>7} {str(rested):>6} {theirs_cpu / ours_cpu:>11.1f}")
 

@@ -121,6 +121,18 @@ def pile_state(table, meta):
     return rods, box, cells
 
 
+def pour_zone(pile_top, count, box):
+    """Bottom and top (D) of the zone where ``count`` rods are poured above a pile ``pile_top`` high.
+
+    The zone starts a bounding radius (and the placement gap) above the pile and is tall enough
+    that the group covers at most a tenth of it (and at most 2 rods per L^2), never less than
+    one rod's bounding diameter.
+    """
+    density = min(0.1 / (box.length * box.diameter), 2.0 / box.length**2)
+    y_low = pile_top + box.radius + PLACEMENT_GAP_D
+    return y_low, y_low + max(count / (density * box.width), 2 * box.radius)
+
+
 @njit(cache=True)
 def _column_tops(rods, n, box, column_width):
     """Highest point of the first ``n`` rods over each column of the box (0 where a column is empty).
@@ -250,7 +262,6 @@ def build_pile(
     if periodic and width < 3 * cell_width:
         raise InputError(f"width_d: a periodic box must be at least {3 * cell_width:.4g} D wide (3 cells), got {width:g}")
     rod_area = _rod_area(box)
-    placement_density = min(0.1 / (length * diameter), 2.0 / length**2)
 
     rods = _grow(Rods(*[np.zeros(0)] * 7), n_rods or 4 * group_size)
     n_placed = 0
@@ -266,8 +277,7 @@ def build_pile(
         if n_placed + count > rods.x.size:
             rods = _grow(rods, 2 * (n_placed + count))
         pile_top = float((rods.y[:n_placed] + rods.hy[:n_placed]).max(initial=0.0))
-        y_low = pile_top + radius + PLACEMENT_GAP_D
-        y_high = y_low + max(count / (placement_density * width), 2 * radius)
+        y_low, y_high = pour_zone(pile_top, count, box)
         cells = make_cells(rods.x, rods.y, rods.hx, rods.hy, n_placed, width, y_high, cell_width, radius, rod_area)
         place_seed, settle_seed = _group_seeds(seed, len(groups))
         placed = place_rods(n_placed, count, y_low, y_high, PLACEMENT_GAP_D, PLACEMENT_TRIES, rods, box, cells, place_seed)

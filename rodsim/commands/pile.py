@@ -1,6 +1,9 @@
-"""``rodsim pile``: pour and settle a Monte-Carlo pile of rods, write its rod table and JSON."""
+"""``rodsim pile``: pour and settle a pile of rods (Monte Carlo or rigid body), write its rod table and JSON."""
 
 import argparse
+import inspect
+
+from rodsim.errors import InputError
 
 DESCRIPTION = """\
 Build a two-dimensional pile of rods of aspect ratio ALPHA (diameter 1 D, length ALPHA D) the way
@@ -17,6 +20,10 @@ Writes two files:
                wall time, per-group settling figures and the package version
 
 The same parameters and --seed give the same pile, bit for bit.
+
+With --engine rigid the rods are poured the same way but fall and rest under a frictional
+rigid-body engine (pymunk; --friction, --restitution); the Monte-Carlo options (--max-step-d,
+--window, --energy-tol, --lattice-d, --periodic) do not apply to it.
 """
 
 EPILOG = """\
@@ -24,6 +31,7 @@ examples:
   rodsim pile --alpha 12 --seed 1 --out pile.csv
   rodsim pile --alpha 12 --width-d 336 --rods 2000 --out paper_cell.csv
   rodsim pile --alpha 100 --shape spherocylinder --periodic --out sc100.csv
+  rodsim pile --engine rigid --friction 0.5 --restitution 0.1 --alpha 12 --seed 1 --out pile.csv
 """
 
 
@@ -36,7 +44,18 @@ def add_parser(subparsers):
     parser.add_argument("--out", metavar="PILE.csv", required=True, help="rod table to write (the JSON goes beside it)")
     parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     add_pile_options(parser)
-    parser.set_defaults(func=run)
+    add_engine_options(parser)
+    parser.set_defaults(func=run, pile_defaults={name: parser.get_default(name) for name in PILE_OPTIONS})
+
+
+def add_engine_options(parser):
+    """Add ``--engine`` and the rigid engine's ``--friction`` and ``--restitution``."""
+    parser.add_argument("--engine", choices=("monte-carlo", "rigid"), default="monte-carlo",
+                        help="monte-carlo (the paper's method, default) or rigid (pymunk, with friction)")
+    parser.add_argument("--friction", type=float, default=None, metavar="MU",
+                        help="rigid engine: friction coefficient between rods and with the box (default 0.5)")
+    parser.add_argument("--restitution", type=float, default=None, metavar="E",
+                        help="rigid engine: coefficient of restitution, 0 to 1 (default 0.1)")
 
 
 # argparse destination -> keyword of rodsim.pile.build_pile, for every option add_pile_options adds
@@ -85,9 +104,34 @@ def run(args):
     """Build the pile, write it, print a one-line summary; return 0."""
     from rodsim.pile import build_pile, write_pile
 
-    pile = build_pile(args.alpha, args.seed, **pile_options(args), progress=True)
+    if args.engine == "rigid":
+        pile = _build_rigid(args)
+        work = f"{pile.meta['steps']} steps"
+    else:
+        for name in ("friction", "restitution"):
+            if getattr(args, name) is not None:
+                raise InputError(f"--{name}: applies to --engine rigid only")
+        pile = build_pile(args.alpha, args.seed, **pile_options(args), progress=True)
+        work = f"{pile.meta['attempted_moves']} moves attempted"
     write_pile(pile, args.out)
     meta = pile.meta
-    print(f"{args.out}: {meta['rods']} rods, box {meta['box_width']:g} D wide, "
-          f"{meta['attempted_moves']} moves attempted in {meta['wall_time_s']:.1f} s")
+    print(f"{args.out}: {meta['rods']} rods, box {meta['box_width']:g} D wide, {work} in {meta['wall_time_s']:.1f} s")
     return 0
+
+
+def _build_rigid(args):
+    """The rigid-body pile of ``args``: the pile options it takes, refusing Monte-Carlo options given."""
+    from rodsim.rigid import build_rigid_pile
+
+    takes = inspect.signature(build_rigid_pile).parameters
+    options = {}
+    for name, keyword in PILE_OPTIONS.items():
+        value = getattr(args, name)
+        if keyword in takes and value is not None:
+            options[keyword] = value
+        elif keyword not in takes and value != args.pile_defaults[name]:
+            raise InputError(f"--{name.replace('_', '-')}: a Monte-Carlo option, not used by --engine rigid")
+    for name in ("friction", "restitution"):
+        if getattr(args, name) is not None:
+            options[name] = getattr(args, name)
+    return build_rigid_pile(args.alpha, args.seed, **options, progress=True)
