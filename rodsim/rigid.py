@@ -20,7 +20,7 @@ with exactly those coefficients.
 
 Which rods move. As in the Monte Carlo, rods whose top lies deeper than ``ACTIVE_DEPTH_L`` below
 the lowest column top when a group is poured are made static: they rested under the same rule
-while near the surface, and simulating them again costs time and lets the solver squeeze them.
+while near the surface, and simulating the whole pile at every group would cost time growing with it.
 
 When a group rests. Every ``CHECK_STEPS`` steps the fastest point of any moving rod is
 compared with ``REST_SPEED``; the group rests once it stayed below for ``REST_TIME``
@@ -28,10 +28,11 @@ compared with ``REST_SPEED``; the group rests once it stayed below for ``REST_TI
 
 Overlap. Chipmunk lets touching shapes interpenetrate a little (``COLLISION_SLOP`` and what
 the solver leaves under load); :func:`overlap_depths_d` measures it, the deepest is recorded in
-the meta (``max_overlap_d``), and it stays below ``OVERLAP_BOUND_D``.
+the meta (``max_overlap_d``), and a warning says so if it is deeper than ``OVERLAP_BOUND_D``.
 """
 
 import time
+import warnings
 
 import numpy as np
 import pandas as pd
@@ -67,13 +68,17 @@ from rodsim.rodtable import normalize_angle_deg
 from rodsim.settle import Box, Rods, place_rods, set_pose
 
 TIME_STEP = 0.01  # sqrt(D/g): a rod falling from the top of a 100 D pour moves 0.14 D a step, a seventh of its width
-ITERATIONS = 20  # solver iterations a step: enough that a pile 7 L high squeezes its rods less than OVERLAP_BOUND_D
+ITERATIONS = 20  # solver iterations a step (chipmunk's default 10), for stiff contacts under a pile 7 L high
 COLLISION_SLOP = 0.002  # D: the interpenetration chipmunk leaves uncorrected (its default 0.1 is a tenth of a rod)
-REST_SPEED = 0.01  # sqrt(gD): at this speed a point covers 0.01 D in REST_TIME, a tenth of the contact gap we measure at
+# sqrt(gD), i.e. 1e-4 D a step: a point this slow covers 0.01 D in REST_TIME (a tenth of the gap at which
+# bundle_sizes counts a contact), and its kinetic energy could lift its rod by 5e-5 D only
+REST_SPEED = 0.01
 REST_TIME = 1.0  # sqrt(D/g): the time a rod takes to fall half a diameter from rest
 CHECK_STEPS = 25  # steps between two looks at the speeds
 MAX_GROUP_TIME = 200.0  # sqrt(D/g): 6 to 10 times what a group of alpha 12 rods takes to rest at friction 0.5
-OVERLAP_BOUND_D = 0.02  # D: the deepest overlap of two rods (or a rod and the box) a finished pile may have
+# D: the deepest overlap of two rods (or a rod and the box) a finished pile may have; measured on 20 piles
+# (alpha 1 to 100, both shapes, both pours, friction 0 to 1, up to 600 rods 7 L high): at most 0.0031 D
+OVERLAP_BOUND_D = 0.005
 INITIAL_ANGLES = ("uniform", "aligned")
 DOMAIN_RODS = 10
 
@@ -125,7 +130,8 @@ def _add_rod(pymunk, space, x, y, theta, length, shape_name, friction, restituti
         half = axis_half_length(length, 1.0, 1)
         mass = 2 * half + np.pi / 4
         body = pymunk.Body(mass, pymunk.moment_for_segment(mass, (-half, 0.0), (half, 0.0), 0.5))
-        shape = pymunk.Poly(body, [(-half, 0.0), (half, 0.0)], radius=0.5)
+        # a disc (alpha 1) is a circle: a polygon of two equal vertices is degenerate
+        shape = pymunk.Poly(body, [(-half, 0.0), (half, 0.0)], radius=0.5) if half > 0 else pymunk.Circle(body, 0.5)
     body.position = (float(x), float(y))
     body.angle = float(theta)
     shape.friction = np.sqrt(friction)
@@ -337,6 +343,8 @@ def build_rigid_pile(
     table = pd.DataFrame({"x": rods.x[:n], "y": rods.y[:n], "angle_deg": normalize_angle_deg(np.rad2deg(rods.theta[:n])),
                           "length": length, "diameter": diameter})
     depths = overlap_depths_d(table, shape, width)
+    if depths.max(initial=0.0) > OVERLAP_BOUND_D:
+        warnings.warn(f"rigid pile: two rods overlap by {depths.max():.3g} D, more than {OVERLAP_BOUND_D} D", RuntimeWarning)
     meta = {
         "engine": "rigid",
         "alpha": alpha,
@@ -351,8 +359,6 @@ def build_rigid_pile(
         "initial_angles": initial_angles,
         "domain_rods": domain_rods if initial_angles == "aligned" else None,
         "periodic": False,
-        "lattice_d": None,
-        "max_step_d": None,
         "time_step": TIME_STEP,
         "iterations": ITERATIONS,
         "collision_slop_d": COLLISION_SLOP,

@@ -9,12 +9,12 @@ import pytest
 import shapely
 from shapely.geometry import LineString, Polygon
 
-pytest.importorskip("pymunk")
+from rodsim.cli import main as rodsim_main
+from rodsim.errors import InputError
+from rodsim.pile import write_pile
+from rodsim.rigid import OVERLAP_BOUND_D, build_rigid_pile, bundle_sizes, overlap_depths_d
 
-from rodsim.cli import main as rodsim_main  # noqa: E402
-from rodsim.errors import InputError  # noqa: E402
-from rodsim.pile import write_pile  # noqa: E402
-from rodsim.rigid import OVERLAP_BOUND_D, build_rigid_pile, bundle_sizes, overlap_depths_d  # noqa: E402
+pytest.importorskip("pymunk")
 
 SMALL = {"width_d": 36.0, "n_rods": 60}  # alpha 6: two groups of 30 rods, about a second
 
@@ -27,6 +27,8 @@ def _outline(row, shape):
         corners = [(u * row.length / 2, v * row.diameter / 2) for u, v in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
         return Polygon([(row.x + u * c - v * s, row.y + u * s + v * c) for u, v in corners])
     half = (row.length - row.diameter) / 2
+    if half == 0:
+        return shapely.Point(row.x, row.y).buffer(row.diameter / 2, quad_segs=32)
     axis = LineString([(row.x - half * c, row.y - half * s), (row.x + half * c, row.y + half * s)])
     return axis.buffer(row.diameter / 2, quad_segs=32)
 
@@ -60,8 +62,9 @@ def test_rectangles_rest_in_the_box_without_overlap(rectangles):
     assert max(gaps) < 0.01
 
 
-def test_spherocylinders_rest_in_the_box_without_overlap():
-    pile = build_rigid_pile(6, seed=3, shape="spherocylinder", **SMALL)
+@pytest.mark.parametrize("alpha, width_d", [(6, 36.0), (1, 10.0)])
+def test_spherocylinders_and_discs_rest_in_the_box_without_overlap(alpha, width_d):
+    pile = build_rigid_pile(alpha, seed=3, shape="spherocylinder", width_d=width_d, n_rods=60)
     _assert_at_rest_in_box(pile, "spherocylinder")
 
 
