@@ -173,7 +173,8 @@ def _place_aligned(first, count, y_low, y_high, domain_rods, rods, box, seed):
 
 
 def _domain_clear(xs, ys, theta, y_low, y_high, first, rods, box):
-    """Whether rods at ``xs, ys`` (angle ``theta``) fit the zone and clear the walls and rods ``first_of_group ..``."""
+    """Whether rods at ``xs, ys`` (angle ``theta``) have their centres in the zone and clear the walls and
+    the rods ``0 .. first - 1`` near the zone by ``PLACEMENT_GAP_D``."""
     if ys.min() < y_low or ys.max() > y_high:
         return False
     hx, hy = half_extents(theta, box.length, box.diameter, box.shape)
@@ -219,6 +220,7 @@ def _freeze_deep(pymunk, space, bodies, rods, n, box, surface):
 
 
 def _read_poses(bodies, rods, box):
+    """Copy every body's pose into the rod arrays (for the column tops and the next pour)."""
     for i, body in enumerate(bodies):
         set_pose(i, body.position.x, body.position.y, body.angle, rods, box)
 

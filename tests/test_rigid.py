@@ -12,7 +12,12 @@ from shapely.geometry import LineString, Polygon
 from rodsim.cli import main as rodsim_main
 from rodsim.errors import InputError
 from rodsim.pile import write_pile
-from rodsim.rigid import OVERLAP_BOUND_D, build_rigid_pile, bundle_sizes, overlap_depths_d
+from rodsim.rigid import (
+    OVERLAP_BOUND_D,
+    build_rigid_pile,
+    bundle_sizes,
+    overlap_depths_d,
+)
 
 pytest.importorskip("pymunk")
 
