@@ -96,6 +96,14 @@ def test_overlap_depths_see_planted_overlaps():
     assert overlap_depths_d(table, "rectangle", 36.0) == pytest.approx([0.3, 0.3, 0.25, 0.0], abs=1e-9)
 
 
+def test_bundles_are_chains_of_near_parallel_rods_side_by_side():
+    # rods 0-2 side by side (1.05 D apart, 0-3 degrees), 3 touching 2 end to end, 4 across 0, 5 alone
+    table = pd.DataFrame({"x": [10.0, 10.2, 10.4, 16.45, 10.0, 30.0], "y": [1.0, 2.05, 3.1, 3.1, 6.5, 20.0],
+                          "angle_deg": [0.0, 3.0, 0.0, 0.0, 90.0, 0.0], "length": 6.0, "diameter": 1.0})
+    assert bundle_sizes(table).tolist() == [3, 1, 1, 1]
+    assert bundle_sizes(table, max_angle_deg=2.0).tolist() == [1, 1, 1, 1, 1, 1]
+
+
 def test_friction_makes_the_pile_taller_and_steeper():
     """Measured (alpha 6, one group of 30 rods, seeds 11-14): rods steeper than 20 degrees 0.17 of
     them without friction, 0.65 at friction 1; the highest centre 6.2 D against 8.7 D."""
