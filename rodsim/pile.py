@@ -1,22 +1,26 @@
 """Build a rod pile by pouring groups of rods and letting each settle (the paper's method).
 
-The public API is :func:`build_pile` (returns a :class:`Pile`) and :func:`write_pile`.
+The public API is :func:`build_pile` (returns a :class:`Pile`) and :func:`write_pile`. Every
+choice of how the pile is made is a knob of :class:`rodsim.protocol.Protocol`, a keyword of
+``build_pile``; ``protocol`` names a preset (see ``docs/protocols.md``). The defaults (preset
+``project``) are described here.
 
-Pouring. Each group of rods is placed at random positions and orientations, overlapping
-nothing, in a pour zone that starts above the highest point of the pile; the zone is tall
-enough that the group covers at most a tenth of its area (and at most 2 rods per L^2). The
-group then settles under the Monte-Carlo moves of :mod:`rodsim.settle`.
+Pouring. Each group of rods (``group_rods_per_l`` = 5 per L of box width) is placed at random
+positions and orientations, overlapping nothing, in a pour zone across the box (or above a
+funnel) that starts above the highest point of the pile; the zone is tall enough that the group
+covers at most ``pour_cover`` = a tenth of its area (and at most ``pour_rods_per_l2`` = 2 rods per
+L^2). The group then settles under the Monte-Carlo moves of :mod:`rodsim.settle`.
 
-Which rods move. The new group and every rod of the pile whose top lies above
-``(lowest column top) - 1 L``. Rods deeper than that settled under the same criterion while
-they were near the surface, and rods poured above them can only block them further (no move
-ever raises a centre), so they are left alone.
+Which rods move (``mobile`` = surface). The new group and every rod of the pile whose top lies
+above ``(lowest column top) - mobile_depth_l L``. Rods deeper than that settled under the same
+criterion while they were near the surface, and rods poured above them can only block them
+further (no move ever raises a centre), so they are left alone.
 
-When a group has settled. The default energy window is ``WINDOW_PER_ROD = 10`` attempted
-moves per rod that can move: the paper's 5000 moves for piles of about 500 moving rods, "each
-particle unable to move for, on average, 10 attempted moves". A group has settled when the
-sum of the centre heights of the moving rods has dropped by less than ``energy_tol`` (D per
-moving rod) over the last window, or after ``MAX_WINDOWS`` windows (recorded per group).
+When a group has settled. The default energy window is ``window_per_rod`` = 10 attempted moves
+per rod that can move: the paper's 5000 moves for piles of about 500 moving rods, "each
+particle unable to move for, on average, 10 attempted moves". A group has settled when the sum
+of the centre heights of the moving rods has dropped by less than ``energy_tol`` (D per moving
+rod) over the last window, or after ``max_windows`` windows (recorded per group).
 
 When the pile is done. When the pile is at least ``height_d`` high across the box (the lowest
 of the column tops, columns one rod length wide, reaches it), or when ``n_rods`` rods have been
@@ -35,12 +39,13 @@ from rodsim.cells import make_cells
 from rodsim.errors import InputError
 from rodsim.files import write_json
 from rodsim.geometry import bounding_radius, shape_code
+from rodsim.protocol import resolve_protocol
 from rodsim.rodtable import normalize_angle_deg, write_rod_table
-from rodsim.settle import NEAR_D, Box, Rods, place_rods, set_pose, settle
+from rodsim.settle import (FLOOR_FLAT, FLOOR_STICKY, LATTICE_DROP, LATTICE_LAST_NODE, NEAR_D, Box, Rods,
+                           place_rods, set_pose, settle)
 
-WINDOW_PER_ROD = 10
-MAX_WINDOWS = 200
-ACTIVE_DEPTH_L = 1.0
+FLOOR_CODES = {"flat": FLOOR_FLAT, "sticky": FLOOR_STICKY}
+LATTICE_STOP_CODES = {"drop": LATTICE_DROP, "last_node": LATTICE_LAST_NODE}
 PLACEMENT_GAP_D = NEAR_D
 PLACEMENT_TRIES = 10_000
 
@@ -83,6 +88,13 @@ def _positive_int(name, value):
     return int(value)
 
 
+def _box(length, diameter, code, width, periodic, lattice, max_step, knobs):
+    """The kernels' :data:`Box` of a pile with the protocol ``knobs`` (a dict of them)."""
+    return Box(length, diameter, code, float(width), bool(periodic), bounding_radius(length, diameter, code),
+               float(lattice), float(max_step), float(np.deg2rad(knobs["max_turn_deg"])), FLOOR_CODES[knobs["floor"]],
+               LATTICE_STOP_CODES[knobs["lattice_stop"]])
+
+
 def _cell_width(box):
     """Cell width of the cell list: L + D, or more if two rods can touch from farther apart."""
     return max(box.length + box.diameter, 2 * box.radius) + 4 * NEAR_D
@@ -102,16 +114,17 @@ def pile_state(table, meta):
         A rod table of equal rods (``length``, ``diameter`` taken from its first row).
     meta : dict
         The pile's parameters as in ``Pile.meta``: ``shape``, ``box_width``, ``periodic``,
-        ``max_step_d`` and ``lattice_d`` are used.
+        ``max_step_d``, ``lattice_d`` and the ``knobs`` of the moves (project's when absent) are used.
 
     Returns
     -------
     (Rods, Box, Cells)
     """
     length, diameter = float(table.length.iloc[0]), float(table.diameter.iloc[0])
-    code = shape_code(meta["shape"])
-    box = Box(length, diameter, code, float(meta["box_width"]), bool(meta["periodic"]),
-              bounding_radius(length, diameter, code), float(meta["lattice_d"] or 0.0), float(meta["max_step_d"]))
+    knobs = resolve_protocol(**{k: v for k, v in meta.get("knobs", {}).items()
+                                if k in ("max_turn_deg", "floor", "lattice_stop")})[1].as_dict()
+    box = _box(length, diameter, shape_code(meta["shape"]), meta["box_width"], meta["periodic"],
+               meta["lattice_d"] or 0.0, meta["max_step_d"], knobs)
     n = len(table)
     rods = Rods(*[np.zeros(n) for _ in Rods._fields])
     for i, (x, y, angle_deg) in enumerate(zip(table.x, table.y, table.angle_deg)):
@@ -163,22 +176,8 @@ def _group_seeds(seed, group):
     return int(placement), int(settling)
 
 
-def build_pile(
-    alpha,
-    seed=0,
-    *,
-    shape="rectangle",
-    width_d=None,
-    height_d=None,
-    n_rods=None,
-    max_step_d=None,
-    window=None,
-    energy_tol=1e-3,
-    group_size=None,
-    lattice_d=None,
-    periodic=False,
-    progress=False,
-):
+def build_pile(alpha, seed=0, *, shape="rectangle", width_d=None, height_d=None, n_rods=None, periodic=False,
+               protocol=None, progress=False, **knobs):
     """Pour and settle a pile of rods of aspect ratio ``alpha`` (diameter 1, length ``alpha``).
 
     Parameters
@@ -195,20 +194,17 @@ def build_pile(
         Stop once the pile is this high across the box (default 7 L when ``n_rods`` is not given).
     n_rods : int, optional
         Stop after pouring this many rods.
-    max_step_d : float, optional
-        Longest distance any point of a rod may travel in one move, in D (default L/6).
-    window : int, optional
-        Energy window in attempted moves (default ``10`` per rod that can move, see module doc).
-    energy_tol : float
-        Settled when the centre heights dropped by less than this (D per moving rod) over the window.
-    group_size : int, optional
-        Rods poured per group (default 5 per rod length of box width: about one layer).
-    lattice_d : float, optional
-        Lattice spacing (D): snap centres to lattice nodes as in the paper (default: continuous).
     periodic : bool
         Periodic side boundaries instead of walls.
+    protocol : str or rodsim.protocol.Protocol, optional
+        The preset of the knobs: ``"project"`` (default), ``"paper"`` or ``"experiment"``.
     progress : bool
         Show a tqdm progress bar.
+    **knobs
+        Protocol knobs (:class:`rodsim.protocol.Protocol`: ``pour_cover``, ``group_size``,
+        ``pour_zone``, ``initial_angles``, ``mobile``, ``window``, ``energy_tol``, ``lattice_d``,
+        ``lattice_stop``, ``max_step_d``, ``max_turn_deg``, ``floor`` ...); a value given here
+        overrides the preset's, None leaves it.
 
     Returns
     -------
@@ -224,6 +220,8 @@ def build_pile(
     if alpha < 1:
         raise InputError(f"alpha: the aspect ratio must be at least 1, got {alpha:g}")
     code = shape_code(shape)
+    protocol_name, resolved = resolve_protocol(protocol, **knobs)
+    knobs = resolved.as_dict()
     length, diameter = alpha, 1.0
     width = _positive("width_d", width_d) or 10.0 * length
     if n_rods is None:
@@ -231,30 +229,29 @@ def build_pile(
     else:
         height = _positive("height_d", height_d)
     n_rods = _positive_int("n_rods", n_rods)
-    max_step = _positive("max_step_d", max_step_d) or length / 6.0
-    window = _positive_int("window", window)
-    if not (np.isfinite(energy_tol) and energy_tol >= 0):
-        raise InputError(f"energy_tol: must be zero or positive, got {energy_tol!r}")
-    group_size = _positive_int("group_size", group_size) or max(1, int(round(5 * width / length)))
-    lattice = _positive("lattice_d", lattice_d) or 0.0
+    max_step = knobs["max_step_d"] or length / 6.0
+    group_size = knobs["group_size"] or max(1, int(round(knobs["group_rods_per_l"] * width / length)))
+    lattice = knobs["lattice_d"]
     if lattice > max_step:
         raise InputError(f"lattice_d: a lattice of {lattice:g} D is coarser than the longest move ({max_step:g} D)")
     if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or seed < 0:
         raise InputError(f"seed: must be a whole number >= 0, got {seed!r}")
 
-    radius = bounding_radius(length, diameter, code)
-    box = Box(length, diameter, code, width, bool(periodic), radius, lattice, max_step)
+    box = _box(length, diameter, code, width, periodic, lattice, max_step, knobs)
+    radius = box.radius
     cell_width = _cell_width(box)
     if width <= length and not periodic:
         raise InputError(f"width_d: a box {width:g} D wide is too narrow for one rod {length:g} D long lying flat")
     if periodic and width < 3 * cell_width:
         raise InputError(f"width_d: a periodic box must be at least {3 * cell_width:.4g} D wide (3 cells), got {width:g}")
     rod_area = _rod_area(box)
-    placement_density = min(0.1 / (length * diameter), 2.0 / length**2)
+    placement_density = min(knobs["pour_cover"] / (length * diameter), knobs["pour_rods_per_l2"] / length**2)
+    x_low, x_high = _pour_span(knobs, width, length)
 
     rods = _grow(Rods(*[np.zeros(0)] * 7), n_rods or 4 * group_size)
     n_placed = 0
     groups = []
+    group_starts = []
     attempted_total = accepted_total = 0
     surface = 0.0
     stopped_because = "n_rods"
@@ -267,19 +264,27 @@ def build_pile(
             rods = _grow(rods, 2 * (n_placed + count))
         pile_top = float((rods.y[:n_placed] + rods.hy[:n_placed]).max(initial=0.0))
         y_low = pile_top + radius + PLACEMENT_GAP_D
-        y_high = y_low + max(count / (placement_density * width), 2 * radius)
+        y_high = y_low + max(count / (placement_density * (x_high - x_low)), 2 * radius)
+        zone = (x_low, x_high, y_low, y_high)
         cells = make_cells(rods.x, rods.y, rods.hx, rods.hy, n_placed, width, y_high, cell_width, radius, rod_area)
         place_seed, settle_seed = _group_seeds(seed, len(groups))
-        placed = place_rods(n_placed, count, y_low, y_high, PLACEMENT_GAP_D, PLACEMENT_TRIES, rods, box, cells, place_seed)
+        directors, domain = _directors(knobs, zone, length, place_seed)
+        placed = place_rods(n_placed, count, zone, PLACEMENT_GAP_D, PLACEMENT_TRIES, directors, domain, rods, box,
+                            cells, place_seed)
         if placed < count:
-            raise RuntimeError(f"could not place group {len(groups)}: only {placed} of {count} rods fitted the pour zone")
+            raise RuntimeError(f"could not place group {len(groups)}: only {placed} of {count} rods fitted the pour "
+                               f"zone (pour_cover {knobs['pour_cover']:g}, pour_rods_per_l2 {knobs['pour_rods_per_l2']:g})")
         tops_before = _column_tops(rods, n_placed, box, length) if n_placed else np.zeros(1)
+        group_starts.append(n_placed)
         n_placed += count
-        top = rods.y[:n_placed] + rods.hy[:n_placed]
-        active = np.flatnonzero(top >= tops_before.min() - ACTIVE_DEPTH_L * length).astype(np.int64)
-        group_window = window or WINDOW_PER_ROD * active.size
+        active = _mobile_rods(knobs, rods, n_placed, tops_before, group_starts, box)
+        group_window = knobs["window"] or knobs["window_per_rod"] * active.size
+        if knobs["energy_tol_unit"] == "d":
+            tolerance = knobs["energy_tol"] * active.size
+        else:
+            tolerance = knobs["energy_tol"] * length * active.size
         attempted, accepted, drop, by_window = settle(
-            active, rods, box, cells, group_window, energy_tol * active.size, MAX_WINDOWS * group_window, settle_seed
+            active, rods, box, cells, group_window, tolerance, knobs["max_windows"] * group_window, settle_seed
         )
         attempted_total += attempted
         accepted_total += accepted
@@ -288,6 +293,7 @@ def build_pile(
             {
                 "group": len(groups),
                 "rods_poured": count,
+                "pour_zone_d": [float(v) for v in zone],
                 "moving_rods": int(active.size),
                 "window": int(group_window),
                 "attempted_moves": int(attempted),
@@ -322,12 +328,14 @@ def build_pile(
         "height_d": height,
         "n_rods": n_rods,
         "max_step_d": max_step,
-        "window": window,
-        "window_per_moving_rod": WINDOW_PER_ROD if window is None else None,
-        "energy_tol": energy_tol,
+        "window": knobs["window"] or None,
+        "window_per_moving_rod": None if knobs["window"] else knobs["window_per_rod"],
+        "energy_tol": knobs["energy_tol"],
         "group_size": group_size,
         "lattice_d": lattice or None,
         "periodic": bool(periodic),
+        "protocol": protocol_name,
+        "knobs": knobs,
         "box_width": width,
         "rod_length": length,
         "rod_diameter": diameter,
@@ -341,6 +349,47 @@ def build_pile(
         "version": __version__,
     }
     return Pile(table=table, meta=meta)
+
+
+def _pour_span(knobs, width, length):
+    """The range of x (D) where poured rods' centres are drawn: the box, or the part of the funnel within it."""
+    if knobs["pour_zone"] == "box":
+        return 0.0, width
+    centre, half = knobs["funnel_x_frac"] * width, 0.5 * knobs["funnel_width_l"] * length
+    return max(0.0, centre - half), min(width, centre + half)
+
+
+def _directors(knobs, zone, length, seed):
+    """The initial angles' domains of a pour zone for :func:`rodsim.settle.place_rods`: a
+    (rows, columns) array of directors (rad, uniform; empty for uniform angles) and (side D,
+    spread rad)."""
+    if knobs["initial_angles"] == "uniform":
+        return np.zeros((0, 0)), (1.0, 0.0)
+    side = knobs["domain_l"] * length
+    shape = (max(1, int(np.ceil((zone[3] - zone[2]) / side))), max(1, int(np.ceil((zone[1] - zone[0]) / side))))
+    directors = np.random.default_rng(seed).uniform(-0.5 * np.pi, 0.5 * np.pi, shape)
+    return directors, (side, float(np.deg2rad(knobs["domain_spread_deg"])))
+
+
+def _mobile_rods(knobs, rods, n_placed, tops_before, group_starts, box):
+    """Indices of the rods that may move while the newest group settles (see the ``mobile`` knob).
+
+    ``tops_before`` are the column tops (columns L wide) of the pile before the group was poured,
+    ``group_starts`` the index of each group's first rod.
+    """
+    rule = knobs["mobile"]
+    if rule == "all":
+        return np.arange(n_placed, dtype=np.int64)
+    if rule == "groups":
+        first = group_starts[max(0, len(group_starts) - knobs["mobile_groups"])]
+        return np.arange(first, n_placed, dtype=np.int64)
+    top = rods.y[:n_placed] + rods.hy[:n_placed]
+    depth = knobs["mobile_depth_l"] * box.length
+    if rule == "surface":
+        return np.flatnonzero(top >= tops_before.min() - depth).astype(np.int64)
+    column = np.floor(rods.x[:n_placed] / box.length).astype(np.int64)
+    column = column % tops_before.size if box.periodic else np.clip(column, 0, tops_before.size - 1)
+    return np.flatnonzero(top >= tops_before[column] - depth).astype(np.int64)
 
 
 def _progress_bar(enabled, n_rods, height):

@@ -26,8 +26,17 @@ exact for continuous positions:
   Measured while building an alpha = 10 pile of 400 rods (seed 2; every accepted move's path
   sampled every 2.5e-4 D): 4 of 71 000 accepted moves grazed, at most 1.5e-3 D deep (creeping
   by ``TRIAL_STEP_D`` instead: none of 64 000).
+* **Free rotation (optional).** With ``max_turn > 0`` the rotation is drawn in ``+-max_turn``
+  apart from the displacement, and neither is scaled down.
 * **Lattice (optional).** With ``lattice > 0`` the drawn end point is snapped to the lattice
-  node at or below it, and a move that cannot reach it is not made at all (rotation stays free).
+  node at or below it (rotation stays free). A move that cannot reach it is not made at all
+  (``LATTICE_DROP``), or (``LATTICE_LAST_NODE``, the paper's "placed at its last allowable
+  position") the rod goes to the last node of the lattice staircase to where it was stopped (each
+  of x and y cut back toward the start to a whole number of spacings) with the rotation it
+  reached, if that pose overlaps nothing (the jump of less than a spacing each way to it is not
+  followed), else the move is not made.
+* **Sticky floor (optional).** With ``floor = FLOOR_STICKY`` a rod whose lowest point is within
+  ``NEAR_D`` of the floor is not moved again, so the floor keeps the angle a rod landed at.
 * **Settling.** Moves go on until the potential energy (sum of centre heights) has dropped by
   less than ``energy_tol`` over the last ``window`` attempted moves, or ``max_attempts`` is hit.
 * **Reproducible.** The kernels seed numba's generator themselves, so a seed gives the same
@@ -82,9 +91,18 @@ UNSURE = -3  # what _estimated_blocker returns when the estimate cannot decide
 Rods = namedtuple("Rods", "x y theta cos sin hx hy")
 Rods.__doc__ = "Per-rod arrays: centre (D), angle (rad), its cosine and sine, bounding-box half extents (D)."
 
-Box = namedtuple("Box", "length diameter shape width periodic radius lattice max_step")
+Box = namedtuple("Box", "length diameter shape width periodic radius lattice max_step max_turn floor lattice_stop",
+                 defaults=(0.0, 0, 0))
 Box.__doc__ = """The pile's fixed parameters: rod length and diameter (D), shape code, box width (D),
-periodic sides, bounding radius of a rod (D), lattice spacing (D, 0 for none), longest move (D)."""
+periodic sides, bounding radius of a rod (D), lattice spacing (D, 0 for none), longest move (D),
+largest rotation drawn apart from the step (rad, 0: tied to the step), floor code
+(:data:`FLOOR_FLAT` or :data:`FLOOR_STICKY`) and lattice stop rule (:data:`LATTICE_DROP` or
+:data:`LATTICE_LAST_NODE`)."""
+
+FLOOR_FLAT = 0
+FLOOR_STICKY = 1  # a rod whose lowest point is within NEAR_D of the floor moves no more
+LATTICE_DROP = 0  # a lattice move that cannot reach its end node is not made
+LATTICE_LAST_NODE = 1  # ... or ends at the last node it reached, if that pose is free
 
 
 @no_refcount_kernel
@@ -527,17 +545,21 @@ def _draw(box):
     before :func:`_scaled_move` scales them."""
     r = box.max_step * np.sqrt(np.random.random())
     direction = -np.pi * np.random.random()
-    dtheta = (2.0 * np.random.random() - 1.0) * box.max_step / box.radius
+    if box.max_turn > 0.0:
+        dtheta = (2.0 * np.random.random() - 1.0) * box.max_turn
+    else:
+        dtheta = (2.0 * np.random.random() - 1.0) * box.max_step / box.radius
     return r, direction, dtheta
 
 
 @njit(cache=True, inline="always")
 def _scaled_move(x, y, r, direction, dtheta, box):
     """The move (dx, dy, dtheta) of a rod centred at (x, y) drawn as (r, direction, dtheta) (see
-    :func:`_draw`), scaled so that no point travels more than max_step (and snapped to the lattice)."""
+    :func:`_draw`), scaled so that no point travels more than max_step (unless the rotation is drawn
+    apart, ``max_turn > 0``: the displacement is at most max_step already), snapped to the lattice."""
     dx = r * np.cos(direction)
     dy = r * np.sin(direction)
-    scale = min(1.0, box.max_step / path_length(dx, dy, dtheta, box))
+    scale = 1.0 if box.max_turn > 0.0 else min(1.0, box.max_step / path_length(dx, dy, dtheta, box))
     dx *= scale
     dy = min(dy * scale, 0.0)
     dtheta *= scale
@@ -661,12 +683,44 @@ def _attempt_move(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates,
     t, blocker = _follow_path(i, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates, bounds, hint, hint2)
     _record_blocker(i, blocker, blockers, earlier)
     if box.lattice > 0.0 and t < 1.0:
+        if box.lattice_stop == LATTICE_LAST_NODE:
+            return _move_to_last_node(i, t, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates)
         t = 0.0
     if t <= 0.0:
         return False, 0.0
     y_before = rods.y[i]
     commit_move(i, t, dx, dy, dtheta, rods, box, cells)
     return True, y_before - rods.y[i]
+
+
+@no_refcount_kernel
+def _move_to_last_node(i, t, dx, dy, dtheta, rods, box, cells, cell_scratch, candidates):
+    """Move rod ``i`` (on a lattice node), stopped at fraction ``t`` of its path (dx, dy, dtheta),
+    to the last node it reached: each of x and y cut back toward the start to whole lattice
+    spacings, the rotation the one reached, if that pose overlaps nothing.
+
+    Returns
+    -------
+    (bool, float)
+        Whether the rod moved, and the height its centre lost (D), as :func:`attempt_move`.
+    """
+    a = box.lattice
+    x0, y0 = rods.x[i], rods.y[i]
+    kx = np.trunc(t * np.round(dx / a))  # whole spacings reached, toward the start
+    ky = np.trunc(t * np.round(dy / a))
+    turn = t * dtheta
+    if kx == 0.0 and ky == 0.0 and turn == 0.0:
+        return False, 0.0
+    x = x0 if kx == 0.0 else (np.round(x0 / a) + kx) * a
+    y = y0 if ky == 0.0 else (np.round(y0 / a) + ky) * a
+    c = np.cos(rods.theta[i] + turn)
+    s = np.sin(rods.theta[i] + turn)
+    hx, hy = half_extents_cs(c, s, box.length, box.diameter, box.shape)
+    n_cand = gather_candidates(i, x, y, hx, hy, rods, box, cells, cell_scratch, candidates)
+    if _first_overlap((x, y, c, s, hx, hy), x, candidates, n_cand, rods, box) != NO_OVERLAP:
+        return False, 0.0
+    commit_move(i, 1.0, x - x0, y - y0, turn, rods, box, cells)
+    return True, y0 - rods.y[i]
 
 
 @njit(cache=True, inline="always")
@@ -730,6 +784,9 @@ def _settle_moves(active, rods, box, cells, window, energy_tol, max_attempts, ce
         history[slot] = drop_total
         slot = slot + 1 if slot + 1 < window else 0
         i = active[np.random.randint(n_active)]
+        if box.floor == FLOOR_STICKY and rods.y[i] - rods.hy[i] < NEAR_D:  # stuck where it landed
+            attempted += 1
+            continue
         r, direction, dtheta = _draw(box)
         blocker = _estimated_blocker(i, r, direction, dtheta, blockers[i], earlier[i], rods, box)
         if blocker == UNSURE or blocker == NO_OVERLAP:
@@ -746,12 +803,14 @@ def _settle_moves(active, rods, box, cells, window, energy_tol, max_attempts, ce
 
 
 @njit(cache=True)
-def place_rods(first, count, y_low, y_high, min_gap, max_tries, rods, box, cells, seed):
+def place_rods(first, count, zone, min_gap, max_tries, directors, domain, rods, box, cells, seed):
     """Place rods ``first .. first + count - 1`` at random, overlapping nothing.
 
-    Centres are drawn uniformly in x across the box and in y between ``y_low`` and ``y_high``,
-    angles uniformly; a draw is kept when it clears the floor, the walls and every rod already
-    in the cell list by at least ``min_gap``, and then joins the list.
+    Centres are drawn uniformly in the pour zone ``zone`` = (x_low, x_high, y_low, y_high), and
+    angles uniformly, or (``directors`` not empty) within ``+-domain[1]`` (rad) of the director
+    ``directors[row, col]`` of the square domain of side ``domain[0]`` (D) counted from the
+    zone's lower left corner that holds the centre. A draw is kept when it clears the floor, the
+    walls and every rod already in the cell list by at least ``min_gap``, and then joins the list.
 
     Returns
     -------
@@ -761,18 +820,30 @@ def place_rods(first, count, y_low, y_high, min_gap, max_tries, rods, box, cells
     np.random.seed(seed)
     cell_scratch = np.empty(cells.counts.size, dtype=np.int64)
     candidates = np.empty(rods.x.size, dtype=np.int64)
-    return _place_rods(first, count, y_low, y_high, min_gap, max_tries, rods, box, cells, cell_scratch, candidates)
+    return _place_rods(first, count, zone, min_gap, max_tries, directors, domain, rods, box, cells, cell_scratch,
+                       candidates)
+
+
+@njit(cache=True, inline="always")
+def _initial_angle(x, y, zone, directors, domain):
+    """The angle of a rod placed at (x, y) (see :func:`place_rods`), one random draw."""
+    if directors.shape[0] == 0:
+        return np.pi * np.random.random() - 0.5 * np.pi
+    row = min(int((y - zone[2]) / domain[0]), directors.shape[0] - 1)
+    col = min(int((x - zone[0]) / domain[0]), directors.shape[1] - 1)
+    return directors[row, col] + domain[1] * (2.0 * np.random.random() - 1.0)
 
 
 @no_refcount_kernel
-def _place_rods(first, count, y_low, y_high, min_gap, max_tries, rods, box, cells, cell_scratch, candidates):
+def _place_rods(first, count, zone, min_gap, max_tries, directors, domain, rods, box, cells, cell_scratch, candidates):
     """The placement loop of :func:`place_rods`, given its scratch arrays (numba's generator already seeded)."""
+    x_low, x_high, y_low, y_high = zone
     for i in range(first, first + count):
         placed = False
         for _ in range(max_tries):
-            x = box.width * np.random.random()
+            x = x_low + (x_high - x_low) * np.random.random()
             y = y_low + (y_high - y_low) * np.random.random()
-            theta = np.pi * np.random.random() - 0.5 * np.pi
+            theta = _initial_angle(x, y, zone, directors, domain)
             if box.lattice > 0.0:
                 x = np.round(x / box.lattice) * box.lattice
                 y = np.round(y / box.lattice) * box.lattice

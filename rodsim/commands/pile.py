@@ -2,6 +2,8 @@
 
 import argparse
 
+from rodsim.protocol import KNOBS, PRESETS, knob_fields
+
 DESCRIPTION = """\
 Build a two-dimensional pile of rods of aspect ratio ALPHA (diameter 1 D, length ALPHA D) the way
 Stokely, Diacou & Franklin (2003) simulated theirs: groups of rods are placed at random above the
@@ -17,6 +19,12 @@ Writes two files:
                wall time, per-group settling figures and the package version
 
 The same parameters and --seed give the same pile, bit for bit.
+
+How the pile is made (pour, which rods move, when a group has settled, lattice, rotation, floor)
+is a set of protocol knobs: --protocol picks a preset (project: this simulator's defaults; paper:
+the simulation as the paper describes it; experiment: a dense pour of aligned rods, as the paper's
+experiment made its piles), and each knob's own option overrides the preset's value. pile.json
+records the preset and every knob (docs/protocols.md).
 """
 
 EPILOG = """\
@@ -24,6 +32,8 @@ examples:
   rodsim pile --alpha 12 --seed 1 --out pile.csv
   rodsim pile --alpha 12 --width-d 336 --rods 2000 --out paper_cell.csv
   rodsim pile --alpha 100 --shape spherocylinder --periodic --out sc100.csv
+  rodsim pile --alpha 10 --protocol paper --rods 400 --out paper10.csv
+  rodsim pile --alpha 12 --protocol experiment --pour-zone funnel --funnel-width-l 3 --out heap.csv
 """
 
 
@@ -41,8 +51,8 @@ def add_parser(subparsers):
 
 # argparse destination -> keyword of rodsim.pile.build_pile, for every option add_pile_options adds
 PILE_OPTIONS = {"shape": "shape", "width_d": "width_d", "height_d": "height_d", "rods": "n_rods",
-                "max_step_d": "max_step_d", "window": "window", "energy_tol": "energy_tol",
-                "group_size": "group_size", "lattice_d": "lattice_d", "periodic": "periodic"}
+                "periodic": "periodic"}
+PILE_OPTIONS.update({"protocol": "protocol", **{knob: knob for knob in KNOBS}})
 
 
 def add_pile_options(parser_or_group, defaults_for_sweep=False):
@@ -61,19 +71,21 @@ def add_pile_options(parser_or_group, defaults_for_sweep=False):
     add("--height-d", type=float, default=None, metavar="H",
         help="stop when the pile is this high across the box, in D (default 7 L unless --rods)")
     add("--rods", type=int, default=None, metavar="N", help="stop after pouring N rods")
-    add("--max-step-d", type=float, default=None, metavar="S",
-        help="longest distance a point of a rod travels in one move, in D (default L/6)")
-    add("--window", type=int, default=None, metavar="MOVES",
-        help="energy window in attempted moves (default 10 per rod that can still move)")
-    add("--energy-tol", type=float, default=default(1e-3), metavar="D",
-        help="settled when the centre heights fell by less than this per moving rod over the "
-             "window, in D (default 0.001)")
-    add("--group-size", type=int, default=None, metavar="N",
-        help="rods poured per group (default 5 per rod length of box width)")
-    add("--lattice-d", type=float, default=None, metavar="A",
-        help="snap centres to a lattice of this spacing in D, as in the paper (default continuous)")
     add("--periodic", action="store_true", default=default(False),
         help="periodic side boundaries instead of walls")
+    add_protocol_options(parser_or_group)
+
+
+def add_protocol_options(parser_or_group):
+    """Add ``--protocol`` and one option per protocol knob (default None: the preset's value)."""
+    add = parser_or_group.add_argument
+    add("--protocol", choices=tuple(PRESETS), default=None,
+        help="preset of the protocol knobs below (default project); a knob given overrides it")
+    for spec in knob_fields():
+        meta = spec.metadata
+        project = "" if spec.default is None else f" (project: {spec.default})"
+        add("--" + spec.name.replace("_", "-"), type=meta["kind"], choices=meta["choices"], default=None,
+            metavar=None if meta["choices"] else {int: "N", float: "X"}[meta["kind"]], help=meta["help"] + project)
 
 
 def pile_options(args):
