@@ -41,8 +41,18 @@ from rodsim.files import write_json
 from rodsim.geometry import bounding_radius, shape_code
 from rodsim.protocol import resolve_protocol
 from rodsim.rodtable import normalize_angle_deg, write_rod_table
-from rodsim.settle import (FLOOR_FLAT, FLOOR_STICKY, LATTICE_DROP, LATTICE_LAST_NODE, NEAR_D, Box, Rods,
-                           place_rods, set_pose, settle)
+from rodsim.settle import (
+    FLOOR_FLAT,
+    FLOOR_STICKY,
+    LATTICE_DROP,
+    LATTICE_LAST_NODE,
+    NEAR_D,
+    Box,
+    Rods,
+    place_rods,
+    set_pose,
+    settle,
+)
 
 FLOOR_CODES = {"flat": FLOOR_FLAT, "sticky": FLOOR_STICKY}
 LATTICE_STOP_CODES = {"drop": LATTICE_DROP, "last_node": LATTICE_LAST_NODE}

@@ -83,6 +83,10 @@ def test_funnel_pour_makes_a_heap_whose_surface_slopes():
     across = build_pile(12, 2, width_d=width, n_rods=240, mobile="column")
     top_across = across.table.y + 6 * np.abs(np.sin(np.deg2rad(across.table.angle_deg))) + 0.5
     assert tops.max() > 1.7 * top_across.max()  # poured across the box: 37 D at most
+    # on a heap the lowest column top stays near the floor: surface lets every rod move, column the top layer
+    surface = build_pile(12, 2, width_d=width, n_rods=240, pour_zone="funnel", funnel_width_l=2.0)
+    last = [p.meta["groups"][-1] for p in (pile, surface)]
+    assert last[1]["moving_rods"] == 240 and last[0]["moving_rods"] < 0.6 * 240  # 107
 
 
 def test_fixed_energy_window_is_used_and_recorded():
