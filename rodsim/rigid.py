@@ -50,7 +50,6 @@ from rodsim.geometry import (
     shape_code,
 )
 from rodsim.pile import (
-    ACTIVE_DEPTH_L,
     PLACEMENT_GAP_D,
     PLACEMENT_TRIES,
     Pile,
@@ -65,7 +64,12 @@ from rodsim.pile import (
     pour_zone,
 )
 from rodsim.rodtable import normalize_angle_deg
+from rodsim.protocol import PRESETS
 from rodsim.settle import Box, Rods, place_rods, set_pose
+
+PROJECT_POUR = PRESETS["project"].as_dict()
+"""The Monte Carlo's default protocol: its pour (zone, cover, density) is this engine's too."""
+ACTIVE_DEPTH_L = PROJECT_POUR["mobile_depth_l"]
 
 TIME_STEP = 0.01  # sqrt(D/g): a rod falling from the top of a 100 D pour moves 0.14 D a step, a seventh of its width
 ITERATIONS = 20  # solver iterations a step (chipmunk's default 10), for stiff contacts under a pile 7 L high
@@ -311,13 +315,14 @@ def build_rigid_pile(
         if n_placed + count > rods.x.size:
             rods = _grow(rods, 2 * (n_placed + count))
         pile_top = float((rods.y[:n_placed] + rods.hy[:n_placed]).max(initial=0.0))
-        y_low, y_high = pour_zone(pile_top, count, box)
+        zone = pour_zone(pile_top, count, box, PROJECT_POUR)
+        y_low, y_high = zone[2], zone[3]
         place_seed, _ = _group_seeds(seed, len(groups))
         if initial_angles == "uniform":
             cells = make_cells(rods.x, rods.y, rods.hx, rods.hy, n_placed, width, y_high, _cell_width(box), radius,
                                _rod_area(box))
-            placed = place_rods(n_placed, count, y_low, y_high, PLACEMENT_GAP_D, PLACEMENT_TRIES, rods, box, cells,
-                                place_seed)
+            placed = place_rods(n_placed, count, zone, PLACEMENT_GAP_D, PLACEMENT_TRIES, np.zeros((0, 0)), (1.0, 0.0),
+                                rods, box, cells, place_seed)
         else:
             placed = _place_aligned(n_placed, count, y_low, y_high, domain_rods, rods, box, place_seed)
         if placed < count:

@@ -20,7 +20,6 @@ so the settings differ by the knob and not by the draw. The baseline piles are t
 rows (knob ``baseline``, value the preset's name).
 """
 
-import inspect
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,6 +31,7 @@ from rodsim.errors import InputError
 from rodsim.files import write_json
 from rodsim.sweep import (
     DEFAULT_MEASURE,
+    builder_keywords,
     kept_root_seed,
     plan_sweep,
     run_pile_tasks,
@@ -93,21 +93,19 @@ def check_knobs(knobs, options):
     InputError
         Naming ``--vary`` and the knob.
     """
-    from rodsim.pile import build_pile
-
-    parameters = inspect.signature(build_pile).parameters
-    takes_any = any(p.kind is inspect.Parameter.VAR_KEYWORD for p in parameters.values())
     if not knobs:
         raise InputError("--vary: give at least one KNOB=V1,V2")
     for knob, values in knobs.items():
-        if knob in ("alpha", "seed", "progress") or not (takes_any or knob in parameters):
-            raise InputError(f"--vary {knob}: not a keyword of build_pile")
         if knob in options:
             raise InputError(f"--vary {knob}: also fixed for every pile ({knob}={options[knob]!r})")
         if not values or len(set(map(repr, values))) != len(values):
             raise InputError(f"--vary {knob}: give distinct values, got {list(values)}")
+        for value in values:
+            setting = {**options, knob: value}
+            if knob not in builder_keywords(setting):
+                raise InputError(f"--vary {knob}: not a keyword of build_pile (or of the engine's builder)")
     for keyword in options:
-        if not (takes_any or keyword in parameters):
+        if keyword not in builder_keywords(options):
             raise InputError(f"{keyword}: not a keyword of build_pile (the preset or a pile option)")
 
 

@@ -150,6 +150,34 @@ def finished_row(task):
     return done["row"]
 
 
+ENGINES = {"monte-carlo": "rodsim.pile:build_pile", "rigid": "rodsim.rigid:build_rigid_pile"}
+"""The pile builders by engine name (``engine`` among a sweep's pile options; default monte-carlo)."""
+
+
+def pile_builder(options):
+    """The builder of the engine that ``options`` name, and the options it takes (``engine`` removed)."""
+    options = dict(options)
+    engine = options.pop("engine", "monte-carlo")
+    if engine not in ENGINES:
+        raise InputError(f"engine: expected one of {', '.join(ENGINES)}, got {engine!r}")
+    return resolve_function(ENGINES[engine], "engine"), options
+
+
+def builder_keywords(options):
+    """The keywords (besides alpha, seed and progress) that the builder of ``options``' engine
+    takes: its named parameters, and for the Monte Carlo its protocol knobs."""
+    import inspect
+
+    from rodsim.protocol import KNOBS
+
+    builder, _ = pile_builder(options)
+    named = {name for name, p in inspect.signature(builder).parameters.items()
+             if p.kind is not inspect.Parameter.VAR_KEYWORD}
+    knobs = set(KNOBS) if any(p.kind is inspect.Parameter.VAR_KEYWORD
+                              for p in inspect.signature(builder).parameters.values()) else set()
+    return (named | knobs | {"engine"}) - {"alpha", "seed", "progress"}
+
+
 def build_and_measure(task):
     """Build one pile, write it and its measures, then its ``done.json`` marker, and return its row.
 
@@ -162,13 +190,14 @@ def build_and_measure(task):
         ``alpha, pile, seed, status, build_time_s, measure_time_s`` and the pile's scalar
         measures (``scalars`` of what the measuring step returns).
     """
-    from rodsim.pile import build_pile, write_pile
+    from rodsim.pile import write_pile
 
     measure = resolve_function(task.measure, "--measure")
+    build_pile, pile_options = pile_builder(task.pile_options)
     pile_dir = Path(task.pile_dir)
     (pile_dir / DONE_FILE).unlink(missing_ok=True)
     start_s = time.perf_counter()
-    pile = build_pile(task.alpha, task.seed, **task.pile_options)
+    pile = build_pile(task.alpha, task.seed, **pile_options)
     build_time_s = time.perf_counter() - start_s
     write_pile(pile, pile_dir / PILE_FILE)
     start_s = time.perf_counter()

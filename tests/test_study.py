@@ -153,3 +153,22 @@ def test_command_line_runs_a_study_and_parses_knobs(tmp_path, capsys):
     with pytest.raises(SystemExit) as exit_info:
         rodsim_main(["study", "--vary", "window=5", "--vary", "window=6", "--alpha", "2", "--out", str(tmp_path / "b")])
     assert exit_info.value.code == 2 and "given twice" in capsys.readouterr().err
+
+
+def test_friction_is_a_knob_of_a_study_on_the_rigid_engine(tmp_path):
+    """The engine is a pile option like the others: a study of the rigid engine varies its friction,
+    and each pile's JSON records the engine and the friction it was built with."""
+    pytest.importorskip("pymunk")
+    run_study(tmp_path, {"friction": [0.2, 1.0]}, [5.0], 1, 3,
+              base_options={"engine": "rigid", "n_rods": 12, "width_d": 30.0}, progress=False)
+    frictions = {}
+    for meta_path in tmp_path.glob("*/*/*/pile.json"):
+        meta = json.loads(meta_path.read_text())
+        assert meta["engine"] == "rigid"
+        frictions[meta_path.parts[-4]] = meta["friction"]
+    assert sorted(frictions.values()) == [0.2, 0.5, 1.0]  # the baseline keeps build_rigid_pile's default
+
+
+def test_a_knob_the_engine_does_not_take_is_refused(tmp_path):
+    with pytest.raises(InputError, match="--vary friction: not a keyword"):
+        run_study(tmp_path, {"friction": [0.2]}, [5.0], 1, 0, base_options=TINY, progress=False)
