@@ -4,8 +4,12 @@
 (:mod:`rodvision.pile_region`), detects the rods inside it (:func:`rodvision.detect.detect_rods`,
 which also calibrates the rod diameter and length unless they are given), adds the pile
 columns through the photo's :class:`~rodsim.frame.ImageFrame` (origin at the floor at the left
-wall, y up, in calibrated diameters D) and measures the pile
-(:func:`rodvision.measures.measure_pile`).
+wall, y up, in calibrated diameters D; where the photo shows no left wall or no floor, its left
+or bottom edge: a photo inside the pile is a window of it, origin at its lower-left corner) and
+measures the pile (:func:`rodvision.measures.measure_pile`; the box width is the photo's where
+it shows no walls, so the measures that need walls or floor are relative to the window, as the
+summary's ``x_from``, ``y_from`` and ``box_width_from`` say). The camera rotation comes from the
+walls and floor seen (0 with none seen, ``rotation_found`` false), or is given.
 
 :func:`analyze_batch` does that for many photos (serially, or on Dask through
 :func:`rodsim.tasks.map_tasks`) and writes, per photo ``P`` in the output folder,
@@ -81,7 +85,7 @@ def _checked_size_px(value, name):
     return None if value is None else float(value)
 
 
-def analyze_photo(path, *, diameter_px=None, length_px=None):
+def analyze_photo(path, *, diameter_px=None, length_px=None, rotation_deg=None):
     """Find the rods in one photo and measure the pile.
 
     Parameters
@@ -90,6 +94,9 @@ def analyze_photo(path, *, diameter_px=None, length_px=None):
         A PNG, JPEG or TIFF photo of a backlit pile.
     diameter_px, length_px : float, optional
         Rod diameter and length in pixels; each one not given is calibrated from the photo.
+    rotation_deg : float, optional
+        Camera rotation (the pile appears turned counter-clockwise by it); overrides the one
+        the walls and floor show (0 when they are not in the photo).
 
     Returns
     -------
@@ -98,17 +105,19 @@ def analyze_photo(path, *, diameter_px=None, length_px=None):
     Raises
     ------
     InputError
-        The file is not a readable photo, a size is not a positive number, or no rods are found;
-        the message names the file or the parameter.
+        The file is not a readable photo, a size is not a positive number, the rotation is not
+        a number of degrees within 45, or no rods are found; the message names the file or the
+        parameter.
     """
     from rodvision.imageio import load_photo
-    from rodvision.pile_region import find_cell, find_pile_region
+    from rodvision.pile_region import check_rotation_deg, find_cell, find_pile_region
 
     diameter_px = _checked_size_px(diameter_px, "diameter_px")
     length_px = _checked_size_px(length_px, "length_px")
+    check_rotation_deg(rotation_deg)
     photo = load_photo(path, dtype=np.float32)  # the cell, the detector and the overlay work in float32
     with _errors_naming(photo.path):
-        cell = find_cell(photo.image)
+        cell = find_cell(photo.image, rotation_deg=rotation_deg)
         interior = cell.interior_mask()  # for the detector and the pile region
         detection = _detect_in_cell(photo.image, cell, interior, diameter_px, length_px)
         if len(detection.rods) == 0:
@@ -143,8 +152,10 @@ def _errors_naming(path):
         raise InputError(f"{path}: {message.removeprefix('image: ')}") from None
 
 
-def detect_in_photo(image, *, diameter_px=None, length_px=None):
+def detect_in_photo(image, *, diameter_px=None, length_px=None, rotation_deg=None):
     """The detection step of :func:`analyze_photo`: find the cell, then the rods inside it.
+
+    ``rotation_deg``, if given, overrides the camera rotation that the cell's edges show.
 
     The detector sees the photo with the outside of the cell mirrored in from the inside
     (:func:`rodvision.pile_region.mirror_outside_cell`), so that the edges of the wall and floor
@@ -156,7 +167,7 @@ def detect_in_photo(image, *, diameter_px=None, length_px=None):
     """
     from rodvision.pile_region import find_cell
 
-    cell = find_cell(image)
+    cell = find_cell(image, rotation_deg=rotation_deg)
     return cell, _detect_in_cell(image, cell, cell.interior_mask(), diameter_px, length_px)
 
 
@@ -196,7 +207,13 @@ def _plain(value):
 
 
 def summary_row(analysis):
-    """One summary row (a flat dict) for a photo: calibration, cell, rod count and measures."""
+    """One summary row (a flat dict) for a photo: calibration, cell, rod count and measures.
+
+    The cell's columns (:meth:`rodvision.pile_region.PileRegion.to_dict`) include
+    ``rotation_deg``, ``rotation_found`` (false when no wall or floor showed it, then it is 0 or
+    the one given), ``rotation_source``, which edges were found, and ``x_from``, ``y_from``,
+    ``box_width_from`` (the walls and floor, or the photo's edges: a window of the pile).
+    """
     cell = analysis.region.cell
     info = analysis.photo_info
     row = {
@@ -249,14 +266,14 @@ def write_photo_outputs(analysis, out_dir):
     return paths
 
 
-def _analyze_and_write(path, out_dir, diameter_px, length_px):
+def _analyze_and_write(path, out_dir, diameter_px, length_px, rotation_deg):
     """The batch task for one photo: analyse, write its files, return its summary row.
 
     On any failure the photo's output files (stale ones included) are removed before the error
     goes on, so the folder never holds results that this run did not produce.
     """
     try:
-        analysis = analyze_photo(path, diameter_px=diameter_px, length_px=length_px)
+        analysis = analyze_photo(path, diameter_px=diameter_px, length_px=length_px, rotation_deg=rotation_deg)
         write_photo_outputs(analysis, out_dir)
         return summary_row(analysis)
     except BaseException:
@@ -326,7 +343,8 @@ def _json_ready(value):
     return value
 
 
-def analyze_batch(paths, out_dir, *, diameter_px=None, length_px=None, jobs=1, scheduler=None, progress=True, on_failure=None):
+def analyze_batch(paths, out_dir, *, diameter_px=None, length_px=None, rotation_deg=None, jobs=1, scheduler=None, progress=True,
+                  on_failure=None):
     """Analyse many photos and write their files and the batch summary.
 
     Parameters
@@ -337,6 +355,8 @@ def analyze_batch(paths, out_dir, *, diameter_px=None, length_px=None, jobs=1, s
         Output folder (created if needed).
     diameter_px, length_px : float, optional
         Override the calibration for every photo.
+    rotation_deg : float, optional
+        Override the camera rotation for every photo.
     jobs : int
         Worker processes (1: serial, in this process).
     scheduler : str, optional
@@ -353,19 +373,23 @@ def analyze_batch(paths, out_dir, *, diameter_px=None, length_px=None, jobs=1, s
     Raises
     ------
     InputError
-        No photos, clashing output names, an output folder that is a file, a bad size or a bad
-        ``jobs`` / scheduler.
+        No photos, clashing output names, an output folder that is a file, a bad size or
+        rotation, or a bad ``jobs`` / scheduler.
     """
     from rodsim.tasks import map_tasks
+    from rodvision.pile_region import check_rotation_deg
 
     paths = expand_photo_paths(paths)
     diameter_px = _checked_size_px(diameter_px, "diameter_px")
     length_px = _checked_size_px(length_px, "length_px")
+    check_rotation_deg(rotation_deg)
+    rotation_deg = None if rotation_deg is None else float(rotation_deg)
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
         raise InputError(f"{out_dir}: the output folder is an existing file")
     out_dir.mkdir(parents=True, exist_ok=True)
-    task = functools.partial(_analyze_and_write, out_dir=out_dir, diameter_px=diameter_px, length_px=length_px)
+    task = functools.partial(_analyze_and_write, out_dir=out_dir, diameter_px=diameter_px, length_px=length_px,
+                             rotation_deg=rotation_deg)
     rows_by_path, failures_by_path = {}, {}
     for path, row, error in map_tasks(task, paths, jobs=jobs, scheduler=scheduler, desc="photos", progress=progress):
         if error is None:
@@ -380,7 +404,8 @@ def analyze_batch(paths, out_dir, *, diameter_px=None, length_px=None, jobs=1, s
         rows=[rows_by_path[path] for path in paths],
         failures=[failures_by_path[path] for path in paths if path in failures_by_path],
     )
-    settings = {"diameter_px": diameter_px, "length_px": length_px, "jobs": jobs, "scheduler": scheduler}
+    settings = {"diameter_px": diameter_px, "length_px": length_px, "rotation_deg": rotation_deg, "jobs": jobs,
+                "scheduler": scheduler}
     _write_summary(out_dir, summary, settings)
     return summary
 

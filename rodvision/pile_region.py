@@ -1,19 +1,45 @@
 """Find the cell and the pile in a photo: side walls, floor, free surface, and the pixel map.
 
-The cell's walls and floor show as dark bands (opaque plate edges, or the bands the renderer
-draws): whole columns, or whole rows, that stay dark. Rods never do, because the light passes
-through their axial line and through the gaps between them. So a band is found on a profile of
-the image's 95th percentile along each column (walls) or each row (floor): the band is where
-that profile falls below half way between its dark and its bright level, and its inner edge is
-where the profile crosses that level (linear interpolation: sub-pixel for a blurred step). The
-left wall is the left-most band in the left half, the right wall the right-most in the right
-half and the floor the lowest in the bottom half; a side with no band is taken at the image edge
-and reported as not found.
+The cell's walls and floor show as bands darker than the background (opaque plate edges, or
+the bands the renderer draws), or brighter in a front-lit photo: whole columns, or whole rows,
+that stay dark. Rods never do, because the light passes through their axial line and through
+the gaps between them. A band is looked for in strips (rows for the walls, columns for the
+floor) on a profile of the strip's 95th percentile along each column (walls) or each row
+(floor): the band is where that profile falls below half way between its dark and its bright
+level, and its inner edge is where the profile crosses that level (linear interpolation:
+sub-pixel for a blurred step). In each strip the left wall is the left-most band in the left
+half, the right wall the right-most in the right half and the floor the lowest in the bottom
+half.
 
-A turned camera tilts the walls and the floor. So each edge is also found in strips (rows for
-the walls, columns for the floor) and a straight line is fitted through the strips' edge
-points: the walls' slope dx/dy and the floor's slope -dy/dx are each tan(rotation). If the
-cell leans, the photo is turned level by that angle and the edges are measured again there.
+An edge is reported only where the photo shows one, a long straight band edge, distinct from
+rods (they are much shorter and lie at any angle). Each of the left wall, right wall and floor
+is found, or not, on its own, when the edge points of its strips lie on one line that
+
+- leans by at most :data:`MAX_ROTATION_DEG` from the image axes (the camera is nearly level;
+  rods lie at any angle);
+- holds, within :data:`EDGE_TOLERANCE_PX`, points that span at least :data:`MIN_SPAN_FRACTION`
+  of the image height (walls) or of the width between the walls (floor): a wall crosses the
+  whole photo, a rod of L = 60 D spans 300 px at 5 px/D, half of a 600 px side (0.7 leaves
+  room for a wall that leaves the frame at a corner of a turned photo);
+- holds a point in at least :data:`MIN_COVER_FRACTION` of the strips along that span, and in
+  :data:`MIN_EDGE_POINTS` strips at least: a wall is dark all along, aligned rods line up only
+  piecewise.
+
+Bright bands (a front-lit photo) are looked for too when the dark ones do not show all
+three edges, and kept when they show more. A side that is not found is taken at the image edge.
+
+The camera rotation comes from the edges found, and only from them (never from the rods): the
+walls' slope dx/dy and the floor's slope -dy/dx, of lines fitted through their strips' edge
+points, are each tan(rotation), and their mean is taken. With no edge found it is 0 and
+reported as not found (:attr:`Cell.rotation_source` ``"none"``); a rotation given by the caller
+overrides it. If the cell leans, the photo is turned level by that angle and the edges are
+measured again there.
+
+A photo that shows no wall and no floor (a crop inside the pile) is a window of the pile: the
+pile region is the whole photo, and pile coordinates have their origin at the photo's lower-left
+corner, x to the right along its bottom edge, y up; the box width is the photo's width. With
+only some edges in view, each coordinate that misses its edge is taken from the photo's edge in
+the same way.
 
 The free surface is the top envelope of the rods: in each column between the walls, the highest
 pixel that belongs to a rod (the photo, freed of its illumination and smoothed over half a
@@ -41,7 +67,25 @@ ROD_DARKNESS = 0.75
 
 
 STRIP_PX = 64
-"""Height (walls) or width (floor) of the strips in which the edges are found again, in pixels."""
+"""Most height (walls) or width (floor) of the strips in which the edges are found, in pixels."""
+MIN_STRIPS = 6
+"""A strip is at most this fraction of the side it cuts, so that a small photo gives enough points."""
+MIN_STRIP_PX = 8
+"""Least strip, in pixels: its percentile profile must still see past the noise."""
+MAX_ROTATION_DEG = 10.0
+"""A wall or the floor leans by at most this from the image axes: the camera is nearly level, rods lie any way."""
+EDGE_TOLERANCE_PX = 3.0
+"""Edge points of one straight band lie this close to its line (a tilted band's strips scatter by 2 px); rods' by D or more."""
+MIN_SPAN_FRACTION = 0.7
+"""A wall's points span this fraction of the image height, the floor's of the width between the walls: longer than rods."""
+MIN_COVER_FRACTION = 0.9
+"""Of the strips along that span, this fraction holds a point: a wall is dark all along, aligned rods only piecewise."""
+FIT_TOLERANCE_PX = 1.0
+"""An edge point this close to the fitted line is never an outlier: sub-pixel edges on a level photo."""
+MIN_EDGE_POINTS = 4
+"""An edge is a line through at least this many strips' points: three rod edges fall in line by chance too often."""
+MAX_GIVEN_ROTATION_DEG = 45.0
+"""A camera rotation given by the caller is at most this: beyond it the walls and the floor swap roles."""
 MIN_ROTATION_DEG = 0.02
 """A smaller tilt is not turned out before the edges are measured (it moves them < 0.2 px per 600 px)."""
 MASK_BLOCK_ROWS = 64
@@ -56,15 +100,22 @@ class Cell:
     ----------
     origin_x_px, origin_y_px : float
         Pixel position of the floor at the left wall (origin at the centre of the top-left
-        pixel, y down).
+        pixel, y down); where a wall or the floor is not seen, the photo's left or bottom edge
+        stands in for it (with neither seen: the photo's lower-left corner, -0.5, rows - 0.5).
     width_px : float
-        Distance between the walls, in pixels.
+        Distance between the walls, in pixels (to the photo's edge for a wall not seen).
     rotation_deg : float
         Camera rotation: the cell appears turned counter-clockwise by this angle, as seen.
+        0 when it was neither found nor given.
     shape_px : tuple of int
         Image (rows, columns).
     found : dict
-        ``left_wall``, ``right_wall``, ``floor``: whether each was seen (else it is the image edge).
+        ``left_wall``, ``right_wall``, ``floor``: whether each was seen (else it is the image
+        edge: with none seen the cell is the whole photo, origin at its lower-left corner).
+    rotation_source : {"walls", "given", "none"}
+        Where the rotation came from: the edges found, the caller, or nowhere (then it is 0).
+    polarity : {"dark", "bright", "none"}
+        Whether the edges found are of bands darker or brighter (front-lit) than the background.
     """
 
     origin_x_px: float
@@ -73,6 +124,18 @@ class Cell:
     rotation_deg: float
     shape_px: tuple
     found: dict
+    rotation_source: str = "given"
+    polarity: str = "dark"
+
+    @property
+    def rotation_found(self):
+        """True when the rotation was measured on walls or floor seen in the photo."""
+        return self.rotation_source == "walls"
+
+    @property
+    def is_window(self):
+        """True when no wall and no floor is seen: the photo is a window inside the pile."""
+        return not any(self.found.values())
 
     def frame(self, px_per_d=1.0):
         """The :class:`~rodsim.frame.ImageFrame` of the cell at a scale (default: pile units of pixels)."""
@@ -153,7 +216,13 @@ class PileRegion:
             "cell_origin_y_px": cell.origin_y_px,
             "cell_width_px": cell.width_px,
             "rotation_deg": cell.rotation_deg,
+            "rotation_found": cell.rotation_found,
+            "rotation_source": cell.rotation_source,
             **{f"{name}_found": value for name, value in cell.found.items()},
+            # the measures that need the walls or the floor are relative to the photo without them
+            "x_from": "left_wall" if cell.found["left_wall"] else "photo_edge",
+            "y_from": "floor" if cell.found["floor"] else "photo_edge",
+            "box_width_from": "walls" if cell.found["left_wall"] and cell.found["right_wall"] else "photo",
         }
 
 
@@ -245,97 +314,250 @@ def _band_edges(profile):
     return first_edge, last_edge
 
 
-def _strip_edges(image, axis, first, last):
+def _strip_px(extent):
+    """Strip size for a side of ``extent`` pixels: :data:`STRIP_PX` at most, a
+    :data:`MIN_STRIPS`-th of the side on small photos, :data:`MIN_STRIP_PX` at least."""
+    return int(np.clip(int(extent) // MIN_STRIPS, MIN_STRIP_PX, STRIP_PX))
+
+
+def _strip_edges(image, axis, first, last, strip_px, seen=None):
     """Edge points of the bands in strips across ``image``.
 
-    For ``axis=0`` the strips are bands of rows (from row ``first`` to ``last``) and the edges
-    are the walls' (returned as lists of (row, column) for the first-side and last-side band);
-    for ``axis=1`` the strips are bands of columns and the edge is the floor's (last side).
+    For ``axis=0`` the strips are bands of ``strip_px`` rows (from row ``first`` to ``last``) and
+    the edges are the walls' (returned as lists of (row, column) for the first-side and
+    last-side band); for ``axis=1`` the strips are bands of columns and the edge is the floor's
+    (last side). ``seen`` (boolean image, optional) marks the pixels the camera saw: an edge
+    with unseen pixels within :data:`EDGE_TOLERANCE_PX` of it in its strip is dropped.
     """
     first_points, last_points = [], []
-    for start in range(int(first), int(last) + 1 - STRIP_PX // 2, STRIP_PX):
-        stop = min(start + STRIP_PX, int(last) + 1)
+    for start in range(int(first), int(last) + 1 - strip_px // 2, strip_px):
+        stop = min(start + strip_px, int(last) + 1)
         block = image[start:stop] if axis == 0 else image[:, start:stop]
         centre = 0.5 * (start + stop - 1)
-        first_edge, last_edge = _band_edges(_profile(block, axis))
-        if first_edge is not None:
-            first_points.append((centre, first_edge))
-        if last_edge is not None:
-            last_points.append((centre, last_edge))
+        for edge, points in zip(_band_edges(_profile(block, axis)), (first_points, last_points)):
+            if edge is not None and (seen is None or _all_seen(seen, axis, start, stop, edge)):
+                points.append((centre, edge))
     return first_points, last_points
 
 
-def _level_cell_edges(image):
-    """Edges of the cell in a (nearly) level photo, and the tilt that remains.
+def _all_seen(seen, axis, start, stop, edge):
+    """Whether the pixels of a strip within :data:`EDGE_TOLERANCE_PX` of an edge in it were all seen."""
+    near = slice(max(int(np.floor(edge - EDGE_TOLERANCE_PX)), 0), int(np.ceil(edge + EDGE_TOLERANCE_PX)) + 1)
+    return bool(seen[start:stop, near].all() if axis == 0 else seen[near, start:stop].all())
 
-    Returns the left wall x, the right wall x, the floor y (pixels, from whole-image profiles),
-    the ``found`` dict, and the rotation in degrees from the slopes of lines through the edges
-    found in strips (their mean over the edges seen).
+
+@dataclass(frozen=True)
+class _Line:
+    """A straight band edge: position = intercept + slope * along (pixels), through ``points``."""
+
+    slope: float
+    intercept: float
+    points: np.ndarray
+
+    def near(self, points):
+        """The (along, position) points within :data:`EDGE_TOLERANCE_PX` of the line."""
+        points = np.asarray(points, dtype=float).reshape(-1, 2)
+        return points[np.abs(points[:, 1] - (self.intercept + self.slope * points[:, 0])) <= EDGE_TOLERANCE_PX]
+
+    def position(self):
+        """Where the edge is on the whole side: the median of its points' positions."""
+        return float(np.median(self.points[:, 1]))
+
+
+def _straight_edge(points, extent_px, strip_px, known=False):
+    """The line that the edge points of a band's strips make, or None where they make none.
+
+    The line through two of the points that most points lie near (within
+    :data:`EDGE_TOLERANCE_PX`, leaning at most :data:`MAX_ROTATION_DEG`) is fitted again to
+    those points; it is an edge when they span :data:`MIN_SPAN_FRACTION` of ``extent_px`` and
+    fill :data:`MIN_COVER_FRACTION` of the strips along that span (see the module notes). An
+    edge ``known`` to be there (found before the photo was turned level, which leaves strips
+    unseen) needs three points on the line only.
+    """
+    points = np.asarray(points, dtype=float).reshape(-1, 2)
+    min_points = 3 if known else MIN_EDGE_POINTS
+    if len(points) < min_points:
+        return None
+    along, position = points.T
+    first, second = np.triu_indices(len(points), 1)
+    slopes = (position[second] - position[first]) / (along[second] - along[first])
+    max_slope = np.tan(np.deg2rad(MAX_ROTATION_DEG))
+    offsets = position[None, :] - (position[first, None] + slopes[:, None] * (along[None, :] - along[first, None]))
+    counts = np.where(np.abs(slopes) <= max_slope, (np.abs(offsets) <= EDGE_TOLERANCE_PX).sum(axis=1), 0)
+    best = int(np.argmax(counts))
+    if counts[best] < min_points:
+        return None
+    near = np.abs(offsets[best]) <= EDGE_TOLERANCE_PX
+    slope, intercept = np.polyfit(along[near], position[near], 1)
+    line = _Line(float(slope), float(intercept), points)
+    kept = line.near(points)
+    if len(kept) < min_points or abs(slope) > max_slope:
+        return None
+    span_px = kept[:, 0].max() - kept[:, 0].min() + strip_px
+    if not known and (span_px < MIN_SPAN_FRACTION * extent_px or len(kept) < MIN_COVER_FRACTION * span_px / strip_px):
+        return None
+    return _Line(line.slope, line.intercept, kept)
+
+
+def _edge_at(profile_edge, line, outside_px):
+    """An edge's position: the whole-image profile's where it lies on the line found in the
+    strips (sharpest on a level photo), else the line's; ``outside_px`` (an image edge) when no
+    line was found."""
+    if line is None:
+        return outside_px
+    if profile_edge is not None and len(line.near([(along, profile_edge) for along in line.points[:, 0]])) > 0:
+        return profile_edge
+    return line.position()
+
+
+def _cell_edges(image, seen=None, known=None):
+    """Edges of the cell in a photo with dark bands, and the tilts they show.
+
+    ``seen`` (boolean image, optional) marks the pixels the camera saw (a photo turned level
+    has corners it did not see); ``known`` (a ``found`` dict, optional) the edges found before
+    it was turned. Returns the left wall x, the right wall x, the floor y (pixels; an image
+    edge where none is found), the ``found`` dict, and the tilt in degrees of each edge found
+    whose strips give three points or more (a list).
     """
     rows, cols = image.shape
-    left, right = _band_edges(_profile(image, 0))
-    found = {"left_wall": left is not None, "right_wall": right is not None}
-    left = -0.5 if left is None else left
-    right = cols - 0.5 if right is None else right
-    between_walls = image[:, int(np.ceil(left)) : int(np.floor(right)) + 1]
-    _, floor = _band_edges(_profile(between_walls, 1))
-    found["floor"] = floor is not None
-    floor = rows - 0.5 if floor is None else floor
-    left_points, right_points = _strip_edges(image, 0, 0, floor - 1)
-    _, floor_points = _strip_edges(image, 1, np.ceil(left), np.floor(right))
+    known = {"left_wall": False, "right_wall": False, "floor": False} if known is None else known
+    wall_strip_px = _strip_px(rows)
+    left_line, right_line = (_straight_edge(points, rows, wall_strip_px, known[name]) for points, name in
+                             zip(_strip_edges(image, 0, 0, rows - 1, wall_strip_px, seen), ("left_wall", "right_wall")))
+    profile_left, profile_right = _band_edges(_profile(image, 0))
+    left = _edge_at(profile_left, left_line, -0.5)
+    right = _edge_at(profile_right, right_line, cols - 0.5)
+    if right - left < 2 * MIN_STRIP_PX:  # "walls" with no room between them are not a cell's
+        left_line = right_line = None
+        left, right = -0.5, cols - 0.5
+    first_col, last_col = int(np.ceil(left)), int(np.floor(right))
+    floor_strip_px = _strip_px(last_col - first_col + 1)
+    _, floor_points = _strip_edges(image, 1, first_col, last_col, floor_strip_px, seen)
+    floor_line = _straight_edge(floor_points, last_col - first_col + 1, floor_strip_px, known["floor"])
+    _, profile_floor = _band_edges(_profile(image[:, first_col : last_col + 1], 1))
+    floor = _edge_at(profile_floor, floor_line, rows - 0.5)
+    found = {"left_wall": left_line is not None, "right_wall": right_line is not None, "floor": floor_line is not None}
+    # the walls' tilt from strips that stop at the floor (below it the wall bands merge with its band)
+    left_points, right_points = _strip_edges(image, 0, 0, floor - 1, wall_strip_px, seen) if any(found.values()) else ([], [])
     # a wall x = x0 + s y and the floor y = y0 + f x of a cell turned by rho have s = -f = tan(rho)
-    edges = ((left_points, 1.0, "left_wall"), (right_points, 1.0, "right_wall"), (floor_points, -1.0, "floor"))
-    slopes = [sign * _fit_slope(points) for points, sign, name in edges if found[name] and len(points) >= 3]
-    rotation_deg = float(np.rad2deg(np.arctan(np.mean(slopes)))) if slopes else 0.0
-    return left, right, floor, found, rotation_deg
+    edges = ((left_line, left_points, 1.0), (right_line, right_points, 1.0), (floor_line, floor_points, -1.0))
+    tilts_deg = []
+    for line, points, sign in edges:
+        kept = [] if line is None else line.near(points)
+        if len(kept) >= 3:
+            tilts_deg.append(float(np.rad2deg(np.arctan(sign * _fit_slope(kept)))))
+    return left, right, floor, found, tilts_deg
 
 
 def _fit_slope(points):
-    """Slope of a least-squares line through (along, position) points, refitted without outliers (> 3 px)."""
+    """Slope of a least-squares line through (along, position) points, without the outliers.
+
+    The points are first fitted robustly (the median of the slopes between pairs of points); an
+    outlier (a rod against a wall widens the band in its strip) then lies farther from that line
+    than 3 robust standard deviations (1.4826 median absolute residuals) and than
+    :data:`FIT_TOLERANCE_PX`, and the least-squares line is fitted to the others.
+    """
     along, position = np.asarray(points, dtype=float).T
-    slope, intercept = np.polyfit(along, position, 1)
-    keep = np.abs(position - (intercept + slope * along)) <= 3.0
-    if keep.sum() >= 3:
-        slope, intercept = np.polyfit(along[keep], position[keep], 1)
-    return float(slope)
+    first, second = np.triu_indices(len(along), 1)
+    median_slope = float(np.median((position[second] - position[first]) / (along[second] - along[first])))
+    residual = position - median_slope * along
+    residual = np.abs(residual - np.median(residual))
+    keep = residual <= max(FIT_TOLERANCE_PX, 3.0 * 1.4826 * float(np.median(residual)))
+    if keep.sum() < 3:
+        return median_slope
+    return float(np.polyfit(along[keep], position[keep], 1)[0])
 
 
-def find_cell(image):
+def find_cell(image, rotation_deg=None, polarity="auto"):
     """Find the side walls and the floor of the cell in a photo, and the camera's tilt.
 
-    The edges are first found on the photo as it is; if the walls and floor lean, the photo is
-    turned level by the tilt their strips show and the edges are found again there, where the
-    whole-image profiles are sharp; the origin is then turned back into the photo's pixels.
+    Each edge is reported only where the photo shows it (see the module notes); bands darker
+    than the background are looked for first, and brighter ones (a front-lit photo) are kept
+    instead when they show more edges. The edges are first found on the photo as it is; if
+    they lean, the photo is turned level by the tilt they show and the edges are found again
+    there, where the whole-image profiles are sharp; the origin is then turned back into the
+    photo's pixels.
 
     Parameters
     ----------
     image : numpy.ndarray
-        2-D grey photo, background bright (as from :func:`rodvision.imageio.load_photo`).
+        2-D grey photo (as from :func:`rodvision.imageio.load_photo`).
+    rotation_deg : float, optional
+        The camera rotation (counter-clockwise as seen), if known: it overrides the one the
+        edges show, and is used even where no edge is seen.
+    polarity : {"auto", "dark", "bright"}
+        The walls' and floor's bands: darker than the background (a backlit cell), brighter
+        (front-lit), or either ("auto": dark unless bright ones show more edges).
 
     Returns
     -------
     Cell
+        With no edge seen: the whole photo, origin at its lower-left pixel corner, rotation 0
+        (or the one given).
 
     Raises
     ------
     InputError
-        The image is not 2-D or is too small to hold a cell.
+        The image is not 2-D or is too small to hold a cell, ``rotation_deg`` is not a
+        number within :data:`MAX_GIVEN_ROTATION_DEG`, or ``polarity`` is not one of the three.
     """
-    import cv2
-
     image = np.asarray(image, dtype=np.float32)
     if image.ndim != 2 or min(image.shape) < 4:
         raise InputError(f"image: expected a 2-D photo at least 4 x 4 pixels, got shape {image.shape}")
-    rows, cols = image.shape
-    left, right, floor, found, rotation_deg = _level_cell_edges(image)
+    check_rotation_deg(rotation_deg)
+    if polarity not in ("auto", "dark", "bright"):
+        raise InputError(f"polarity: must be 'auto', 'dark' or 'bright', got {polarity!r}")
+    if polarity != "bright":
+        dark = _find_cell_with_bands(image, rotation_deg, "dark")
+        if polarity == "dark" or all(dark.found.values()):
+            return dark
+    bright = _find_cell_with_bands(float(image.max()) + float(image.min()) - image, rotation_deg, "bright")
+    if polarity == "bright":
+        return bright
+    return bright if sum(bright.found.values()) > sum(dark.found.values()) else dark
+
+
+def check_rotation_deg(rotation_deg):
+    """Raise :class:`InputError` unless ``rotation_deg`` is None or a number within :data:`MAX_GIVEN_ROTATION_DEG`."""
+    if rotation_deg is None:
+        return
+    if isinstance(rotation_deg, bool) or not isinstance(rotation_deg, (int, float, np.number)) \
+            or not abs(float(rotation_deg)) <= MAX_GIVEN_ROTATION_DEG:
+        limit = f"{MAX_GIVEN_ROTATION_DEG:g}"
+        raise InputError(f"rotation_deg: must be a number of degrees in [-{limit}, {limit}], "
+                         f"got {rotation_deg!r}")
+
+
+def _window_cell(rows, cols):
+    """The cell of a photo that shows no edge: the whole photo, level, origin at its lower-left corner."""
+    no_edge = {"left_wall": False, "right_wall": False, "floor": False}
+    return Cell(origin_x_px=-0.5, origin_y_px=rows - 0.5, width_px=float(cols), rotation_deg=0.0, shape_px=(rows, cols),
+                found=no_edge, rotation_source="none", polarity="none")
+
+
+def _find_cell_with_bands(bands, rotation_deg, polarity):
+    """:func:`find_cell` on a photo whose walls and floor, if any, are darker than its background."""
+    import cv2
+
+    rows, cols = bands.shape
+    left, right, floor, found, tilts_deg = _cell_edges(bands)
+    if rotation_deg is None:
+        source = "walls" if tilts_deg else "none"
+        rotation_deg = float(np.mean(tilts_deg)) if tilts_deg else 0.0
+    else:
+        source, rotation_deg = "given", float(rotation_deg)
     origin = (left, floor)
     if abs(rotation_deg) > MIN_ROTATION_DEG:
         # cv2 turns counter-clockwise as seen for a positive angle, about pixel centres
         to_level = cv2.getRotationMatrix2D(((cols - 1) / 2.0, (rows - 1) / 2.0), -rotation_deg, 1.0)
-        level = cv2.warpAffine(image, to_level, (cols, rows), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-        left, right, floor, found, residual_deg = _level_cell_edges(level)
+        level = cv2.warpAffine(bands, to_level, (cols, rows), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        seen = cv2.warpAffine(np.ones_like(bands), to_level, (cols, rows), flags=cv2.INTER_LINEAR) > 0.999
+        left, right, floor, found, residual_deg = _cell_edges(level, seen, found)
         origin = cv2.invertAffineTransform(to_level) @ np.array([left, floor, 1.0])
-        rotation_deg += residual_deg
+        if source == "walls":
+            rotation_deg += float(np.mean(residual_deg)) if residual_deg else 0.0
+    if source == "walls" and not any(found.values()):  # the level photo shows no edge after all
+        return _window_cell(rows, cols)
     return Cell(
         origin_x_px=float(origin[0]),
         origin_y_px=float(origin[1]),
@@ -343,6 +565,8 @@ def find_cell(image):
         rotation_deg=float(rotation_deg),
         shape_px=(rows, cols),
         found=found,
+        rotation_source=source,
+        polarity=polarity if any(found.values()) else "none",
     )
 
 
@@ -434,6 +658,8 @@ def find_pile_region(image, diameter_px, cell=None, interior=None):
     Returns
     -------
     PileRegion
+        For a photo that shows no wall and no floor (:attr:`Cell.is_window`) the pile is the
+        whole photo (its top edge is taken for the free surface), origin at its lower-left corner.
 
     Raises
     ------
@@ -446,7 +672,8 @@ def find_pile_region(image, diameter_px, cell=None, interior=None):
     cell = find_cell(image) if cell is None else cell
     rows, cols = cell.shape_px
     interior = cell.interior_mask() if interior is None else interior
-    top_row = surface_rows(image, interior, diameter_px)
+    # a window inside the pile is pile up to its top edge (where a row of pixels begins)
+    top_row = np.zeros(cols) if cell.is_window else surface_rows(image, interior, diameter_px)
     floor_y_px = cell.floor_y_px(np.arange(cols))
     surface_y_px = np.where(interior.any(axis=0), np.minimum(top_row - 0.5, floor_y_px), np.nan)
     row_index = np.arange(rows)[:, None]

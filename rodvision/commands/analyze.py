@@ -10,8 +10,11 @@ Find every rod in backlit photos of a two-dimensional rod pile (PNG, JPEG or TIF
 grey, or colour turned into grey with the BT.601 luma weights) and measure each pile.
 
 The rod diameter and length in pixels are calibrated from each photo unless given; the cell's
-walls and floor are found in the photo, and pile coordinates are in rod diameters D with the
-origin at the floor at the left wall and y up.
+walls and floor are found in the photo where it shows them, and pile coordinates are in rod
+diameters D with the origin at the floor at the left wall and y up (a photo that shows neither,
+a window inside the pile, has its origin at its lower-left corner; the summary says which). The
+camera rotation comes from the walls and floor only: 0, with rotation_found false in the
+summary, when none is seen; --rotation-deg sets it.
 
 For each photo P it writes, in the output folder:
   P.rods.csv     one row a rod: x, y, angle_deg, length, diameter (D, in the pile), x_px, y_px,
@@ -28,6 +31,7 @@ EPILOG = """\
 examples:
   rodvision analyze photos/*.png --out results/
   rodvision analyze photos/ --out results/ --diameter-px 5.2 --length-px 62 --jobs 2
+  rodvision analyze crops/ --out results/ --rotation-deg 1.5
 """
 
 
@@ -45,6 +49,13 @@ def add_parser(subparsers):
     )
     parser.add_argument(
         "--length-px", type=float, default=None, metavar="PX", help="rod length in pixels, tip to tip (default: calibrated per photo)"
+    )
+    parser.add_argument(
+        "--rotation-deg",
+        type=float,
+        default=None,
+        metavar="DEG",
+        help="camera rotation, counter-clockwise as seen (default: from the walls and floor in each photo, 0 if none)",
     )
     parser.add_argument("--jobs", type=int, default=1, metavar="N", help="worker processes (default: 1, serial)")
     parser.add_argument(
@@ -68,6 +79,7 @@ def run(args):
         args.out,
         diameter_px=args.diameter_px,
         length_px=args.length_px,
+        rotation_deg=args.rotation_deg,
         jobs=args.jobs,
         scheduler=args.scheduler,
         progress=not args.quiet,
