@@ -6,27 +6,31 @@ that stay dark. Rods never do, because the light passes through their axial line
 the gaps between them. A band is looked for in strips (rows for the walls, columns for the
 floor) on a profile of the strip's 95th percentile along each column (walls) or each row
 (floor): the band is where that profile falls below half way between its dark and its bright
-level, and its inner edge is where the profile crosses that level (linear interpolation:
-sub-pixel for a blurred step). In each strip the left wall is the left-most band in the left
-half, the right wall the right-most in the right half and the floor the lowest in the bottom
-half.
+level, and its inner edge is where the profile crosses a level between the band's own and the
+background's (a quarter of the way up in strips, where a rod may lie against the band; half way
+on the whole photo). In each strip the left wall is the left-most band in the left half, the
+right wall the right-most in the right half and the floor the lowest in the bottom half.
 
 An edge is reported only where the photo shows one, a long straight band edge, distinct from
 rods (they are much shorter and lie at any angle). Each of the left wall, right wall and floor
 is found, or not, on its own, when the edge points of its strips lie on one line that
 
 - leans by at most :data:`MAX_ROTATION_DEG` from the image axes (the camera is nearly level;
-  rods lie at any angle);
-- holds, within :data:`EDGE_TOLERANCE_PX`, points that span at least :data:`MIN_SPAN_FRACTION`
-  of the image height (walls) or of the width between the walls (floor): a wall crosses the
-  whole photo, a rod of L = 60 D spans 300 px at 5 px/D, half of a 600 px side (0.7 leaves
-  room for a wall that leaves the frame at a corner of a turned photo);
+  rods lie at any angle), and by at most :data:`MAX_LEVEL_TILT_DEG` once the photo is turned
+  level by the tilt of the edges found (the edges of one cell agree);
+- lies inside the photo along at least :data:`MIN_VISIBLE_FRACTION` of the image height
+  (walls) or of the width between the walls (floor), and holds, within
+  :data:`EDGE_TOLERANCE_PX`, points that span at least :data:`MIN_SPAN_FRACTION` of that
+  stretch: a wall crosses the whole photo (or leaves it at a side when the camera is turned),
+  where a rod of L = 60 D spans 300 px at 5 px/D, half of a 600 px side;
 - holds a point in at least :data:`MIN_COVER_FRACTION` of the strips along that span, and in
   :data:`MIN_EDGE_POINTS` strips at least: a wall is dark all along, aligned rods line up only
   piecewise.
 
-Bright bands (a front-lit photo) are looked for too when the dark ones do not show all
-three edges, and kept when they show more. A side that is not found is taken at the image edge.
+No criterion is in D: the cell is found before the rods are measured. Bright bands (a
+front-lit photo) are looked for too when the dark ones do not show all three edges, and kept
+when they show more (or only one polarity, if the caller says which). A side that is not found
+is taken at the image edge.
 
 The camera rotation comes from the edges found, and only from them (never from the rods): the
 walls' slope dx/dy and the floor's slope -dy/dx, of lines fitted through their strips' edge
@@ -68,6 +72,9 @@ ROD_DARKNESS = 0.75
 
 STRIP_PX = 64
 """Most height (walls) or width (floor) of the strips in which the edges are found, in pixels."""
+STRIP_EDGE_LEVEL = 0.25
+"""In a strip the band's edge is where the profile rises this fraction of the way from the band to
+the background: a rod lying against the band, lighter than the band, is not taken for part of it."""
 MIN_STRIPS = 6
 """A strip is at most this fraction of the side it cuts, so that a small photo gives enough points."""
 MIN_STRIP_PX = 8
@@ -76,12 +83,16 @@ MAX_ROTATION_DEG = 10.0
 """A wall or the floor leans by at most this from the image axes: the camera is nearly level, rods lie any way."""
 EDGE_TOLERANCE_PX = 3.0
 """Edge points of one straight band lie this close to its line (a tilted band's strips scatter by 2 px); rods' by D or more."""
+MIN_VISIBLE_FRACTION = 0.5
+"""A wall's line lies inside the photo along this fraction of its height at least, the floor's of the width between the walls."""
 MIN_SPAN_FRACTION = 0.7
-"""A wall's points span this fraction of the image height, the floor's of the width between the walls: longer than rods."""
+"""A band's points span this fraction of the stretch where its line lies inside the photo: much longer than rods."""
 MIN_COVER_FRACTION = 0.9
 """Of the strips along that span, this fraction holds a point: a wall is dark all along, aligned rods only piecewise."""
 FIT_TOLERANCE_PX = 1.0
 """An edge point this close to the fitted line is never an outlier: sub-pixel edges on a level photo."""
+MAX_LEVEL_TILT_DEG = 1.0
+"""On the photo turned level by the edges' tilt each edge lies level within this: one camera's edges agree to 0.3 deg."""
 MIN_EDGE_POINTS = 4
 """An edge is a line through at least this many strips' points: three rod edges fall in line by chance too often."""
 MAX_GIVEN_ROTATION_DEG = 45.0
@@ -272,10 +283,11 @@ def _crossing(profile, inside, outside, threshold):
     return inside + (outside - inside) * float(np.clip(fraction, 0.0, 1.0))
 
 
-def _inner_edge(profile, run, step):
+def _inner_edge(profile, run, step, level=0.5):
     """Sub-pixel inner edge of a dark run, going out of it in direction ``step`` (+1 or -1).
 
-    The edge is where the profile crosses half way between the band's own dark level (the
+    The edge is where the profile, going out from the middle of the band's far half, crosses
+    the ``level`` (a fraction: half way by default) between the band's own dark level (the
     median of its far half) and the local bright level (the median of a stretch as wide as the
     band, starting half a band width beyond it), so that an illumination gradient across the
     image or noise does not move it.
@@ -289,8 +301,9 @@ def _inner_edge(profile, run, step):
     near_bright = profile[max(min(start, stop), 0) : max(start, stop, 0)]
     if near_bright.size == 0:
         return None
-    threshold = 0.5 * (float(np.median(far_half)) + float(np.median(near_bright)))
-    index = (first + last) // 2
+    dark = float(np.median(far_half))
+    threshold = dark + level * (float(np.median(near_bright)) - dark)
+    index = first + (width - 1) // 4 if step > 0 else last - (width - 1) // 4
     while 0 <= index + step < len(profile) and not profile[index] < threshold <= profile[index + step]:
         index += step
     if not 0 <= index + step < len(profile):
@@ -298,19 +311,20 @@ def _inner_edge(profile, run, step):
     return _crossing(profile, index, index + step, threshold)
 
 
-def _band_edges(profile):
+def _band_edges(profile, level=0.5):
     """Inner edges of the first-side and last-side bands of a profile, or None for each not found.
 
     The first-side band is the first run in the first half (its edge is where it ends), the
-    last-side band the last run in the second half (its edge is where it begins).
+    last-side band the last run in the second half (its edge is where it begins); ``level`` as
+    for :func:`_inner_edge`.
     """
     runs = _dark_runs(profile)
     n = len(profile)
     first_edge = last_edge = None
     if runs and runs[0][1] < n / 2 and runs[0][1] + 1 < n:
-        first_edge = _inner_edge(profile, runs[0], +1)
+        first_edge = _inner_edge(profile, runs[0], +1, level)
     if runs and runs[-1][0] > n / 2 and runs[-1][0] >= 1:
-        last_edge = _inner_edge(profile, runs[-1], -1)
+        last_edge = _inner_edge(profile, runs[-1], -1, level)
     return first_edge, last_edge
 
 
@@ -326,7 +340,7 @@ def _strip_edges(image, axis, first, last, strip_px, seen=None):
     For ``axis=0`` the strips are bands of ``strip_px`` rows (from row ``first`` to ``last``) and
     the edges are the walls' (returned as lists of (row, column) for the first-side and
     last-side band); for ``axis=1`` the strips are bands of columns and the edge is the floor's
-    (last side). ``seen`` (boolean image, optional) marks the pixels the camera saw: an edge
+    (last side). The edges are taken at :data:`STRIP_EDGE_LEVEL`. ``seen`` (boolean image, optional) marks the pixels the camera saw: an edge
     with unseen pixels within :data:`EDGE_TOLERANCE_PX` of it in its strip is dropped.
     """
     first_points, last_points = [], []
@@ -334,7 +348,7 @@ def _strip_edges(image, axis, first, last, strip_px, seen=None):
         stop = min(start + strip_px, int(last) + 1)
         block = image[start:stop] if axis == 0 else image[:, start:stop]
         centre = 0.5 * (start + stop - 1)
-        for edge, points in zip(_band_edges(_profile(block, axis)), (first_points, last_points)):
+        for edge, points in zip(_band_edges(_profile(block, axis), STRIP_EDGE_LEVEL), (first_points, last_points)):
             if edge is not None and (seen is None or _all_seen(seen, axis, start, stop, edge)):
                 points.append((centre, edge))
     return first_points, last_points
@@ -364,15 +378,19 @@ class _Line:
         return float(np.median(self.points[:, 1]))
 
 
-def _straight_edge(points, extent_px, strip_px, known=False):
+def _straight_edge(points, along_px, across_px, strip_px, known=False, level=False):
     """The line that the edge points of a band's strips make, or None where they make none.
 
-    The line through two of the points that most points lie near (within
-    :data:`EDGE_TOLERANCE_PX`, leaning at most :data:`MAX_ROTATION_DEG`) is fitted again to
-    those points; it is an edge when they span :data:`MIN_SPAN_FRACTION` of ``extent_px`` and
-    fill :data:`MIN_COVER_FRACTION` of the strips along that span (see the module notes). An
+    ``points`` are (along, position) pairs from strips over ``along_px`` = (first, last) pixel
+    along the side; positions lie in [0, ``across_px``). The line through two of the points that
+    most points lie near (within :data:`EDGE_TOLERANCE_PX`, leaning at most
+    :data:`MAX_ROTATION_DEG`) is fitted again to those points; it is an edge when it lies inside
+    the photo along :data:`MIN_VISIBLE_FRACTION` of the side at least, its points span
+    :data:`MIN_SPAN_FRACTION` of that stretch and fill :data:`MIN_COVER_FRACTION` of the strips
+    along their span (see the module notes). An
     edge ``known`` to be there (found before the photo was turned level, which leaves strips
-    unseen) needs three points on the line only.
+    unseen) needs three points on the line only. On a ``level`` photo (turned level by the
+    edges' tilt) the line must lean by :data:`MAX_LEVEL_TILT_DEG` at most.
     """
     points = np.asarray(points, dtype=float).reshape(-1, 2)
     min_points = 3 if known else MIN_EDGE_POINTS
@@ -381,7 +399,7 @@ def _straight_edge(points, extent_px, strip_px, known=False):
     along, position = points.T
     first, second = np.triu_indices(len(points), 1)
     slopes = (position[second] - position[first]) / (along[second] - along[first])
-    max_slope = np.tan(np.deg2rad(MAX_ROTATION_DEG))
+    max_slope = np.tan(np.deg2rad(MAX_LEVEL_TILT_DEG if level else MAX_ROTATION_DEG))
     offsets = position[None, :] - (position[first, None] + slopes[:, None] * (along[None, :] - along[first, None]))
     counts = np.where(np.abs(slopes) <= max_slope, (np.abs(offsets) <= EDGE_TOLERANCE_PX).sum(axis=1), 0)
     best = int(np.argmax(counts))
@@ -393,10 +411,26 @@ def _straight_edge(points, extent_px, strip_px, known=False):
     kept = line.near(points)
     if len(kept) < min_points or abs(slope) > max_slope:
         return None
-    span_px = kept[:, 0].max() - kept[:, 0].min() + strip_px
-    if not known and (span_px < MIN_SPAN_FRACTION * extent_px or len(kept) < MIN_COVER_FRACTION * span_px / strip_px):
-        return None
+    if not known:
+        along = np.arange(along_px[0], along_px[1] + 1)
+        inside = (0 <= line.intercept + line.slope * along) & (line.intercept + line.slope * along <= across_px - 1)
+        visible_px = int(inside.sum())
+        span_px = kept[:, 0].max() - kept[:, 0].min() + strip_px
+        if visible_px < MIN_VISIBLE_FRACTION * along.size or span_px < MIN_SPAN_FRACTION * visible_px \
+                or len(kept) < MIN_COVER_FRACTION * span_px / strip_px:
+            return None
     return _Line(line.slope, line.intercept, kept)
+
+
+def _robust_residuals(points):
+    """Distances of (along, position) points from their robust line (the median of the slopes
+    between pairs of points, through the median offset), and that slope."""
+    along, position = np.asarray(points, dtype=float).T
+    first, second = np.triu_indices(len(along), 1)
+    median_slope = float(np.median((position[second] - position[first]) / (along[second] - along[first])))
+    offset = position - median_slope * along
+    return np.abs(offset - np.median(offset)), median_slope
+
 
 
 def _edge_at(profile_edge, line, outside_px):
@@ -410,19 +444,21 @@ def _edge_at(profile_edge, line, outside_px):
     return line.position()
 
 
-def _cell_edges(image, seen=None, known=None):
+def _cell_edges(image, seen=None, known=None, level=False):
     """Edges of the cell in a photo with dark bands, and the tilts they show.
 
     ``seen`` (boolean image, optional) marks the pixels the camera saw (a photo turned level
     has corners it did not see); ``known`` (a ``found`` dict, optional) the edges found before
-    it was turned. Returns the left wall x, the right wall x, the floor y (pixels; an image
+    it was turned; ``level`` whether it is turned level by their tilt (see :func:`_straight_edge`).
+    Returns the left wall x, the right wall x, the floor y (pixels; an image
     edge where none is found), the ``found`` dict, and the tilt in degrees of each edge found
     whose strips give three points or more (a list).
     """
     rows, cols = image.shape
     known = {"left_wall": False, "right_wall": False, "floor": False} if known is None else known
     wall_strip_px = _strip_px(rows)
-    left_line, right_line = (_straight_edge(points, rows, wall_strip_px, known[name]) for points, name in
+    left_line, right_line = (_straight_edge(points, (0, rows - 1), cols, wall_strip_px, known[name], level)
+                             for points, name in
                              zip(_strip_edges(image, 0, 0, rows - 1, wall_strip_px, seen), ("left_wall", "right_wall")))
     profile_left, profile_right = _band_edges(_profile(image, 0))
     left = _edge_at(profile_left, left_line, -0.5)
@@ -433,7 +469,7 @@ def _cell_edges(image, seen=None, known=None):
     first_col, last_col = int(np.ceil(left)), int(np.floor(right))
     floor_strip_px = _strip_px(last_col - first_col + 1)
     _, floor_points = _strip_edges(image, 1, first_col, last_col, floor_strip_px, seen)
-    floor_line = _straight_edge(floor_points, last_col - first_col + 1, floor_strip_px, known["floor"])
+    floor_line = _straight_edge(floor_points, (first_col, last_col), rows, floor_strip_px, known["floor"], level)
     _, profile_floor = _band_edges(_profile(image[:, first_col : last_col + 1], 1))
     floor = _edge_at(profile_floor, floor_line, rows - 0.5)
     found = {"left_wall": left_line is not None, "right_wall": right_line is not None, "floor": floor_line is not None}
@@ -458,10 +494,7 @@ def _fit_slope(points):
     :data:`FIT_TOLERANCE_PX`, and the least-squares line is fitted to the others.
     """
     along, position = np.asarray(points, dtype=float).T
-    first, second = np.triu_indices(len(along), 1)
-    median_slope = float(np.median((position[second] - position[first]) / (along[second] - along[first])))
-    residual = position - median_slope * along
-    residual = np.abs(residual - np.median(residual))
+    residual, median_slope = _robust_residuals(points)
     keep = residual <= max(FIT_TOLERANCE_PX, 3.0 * 1.4826 * float(np.median(residual)))
     if keep.sum() < 3:
         return median_slope
@@ -552,7 +585,7 @@ def _find_cell_with_bands(bands, rotation_deg, polarity):
         to_level = cv2.getRotationMatrix2D(((cols - 1) / 2.0, (rows - 1) / 2.0), -rotation_deg, 1.0)
         level = cv2.warpAffine(bands, to_level, (cols, rows), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
         seen = cv2.warpAffine(np.ones_like(bands), to_level, (cols, rows), flags=cv2.INTER_LINEAR) > 0.999
-        left, right, floor, found, residual_deg = _cell_edges(level, seen, found)
+        left, right, floor, found, residual_deg = _cell_edges(level, seen, found, level=source == "walls")
         origin = cv2.invertAffineTransform(to_level) @ np.array([left, floor, 1.0])
         if source == "walls":
             rotation_deg += float(np.mean(residual_deg)) if residual_deg else 0.0

@@ -100,12 +100,12 @@ def test_the_pile_region_of_a_window_is_the_whole_photo_with_its_origin_at_the_l
 @pytest.mark.parametrize("rotation_deg", [0.0, 1.0, -2.5, 4.0, -5.0])
 @pytest.mark.parametrize("angle_deg", [None, 20.0])
 def test_walls_drawn_at_a_known_rotation_are_found_and_give_it(rotation_deg, angle_deg):
-    # measured: within 0.025 degree on these photos
+    # measured: within 0.023 degree on the photos of this file
     image = _drawn_photo(walls=(True, True, True), rotation_deg=rotation_deg, angle_deg=angle_deg, seed=5)
     cell = find_cell(image)
     assert cell.found == {"left_wall": True, "right_wall": True, "floor": True}
     assert cell.rotation_found and cell.rotation_source == "walls" and cell.polarity == "dark"
-    assert cell.rotation_deg == pytest.approx(rotation_deg, abs=0.1)
+    assert cell.rotation_deg == pytest.approx(rotation_deg, abs=0.05)
     assert cell.width_px == pytest.approx(COLS - 2 * WALL_D * D_PX, abs=1.5)
 
 
@@ -115,7 +115,7 @@ def test_each_wall_and_the_floor_are_found_on_their_own(walls, rotation_deg):
     image = _drawn_photo(walls=walls, rotation_deg=rotation_deg, seed=6)
     cell = find_cell(image)
     assert cell.found == dict(zip(("left_wall", "right_wall", "floor"), walls))
-    assert cell.rotation_found and cell.rotation_deg == pytest.approx(rotation_deg, abs=0.1)
+    assert cell.rotation_found and cell.rotation_deg == pytest.approx(rotation_deg, abs=0.05)
     if rotation_deg == 0.0:  # the sides not seen are the photo's edges
         left, right, floor = walls
         assert (cell.origin_x_px == -0.5) != left
@@ -128,7 +128,7 @@ def test_a_front_lit_photo_with_bright_walls_gives_them_and_the_rotation(rotatio
     dark = find_cell(_drawn_photo(walls=(True, True, True), rotation_deg=rotation_deg, seed=7))
     bright = find_cell(_drawn_photo(walls=(True, True, True), rotation_deg=rotation_deg, seed=7, front_lit=True))
     assert bright.polarity == "bright" and bright.found == dark.found == {"left_wall": True, "right_wall": True, "floor": True}
-    assert bright.rotation_deg == pytest.approx(rotation_deg, abs=0.1)
+    assert bright.rotation_deg == pytest.approx(rotation_deg, abs=0.05)
     for name in ("origin_x_px", "origin_y_px", "width_px"):
         assert getattr(bright, name) == pytest.approx(getattr(dark, name), abs=0.5)
 
@@ -224,3 +224,15 @@ def test_a_rendered_photo_with_walls_reports_them_and_its_rotation(tmp_path):
     assert (row["x_from"], row["y_from"], row["box_width_from"]) == ("left_wall", "floor", "walls")
     given = analyze_photo(tmp_path / "walls.png", diameter_px=float(PX_PER_D), length_px=10.0 * PX_PER_D, rotation_deg=2.0)
     assert given.region.cell.rotation_deg == 2.0 and given.region.cell.rotation_source == "given"
+
+
+def test_rods_lying_on_the_floor_do_not_hide_it():
+    # a settled pile: in half the floor's strips a rod lies along the floor band, a diameter above it
+    from rodsim.pile import build_pile
+
+    pile = build_pile(20, 1, width_d=80.0, n_rods=80)
+    photo = render_photo(pile.table, 5.0, box_width_d=pile.meta["box_width"], **CONDITIONS["hard"], seed=1)
+    cell = find_cell(photo.image.astype(np.float32) / np.iinfo(photo.image.dtype).max)
+    assert all(cell.found.values())
+    assert cell.origin_y_px == pytest.approx(photo.frame.origin_y_px, abs=0.5)  # measured 0.33 px
+    assert cell.rotation_deg == pytest.approx(0.0, abs=0.1)  # measured 0.075 degree
