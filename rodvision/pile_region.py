@@ -202,14 +202,16 @@ class PileRegion:
     ----------
     cell : Cell
     frame : rodsim.frame.ImageFrame
-        Origin at the floor at the left wall, scale the calibrated diameter (pixels per D), y up.
+        Origin at the floor at the left wall (the photo's bottom or left edge for one not seen:
+        its lower-left corner in a window of the pile), scale the calibrated diameter (pixels
+        per D), y up.
     surface_y_px : numpy.ndarray
         For each image column, the pixel row of the free surface (the floor where there are no
-        rods; NaN outside the walls).
+        rods; NaN outside the walls; the photo's top edge, -0.5, in a window of the pile).
     pile_mask : numpy.ndarray
-        Boolean image: inside the cell and below the free surface.
+        Boolean image: inside the cell and below the free surface (all of a window).
     box_width_d : float
-        Distance between the walls in D.
+        Distance between the walls in D (to the photo's edge for a wall not seen).
     """
 
     cell: Cell
