@@ -19,7 +19,8 @@ summary, when none is seen; --rotation-deg sets it.
 For each photo P it writes, in the output folder:
   P.rods.csv     one row a rod: x, y, angle_deg, length, diameter (D, in the pile), x_px, y_px,
                  length_px, diameter_px, angle_seen_deg (pixels, as seen on the photo; the
-                 angles differ by the camera rotation found), score (how sure the detector is)
+                 angles differ by the camera rotation, found or given), score (how sure the
+                 detector is)
   P.overlay.png  the rods drawn on the photo, coloured by angle
   P.voids.csv    one row a void of the pile
 and for the batch summary.csv (one row per photo) and summary.json (the same, the settings and
