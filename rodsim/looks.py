@@ -113,6 +113,12 @@ def draw_look(seed, look_class=None):
         ``jpeg_quality`` or None, ``rotation_deg``), the framing (``framing``, ``show_left_wall``,
         ``show_right_wall``, ``show_floor``, ``window_*_frac``, ``wall_level``) and the blemishes
         (``dust_*``, ``scratch*``). See :func:`check_look` for what each may be.
+
+    Examples
+    --------
+    >>> look = draw_look(3)
+    >>> look == draw_look(3), look["look_class"] in LOOK_CLASSES
+    (True, True)
     """
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise InputError(f"look seed: must be a non-negative integer, got {seed!r}")

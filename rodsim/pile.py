@@ -238,6 +238,14 @@ def build_pile(alpha, seed=0, *, shape="rectangle", width_d=None, height_d=None,
     ------
     InputError
         A nonsense parameter (the message names it).
+
+    Examples
+    --------
+    >>> pile = build_pile(8, seed=1, n_rods=40)
+    >>> len(pile.table), pile.meta["box_width"]
+    (40, 80.0)
+    >>> list(pile.table.columns)
+    ['x', 'y', 'angle_deg', 'length', 'diameter']
     """
     started = time.perf_counter()
     alpha = _positive("alpha", alpha, allow_none=False)

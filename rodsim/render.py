@@ -148,6 +148,14 @@ def render_photo(
     ------
     InputError
         A bad table or a parameter out of range; the message names it.
+
+    Examples
+    --------
+    >>> from rodsim.pile import build_pile
+    >>> pile = build_pile(8, seed=1, n_rods=40)
+    >>> photo = render_photo(pile.table, px_per_d=4, box_width_d=pile.meta["box_width"], **CONDITIONS["typical"])
+    >>> photo.image.dtype, len(photo.truth) == len(pile.table)
+    (dtype('uint8'), True)
     """
     table = validate_rod_table(table, source="rod table")
     settings = _checked_settings(

@@ -11,13 +11,17 @@ Find every rod in backlit photos of a two-dimensional rod pile (PNG, JPEG or TIF
 grey, or colour turned into grey with the BT.601 luma weights) and measure each pile.
 
 The rod diameter and length in pixels are calibrated from each photo unless given; the cell's
-walls and floor are found in the photo, and pile coordinates are in rod diameters D with the
-origin at the floor at the left wall and y up.
+walls and floor are found in the photo where it shows them, and pile coordinates are in rod
+diameters D with the origin at the floor at the left wall and y up (a photo that shows neither,
+a window inside the pile, has its origin at its lower-left corner; the summary says which). The
+camera rotation comes from the walls and floor only: 0, with rotation_found false in the
+summary, when none is seen; --rotation-deg sets it.
 
 For each photo P it writes, in the output folder:
   P.rods.csv     one row a rod: x, y, angle_deg, length, diameter (D, in the pile), x_px, y_px,
                  length_px, diameter_px, angle_seen_deg (pixels, as seen on the photo; the
-                 angles differ by the camera rotation found), score (how sure the detector is)
+                 angles differ by the camera rotation, found or given), score (how sure the
+                 detector is)
   P.overlay.png  the rods drawn on the photo, coloured by angle
   P.voids.csv    one row a void of the pile
 and for the batch summary.csv (one row per photo) and summary.json (the same, the settings and
@@ -29,6 +33,7 @@ EPILOG = """\
 examples:
   rodvision analyze photos/*.png --out results/
   rodvision analyze photos/ --out results/ --diameter-px 5.2 --length-px 62 --jobs 2
+  rodvision analyze crops/ --out results/ --rotation-deg 1.5
 """
 
 
@@ -47,6 +52,13 @@ def add_parser(subparsers):
     parser.add_argument(
         "--length-px", type=float, default=None, metavar="PX", help="rod length in pixels, tip to tip (default: calibrated per photo)"
     )
+    parser.add_argument(
+        "--rotation-deg",
+        type=float,
+        default=None,
+        metavar="DEG",
+        help="camera rotation, counter-clockwise as seen (default: from the walls and floor in each photo, 0 if none)",
+    )
     add_parallel_options(parser)
     add_progress_option(parser)
     parser.set_defaults(func=run)
@@ -63,6 +75,7 @@ def run(args):
         args.out,
         diameter_px=args.diameter_px,
         length_px=args.length_px,
+        rotation_deg=args.rotation_deg,
         jobs=args.jobs,
         scheduler=args.scheduler,
         progress=not args.no_progress,

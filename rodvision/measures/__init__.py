@@ -200,6 +200,14 @@ def measure_pile(
         ``void_*`` fields of :class:`PowerLawFit` (``void_exponent``, ``void_exponent_err``,
         ``void_xmin`` in L^2, ``void_ks_pvalue``, ...), and the bin parameters. Bulk measures
         are NaN when the pile is too small for a bulk window.
+
+    Examples
+    --------
+    >>> from rodsim.pile import build_pile
+    >>> pile = build_pile(8, seed=1, n_rods=200)
+    >>> measures = measure_pile(pile.table, box_width_d=pile.meta["box_width"], n_bootstrap=0)
+    >>> measures.scalars["n_rods"], -1.0 <= measures.scalars["Q"] <= 1.0
+    (200, True)
     """
     rods = rod_arrays(table)
     if gap_tol_d is None:

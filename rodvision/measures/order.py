@@ -18,6 +18,15 @@ def order_parameter(table):
     -------
     (float, float)
         Q and its standard error (sample standard deviation of cos 2 theta over sqrt(n)).
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> table = pd.DataFrame({"x": [5.0, 15.0, 25.0, 40.0], "y": 0.5, "angle_deg": [0.0, 0.0, 0.0, 90.0],
+    ...                       "length": 8.0, "diameter": 1.0})
+    >>> q, q_err = order_parameter(table)
+    >>> float(q)
+    0.5
     """
     return order_parameter_of_angles(np.rad2deg(rod_arrays(table).theta_rad))
 
