@@ -3,11 +3,11 @@
 import numpy as np
 import pandas as pd
 import pytest
+from test_pile import _assert_valid_pile
 
 from rodsim.continuation import continue_pile
 from rodsim.errors import InputError
 from rodsim.pile import build_pile
-from test_pile import _assert_valid_pile
 
 
 @pytest.fixture(scope="module", params=[("rectangle", False), ("spherocylinder", True)], ids=["walls", "periodic"])

@@ -338,3 +338,51 @@ def test_a_study_folder_without_its_tables_is_refused(tmp_path):
         build_report(None, None, tmp_path / "out", study_dir=tmp_path / "study", progress=False)
     with pytest.raises(InputError, match="no such folder"):
         build_report(None, None, tmp_path / "out", study_dir=tmp_path / "nowhere", progress=False)
+
+
+def write_photos_of_piles(root, piles, evidence, relative=False):
+    """A results folder of photos P, each with ``P.rods.csv``; ``piles`` maps photo -> the pile it
+    shows, told by ``evidence``: ``"render"`` (render.json naming the source table) or ``"truth"``
+    (the truth table beside the photo). Returns photo -> its rod table."""
+    (root / "photos").mkdir(parents=True)
+    truths = {pile: random_rod_table(12.0, 500 + i) for i, pile in enumerate(sorted(set(piles.values())))}
+    tables, rows = {}, []
+    for i, (stem, pile) in enumerate(sorted(piles.items())):
+        tables[stem] = random_rod_table(12.0, 200 + i)  # what the detector found: differs photo to photo
+        write_rod_table(tables[stem], root / "results" / f"{stem}.rods.csv")
+        if evidence == "render":
+            write_json(root / "photos" / f"{stem}.render.json", {"source_table": f"piles/{pile}.csv", "px_per_d": 5 + i})
+        else:
+            write_rod_table(truths[pile], root / "photos" / f"{stem}.truth.csv")
+        photo = f"photos/{stem}.png" if relative else str(root / "photos" / f"{stem}.png")
+        rows.append({"file": photo, "status": "ok", "box_width_d": 72.0})
+    write_json(root / "results" / "summary.json", {"photos": rows})
+    return tables
+
+
+def _q(table):
+    return np.cos(2 * np.deg2rad(table["angle_deg"])).mean()
+
+
+def test_two_photos_of_one_pile_carry_no_interval(tmp_path):
+    tables = write_photos_of_piles(tmp_path, {"a": "pile1", "b": "pile1"}, "render")
+    report_path = build_report(tmp_path / "results", None, tmp_path / "out", progress=False)
+    table = pd.read_csv(tmp_path / "out" / TABLE_FILE).set_index("key")
+    one_pile = "one pile, 2 photos: no interval across piles"
+    for key in ("Q_exp", "packing_fraction_exp", "Q_inf_exp", "void_exponent_exp", "correlation_length_exp"):
+        assert table.loc[key, "uncertainty_from"] == one_pile, key
+        assert np.isnan(table.loc[key, "ours_error"]) and table.loc[key, "ours_n"] == 1
+    assert table.loc["Q_exp", "ours_value"] == pytest.approx(np.mean([_q(t) for t in tables.values()]), abs=1e-6)
+    text = " ".join(parse(report_path).text)
+    assert one_pile in text and "they show 1 distinct piles" in text
+
+
+def test_photos_with_the_same_truth_are_averaged_per_pile(tmp_path):
+    tables = write_photos_of_piles(tmp_path, {"a": "pile1", "b": "pile1", "c": "pile2"}, "truth", relative=True)
+    experiment = load_experiment(tmp_path / "results", progress=False)
+    assert {sample.name: sample.pile for sample in experiment.samples} == {"a": "a", "b": "a", "c": "c"}
+    q_exp, _ = our_estimates(select(experiment, load_experiment(None)))["Q_exp"]
+    per_pile = [np.mean([_q(tables["a"]), _q(tables["b"])]), _q(tables["c"])]
+    assert q_exp.value == pytest.approx(np.mean(per_pile), abs=1e-6)
+    assert q_exp.error == pytest.approx(np.std(per_pile, ddof=1) / np.sqrt(2), rel=1e-4)
+    assert (q_exp.n, q_exp.method) == (2, "standard error over 2 piles (3 photos, averaged per pile)")

@@ -101,7 +101,10 @@ def _comparison_blocks(experiment, simulation, out_dir):
     blocks += _missing(experiment, simulation)
     blocks += [html.heading("The paper's numbers beside ours"), _table_html(rows), html.paragraph(
         "Uncertainties are one standard error: over photos or piles, or a bootstrap over them where the number "
-        "comes from all of them together. A verdict 'agrees' means the difference is within two combined "
+        "comes from all of them together. Photos of one pile are not independent: photos whose render.json names "
+        "the same source table or pile, or whose truth tables hold the same rods, count as one pile (their values "
+        "averaged, or resampled together), and a number from a single pile rendered several ways carries no "
+        "interval. A verdict 'agrees' means the difference is within two combined "
         "standard errors (ours and the paper's, in quadrature); where neither is known it only gives the "
         "difference."), html.paragraph(
         "A check on the paper's own numbers: its Q̃∞ formula equals ⟨cos 2θ⟩² + ⟨sin 2θ⟩², which is Q² for a "
@@ -188,7 +191,8 @@ def _run_description(selection):
         blocks.append(html.paragraph(
             f"Experiment: {len(experiment.samples)} photos from {experiment.folder} (rod tables of rodvision analyze), "
             f"{sum(n_rods)} rods in all ({min(n_rods)}–{max(n_rods)} a photo); {counts} (α: median rod length / "
-            f"diameter). The photos at α ≈ {selection.exp_alpha:g} are the experiment of the figures and the table; "
+            f"diameter); {_piles_shown(experiment.samples)}. The photos at α ≈ {selection.exp_alpha:g} are the "
+            "experiment of the figures and the table; "
             "the others appear in the figures against α."))
     if simulation.samples:
         info = simulation.info
@@ -210,6 +214,16 @@ def _run_description(selection):
         f"Built {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} with Python {platform.python_version()}, "
         + ", ".join(f"{name} {_version(name)}" for name in VERSIONED) + "."))
     return blocks
+
+
+def _piles_shown(photos):
+    """How many piles the photos show, in words (photos with nothing saying so count as their own)."""
+    piles = {photo.pile_key for photo in photos}
+    known = sum(photo.pile is not None for photo in photos)
+    unknown = f"; nothing beside {len(photos) - known} of them says which pile it shows" if known < len(photos) else ""
+    if len(piles) == len(photos):
+        return "each photo counts as a pile of its own" + unknown
+    return f"they show {len(piles)} distinct piles (from render.json and truth tables beside the photos{unknown})"
 
 
 def _gap_tolerances(experiment, simulation):

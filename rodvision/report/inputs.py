@@ -7,7 +7,7 @@ Both are measured by the same :func:`rodvision.measures.measure_pile`, so experi
 simulation are compared through one implementation of every measure.
 """
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -15,6 +15,7 @@ import numpy as np
 from rodsim.errors import InputError
 from rodsim.files import read_json
 from rodsim.tasks import map_tasks
+from rodvision.report.provenance import pile_labels
 
 EXPERIMENT_GLOB = "*.rods.csv"
 PHOTO_ALPHA_TOLERANCE = 0.2  # photos whose measured aspect ratios differ by less than 20 % are one set
@@ -33,11 +34,21 @@ class Sample:
         Aspect ratio: the median of length / diameter over the rods (3 significant digits); for
         a photo, the median of that over its set of photos of similar aspect ratio.
     measures : rodvision.measures.PileMeasures
+    pile : str or None
+        For a photo, a label shared by the photos of one pile
+        (:func:`rodvision.report.provenance.pile_labels`); None when nothing says which pile
+        it shows (then it counts as a pile of its own). For a simulated pile, its name.
     """
 
     name: str
     alpha: float
     measures: object
+    pile: str | None = None
+
+    @property
+    def pile_key(self):
+        """What the photos or piles of one pile share: :attr:`pile`, else the sample's own name."""
+        return self.pile if self.pile is not None else self.name
 
 
 @dataclass(frozen=True)
@@ -108,7 +119,7 @@ def measure_simulated_pile(pile_dir):
     table = read_rod_table(pile_csv)
     meta = read_pile_meta(pile_csv) or {}
     name = f"{Path(pile_dir).parent.name}/{Path(pile_dir).name}"
-    return Sample(name, _alpha(table), measure_simulated(table, meta, pile_csv.with_suffix(".json")))
+    return Sample(name, _alpha(table), measure_simulated(table, meta, pile_csv.with_suffix(".json")), pile=name)
 
 
 def load_experiment(results_dir, jobs=1, scheduler=None, progress=True):
@@ -144,7 +155,9 @@ def load_experiment(results_dir, jobs=1, scheduler=None, progress=True):
         failed += (f"{info_file}: missing, so each photo's box is the extent of its rods",)
     source = _measure_all("experiment", results_dir, info, items, measure_photo,
                           f"no {EXPERIMENT_GLOB} in {results_dir}", jobs, scheduler, progress)
-    return Source(source.kind, source.folder, _grouped_by_alpha(source.samples), source.info, failed + source.problems)
+    labels = pile_labels({sample.name: photos.get(sample.name, {}) for sample in source.samples}, results_dir)
+    samples = [replace(sample, pile=labels[sample.name]) for sample in source.samples]
+    return Source(source.kind, source.folder, _grouped_by_alpha(samples), source.info, failed + source.problems)
 
 
 def load_simulation(sweep_dir, jobs=1, scheduler=None, progress=True):
@@ -184,7 +197,7 @@ def _grouped_by_alpha(samples):
     for sample in sorted(samples, key=lambda sample: sample.alpha) + [None]:
         if run and (sample is None or sample.alpha > run[0].alpha * (1 + PHOTO_ALPHA_TOLERANCE)):
             alpha = float(f"{np.median([member.alpha for member in run]):.3g}")
-            grouped += [Sample(member.name, alpha, member.measures) for member in run]
+            grouped += [replace(member, alpha=alpha) for member in run]
             run = []
         if sample is not None:
             run.append(sample)

@@ -99,6 +99,49 @@ def bootstrap_estimate(samples, statistic, unit="samples", n_boot=500, seed=0):
     return Estimate(value, error, len(samples), f"bootstrap over {len(samples)} {unit}")
 
 
+def one_pile_estimate(value, n_photos):
+    """A number from ``n_photos`` photos of one pile: its value and no interval (NaN error).
+
+    Photos of one pile are not independent samples of piles, so their scatter is no interval
+    on what another pile would give.
+    """
+    return Estimate(float(value), float("nan"), 1, f"one pile, {n_photos} photos: no interval across piles")
+
+
+def clustered_mean_estimate(values, clusters, unit="photos"):
+    """:func:`mean_estimate` over independent piles, of photos some of which show the same pile.
+
+    Parameters
+    ----------
+    values : array_like
+        One value per photo; NaNs are left out.
+    clusters : sequence
+        One label per photo; photos with the same label show the same pile.
+    unit : str
+        What a sample is when every photo shows a pile of its own.
+
+    Returns
+    -------
+    Estimate
+        With every label distinct, :func:`mean_estimate` of ``values``. Else each pile's photos
+        are averaged first and the standard error is over the piles; with a single pile of
+        several photos, :func:`one_pile_estimate`.
+    """
+    values = np.asarray(values, dtype=float)
+    clusters = np.asarray(clusters, dtype=object)
+    keep = np.isfinite(values)
+    values, clusters = values[keep], clusters[keep]
+    labels = list(dict.fromkeys(clusters))
+    if len(labels) == values.size:
+        return mean_estimate(values, unit)
+    means = [values[clusters == label].mean() for label in labels]
+    if len(labels) == 1:
+        return one_pile_estimate(means[0], values.size)
+    pooled = mean_estimate(means, "piles")
+    return Estimate(pooled.value, pooled.error, pooled.n,
+                    f"standard error over {len(labels)} piles ({values.size} photos, averaged per pile)")
+
+
 def _singular(unit):
     """``"piles"`` -> ``"pile"``."""
     return unit[:-1] if unit.endswith("s") else unit

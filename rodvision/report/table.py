@@ -7,7 +7,7 @@ import numpy as np
 from rodvision.report.curves import (CORRELATION_THRESHOLD, correlation_length_L, curve_matrix,
                                      pooled_void_areas_L2, summarise_rows)
 from rodvision.report.paper import PAPER_NUMBERS, verdict
-from rodvision.report.stats import Estimate, bootstrap_estimate, mean_estimate
+from rodvision.report.stats import Estimate, bootstrap_estimate, clustered_mean_estimate, one_pile_estimate
 
 LONG_RODS_ALPHA = 50.0  # the paper's <c> is constant from alpha = 50 on
 LARGE_ALPHA = 100.0  # piles counted for the asymptote of Q
@@ -47,15 +47,39 @@ def _pooled_void_exponent(samples):
     return np.nan if fit is None else fit.exponent
 
 
+def _by_pile(samples):
+    """The samples grouped by the pile they show (:attr:`Sample.pile_key`), in order."""
+    groups = {}
+    for sample in samples:
+        groups.setdefault(sample.pile_key, []).append(sample)
+    return list(groups.values())
+
+
+def _over_piles(samples, statistic, unit, n_boot=500):
+    """``statistic`` of all samples, bootstrapped over the piles they show (photos of one pile
+    are resampled together); :func:`one_pile_estimate` when they all show one pile."""
+    piles = _by_pile(samples)
+    if len(piles) == 1 and len(samples) > 1:
+        return one_pile_estimate(statistic(samples), len(samples))
+    if len(piles) == len(samples):
+        return bootstrap_estimate(samples, statistic, unit, n_boot)
+    estimate = bootstrap_estimate(piles, lambda chosen: statistic([s for pile in chosen for s in pile]), "piles",
+                                  n_boot)
+    return Estimate(estimate.value, estimate.error, estimate.n,
+                    f"bootstrap over {len(piles)} piles ({len(samples)} photos, resampled per pile)")
+
+
 def _correlation_length(samples, unit):
-    """The correlation length of the samples' mean normalised Q~, bootstrapped over the samples."""
+    """The correlation length of the samples' mean normalised Q~, bootstrapped over the piles."""
     grid, rows = curve_matrix(samples, "orientational_correlation", "r_L", "Q_tilde_normalised")
-    return bootstrap_estimate(list(rows), lambda resampled: correlation_length_L(summarise_rows("r_L", grid, resampled)),
-                              unit)
+    row_of = {sample.name: row for sample, row in zip(samples, rows)}
+    return _over_piles(samples, lambda chosen: correlation_length_L(
+        summarise_rows("r_L", grid, [row_of[sample.name] for sample in chosen])), unit)
 
 
 def _scalar(samples, key, unit):
-    return mean_estimate([sample.measures.scalars.get(key, np.nan) for sample in samples], unit)
+    values = [sample.measures.scalars.get(key, np.nan) for sample in samples]
+    return clustered_mean_estimate(values, [sample.pile_key for sample in samples], unit)
 
 
 def _alphas_text(samples):
@@ -87,7 +111,7 @@ def our_estimates(selection):
     return {
         "packing_fraction_exp": (_scalar(photos, "packing_fraction", "photos"), photos_text + ", bulk window"),
         "Q_exp": (_scalar(photos, "Q", "photos"), photos_text),
-        "void_exponent_exp": (bootstrap_estimate(photos, _pooled_void_exponent, "photos", VOID_FIT_BOOTSTRAP),
+        "void_exponent_exp": (_over_piles(photos, _pooled_void_exponent, "photos", VOID_FIT_BOOTSTRAP),
                               photos_text + ", voids pooled, maximum-likelihood fit"),
         "Q_inf_exp": (_scalar(photos, "Q_inf", "photos"), photos_text),
         "Q_inf_sim": (_scalar(beside, "Q_inf", "piles"), f"{len(beside)} piles at α = {_alphas_text(beside)}"),
