@@ -1,0 +1,432 @@
+"""Rods with no visible axial line: opaque silhouettes darker than the background.
+
+The photo is divided by its background, and its darkness scaled by the rods' own (measured on
+the photo's histogram: Otsu's split, then the median of the dark side), so that the rods read 1
+and the background 0. Straight edges of the dark regions (OpenCV's LSD) are the rods' sides.
+From each edge the darkness is measured across, inwards, at every pixel along it: the band
+behind the edge is ``W`` wide, ``k = round(W / D)`` rods side by side (touching rods leave no
+visible boundary; the band is split by its width). Each of the ``k`` lanes is followed along
+the edge's direction while it stays dark, to the rod's own ends (a rod of a bundle that sticks
+out gets its own length; a lane running on into a rod that lies across its end is cut back to
+where its band was last seen free on one side). A lane longer than the length prior is cut
+into rods end to end. Every rod is found from several edges: the best scored come first and a
+rod whose core is already covered by those kept is dropped.
+"""
+
+import cv2
+import numpy as np
+import pandas as pd
+
+from rodsim.errors import InputError
+from rodvision.detection.inputs import check_size_px, checked_image, checked_mask
+from rodvision.detection.ridges import noise_sigma, normalise_illumination, sample_bilinear
+from rodvision.detection.scoring import FOUND_COLUMNS, MIN_SCORE
+
+#: Background blocks are this fraction of the photo's smaller side (the illumination varies
+#: slowly over the photo; rods, even bundles of ten, are narrower than that).
+BLOCK_FRACTION = 1.0 / 8.0
+MIN_BLOCK_PX = 32
+#: The rods must be this many noise sigmas darker than the background to be seen as rods (a
+#: photo of noise splits into two classes about 2 sigmas apart).
+MIN_DEPTH_NOISE = 8.0
+#: Half the rods' darkness: the level of a blurred edge's middle.
+HALF = 0.5
+#: Shortest straight edge taken for a rod's side (diameters): a rod's end is one D long.
+MIN_EDGE_D = 1.5
+MIN_EDGE_PX = 4.0
+#: Widest band split into rods (diameters), and how far past a whole number of diameters a band
+#: may be and still count as that many rods side by side.
+MAX_BAND_D = 10.5
+WIDTH_TOLERANCE_D = 0.3
+#: A stretch of constant width must run along its edge at least this long (diameters), and at
+#: least as long as it is wide (the end of a bundle is an edge across the rods).
+MIN_STRETCH_D = 1.0
+#: Step of the samples along and across the edges and lanes (pixels).
+STEP_PX = 0.5
+#: A lane ends at a gap of background longer than this (diameters): noise may break it shorter.
+GAP_D = 0.3
+#: The darkness is smoothed over this (diameters) before it is followed (noise).
+SMOOTH_D = 0.1
+#: Where the rods' lengths are not known, lanes are followed at most this far (diameters).
+MAX_LANE_D = 120.0
+#: A rod is a duplicate when this fraction of its core (half a diameter wide, its middle
+#: ``CORE_LENGTH`` of its length) lies under rods kept already (a rod crossing another at its
+#: middle has a core covered D / L, at most a fifth for the rods of alpha 5 and more).
+COVERED_FRACTION = 0.5
+CORE_LENGTH = 0.8
+#: Without the length prior, rods shorter than this (diameters) are pieces, not rods.
+MIN_ROD_D = 2.0
+#: With it, rods shorter than this fraction of it are pieces.
+MIN_ROD_L = 0.4
+#: Widths of single bands are binned this fine (pixels) to find their mode.
+WIDTH_BIN_PX = 0.25
+#: A width mode counts as the single rods' when it holds at least this fraction of the biggest.
+MODE_FRACTION = 0.25
+
+
+def find_silhouette_rods(image, diameter_px, length_px=None, mask=None):
+    """Find opaque rods, darker than the background, of a known diameter.
+
+    Parameters
+    ----------
+    image : numpy.ndarray
+        2-D photo, rods darker than the background (invert front-lit photos first).
+    diameter_px : float
+        Rod diameter in pixels.
+    length_px : float, optional
+        Tip-to-tip rod length in pixels: lanes longer than it are cut into rods end to end.
+    mask : numpy.ndarray of bool, optional
+        Where the pile is: only rods whose centre lies there are kept.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns ``scoring.FOUND_COLUMNS``: ``x_px``, ``y_px``, ``angle_deg``, ``length_px``,
+        ``diameter_px``, ``score`` (0..1, from the contrast and the fit of the width),
+        ``fill`` (fraction of the rod's axis that is dark).
+
+    Raises
+    ------
+    InputError
+        A bad photo or size, or a photo with no dark bodies to find.
+    """
+    check_size_px("diameter_px", diameter_px)
+    check_size_px("length_px", length_px)
+    image = checked_image(image)
+    mask = checked_mask(mask, image.shape)
+    darkness = dark_bodies(image, mask)
+    smoothed = cv2.GaussianBlur(darkness, (0, 0), max(SMOOTH_D * diameter_px, 0.5))
+    edges = edge_segments(darkness, diameter_px, mask)
+    stretches = band_stretches(smoothed, edges, diameter_px)
+    rods = _lane_rods(smoothed, stretches, diameter_px, length_px)
+    rods = _covered_dropped(rods, image.shape, diameter_px)
+    if mask is not None and len(rods):
+        col = np.clip(np.round(rods["x_px"].to_numpy()).astype(int), 0, image.shape[1] - 1)
+        row = np.clip(np.round(rods["y_px"].to_numpy()).astype(int), 0, image.shape[0] - 1)
+        rods = rods[mask[row, col]]
+    return rods[FOUND_COLUMNS].reset_index(drop=True)
+
+
+def estimate_silhouette_size_px(image, mask=None):
+    """Estimate the diameter and length (pixels) of opaque rods darker than the background.
+
+    D is the smallest common width of the straight bands (bundles of touching rods are whole
+    multiples of it); L the median length of the rods then found at that D.
+
+    Returns
+    -------
+    diameter_px, length_px : float
+    info : dict
+        ``diameter`` and ``length``: ``source`` ("auto"), ``value_px``, ``spread_px`` (robust
+        standard deviation of the measurements) and ``n_used``.
+
+    Raises
+    ------
+    InputError
+        No rods are seen (a uniform photo, or noise).
+    """
+    image = checked_image(image)
+    mask = checked_mask(mask, image.shape)
+    darkness = dark_bodies(image, mask)
+    diameter_px, d_spread, d_used = _band_width_px(darkness, mask)
+    rods = find_silhouette_rods(image, diameter_px, None, mask)
+    # The rods of single bands seen whole: both ends in the light, not cut by the border.
+    single = rods[(rods["score"] >= MIN_SCORE) & (rods["fill"] > 0.95)]
+    if len(single) < 3:
+        raise InputError("image: too few straight dark bands to measure the rods' length on")
+    lengths = single["length_px"].to_numpy()
+    length_px = _mode(lengths, max(0.5 * diameter_px, 1.0))
+    near = lengths[np.abs(lengths - length_px) < 0.25 * length_px]
+    length_px = float(np.median(near))
+    info = {"diameter": {"source": "auto", "value_px": diameter_px, "spread_px": d_spread, "n_used": d_used},
+            "length": {"source": "auto", "value_px": length_px, "spread_px": _robust_sd(near), "n_used": near.size}}
+    return diameter_px, length_px, info
+
+
+def dark_bodies(image, mask=None):
+    """The photo's darkness scaled by the rods': about 0 on the background, 1 on the rods.
+
+    Raises ``InputError`` when nothing is darker than the background by ``MIN_DEPTH_NOISE``
+    noise sigmas.
+    """
+    block = max(MIN_BLOCK_PX, BLOCK_FRACTION * min(image.shape))
+    dark = 1.0 - normalise_illumination(image, block)
+    noise = noise_sigma(1.0 - dark)
+    values = dark[mask] if mask is not None else dark.ravel()
+    split = _otsu(values[::max(1, values.size // 200_000)])
+    below = values[values > split]
+    depth = _mode(below, max(0.5 * noise, 0.005)) if below.size else 0.0
+    if depth < MIN_DEPTH_NOISE * noise or below.size < 0.001 * values.size:
+        raise InputError(f"image: no dark bodies stand out of the noise (darkest class {depth:.3g}, "
+                         f"noise {noise:.3g} of the background)")
+    return (dark / depth).astype(np.float32)
+
+
+def _mode(values, bin_width):
+    """The most common value (histogram of ``bin_width``, smoothed over three bins)."""
+    counts, edges = np.histogram(values, bins=np.arange(values.min(), values.max() + 2 * bin_width, bin_width))
+    i = int(np.argmax(np.convolve(counts, np.ones(3), mode="same")))
+    return float(0.5 * (edges[i] + edges[i + 1]))
+
+
+def _otsu(values, bins=256):
+    """Otsu's threshold of a sample of values."""
+    low, high = np.percentile(values, [0.1, 99.9])
+    counts, edges = np.histogram(np.clip(values, low, high), bins=bins, range=(low, high + 1e-9))
+    centres = 0.5 * (edges[1:] + edges[:-1])
+    w0 = np.cumsum(counts)
+    w1 = w0[-1] - w0
+    m0 = np.cumsum(counts * centres)
+    between = (m0 * w0[-1] - w0 * m0[-1]) ** 2 / np.maximum(w0 * w1, 1)
+    return float(centres[np.argmax(between)])
+
+
+def edge_segments(darkness, diameter_px, mask=None):
+    """Straight edges of the dark regions: arrays ``x0, y0, ux, uy, length`` with ``(-uy, ux)``
+    the normal pointing into the dark side."""
+    grey = (255.0 * (1.0 - np.clip(darkness, 0.0, 1.0))).astype(np.uint8)
+    # LSD's own smoothing (0.8 scale) loses rods of 3 px; it sees them at full scale.
+    lsd = cv2.createLineSegmentDetector(cv2.LSD_REFINE_STD, scale=1.0 if diameter_px < 6 else 0.8)
+    found = lsd.detect(grey)[0]
+    if found is None:
+        return np.zeros((5, 0))
+    x0, y0, x1, y1 = found.reshape(-1, 4).T.astype(np.float64)
+    length = np.hypot(x1 - x0, y1 - y0)
+    keep = length >= max(MIN_EDGE_D * diameter_px, MIN_EDGE_PX)
+    x0, y0, x1, y1, length = x0[keep], y0[keep], x1[keep], y1[keep], length[keep]
+    ux, uy = (x1 - x0) / length, (y1 - y0) / length
+    # Turn each edge so that its normal (-uy, ux) points into the dark.
+    probe = 0.5 * diameter_px
+    mx, my = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+    inside = sample_bilinear(darkness, mx - uy * probe, my + ux * probe)
+    outside = sample_bilinear(darkness, mx + uy * probe, my - ux * probe)
+    flip = inside < outside
+    x0, y0 = np.where(flip, x1, x0), np.where(flip, y1, y0)
+    ux, uy = np.where(flip, -ux, ux), np.where(flip, -uy, uy)
+    return np.array([x0, y0, ux, uy, length])
+
+
+def band_stretches(darkness, edges, diameter_px):
+    """Stretches of each edge along which the band behind it keeps a width of a whole number of
+    diameters: a table of ``x0, y0`` (stretch start on the edge, fitted to the edge's middle
+    crossings), ``ux, uy`` (fitted too), ``s_px`` (its length), ``width_px`` (median width) and
+    ``k`` (rods side by side)."""
+    rows = []
+    for edge, (along, near, far) in zip(edges.T, _widths_along(darkness, edges, diameter_px)):
+        w = far - near
+        k = np.rint(w / diameter_px)
+        good = np.isfinite(w) & (k >= 1) & (np.abs(w / diameter_px - k) <= WIDTH_TOLERANCE_D)
+        k = np.where(good, k, 0)
+        for a, b in _runs(k):
+            n = int(k[a])
+            span = (b - a) * STEP_PX
+            if n == 0 or span < max(MIN_STRETCH_D * diameter_px, n * diameter_px):
+                continue
+            rows.append(_fitted_stretch(edge, along[a:b], near[a:b], span, float(np.median(w[a:b])), n))
+    return pd.DataFrame(rows, columns=["x0", "y0", "ux", "uy", "s_px", "width_px", "k"])
+
+
+def _fitted_stretch(edge, along, near, span, width_px, k):
+    """A stretch's line fitted to its edge's middle crossings ``near`` (offsets from the edge
+    found by LSD, at ``along``)."""
+    x0, y0, ux, uy, _ = edge
+    slope, offset = np.polyfit(along, near, 1)
+    nx, ny = -uy, ux
+    start = along[0]
+    sx, sy = x0 + start * ux + (offset + slope * start) * nx, y0 + start * uy + (offset + slope * start) * ny
+    norm = np.hypot(1.0, slope)
+    return sx, sy, (ux + slope * nx) / norm, (uy + slope * ny) / norm, span, width_px, k
+
+
+def _widths_along(darkness, edges, diameter_px, max_width_px=None):
+    """Across each edge, at every ``STEP_PX`` along it: positions ``along`` and the offsets
+    (inwards) of the middle crossings of the band's near side (the one nearest the edge) and
+    far side (the first background behind it, out to ``MAX_BAND_D`` diameters; NaN beyond)."""
+    reach = max_width_px or MAX_BAND_D * diameter_px
+    out = max(0.5 * diameter_px, 1.0)
+    across = np.arange(-out, reach, STEP_PX)
+    zero = int(round(out / STEP_PX))
+    result = []
+    for x0, y0, ux, uy, length in edges.T:
+        inset = min(0.25 * diameter_px, 0.25 * length)
+        along = np.arange(inset, length - inset, STEP_PX)
+        px = x0 + along[:, None] * ux - across[None, :] * uy
+        py = y0 + along[:, None] * uy + across[None, :] * ux
+        profile = sample_bilinear(darkness, px, py)
+        dark = profile >= HALF
+        rise = ~dark[:, :-1] & dark[:, 1:]
+        index = np.arange(across.size - 1)
+        first = np.argmin(np.where(rise, np.abs(index - zero), across.size), axis=1)
+        after = ~dark & (np.arange(across.size)[None, :] > first[:, None] + 1)
+        last = np.argmax(after, axis=1)
+        rows = np.arange(along.size)
+        ok = rise[rows, first] & after[rows, last]
+        near = np.full(along.size, np.nan)
+        far = np.full(along.size, np.nan)
+        near[ok] = _crossing(profile, across, rows[ok], first[ok])
+        far[ok] = _crossing(profile, across, rows[ok], last[ok] - 1)
+        result.append((along, near, far))
+    return result
+
+
+def _crossing(profile, across, rows, i):
+    """Where the profile crosses HALF between samples ``i`` and ``i + 1`` (linear)."""
+    p0, p1 = profile[rows, i], profile[rows, i + 1]
+    return across[i] + STEP_PX * (HALF - p0) / np.where(p1 != p0, p1 - p0, 1e-6)
+
+
+def _runs(labels):
+    """(start, stop) of the runs of equal values."""
+    if labels.size == 0:
+        return []
+    cut = np.nonzero(np.diff(labels))[0] + 1
+    bounds = np.concatenate([[0], cut, [labels.size]])
+    return list(zip(bounds[:-1], bounds[1:]))
+
+
+def _lane_rods(darkness, stretches, diameter_px, length_px):
+    """The rods of every lane of every stretch, followed along to their ends."""
+    columns = FOUND_COLUMNS
+    if stretches.empty:
+        return pd.DataFrame(columns=columns, dtype=float)
+    reach = 1.5 * length_px if length_px else MAX_LANE_D * diameter_px
+    steps = np.arange(0.0, reach, STEP_PX)
+    gap = max(int(round(GAP_D * diameter_px / STEP_PX)), 1)
+    rows = []
+    for st in stretches.itertuples():
+        spacing = st.width_px / st.k
+        nx, ny = -st.uy, st.ux
+        mid = 0.5 * st.s_px
+        cx, cy = st.x0 + mid * st.ux, st.y0 + mid * st.uy
+        # The band's two sides, just outside it: where either shows background, the band is free.
+        side_a = (-0.5 * diameter_px, st.width_px + 0.5 * diameter_px)
+        for j in range(st.k):
+            off = (j + 0.5) * spacing
+            ends, fills = [], []
+            for sign in (1.0, -1.0):
+                px = cx + off * nx + sign * steps * st.ux
+                py = cy + off * ny + sign * steps * st.uy
+                lane = sample_bilinear(darkness, px, py) >= HALF
+                free = ((sample_bilinear(darkness, px + (side_a[0] - off) * nx, py + (side_a[0] - off) * ny) < HALF)
+                        | (sample_bilinear(darkness, px + (side_a[1] - off) * nx, py + (side_a[1] - off) * ny) < HALF))
+                end = _lane_end(lane, free, gap)
+                ends.append(end * STEP_PX)
+                fills.append(lane[: end + 1])
+            t_plus, t_minus = ends
+            total = t_plus + t_minus
+            fill = float(np.concatenate(fills).mean())
+            centre_t = 0.5 * (t_plus - t_minus)
+            x_mid, y_mid = cx + off * nx + centre_t * st.ux, cy + off * ny + centre_t * st.uy
+            width_fit = 1.0 - abs(st.width_px / diameter_px - st.k) / (2 * WIDTH_TOLERANCE_D)
+            pieces = max(1, int(round(total / length_px))) if length_px else 1
+            piece = total / pieces
+            for p in range(pieces):
+                shift = (p + 0.5) * piece - 0.5 * total
+                length_fit = min(1.0, piece / length_px) if length_px else 1.0
+                seen = min(1.0, st.s_px / piece)
+                score = width_fit * length_fit * (0.5 + 0.5 * seen) * fill
+                rows.append((x_mid + shift * st.ux, y_mid + shift * st.uy, _angle_deg(st.ux, st.uy), piece,
+                             spacing, score, fill))
+    rods = pd.DataFrame(rows, columns=columns)
+    shortest = MIN_ROD_L * length_px if length_px else MIN_ROD_D * diameter_px
+    return rods[(rods["length_px"] >= shortest) & (rods["score"] >= MIN_SCORE)]
+
+
+def _lane_end(lane, free, gap):
+    """Index of a lane's last dark sample from its start, past gaps shorter than ``gap``, cut
+    back to its last sample where the band was free if the lane ends where it is not."""
+    light = ~lane
+    end, run = 0, 0
+    for i in range(lane.size):
+        if light[i]:
+            run += 1
+            if run > gap:
+                break
+        else:
+            run = 0
+            end = i
+    # Into a rod lying across its end, the band's sides are both dark up to the lane's end.
+    last_free = np.nonzero(free[: end + 1] & lane[: end + 1])[0]
+    if last_free.size and not free[max(end - gap, 0): end + 1].any():
+        end = int(last_free[-1])
+    return end
+
+
+def _angle_deg(ux, uy):
+    """Angle as seen (counter-clockwise, y down) in (-90, 90] of a direction."""
+    angle = np.degrees(np.arctan2(-uy, ux))
+    return float((angle + 90.0) % 180.0 - 90.0) if angle != 90.0 else 90.0
+
+
+def _covered_dropped(rods, shape, diameter_px):
+    """Best first, drop the rods whose core lies mostly under rods kept before them."""
+    if rods.empty:
+        return rods
+    rods = rods.sort_values(["score", "length_px"], ascending=False, kind="stable").reset_index(drop=True)
+    cover = np.zeros(shape, np.uint8)
+    core = np.zeros(shape, np.uint8)
+    kept = []
+    for i, rod in enumerate(rods.itertuples()):
+        poly = _polygon_px(rod.x_px, rod.y_px, rod.angle_deg, CORE_LENGTH * rod.length_px, 0.5 * diameter_px)
+        x0, y0 = np.maximum(np.floor(poly.min(axis=0)).astype(int) - 1, 0)
+        x1, y1 = np.minimum(np.ceil(poly.max(axis=0)).astype(int) + 2, (shape[1], shape[0]))
+        if x1 <= x0 or y1 <= y0:
+            continue
+        window = core[y0:y1, x0:x1]
+        window[:] = 0
+        cv2.fillPoly(window, [np.round((poly - (x0, y0)) * 16).astype(np.int32)], 1, shift=4)
+        n = int(window.sum())
+        if n and (cover[y0:y1, x0:x1][window > 0].sum() > COVERED_FRACTION * n):
+            continue
+        kept.append(i)
+        full = _polygon_px(rod.x_px, rod.y_px, rod.angle_deg, rod.length_px, rod.diameter_px)
+        cv2.fillPoly(cover, [np.round(full * 16).astype(np.int32)], 1, shift=4)
+    return rods.iloc[kept]
+
+
+def _polygon_px(x_px, y_px, angle_deg, length_px, width_px):
+    a = np.deg2rad(angle_deg)
+    u = np.array([np.cos(a), -np.sin(a)])
+    n = np.array([np.sin(a), np.cos(a)])
+    c = np.array([x_px, y_px])
+    hl, hw = 0.5 * length_px, 0.5 * width_px
+    return np.array([c - hl * u - hw * n, c + hl * u - hw * n, c + hl * u + hw * n, c - hl * u + hw * n])
+
+
+def _band_width_px(darkness, mask):
+    """D from the widths behind the straight edges: the smallest common mode of the widths of
+    stretches of constant width (bundles are whole multiples of it)."""
+    guess = 4.0  # the edges are found with LSD at full scale; the width reach is the photo's
+    edges = edge_segments(darkness, guess, mask)
+    smoothed = cv2.GaussianBlur(darkness, (0, 0), 0.5)
+    values, weights = [], []
+    for _, near, far in _widths_along(smoothed, edges, guess, max_width_px=0.25 * min(darkness.shape)):
+        w = far - near
+        w = w[np.isfinite(w)]
+        if w.size < 4:
+            continue
+        middle = float(np.median(w))
+        steady = np.abs(w - middle) <= max(0.1 * middle, 0.5)
+        # A band is steady where its far side runs parallel to the edge for most of it.
+        if steady.mean() >= 0.6 and steady.sum() * STEP_PX >= 2.0 * middle:
+            values.append(float(np.median(w[steady])))
+            weights.append(steady.sum() * STEP_PX)
+    if len(values) < 3:
+        raise InputError("image: too few straight dark bands to measure the rods' width on")
+    values, weights = np.array(values), np.array(weights)
+    counts, edges_px = np.histogram(values, bins=np.arange(0.0, values.max() + 2 * WIDTH_BIN_PX, WIDTH_BIN_PX),
+                                    weights=weights)
+    counts = np.convolve(counts, np.ones(5) / 5, mode="same")
+    peaks = np.nonzero((counts >= MODE_FRACTION * counts.max()) & (counts >= np.roll(counts, 1))
+                       & (counts >= np.roll(counts, -1)))[0]
+    first = 0.5 * (edges_px[peaks[0]] + edges_px[peaks[0] + 1])
+    near = np.abs(values - first) < max(0.2 * first, 0.5)
+    diameter_px = float(np.average(values[near], weights=weights[near]))
+    return diameter_px, _robust_sd(values[near]), int(near.sum())
+
+
+def _robust_sd(values):
+    values = np.asarray(values, dtype=float)
+    if values.size < 2:
+        return float("nan")
+    return float(1.4826 * np.median(np.abs(values - np.median(values))))
