@@ -54,6 +54,9 @@ MAX_LANE_D = 120.0
 #: middle has a core covered D / L, at most a fifth for the rods of alpha 5 and more).
 COVERED_FRACTION = 0.5
 CORE_LENGTH = 0.8
+#: A lane longer than the length prior by more than this fraction runs on into a rod touching
+#: its end (the rods' lengths are measured to about this).
+LENGTH_SLACK = 0.1
 #: Without the length prior, rods shorter than this (diameters) are pieces, not rods.
 MIN_ROD_D = 2.0
 #: With it, rods shorter than this fraction of it are pieces.
@@ -61,7 +64,7 @@ MIN_ROD_L = 0.4
 #: Widths of single bands are binned this fine (pixels) to find their mode.
 WIDTH_BIN_PX = 0.25
 #: A width mode counts as the single rods' when it holds at least this fraction of the biggest.
-MODE_FRACTION = 0.25
+MODE_FRACTION = 0.1
 
 
 def find_silhouette_rods(image, diameter_px, length_px=None, mask=None):
@@ -299,37 +302,64 @@ def _lane_rods(darkness, stretches, diameter_px, length_px):
         mid = 0.5 * st.s_px
         cx, cy = st.x0 + mid * st.ux, st.y0 + mid * st.uy
         # The band's two sides, just outside it: where either shows background, the band is free.
-        side_a = (-0.5 * diameter_px, st.width_px + 0.5 * diameter_px)
+        sides = (-0.5 * diameter_px, st.width_px + 0.5 * diameter_px)
         for j in range(st.k):
             off = (j + 0.5) * spacing
             ends, fills = [], []
             for sign in (1.0, -1.0):
                 px = cx + off * nx + sign * steps * st.ux
                 py = cy + off * ny + sign * steps * st.uy
-                lane = sample_bilinear(darkness, px, py) >= HALF
-                free = ((sample_bilinear(darkness, px + (side_a[0] - off) * nx, py + (side_a[0] - off) * ny) < HALF)
-                        | (sample_bilinear(darkness, px + (side_a[1] - off) * nx, py + (side_a[1] - off) * ny) < HALF))
+                values = sample_bilinear(darkness, px, py)
+                lane = values >= HALF
+                free = ((sample_bilinear(darkness, px + (sides[0] - off) * nx, py + (sides[0] - off) * ny) < HALF)
+                        | (sample_bilinear(darkness, px + (sides[1] - off) * nx, py + (sides[1] - off) * ny) < HALF))
                 end = _lane_end(lane, free, gap)
-                ends.append(end * STEP_PX)
+                ends.append(_end_px(values, end))
                 fills.append(lane[: end + 1])
             t_plus, t_minus = ends
-            total = t_plus + t_minus
+            if t_plus + t_minus <= 0:
+                continue
             fill = float(np.concatenate(fills).mean())
-            centre_t = 0.5 * (t_plus - t_minus)
-            x_mid, y_mid = cx + off * nx + centre_t * st.ux, cy + off * ny + centre_t * st.uy
+            x_mid, y_mid = cx + off * nx, cy + off * ny
             width_fit = 1.0 - abs(st.width_px / diameter_px - st.k) / (2 * WIDTH_TOLERANCE_D)
-            pieces = max(1, int(round(total / length_px))) if length_px else 1
-            piece = total / pieces
-            for p in range(pieces):
-                shift = (p + 0.5) * piece - 0.5 * total
+            for centre_t, piece in _placements(t_minus, t_plus, 0.5 * st.s_px, length_px):
                 length_fit = min(1.0, piece / length_px) if length_px else 1.0
                 seen = min(1.0, st.s_px / piece)
                 score = width_fit * length_fit * (0.5 + 0.5 * seen) * fill
-                rows.append((x_mid + shift * st.ux, y_mid + shift * st.uy, _angle_deg(st.ux, st.uy), piece,
+                rows.append((x_mid + centre_t * st.ux, y_mid + centre_t * st.uy, _angle_deg(st.ux, st.uy), piece,
                              spacing, score, fill))
     rods = pd.DataFrame(rows, columns=columns)
     shortest = MIN_ROD_L * length_px if length_px else MIN_ROD_D * diameter_px
     return rods[(rods["length_px"] >= shortest) & (rods["score"] >= MIN_SCORE)]
+
+
+def _placements(t_minus, t_plus, half_span_px, length_px):
+    """The rods ``(centre, length)`` of a lane dark from ``-t_minus`` to ``t_plus`` about the
+    middle of the stretch it was seen from (``+-half_span_px``).
+
+    Without the length prior, one rod. With it, a lane about a whole number of lengths long is
+    that many rods end to end; one a little too long for a rod runs on into something touching
+    its end: the rod is the length prior long, flush with the end that keeps most of the stretch.
+    """
+    total = t_plus + t_minus
+    if not length_px:
+        return [(0.5 * (t_plus - t_minus), total)]
+    pieces = max(1, int(round(total / length_px)))
+    if pieces > 1 or total <= (1.0 + LENGTH_SLACK) * length_px:
+        piece = total / pieces
+        return [(-t_minus + (p + 0.5) * piece, piece) for p in range(pieces)]
+    starts = (-t_minus, t_plus - length_px)
+    kept = [min(a + length_px, half_span_px) - max(a, -half_span_px) for a in starts]
+    start = starts[int(np.argmax(kept))]
+    return [(start + 0.5 * length_px, length_px)]
+
+
+def _end_px(values, end):
+    """Distance (pixels) from a lane's start to where its darkness falls through HALF after
+    sample ``end`` (linear between the samples)."""
+    if end + 1 >= values.size or values[end + 1] >= HALF:
+        return end * STEP_PX
+    return (end + (values[end] - HALF) / max(values[end] - values[end + 1], 1e-6)) * STEP_PX
 
 
 def _lane_end(lane, free, gap):
@@ -408,7 +438,7 @@ def _band_width_px(darkness, mask):
         middle = float(np.median(w))
         steady = np.abs(w - middle) <= max(0.1 * middle, 0.5)
         # A band is steady where its far side runs parallel to the edge for most of it.
-        if steady.mean() >= 0.6 and steady.sum() * STEP_PX >= 2.0 * middle:
+        if steady.mean() >= 0.6 and steady.sum() * STEP_PX >= middle:
             values.append(float(np.median(w[steady])))
             weights.append(steady.sum() * STEP_PX)
     if len(values) < 3:

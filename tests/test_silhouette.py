@@ -1,0 +1,96 @@
+"""The silhouette detector (opaque rods, no axial line) on photos drawn without rodsim's optics
+(tests/silhouettes.py) and on rodsim.render photos with no bright line."""
+
+import numpy as np
+import pytest
+
+import silhouettes
+from rodsim.errors import InputError
+from rodsim.pile import build_pile
+from rodsim.render import render_photo
+from rodvision.detection.matching import detection_scores, match_rods
+from rodvision.detection.scoring import FOUND_COLUMNS
+from rodvision.detection.silhouette import estimate_silhouette_size_px, find_silhouette_rods
+
+
+def _scene_photo(seed, diameter_px, alpha=10.0, max_bundle=4, **look):
+    truth = silhouettes.scene(seed, diameter_px, alpha, shape=(int(64 * diameter_px),) * 2, n_groups=12,
+                              max_bundle=max_bundle, stagger_d=1.5, n_crossings=2)
+    settings = dict(body=0.15, background=0.5, blur_d=0.25, photon_noise=0.02, gradient=0.4, seed=seed)
+    settings.update(look)
+    return silhouettes.draw(truth, (int(64 * diameter_px),) * 2, **settings), truth
+
+
+@pytest.mark.parametrize("diameter_px", [3.0, 5.0, 8.0])
+def test_bundles_and_crossings_are_found(diameter_px):
+    image, truth = _scene_photo(1, diameter_px)
+    found = find_silhouette_rods(image, diameter_px, 10.0 * diameter_px)
+    assert list(found.columns) == FOUND_COLUMNS
+    scores = detection_scores(found, truth)
+    assert scores["f1"] >= 0.97
+    assert scores["angle_rmse_deg"] <= 0.6
+    assert found["score"].between(0, 1).all()
+
+
+@pytest.mark.parametrize("background, body", [(0.2, 0.3), (0.9, 0.05)])
+def test_background_levels(background, body):
+    image, truth = _scene_photo(2, 5.0, background=background, body=body)
+    assert detection_scores(find_silhouette_rods(image, 5.0, 50.0), truth)["f1"] >= 0.97
+
+
+def test_flush_bundle_of_five_is_five_rods():
+    rng = np.random.default_rng(3)
+    truth = silhouettes.place([silhouettes.bundle(5, 6.0, 60.0)], (160, 160), rng)
+    image = silhouettes.draw(truth, (160, 160), blur_d=0.2, photon_noise=0.02, seed=3)
+    found = find_silhouette_rods(image, 6.0, 60.0)
+    matching = match_rods(found, truth)
+    assert len(found) == 5 and matching.n_matched == 5
+    assert np.allclose(found["diameter_px"], 6.0, atol=0.3)
+    assert np.abs(matching.length_error).max() <= 0.03
+
+
+def test_staggered_bundles_keep_their_own_lengths():
+    rng = np.random.default_rng(4)
+    groups = [silhouettes.bundle(k, 5.0, 75.0, 10.0, rng) for k in (2, 3, 6, 10)]
+    truth = silhouettes.place(groups, (320, 320), rng)
+    image = silhouettes.draw(truth, (320, 320), blur_d=0.2, photon_noise=0.02, seed=4)
+    found = find_silhouette_rods(image, 5.0, 75.0)
+    matching = match_rods(found, truth)
+    assert detection_scores(found, truth, matching)["f1"] >= 0.95
+    assert np.median(np.abs(matching.length_error)) <= 0.02
+
+
+@pytest.mark.parametrize("diameter_px", [5.0, 8.0])
+def test_size_is_estimated(diameter_px):
+    image, _ = _scene_photo(5, diameter_px)
+    d_px, l_px, info = estimate_silhouette_size_px(image)
+    assert d_px == pytest.approx(diameter_px, rel=0.05)
+    assert l_px == pytest.approx(10.0 * diameter_px, rel=0.03)
+    assert info["diameter"]["source"] == "auto" and info["length"]["value_px"] == l_px
+
+
+def test_rodsim_pile_without_line():
+    pile = build_pile(20.0, seed=6, n_rods=100)
+    photo = render_photo(pile.table, 5.0, line_contrast=0.0, blur_d=0.3, photon_noise=0.02, gradient=0.3, seed=6)
+    height, width = photo.image.shape
+    rows, cols = np.mgrid[0:height, 0:width]
+    x, y = photo.frame.pixel_to_pile_xy(cols.ravel(), rows.ravel())
+    cell = photo.meta["cell_d"]
+    mask = ((x > cell["x_left"]) & (x < cell["x_right"]) & (y > cell["y_floor"])).reshape(height, width)
+    found = find_silhouette_rods(photo.image, 5.0, 100.0, mask)
+    assert detection_scores(found, photo.truth)["f1"] >= 0.93
+    d_px, l_px, _ = estimate_silhouette_size_px(photo.image, mask)
+    assert d_px == pytest.approx(5.0, rel=0.03)
+    assert l_px == pytest.approx(100.0, rel=0.03)
+
+
+@pytest.mark.parametrize("kind", ["uniform", "noise"])
+def test_photo_without_rods_raises(kind):
+    rng = np.random.default_rng(7)
+    image = np.full((200, 200), 0.6, np.float32)
+    if kind == "noise":
+        image = image + 0.03 * rng.standard_normal(image.shape).astype(np.float32)
+    with pytest.raises(InputError, match="image"):
+        estimate_silhouette_size_px(image)
+    with pytest.raises(InputError, match="image"):
+        find_silhouette_rods(image, 5.0, 50.0)
