@@ -27,15 +27,15 @@ def test_bundles_and_crossings_are_found(diameter_px):
     found = find_silhouette_rods(image, diameter_px, 10.0 * diameter_px)
     assert list(found.columns) == FOUND_COLUMNS
     scores = detection_scores(found, truth)
-    assert scores["f1"] >= 0.97
-    assert scores["angle_rmse_deg"] <= 0.6
+    assert scores["f1"] >= 0.98  # 27 rods; all found (at most one miss)
+    assert scores["angle_rmse_deg"] <= 0.45  # 0.36, 0.26, 0.23 degree at 3, 5, 8 px/D
     assert found["score"].between(0, 1).all()
 
 
 @pytest.mark.parametrize("background, body", [(0.2, 0.3), (0.9, 0.05)])
 def test_background_levels(background, body):
     image, truth = _scene_photo(2, 5.0, background=background, body=body)
-    assert detection_scores(find_silhouette_rods(image, 5.0, 50.0), truth)["f1"] >= 0.97
+    assert detection_scores(find_silhouette_rods(image, 5.0, 50.0), truth)["f1"] >= 0.98
 
 
 def test_flush_bundle_of_five_is_five_rods():
@@ -45,8 +45,8 @@ def test_flush_bundle_of_five_is_five_rods():
     found = find_silhouette_rods(image, 6.0, 60.0)
     matching = match_rods(found, truth)
     assert len(found) == 5 and matching.n_matched == 5
-    assert np.allclose(found["diameter_px"], 6.0, atol=0.3)
-    assert np.abs(matching.length_error).max() <= 0.03
+    assert np.allclose(found["diameter_px"], 6.0, atol=0.1)
+    assert np.abs(matching.length_error).max() <= 0.015
 
 
 def test_staggered_bundles_keep_their_own_lengths():
@@ -56,16 +56,17 @@ def test_staggered_bundles_keep_their_own_lengths():
     image = silhouettes.draw(truth, (320, 320), blur_d=0.2, photon_noise=0.02, seed=4)
     found = find_silhouette_rods(image, 5.0, 75.0)
     matching = match_rods(found, truth)
-    assert detection_scores(found, truth, matching)["f1"] >= 0.95
-    assert np.median(np.abs(matching.length_error)) <= 0.02
+    assert detection_scores(found, truth, matching)["f1"] >= 0.97  # 21 rods, all found
+    assert np.median(np.abs(matching.length_error)) <= 0.012
 
 
 @pytest.mark.parametrize("diameter_px", [5.0, 8.0])
 def test_size_is_estimated(diameter_px):
     image, _ = _scene_photo(5, diameter_px)
     d_px, l_px, info = estimate_silhouette_size_px(image)
-    assert d_px == pytest.approx(diameter_px, rel=0.05)
-    assert l_px == pytest.approx(10.0 * diameter_px, rel=0.03)
+    # D comes out 2.6 to 3.5 % wide: the blur (0.25 D) lowers the thin rods' darkness.
+    assert d_px == pytest.approx(diameter_px, rel=0.045)
+    assert l_px == pytest.approx(10.0 * diameter_px, rel=0.01)
     assert info["diameter"]["source"] == "auto" and info["length"]["value_px"] == l_px
 
 
@@ -78,10 +79,12 @@ def test_rodsim_pile_without_line():
     cell = photo.meta["cell_d"]
     mask = ((x > cell["x_left"]) & (x < cell["x_right"]) & (y > cell["y_floor"])).reshape(height, width)
     found = find_silhouette_rods(photo.image, 5.0, 100.0, mask)
-    assert detection_scores(found, photo.truth)["f1"] >= 0.93
+    scores = detection_scores(found, photo.truth)
+    assert scores["f1"] >= 0.94  # 0.953: 92 of 100 rods, one spurious
+    assert scores["angle_rmse_deg"] <= 0.45
     d_px, l_px, _ = estimate_silhouette_size_px(photo.image, mask)
-    assert d_px == pytest.approx(5.0, rel=0.03)
-    assert l_px == pytest.approx(100.0, rel=0.03)
+    assert d_px == pytest.approx(5.0, rel=0.025)
+    assert l_px == pytest.approx(100.0, rel=0.01)
 
 
 @pytest.mark.parametrize("kind", ["uniform", "noise"])
