@@ -1,15 +1,15 @@
 """Rods with no visible axial line: opaque silhouettes darker than the background.
 
 The photo is divided by its background, and its darkness scaled by the rods' own (measured on
-the photo's histogram: Otsu's split, then the median of the dark side), so that the rods read 1
+the photo's histogram: Otsu's split, then the mode of the dark side), so that the rods read 1
 and the background 0. Straight edges of the dark regions (OpenCV's LSD) are the rods' sides.
 From each edge the darkness is measured across, inwards, at every pixel along it: the band
 behind the edge is ``W`` wide, ``k = round(W / D)`` rods side by side (touching rods leave no
 visible boundary; the band is split by its width). Each of the ``k`` lanes is followed along
 the edge's direction while it stays dark, to the rod's own ends (a rod of a bundle that sticks
 out gets its own length; a lane running on into a rod that lies across its end is cut back to
-where its band was last seen free on one side). A lane longer than the length prior is cut
-into rods end to end. Every rod is found from several edges: the best scored come first and a
+where its band was last seen free on one side). A lane about a whole number of length priors
+long is that many rods end to end; one a little too long for one rod is cut to the prior. Every rod is found from several edges: the best scored come first and a
 rod whose core is already covered by those kept is dropped.
 """
 
@@ -61,6 +61,9 @@ LENGTH_SLACK = 0.1
 MIN_ROD_D = 2.0
 #: With it, rods shorter than this fraction of it are pieces.
 MIN_ROD_L = 0.4
+#: Before D is known, edges are looked for as for rods this wide (pixels): LSD at full scale,
+#: edges from 6 pixels long, so that rods from 3 pixels wide are seen.
+PROBE_DIAMETER_PX = 4.0
 #: Widths of single bands are binned this fine (pixels) to find their mode.
 WIDTH_BIN_PX = 0.25
 #: A width mode counts as the single rods' when it holds at least this fraction of the biggest.
@@ -196,6 +199,10 @@ def edge_segments(darkness, diameter_px, mask=None):
     x0, y0, x1, y1 = found.reshape(-1, 4).T.astype(np.float64)
     length = np.hypot(x1 - x0, y1 - y0)
     keep = length >= max(MIN_EDGE_D * diameter_px, MIN_EDGE_PX)
+    if mask is not None:
+        row = np.clip(np.rint(0.5 * (y0 + y1)).astype(int), 0, mask.shape[0] - 1)
+        col = np.clip(np.rint(0.5 * (x0 + x1)).astype(int), 0, mask.shape[1] - 1)
+        keep &= mask[row, col]
     x0, y0, x1, y1, length = x0[keep], y0[keep], x1[keep], y1[keep], length[keep]
     ux, uy = (x1 - x0) / length, (y1 - y0) / length
     # Turn each edge so that its normal (-uy, ux) points into the dark.
@@ -426,11 +433,10 @@ def _polygon_px(x_px, y_px, angle_deg, length_px, width_px):
 def _band_width_px(darkness, mask):
     """D from the widths behind the straight edges: the smallest common mode of the widths of
     stretches of constant width (bundles are whole multiples of it)."""
-    guess = 4.0  # the edges are found with LSD at full scale; the width reach is the photo's
-    edges = edge_segments(darkness, guess, mask)
+    edges = edge_segments(darkness, PROBE_DIAMETER_PX, mask)
     smoothed = cv2.GaussianBlur(darkness, (0, 0), 0.5)
     values, weights = [], []
-    for _, near, far in _widths_along(smoothed, edges, guess, max_width_px=0.25 * min(darkness.shape)):
+    for _, near, far in _widths_along(smoothed, edges, PROBE_DIAMETER_PX, max_width_px=0.25 * min(darkness.shape)):
         w = far - near
         w = w[np.isfinite(w)]
         if w.size < 4:
