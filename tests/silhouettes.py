@@ -97,10 +97,6 @@ def _turned(group, turn_deg, x0, y0):
     return out
 
 
-def single(diameter_px, length_px):
-    return rods_table([(0.0, 0.0, 0.0, length_px, diameter_px)])
-
-
 def bundle(k, diameter_px, length_px, stagger_px=0.0, rng=None):
     """``k`` touching parallel horizontal rods about the origin; each shifted along by up to
     ``stagger_px`` (uniform, random) when ``rng`` is given."""

@@ -60,12 +60,11 @@ def test_staggered_bundles_keep_their_own_lengths():
     assert np.median(np.abs(matching.length_error)) <= 0.012
 
 
-@pytest.mark.parametrize("diameter_px", [5.0, 8.0])
+@pytest.mark.parametrize("diameter_px", [3.0, 5.0, 8.0])
 def test_size_is_estimated(diameter_px):
     image, _ = _scene_photo(5, diameter_px)
     d_px, l_px, info = estimate_silhouette_size_px(image)
-    # D comes out 2.6 to 3.5 % wide: the blur (0.25 D) lowers the thin rods' darkness.
-    assert d_px == pytest.approx(diameter_px, rel=0.045)
+    assert d_px == pytest.approx(diameter_px, rel=0.01)  # -0.3, -0.3, -0.2 %
     assert l_px == pytest.approx(10.0 * diameter_px, rel=0.01)
     assert info["diameter"]["source"] == "auto" and info["length"]["value_px"] == l_px
 
@@ -83,7 +82,7 @@ def test_rodsim_pile_without_line():
     assert scores["f1"] >= 0.94  # 0.953: 92 of 100 rods, one spurious
     assert scores["angle_rmse_deg"] <= 0.45
     d_px, l_px, _ = estimate_silhouette_size_px(photo.image, mask)
-    assert d_px == pytest.approx(5.0, rel=0.025)
+    assert d_px == pytest.approx(5.0, rel=0.01)  # -0.1 %
     assert l_px == pytest.approx(100.0, rel=0.01)
 
 

@@ -16,6 +16,7 @@ rod whose core is already covered by those kept is dropped.
 import cv2
 import numpy as np
 import pandas as pd
+from scipy import optimize, special
 
 from rodsim.errors import InputError
 from rodvision.detection.inputs import check_size_px, checked_image, checked_mask
@@ -64,6 +65,13 @@ MIN_ROD_L = 0.4
 #: Before D is known, edges are looked for as for rods this wide (pixels): LSD at full scale,
 #: edges from 6 pixels long, so that rods from 3 pixels wide are seen.
 PROBE_DIAMETER_PX = 4.0
+#: The darkness is scaled by its most common value on the rods, which the blur lowers only: the
+#: fitted bar is at least about as dark (this keeps a wide blur from trading depth for width).
+MIN_FIT_DEPTH = 0.95
+#: The bar (on a level background, fitted too: the background's darkness is not quite 0 where
+#: the illumination is unevenly divided out) is fitted out to this fraction of its width beyond
+#: its sides, and a pixel.
+FIT_REACH = 0.5
 #: Widths of single bands are binned this fine (pixels) to find their mode.
 WIDTH_BIN_PX = 0.25
 #: A width mode counts as the single rods' when it holds at least this fraction of the biggest.
@@ -432,21 +440,24 @@ def _polygon_px(x_px, y_px, angle_deg, length_px, width_px):
 
 def _band_width_px(darkness, mask):
     """D from the widths behind the straight edges: the smallest common mode of the widths of
-    stretches of constant width (bundles are whole multiples of it)."""
+    stretches of constant width (bundles are whole multiples of it), then the width of a
+    blurred bar fitted to the single bands' mean profile across (see :func:`_fitted_width_px`)."""
     edges = edge_segments(darkness, PROBE_DIAMETER_PX, mask)
     smoothed = cv2.GaussianBlur(darkness, (0, 0), 0.5)
-    values, weights = [], []
-    for _, near, far in _widths_along(smoothed, edges, PROBE_DIAMETER_PX, max_width_px=0.25 * min(darkness.shape)):
+    values, weights, bands = [], [], []
+    for e, (along, near, far) in enumerate(_widths_along(smoothed, edges, PROBE_DIAMETER_PX,
+                                                         max_width_px=0.25 * min(darkness.shape))):
         w = far - near
-        w = w[np.isfinite(w)]
-        if w.size < 4:
+        seen = np.isfinite(w)
+        if seen.sum() < 4:
             continue
-        middle = float(np.median(w))
-        steady = np.abs(w - middle) <= max(0.1 * middle, 0.5)
+        middle = float(np.median(w[seen]))
+        steady = seen & (np.abs(w - middle) <= max(0.1 * middle, 0.5))
         # A band is steady where its far side runs parallel to the edge for most of it.
-        if steady.mean() >= 0.6 and steady.sum() * STEP_PX >= middle:
+        if steady.sum() >= 0.6 * seen.sum() and steady.sum() * STEP_PX >= middle:
             values.append(float(np.median(w[steady])))
             weights.append(steady.sum() * STEP_PX)
+            bands.append((edges[:, e], along[steady], 0.5 * (near + far)[steady]))
     if len(values) < 3:
         raise InputError("image: too few straight dark bands to measure the rods' width on")
     values, weights = np.array(values), np.array(weights)
@@ -457,8 +468,36 @@ def _band_width_px(darkness, mask):
                        & (counts >= np.roll(counts, -1)))[0]
     first = 0.5 * (edges_px[peaks[0]] + edges_px[peaks[0] + 1])
     near = np.abs(values - first) < max(0.2 * first, 0.5)
-    diameter_px = float(np.average(values[near], weights=weights[near]))
-    return diameter_px, _robust_sd(values[near]), int(near.sum())
+    half_width_px = float(np.average(values[near], weights=weights[near]))
+    singles = [band for band, is_single in zip(bands, near) if is_single]
+    diameter_px = _fitted_width_px(darkness, singles, half_width_px)
+    spread = _robust_sd(values[near]) * diameter_px / half_width_px
+    return diameter_px, spread, int(near.sum())
+
+
+def _fitted_width_px(darkness, bands, width_px):
+    """The width of a bar blurred by a Gaussian fitted to the median profile across single
+    bands (``(edge, along, centre offset)``): their width at half the darkness is wider than the
+    rod where the blur lowers the middle of thin rods (the darkness is scaled by that middle)."""
+    reach = (0.5 + FIT_REACH) * width_px + 1.0
+    across = np.arange(-reach, reach + 1e-9, 0.5 * STEP_PX)
+    stacks = []
+    for (x0, y0, ux, uy, _), along, centre in bands:
+        offset = centre[:, None] + across[None, :]
+        stacks.append(sample_bilinear(darkness, x0 + along[:, None] * ux - offset * uy,
+                                      y0 + along[:, None] * uy + offset * ux))
+    profile = np.median(np.concatenate(stacks), axis=0)
+
+    def bar(x, base, depth, width, sigma):
+        return base + depth * (special.ndtr((x + 0.5 * width) / sigma) - special.ndtr((x - 0.5 * width) / sigma))
+
+    try:
+        (_, _, width, _), _ = optimize.curve_fit(
+            bar, across, profile, p0=(0.0, 1.0, width_px, 0.2 * width_px + 0.3),
+            bounds=([-0.5, MIN_FIT_DEPTH, 0.5 * width_px, 0.1], [0.5, 5.0, 1.5 * width_px, width_px]))
+    except RuntimeError:
+        return width_px
+    return float(width)
 
 
 def _robust_sd(values):
