@@ -39,8 +39,7 @@ MIN_EDGE_PX = 4.0
 #: may be and still count as that many rods side by side.
 MAX_BAND_D = 10.5
 WIDTH_TOLERANCE_D = 0.3
-#: A stretch of constant width must run along its edge at least this long (diameters), and at
-#: least as long as it is wide (the end of a bundle is an edge across the rods).
+#: A stretch of constant width must run along its edge at least this long (diameters).
 MIN_STRETCH_D = 1.0
 #: Step of the samples along and across the edges and lanes (pixels).
 STEP_PX = 0.5
@@ -55,8 +54,8 @@ MAX_LANE_D = 120.0
 #: middle has a core covered D / L, at most a fifth for the rods of alpha 5 and more).
 COVERED_FRACTION = 0.5
 CORE_LENGTH = 0.8
-#: A lane longer than the length prior by more than this fraction runs on into a rod touching
-#: its end (the rods' lengths are measured to about this).
+#: A lane longer than the length prior by more than this fraction runs on into rods touching
+#: its ends (the rods' lengths are measured to about this).
 LENGTH_SLACK = 0.1
 #: Without the length prior, rods shorter than this (diameters) are pieces, not rods.
 MIN_ROD_D = 2.0
@@ -109,6 +108,9 @@ def find_silhouette_rods(image, diameter_px, length_px=None, mask=None):
     image = checked_image(image)
     mask = checked_mask(mask, image.shape)
     darkness = dark_bodies(image, mask)
+    if mask is not None:
+        # No rods outside the pile: a rod lying on the floor or along a wall has its edge there.
+        darkness[~mask] = 0.0
     smoothed = cv2.GaussianBlur(darkness, (0, 0), max(SMOOTH_D * diameter_px, 0.5))
     edges = edge_segments(darkness, diameter_px, mask)
     stretches = band_stretches(smoothed, edges, diameter_px)
@@ -238,7 +240,7 @@ def band_stretches(darkness, edges, diameter_px):
         for a, b in _runs(k):
             n = int(k[a])
             span = (b - a) * STEP_PX
-            if n == 0 or span < max(MIN_STRETCH_D * diameter_px, n * diameter_px):
+            if n == 0 or span < MIN_STRETCH_D * diameter_px:
                 continue
             rows.append(_fitted_stretch(edge, along[a:b], near[a:b], span, float(np.median(w[a:b])), n))
     return pd.DataFrame(rows, columns=["x0", "y0", "ux", "uy", "s_px", "width_px", "k"])
@@ -332,7 +334,8 @@ def _lane_rods(darkness, stretches, diameter_px, length_px):
                 ends.append(_end_px(values, end))
                 fills.append(lane[: end + 1])
             t_plus, t_minus = ends
-            if t_plus + t_minus <= 0:
+            # A lane shorter than its band is wide runs across the rods, from the end of a bundle.
+            if t_plus + t_minus < st.width_px:
                 continue
             fill = float(np.concatenate(fills).mean())
             x_mid, y_mid = cx + off * nx, cy + off * ny
@@ -349,23 +352,18 @@ def _lane_rods(darkness, stretches, diameter_px, length_px):
 
 
 def _placements(t_minus, t_plus, half_span_px, length_px):
-    """The rods ``(centre, length)`` of a lane dark from ``-t_minus`` to ``t_plus`` about the
-    middle of the stretch it was seen from (``+-half_span_px``).
-
-    Without the length prior, one rod. With it, a lane about a whole number of lengths long is
-    that many rods end to end; one a little too long for a rod runs on into something touching
-    its end: the rod is the length prior long, flush with the end that keeps most of the stretch.
-    """
+    """The rod ``(centre, length)`` of a lane dark from ``-t_minus`` to ``t_plus`` about the
+    middle of the stretch it was seen from (``+-half_span_px``): the lane itself, or, where the
+    lane is longer than the length prior (it runs on into rods touching its ends), a rod the
+    prior long that holds the stretch: flush with an end of the lane if that holds it, else
+    centred on it."""
     total = t_plus + t_minus
-    if not length_px:
+    if not length_px or total <= (1.0 + LENGTH_SLACK) * length_px:
         return [(0.5 * (t_plus - t_minus), total)]
-    pieces = max(1, int(round(total / length_px)))
-    if pieces > 1 or total <= (1.0 + LENGTH_SLACK) * length_px:
-        piece = total / pieces
-        return [(-t_minus + (p + 0.5) * piece, piece) for p in range(pieces)]
-    starts = (-t_minus, t_plus - length_px)
-    kept = [min(a + length_px, half_span_px) - max(a, -half_span_px) for a in starts]
-    start = starts[int(np.argmax(kept))]
+    starts = np.array([-t_minus, t_plus - length_px])
+    margin = np.minimum(-half_span_px - starts, starts + length_px - half_span_px)
+    start = starts[np.argmax(margin)] if margin.max() >= 0 else -0.5 * length_px
+    start = min(max(start, -t_minus), t_plus - length_px)
     return [(start + 0.5 * length_px, length_px)]
 
 
