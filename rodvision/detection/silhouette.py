@@ -41,6 +41,9 @@ MAX_BAND_D = 10.5
 WIDTH_TOLERANCE_D = 0.3
 #: A stretch of constant width must run along its edge at least this long (diameters).
 MIN_STRETCH_D = 1.0
+#: A stretch whose edge strays this far (RMS, diameters) from its fitted line scores half: a
+#: rod's side is straight; an edge run on from one rod onto the next at another angle bends.
+STRAIGHT_D = 0.1
 #: Step of the samples along and across the edges and lanes (pixels).
 STEP_PX = 0.5
 #: A lane ends at a gap of background longer than this (diameters): noise may break it shorter.
@@ -229,8 +232,8 @@ def edge_segments(darkness, diameter_px, mask=None):
 def band_stretches(darkness, edges, diameter_px):
     """Stretches of each edge along which the band behind it keeps a width of a whole number of
     diameters: a table of ``x0, y0`` (stretch start on the edge, fitted to the edge's middle
-    crossings), ``ux, uy`` (fitted too), ``s_px`` (its length), ``width_px`` (median width) and
-    ``k`` (rods side by side)."""
+    crossings), ``ux, uy`` (fitted too), ``s_px`` (its length), ``width_px`` (median width),
+    ``k`` (rods side by side) and ``residual_px`` (RMS distance of the crossings from the line)."""
     rows = []
     for edge, (along, near, far) in zip(edges.T, _widths_along(darkness, edges, diameter_px)):
         w = far - near
@@ -243,7 +246,7 @@ def band_stretches(darkness, edges, diameter_px):
             if n == 0 or span < MIN_STRETCH_D * diameter_px:
                 continue
             rows.append(_fitted_stretch(edge, along[a:b], near[a:b], span, float(np.median(w[a:b])), n))
-    return pd.DataFrame(rows, columns=["x0", "y0", "ux", "uy", "s_px", "width_px", "k"])
+    return pd.DataFrame(rows, columns=["x0", "y0", "ux", "uy", "s_px", "width_px", "k", "residual_px"])
 
 
 def _fitted_stretch(edge, along, near, span, width_px, k):
@@ -251,11 +254,12 @@ def _fitted_stretch(edge, along, near, span, width_px, k):
     found by LSD, at ``along``)."""
     x0, y0, ux, uy, _ = edge
     slope, offset = np.polyfit(along, near, 1)
+    residual_px = float(np.sqrt(np.mean((near - offset - slope * along) ** 2)))
     nx, ny = -uy, ux
     start = along[0]
     sx, sy = x0 + start * ux + (offset + slope * start) * nx, y0 + start * uy + (offset + slope * start) * ny
     norm = np.hypot(1.0, slope)
-    return sx, sy, (ux + slope * nx) / norm, (uy + slope * ny) / norm, span, width_px, k
+    return sx, sy, (ux + slope * nx) / norm, (uy + slope * ny) / norm, span, width_px, k, residual_px
 
 
 def _widths_along(darkness, edges, diameter_px, max_width_px=None):
@@ -340,10 +344,11 @@ def _lane_rods(darkness, stretches, diameter_px, length_px):
             fill = float(np.concatenate(fills).mean())
             x_mid, y_mid = cx + off * nx, cy + off * ny
             width_fit = 1.0 - abs(st.width_px / diameter_px - st.k) / (2 * WIDTH_TOLERANCE_D)
+            straight = 1.0 / (1.0 + (st.residual_px / (STRAIGHT_D * diameter_px)) ** 2)
             for centre_t, piece in _placements(t_minus, t_plus, 0.5 * st.s_px, length_px):
                 length_fit = min(1.0, piece / length_px) if length_px else 1.0
                 seen = min(1.0, st.s_px / piece)
-                score = width_fit * length_fit * (0.5 + 0.5 * seen) * fill
+                score = width_fit * straight * length_fit * (0.5 + 0.5 * seen) * fill
                 rows.append((x_mid + centre_t * st.ux, y_mid + centre_t * st.uy, _angle_deg(st.ux, st.uy), piece,
                              spacing, score, fill))
     rods = pd.DataFrame(rows, columns=columns)
