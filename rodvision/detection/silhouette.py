@@ -253,7 +253,9 @@ def _fitted_stretch(edge, along, near, span, width_px, k):
     """A stretch's line fitted to its edge's middle crossings ``near`` (offsets from the edge
     found by LSD, at ``along``)."""
     x0, y0, ux, uy, _ = edge
-    slope, offset = np.polyfit(along, near, 1)
+    centred = along - along.mean()
+    slope = float(centred @ (near - near.mean()) / max(centred @ centred, 1e-12))
+    offset = float(near.mean() - slope * along.mean())
     residual_px = float(np.sqrt(np.mean((near - offset - slope * along) ** 2)))
     nx, ny = -uy, ux
     start = along[0]
@@ -270,12 +272,18 @@ def _widths_along(darkness, edges, diameter_px, max_width_px=None):
     out = max(0.5 * diameter_px, 1.0)
     across = np.arange(-out, reach, STEP_PX)
     zero = int(round(out / STEP_PX))
-    result = []
-    for x0, y0, ux, uy, length in edges.T:
-        inset = min(0.25 * diameter_px, 0.25 * length)
-        along = np.arange(inset, length - inset, STEP_PX)
-        px = x0 + along[:, None] * ux - across[None, :] * uy
-        py = y0 + along[:, None] * uy + across[None, :] * ux
+    x0, y0, ux, uy, length = edges
+    inset = np.minimum(0.25 * diameter_px, 0.25 * length)
+    alongs = [np.arange(i, n - i, STEP_PX) for i, n in zip(inset, length)]
+    counts = np.array([a.size for a in alongs], dtype=int)
+    edge = np.repeat(np.arange(counts.size), counts)
+    along = np.concatenate(alongs) if alongs else np.zeros(0)
+    near = np.full(along.size, np.nan)
+    far = np.full(along.size, np.nan)
+    for rows in _chunks(along.size, across.size):
+        e, s = edge[rows], along[rows]
+        px = (x0[e] + s * ux[e])[:, None] - across[None, :] * uy[e][:, None]
+        py = (y0[e] + s * uy[e])[:, None] + across[None, :] * ux[e][:, None]
         profile = sample_bilinear(darkness, px, py)
         dark = profile >= HALF
         rise = ~dark[:, :-1] & dark[:, 1:]
@@ -283,14 +291,18 @@ def _widths_along(darkness, edges, diameter_px, max_width_px=None):
         first = np.argmin(np.where(rise, np.abs(index - zero), across.size), axis=1)
         after = ~dark & (np.arange(across.size)[None, :] > first[:, None] + 1)
         last = np.argmax(after, axis=1)
-        rows = np.arange(along.size)
-        ok = rise[rows, first] & after[rows, last]
-        near = np.full(along.size, np.nan)
-        far = np.full(along.size, np.nan)
-        near[ok] = _crossing(profile, across, rows[ok], first[ok])
-        far[ok] = _crossing(profile, across, rows[ok], last[ok] - 1)
-        result.append((along, near, far))
-    return result
+        local = np.arange(rows.size)
+        ok = rise[local, first] & after[local, last]
+        near[rows[ok]] = _crossing(profile, across, local[ok], first[ok])
+        far[rows[ok]] = _crossing(profile, across, local[ok], last[ok] - 1)
+    bounds = np.cumsum(counts)[:-1]
+    return list(zip(alongs, np.split(near, bounds), np.split(far, bounds)))
+
+
+def _chunks(n_rows, n_columns, max_samples=2_000_000):
+    """Row indices in chunks of at most ``max_samples`` samples (bounds the memory)."""
+    size = max(1, max_samples // max(n_columns, 1))
+    return [np.arange(start, min(start + size, n_rows)) for start in range(0, n_rows, size)]
 
 
 def _crossing(profile, across, rows, i):
@@ -313,47 +325,63 @@ def _lane_rods(darkness, stretches, diameter_px, length_px):
     columns = FOUND_COLUMNS
     if stretches.empty:
         return pd.DataFrame(columns=columns, dtype=float)
-    reach = 1.5 * length_px if length_px else MAX_LANE_D * diameter_px
-    steps = np.arange(0.0, reach, STEP_PX)
-    gap = max(int(round(GAP_D * diameter_px / STEP_PX)), 1)
+    st = {name: stretches[name].to_numpy() for name in stretches.columns}
+    k = st["k"].astype(int)
+    lane_of = np.repeat(np.arange(k.size), k)
+    j = np.arange(lane_of.size) - np.repeat(np.cumsum(k) - k, k)
+    ux, uy, width = st["ux"][lane_of], st["uy"][lane_of], st["width_px"][lane_of]
+    nx, ny = -uy, ux
+    spacing = width / k[lane_of]
+    off = (j + 0.5) * spacing
+    mid = 0.5 * st["s_px"][lane_of]
+    lx = st["x0"][lane_of] + mid * ux + off * nx
+    ly = st["y0"][lane_of] + mid * uy + off * ny
+    # The band's two sides, just outside it: where either shows background, the band is free.
+    sides = (-0.5 * diameter_px - off, width + 0.5 * diameter_px - off)
+    ends, fill = _followed(darkness, lx, ly, ux, uy, nx, ny, sides, diameter_px, length_px)
+    t_plus, t_minus = ends
+    s_px, residual = st["s_px"][lane_of], st["residual_px"][lane_of]
+    width_fit = 1.0 - np.abs(width / diameter_px - k[lane_of]) / (2 * WIDTH_TOLERANCE_D)
+    straight = 1.0 / (1.0 + (residual / (STRAIGHT_D * diameter_px)) ** 2)
     rows = []
-    for st in stretches.itertuples():
-        spacing = st.width_px / st.k
-        nx, ny = -st.uy, st.ux
-        mid = 0.5 * st.s_px
-        cx, cy = st.x0 + mid * st.ux, st.y0 + mid * st.uy
-        # The band's two sides, just outside it: where either shows background, the band is free.
-        sides = (-0.5 * diameter_px, st.width_px + 0.5 * diameter_px)
-        for j in range(st.k):
-            off = (j + 0.5) * spacing
-            ends, fills = [], []
-            for sign in (1.0, -1.0):
-                px = cx + off * nx + sign * steps * st.ux
-                py = cy + off * ny + sign * steps * st.uy
-                values = sample_bilinear(darkness, px, py)
-                lane = values >= HALF
-                free = ((sample_bilinear(darkness, px + (sides[0] - off) * nx, py + (sides[0] - off) * ny) < HALF)
-                        | (sample_bilinear(darkness, px + (sides[1] - off) * nx, py + (sides[1] - off) * ny) < HALF))
-                end = _lane_end(lane, free, gap)
-                ends.append(_end_px(values, end))
-                fills.append(lane[: end + 1])
-            t_plus, t_minus = ends
-            # A lane shorter than its band is wide runs across the rods, from the end of a bundle.
-            if t_plus + t_minus < st.width_px:
-                continue
-            fill = float(np.concatenate(fills).mean())
-            x_mid, y_mid = cx + off * nx, cy + off * ny
-            width_fit = 1.0 - abs(st.width_px / diameter_px - st.k) / (2 * WIDTH_TOLERANCE_D)
-            straight = 1.0 / (1.0 + (st.residual_px / (STRAIGHT_D * diameter_px)) ** 2)
-            for centre_t, piece in _placements(t_minus, t_plus, 0.5 * st.s_px, length_px):
-                length_fit = min(1.0, piece / length_px) if length_px else 1.0
-                seen = min(1.0, st.s_px / piece)
-                score = width_fit * straight * length_fit * (0.5 + 0.5 * seen) * fill
-                rows.append((x_mid + centre_t * st.ux, y_mid + centre_t * st.uy, _angle_deg(st.ux, st.uy), piece,
-                             spacing, score, fill))
+    # A lane shorter than its band is wide runs across the rods, from the end of a bundle.
+    for i in np.nonzero(t_plus + t_minus >= width)[0]:
+        for centre_t, piece in _placements(t_minus[i], t_plus[i], 0.5 * s_px[i], length_px):
+            length_fit = min(1.0, piece / length_px) if length_px else 1.0
+            seen = min(1.0, s_px[i] / piece)
+            score = width_fit[i] * straight[i] * length_fit * (0.5 + 0.5 * seen) * fill[i]
+            rows.append((lx[i] + centre_t * ux[i], ly[i] + centre_t * uy[i], _angle_deg(ux[i], uy[i]), piece,
+                         spacing[i], score, fill[i]))
     rods = pd.DataFrame(rows, columns=columns)
     shortest = MIN_ROD_L * length_px if length_px else MIN_ROD_D * diameter_px
     return rods[(rods["length_px"] >= shortest) & (rods["score"] >= MIN_SCORE)]
+
+
+def _followed(darkness, lx, ly, ux, uy, nx, ny, sides, diameter_px, length_px):
+    """Follow lanes from ``(lx, ly)`` both ways along ``(ux, uy)`` while they stay dark: the
+    distances to their ends (``t_plus``, ``t_minus``, pixels) and the fraction of their samples
+    up to the ends that are dark."""
+    reach = 1.5 * length_px if length_px else MAX_LANE_D * diameter_px
+    steps = np.arange(0.0, reach, STEP_PX)
+    gap = max(int(round(GAP_D * diameter_px / STEP_PX)), 1)
+    ends, dark, seen = [], np.zeros(lx.size), np.zeros(lx.size)
+    for sign in (1.0, -1.0):
+        t = np.zeros(lx.size)
+        for rows in _chunks(lx.size, 3 * steps.size):
+            px = lx[rows, None] + sign * steps[None, :] * ux[rows, None]
+            py = ly[rows, None] + sign * steps[None, :] * uy[rows, None]
+            values = sample_bilinear(darkness, px, py)
+            lane = values >= HALF
+            free = np.zeros(lane.shape, bool)
+            for side in sides:
+                free |= sample_bilinear(darkness, px + (side[rows] * nx[rows])[:, None],
+                                        py + (side[rows] * ny[rows])[:, None]) < HALF
+            end = _lane_ends(lane, free, gap)
+            t[rows] = _ends_px(values, end)
+            dark[rows] += (lane & (np.arange(steps.size)[None, :] <= end[:, None])).sum(axis=1)
+            seen[rows] += end + 1
+        ends.append(t)
+    return ends, dark / seen
 
 
 def _placements(t_minus, t_plus, half_span_px, length_px):
@@ -372,32 +400,31 @@ def _placements(t_minus, t_plus, half_span_px, length_px):
     return [(start + 0.5 * length_px, length_px)]
 
 
-def _end_px(values, end):
-    """Distance (pixels) from a lane's start to where its darkness falls through HALF after
-    sample ``end`` (linear between the samples)."""
-    if end + 1 >= values.size or values[end + 1] >= HALF:
-        return end * STEP_PX
-    return (end + (values[end] - HALF) / max(values[end] - values[end + 1], 1e-6)) * STEP_PX
+def _ends_px(values, end):
+    """Distances (pixels) from the lanes' starts (rows of ``values``) to where their darkness
+    falls through HALF after samples ``end`` (linear between the samples)."""
+    rows = np.arange(end.size)
+    after = np.minimum(end + 1, values.shape[1] - 1)
+    v0, v1 = values[rows, end], values[rows, after]
+    falls = (end + 1 < values.shape[1]) & (v1 < HALF)
+    return (end + np.where(falls, (v0 - HALF) / np.maximum(v0 - v1, 1e-6), 0.0)) * STEP_PX
 
 
-def _lane_end(lane, free, gap):
-    """Index of a lane's last dark sample from its start, past gaps shorter than ``gap``, cut
-    back to its last sample where the band was free if the lane ends where it is not."""
-    light = ~lane
-    end, run = 0, 0
-    for i in range(lane.size):
-        if light[i]:
-            run += 1
-            if run > gap:
-                break
-        else:
-            run = 0
-            end = i
-    # Into a rod lying across its end, the band's sides are both dark up to the lane's end.
-    last_free = np.nonzero(free[: end + 1] & lane[: end + 1])[0]
-    if last_free.size and not free[max(end - gap, 0): end + 1].any():
-        end = int(last_free[-1])
-    return end
+def _lane_ends(lane, free, gap):
+    """Index of each lane's (row's) last dark sample from its start, past gaps of up to ``gap``
+    samples, cut back to its last sample where the band was free if the lane ends where it is
+    not (into a rod lying across its end, the band's sides are both dark up to the lane's end)."""
+    n = lane.shape[1]
+    index = np.arange(n)[None, :]
+    light = np.cumsum(~lane, axis=1)
+    padded = np.concatenate([np.zeros((lane.shape[0], 1), light.dtype), light], axis=1)
+    long_gap = padded[:, gap + 1:] - padded[:, : n - gap] == gap + 1
+    stop = np.where(long_gap.any(axis=1), np.argmax(long_gap, axis=1), n)
+    end = np.where(lane & (index < stop[:, None]), index, 0).max(axis=1)
+    last_free = np.where(free & lane & (index <= end[:, None]), index, -1).max(axis=1)
+    near_end = (index >= end[:, None] - gap) & (index <= end[:, None])
+    cut = (last_free >= 0) & ~(free & near_end).any(axis=1)
+    return np.where(cut, last_free, end)
 
 
 def _angle_deg(ux, uy):
