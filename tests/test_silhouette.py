@@ -69,21 +69,31 @@ def test_size_is_estimated(diameter_px):
     assert info["diameter"]["source"] == "auto" and info["length"]["value_px"] == l_px
 
 
-def test_rodsim_pile_without_line():
-    pile = build_pile(20.0, seed=6, n_rods=100)
-    photo = render_photo(pile.table, 5.0, line_contrast=0.0, blur_d=0.3, photon_noise=0.02, gradient=0.3, seed=6)
+def _pile_photo(alpha, n_rods, seed):
+    """A rodsim.render photo (no bright line) of a rodsim pile, and the cell's interior."""
+    pile = build_pile(alpha, seed=seed, n_rods=n_rods)
+    photo = render_photo(pile.table, 5.0, line_contrast=0.0, blur_d=0.3, photon_noise=0.02, gradient=0.3, seed=seed)
     height, width = photo.image.shape
     rows, cols = np.mgrid[0:height, 0:width]
     x, y = photo.frame.pixel_to_pile_xy(cols.ravel(), rows.ravel())
     cell = photo.meta["cell_d"]
     mask = ((x > cell["x_left"]) & (x < cell["x_right"]) & (y > cell["y_floor"])).reshape(height, width)
-    found = find_silhouette_rods(photo.image, 5.0, 100.0, mask)
+    return photo, mask
+
+
+@pytest.mark.parametrize("alpha, n_rods, min_f1, max_angle_deg", [
+    (20.0, 100, 0.99, 0.2),  # measured F1 1.000, angle RMSE 0.135 degree
+    (10.0, 150, 0.94, 0.8),  # 0.950, 0.71 degree: dense, many rods touching end to side
+])
+def test_rodsim_pile_without_line(alpha, n_rods, min_f1, max_angle_deg):
+    photo, mask = _pile_photo(alpha, n_rods, 6)
+    found = find_silhouette_rods(photo.image, 5.0, alpha * 5.0, mask)
     scores = detection_scores(found, photo.truth)
-    assert scores["f1"] >= 0.94  # 0.953: 92 of 100 rods, one spurious
-    assert scores["angle_rmse_deg"] <= 0.45
+    assert scores["f1"] >= min_f1
+    assert scores["angle_rmse_deg"] <= max_angle_deg
     d_px, l_px, _ = estimate_silhouette_size_px(photo.image, mask)
-    assert d_px == pytest.approx(5.0, rel=0.01)  # -0.1 %
-    assert l_px == pytest.approx(100.0, rel=0.01)
+    assert d_px == pytest.approx(5.0, rel=0.01)  # -0.1, -0.3 %
+    assert l_px == pytest.approx(alpha * 5.0, rel=0.01)  # +0.2 %
 
 
 @pytest.mark.parametrize("kind", ["uniform", "noise"])
