@@ -39,6 +39,8 @@ MIN_EDGE_PX = 4.0
 #: may be and still count as that many rods side by side.
 MAX_BAND_D = 10.5
 WIDTH_TOLERANCE_D = 0.3
+#: Bands are first measured across out to this (diameters), the rest out to ``MAX_BAND_D``.
+FIRST_REACH_D = 2.6
 #: A stretch of constant width must run along its edge at least this long (diameters).
 MIN_STRETCH_D = 1.0
 #: A stretch whose edge strays this far (RMS, diameters) from its fitted line scores half: a
@@ -269,9 +271,6 @@ def _widths_along(darkness, edges, diameter_px, max_width_px=None):
     (inwards) of the middle crossings of the band's near side (the one nearest the edge) and
     far side (the first background behind it, out to ``MAX_BAND_D`` diameters; NaN beyond)."""
     reach = max_width_px or MAX_BAND_D * diameter_px
-    out = max(0.5 * diameter_px, 1.0)
-    across = np.arange(-out, reach, STEP_PX)
-    zero = int(round(out / STEP_PX))
     x0, y0, ux, uy, length = edges
     inset = np.minimum(0.25 * diameter_px, 0.25 * length)
     alongs = [np.arange(i, n - i, STEP_PX) for i, n in zip(inset, length)]
@@ -280,29 +279,48 @@ def _widths_along(darkness, edges, diameter_px, max_width_px=None):
     along = np.concatenate(alongs) if alongs else np.zeros(0)
     near = np.full(along.size, np.nan)
     far = np.full(along.size, np.nan)
-    for rows in _chunks(along.size, across.size):
-        e, s = edge[rows], along[rows]
-        px = (x0[e] + s * ux[e])[:, None] - across[None, :] * uy[e][:, None]
-        py = (y0[e] + s * uy[e])[:, None] + across[None, :] * ux[e][:, None]
-        profile = sample_bilinear(darkness, px, py)
-        dark = profile >= HALF
-        rise = ~dark[:, :-1] & dark[:, 1:]
-        index = np.arange(across.size - 1)
-        first = np.argmin(np.where(rise, np.abs(index - zero), across.size), axis=1)
-        after = ~dark & (np.arange(across.size)[None, :] > first[:, None] + 1)
-        last = np.argmax(after, axis=1)
-        local = np.arange(rows.size)
-        ok = rise[local, first] & after[local, last]
-        near[rows[ok]] = _crossing(profile, across, local[ok], first[ok])
-        far[rows[ok]] = _crossing(profile, across, local[ok], last[ok] - 1)
+    # Most bands are one or two rods wide: those are measured on a short reach first.
+    todo = np.arange(along.size)
+    for span in (min(reach, FIRST_REACH_D * diameter_px), reach):
+        for rows in _chunks(todo, int(span / STEP_PX) + 4):
+            e, s = edge[rows], along[rows]
+            near[rows], far[rows] = _band_sides(darkness, x0[e] + s * ux[e], y0[e] + s * uy[e], ux[e], uy[e],
+                                                span, diameter_px)
+        todo = todo[np.isnan(far[todo])]
+        if span >= reach:
+            break
     bounds = np.cumsum(counts)[:-1]
     return list(zip(alongs, np.split(near, bounds), np.split(far, bounds)))
 
 
-def _chunks(n_rows, n_columns, max_samples=2_000_000):
-    """Row indices in chunks of at most ``max_samples`` samples (bounds the memory)."""
+def _band_sides(darkness, px0, py0, ux, uy, reach, diameter_px):
+    """The offsets of the near and far sides of the bands across points ``(px0, py0)`` on
+    edges along ``(ux, uy)``, out to ``reach`` (NaN where not both are seen)."""
+    out = max(0.5 * diameter_px, 1.0)
+    across = np.arange(-out, reach, STEP_PX)
+    zero = int(round(out / STEP_PX))
+    profile = sample_bilinear(darkness, px0[:, None] - across[None, :] * uy[:, None],
+                              py0[:, None] + across[None, :] * ux[:, None])
+    dark = profile >= HALF
+    rise = ~dark[:, :-1] & dark[:, 1:]
+    first = np.argmin(np.where(rise, np.abs(np.arange(across.size - 1) - zero), across.size), axis=1)
+    after = ~dark & (np.arange(across.size)[None, :] > first[:, None] + 1)
+    last = np.argmax(after, axis=1)
+    local = np.arange(px0.size)
+    ok = rise[local, first] & after[local, last]
+    near = np.full(px0.size, np.nan)
+    far = np.full(px0.size, np.nan)
+    near[ok] = _crossing(profile, across, local[ok], first[ok])
+    far[ok] = _crossing(profile, across, local[ok], last[ok] - 1)
+    return near, far
+
+
+def _chunks(rows, n_columns, max_samples=2_000_000):
+    """``rows`` (indices, or their number) in chunks of at most ``max_samples`` samples (bounds
+    the memory)."""
+    rows = np.arange(rows) if np.isscalar(rows) else np.asarray(rows)
     size = max(1, max_samples // max(n_columns, 1))
-    return [np.arange(start, min(start + size, n_rows)) for start in range(0, n_rows, size)]
+    return [rows[start: start + size] for start in range(0, rows.size, size)]
 
 
 def _crossing(profile, across, rows, i):
