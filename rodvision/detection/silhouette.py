@@ -30,6 +30,10 @@ MIN_BLOCK_PX = 32
 #: The rods must be this many noise sigmas darker than the background to be seen as rods (a
 #: photo of noise splits into two classes about 2 sigmas apart).
 MIN_DEPTH_NOISE = 8.0
+#: Valleys of the darkness narrower than this (diameters) are slits of background between rods
+#: (wider ones show their background anyway). The closing moves edges near concave corners in by
+#: up to about half this: the edges' lines are fitted to the crossings of the darkness as it is.
+SLIT_D = 1.0
 #: Half the rods' darkness: the level of a blurred edge's middle.
 HALF = 0.5
 #: Shortest straight edge taken for a rod's side (diameters): a rod's end is one D long.
@@ -46,6 +50,8 @@ MIN_STRETCH_D = 1.0
 #: A stretch whose edge strays this far (RMS, diameters) from its fitted line scores half: a
 #: rod's side is straight; an edge run on from one rod onto the next at another angle bends.
 STRAIGHT_D = 0.1
+#: A rod seen on one side only scores this much (less than one whose width is seen: it loses ties).
+ONE_SIDED_SCORE = 0.8
 #: Step of the samples along and across the edges and lanes (pixels).
 STEP_PX = 0.5
 #: A lane ends at a gap of background longer than this (diameters): noise may break it shorter.
@@ -112,13 +118,15 @@ def find_silhouette_rods(image, diameter_px, length_px=None, mask=None):
     check_size_px("length_px", length_px)
     image = checked_image(image)
     mask = checked_mask(mask, image.shape)
-    darkness = dark_bodies(image, mask)
+    raw = dark_bodies(image, mask)
     if mask is not None:
         # No rods outside the pile: a rod lying on the floor or along a wall has its edge there.
-        darkness[~mask] = 0.0
-    smoothed = cv2.GaussianBlur(darkness, (0, 0), max(SMOOTH_D * diameter_px, 0.5))
+        raw[~mask] = 0.0
+    darkness = slits_opened(raw, diameter_px)
+    sigma_px = max(SMOOTH_D * diameter_px, 0.5)
+    smoothed = cv2.GaussianBlur(darkness, (0, 0), sigma_px)
     edges = edge_segments(darkness, diameter_px, mask)
-    stretches = band_stretches(smoothed, edges, diameter_px)
+    stretches = band_stretches(smoothed, edges, diameter_px, cv2.GaussianBlur(raw, (0, 0), sigma_px))
     rods = _lane_rods(smoothed, stretches, diameter_px, length_px)
     rods = _covered_dropped(rods, image.shape, diameter_px)
     if mask is not None and len(rods):
@@ -183,6 +191,16 @@ def dark_bodies(image, mask=None):
     return (dark / depth).astype(np.float32)
 
 
+def slits_opened(darkness, diameter_px):
+    """The darkness less twice the depth of its valleys narrower than ``SLIT_D`` diameters
+    (``2 d - closing(d)``):
+    a slit of background between two rods, blurred to less than half the background's light,
+    shows as light again, while straight edges and the rods' insides keep their darkness."""
+    size = max(3, int(round(SLIT_D * diameter_px)) | 1)
+    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
+    return (2.0 * darkness - cv2.morphologyEx(darkness, cv2.MORPH_CLOSE, kernel)).astype(np.float32)
+
+
 def _mode(values, bin_width):
     """The most common value (histogram of ``bin_width``, smoothed over three bins)."""
     counts, edges = np.histogram(values, bins=np.arange(values.min(), values.max() + 2 * bin_width, bin_width))
@@ -231,24 +249,29 @@ def edge_segments(darkness, diameter_px, mask=None):
     return np.array([x0, y0, ux, uy, length])
 
 
-def band_stretches(darkness, edges, diameter_px):
+def band_stretches(darkness, edges, diameter_px, raw=None):
     """Stretches of each edge along which the band behind it keeps a width of a whole number of
     diameters: a table of ``x0, y0`` (stretch start on the edge, fitted to the edge's middle
     crossings), ``ux, uy`` (fitted too), ``s_px`` (its length), ``width_px`` (median width),
-    ``k`` (rods side by side) and ``residual_px`` (RMS distance of the crossings from the line)."""
+    ``k`` (rods side by side), ``residual_px`` (RMS distance of the crossings from the line) and
+    ``one_sided``: where the band's far side is hidden (by rods touching it at an angle) or not
+    a whole number of diameters away, the edge is still a rod's side: a stretch of one rod.
+    The edges' lines are fitted to the crossings of ``raw`` where given (see :func:`slits_opened`)."""
     rows = []
-    for edge, (along, near, far) in zip(edges.T, _widths_along(darkness, edges, diameter_px)):
+    for edge, (along, near, far) in zip(edges.T, _widths_along(darkness, edges, diameter_px, raw=raw)):
         w = far - near
         k = np.rint(w / diameter_px)
         good = np.isfinite(w) & (k >= 1) & (np.abs(w / diameter_px - k) <= WIDTH_TOLERANCE_D)
-        k = np.where(good, k, 0)
+        one_sided = np.isfinite(near) & ~good & ~(w < (1.0 - WIDTH_TOLERANCE_D) * diameter_px)
+        k = np.where(good, k, np.where(one_sided, -1, 0))
         for a, b in _runs(k):
             n = int(k[a])
             span = (b - a) * STEP_PX
             if n == 0 or span < MIN_STRETCH_D * diameter_px:
                 continue
-            rows.append(_fitted_stretch(edge, along[a:b], near[a:b], span, float(np.median(w[a:b])), n))
-    return pd.DataFrame(rows, columns=["x0", "y0", "ux", "uy", "s_px", "width_px", "k", "residual_px"])
+            width_px = float(np.median(w[a:b])) if n > 0 else diameter_px
+            rows.append(_fitted_stretch(edge, along[a:b], near[a:b], span, width_px, abs(n)) + (n < 0,))
+    return pd.DataFrame(rows, columns=["x0", "y0", "ux", "uy", "s_px", "width_px", "k", "residual_px", "one_sided"])
 
 
 def _fitted_stretch(edge, along, near, span, width_px, k):
@@ -266,10 +289,11 @@ def _fitted_stretch(edge, along, near, span, width_px, k):
     return sx, sy, (ux + slope * nx) / norm, (uy + slope * ny) / norm, span, width_px, k, residual_px
 
 
-def _widths_along(darkness, edges, diameter_px, max_width_px=None):
+def _widths_along(darkness, edges, diameter_px, max_width_px=None, raw=None):
     """Across each edge, at every ``STEP_PX`` along it: positions ``along`` and the offsets
-    (inwards) of the middle crossings of the band's near side (the one nearest the edge) and
-    far side (the first background behind it, out to ``MAX_BAND_D`` diameters; NaN beyond)."""
+    (inwards) of the middle crossings of the band's near side (the one nearest the edge; that
+    of ``raw`` within ``SLIT_D`` of it, where given and seen) and far side (the first background
+    behind it, out to ``MAX_BAND_D`` diameters; NaN beyond)."""
     reach = max_width_px or MAX_BAND_D * diameter_px
     x0, y0, ux, uy, length = edges
     inset = np.minimum(0.25 * diameter_px, 0.25 * length)
@@ -289,13 +313,39 @@ def _widths_along(darkness, edges, diameter_px, max_width_px=None):
         todo = todo[np.isnan(far[todo])]
         if span >= reach:
             break
+    if raw is not None:
+        rows = np.nonzero(np.isfinite(near))[0]
+        e, s = edge[rows], along[rows]
+        near[rows] = _nearest_rise(raw, x0[e] + s * ux[e], y0[e] + s * uy[e], ux[e], uy[e], near[rows],
+                                   SLIT_D * diameter_px)
     bounds = np.cumsum(counts)[:-1]
     return list(zip(alongs, np.split(near, bounds), np.split(far, bounds)))
 
 
+def _nearest_rise(darkness, px0, py0, ux, uy, guess, reach_px):
+    """The crossing from light to dark across edges (as in :func:`_band_sides`) nearest
+    ``guess`` within ``reach_px``, or ``guess`` where there is none."""
+    offsets = np.arange(-reach_px, reach_px + 1e-9, STEP_PX)
+    result = guess.copy()
+    for rows in _chunks(guess.size, offsets.size):
+        across = guess[rows, None] + offsets[None, :]
+        profile = sample_bilinear(darkness, px0[rows, None] - across * uy[rows, None],
+                                  py0[rows, None] + across * ux[rows, None])
+        dark = profile >= HALF
+        rise = ~dark[:, :-1] & dark[:, 1:]
+        middle = offsets.size // 2
+        first = np.argmin(np.where(rise, np.abs(np.arange(offsets.size - 1) - middle), offsets.size), axis=1)
+        local = np.arange(rows.size)
+        seen = rise[local, first]
+        p0, p1 = profile[local, first], profile[local, first + 1]
+        found = guess[rows] - reach_px + STEP_PX * (first + (HALF - p0) / np.where(p1 != p0, p1 - p0, 1e-6))
+        result[rows] = np.where(seen, found, guess[rows])
+    return result
+
+
 def _band_sides(darkness, px0, py0, ux, uy, reach, diameter_px):
     """The offsets of the near and far sides of the bands across points ``(px0, py0)`` on
-    edges along ``(ux, uy)``, out to ``reach`` (NaN where not both are seen)."""
+    edges along ``(ux, uy)``, out to ``reach`` (NaN where not seen; no far side without a near one)."""
     out = max(0.5 * diameter_px, 1.0)
     across = np.arange(-out, reach, STEP_PX)
     zero = int(round(out / STEP_PX))
@@ -307,10 +357,11 @@ def _band_sides(darkness, px0, py0, ux, uy, reach, diameter_px):
     after = ~dark & (np.arange(across.size)[None, :] > first[:, None] + 1)
     last = np.argmax(after, axis=1)
     local = np.arange(px0.size)
-    ok = rise[local, first] & after[local, last]
+    rises = rise[local, first]
+    ok = rises & after[local, last]
     near = np.full(px0.size, np.nan)
     far = np.full(px0.size, np.nan)
-    near[ok] = _crossing(profile, across, local[ok], first[ok])
+    near[rises] = _crossing(profile, across, local[rises], first[rises])
     far[ok] = _crossing(profile, across, local[ok], last[ok] - 1)
     return near, far
 
@@ -359,6 +410,7 @@ def _lane_rods(darkness, stretches, diameter_px, length_px):
     ends, fill = _followed(darkness, lx, ly, ux, uy, nx, ny, sides, diameter_px, length_px)
     t_plus, t_minus = ends
     s_px, residual = st["s_px"][lane_of], st["residual_px"][lane_of]
+    evidence = np.where(st["one_sided"][lane_of].astype(bool), ONE_SIDED_SCORE, 1.0)
     width_fit = 1.0 - np.abs(width / diameter_px - k[lane_of]) / (2 * WIDTH_TOLERANCE_D)
     straight = 1.0 / (1.0 + (residual / (STRAIGHT_D * diameter_px)) ** 2)
     rows = []
@@ -367,7 +419,7 @@ def _lane_rods(darkness, stretches, diameter_px, length_px):
         for centre_t, piece in _placements(t_minus[i], t_plus[i], 0.5 * s_px[i], length_px):
             length_fit = min(1.0, piece / length_px) if length_px else 1.0
             seen = min(1.0, s_px[i] / piece)
-            score = width_fit[i] * straight[i] * length_fit * (0.5 + 0.5 * seen) * fill[i]
+            score = evidence[i] * width_fit[i] * straight[i] * length_fit * (0.5 + 0.5 * seen) * fill[i]
             rows.append((lx[i] + centre_t * ux[i], ly[i] + centre_t * uy[i], _angle_deg(ux[i], uy[i]), piece,
                          spacing[i], score, fill[i]))
     rods = pd.DataFrame(rows, columns=columns)
