@@ -28,7 +28,7 @@ def test_bundles_and_crossings_are_found(diameter_px):
     assert list(found.columns) == FOUND_COLUMNS
     scores = detection_scores(found, truth)
     assert scores["f1"] >= 0.98  # 27 rods; all found (at most one miss)
-    assert scores["angle_rmse_deg"] <= 0.45  # 0.36, 0.26, 0.23 degree at 3, 5, 8 px/D
+    assert scores["angle_rmse_deg"] <= 0.45  # 0.35, 0.23, 0.15 degree at 3, 5, 8 px/D
     assert found["score"].between(0, 1).all()
 
 
@@ -57,7 +57,7 @@ def test_staggered_bundles_keep_their_own_lengths():
     found = find_silhouette_rods(image, 5.0, 75.0)
     matching = match_rods(found, truth)
     assert detection_scores(found, truth, matching)["f1"] >= 0.97  # 21 rods, all found
-    assert np.median(np.abs(matching.length_error)) <= 0.012
+    assert np.median(np.abs(matching.length_error)) <= 0.005  # 0.0007
 
 
 @pytest.mark.parametrize("diameter_px", [3.0, 5.0, 8.0])
@@ -65,7 +65,7 @@ def test_size_is_estimated(diameter_px):
     image, _ = _scene_photo(5, diameter_px)
     d_px, l_px, info = estimate_silhouette_size_px(image)
     assert d_px == pytest.approx(diameter_px, rel=0.01)  # -0.3, -0.3, -0.2 %
-    assert l_px == pytest.approx(10.0 * diameter_px, rel=0.01)
+    assert l_px == pytest.approx(10.0 * diameter_px, rel=0.01)  # -0.2, -0.1, -0.2 %
     assert info["diameter"]["source"] == "auto" and info["length"]["value_px"] == l_px
 
 
@@ -82,8 +82,8 @@ def _pile_photo(alpha, n_rods, seed):
 
 
 @pytest.mark.parametrize("alpha, n_rods, min_f1, max_angle_deg", [
-    (20.0, 100, 0.99, 0.2),  # measured F1 1.000, angle RMSE 0.135 degree
-    (10.0, 150, 0.94, 0.8),  # 0.950, 0.71 degree: dense, many rods touching end to side
+    (20.0, 100, 0.99, 0.15),  # measured F1 1.000, angle RMSE 0.113 degree
+    (10.0, 150, 0.97, 0.5),  # 0.983, 0.43 degree: dense, many rods touching end to side
 ])
 def test_rodsim_pile_without_line(alpha, n_rods, min_f1, max_angle_deg):
     photo, mask = _pile_photo(alpha, n_rods, 6)
@@ -93,7 +93,7 @@ def test_rodsim_pile_without_line(alpha, n_rods, min_f1, max_angle_deg):
     assert scores["angle_rmse_deg"] <= max_angle_deg
     d_px, l_px, _ = estimate_silhouette_size_px(photo.image, mask)
     assert d_px == pytest.approx(5.0, rel=0.01)  # -0.1, -0.3 %
-    assert l_px == pytest.approx(alpha * 5.0, rel=0.01)  # +0.2 %
+    assert l_px == pytest.approx(alpha * 5.0, rel=0.01)  # -0.2, -0.7 %
 
 
 @pytest.mark.parametrize("kind", ["uniform", "noise"])
