@@ -38,6 +38,16 @@ def test_background_levels(background, body):
     assert detection_scores(find_silhouette_rods(image, 5.0, 50.0), truth)["f1"] >= 0.98
 
 
+def test_front_lit_rods_inverted():
+    # Rods five times brighter than a dark background, inverted as the caller does.
+    image, truth = _scene_photo(8, 5.0, body=5.0, background=0.15)
+    inverted = 1.0 - image
+    assert detection_scores(find_silhouette_rods(inverted, 5.0, 50.0), truth)["f1"] >= 0.98  # 1.000
+    d_px, l_px, _ = estimate_silhouette_size_px(inverted)
+    assert d_px == pytest.approx(5.0, rel=0.01)  # -0.6 %
+    assert l_px == pytest.approx(50.0, rel=0.01)  # +0.3 %
+
+
 def test_flush_bundle_of_five_is_five_rods():
     rng = np.random.default_rng(3)
     truth = silhouettes.place([silhouettes.bundle(5, 6.0, 60.0)], (160, 160), rng)
