@@ -60,6 +60,8 @@ GAP_D = 0.3
 SMOOTH_D = 0.1
 #: Where the rods' lengths are not known, lanes are followed at most this far (diameters).
 MAX_LANE_D = 120.0
+#: Lanes are first followed this far (diameters), those not ended there on to the full reach.
+FIRST_LANE_D = 24.0
 #: A rod is a duplicate when this fraction of its core (half a diameter wide, its middle
 #: ``CORE_LENGTH`` of its length) lies under rods kept already (a rod crossing another at its
 #: middle has a core covered D / L, at most a fifth for the rods of alpha 5 and more).
@@ -432,24 +434,35 @@ def _followed(darkness, lx, ly, ux, uy, nx, ny, sides, diameter_px, length_px):
     distances to their ends (``t_plus``, ``t_minus``, pixels) and the fraction of their samples
     up to the ends that are dark."""
     reach = 1.5 * length_px if length_px else MAX_LANE_D * diameter_px
-    steps = np.arange(0.0, reach, STEP_PX)
     gap = max(int(round(GAP_D * diameter_px / STEP_PX)), 1)
     ends, dark, seen = [], np.zeros(lx.size), np.zeros(lx.size)
     for sign in (1.0, -1.0):
         t = np.zeros(lx.size)
-        for rows in _chunks(lx.size, 3 * steps.size):
-            px = lx[rows, None] + sign * steps[None, :] * ux[rows, None]
-            py = ly[rows, None] + sign * steps[None, :] * uy[rows, None]
-            values = sample_bilinear(darkness, px, py)
-            lane = values >= HALF
-            free = np.zeros(lane.shape, bool)
-            for side in sides:
-                free |= sample_bilinear(darkness, px + (side[rows] * nx[rows])[:, None],
-                                        py + (side[rows] * ny[rows])[:, None]) < HALF
-            end = _lane_ends(lane, free, gap)
-            t[rows] = _ends_px(values, end)
-            dark[rows] += (lane & (np.arange(steps.size)[None, :] <= end[:, None])).sum(axis=1)
-            seen[rows] += end + 1
+        todo = np.arange(lx.size)
+        # Most lanes end within FIRST_LANE_D: only the others are followed on to the full reach.
+        for span in (min(reach, FIRST_LANE_D * diameter_px), reach):
+            steps = np.arange(0.0, span, STEP_PX)
+            going = []
+            for rows in _chunks(todo, 3 * steps.size):
+                px = lx[rows, None] + sign * steps[None, :] * ux[rows, None]
+                py = ly[rows, None] + sign * steps[None, :] * uy[rows, None]
+                values = sample_bilinear(darkness, px, py)
+                lane = values >= HALF
+                free = np.zeros(lane.shape, bool)
+                for side in sides:
+                    free |= sample_bilinear(darkness, px + (side[rows] * nx[rows])[:, None],
+                                            py + (side[rows] * ny[rows])[:, None]) < HALF
+                end, ended = _lane_ends(lane, free, gap)
+                last = span >= reach
+                done = rows if last else rows[ended]
+                end, lane, values = (end, lane, values) if last else (end[ended], lane[ended], values[ended])
+                t[done] = _ends_px(values, end)
+                dark[done] += (lane & (np.arange(steps.size)[None, :] <= end[:, None])).sum(axis=1)
+                seen[done] += end + 1
+                going.append(rows if last else rows[~ended])
+            todo = np.concatenate(going) if going else todo[:0]
+            if span >= reach:
+                break
         ends.append(t)
     return ends, dark / seen
 
@@ -483,7 +496,8 @@ def _ends_px(values, end):
 def _lane_ends(lane, free, gap):
     """Index of each lane's (row's) last dark sample from its start, past gaps of up to ``gap``
     samples, cut back to its last sample where the band was free if the lane ends where it is
-    not (into a rod lying across its end, the band's sides are both dark up to the lane's end)."""
+    not (into a rod lying across its end, the band's sides are both dark up to the lane's end);
+    and whether the lane ended (a gap longer than ``gap`` before the last sample)."""
     n = lane.shape[1]
     index = np.arange(n)[None, :]
     light = np.cumsum(~lane, axis=1)
@@ -494,7 +508,7 @@ def _lane_ends(lane, free, gap):
     last_free = np.where(free & lane & (index <= end[:, None]), index, -1).max(axis=1)
     near_end = (index >= end[:, None] - gap) & (index <= end[:, None])
     cut = (last_free >= 0) & ~(free & near_end).any(axis=1)
-    return np.where(cut, last_free, end)
+    return np.where(cut, last_free, end), stop < n
 
 
 def _angle_deg(ux, uy):
