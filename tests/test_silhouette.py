@@ -1,6 +1,7 @@
 """The silhouette detector (opaque rods, no axial line) on photos drawn without rodsim's optics
 (tests/silhouettes.py) and on rodsim.render photos with no bright line."""
 
+import cv2
 import numpy as np
 import pytest
 
@@ -106,13 +107,17 @@ def test_rodsim_pile_without_line(alpha, n_rods, min_f1, max_angle_deg):
     assert l_px == pytest.approx(alpha * 5.0, rel=0.01)  # -0.2, -0.7 %
 
 
-@pytest.mark.parametrize("kind", ["uniform", "noise"])
+@pytest.mark.parametrize("kind", ["uniform", "noise", "blobs"])
 def test_photo_without_rods_raises(kind):
     rng = np.random.default_rng(7)
     image = np.full((200, 200), 0.6, np.float32)
     if kind == "noise":
         image = image + 0.03 * rng.standard_normal(image.shape).astype(np.float32)
+    if kind == "blobs":  # a texture of dark and light blobs about 5 px wide
+        blobs = cv2.GaussianBlur(rng.standard_normal(image.shape).astype(np.float32), (0, 0), 5.0)
+        image = np.clip(0.5 + 0.3 * blobs / blobs.std(), 0, 1).astype(np.float32)
     with pytest.raises(InputError, match="image"):
         estimate_silhouette_size_px(image)
-    with pytest.raises(InputError, match="image"):
-        find_silhouette_rods(image, 5.0, 50.0)
+    if kind != "blobs":  # with the size given, blobs are looked through for rods (a few are found)
+        with pytest.raises(InputError, match="image"):
+            find_silhouette_rods(image, 5.0, 50.0)

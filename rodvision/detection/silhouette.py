@@ -84,6 +84,10 @@ MIN_FIT_DEPTH = 0.95
 #: the illumination is unevenly divided out) is fitted out to this fraction of its width beyond
 #: its sides, and a pixel.
 FIT_REACH = 0.5
+#: At least this fraction of the dark pixels lies in the rods found on a photo of rods (0.78 to
+#: 1.00 on rodsim piles of alpha 5 to 30 at 3 and 5 px/D and on drawn scenes; at most 0.64 on
+#: textures of Gaussian blobs 3 to 9 px wide).
+MIN_EXPLAINED = 0.72
 #: Widths of single bands are binned this fine (pixels) to find their mode.
 WIDTH_BIN_PX = 0.25
 #: A width mode counts as the single rods' when it holds at least this fraction of the biggest.
@@ -161,6 +165,10 @@ def estimate_silhouette_size_px(image, mask=None):
     darkness = dark_bodies(image, mask)
     diameter_px, d_spread, d_used = _band_width_px(darkness, mask)
     rods = find_silhouette_rods(image, diameter_px, None, mask)
+    explained = _explained_fraction(rods, darkness >= HALF if mask is None else (darkness >= HALF) & mask)
+    if explained < MIN_EXPLAINED:
+        raise InputError(f"image: the dark regions are not rods ({explained:.0%} of them lie in straight bands "
+                         f"of a common width)")
     # The rods of single bands seen whole: both ends in the light, not cut by the border.
     single = rods[(rods["score"] >= MIN_SCORE) & (rods["fill"] > 0.95)]
     if len(single) < 3:
@@ -172,6 +180,15 @@ def estimate_silhouette_size_px(image, mask=None):
     info = {"diameter": {"source": "auto", "value_px": diameter_px, "spread_px": d_spread, "n_used": d_used},
             "length": {"source": "auto", "value_px": length_px, "spread_px": _robust_sd(near), "n_used": near.size}}
     return diameter_px, length_px, info
+
+
+def _explained_fraction(rods, dark):
+    """The fraction of the dark pixels that lie inside the rods found."""
+    inside = np.zeros(dark.shape, np.uint8)
+    for rod in rods.itertuples():
+        corners = _polygon_px(rod.x_px, rod.y_px, rod.angle_deg, rod.length_px, rod.diameter_px)
+        cv2.fillPoly(inside, [np.round(corners * 16).astype(np.int32)], 1, shift=4)
+    return float((inside.astype(bool) & dark).sum() / max(dark.sum(), 1))
 
 
 def dark_bodies(image, mask=None):
