@@ -2,15 +2,18 @@
 
 The photo is divided by its background, and its darkness scaled by the rods' own (measured on
 the photo's histogram: Otsu's split, then the mode of the dark side), so that the rods read 1
-and the background 0. Straight edges of the dark regions (OpenCV's LSD) are the rods' sides.
-From each edge the darkness is measured across, inwards, at every pixel along it: the band
+and the background 0; slits of background between rods, darkened by the blur, are opened
+(:func:`slits_opened`). Straight edges of the dark regions (OpenCV's LSD) are the rods' sides.
+From each edge the darkness is measured across, inwards, at every half pixel along it: the band
 behind the edge is ``W`` wide, ``k = round(W / D)`` rods side by side (touching rods leave no
-visible boundary; the band is split by its width). Each of the ``k`` lanes is followed along
-the edge's direction while it stays dark, to the rod's own ends (a rod of a bundle that sticks
-out gets its own length; a lane running on into a rod that lies across its end is cut back to
-where its band was last seen free on one side). A lane about a whole number of length priors
-long is that many rods end to end; one a little too long for one rod is cut to the prior. Every rod is found from several edges: the best scored come first and a
-rod whose core is already covered by those kept is dropped.
+visible boundary; the band is split by its width); where the band's far side is hidden, the
+edge is the side of one rod. Each of the ``k`` lanes is followed along the edge's direction
+while it stays dark, to the rod's own ends (a rod of a bundle that sticks out gets its own
+length; a lane running on into a rod that lies across its end is cut back to where its band
+was last seen free on one side). A lane longer than the length prior (rods end to end, or
+touching its ends) gives the rod the prior long that holds the stretch of edge it was seen
+from. Every rod is found from several edges: the best scored come first, and a rod whose core
+is already covered by those kept is dropped.
 """
 
 import cv2
