@@ -107,7 +107,8 @@ def find_silhouette_rods(image, diameter_px, length_px=None, mask=None):
     diameter_px : float
         Rod diameter in pixels.
     length_px : float, optional
-        Tip-to-tip rod length in pixels: lanes longer than it are cut into rods end to end.
+        Tip-to-tip rod length in pixels: a lane longer than it gives a rod this long (see
+        :func:`_placements`), and rods shorter than ``MIN_ROD_L`` of it are dropped.
     mask : numpy.ndarray of bool, optional
         Where the pile is: only rods whose centre lies there are kept.
 
