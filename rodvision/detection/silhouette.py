@@ -110,14 +110,17 @@ def find_silhouette_rods(image, diameter_px, length_px=None, mask=None):
         Tip-to-tip rod length in pixels: a lane longer than it gives a rod this long (see
         :func:`_placements`), and rods shorter than ``MIN_ROD_L`` of it are dropped.
     mask : numpy.ndarray of bool, optional
-        Where the pile is: only rods whose centre lies there are kept.
+        Where the pile is: outside it is taken for background (a wall, the floor), and only
+        rods whose centre lies in it are kept.
 
     Returns
     -------
     pandas.DataFrame
         Columns ``scoring.FOUND_COLUMNS``: ``x_px``, ``y_px``, ``angle_deg``, ``length_px``,
-        ``diameter_px``, ``score`` (0..1, from the contrast and the fit of the width),
-        ``fill`` (fraction of the rod's axis that is dark).
+        ``diameter_px``, ``score`` (0..1: the product of how near the band's width is to a
+        whole number of diameters, how straight its edge is, the length against the prior, how
+        much of it the edge shows, whether its far side is seen, and ``fill``), ``fill``
+        (fraction of the rod's axis that is dark).
 
     Raises
     ------
