@@ -76,7 +76,7 @@ def contact_numbers_vs_gap(table, gaps_d=CONTACT_GAPS_D, shape="rectangle", coun
     With c_i(g) the contacts of rod i at gap g (pairs with gap <= g, counted with every rod of
     the table) and C the counted rods:
 
-    <c>(g) = (1 / |C|) sum over i in C of c_i(g), and <c>_nr(g) the same mean over C_nr,
+    ``<c>(g) = (1 / |C|) sum over i in C of c_i(g)``, and ``<c>_nr(g)`` the same mean over C_nr,
     where C_nr are the counted rods with at least :data:`RATTLER_CONTACTS` contacts (the
     rattlers, rods with fewer, left out; their contacts with the others still count for those).
 
