@@ -4,7 +4,7 @@ Each photo is a pile rendered by :func:`rodsim.looks.render_look_photo` in a loo
 :func:`rodsim.looks.draw_look` (transparent rods with a bright line, dark bodies, opaque
 silhouettes, front-lit rods; any background, blur, noise, JPEG, gradient, dust, scratches,
 camera rotation, walls in the frame, partly or not at all). Photo ``k`` has look seed
-``LOOK_SEED_START + k`` (10000 up: no test uses these seeds), look class ``LOOK_CLASSES[k % 4]``
+``LOOK_SEED_START[split] + k`` (no test uses these seeds), look class ``LOOK_CLASSES[k % 4]``
 and scale ``SCALES_PX_PER_D[(k // 4) % 3]``, so every class meets every scale equally often; its
 pile cycles (shifted by one each round of 12 photos) through the piles of every generator in :data:`GENERATORS` (alpha 5 to 60, a few
 hundred rods each, box ``max(4 L, 40 D)`` wide) that imports.
@@ -25,11 +25,27 @@ shows (false) and not reported where one shows (missed), and the mean F1 of LSD 
 ``--csv`` it writes one row per photo. A photo on which the detector raises counts as all rods
 missed; the reason is printed and counted under ``failed``.
 
+At :data:`MEASURE_MIN_PX_PER_D` and above it also compares the pile measures
+(:func:`rodvision.measures.measure_pile`) of the detected table with those of the truth: the bulk
+packing fraction phi, the mean contact number <c> and the void exponent beta, printed as the mean
+and worst |d phi|, |d <c>|, |d beta| per look class and scale. Both tables are put in pile
+coordinates through the cell that the cell finder found, as ``rodvision analyze`` does (the
+detected rods at the calibrated diameter, the true rods at the true one; a photo with no walls
+found is a window of the pile: x = (x_px + 0.5) / D, y = (rows - 0.5 - y_px) / D, box the photo's
+width), and both are measured at the same gap tolerance (:func:`rodvision.measures.default_gap_tol_d`
+of the truth: 2 px or 0.05 D), so the differences are those of the rod table alone.
+
+The last line puts the issue's targets beside the measured values.
+
+Two disjoint ranges of look seeds: ``--split tune`` (from 10000) and ``--split report`` (from
+20000, the default). Tune the detector's constants on ``tune`` only, and quote figures from
+``report``; the piles are the same in both.
+
 Run::
 
-    /work/venv/bin/python benchmarks/detect_robustness.py            # 216 photos
-    /work/venv/bin/python benchmarks/detect_robustness.py --quick    # 24 photos of smaller piles
-    /work/venv/bin/python benchmarks/detect_robustness.py --photos 48 --csv robustness.csv
+    /work/venv/bin/python benchmarks/detect_robustness.py                 # 216 photos, report seeds
+    /work/venv/bin/python benchmarks/detect_robustness.py --quick         # 24 photos of smaller piles
+    /work/venv/bin/python benchmarks/detect_robustness.py --split tune --photos 48 --csv robustness.csv
 """
 
 import argparse
@@ -45,9 +61,12 @@ from rodsim.looks import LOOK_CLASSES, draw_look, render_look_photo
 from rodvision.analyze import detect_in_photo
 from rodvision.detection.matching import detection_scores
 from rodvision.detection.pile_region import find_cell
+from rodvision.measures import default_gap_tol_d, measure_pile
 
-LOOK_SEED_START = 10_000
-"""Look seed of photo 0; tests keep below this."""
+LOOK_SEED_START = {"tune": 10_000, "report": 20_000}
+"""Look seed of photo 0 of each split; tests keep below 10000."""
+SPLIT_SIZE = 10_000
+"""Photos a split may hold, so that the splits' look seeds never meet."""
 SCALES_PX_PER_D = (3, 5, 8)
 GENERATORS = {
     # name: (module, function); each is called as function(alpha, seed, n_rods=..., width_d=...)
@@ -63,9 +82,16 @@ WITHIN = 0.03
 """Calibrated D and L count as right within this relative error (the issue's target)."""
 ROTATION_REPORTED_DEG = 0.05
 """A photo without walls 'reports a rotation' when the cell finder gives more than this."""
+MEASURE_MIN_PX_PER_D = 5
+"""The pile measures are compared at this scale and above (the issue's target)."""
+MEASURE_BOOTSTRAP = 0
+"""Bootstrap draws of the void fit: beta itself needs none, and they cost most of the measuring."""
+MEASURES = {"phi": "packing_fraction", "c": "contact_number", "beta": "void_exponent"}
+"""Short name: key of :attr:`rodvision.measures.PileMeasures.scalars`, of the measures compared."""
 
 TARGETS = ("targets (issue 15): F1 mean >= 0.98 and 5th percentile >= 0.95 at >= 5 px/D, mean >= 0.90 at 3 px/D; "
            "D and L within 3 % on 95 % of photos at >= 5 px/D; |Q error| <= 0.01; angle RMSE <= 0.5 deg; "
+           "at >= 5 px/D per look class |d phi| <= 0.01, |d <c>| <= 0.1, |d beta| <= 0.1; "
            "no wall-less photo reports a rotation; rotation within 0.2 deg where walls show")
 
 
@@ -106,12 +132,43 @@ def _as_8bit(image):
     return image if image.dtype == np.uint8 else (image // 257).astype(np.uint8)
 
 
-def measure_photo(k, pile, fld):
+def pile_measures(table, frame, box_width_d, gap_tol_d):
+    """phi, <c> and beta (:data:`MEASURES`) of a table with pixel columns, put in the pile by ``frame``;
+    NaN where they cannot be measured (no rods, too few for a bulk window or a void fit)."""
+    try:
+        scalars = measure_pile(frame.add_pile_columns(table), box_width_d=box_width_d, gap_tol_d=gap_tol_d,
+                               n_bootstrap=MEASURE_BOOTSTRAP, with_curves=False).scalars
+    except InputError:
+        return dict.fromkeys(MEASURES, np.nan)
+    return {name: float(scalars[key]) for name, key in MEASURES.items()}
+
+
+def measure_differences(found, truth, cell, diameter_px, px_per_d):
+    """The pile measures of the detected and the true table through the cell found, and their differences.
+
+    The detected rods are put in the pile at the calibrated diameter, the true ones at the true
+    scale; both at the truth's gap tolerance. Returns a dict: ``phi``, ``c``, ``beta`` of the
+    truth (``true_`` prefix), of the detection (``found_``) and detection minus truth (``d_``).
+    """
+    true_frame = cell.frame(px_per_d)
+    gap_tol_d = default_gap_tol_d(true_frame.add_pile_columns(truth))
+    true = pile_measures(truth, true_frame, cell.width_px / px_per_d, gap_tol_d)
+    if len(found) and np.isfinite(diameter_px):
+        seen = pile_measures(found, cell.frame(diameter_px), cell.width_px / diameter_px, gap_tol_d)
+    else:
+        seen = dict.fromkeys(MEASURES, np.nan)
+    row = {"gap_tol_d": gap_tol_d}
+    for name in MEASURES:
+        row.update({f"true_{name}": true[name], f"found_{name}": seen[name], f"d_{name}": seen[name] - true[name]})
+    return row
+
+
+def measure_photo(k, pile, fld, look_seed_start):
     """Render photo ``k`` of a pile, detect with rodvision, LSD and FLD; return its row of figures."""
     generator, alpha, pile_seed, table, box_width_d = pile
     look_class = LOOK_CLASSES[k % len(LOOK_CLASSES)]
     scale = SCALES_PX_PER_D[(k // len(LOOK_CLASSES)) % len(SCALES_PX_PER_D)]
-    look = draw_look(LOOK_SEED_START + k, look_class)
+    look = draw_look(look_seed_start + k, look_class)
     photo = render_look_photo(table, scale, look, box_width_d=box_width_d)
     truth = photo.truth
     image = photo.image.astype(np.float64) / np.iinfo(photo.image.dtype).max
@@ -138,6 +195,8 @@ def measure_photo(k, pile, fld):
     mask, grey = cell.interior_mask(), _as_8bit(photo.image)
     row["lsd_f1"] = detection_scores(lsd_rods(grey, mask, scale), truth)["f1"]
     row["fld_f1"] = detection_scores(segment_rods(fld.detect(grey), mask, scale), truth)["f1"] if fld else np.nan
+    if scale >= MEASURE_MIN_PX_PER_D:
+        row.update(measure_differences(found, truth, cell, diameter_px, scale))
     return row
 
 
@@ -163,10 +222,51 @@ def summarise(rows):
             "|drot| wall": (walled["rotation_found_deg"] - walled["rotation_true_deg"]).abs().median(),
             "rot no wall": (open_["rotation_found_deg"].abs() > ROTATION_REPORTED_DEG).mean() if len(open_) else np.nan,
             "false walls": group["false_walls"].mean(), "missed walls": group["missed_walls"].mean(),
+            **_measure_errors(group),
             "LSD F1": group["lsd_f1"].fillna(0).mean(), "FLD F1": group["fld_f1"].mean(),
             "failed": int((group["error"] != "").sum()),
         })
     return pd.DataFrame(lines)
+
+
+def _measure_errors(group):
+    """Mean and worst |d phi|, |d <c>|, |d beta| of a group of photos (NaN below the measuring scale)."""
+    out = {}
+    for name in MEASURES:
+        errors = group[f"d_{name}"].abs() if f"d_{name}" in group else pd.Series(dtype=float)
+        out.update({f"|d{name}| mean": errors.mean(), f"|d{name}| max": errors.max()})
+    return out
+
+
+def _worst_per_class(rows, column):
+    """'class value' pairs: the largest |column| of each look class's photos."""
+    return ", ".join(f"{look_class} {rows.loc[rows['look_class'] == look_class, column].abs().max():.3f}"
+                     for look_class in LOOK_CLASSES if (rows["look_class"] == look_class).any())
+
+
+def targets_line(rows, summary):
+    """The issue's targets beside the figures measured, on one line."""
+    fine = rows[rows["px_per_d"] >= MEASURE_MIN_PX_PER_D]
+    coarse = rows[rows["px_per_d"] < MEASURE_MIN_PX_PER_D]
+    f1_fine = fine["f1"].fillna(0)
+    sized = ((fine["d_error"].abs() <= WITHIN) & (fine["l_error"].abs() <= WITHIN)).mean()
+    walled, open_ = rows[rows["walls_shown"]], rows[~rows["walls_shown"]]
+    reporting = int((open_["rotation_found_deg"].abs() > ROTATION_REPORTED_DEG).sum())
+    parts = [
+        f"F1 mean at >= {MEASURE_MIN_PX_PER_D} px/D {f1_fine.mean():.3f} (>= 0.98), p5 {f1_fine.quantile(0.05):.3f} (>= 0.95)",
+        f"F1 mean at 3 px/D {coarse['f1'].fillna(0).mean():.3f} (>= 0.90)",
+        f"D and L within 3 % at >= {MEASURE_MIN_PX_PER_D} px/D {sized:.2f} of photos (>= 0.95)",
+        f"max |dQ| per class: {_worst_per_class(rows, 'q_error')} (<= 0.01)",
+        f"max angle RMSE (pooled per class and scale) {summary['ang rmse'].max():.3f} deg (<= 0.5)",
+    ]
+    for name, target in (("phi", 0.01), ("c", 0.1), ("beta", 0.1)):
+        if f"d_{name}" in fine:
+            parts.append(f"max |d {name}| per class at >= {MEASURE_MIN_PX_PER_D} px/D: {_worst_per_class(fine, f'd_{name}')} "
+                         f"(<= {target:g})")
+    parts.append(f"wall-less photos reporting a rotation {reporting} of {len(open_)} (0)")
+    rotation_error = (walled["rotation_found_deg"] - walled["rotation_true_deg"]).abs().max()
+    parts.append(f"max |rotation error| where walls show {rotation_error:.3f} deg (<= 0.2)")
+    return "measured against targets: " + "; ".join(parts)
 
 
 def _groups(rows):
@@ -184,11 +284,13 @@ def main(argv=None):
     parser.add_argument("--quick", action="store_true", help="24 photos of smaller piles (a few minutes)")
     parser.add_argument("--photos", type=int, default=None, metavar="N", help="number of photos (default 216; quick 24)")
     parser.add_argument("--csv", default=None, metavar="PATH", help="write one row per photo to this CSV")
+    parser.add_argument("--split", choices=tuple(LOOK_SEED_START), default="report",
+                        help="look seeds: tune (10000 up; tune constants here only) or report (20000 up; quote these)")
     args = parser.parse_args(argv)
     grid = dict(QUICK if args.quick else DEFAULT)
     if args.photos is not None:
-        if args.photos < 1:
-            parser.error("--photos: must be at least 1")
+        if not 1 <= args.photos <= SPLIT_SIZE:
+            parser.error(f"--photos: must be 1 to {SPLIT_SIZE} (a split's look seeds)")
         grid["photos"] = args.photos
     started = time.perf_counter()
     generators = available_generators()
@@ -197,13 +299,15 @@ def main(argv=None):
     print(f"piles: {', '.join(generators)}; alpha {list(grid['alphas'])}, seeds {list(grid['seeds'])}, "
           f"{grid['rods_per_pile']} rods each, box max({BOX_WIDTH_L:g} L, {MIN_BOX_WIDTH_D:g} D) wide "
           f"({time.perf_counter() - started:.0f} s)")
-    print(f"photos: {grid['photos']}, look seeds {LOOK_SEED_START} to {LOOK_SEED_START + grid['photos'] - 1}, "
-          f"scales {list(SCALES_PX_PER_D)} px/D; rod size calibrated from each photo")
+    look_seed_start = LOOK_SEED_START[args.split]
+    print(f"photos: {grid['photos']}, split {args.split}: look seeds {look_seed_start} to "
+          f"{look_seed_start + grid['photos'] - 1}, scales {list(SCALES_PX_PER_D)} px/D; rod size calibrated from each "
+          f"photo; pile measures compared at >= {MEASURE_MIN_PX_PER_D} px/D")
     if fld is None:
         print("FLD: not available (cv2.ximgproc needs opencv-contrib, which is not installed)")
     rows = []
     for k in range(grid["photos"]):
-        rows.append(measure_photo(k, piles[(k + k // PHOTOS_PER_ROUND) % len(piles)], fld))
+        rows.append(measure_photo(k, piles[(k + k // PHOTOS_PER_ROUND) % len(piles)], fld, look_seed_start))
         row = rows[-1]
         print(f"  photo {k:3d} {row['look_class']:>10} {row['framing']:>7} {row['px_per_d']} px/D alpha {row['alpha']:>3} "
               f"{row['width_px']}x{row['height_px']} F1 {row['f1']:.3f} LSD {row['lsd_f1']:.3f} "
@@ -214,8 +318,10 @@ def main(argv=None):
         table.to_csv(args.csv, index=False)
         print(f"wrote {args.csv}")
     print(TARGETS)
-    with pd.option_context("display.width", 250, "display.max_columns", 30, "display.float_format", "{:.3f}".format):
-        print(summarise(table).to_string(index=False))
+    summary = summarise(table)
+    with pd.option_context("display.width", 300, "display.max_columns", 40, "display.float_format", "{:.3f}".format):
+        print(summary.to_string(index=False))
+    print(targets_line(table, summary))
     print(f"wall time {time.perf_counter() - started:.0f} s")
 
 
