@@ -261,8 +261,9 @@ def targets_line(rows, summary):
     ]
     for name, target in (("phi", 0.01), ("c", 0.1), ("beta", 0.1)):
         if f"d_{name}" in fine:
+            measured = int(fine[f"d_{name}"].notna().sum())
             parts.append(f"max |d {name}| per class at >= {MEASURE_MIN_PX_PER_D} px/D: {_worst_per_class(fine, f'd_{name}')} "
-                         f"(<= {target:g})")
+                         f"(<= {target:g}; {measured} of {len(fine)} photos measurable on both tables)")
     parts.append(f"wall-less photos reporting a rotation {reporting} of {len(open_)} (0)")
     rotation_error = (walled["rotation_found_deg"] - walled["rotation_true_deg"]).abs().max()
     parts.append(f"max |rotation error| where walls show {rotation_error:.3f} deg (<= 0.2)")
@@ -277,6 +278,11 @@ def _groups(rows):
             if len(group):
                 yield (look_class, scale), group
         yield ("all", scale), at_scale
+
+
+def _measure_text(row):
+    """The measure differences of a photo's row, for its progress line ('' below the measuring scale)."""
+    return "".join(f" d{name} {row['d_' + name]:+.3f}" for name in MEASURES if "d_" + name in row)
 
 
 def main(argv=None):
@@ -312,6 +318,7 @@ def main(argv=None):
         print(f"  photo {k:3d} {row['look_class']:>10} {row['framing']:>7} {row['px_per_d']} px/D alpha {row['alpha']:>3} "
               f"{row['width_px']}x{row['height_px']} F1 {row['f1']:.3f} LSD {row['lsd_f1']:.3f} "
               f"dD {row['d_error']:+.3f} rot {row['rotation_found_deg']:+.2f}/{row['rotation_true_deg']:+.2f}"
+              f"{_measure_text(row)}"
               f"{' ' + row['error'] if row['error'] else ''}", flush=True)
     table = pd.DataFrame(rows)
     if args.csv:
