@@ -242,8 +242,9 @@ def main():
     print_ratios(ratios)
     if args.memory:
         print(f"\nmemory photo: {MEMORY_PX_PER_D:g} px/D")
-        photo = photos.get(MEMORY_PX_PER_D) or render_benchmark_photo(MEMORY_PX_PER_D, args.condition, args.mpx)
-        memory(photo)
+        if MEMORY_PX_PER_D not in photos:
+            photos[MEMORY_PX_PER_D] = render_benchmark_photo(MEMORY_PX_PER_D, args.condition, args.mpx)
+        memory(photos[MEMORY_PX_PER_D])
 
 
 if __name__ == "__main__":
