@@ -28,7 +28,8 @@ missed; the reason is printed and counted under ``failed``.
 At :data:`MEASURE_MIN_PX_PER_D` and above it also compares the pile measures
 (:func:`rodvision.measures.measure_pile`) of the detected table with those of the truth: the bulk
 packing fraction phi, the mean contact number <c> and the void exponent beta, printed as the mean
-and worst |d phi|, |d <c>|, |d beta| per look class and scale. Both tables are put in pile
+and worst |d phi|, |d <c>|, |d beta| per look class and scale (phi and <c> where the truth has at
+least :data:`MIN_BULK_RODS` rods in its bulk window, beta where both tables give a fit). Both tables are put in pile
 coordinates through the cell that the cell finder found, as ``rodvision analyze`` does (the
 detected rods at the calibrated diameter, the true rods at the true one; a photo with no walls
 found is a window of the pile: x = (x_px + 0.5) / D, y = (rows - 0.5 - y_px) / D, box the photo's
@@ -88,6 +89,10 @@ MEASURE_BOOTSTRAP = 0
 """Bootstrap draws of the void fit: beta itself needs none, and they cost most of the measuring."""
 MEASURES = {"phi": "packing_fraction", "c": "contact_number", "beta": "void_exponent"}
 """Short name: key of :attr:`rodvision.measures.PileMeasures.scalars`, of the measures compared."""
+BULK_MEASURES = ("phi", "c")
+"""The measures taken in the bulk window (beta is of every void of the table)."""
+MIN_BULK_RODS = 10
+"""phi and <c> are compared only where the truth has this many rods in the bulk window (fewer: a few rods' noise)."""
 
 TARGETS = ("targets (issue 15): F1 mean >= 0.98 and 5th percentile >= 0.95 at >= 5 px/D, mean >= 0.90 at 3 px/D; "
            "D and L within 3 % on 95 % of photos at >= 5 px/D; |Q error| <= 0.01; angle RMSE <= 0.5 deg; "
@@ -139,8 +144,8 @@ def pile_measures(table, frame, box_width_d, gap_tol_d):
         scalars = measure_pile(frame.add_pile_columns(table), box_width_d=box_width_d, gap_tol_d=gap_tol_d,
                                n_bootstrap=MEASURE_BOOTSTRAP, with_curves=False).scalars
     except InputError:
-        return dict.fromkeys(MEASURES, np.nan)
-    return {name: float(scalars[key]) for name, key in MEASURES.items()}
+        return {**dict.fromkeys(MEASURES, np.nan), "n_bulk": 0}
+    return {**{name: float(scalars[key]) for name, key in MEASURES.items()}, "n_bulk": int(scalars["n_rods_bulk"])}
 
 
 def measure_differences(found, truth, cell, diameter_px, px_per_d):
@@ -148,7 +153,9 @@ def measure_differences(found, truth, cell, diameter_px, px_per_d):
 
     The detected rods are put in the pile at the calibrated diameter, the true ones at the true
     scale; both at the truth's gap tolerance. Returns a dict: ``phi``, ``c``, ``beta`` of the
-    truth (``true_`` prefix), of the detection (``found_``) and detection minus truth (``d_``).
+    truth (``true_`` prefix), of the detection (``found_``) and detection minus truth (``d_``; for
+    phi and <c> NaN when the truth has fewer than :data:`MIN_BULK_RODS` rods in its bulk window),
+    and the truth's rods in its bulk window (``n_bulk_true``).
     """
     true_frame = cell.frame(px_per_d)
     gap_tol_d = default_gap_tol_d(true_frame.add_pile_columns(truth))
@@ -157,9 +164,11 @@ def measure_differences(found, truth, cell, diameter_px, px_per_d):
         seen = pile_measures(found, cell.frame(diameter_px), cell.width_px / diameter_px, gap_tol_d)
     else:
         seen = dict.fromkeys(MEASURES, np.nan)
-    row = {"gap_tol_d": gap_tol_d}
+    row = {"gap_tol_d": gap_tol_d, "n_bulk_true": true["n_bulk"]}
     for name in MEASURES:
-        row.update({f"true_{name}": true[name], f"found_{name}": seen[name], f"d_{name}": seen[name] - true[name]})
+        comparable = true["n_bulk"] >= MIN_BULK_RODS or name not in BULK_MEASURES
+        row.update({f"true_{name}": true[name], f"found_{name}": seen[name],
+                    f"d_{name}": seen[name] - true[name] if comparable else np.nan})
     return row
 
 
