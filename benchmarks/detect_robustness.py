@@ -271,8 +271,12 @@ def targets_line(rows, summary):
     for name, target in (("phi", 0.01), ("c", 0.1), ("beta", 0.1)):
         if f"d_{name}" in fine:
             measured = int(fine[f"d_{name}"].notna().sum())
+            truth_only = fine[f"true_{name}"].notna() & fine[f"found_{name}"].isna()
+            if name in BULK_MEASURES:
+                truth_only &= fine["n_bulk_true"] >= MIN_BULK_RODS
             parts.append(f"max |d {name}| per class at >= {MEASURE_MIN_PX_PER_D} px/D: {_worst_per_class(fine, f'd_{name}')} "
-                         f"(<= {target:g}; {measured} of {len(fine)} photos measurable on both tables)")
+                         f"(<= {target:g}; compared on {measured} of {len(fine)} photos, "
+                         f"not measurable on the detection alone on {int(truth_only.sum())})")
     parts.append(f"wall-less photos reporting a rotation {reporting} of {len(open_)} (0)")
     rotation_error = (walled["rotation_found_deg"] - walled["rotation_true_deg"]).abs().max()
     parts.append(f"max |rotation error| where walls show {rotation_error:.3f} deg (<= 0.2)")
