@@ -29,12 +29,13 @@ At :data:`MEASURE_MIN_PX_PER_D` and above it also compares the pile measures
 (:func:`rodvision.measures.measure_pile`) of the detected table with those of the truth: the bulk
 packing fraction phi, the mean contact number <c> and the void exponent beta, printed as the mean
 and worst |d phi|, |d <c>|, |d beta| per look class and scale (phi and <c> where the truth has at
-least :data:`MIN_BULK_RODS` rods in its bulk window, beta where both tables give a fit). Both tables are put in pile
-coordinates through the cell that the cell finder found, as ``rodvision analyze`` does (the
-detected rods at the calibrated diameter, the true rods at the true one; a photo with no walls
-found is a window of the pile: x = (x_px + 0.5) / D, y = (rows - 0.5 - y_px) / D, box the photo's
-width), and both are measured at the same gap tolerance (:func:`rodvision.measures.default_gap_tol_d`
-of the truth: 2 px or 0.05 D), so the differences are those of the rod table alone.
+least :data:`MIN_BULK_RODS` rods in its bulk window, beta where both tables give a fit). Both
+tables are put in pile coordinates through the cell that the cell finder found, as ``rodvision
+analyze`` does (the detected rods at the calibrated diameter, the true rods at the true one; a
+photo with no walls found is a window of the pile: x = (x_px + 0.5) / D, y = (rows - 0.5 - y_px)
+/ D, box the photo's width), and both are measured at the same gap tolerance
+(:func:`rodvision.measures.default_gap_tol_d` of the truth: the larger of 2 px and 0.05 D), so
+the differences are those of the rod table alone.
 
 The last line puts the issue's targets beside the measured values.
 
