@@ -14,6 +14,7 @@ from rodsim.errors import InputError
 from rodsim.geometry import SHAPES
 from rodsim.pile import build_pile, pile_state, write_pile
 from rodsim.settle import TRIAL_STEP_D, attempt_move, draw_move, settle
+from rodvision.measures import measure_pile
 
 
 def _outline(row, shape):
@@ -54,8 +55,25 @@ def test_finished_pile_has_no_overlaps_and_stays_in_the_box(alpha, n_rods, width
     pile = build_pile(alpha, seed=3, shape=shape, n_rods=n_rods, width_d=width_factor * alpha + 2)
     assert len(pile.table) == n_rods
     _assert_valid_pile(pile, shape)
-    # The pile has layers: it is higher than one rod lying flat.
-    assert pile.table.y.max() > 2
+
+
+def test_a_built_pile_packs_orders_and_touches_like_a_random_pile_of_rods():
+    # 300 rods of alpha 10 in a box 6 L wide: over 18 seeds the bulk packing fraction measured
+    # 0.49-0.56 (mean 0.52), Q 0.12-0.38 (mean 0.29), the bulk contact number 3.31-3.77 (mean 3.53).
+    phi, q, z = [], [], []
+    for seed in (41, 42, 43):
+        pile = build_pile(10, seed=seed, n_rods=300, width_d=60)
+        scalars = measure_pile(pile.table, box_width_d=pile.meta["box_width"], n_bootstrap=0, with_curves=False).scalars
+        assert scalars["n_rods_bulk"] >= 140  # the bulk window holds about half the rods
+        assert 0.47 <= scalars["packing_fraction"] <= 0.58
+        assert 0.05 <= scalars["Q"] <= 0.5  # more flat than upright, far from a lattice (Q = 1)
+        assert 3.2 <= scalars["contact_number"] <= 3.9
+        # the loose layer under the free surface makes the whole pile less dense than its bulk
+        assert scalars["packing_fraction_whole"] < scalars["packing_fraction"]
+        phi.append(scalars["packing_fraction"]), q.append(scalars["Q"]), z.append(scalars["contact_number"])
+    assert 0.49 <= np.mean(phi) <= 0.56
+    assert 0.15 <= np.mean(q) <= 0.40
+    assert 3.35 <= np.mean(z) <= 3.72
 
 
 def test_periodic_pile_has_no_overlaps_through_the_sides():
