@@ -7,7 +7,6 @@ import pytest
 
 from rodsim.errors import InputError
 from rodvision.measures import fit_power_law
-from rodvision.measures.powerlaw import _ks_scan
 
 BETA = 2.37  # the paper's void exponent
 
@@ -100,10 +99,13 @@ def _ks_scan_in_full(sorted_x, min_tail):
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_the_x_min_scan_finds_the_smallest_ks_distance(seed):
+def test_the_chosen_x_min_has_the_smallest_ks_distance_of_every_tail(seed):
+    # a lognormal body and a power-law tail: the fit's x_min, exponent and KS distance are those
+    # of the tail with the smallest KS distance among all of them, each worked out in full
     rng = np.random.default_rng(seed)
-    sample = np.sort(np.concatenate([rng.lognormal(0.0, 1.0, 300), 2.0 * (1.0 - rng.random(200)) ** (-1.0 / 1.5)]))
-    k, beta, distance = _ks_scan(sample, np.log(sample), 10)
-    k_full, beta_full, distance_full = _ks_scan_in_full(sample, 10)
-    assert k == k_full
-    assert beta == pytest.approx(beta_full, rel=1e-12) and distance == pytest.approx(distance_full, rel=1e-9)
+    sample = np.concatenate([rng.lognormal(0.0, 1.0, 300), 2.0 * (1.0 - rng.random(200)) ** (-1.0 / 1.5)])
+    fit = fit_power_law(sample, n_bootstrap=0, min_tail=10)
+    sorted_x = np.sort(sample)
+    k, beta, distance = _ks_scan_in_full(sorted_x, 10)
+    assert fit.xmin == sorted_x[k] and fit.n_tail == sample.size - k
+    assert fit.exponent == pytest.approx(beta, rel=1e-12) and fit.ks_distance == pytest.approx(distance, rel=1e-9)
