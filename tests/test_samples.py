@@ -5,6 +5,7 @@ A change to the simulator or the renderer that alters them fails here: regenerat
 """
 
 import importlib.util
+import json
 from pathlib import Path
 
 import cv2
@@ -12,6 +13,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from rodsim.render import write_photo
 from rodsim.rodtable import PILE_COLUMNS
 
 SAMPLES_DIR = Path(__file__).resolve().parent.parent / "sample_images"
@@ -44,13 +46,19 @@ def test_every_sample_truth_is_the_pile_the_script_builds(made):
             np.testing.assert_allclose(truth[column], built[column], rtol=1e-9, atol=1e-8, err_msg=f"{name}: {column}")
 
 
-def test_the_clean_sample_photo_is_rendered_pixel_for_pixel(made):
+@pytest.mark.parametrize("name", [sample[0] for sample in _make_samples().SAMPLES])
+def test_every_sample_photo_is_rendered_pixel_for_pixel(made, name, tmp_path):
+    # noise, blur and the turned camera are seeded in the script: every photo comes back exactly
     make_samples, piles = made
-    sample = next(s for s in make_samples.SAMPLES if s[2] == "clean")
+    sample = next(s for s in make_samples.SAMPLES if s[0] == name)
     photo = make_samples.render_sample(sample, piles)
-    committed = cv2.imread(str(SAMPLES_DIR / f"{sample[0]}.png"), cv2.IMREAD_UNCHANGED)
-    assert committed.shape == photo.image.shape
+    committed = cv2.imread(str(SAMPLES_DIR / f"{name}.png"), cv2.IMREAD_UNCHANGED)
+    assert committed.dtype == photo.image.dtype and committed.shape == photo.image.shape
     assert np.array_equal(committed, photo.image)
+    # the truth's pixel columns and the imaging parameters written beside it are today's too
+    paths = write_photo(photo, tmp_path / f"{name}.png")
+    assert json.loads(paths["meta"].read_text()) == json.loads((SAMPLES_DIR / f"{name}.render.json").read_text())
+    pd.testing.assert_frame_equal(pd.read_csv(paths["truth"]), pd.read_csv(SAMPLES_DIR / f"{name}.truth.csv"))
 
 
 def test_the_samples_stay_small():
