@@ -282,3 +282,38 @@ def test_help_is_quick_to_reach_and_names_the_outputs(capsys):
 def test_pile_region_refuses_a_nonsense_rod_size(diameter_px, message):
     with pytest.raises(InputError, match=f"^diameter_px: {message}"):
         find_pile_region(np.full((40, 60), 0.8), diameter_px)
+
+
+def test_the_summary_holds_the_measures_of_the_written_rod_table(tmp_path):
+    # a real pile (150 rods of alpha 10, a bulk window 3 L wide): every measure in summary.csv and
+    # summary.json is measure_pile of P.rods.csv in the photo's box, at its default gap tolerance
+    from rodsim.pile import build_pile
+    from rodvision.measures import default_gap_tol_d, measure_pile
+
+    pile = build_pile(ALPHA, seed=5, n_rods=150, width_d=BOX_WIDTH_D)
+    write_photo(_render(8, table=pile.table), tmp_path / "pile.png")
+    with pytest.raises(SystemExit) as exit_info:
+        main(["analyze", str(tmp_path / "pile.png"), "--out", str(tmp_path / "out"), "--diameter-px", "8", "--length-px", "80"])
+    assert exit_info.value.code == 0
+    row = pd.read_csv(tmp_path / "out" / "summary.csv").iloc[0]
+    photo_json = json.loads((tmp_path / "out" / "summary.json").read_text())["photos"][0]
+    rods = read_rod_table(tmp_path / "out" / "pile.rods.csv")
+    assert row["box_width_d"] == pytest.approx(BOX_WIDTH_D, abs=0.1)
+    assert row["gap_tol_d"] == pytest.approx(default_gap_tol_d(rods)) == pytest.approx(2.0 / 8.0)
+    expected = measure_pile(rods, box_width_d=row["box_width_d"], with_curves=False).scalars
+    assert expected["n_rods"] == row["n_rods"] == len(rods) and expected["n_rods_bulk"] > 40
+    compared = 0
+    for key, value in expected.items():
+        for source, found in (("summary.csv", row[key]), ("summary.json", photo_json[key])):
+            if isinstance(value, str):
+                assert found == value, (source, key)
+            elif np.isnan(value):
+                assert found is None or np.isnan(found), (source, key)
+            else:  # the files hold 10 significant digits, and the table read back is rounded to them too
+                assert found == pytest.approx(value, rel=1e-6, abs=1e-12), (source, key)
+                compared += 1
+    assert compared > 2 * 50
+    for key in ("packing_fraction", "Q_bulk", "contact_number", "void_exponent"):
+        assert np.isfinite(row[key]), key
+    voids = pd.read_csv(tmp_path / "out" / "pile.voids.csv")
+    assert len(voids) == row["void_count"] > 50
