@@ -386,3 +386,128 @@ def test_photos_with_the_same_truth_are_averaged_per_pile(tmp_path):
     assert q_exp.value == pytest.approx(np.mean(per_pile), abs=1e-6)
     assert q_exp.error == pytest.approx(np.std(per_pile, ddof=1) / np.sqrt(2), rel=1e-4)
     assert (q_exp.n, q_exp.method) == (2, "standard error over 2 piles (3 photos, averaged per pile)")
+
+
+# --------------------------------------------------------------------------- figures and table against measure_pile
+
+
+@pytest.fixture(scope="module")
+def measured_inputs(tmp_path_factory):
+    """The full report's inputs loaded as the report loads them, and each one measured here directly."""
+    from rodvision.measures import measure_pile
+    from rodvision.report.inputs import load_simulation
+
+    root = tmp_path_factory.mktemp("measured")
+    photo_tables = write_results(root / "results")
+    pile_tables = write_finished_sweep(root / "sweep")
+    photos = [measure_pile(table, box_width_d=6.0 * 12.0) for table in photo_tables.values()]
+    piles = {key: measure_pile(table, box_width_d=6.0 * key[0]) for key, table in pile_tables.items()}
+    selection = select(load_experiment(root / "results", progress=False), load_simulation(root / "sweep", progress=False))
+    return selection, photos, piles
+
+
+def _plotted(axes):
+    """label -> (x, y, half error bar) of every errorbar series drawn on ``axes``."""
+    series = {}
+    for bars in axes.containers:
+        line, _, (bar_lines,) = bars.lines if bars.lines[2] else (bars.lines[0], None, (None,))
+        x, y = np.asarray(line.get_xdata(), float), np.asarray(line.get_ydata(), float)
+        half = np.full_like(y, np.nan)
+        if bar_lines is not None:
+            segments = np.array(bar_lines.get_segments())
+            half = 0.5 * (segments[:, 1, 1] - segments[:, 0, 1])
+        series[bars.get_label()] = (x, y, half)
+    return series
+
+
+def _expected_mean(measures, curve, x, y):
+    """Mean and standard error over piles of one measure_pile curve, bin by bin (bins to 1e-9)."""
+    frames = pd.concat([m.curves[curve][[x, y]].assign(bin=lambda f: f[x].round(9)) for m in measures])
+    grouped = frames.dropna(subset=[y]).groupby("bin")[y]
+    error = (grouped.std(ddof=1) / np.sqrt(grouped.count())).fillna(0.0)
+    return grouped.mean().index.to_numpy(), grouped.mean().to_numpy(), error.to_numpy()
+
+
+@pytest.mark.parametrize("make, curve, x, y", [
+    (report_figures.figure_angle_distribution, "angle_distribution", "theta_deg", "P_per_rad"),
+    (report_figures.figure_order_vs_height, "order_vs_height", "h_L", "Q_h"),
+    (report_figures.figure_orientational_correlation, "orientational_correlation", "r_L", "Q_tilde"),
+])
+def test_curve_figures_plot_the_mean_measured_curves(measured_inputs, make, curve, x, y):
+    selection, photos, piles = measured_inputs
+    plotted = _plotted(make(selection).figure.axes[0])
+    experiment, simulation = _plotted_labels(selection)
+    assert set(plotted) == {experiment, simulation}
+    near_12 = [piles[(10.0, 0)], piles[(10.0, 1)]]  # the simulated alpha nearest the photos' 12
+    for label, measures in ((experiment, photos), (simulation, near_12)):
+        bins, mean, error = _expected_mean(measures, curve, x, y)
+        found_x, found_y, found_half = plotted[label]
+        np.testing.assert_allclose(found_x, bins, atol=1e-9)
+        # the report measures the rod tables as written (10 significant digits)
+        np.testing.assert_allclose(found_y, mean, rtol=1e-6, atol=1e-9)
+        np.testing.assert_allclose(found_half, error, rtol=1e-6, atol=1e-9)
+        assert np.ptp(found_y) > 0.05  # a real curve, not a flat line
+
+
+def _plotted_labels(selection):
+    return (f"experiment (α ≈ {selection.exp_alpha:g}, {len(selection.exp_samples)} photos)",
+            f"simulation (α = {selection.sim_alpha:g}, {len(selection.sim_samples)} piles)")
+
+
+def test_scalar_figures_plot_the_mean_measures_against_alpha(measured_inputs):
+    selection, photos, piles = measured_inputs
+    contact_axes, order_axes = report_figures.figure_contact_and_order(selection).figure.axes
+    (density_axes,) = report_figures.figure_number_density(selection, None).figure.axes
+    for axes, key in ((contact_axes, "contact_number"), (order_axes, "Q"), (density_axes, "number_density_L2")):
+        plotted = _plotted(axes)
+        x, y, half = plotted["simulation (mean over piles)"]
+        assert x.tolist() == list(SIM_ALPHAS)
+        for i, alpha in enumerate(SIM_ALPHAS):
+            values = [piles[(alpha, index)].scalars[key] for index in range(2)]
+            assert y[i] == pytest.approx(np.mean(values), rel=1e-6)
+            assert half[i] == pytest.approx(np.std(values, ddof=1) / np.sqrt(2), rel=1e-6)
+        x, y, _ = plotted["experiment (mean over photos)"]
+        assert x.tolist() == [12.0]
+        assert y[0] == pytest.approx(np.mean([m.scalars[key] for m in photos]), rel=1e-6)
+
+
+def test_table_values_and_verdicts_for_known_inputs(full_report, measured_inputs):
+    report_path, _, _ = full_report
+    _, photos, piles = measured_inputs
+    table = pd.read_csv(report_path.parent / TABLE_FILE).set_index("key")
+    paper = {number.key: number for number in PAPER_NUMBERS}
+    for key, measure in (("Q_exp", "Q"), ("packing_fraction_exp", "packing_fraction")):
+        values = [m.scalars[measure] for m in photos]
+        expected = Estimate(np.mean(values), np.std(values, ddof=1) / np.sqrt(3), 3, "")
+        row = table.loc[key]
+        assert row["ours_value"] == pytest.approx(expected.value, abs=1e-6)  # the table holds 6 digits
+        assert row["ours_error"] == pytest.approx(expected.error, rel=1e-4)
+        assert row["verdict"] == verdict(expected, paper[key])
+    # scattered crossing rods pack far below the paper's 0.68 +- 0.03: the table must say they differ
+    assert table.loc["packing_fraction_exp", "verdict"].startswith("differs by -")
+    # Q~_inf of the simulation: the mean over the alpha-10 piles, beside the paper's 0.53
+    q_inf = np.mean([piles[(10.0, index)].scalars["Q_inf"] for index in range(2)])
+    assert table.loc["Q_inf_sim", "ours_value"] == pytest.approx(q_inf, abs=1e-6)  # the table holds 6 digits
+
+
+def test_void_and_normalised_correlation_figures_plot_the_measured_voids_and_curves(measured_inputs):
+    from rodvision.measures import void_distribution
+
+    selection, photos, piles = measured_inputs
+    lines = {line.get_label(): line for line in report_figures.figure_void_distribution(selection, {}).figure.axes[0].lines}
+    experiment, simulation = _plotted_labels(selection)
+    for label, measures in ((experiment, photos), (simulation, [piles[(10.0, 0)], piles[(10.0, 1)]])):
+        areas = np.concatenate([m.voids["area_L2"].to_numpy() for m in measures])
+        line = lines[f"{label}, {areas.size} voids"]
+        expected = void_distribution(areas)
+        expected = expected[expected["count"] > 0]
+        assert areas.size > 100
+        np.testing.assert_allclose(line.get_xdata(), expected["area_L2"], rtol=1e-6)
+        np.testing.assert_allclose(line.get_ydata(), expected["V_percent_per_L2"], rtol=1e-6)
+    lines = {line.get_label(): line for line in report_figures.figure_normalised_correlation(selection).figure.axes[0].lines}
+    for alpha in SIM_ALPHAS:
+        line = lines[f"simulation α = {alpha:g} (2 piles)"]
+        bins, mean, _ = _expected_mean([piles[(alpha, index)] for index in range(2)], "orientational_correlation", "r_L",
+                                       "Q_tilde_normalised")
+        np.testing.assert_allclose(line.get_xdata(), bins, atol=1e-9)
+        np.testing.assert_allclose(line.get_ydata(), mean, rtol=1e-6, atol=1e-9)
