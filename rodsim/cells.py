@@ -3,12 +3,9 @@
 The box is cut into square-ish cells at least L + D wide (and at least the largest centre
 distance at which two rods can touch, ``2 * bounding_radius``). A moving rod looks only in the
 cells that meet the region where the centre of a rod it could touch must lie (its bounding box
-along the path, grown by one bounding radius): a handful of cells (about 6). Long rods pack
-denser in units of L (N L^2 about 5 at alpha = 10, 21 at alpha = 1000), so a cell holds more of
-them: in settled piles a look reads about 34 rods at alpha = 10 and 124 at alpha = 1000, of which
-7 and 24 have bounding boxes that reach the rod. Narrower or wider cells were measured slower at
-every aspect ratio (half or a quarter of this width, 1.5 or 2 times it), and listing a long rod in
-every cell its axis crosses would read as many rods (the same rod from several cells).
+along the path, grown by one bounding radius): a handful of cells. Long rods pack denser in
+units of L, so a cell holds more of them at large alpha; narrower or wider cells were slower
+(docs/decisions.md, "Cell width of the simulator's cell list").
 
 Cells are numbered ``row * n_cols + col``, rows counted up from the floor. Each cell holds at
 most ``capacity`` rods (:func:`cell_capacity` bounds it by area, since rods never overlap).

@@ -79,9 +79,9 @@ COLLISION_SLOP = 0.002  # D: the interpenetration chipmunk leaves uncorrected (i
 REST_SPEED = 0.01
 REST_TIME = 1.0  # sqrt(D/g): the time a rod takes to fall half a diameter from rest
 CHECK_STEPS = 25  # steps between two looks at the speeds
-MAX_GROUP_TIME = 200.0  # sqrt(D/g): 6 to 10 times what a group of alpha 12 rods takes to rest at friction 0.5
-# D: the deepest overlap of two rods (or a rod and the box) a finished pile may have; measured on 20 piles
-# (alpha 1 to 100, both shapes, both pours, friction 0 to 1, up to 600 rods 7 L high): at most 0.0031 D
+MAX_GROUP_TIME = 200.0  # sqrt(D/g): several times what a group takes to rest (docs/decisions.md)
+# D: the deepest overlap of two rods (or a rod and the box) a finished pile may have, above the deepest
+# measured (docs/decisions.md, "Overlap bound of the rigid engine")
 OVERLAP_BOUND_D = 0.005
 INITIAL_ANGLES = ("uniform", "aligned")
 DOMAIN_RODS = 10

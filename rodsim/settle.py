@@ -62,20 +62,13 @@ from rodsim.geometry import (
     rods_overlap_cs,
 )
 
-# Kernels of the move loop (no_refcount_kernel, shared with rodsim.cells) take the rod and cell
-# arrays but never allocate: they are compiled without numba's reference counting
-# (``_nrt=False``), which otherwise increments and decrements every array of the Rods and Cells
-# tuples (atomically) on each call, a third of a move's time. The arithmetic is untouched, so the
-# moves are the same bit for bit. For the same reason the kernels of every move (_attempt_move,
-# _follow_path, draw_move ...) are inlined into their callers (``inline="always"``, compiled with
-# the caller's flags): a call hands over every array of those tuples, word by word.
+# Move-loop kernels never allocate, so they are compiled without numba's reference counting
+# (no_refcount_kernel, ``_nrt=False``) and inlined into their callers: the same moves bit for bit,
+# without the per-call cost of handing over the Rods and Cells arrays (docs/decisions.md).
 #
-# Most attempted moves (eight in ten while a pile is built) end at once: the first trial pose
-# overlaps the floor, a wall or one of the two rods that last blocked the rod (the hints of
-# _follow_path). The move loop decides that on an estimate of that pose worked out without a
-# library call (_estimated_blocker: sines and cosines took a quarter of the move loop's time), and
-# only a separation too close to zero to tell (FINE_TOLERANCE_D, far above the error of the
-# estimate) or a move that goes on is worked out exactly: the same answers, bit for bit.
+# A move whose first trial pose overlaps the floor, a wall or one of its two hints is decided on an
+# estimate of that pose without sines or cosines (_estimated_blocker); separations within
+# FINE_TOLERANCE_D of zero and moves that go on are worked out exactly: the same answers, bit for bit.
 
 TRIAL_STEP_D = 1e-3  # resolution of a stop: a rod rests closer than this (D) to what stopped it
 CREEP_STEPS = 10  # a step near contact is this many trial steps

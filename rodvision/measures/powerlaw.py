@@ -99,8 +99,7 @@ def _ks_scan(sorted_x, log_x, min_tail):
     gave up; the minimum found is the same. Both passes go from the smallest tail to the
     largest: the distance usually falls as the tail shrinks towards the part that follows the
     power law, and taken the other way each such step would be a new best, its tail scanned to
-    the end (four times the work on a sample of 1600 void areas). Of two tails at exactly the
-    same distance the smaller is kept.
+    the end. Of two tails at exactly the same distance the smaller is kept.
     """
     n = sorted_x.size
     suffix_log = _suffix_sums(log_x)
