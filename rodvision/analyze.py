@@ -81,7 +81,7 @@ def _checked_size_px(value, name):
     return None if value is None else float(value)
 
 
-def analyze_photo(path, *, diameter_px=None, length_px=None):
+def analyze_photo(path, *, diameter_px=None, length_px=None, look="auto", min_score=None):
     """Find the rods in one photo and measure the pile.
 
     Parameters
@@ -90,6 +90,12 @@ def analyze_photo(path, *, diameter_px=None, length_px=None):
         A PNG, JPEG or TIFF photo of a backlit pile.
     diameter_px, length_px : float, optional
         Rod diameter and length in pixels; each one not given is calibrated from the photo.
+    look : {"auto", "line", "body", "silhouette"}
+        What a rod looks like: learned from the photo, or forced (see
+        :func:`rodvision.detection.detect_rods`).
+    min_score : float, optional
+        Rods scoring below this (0..1) are dropped (default 0.3, see
+        :func:`rodvision.detection.detect_rods`).
 
     Returns
     -------
@@ -110,7 +116,7 @@ def analyze_photo(path, *, diameter_px=None, length_px=None):
     with _errors_naming(photo.path):
         cell = find_cell(photo.image)
         interior = cell.interior_mask()  # for the detector and the pile region
-        detection = _detect_in_cell(photo.image, cell, interior, diameter_px, length_px)
+        detection = _detect_in_cell(photo.image, cell, interior, diameter_px, length_px, look, min_score)
         if len(detection.rods) == 0:
             raise InputError(f"{photo.path}: no rods found in the photo")
         region = find_pile_region(photo.image, detection.diameter_px, cell, interior)
@@ -160,13 +166,14 @@ def detect_in_photo(image, *, diameter_px=None, length_px=None):
     return cell, _detect_in_cell(image, cell, cell.interior_mask(), diameter_px, length_px)
 
 
-def _detect_in_cell(image, cell, interior, diameter_px, length_px):
+def _detect_in_cell(image, cell, interior, diameter_px, length_px, look="auto", min_score=None):
     """:func:`detect_in_photo` in a cell already found (``interior`` its interior mask)."""
     from rodvision.detection import detect_rods
     from rodvision.detection.pile_region import mirror_outside_cell
 
     mirrored = mirror_outside_cell(image, cell)
-    return detect_rods(mirrored, diameter_px=diameter_px, length_px=length_px, mask=interior)
+    return detect_rods(mirrored, diameter_px=diameter_px, length_px=length_px, mask=interior, look=look,
+                       min_score=min_score)
 
 
 def _with_pile_columns(detected, frame):
@@ -219,6 +226,8 @@ def summary_row(analysis):
     }
     for name in ("diameter", "length"):
         row[f"{name}_spread_px"] = _plain(analysis.calibration.get(name, {}).get("spread_px", float("nan")))
+    for key, value in analysis.calibration.get("look", {}).items():  # the look learned (rodvision.detection.look)
+        row[f"look_{key}"] = float("nan") if value is None else _plain(value)
     for key, value in analysis.measures.scalars.items():
         if np.isscalar(value):
             row.setdefault(key, _plain(value))
@@ -249,14 +258,14 @@ def write_photo_outputs(analysis, out_dir):
     return paths
 
 
-def _analyze_and_write(path, out_dir, diameter_px, length_px):
+def _analyze_and_write(path, out_dir, diameter_px, length_px, look="auto", min_score=None):
     """The batch task for one photo: analyse, write its files, return its summary row.
 
     On any failure the photo's output files (stale ones included) are removed before the error
     goes on, so the folder never holds results that this run did not produce.
     """
     try:
-        analysis = analyze_photo(path, diameter_px=diameter_px, length_px=length_px)
+        analysis = analyze_photo(path, diameter_px=diameter_px, length_px=length_px, look=look, min_score=min_score)
         write_photo_outputs(analysis, out_dir)
         return summary_row(analysis)
     except BaseException:
@@ -326,7 +335,8 @@ def _json_ready(value):
     return value
 
 
-def analyze_batch(paths, out_dir, *, diameter_px=None, length_px=None, jobs=1, scheduler=None, progress=True, on_failure=None):
+def analyze_batch(paths, out_dir, *, diameter_px=None, length_px=None, look="auto", min_score=None, jobs=1, scheduler=None,
+                  progress=True, on_failure=None):
     """Analyse many photos and write their files and the batch summary.
 
     Parameters
@@ -337,6 +347,8 @@ def analyze_batch(paths, out_dir, *, diameter_px=None, length_px=None, jobs=1, s
         Output folder (created if needed).
     diameter_px, length_px : float, optional
         Override the calibration for every photo.
+    look, min_score
+        As for :func:`analyze_photo`, for every photo.
     jobs : int
         Worker processes (1: serial, in this process).
     scheduler : str, optional
@@ -365,7 +377,8 @@ def analyze_batch(paths, out_dir, *, diameter_px=None, length_px=None, jobs=1, s
     if out_dir.exists() and not out_dir.is_dir():
         raise InputError(f"{out_dir}: the output folder is an existing file")
     out_dir.mkdir(parents=True, exist_ok=True)
-    task = functools.partial(_analyze_and_write, out_dir=out_dir, diameter_px=diameter_px, length_px=length_px)
+    task = functools.partial(_analyze_and_write, out_dir=out_dir, diameter_px=diameter_px, length_px=length_px, look=look,
+                             min_score=min_score)
     rows_by_path, failures_by_path = {}, {}
     for path, row, error in map_tasks(task, paths, jobs=jobs, scheduler=scheduler, desc="photos", progress=progress):
         if error is None:
@@ -380,7 +393,8 @@ def analyze_batch(paths, out_dir, *, diameter_px=None, length_px=None, jobs=1, s
         rows=[rows_by_path[path] for path in paths],
         failures=[failures_by_path[path] for path in paths if path in failures_by_path],
     )
-    settings = {"diameter_px": diameter_px, "length_px": length_px, "jobs": jobs, "scheduler": scheduler}
+    settings = {"diameter_px": diameter_px, "length_px": length_px, "look": look, "min_score": min_score, "jobs": jobs,
+                "scheduler": scheduler}
     _write_summary(out_dir, summary, settings)
     return summary
 

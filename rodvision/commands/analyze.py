@@ -28,6 +28,7 @@ EPILOG = """\
 examples:
   rodvision analyze photos/*.png --out results/
   rodvision analyze photos/ --out results/ --diameter-px 5.2 --length-px 62 --jobs 2
+  rodvision analyze photos/ --out results/ --look silhouette --min-score 0.2
 """
 
 
@@ -45,6 +46,15 @@ def add_parser(subparsers):
     )
     parser.add_argument(
         "--length-px", type=float, default=None, metavar="PX", help="rod length in pixels, tip to tip (default: calibrated per photo)"
+    )
+    parser.add_argument(
+        "--look", choices=("auto", "line", "body", "silhouette"), default="auto",
+        help="what a rod looks like: learned from each photo (auto), or forced: a bright axial line (line), a dark "
+             "body whose line is too faint (body), opaque rods without a line (silhouette) (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--min-score", type=float, default=None, metavar="X",
+        help="drop rods scoring below X, 0 to 1 (default: 0.3; lower finds more faint rods, and more false ones)",
     )
     parser.add_argument("--jobs", type=int, default=1, metavar="N", help="worker processes (default: 1, serial)")
     parser.add_argument(
@@ -68,6 +78,8 @@ def run(args):
         args.out,
         diameter_px=args.diameter_px,
         length_px=args.length_px,
+        look=args.look,
+        min_score=args.min_score,
         jobs=args.jobs,
         scheduler=args.scheduler,
         progress=not args.quiet,

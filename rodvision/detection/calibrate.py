@@ -13,8 +13,10 @@
    climbs from the dark rim back to the background at the rod's edge, D/2 from its axis,
    wherever no other rod touches that side. The most common half-width, doubled, is the
    width the photo shows (step 2 repeats at the new value until it settles). D is that, less
-   twice how far beyond the edge blur (optics and pixels) puts the steepest climb: the rod's
-   cross-section, blurred, fitted to the mean profile beside those lines, shows how far
+   twice how far beyond the edge blur (lens and pixels) puts the steepest climb: a rod's
+   cross-section (a dark body with a Gaussian axial line, of widths, levels and blur all
+   fitted; the blur first guessed from the edge width the photo shows), fitted to the mean
+   profile beside those lines, shows how far
    (:func:`_steepest_beyond_edge_px`; taken off where it is at least ``DEBLUR_MARGIN`` of D,
    so that it does not over-correct where the push is as small as the edge's other errors).
 3. The length L, tip to tip: along the axis of each line found at the width shown, beyond each of its
@@ -32,7 +34,6 @@ import pandas as pd
 from scipy.ndimage import convolve1d
 from scipy.optimize import least_squares
 
-from rodsim import optics
 from rodsim.errors import InputError
 from rodvision.detection import ridges, segments
 from rodvision.detection.find import bodies_help, find_rods, line_and_body_rods
@@ -144,11 +145,12 @@ SIDE_BY_SIDE_DEG = 8.0
 SIDE_BY_SIDE_OVERLAP = 0.4
 SIDE_BY_SIDE_SPACING = (0.75, 1.25)
 SIDE_BY_SIDE_RATIO = 4.0
-#: How much of the back light a rod lets through across it, 1 on its axis, 0 at its rims (the
-#: bright line of a transparent cylinder), at these impact parameters: the shape of the line in
-#: the rod's cross-section that step 2 fits (:func:`_rod_profile`).
-_LINE_PROFILE = optics.line_profile()
-_LINE_IMPACTS = np.linspace(0.0, 1.0, _LINE_PROFILE.size)
+#: A 10 %-90 % climb of a step blurred by a Gaussian spans this many of its sigmas (2 x 1.2816):
+#: the blur's first guess from the edge width the photo shows (:func:`_steepest_beyond_edge_px`).
+EDGE_WIDTH_SIGMAS = 2.5631
+#: The widths (Gaussian sigma, fractions of the rod's radius) of the axial line tried in that
+#: fit: from a narrow line to one filling the rod's middle.
+LINE_WIDTHS = np.arange(0.15, 0.61, 0.05)
 #: Half-widths are sampled this far from each line's axis, in diameters of the current guess.
 PROFILE_REACH_D = 1.2
 #: The least push of the blur on D (as a fraction of D) that step 2 takes off: the edge's other
@@ -769,14 +771,14 @@ def diameter_from_edges(image, lines, guess_px, seen=None, deblur=False):
 
 def _rod_profile(params, offsets_px):
     """A rod's cross-section as the photo shows it, at offsets from its axis: dark (``contrast``)
-    to its edge ``radius_px`` from the axis, giving back ``line`` of that along its bright line
-    (shaped as a transparent cylinder lets the back light through, :func:`rodsim.optics.line_profile`),
-    all blurred by a Gaussian ``sigma_px``."""
-    background, contrast, line, radius_px, sigma_px = params
+    to its edge ``radius_px`` from the axis, giving back ``line`` of that along its bright axial
+    line (a Gaussian ``line_width`` of the radius wide, its sigma), all blurred by a Gaussian
+    ``sigma_px``."""
+    background, contrast, line, radius_px, sigma_px, line_width = params
     fine_px = radius_px / 100.0
     reach_px = np.abs(offsets_px).max() + 4.0 * sigma_px + fine_px
     xs = np.arange(-reach_px, reach_px + 0.5 * fine_px, fine_px)
-    bright = np.interp(np.abs(xs) / radius_px, _LINE_IMPACTS, _LINE_PROFILE)
+    bright = np.exp(-0.5 * (xs / (line_width * radius_px)) ** 2)
     inside = np.clip((radius_px - np.abs(xs)) / fine_px + 0.5, 0.0, 1.0)  # anti-aliased: smooth in radius_px
     sharp = 1.0 - inside * contrast * (1.0 - line * bright)
     half_kernel = int(4.0 * sigma_px / fine_px) + 1
@@ -789,20 +791,42 @@ def _steepest_beyond_edge_px(offsets_px, profile, background, radius_px):
     """How far beyond the rod's edge the photo climbs most steeply: the rod's profile
     (:func:`_rod_profile`) fitted to ``profile``, and its steepest climb beyond its darkest rim.
 
-    Blur (optics and pixels) mixes the edge's climb with the fall of the bright line inside it,
-    pushing the steepest climb outward by a growing part of the blur's width."""
-    first = [background, 0.9, 0.8, radius_px, 0.2 * radius_px]
-    low = [0.5 * background, 0.1, 0.0, 0.5 * radius_px, 0.02 * radius_px]
-    high = [1.5 * background, 1.0, 1.0, 1.5 * radius_px, radius_px]
+    Blur (lens and pixels) mixes the edge's climb with the fall of the bright line inside it,
+    pushing the steepest climb outward by a growing part of the blur's width. The fit starts
+    from the blur that the edge width of ``profile`` shows (its climb from the rim, 10 % to
+    90 %, over ``EDGE_WIDTH_SIGMAS``)."""
     rim_at = np.argmin(np.where(offsets_px < 1.2 * radius_px, profile, np.inf))
     top_at = rim_at + np.argmax(profile[rim_at:]) + 1  # beyond the climb's top, neighbours
-    fit = least_squares(lambda p: _rod_profile(p, offsets_px[:top_at]) - profile[:top_at], first,
-                        bounds=(low, high), diff_step=1e-2)
+    climb = profile[rim_at:top_at]
+    levels = profile[rim_at] + np.array([0.1, 0.9]) * (climb.max() - profile[rim_at])
+    edge_px = np.interp(levels, np.maximum.accumulate(climb), offsets_px[rim_at:top_at])
+    sigma_px = float(np.clip((edge_px[1] - edge_px[0]) / EDGE_WIDTH_SIGMAS, 0.05 * radius_px, radius_px))
+    first = [background, 0.9, 0.8, radius_px, sigma_px]
+    low = [0.5 * background, 0.1, 0.0, 0.5 * radius_px, 0.02 * radius_px]
+    high = [1.5 * background, 1.0, 1.0, 1.5 * radius_px, radius_px]
+    # The line's width is tried on a grid, then at the parabola's minimum through the best one
+    # and its neighbours (fitted freely with the blur, the two trade off and the fit stalls in
+    # shallow minima); the best fit of the others at each.
+    def fitted_at(line_width):
+        fit = least_squares(lambda p: _rod_profile((*p, line_width), offsets_px[:top_at]) - profile[:top_at], first,
+                            bounds=(low, high), diff_step=1e-2)
+        return fit.cost, (*fit.x, line_width)
+
+    fits = [fitted_at(line_width) for line_width in LINE_WIDTHS]
+    costs = np.array([cost for cost, _ in fits])
+    best = int(np.argmin(costs))
+    if 0 < best < costs.size - 1:
+        a, b, c = costs[best - 1:best + 2]
+        curvature = a - 2.0 * b + c
+        if curvature > 0:
+            step = LINE_WIDTHS[1] - LINE_WIDTHS[0]
+            fits.append(fitted_at(LINE_WIDTHS[best] + 0.5 * (a - c) / curvature * step))
+    params = min(fits, key=lambda found: found[0])[1]
     fine_px = np.linspace(0.0, offsets_px[-1], 1000)
-    fitted = _rod_profile(fit.x, fine_px)
-    rim_at = np.argmin(np.where(fine_px < fit.x[3], fitted, np.inf))
+    fitted = _rod_profile(params, fine_px)
+    rim_at = np.argmin(np.where(fine_px < params[3], fitted, np.inf))
     steepest_px = fine_px[rim_at + np.argmax(np.diff(fitted[rim_at:]))] + 0.5 * (fine_px[1] - fine_px[0])
-    return steepest_px - fit.x[3]
+    return steepest_px - params[3]
 
 
 def length_from_lines(image, lines, diameter_px):

@@ -68,8 +68,11 @@ BESIDE_OFFSETS_D = {"level_beside_plus": 1.0, "level_beside_minus": -1.0, "level
 #: :func:`_extend_to_dark_extent`).
 DARK_FRACTION = 0.25
 
-def rod_candidates(image, diameter_px, length_px=None, mask=None):
+def rod_candidates(image, diameter_px, length_px=None, mask=None, bodies=False):
     """Every line the detector sees, before scoring (see :func:`rodvision.detection.refine.rods_from_chains`).
+
+    With ``bodies`` the photo is looked at three times (:func:`_views`: as it is, averaged
+    along the rods, and at the dark bodies) whatever the rods' width; else only thin rods are.
 
     A large photo is processed in overlapping tiles (so memory stays bounded): each tile's
     candidates are kept where their centre lies in the tile's own core, and the overlap is wide
@@ -82,14 +85,15 @@ def rod_candidates(image, diameter_px, length_px=None, mask=None):
     core_px = max(int(TILE_CORE_PX / zoom), 64)
     height, width = image.shape
     if height * width <= (core_px + 1) ** 2:
-        return _tile_candidates(image, diameter_px, length_px, mask)
+        return _tile_candidates(image, diameter_px, length_px, mask, bodies)
     overlap_px = int(np.ceil((length_px or 0.0) / 2.0 + 3.0 * diameter_px + BACKGROUND_BLOCK_D * diameter_px))
     found = []
     for top in range(0, height, core_px):
         for left in range(0, width, core_px):
             rows = slice(max(top - overlap_px, 0), min(top + core_px + overlap_px, height))
             cols = slice(max(left - overlap_px, 0), min(left + core_px + overlap_px, width))
-            tile = _tile_candidates(image[rows, cols], diameter_px, length_px, None if mask is None else mask[rows, cols])
+            tile = _tile_candidates(image[rows, cols], diameter_px, length_px, None if mask is None else mask[rows, cols],
+                                    bodies)
             tile["x_px"] += cols.start
             tile["y_px"] += rows.start
             in_core = tile["x_px"].between(left - 0.5, left + core_px - 0.5, inclusive="left") & tile["y_px"].between(
@@ -98,20 +102,21 @@ def rod_candidates(image, diameter_px, length_px=None, mask=None):
     return pd.concat(found, ignore_index=True)
 
 
-def _tile_candidates(image, diameter_px, length_px, mask):
+def _tile_candidates(image, diameter_px, length_px, mask, bodies=False):
     """:func:`rod_candidates` on one piece of photo, each with the distance of its line from the
     edge of ``mask`` (``edge_distance_px``, see :func:`_edge_distance_px`)."""
-    found = _tile_lines(image, diameter_px, length_px, mask)
+    found = _tile_lines(image, diameter_px, length_px, mask, bodies)
     found["edge_distance_px"] = _edge_distance_px(mask, found)
     return found
 
 
-def _tile_lines(image, diameter_px, length_px, mask):
+def _tile_lines(image, diameter_px, length_px, mask, bodies=False):
     """The lines of :func:`_tile_candidates`: looked for on the photo upsampled first if the
-    rods are thin (:func:`rodvision.detection.ridges.upsample_for_filter`)."""
+    rods are thin (:func:`rodvision.detection.ridges.upsample_for_filter`), and with three looks
+    there or with ``bodies``."""
     block_px = _background_block_px(diameter_px, length_px)
     big, big_mask, zoom = ridges.upsample_for_filter(image, diameter_px, mask)
-    if zoom == 1:
+    if zoom == 1 and not bodies:
         normalised = ridges.normalise_illumination(image, block_px)
         return _line_candidates(normalised, ridges.noise_sigma(normalised), None, diameter_px, length_px, mask)
     # The noise is that of the photo's own pixels (upsampling correlates neighbours).
@@ -122,6 +127,11 @@ def _tile_lines(image, diameter_px, length_px, mask):
     found = pd.concat([_line_candidates(*view, *sizes, big_mask, zoom, inside).assign(look=look)
                        for look, view in _views(ridges.normalise_illumination(big, block_px * zoom), noise,
                                                 sizes[0], zoom, ring_d).items()], ignore_index=True)
+    return _on_photo_grid(found, zoom)
+
+
+def _on_photo_grid(found, zoom):
+    """Lines found on a grid upsampled ``zoom`` times, in the photo's pixels."""
     # Pixel centres: original x maps to zoom * x + (zoom - 1) / 2 on the upsampled grid.
     for name in ("x_px", "y_px"):
         found[name] = (found[name] - 0.5 * (zoom - 1)) / zoom
@@ -129,6 +139,17 @@ def _tile_lines(image, diameter_px, length_px, mask):
         found[name] = found[name] / zoom
     found["strength"] = found["strength"] * zoom**2
     return found
+
+
+def body_axes(normalised, diameter_px, mask=None):
+    """The axes of the rods' dark bodies on an illumination-normalised photo, whatever their
+    bright line does (:func:`rodvision.detection.ridges.body_darkness`, no length prior), in the
+    photo's pixels: what :func:`rodvision.detection.look.learn_look` samples the cross-section across."""
+    big, big_mask, zoom = ridges.upsample_for_filter(normalised, diameter_px, mask)
+    body_noise = ridges.noise_sigma(normalised) / (0.5 * np.sqrt(np.pi) * diameter_px)
+    found = _line_candidates(ridges.body_darkness(big, diameter_px * zoom), body_noise, big, diameter_px * zoom, None,
+                             big_mask, zoom)
+    return _on_photo_grid(found, zoom) if zoom > 1 else found
 
 
 def _inside_px(mask):

@@ -26,6 +26,7 @@ Pixel coordinates: origin at the centre of the top-left pixel, y down; ``angle_d
 (-90, 90], counter-clockwise as seen (a rod rising to the right has a positive angle).
 """
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import pandas as pd
@@ -34,6 +35,8 @@ from rodsim.errors import InputError
 from rodvision.detection.calibrate import estimate_rod_size_px
 from rodvision.detection.find import find_rods
 from rodvision.detection.inputs import check_size_px, checked_image, checked_mask
+from rodvision.detection.look import AUTO, check_look, fixed_look, is_front_lit, look_at_diameter, working_image
+from rodvision.detection.scoring import MIN_SCORE
 
 
 @dataclass
@@ -49,7 +52,10 @@ class Detection:
         The rod size used.
     calibration : dict
         ``diameter`` and ``length``: each a dict with ``source`` ("auto" or "given"),
-        ``value_px`` and ``spread_px`` (the estimate's spread; 0 when given).
+        ``value_px`` and ``spread_px`` (the estimate's spread; 0 when given); ``look``: the
+        look learned (:meth:`rodvision.detection.look.Look.to_dict`, with ``source``: "auto";
+        "given" where the kind was forced; "fixed" where too few rods show to learn it from,
+        the size being given: then the fixed levels of :mod:`rodvision.detection.levels`).
     """
 
     rods: pd.DataFrame
@@ -58,19 +64,31 @@ class Detection:
     calibration: dict = field(default_factory=dict)
 
 
-def detect_rods(image, *, diameter_px=None, length_px=None, mask=None):
-    """Find the rods in a backlit photo.
+def detect_rods(image, *, diameter_px=None, length_px=None, mask=None, look=AUTO, min_score=None):
+    """Find the rods in a photo of a rod pile (backlit or front-lit).
 
     Parameters
     ----------
     image : numpy.ndarray
-        2-D photo, background bright (any float or integer scale; the illumination is divided
-        out here).
+        2-D photo (any float or integer scale; the illumination is divided out here). Rods
+        darker than the background (backlit), or lighter than a dark one (front-lit: told from
+        the photo, :func:`rodvision.detection.look.is_front_lit`, and the photo turned over).
     diameter_px, length_px : float, optional
         Rod diameter and tip-to-tip length in pixels. Estimated from the photo when not given
         (:func:`rodvision.detection.calibrate.estimate_rod_size_px`).
     mask : numpy.ndarray of bool, optional
         Where to look (the pile region); rods are reported only where their line lies in it.
+    look : {"auto", "line", "body", "silhouette"}
+        What a rod looks like: learned from the photo ("auto", :func:`rodvision.detection.look.learn_look`),
+        or forced: "line", a bright axial line (followed by a ridge filter; thin rods are also
+        looked for on their dark bodies); "body", a dark body whose line is too faint (the rods
+        are looked for on the bodies too, at any width, and those kept; learned, they are kept
+        where they are many more than on the lines); "silhouette", opaque rods without a line
+        (as "body" for now). The levels learned bound the rods' line levels whatever the kind.
+    min_score : float, optional
+        Rods scoring below this (0..1) are dropped (default
+        :data:`rodvision.detection.scoring.MIN_SCORE`, 0.3); lower finds more faint rods, and more
+        false ones.
 
     Returns
     -------
@@ -79,25 +97,51 @@ def detect_rods(image, *, diameter_px=None, length_px=None, mask=None):
     Raises
     ------
     InputError
-        The image is not a 2-D numeric array, or a size or the mask makes no sense.
+        The image is not a 2-D numeric array, a size, the mask, ``look`` or ``min_score`` makes
+        no sense, or no rods are seen.
     """
     image = checked_image(image)
     mask = checked_mask(mask, image.shape)
     check_size_px("diameter_px", diameter_px)
     check_size_px("length_px", length_px)
+    check_look(look)
+    min_score = _checked_min_score(min_score)
     if diameter_px is not None and length_px is not None and length_px < diameter_px:
         raise InputError(f"length_px: must be at least diameter_px, got {length_px!r} < {diameter_px!r}")
+    front_lit = is_front_lit(image, mask)
+    seen = working_image(image, front_lit)
     calibration = {}
     if diameter_px is None or length_px is None:
-        auto_d, auto_l, info = estimate_rod_size_px(image, mask=mask, diameter_px=diameter_px)
+        auto_d, auto_l, info = estimate_rod_size_px(seen, mask=mask, diameter_px=diameter_px)
         calibration["diameter"] = info["diameter"] if diameter_px is None else _given(diameter_px)
         calibration["length"] = info["length"] if length_px is None else _given(length_px)
         diameter_px = auto_d if diameter_px is None else float(diameter_px)
         length_px = auto_l if length_px is None else float(length_px)
     else:
         calibration = {"diameter": _given(diameter_px), "length": _given(length_px)}
-    rods = find_rods(image, float(diameter_px), float(length_px), mask)
+    try:
+        learned, source = look_at_diameter(seen, mask, float(diameter_px), front_lit), "auto"
+    except InputError:
+        # Too few rods to learn from (the size given): the fixed look; an empty photo gives no rods.
+        learned, source = fixed_look(diameter_px=diameter_px, front_lit=front_lit), "fixed"
+    if look != AUTO:
+        learned, source = dataclasses.replace(learned, kind=look), "given"
+    calibration["look"] = {"source": source, **learned.to_dict()}
+    # Silhouettes: until rodvision.detection.silhouette (find_silhouette_rods,
+    # estimate_silhouette_size_px) is merged, the integrator wires it here; they fall back to
+    # the look at the dark bodies (find_rods with a kind other than "line").
+    rods = find_rods(seen, float(diameter_px), float(length_px), mask, None if source == "fixed" and look == AUTO else learned,
+                     min_score, bodies_first=look in ("body", "silhouette"))
     return Detection(rods=rods, diameter_px=float(diameter_px), length_px=float(length_px), calibration=calibration)
+
+
+def _checked_min_score(min_score):
+    """``min_score``, or ``MIN_SCORE`` when None; raise unless a number in [0, 1]."""
+    if min_score is None:
+        return MIN_SCORE
+    if isinstance(min_score, bool) or not isinstance(min_score, (int, float)) or not 0.0 <= min_score <= 1.0:
+        raise InputError(f"min_score: must be a number from 0 to 1, got {min_score!r}")
+    return float(min_score)
 
 
 def _given(value_px):

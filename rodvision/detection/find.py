@@ -7,7 +7,8 @@ to those seen on the bright lines (:func:`bodies_help`).
 import pandas as pd
 
 from rodvision.detection.candidates import rod_candidates
-from rodvision.detection.scoring import score_candidates
+from rodvision.detection.levels import Levels
+from rodvision.detection.scoring import MIN_SCORE, score_candidates
 
 
 #: The lines seen on the dark rod bodies are used only if with them this many times more rods
@@ -22,24 +23,34 @@ BODY_GAIN = 1.4
 #: gain would take the bodies at too small a trial diameter on 8 px/D photos.)
 SIZED_BODY_GAIN = 1.15
 
-def find_rods(image, diameter_px, length_px=None, mask=None):
+def find_rods(image, diameter_px, length_px=None, mask=None, look=None, min_score=MIN_SCORE, bodies_first=False):
     """The detector proper, for a known rod size (``length_px`` None: no length prior).
+
+    ``look`` (:class:`rodvision.detection.look.Look`, None: the fixed levels of
+    :mod:`rodvision.detection.levels`) sets the bounds of a rod's line level; where its kind is
+    not "line", the rods are looked for on the dark bodies too at any width. The rods found so
+    are kept where they are many more than on the lines alone (:func:`bodies_help`), or always
+    with ``bodies_first``. ``min_score`` is the least score of a rod kept.
 
     Returns the rod table of :class:`Detection` (``score`` included), plus a ``fill`` column.
     """
-    on_lines, with_bodies = line_and_body_rods(image, diameter_px, length_px, mask)
+    on_lines, with_bodies = line_and_body_rods(image, diameter_px, length_px, mask, look, min_score)
+    if bodies_first:
+        return with_bodies
     gain = SIZED_BODY_GAIN if length_px else BODY_GAIN
     return with_bodies if bodies_help(on_lines, with_bodies, gain) else on_lines
 
 
-def line_and_body_rods(image, diameter_px, length_px=None, mask=None):
+def line_and_body_rods(image, diameter_px, length_px=None, mask=None, look=None, min_score=MIN_SCORE):
     """The rods found on the bright lines alone, and those found with the dark bodies too
     (:func:`find_rods` keeps one of the two, see :func:`bodies_help`; the same table twice on
-    photos of rods wide enough not to be looked at for bodies)."""
-    candidates = rod_candidates(image, diameter_px, length_px, mask)
+    photos of rods wide enough not to be looked at for bodies, unless ``look``'s kind is not
+    "line")."""
+    candidates = rod_candidates(image, diameter_px, length_px, mask, bodies=look is not None and look.kind != "line")
     body = candidates["look"] == "body" if "look" in candidates else pd.Series(False, index=candidates.index)
-    on_lines = score_candidates(candidates[~body], diameter_px, length_px)
-    return on_lines, score_candidates(candidates, diameter_px, length_px) if body.any() else on_lines
+    levels = Levels.of_look(look)
+    on_lines = score_candidates(candidates[~body], diameter_px, length_px, levels, min_score)
+    return on_lines, score_candidates(candidates, diameter_px, length_px, levels, min_score) if body.any() else on_lines
 
 
 def bodies_help(on_lines, with_bodies, gain=BODY_GAIN):

@@ -12,6 +12,7 @@ import pandas as pd
 from scipy.spatial import cKDTree
 
 from rodvision.detection import refine, segments
+from rodvision.detection.levels import MAX_LINE_LEVEL, MIN_LINE_LEVEL
 
 
 #: Two lines of one rod (see :func:`_take_longer_ends`) lie within this many diameters and
@@ -33,15 +34,7 @@ BESIDE_MIN_D = 0.4
 #: A line of the dark bodies is the seam between two rods side by side when the photo half a
 #: diameter to either side of it (their axes) is brighter than along it by this much.
 SEAM_CONTRAST = 0.1
-#: A line this dark (the background being 1) is not a rod's axis but the edge of an opaque
-#: region (a wall), which the look at the dark bodies sees like a rod with a neighbour on one
-#: side. (The rods' rims pass about a tenth of the light on the photos of :mod:`rodsim.render`,
-#: their axes more; photos of rods with darker rims need a lower value.)
-MIN_LINE_LEVEL = 0.1
-#: A line this bright (the background being 1) is never a rod's line seen through the rod.
-MAX_LINE_LEVEL = 0.95
-
-def drop_overlaps(rods, diameter_px, length_px=None, slit_cut=MAX_LINE_LEVEL):
+def drop_overlaps(rods, diameter_px, length_px=None, slit_cut=MAX_LINE_LEVEL, min_line_level=MIN_LINE_LEVEL, seams=True):
     """Keep, among lines that would make overlapping rods, the best one.
 
     Rods do not overlap, so two lines that cross each other (:func:`_cross`; such as a short
@@ -57,8 +50,9 @@ def drop_overlaps(rods, diameter_px, length_px=None, slit_cut=MAX_LINE_LEVEL):
     off its axis: it is moved to one diameter beside the sharper line if the photo there is as
     dark as a rod (:func:`_move_beside`), and kept if it clashes with no better line there. A
     line of the dark bodies kept on the seam between two rods side by side (:func:`_is_seam`)
-    is replaced by the two rods' lines beside it, which are judged again with the others.
-    These need the length prior: without it (the calibration's trials, which measure the
+    is replaced by the two rods' lines beside it, which are judged again with the others
+    (with ``seams`` only: where the rods show a bright line). ``min_line_level`` is the least
+    line level of a rod (:class:`rodvision.detection.levels.Levels`). These need the length prior: without it (the calibration's trials, which measure the
     diameter) lines are neither stretched nor moved by one diameter, which would set the
     spacing being measured.
     """
@@ -69,8 +63,8 @@ def drop_overlaps(rods, diameter_px, length_px=None, slit_cut=MAX_LINE_LEVEL):
     if not length_px:
         return rods[dropped_by < 0]
     rods = _take_longer_ends(rods, dropped_by, diameter_px, length_px)
-    rods, moved = _move_beside(rods, dropped_by, diameter_px, slit_cut)
-    seams = (dropped_by < 0) & _is_seam(rods, slit_cut)
+    rods, moved = _move_beside(rods, dropped_by, diameter_px, slit_cut, min_line_level)
+    seams = (dropped_by < 0) & _is_seam(rods, slit_cut) if seams else np.zeros(len(rods), bool)
     if moved.any() or seams.any():
         rods = pd.concat([rods[((dropped_by < 0) | moved) & ~seams], *_seam_sides(rods[seams], diameter_px)],
                          ignore_index=True)
@@ -121,11 +115,11 @@ def _rank(rods):
     return rods["score"].to_numpy() * np.select([looks == look for look in LOOK_RANK], list(LOOK_RANK.values()), np.nan)
 
 
-def _move_beside(rods, dropped_by, diameter_px, slit_cut):
+def _move_beside(rods, dropped_by, diameter_px, slit_cut, min_line_level=MIN_LINE_LEVEL):
     """Lines of the dark bodies dropped (row ``dropped_by``) by a line at least
     ``BESIDE_MIN_D`` diameters beside them, moved across to one diameter from that line, where
     its level beside it (``level_beside_plus`` or ``_minus``, see :func:`_line_candidates`) is
-    a rod's (at least ``MIN_LINE_LEVEL``, at most ``slit_cut``); that level becomes their
+    a rod's (at least ``min_line_level``, at most ``slit_cut``); that level becomes their
     ``line_level``.
 
     In a bundle of thin rods the bodies' look sees each rod's axis pulled towards its
@@ -152,7 +146,7 @@ def _move_beside(rods, dropped_by, diameter_px, slit_cut):
         return rods, moved
     beside = np.where(across > 0, rods["level_beside_plus"].to_numpy()[winner],
                       rods["level_beside_minus"].to_numpy()[winner])
-    fits = (beside >= MIN_LINE_LEVEL) & (beside <= slit_cut)
+    fits = (beside >= min_line_level) & (beside <= slit_cut)
     loser, winner, across, beside = loser[fits], winner[fits], across[fits], beside[fits]
     step = np.sign(across) * diameter_px - across
     rods = rods.copy()

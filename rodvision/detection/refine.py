@@ -3,7 +3,7 @@
 A rod's bright line fades in over about one diameter from each cut end, and the ridge strength
 along it reaches half its plateau ``LINE_END_INSET_D`` diameters plus ``LINE_END_INSET_PX``
 pixels inside each tip (measured on rods rendered by :mod:`rodsim.render` at 5 to 12 px/D; a
-camera with other optics may need other values). Segments that lie on one line with small gaps
+camera whose line fades otherwise may need other values). Segments that lie on one line with small gaps
 are chained; along each chain the ridge strength (where the line has dark rims beside it) is
 sampled, smoothed, and cut into *runs* where it stays above half its plateau, so that two rods
 lying end to end (whose lines both fade at the joint) come apart. Short runs of one thin rod's

@@ -6,16 +6,14 @@ import numpy as np
 import pandas as pd
 
 from rodvision.detection.candidates import min_length_px
-from rodvision.detection.overlaps import (EXCLUSION_D, MAX_LINE_LEVEL, MIN_LINE_LEVEL, common_stretch, drop_overlaps,
-                                          is_parallel, lines_and_near_pairs, looks_of)
+from rodvision.detection.levels import DEFAULT, SLIT_MARGIN
+from rodvision.detection.overlaps import (EXCLUSION_D, common_stretch, drop_overlaps, is_parallel, lines_and_near_pairs,
+                                          looks_of)
 
 
 ROD_COLUMNS = ("x_px", "y_px", "angle_deg", "length_px", "diameter_px", "score")
 #: The columns of :func:`find_rods`' table: those of :class:`Detection`'s, and ``fill``.
 FOUND_COLUMNS = list(ROD_COLUMNS) + ["fill"]
-#: The slit cut lies at least this far above the rods' line level (which varies by about this
-#: much over a photo, where the illumination is not perfectly divided out).
-SLIT_MARGIN = 0.1
 #: A line whose middle lies closer than this (diameters) to the edge of the region looked at is
 #: that edge (a rod's axis lies half a diameter inside the wall it touches; on the photos of
 #: :mod:`rodsim.render`, the cell's wall seen through the mirrored outside leaves a thin dark
@@ -38,8 +36,12 @@ MIN_SCORE = 0.3
 #: whole rod (see :func:`score_candidates`).
 WHOLE_ROD_FRACTION = 0.95
 
-def score_candidates(candidates, diameter_px, length_px):
-    """Score candidates, drop fragments, weak lines and duplicates; return the rod table."""
+def score_candidates(candidates, diameter_px, length_px, levels=DEFAULT, min_score=MIN_SCORE):
+    """Score candidates, drop fragments, weak lines and duplicates; return the rod table.
+
+    ``levels`` (:class:`rodvision.detection.levels.Levels`) bounds a rod's line level;
+    ``min_score`` is the least score of a rod kept (``MIN_SCORE``).
+    """
     rods = candidates.copy()
     # (The masks and scores are worked out on the columns' arrays: pandas' overhead per
     # operation was a third of this function's time on the calibration's trials.)
@@ -59,7 +61,7 @@ def score_candidates(candidates, diameter_px, length_px):
     if length_px:
         whole = (looks_of(rods).to_numpy() == "body") & (column["length_px"] >= WHOLE_ROD_FRACTION * length_px)
     seen_long = column["seen_length_px"] >= min_length_px(diameter_px, length_px)
-    kept = ((seen_long | whole) & (column["support"] >= MIN_SUPPORT) & (column["line_level"] >= MIN_LINE_LEVEL)
+    kept = ((seen_long | whole) & (column["support"] >= MIN_SUPPORT) & (column["line_level"] >= levels.min_line)
             & (column["edge_distance_px"] >= MIN_EDGE_DISTANCE_D * diameter_px))
     rods, seen_long, whole = rods[kept], seen_long[kept], whole[kept]
     if rods.empty:
@@ -68,7 +70,7 @@ def score_candidates(candidates, diameter_px, length_px):
     # apart in the cut: there it took a trial diameter a third of the rods' on a photo at 8 px/D.
     judged = seen_long if seen_long.any() else np.ones(len(rods), bool)
     on_bodies = looks_of(rods).to_numpy()[judged] == "body" if length_px else None
-    cut = slit_level_cut(rods["line_level"].to_numpy()[judged], on_bodies)
+    cut = slit_level_cut(rods["line_level"].to_numpy()[judged], on_bodies) if levels.tells_slits else np.inf
     below_cut = rods["line_level"].to_numpy() <= cut
     rods, whole = rods[below_cut], whole[below_cut]
     if rods.empty:
@@ -81,12 +83,12 @@ def score_candidates(candidates, diameter_px, length_px):
                                  for stretched in (beside, beside | whole))
     line_level = rods["line_level"].to_numpy()
     rod_level = float(np.percentile(line_level, 25))
-    brightness_fit = np.clip(1.0 - (line_level - rod_level) / max(cut - rod_level, 1e-3), 0.0, 1.0)
+    brightness_fit = np.clip(1.0 - (line_level - rod_level) / max(cut - rod_level, 1e-3), 0.0, 1.0) if np.isfinite(cut) else 1.0
     sureness = contrast * rods["fill"].to_numpy() * np.sqrt(brightness_fit)
     rods["score"] = np.clip(sureness * length_fit, 0.0, 1.0)
     rods["diameter_px"] = diameter_px
-    rods = rods[sureness * whole_fit >= MIN_SCORE]
-    rods = drop_overlaps(rods, diameter_px, length_px, cut)
+    rods = rods[sureness * whole_fit >= min_score]
+    rods = drop_overlaps(rods, diameter_px, length_px, cut, levels.min_line, levels.seams)
     return rods[FOUND_COLUMNS].reset_index(drop=True)
 
 
@@ -143,21 +145,21 @@ def slit_level_cut(line_level, on_bodies=None):
     illumination is divided out) and about equally bright on every rod; a slit is the
     background itself. The cut is Otsu's threshold between the two groups, kept between ``SLIT_MARGIN``
     above the rods' level (the lower quartile of all lines) and halfway from it to the background,
-    and never above ``MAX_LINE_LEVEL``. Where Otsu's threshold parts rods whose line does not show
+    and never above ``rodvision.detection.levels.MAX_LINE_LEVEL``. Where Otsu's threshold parts rods whose line does not show
     (seen on the dark bodies, ``on_bodies``: per line, whether it was) from the rods' lines
     (:func:`_parts_bodies`), the cut is judged again on the lines above it.
     """
     from skimage.filters import threshold_otsu
 
     rod_level = float(np.percentile(line_level, 25))
-    low, high = rod_level + SLIT_MARGIN, min(0.5 * (rod_level + 1.0), MAX_LINE_LEVEL)
+    low, high = rod_level + SLIT_MARGIN, min(0.5 * (rod_level + 1.0), DEFAULT.max_line)
     if len(line_level) < 4 or np.ptp(line_level) < 1e-6:
         return high
     threshold = threshold_otsu(line_level)
     if on_bodies is not None and _parts_bodies(line_level, on_bodies, threshold):
         above = line_level > threshold
         return slit_level_cut(line_level[above], on_bodies[above])
-    return float(min(np.clip(threshold, low, max(low, high)), MAX_LINE_LEVEL))
+    return float(min(np.clip(threshold, low, max(low, high)), DEFAULT.max_line))
 
 
 def _parts_bodies(line_level, on_bodies, threshold):

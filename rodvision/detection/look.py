@@ -1,0 +1,345 @@
+"""What a rod looks like in one photo, learned from the photo itself.
+
+:func:`learn_look` measures, without any model of the camera:
+
+- the polarity: rods darker than the background (backlit), or lighter than a dark background
+  (front-lit: then the detector works on the photo turned over, :func:`working_image`);
+- the background level and the pixel noise;
+- the rods' cross-section, sampled across the axes of the dark bodies found at the rod
+  diameter (:func:`rodvision.detection.ridges.body_darkness`), aligned on the axis, folded and
+  averaged: the body level at the rims, whether a bright axial line shows, its peak above the
+  body and its width (full width at half maximum), and the softness of the rims (the width of
+  the climb back to the background at the rod's edge).
+
+From those it names the look's ``kind``: "line" (a bright axial line shows), "body" (a dark
+body whose line is too weak to follow) or "silhouette" (an opaque body, no line).
+"""
+
+from dataclasses import asdict, dataclass
+
+import cv2
+import numpy as np
+
+from rodsim.errors import InputError
+from rodvision.detection import ridges
+from rodvision.detection.levels import SLIT_MARGIN
+
+#: The kinds of look, and the value of ``look`` that lets :func:`learn_look` choose.
+KINDS = ("line", "body", "silhouette")
+AUTO = "auto"
+#: The photo is judged for polarity in square blocks this many pixels wide (a few rods each,
+#: so that most hold background).
+POLARITY_BLOCK_PX = 48
+#: A level counts as darker or lighter than a block's most common level beyond this many
+#: pixel-noise units (of the photo smoothed over a pixel), or ``POLARITY_MIN_STEP`` of it.
+POLARITY_NOISE_UNITS = 4.0
+POLARITY_MIN_STEP = 0.02
+#: A photo is front-lit when in most blocks almost nothing (under ``FRONT_DARK_FRACTION``)
+#: is darker than the most common level, the darker pixels are under ``FRONT_RATIO`` of the
+#: lighter ones over the photo, and its darkest pixels lie within ``FRONT_DEPTH_NOISE`` noise
+#: units of that level (a backlit rod's rims lie well below its background, even where its
+#: bright line outshines it).
+FRONT_DARK_FRACTION = 0.02
+FRONT_RATIO = 0.6
+FRONT_DEPTH_NOISE = 6.0
+#: The cross-section is sampled out to this many diameters from each axis, in steps of
+#: ``PROFILE_STEP_D``, over the middle ``PROFILE_ALONG`` of each line's length.
+PROFILE_REACH_D = 1.0
+PROFILE_STEP_D = 0.025
+PROFILE_ALONG = 0.5
+#: A rod's edge lies this far from its axis (diameters; blur moves the steepest climb a little).
+EDGE_AT_D = (0.3, 0.75)
+#: At most this many lines are sampled (the longest): plenty for a median profile.
+MAX_PROFILE_LINES = 400
+#: Fewer lines than this, or a body and line within ``ROD_NOISE_UNITS`` pixel-noise units of
+#: the background: no look is learned (a median over fewer is a few rods', or the noise's).
+MIN_PROFILE_LINES = 20
+ROD_NOISE_UNITS = 3.0
+#: A bright line shows where its peak above the body is at least ``LINE_NOISE_UNITS`` pixel
+#: noise units (the detector averages along the rods, so a line at the noise shows) and
+#: ``LINE_CONTRAST`` of the body's depth below the background (fainter, the ridge filter
+#: follows noise along it), on at least ``LINE_AXES_FRACTION`` as many lines as there are dark
+#: bodies (beside silhouettes the ridge filter finds a few slits between rods, no lines), and
+#: its peak level at least ``rodvision.detection.levels.SLIT_MARGIN`` from the background's (a
+#: slit of background between two rods is as bright as the background).
+LINE_NOISE_UNITS = 1.0
+LINE_CONTRAST = 0.1
+LINE_AXES_FRACTION = 0.3
+#: Without a line, a body passing at most this fraction of the background is opaque.
+SILHOUETTE_BODY = 0.35
+#: Illumination is divided out over blocks this many diameters wide.
+BACKGROUND_BLOCK_D = 8.0
+#: The sample window: the darkest square this many pixels wide, or this many diameters.
+WINDOW_PX = 512
+WINDOW_D = 64.0
+
+
+@dataclass(frozen=True)
+class Look:
+    """A rod's look in one photo (levels are fractions of the background, after the
+    illumination is divided out and, for front-lit photos, the photo turned over).
+
+    Attributes
+    ----------
+    kind : str
+        "line", "body" or "silhouette".
+    front_lit : bool
+        Rods lighter than the background: the detector works on the photo turned over.
+    line_shows : bool
+        A bright axial line shows (``kind`` "line").
+    line_fwhm_px : float
+        Its full width at half maximum, pixels (NaN without a line).
+    line_peak : float
+        Its peak above the body level.
+    body_level : float
+        The rod's darkest level across it (its rims).
+    background_level : float
+        The background beyond the rods' edges (near 1; lower where the bright lines, brighter
+        than the background, set the illumination's estimate).
+    edge_width_px : float
+        The climb from the rim back to the background at the rod's edge, 10 % to 90 % (pixels).
+    background : float
+        The background level, in the photo's own units.
+    noise : float
+        Pixel noise, a fraction of the background.
+    diameter_px : float
+        The rod diameter the cross-section was sampled at.
+    n_lines : int
+        Rods whose cross-section went into the profile.
+    """
+
+    kind: str
+    front_lit: bool
+    line_shows: bool
+    line_fwhm_px: float
+    line_peak: float
+    body_level: float
+    background_level: float
+    edge_width_px: float
+    background: float
+    noise: float
+    diameter_px: float
+    n_lines: int
+
+    def to_dict(self):
+        """The look as a JSON-able dict (NaN as None)."""
+        return {key: (None if isinstance(value, float) and not np.isfinite(value) else value)
+                for key, value in asdict(self).items()}
+
+    @property
+    def line_level(self):
+        """The line's peak level (fraction of the background)."""
+        return self.body_level + (self.line_peak if self.line_shows else 0.0)
+
+
+def fixed_look(kind="line", diameter_px=float("nan"), front_lit=False):
+    """The look assumed where none is learned (too few rods): the fixed levels of
+    :mod:`rodvision.detection.levels` (rims at twice ``MIN_LINE_LEVEL``, a line dimmer than the
+    background), ``kind`` as given."""
+    from rodvision.detection.levels import MIN_LINE_LEVEL, SLIT_MARGIN as margin
+
+    nan = float("nan")
+    return Look(kind=kind, front_lit=bool(front_lit), line_shows=kind == "line", line_fwhm_px=nan,
+                line_peak=0.0, body_level=2.0 * MIN_LINE_LEVEL, background_level=1.0 + margin, edge_width_px=nan,
+                background=nan, noise=nan, diameter_px=float(diameter_px), n_lines=0)
+
+
+def check_look(look):
+    """Raise unless ``look`` is "auto" or one of ``KINDS``."""
+    if look != AUTO and look not in KINDS:
+        raise InputError(f"look: must be one of auto, {', '.join(KINDS)}; got {look!r}")
+
+
+def is_front_lit(image, mask=None):
+    """Whether the rods are lighter than the background (see ``FRONT_DARK_FRACTION``).
+
+    Per block of ``POLARITY_BLOCK_PX``: the most common level of the photo smoothed over a
+    pixel, and the fractions of pixels darker and lighter than it by a few noise units.
+    """
+    image = np.asarray(image, dtype=np.float32)
+    smoothed = cv2.GaussianBlur(image, (0, 0), 1.0)
+    level = float(np.median(image)) or 1.0
+    step = max(POLARITY_NOISE_UNITS * ridges.noise_sigma(image / level) / (2.0 * np.sqrt(np.pi)), POLARITY_MIN_STEP)
+    block = int(min(POLARITY_BLOCK_PX, *image.shape))
+    darker, lighter, depth = [], [], []
+    for top in range(0, image.shape[0] - block + 1, block):
+        for left in range(0, image.shape[1] - block + 1, block):
+            if mask is not None and not mask[top:top + block, left:left + block].mean() > 0.5:
+                continue
+            values = smoothed[top:top + block, left:left + block].ravel()
+            values = values / max(float(np.median(values)), 1e-6)
+            low, high = np.percentile(values, [0.5, 99.5])
+            counts, edges = np.histogram(values, bins=64, range=(low, max(high, low + 1e-6)))
+            mode = 0.5 * (edges[np.argmax(counts)] + edges[np.argmax(counts) + 1])
+            darker.append(np.mean(values < mode - step))
+            lighter.append(np.mean(values > mode + step))
+            depth.append(mode - low)
+    if not darker:
+        return False
+    darker, lighter = np.array(darker), np.array(lighter)
+    return bool(np.median(darker) < FRONT_DARK_FRACTION and darker.mean() < FRONT_RATIO * lighter.mean()
+                and np.median(depth) < FRONT_DEPTH_NOISE / POLARITY_NOISE_UNITS * step)
+
+
+def working_image(image, front_lit):
+    """The photo as the detector sees it: as it is, or turned over (front-lit: the brightest
+    level becomes the darkest, so that the rods are darker than the background)."""
+    image = np.asarray(image, dtype=np.float32)
+    if not front_lit:
+        return image
+    return float(image.max()) * 1.02 + 1e-6 - image
+
+
+def learn_look(image, mask=None, diameter_px=None, *, front_lit=None):
+    """Learn what a rod looks like in this photo.
+
+    Parameters
+    ----------
+    image : numpy.ndarray
+        2-D photo (backlit or front-lit).
+    mask : numpy.ndarray of bool, optional
+        Where the pile is.
+    diameter_px : float, optional
+        The rod diameter; calibrated from the photo when not given
+        (:func:`rodvision.detection.calibrate.estimate_rod_size_px`, the dearest part).
+    front_lit : bool, optional
+        The polarity, if known (default: :func:`is_front_lit`).
+
+    Returns
+    -------
+    Look
+
+    Raises
+    ------
+    InputError
+        No rods are seen (a uniform photo, or noise alone).
+    """
+    from rodvision.detection.inputs import checked_image, checked_mask
+
+    image = checked_image(image)
+    mask = checked_mask(mask, image.shape)
+    front_lit = is_front_lit(image, mask) if front_lit is None else bool(front_lit)
+    seen = working_image(image, front_lit)
+    if diameter_px is None:
+        from rodvision.detection.calibrate import estimate_rod_size_px
+
+        diameter_px = estimate_rod_size_px(seen, mask)[0]
+    return look_at_diameter(seen, mask, float(diameter_px), front_lit)
+
+
+def look_at_diameter(seen, mask, diameter_px, front_lit=False):
+    """:func:`learn_look` on the working image ``seen`` (:func:`working_image`) at a known diameter."""
+    from rodvision.detection.calibrate import _busiest_window
+
+    window, window_mask = _busiest_window(seen, mask, int(max(WINDOW_PX, WINDOW_D * diameter_px)))
+    normalised = ridges.normalise_illumination(window, BACKGROUND_BLOCK_D * diameter_px)
+    background_pixels = window[normalised > 0.9]
+    background = float(np.median(background_pixels)) if background_pixels.size else float(np.median(window))
+    noise = float(ridges.noise_sigma(normalised))
+    if front_lit:
+        background = float(seen.max()) * 1.02 + 1e-6 - background  # in the photo's own units
+    # Across the bright lines first: where a line shows, they are the rods' axes; else across
+    # the axes of the dark bodies (which a bright line would pull off the axis).
+    from rodvision.detection.candidates import body_axes, rod_candidates
+
+    lines = rod_candidates(window, diameter_px, None, window_mask)
+    if "look" in lines:
+        lines = lines[lines["look"] != "body"]
+    on_lines = cross_section(normalised, lines, diameter_px)
+    on_bodies = cross_section(normalised, body_axes(normalised, diameter_px, window_mask), diameter_px)
+    if on_lines[-1] >= max(MIN_PROFILE_LINES, LINE_AXES_FRACTION * on_bodies[-1]):
+        look = _look_from_profile(*on_lines, diameter_px, front_lit, background, noise, strict=False)
+        if look is not None and look.line_shows:
+            return look
+    if on_bodies[-1] < MIN_PROFILE_LINES:
+        raise InputError("image: no rods seen (no straight bright lines found)")
+    return _look_from_profile(*on_bodies, diameter_px, front_lit, background, noise)
+
+
+def cross_section(normalised, axes, diameter_px):
+    """The rods' mean cross-section: the median, over the lines ``axes`` that look like rods'
+    axes, of the illumination-normalised photo averaged along the middle of each line and
+    folded about it.
+
+    A line is a rod's axis where its darkest rim lies within half a diameter and the photo
+    climbs back at least half way to the background beyond it (on one side at least), its
+    steepest climb at the rod's edge; of those, the stronger half (ridge strength) is used
+    (ridges beside the rods' own, and on noise, are weaker).
+
+    Returns
+    -------
+    radii_px, profile : numpy.ndarray
+        Distances from the axis (pixels) and the level there (background 1).
+    background : float
+        The level the photo climbs back to beyond the rods' edges (the median over the lines
+        used of the brighter side's top).
+    n_lines : int
+    """
+    axes = axes.nlargest(MAX_PROFILE_LINES, "length_px")
+    step_px = PROFILE_STEP_D * diameter_px
+    radii_px = np.arange(0.0, PROFILE_REACH_D * diameter_px + 0.5 * step_px, step_px)
+    if axes.empty:
+        return radii_px, np.ones_like(radii_px), 1.0, 0
+    along = np.linspace(-0.5, 0.5, 9) * PROFILE_ALONG
+    theta = np.deg2rad(axes["angle_deg"].to_numpy())
+    ux, uy = np.cos(theta)[:, None, None], -np.sin(theta)[:, None, None]
+    s = along[None, :, None] * axes["length_px"].to_numpy()[:, None, None]
+    x0, y0 = axes["x_px"].to_numpy()[:, None, None], axes["y_px"].to_numpy()[:, None, None]
+    sides = []
+    for sign in (-1.0, 1.0):
+        r = sign * radii_px[None, None, :]
+        xs, ys = x0 + s * ux - r * uy, y0 + s * uy + r * ux
+        sides.append(ridges.sample_bilinear(normalised, xs, ys).mean(axis=1))
+    folded = 0.5 * (sides[0] + sides[1])
+    inside = radii_px <= 0.5 * diameter_px
+    rim = np.where(inside[None, :], folded, np.inf).min(axis=1)
+    beyond = np.maximum(sides[0], sides[1])[:, ~inside].max(axis=1)
+    rim = np.minimum(rim, beyond)
+    # ... and the steepest climb beyond the rim, on the freer side, lies at the rod's edge
+    # (``EDGE_AT_D``; beside a slit between two rods it lies a whole rod further out).
+    free = np.where((sides[0][:, ~inside].max(axis=1) >= sides[1][:, ~inside].max(axis=1))[:, None], sides[0], sides[1])
+    rim_at = np.argmin(np.where(inside[None, :], free, np.inf), axis=1)
+    climb = np.where(np.arange(radii_px.size - 1)[None, :] >= rim_at[:, None], np.diff(free, axis=1), -np.inf)
+    edge_px = radii_px[np.argmax(climb, axis=1)] + 0.5 * step_px
+    rod = ((beyond - rim >= 0.5 * (np.median(beyond) - rim)) & (edge_px >= EDGE_AT_D[0] * diameter_px)
+           & (edge_px <= EDGE_AT_D[1] * diameter_px))
+    if not rod.any():
+        return radii_px, np.ones_like(radii_px), 1.0, 0
+    strength = axes["strength"].to_numpy()[rod]
+    strong = strength >= np.median(strength)
+    return radii_px, np.median(folded[rod][strong], axis=0), float(np.median(beyond[rod][strong])), int(strong.sum())
+
+
+def _look_from_profile(radii_px, profile, level, n_lines, diameter_px, front_lit, background, noise, strict=True):
+    """The :class:`Look` of a folded cross-section (see :func:`cross_section`); where it shows
+    no rod, an InputError (``strict``) or None."""
+    inside = radii_px <= 0.5 * diameter_px
+    rim_at = int(np.argmin(np.where(inside, profile, np.inf)))
+    body = float(profile[rim_at])
+    centre = float(profile[0])
+    if level - body < ROD_NOISE_UNITS * noise and centre - level < ROD_NOISE_UNITS * noise:
+        if not strict:
+            return None
+        raise InputError("image: no rods seen (no straight bright lines found)")
+    peak = centre - body
+    line_shows = (peak >= max(LINE_NOISE_UNITS * noise, LINE_CONTRAST * (level - body)) and rim_at > 0
+                  and abs(centre - level) >= SLIT_MARGIN)
+    fwhm_px = np.nan
+    if line_shows:
+        half = body + 0.5 * peak
+        below = np.flatnonzero(profile[:rim_at + 1] < half)
+        k = int(below[0]) if below.size else rim_at
+        # Linear interpolation of the half-level crossing between k - 1 and k.
+        r0, r1, p0, p1 = radii_px[k - 1], radii_px[k], profile[k - 1], profile[k]
+        fwhm_px = float(2.0 * (r0 + (p0 - half) / (p0 - p1) * (r1 - r0))) if p0 != p1 else float(2.0 * r1)
+    outside = profile[rim_at:]
+    top = body + np.array([0.1, 0.9]) * (max(float(outside.max()), body + 1e-6) - body)  # the rim's climb
+    at = [rim_at + int(np.argmax(outside >= level)) for level in top]
+    edge_width_px = float(radii_px[at[1]] - radii_px[at[0]])
+    if line_shows:
+        kind = "line"
+    else:
+        kind = "silhouette" if body <= SILHOUETTE_BODY else "body"
+    return Look(kind=kind, front_lit=bool(front_lit), line_shows=bool(line_shows), line_fwhm_px=fwhm_px,
+                line_peak=float(peak), body_level=body, background_level=float(level), edge_width_px=edge_width_px, background=background,
+                noise=noise, diameter_px=float(diameter_px), n_lines=int(n_lines))
