@@ -4,8 +4,8 @@ The stages, one module each, depend on one another one way only::
 
     imageio (load_photo)        pile_region (find_cell, find_pile_region)
     inputs ── ridges ── segments ── refine ── candidates ── overlaps ── scoring ── find
-                                                                   calibrate ──┘    │
-                                                       detect (detect_rods) ────────┘
+                                              levels ──┘                calibrate ──┘    │
+                                  look (learn_look) ── detect (detect_rods) ─────────────┘
     matching (match_rods: a detected table against the truth)   overlay (draw_overlay)
 
 :func:`detect_rods` is the entry point: it calibrates the rod size when not given

@@ -2,7 +2,12 @@
 
 The stages, each in its own module of :mod:`rodvision.detection`:
 
-0. :mod:`~rodvision.detection.calibrate`: the rod diameter and length, when not given.
+0. :mod:`~rodvision.detection.look`: whether the photo is front-lit (then it is turned over, so
+   that rods are darker than the background); :mod:`~rodvision.detection.calibrate`: the rod
+   diameter and length, when not given; :mod:`~rodvision.detection.look` again: the rods' look
+   at that diameter (their cross-section: bright line or not, its width and levels, the body
+   level, rim softness, noise), which sets the kind of look the rods are found with and the
+   bounds of their line levels (:mod:`~rodvision.detection.levels`).
 1. :mod:`~rodvision.detection.ridges`: divide out the illumination, run a Hessian ridge filter at a scale
    set by the rod diameter D, and keep the centres of bright lines flanked by dark rims, by
    hysteresis on ridge strength relative to the image noise.
@@ -84,7 +89,8 @@ def detect_rods(image, *, diameter_px=None, length_px=None, mask=None, look=AUTO
         looked for on their dark bodies); "body", a dark body whose line is too faint (the rods
         are looked for on the bodies too, at any width, and those kept; learned, they are kept
         where they are many more than on the lines); "silhouette", opaque rods without a line
-        (as "body" for now). The levels learned bound the rods' line levels whatever the kind.
+        (:mod:`rodvision.detection.silhouette` where it is installed, sized by it when forced;
+        else as "body"). The levels learned bound the rods' line levels whatever the kind.
     min_score : float, optional
         Rods scoring below this (0..1) are dropped (default
         :data:`rodvision.detection.scoring.MIN_SCORE`, 0.3); lower finds more faint rods, and more
@@ -110,11 +116,15 @@ def detect_rods(image, *, diameter_px=None, length_px=None, mask=None, look=AUTO
         raise InputError(f"length_px: must be at least diameter_px, got {length_px!r} < {diameter_px!r}")
     front_lit = is_front_lit(image, mask)
     seen = working_image(image, front_lit)
+    silhouette = _silhouette_module()
     calibration = {}
     if diameter_px is None or length_px is None:
-        auto_d, auto_l, info = estimate_rod_size_px(seen, mask=mask, diameter_px=diameter_px)
-        calibration["diameter"] = info["diameter"] if diameter_px is None else _given(diameter_px)
-        calibration["length"] = info["length"] if length_px is None else _given(length_px)
+        if look == "silhouette" and silhouette is not None:
+            auto_d, auto_l, info = _silhouette_size_px(silhouette, seen, mask, diameter_px)
+        else:
+            auto_d, auto_l, info = estimate_rod_size_px(seen, mask=mask, diameter_px=diameter_px)
+        calibration["diameter"] = info.get("diameter", _auto(auto_d)) if diameter_px is None else _given(diameter_px)
+        calibration["length"] = info.get("length", _auto(auto_l)) if length_px is None else _given(length_px)
         diameter_px = auto_d if diameter_px is None else float(diameter_px)
         length_px = auto_l if length_px is None else float(length_px)
     else:
@@ -127,12 +137,37 @@ def detect_rods(image, *, diameter_px=None, length_px=None, mask=None, look=AUTO
     if look != AUTO:
         learned, source = dataclasses.replace(learned, kind=look), "given"
     calibration["look"] = {"source": source, **learned.to_dict()}
-    # Silhouettes: until rodvision.detection.silhouette (find_silhouette_rods,
-    # estimate_silhouette_size_px) is merged, the integrator wires it here; they fall back to
-    # the look at the dark bodies (find_rods with a kind other than "line").
+    if learned.kind == "silhouette" and silhouette is not None:
+        rods = silhouette.find_silhouette_rods(seen, float(diameter_px), float(length_px), mask)
+        return Detection(rods=rods, diameter_px=float(diameter_px), length_px=float(length_px), calibration=calibration)
     rods = find_rods(seen, float(diameter_px), float(length_px), mask, None if source == "fixed" and look == AUTO else learned,
                      min_score, bodies_first=look in ("body", "silhouette"))
     return Detection(rods=rods, diameter_px=float(diameter_px), length_px=float(length_px), calibration=calibration)
+
+
+def _silhouette_module():
+    """:mod:`rodvision.detection.silhouette` (opaque rods, split by their width), or None.
+
+    Until that module is merged (branch h-bodies), silhouettes fall back to the look at the
+    dark bodies (:func:`find_rods` with a kind other than "line"); the integrator wires it here.
+    """
+    try:
+        from rodvision.detection import silhouette
+    except ImportError:
+        return None
+    return silhouette
+
+
+def _silhouette_size_px(silhouette, image, mask, diameter_px):
+    """Rod diameter and length of a photo of silhouettes (``diameter_px`` kept if given), and the
+    calibration's details (``estimate_silhouette_size_px`` gives the two sizes first)."""
+    found = silhouette.estimate_silhouette_size_px(image, mask)
+    info = found[2] if len(found) > 2 and isinstance(found[2], dict) else {}
+    return (float(found[0]) if diameter_px is None else float(diameter_px)), float(found[1]), info
+
+
+def _auto(value_px):
+    return {"source": "auto", "value_px": float(value_px), "spread_px": float("nan")}
 
 
 def _checked_min_score(min_score):
