@@ -53,7 +53,9 @@ class Levels:
         if look is None:
             return cls()
         min_line = min(MIN_LINE_LEVEL, WALL_FRACTION * look.body_level)
-        slits_told = look.line_level + SLIT_MARGIN < look.background_level
+        # Against the background of the normalised photo, 1: the learned background level is
+        # the median of the brighter sides beside the rods, which in dense piles are neighbours.
+        slits_told = look.line_level + SLIT_MARGIN < 1.0
         return cls(min_line=float(min_line), max_line=MAX_LINE_LEVEL if slits_told else np.inf, seams=bool(look.line_shows or not look.diameter_px >= NATIVE_FROM_PX))
 
     @property
