@@ -38,9 +38,10 @@ class Levels:
     seams : bool
         Whether a line of the dark bodies between two brighter strips half a diameter to its
         sides is the seam between two rods (their bright lines): where a line shows, or the
-        rods are thin (under ``ridges.NATIVE_FROM_PX``: the bodies' look sees a pair side by
-        side as one band, and its axis as the seam). Wider rods without a line are darker on
-        their axis than at their edges, which would pass for seams beside a brighter axis.
+        rods are thin (under ``ridges.NATIVE_FROM_PX``) and of kind "body" (a faint line the
+        look did not make out: the bodies' look sees a pair side by side as one band, and its
+        axis as the seam). Wider rods without a line, and silhouettes, are darker on their axis
+        than at their edges, which would pass for seams beside a brighter axis.
     """
 
     min_line: float = MIN_LINE_LEVEL
@@ -56,7 +57,7 @@ class Levels:
         # Against the background of the normalised photo, 1: the learned background level is
         # the median of the brighter sides beside the rods, which in dense piles are neighbours.
         slits_told = look.line_level + SLIT_MARGIN < 1.0
-        return cls(min_line=float(min_line), max_line=MAX_LINE_LEVEL if slits_told else np.inf, seams=bool(look.line_shows or not look.diameter_px >= NATIVE_FROM_PX))
+        return cls(min_line=float(min_line), max_line=MAX_LINE_LEVEL if slits_told else np.inf, seams=bool(look.line_shows or (look.kind == "body" and not look.diameter_px >= NATIVE_FROM_PX)))
 
     @property
     def tells_slits(self):
