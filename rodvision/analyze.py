@@ -85,7 +85,7 @@ def _checked_size_px(value, name):
     return None if value is None else float(value)
 
 
-def analyze_photo(path, *, diameter_px=None, length_px=None, rotation_deg=None):
+def analyze_photo(path, *, diameter_px=None, length_px=None, rotation_deg=None, look="auto", min_score=None):
     """Find the rods in one photo and measure the pile.
 
     Parameters
@@ -97,6 +97,12 @@ def analyze_photo(path, *, diameter_px=None, length_px=None, rotation_deg=None):
     rotation_deg : float, optional
         Camera rotation (the pile appears turned counter-clockwise by it); overrides the one
         the walls and floor show (0 when they are not in the photo).
+    look : {"auto", "line", "body", "silhouette"}
+        What a rod looks like: learned from the photo, or forced (see
+        :func:`rodvision.detection.detect_rods`).
+    min_score : float, optional
+        Rods scoring below this (0..1) are dropped (default 0.3, see
+        :func:`rodvision.detection.detect_rods`).
 
     Returns
     -------
@@ -119,7 +125,7 @@ def analyze_photo(path, *, diameter_px=None, length_px=None, rotation_deg=None):
     with _errors_naming(photo.path):
         cell = find_cell(photo.image, rotation_deg=rotation_deg)
         interior = cell.interior_mask()  # for the detector and the pile region
-        detection = _detect_in_cell(photo.image, cell, interior, diameter_px, length_px)
+        detection = _detect_in_cell(photo.image, cell, interior, diameter_px, length_px, look, min_score)
         if len(detection.rods) == 0:
             raise InputError(f"{photo.path}: no rods found in the photo")
         region = find_pile_region(photo.image, detection.diameter_px, cell, interior)
@@ -171,13 +177,14 @@ def detect_in_photo(image, *, diameter_px=None, length_px=None, rotation_deg=Non
     return cell, _detect_in_cell(image, cell, cell.interior_mask(), diameter_px, length_px)
 
 
-def _detect_in_cell(image, cell, interior, diameter_px, length_px):
+def _detect_in_cell(image, cell, interior, diameter_px, length_px, look="auto", min_score=None):
     """:func:`detect_in_photo` in a cell already found (``interior`` its interior mask)."""
     from rodvision.detection import detect_rods
     from rodvision.detection.pile_region import mirror_outside_cell
 
     mirrored = mirror_outside_cell(image, cell)
-    return detect_rods(mirrored, diameter_px=diameter_px, length_px=length_px, mask=interior)
+    return detect_rods(mirrored, diameter_px=diameter_px, length_px=length_px, mask=interior, look=look,
+                       min_score=min_score)
 
 
 def _with_pile_columns(detected, frame):
@@ -236,6 +243,8 @@ def summary_row(analysis):
     }
     for name in ("diameter", "length"):
         row[f"{name}_spread_px"] = _plain(analysis.calibration.get(name, {}).get("spread_px", float("nan")))
+    for key, value in analysis.calibration.get("look", {}).items():  # the look learned (rodvision.detection.look)
+        row[f"look_{key}"] = float("nan") if value is None else _plain(value)
     for key, value in analysis.measures.scalars.items():
         if np.isscalar(value):
             row.setdefault(key, _plain(value))
@@ -266,14 +275,15 @@ def write_photo_outputs(analysis, out_dir):
     return paths
 
 
-def _analyze_and_write(path, out_dir, diameter_px, length_px, rotation_deg):
+def _analyze_and_write(path, out_dir, diameter_px, length_px, rotation_deg=None, look="auto", min_score=None):
     """The batch task for one photo: analyse, write its files, return its summary row.
 
     On any failure the photo's output files (stale ones included) are removed before the error
     goes on, so the folder never holds results that this run did not produce.
     """
     try:
-        analysis = analyze_photo(path, diameter_px=diameter_px, length_px=length_px, rotation_deg=rotation_deg)
+        analysis = analyze_photo(path, diameter_px=diameter_px, length_px=length_px, rotation_deg=rotation_deg,
+                                 look=look, min_score=min_score)
         write_photo_outputs(analysis, out_dir)
         return summary_row(analysis)
     except BaseException:
@@ -335,8 +345,8 @@ def _json_ready(value):
     return value
 
 
-def analyze_batch(paths, out_dir, *, diameter_px=None, length_px=None, rotation_deg=None, jobs=1, scheduler=None, progress=True,
-                  on_failure=None):
+def analyze_batch(paths, out_dir, *, diameter_px=None, length_px=None, rotation_deg=None, look="auto", min_score=None,
+                  jobs=1, scheduler=None, progress=True, on_failure=None):
     """Analyse many photos and write their files and the batch summary.
 
     Parameters
@@ -349,6 +359,8 @@ def analyze_batch(paths, out_dir, *, diameter_px=None, length_px=None, rotation_
         Override the calibration for every photo.
     rotation_deg : float, optional
         Override the camera rotation for every photo.
+    look, min_score
+        As for :func:`analyze_photo`, for every photo.
     jobs : int
         Worker processes (1: serial, in this process).
     scheduler : str, optional
@@ -378,7 +390,7 @@ def analyze_batch(paths, out_dir, *, diameter_px=None, length_px=None, rotation_
     rotation_deg = None if rotation_deg is None else float(rotation_deg)
     out_dir = ensure_output_folder(out_dir)
     task = functools.partial(_analyze_and_write, out_dir=out_dir, diameter_px=diameter_px, length_px=length_px,
-                             rotation_deg=rotation_deg)
+                             rotation_deg=rotation_deg, look=look, min_score=min_score)
     rows_by_path, failures_by_path = {}, {}
     for path, row, error in map_tasks(task, paths, jobs=jobs, scheduler=scheduler, desc="photos", progress=progress):
         if error is None:
@@ -393,7 +405,8 @@ def analyze_batch(paths, out_dir, *, diameter_px=None, length_px=None, rotation_
         rows=[rows_by_path[path] for path in paths],
         failures=[failures_by_path[path] for path in paths if path in failures_by_path],
     )
-    settings = {"diameter_px": diameter_px, "length_px": length_px, "rotation_deg": rotation_deg, "jobs": jobs,
+    settings = {"diameter_px": diameter_px, "length_px": length_px, "rotation_deg": rotation_deg, "look": look,
+                "min_score": min_score, "jobs": jobs,
                 "scheduler": scheduler}
     _write_summary(out_dir, summary, settings)
     return summary

@@ -121,3 +121,15 @@ def test_photo_without_rods_raises(kind):
     if kind != "blobs":  # with the size given, blobs are looked through for rods (a few are found)
         with pytest.raises(InputError, match="image"):
             find_silhouette_rods(image, 5.0, 50.0)
+
+
+def test_detect_rods_forced_to_silhouettes_calibrates_and_finds_them():
+    """``detect_rods(look="silhouette")`` is this module's finder and size estimate, in one call."""
+    from rodvision.detection import detect_rods
+
+    image, truth = _scene_photo(3, 5.0)
+    detection = detect_rods(image, look="silhouette")
+    assert detection.calibration["look"]["kind"] == "silhouette"
+    assert detection.diameter_px == pytest.approx(5.0, rel=0.03)
+    assert detection.length_px == pytest.approx(50.0, rel=0.03)
+    assert detection_scores(detection.rods, truth)["f1"] >= 0.95
