@@ -7,7 +7,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import shapely
-from shapely.geometry import LineString, Polygon
+from shapely.geometry import LineString
 
 from rodsim.cli import main as rodsim_main
 from rodsim.errors import InputError
@@ -21,21 +21,9 @@ from rodsim.rigid import (
 
 pytest.importorskip("pymunk")
 
+from test_pile import _outline  # noqa: E402  (after the pymunk skip)
+
 SMALL = {"width_d": 36.0, "n_rods": 60}  # alpha 6: two groups of 30 rods, about a second
-
-
-def _outline(row, shape):
-    """The rod as a shapely polygon (spherocylinders: the axis buffered)."""
-    theta = np.deg2rad(row.angle_deg)
-    c, s = np.cos(theta), np.sin(theta)
-    if shape == "rectangle":
-        corners = [(u * row.length / 2, v * row.diameter / 2) for u, v in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
-        return Polygon([(row.x + u * c - v * s, row.y + u * s + v * c) for u, v in corners])
-    half = (row.length - row.diameter) / 2
-    if half == 0:
-        return shapely.Point(row.x, row.y).buffer(row.diameter / 2, quad_segs=32)
-    axis = LineString([(row.x - half * c, row.y - half * s), (row.x + half * c, row.y + half * s)])
-    return axis.buffer(row.diameter / 2, quad_segs=32)
 
 
 def _assert_at_rest_in_box(pile, shape):

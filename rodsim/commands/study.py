@@ -3,9 +3,8 @@
 import argparse
 import os
 
-from rodsim.cli_common import add_parallel_options, add_progress_option
-from rodsim.commands.pile import add_pile_options, pile_options
-from rodsim.commands.sweep import add_measure_option, alpha_list, jobs_of, measure_of, report_outcome
+from rodsim.commands.pile import pile_options
+from rodsim.commands.sweep import add_batch_options, jobs_of, measure_of, report_outcome
 
 DESCRIPTION = """\
 A sensitivity study: build and measure the piles of the preset (the baseline) and,
@@ -42,17 +41,7 @@ def add_parser(subparsers):
                         help="protocol around which the knobs vary (default project: build_pile's defaults)")
     parser.add_argument("--vary", action="append", required=True, type=knob_values, metavar="KNOB=V1,V2",
                         help="a build_pile keyword and its values (numbers or words); repeat for more knobs")
-    parser.add_argument("--alpha", required=True, type=alpha_list, metavar="A,B,...",
-                        help="comma-separated aspect ratios L/D, e.g. 1,2,5,10")
-    parser.add_argument("--piles", type=int, default=10, metavar="N", help="piles per setting and alpha (default 10)")
-    parser.add_argument("--out", required=True, metavar="DIR", help="study folder (created; reused to resume)")
-    parser.add_argument("--seed", type=int, default=None, metavar="ROOT",
-                        help="root seed of all piles (default: the folder's previous one, else random and recorded)")
-    add_parallel_options(parser, all_cores=True)
-    add_measure_option(parser)
-    add_progress_option(parser)
-    piles = parser.add_argument_group("pile options (fixed for every pile, as in `rodsim pile`; default: its defaults)")
-    add_pile_options(piles, defaults_for_sweep=True)
+    add_batch_options(parser, "study", "1,2,5,10", 10, "piles per setting and alpha")
     parser.set_defaults(func=run)
 
 

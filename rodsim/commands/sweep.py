@@ -38,18 +38,25 @@ def add_parser(subparsers):
     parser = subparsers.add_parser(
         "sweep", help="build and measure piles over a range of aspect ratios (resumable, parallel)",
         description=DESCRIPTION, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_batch_options(parser, "sweep", "10,20,50", 5, "piles per aspect ratio")
+    parser.set_defaults(func=run)
+
+
+def add_batch_options(parser, folder, alpha_example, piles_default, piles_help):
+    """The options of a batch of piles (``rodsim sweep``, ``rodsim study``): aspect ratios, piles,
+    output folder, root seed, workers, measuring step, progress, and the pile options."""
     parser.add_argument("--alpha", required=True, type=alpha_list, metavar="A,B,...",
-                        help="comma-separated aspect ratios L/D, e.g. 10,20,50")
-    parser.add_argument("--piles", type=int, default=5, metavar="N", help="piles per aspect ratio (default 5)")
-    parser.add_argument("--out", required=True, metavar="DIR", help="sweep folder (created; reused to resume)")
+                        help=f"comma-separated aspect ratios L/D, e.g. {alpha_example}")
+    parser.add_argument("--piles", type=int, default=piles_default, metavar="N",
+                        help=f"{piles_help} (default {piles_default})")
+    parser.add_argument("--out", required=True, metavar="DIR", help=f"{folder} folder (created; reused to resume)")
     parser.add_argument("--seed", type=int, default=None, metavar="ROOT",
                         help="root seed of all piles (default: the folder's previous one, else random and recorded)")
     add_parallel_options(parser, all_cores=True)
     add_measure_option(parser)
     add_progress_option(parser)
-    piles = parser.add_argument_group("pile options (passed to every pile, as in `rodsim pile`; default: its defaults)")
+    piles = parser.add_argument_group("pile options (the same for every pile, as in `rodsim pile`; default: its defaults)")
     add_pile_options(piles, defaults_for_sweep=True)
-    parser.set_defaults(func=run)
 
 
 def add_measure_option(parser):
