@@ -161,24 +161,40 @@ def is_front_lit(image, mask=None):
     level = float(np.median(image)) or 1.0
     step = max(POLARITY_NOISE_UNITS * ridges.noise_sigma(image / level) / (2.0 * np.sqrt(np.pi)), POLARITY_MIN_STEP)
     block = int(min(POLARITY_BLOCK_PX, *image.shape))
-    darker, lighter, depth = [], [], []
-    for top in range(0, image.shape[0] - block + 1, block):
-        for left in range(0, image.shape[1] - block + 1, block):
-            if mask is not None and not mask[top:top + block, left:left + block].mean() > 0.5:
-                continue
-            values = smoothed[top:top + block, left:left + block].ravel()
-            values = values / max(float(np.median(values)), 1e-6)
-            low, high = np.percentile(values, [0.5, 99.5])
-            counts, edges = np.histogram(values, bins=64, range=(low, max(high, low + 1e-6)))
-            mode = 0.5 * (edges[np.argmax(counts)] + edges[np.argmax(counts) + 1])
-            darker.append(np.mean(values < mode - step))
-            lighter.append(np.mean(values > mode + step))
-            depth.append(mode - low)
-    if not darker:
+    rows, cols = image.shape[0] // block, image.shape[1] // block
+    # Every block as a row of its pixels (row-major blocks, row-major pixels within each).
+    blocks = smoothed[:rows * block, :cols * block].reshape(rows, block, cols, block).swapaxes(1, 2)
+    blocks = blocks.reshape(rows * cols, block * block)
+    if mask is not None:
+        cover = mask[:rows * block, :cols * block].reshape(rows, block, cols, block).mean(axis=(1, 3)).ravel()
+        blocks = blocks[cover > 0.5]
+    values = blocks / np.maximum(np.median(blocks, axis=1), 1e-6)[:, None]
+    if len(values) == 0:
         return False
-    darker, lighter = np.array(darker), np.array(lighter)
+    low, high = np.percentile(values, [0.5, 99.5], axis=1)
+    counts, edges = _row_histograms(values, low, np.maximum(high, low + 1e-6), 64)
+    rows, peak = np.arange(len(values)), np.argmax(counts, axis=1)
+    mode = 0.5 * (edges[rows, peak] + edges[rows, peak + 1])
+    darker = np.mean(values < (mode - step)[:, None], axis=1)
+    lighter = np.mean(values > (mode + step)[:, None], axis=1)
+    depth = mode - low
     return bool(np.median(darker) < FRONT_DARK_FRACTION and darker.mean() < FRONT_RATIO * lighter.mean()
                 and np.median(depth) < FRONT_DEPTH_NOISE / POLARITY_NOISE_UNITS * step)
+
+
+def _row_histograms(values, low, high, bins):
+    """``np.histogram(values[r], bins, range=(low[r], high[r]))`` of every row ``r`` at once:
+    the counts (rows x bins) and the edges (rows x bins + 1), bin for bin as numpy assigns them."""
+    dtype = np.result_type(low, high, values)
+    edges = np.linspace(low, high, bins + 1, axis=1, dtype=dtype)
+    low, high = low[:, None].astype(dtype), high[:, None].astype(dtype)
+    rows = np.arange(len(values))[:, None]
+    index = np.clip((((values.astype(dtype) - low) / (high - low)) * bins).astype(np.intp), 0, bins - 1)
+    index[values < edges[rows, index]] -= 1  # numpy's corrections within an ulp of the edges
+    index[(values >= edges[rows, np.minimum(index + 1, bins)]) & (index != bins - 1)] += 1
+    inside = (values >= low) & (values <= high)
+    counts = np.bincount((rows * bins + index)[inside], minlength=len(values) * bins)
+    return counts.reshape(len(values), bins), edges
 
 
 def working_image(image, front_lit):
