@@ -61,12 +61,14 @@ NOISE_STREAM, BLEMISH_STREAM = 1, 2
 _RANGES = {
     # name: (low, high), inclusive; each a float parameter of a look
     "background_level": (0.05, 1.0),
-    "body_level": (0.0, 5.0),
-    "rim_level": (0.0, 5.0),
+    # levels in units of the background: a front-lit rod (up to 4) with a bright line (up to 1.4 times
+    # it) goes past full scale on a dark background, and saturates there
+    "body_level": (0.0, 10.0),
+    "rim_level": (0.0, 10.0),
     "rim_width_r": (0.0, 1.0),
     "edge_softness_r": (0.0, 1.0),
     "shading": (0.0, 1.0),
-    "line_peak": (0.0, 5.0),
+    "line_peak": (0.0, 10.0),
     "line_fwhm_d": (0.01, 1.0),
     "line_end_fade_d": (0.0, 5.0),
     "wall_level": (0.0, 1.0),

@@ -255,3 +255,10 @@ def test_drawn_framings_show_exactly_the_walls_they_name_even_turned_5_degrees()
             (look["show_left_wall"], look["show_right_wall"], look["show_floor"]), seed
         checked += 1
     assert checked >= 30
+
+
+def test_every_draw_passes_the_looks_own_checks():
+    """draw_look validates what it draws: no seed may give a look its own check refuses (seed
+    20091 drew a front-lit line peak of 5.2 background levels against a bound of 5)."""
+    for seed in range(20_000, 23_000):
+        draw_look(seed)
