@@ -32,11 +32,6 @@ FIGURE_STEMS = (
 SIM_ALPHAS = (10.0, 20.0)
 
 
-@pytest.fixture(autouse=True)
-def no_scheduler_from_environment(monkeypatch):
-    monkeypatch.delenv(SCHEDULER_ENV, raising=False)
-
-
 def random_rod_table(alpha, seed, n_rods=160, width_L=6.0, height_L=4.0):
     """Rods of one length scattered over a box (they may cross: enough for the report's plumbing)."""
     rng = np.random.default_rng(seed)

@@ -25,11 +25,6 @@ TINY = {"n_rods": 50}  # under a second a pile, and 2 L above the floor's bulk m
 KNOBS = {"group_size": [3, 10], "energy_tol": [0.01]}
 
 
-@pytest.fixture(autouse=True)
-def no_scheduler_from_environment(monkeypatch):
-    monkeypatch.delenv(SCHEDULER_ENV, raising=False)
-
-
 @pytest.fixture(scope="module")
 def study(tmp_path_factory):
     out = tmp_path_factory.mktemp("study")

@@ -21,11 +21,6 @@ PILES = 2
 TINY = {"width_d": 60.0, "height_d": 25.0}  # a few dozen rods: each pile builds in well under a second
 
 
-@pytest.fixture(autouse=True)
-def no_scheduler_from_environment(monkeypatch):
-    monkeypatch.delenv(SCHEDULER_ENV, raising=False)
-
-
 @pytest.fixture(scope="module")
 def serial_sweep(tmp_path_factory):
     out = tmp_path_factory.mktemp("serial")

@@ -124,11 +124,10 @@ def detect_rods(image, *, diameter_px=None, length_px=None, mask=None, look=AUTO
     if diameter_px is None or length_px is None:
         if look == "silhouette":
             auto_d, auto_l, info = estimate_silhouette_size_px(seen, mask)
-            auto_d = auto_d if diameter_px is None else float(diameter_px)
         else:
             auto_d, auto_l, info = estimate_rod_size_px(seen, mask=mask, diameter_px=diameter_px)
-        calibration["diameter"] = info.get("diameter", _auto(auto_d)) if diameter_px is None else _given(diameter_px)
-        calibration["length"] = info.get("length", _auto(auto_l)) if length_px is None else _given(length_px)
+        calibration["diameter"] = info["diameter"] if diameter_px is None else _given(diameter_px)
+        calibration["length"] = info["length"] if length_px is None else _given(length_px)
         diameter_px = auto_d if diameter_px is None else float(diameter_px)
         length_px = auto_l if length_px is None else float(length_px)
     else:
@@ -147,10 +146,6 @@ def detect_rods(image, *, diameter_px=None, length_px=None, mask=None, look=AUTO
     rods = find_rods(seen, float(diameter_px), float(length_px), mask, None if source == "fixed" and look == AUTO else learned,
                      min_score, bodies_first=look in ("body", "silhouette"))
     return Detection(rods=rods, diameter_px=float(diameter_px), length_px=float(length_px), calibration=calibration)
-
-
-def _auto(value_px):
-    return {"source": "auto", "value_px": float(value_px), "spread_px": float("nan")}
 
 
 def _checked_min_score(min_score):
