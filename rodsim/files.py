@@ -5,6 +5,7 @@ Every command checks where it will write before it does any work (:func:`ensure_
 an :class:`OSError` into an :class:`~rodsim.errors.InputError` that names the path.
 """
 
+import hashlib
 import json
 import os
 import secrets
@@ -134,6 +135,15 @@ def write_json(path, data):
     """Write ``data`` as indented JSON, atomically (numpy values are converted)."""
     with atomic_output(path) as tmp:
         tmp.write_text(json.dumps(data, indent=2, default=_to_json_default) + "\n")
+
+
+def file_sha256(path):
+    """The SHA-256 digest (hex) of a file's bytes: the file's identity wherever it lies."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
 
 
 def read_json(path):

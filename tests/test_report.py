@@ -383,6 +383,29 @@ def test_photos_with_the_same_truth_are_averaged_per_pile(tmp_path):
     assert (q_exp.n, q_exp.method) == (2, "standard error over 2 piles (3 photos, averaged per pile)")
 
 
+def test_piles_are_told_by_their_tables_content_not_their_paths(tmp_path, monkeypatch):
+    """Two piles both rendered from a ``pile.csv`` given as that relative path are two piles; the
+    same table in two folders is one."""
+    from rodsim.cli import main as rodsim_main
+
+    contents = {"a": random_rod_table(12.0, 700), "b": random_rod_table(12.0, 701), "c": random_rod_table(12.0, 700)}
+    rows = []
+    for folder, table in contents.items():
+        write_rod_table(table, tmp_path / folder / "pile.csv")
+        write_json(tmp_path / folder / "pile.json", {"box_width": 72.0})
+        monkeypatch.chdir(tmp_path / folder)
+        photo = tmp_path / "photos" / f"{folder}.png"
+        with pytest.raises(SystemExit) as done:
+            rodsim_main(["render", "pile.csv", "--px-per-d", "2", "--no-progress", "--out", str(photo)])
+        assert done.value.code == 0
+        (tmp_path / "photos" / f"{folder}.truth.csv").unlink()  # leave the render.json as the only evidence
+        write_rod_table(table, tmp_path / "results" / f"{folder}.rods.csv")
+        rows.append({"file": str(photo), "status": "ok", "box_width_d": 72.0})
+    write_json(tmp_path / "results" / "summary.json", {"photos": rows})
+    experiment = load_experiment(tmp_path / "results", progress=False)
+    assert {sample.name: sample.pile for sample in experiment.samples} == {"a": "a", "b": "b", "c": "a"}
+
+
 # --------------------------------------------------------------------------- figures and table against measure_pile
 
 

@@ -94,7 +94,7 @@ def run(args):
     from pathlib import Path
 
     from rodsim.errors import InputError
-    from rodsim.files import ensure_output_file
+    from rodsim.files import ensure_output_file, file_sha256
     from rodsim.render import CONDITIONS, render_photo, write_photo
     from rodsim.rodtable import pile_cell, read_pile_meta, read_rod_table
 
@@ -110,7 +110,6 @@ def run(args):
             settings[name] = getattr(args, name)
     if args.look is not None:
         photo = _render_drawn_look(args, table, box_width_d, args.shape or shape, settings)
-        photo.meta.update(source_table=str(table_path))
     else:
         if args.look_seed is not None:
             raise InputError("--look-seed: needs --look")
@@ -118,7 +117,8 @@ def run(args):
         photo = render_photo(table, args.px_per_d, box_width_d=box_width_d,
                              shape=args.shape or shape, progress=not args.no_progress,
                              **{**CONDITIONS[condition], **settings})
-        photo.meta.update(source_table=str(table_path), condition=condition)
+        photo.meta.update(condition=condition)
+    photo.meta.update(source_table=str(table_path), source_table_sha256=file_sha256(table_path))
     paths = write_photo(photo, out)
     rows, cols = photo.image.shape
     print(f"wrote {paths['image']} ({cols} x {rows} px, {len(photo.truth)} rods), {paths['truth']}, {paths['meta']}")

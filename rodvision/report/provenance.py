@@ -1,10 +1,10 @@
 """Which photos of a results folder show the same pile (photos of one pile are not independent).
 
 A photo rendered by ``rodsim render`` has ``<stem>.render.json`` and ``<stem>.truth.csv`` beside
-it. Two photos show the same pile when they share any of: the ``source_table`` their render.json
-names (resolved as a path), the ``pile`` it describes, or a truth table with the same rods (x, y,
-angle in D). A summary row of ``rodvision analyze`` naming ``source_table`` or ``pile`` counts
-too. Photos with none of this are taken as independent: nothing says otherwise.
+it. Two photos show the same pile when they share any of: the source table their render.json
+names (by its content digest ``source_table_sha256``; by its path, normalised, only in files that
+carry no digest), the ``pile`` it describes, or a truth table with the same rods (x, y, angle in D).
+A summary row of ``rodvision analyze`` naming any of these counts too. Photos with none of this are taken as independent: nothing says otherwise.
 """
 
 import hashlib
@@ -30,10 +30,12 @@ def _photo_path(recorded, results_dir):
 
 
 def _render_keys(info):
-    """Identity keys from a render.json or a summary row: its source table (the path as given to
-    ``rodsim render``, normalised) and its pile."""
+    """Identity keys from a render.json or a summary row: its source table (the digest of its
+    content, else the path as given to ``rodsim render``, normalised) and its pile."""
     keys = []
-    if info.get("source_table"):
+    if info.get("source_table_sha256"):
+        keys.append(("source_table_sha256", str(info["source_table_sha256"])))
+    elif info.get("source_table"):
         keys.append(("source_table", os.path.normpath(str(info["source_table"]))))
     if isinstance(info.get("pile"), dict):
         keys.append(("pile", json.dumps(info["pile"], sort_keys=True)))
