@@ -236,3 +236,36 @@ def test_rods_lying_on_the_floor_do_not_hide_it():
     assert all(cell.found.values())
     assert cell.origin_y_px == pytest.approx(photo.frame.origin_y_px, abs=0.5)  # measured 0.33 px
     assert cell.rotation_deg == pytest.approx(0.0, abs=0.1)  # measured 0.075 degree
+
+
+def _narrow_photo(rotation_deg, seed=0, rows=480, cols=150):
+    """A tall narrow view of the right wall and the floor, with rods lying along the floor on part of it."""
+    rng = np.random.default_rng(seed)
+    pad = 80
+    scene = np.full((rows + 2 * pad, cols + 2 * pad), 0.8, np.float32)
+    wall_px = int(WALL_D * D_PX)
+    floor_top = pad + rows - wall_px
+    scene[:, pad + cols - wall_px:] = 0.25
+    scene[floor_top:] = 0.25
+    # rods lying on the floor over the left 60 % of it, two deep in places
+    for layer in range(2):
+        y = floor_top - D_PX * (layer + 0.5)
+        x_end = pad + int((0.6 - 0.25 * layer) * cols)
+        cv2.line(scene, (0, int(round(y))), (x_end, int(round(y))), 0.35, D_PX, cv2.LINE_AA)
+    for _ in range(40):
+        c = rng.uniform(pad, pad + cols - wall_px), rng.uniform(pad, floor_top - 3 * D_PX)
+        a = np.deg2rad(rng.uniform(-90, 90)); step = np.array([np.cos(a), -np.sin(a)]) * 5 * D_PX
+        t0, t1 = (tuple(int(v) for v in np.round(np.add(c, s * step))) for s in (-1, 1))
+        cv2.line(scene, t0, t1, 0.35, D_PX, cv2.LINE_AA)
+    turn = cv2.getRotationMatrix2D(((scene.shape[1] - 1) / 2, (scene.shape[0] - 1) / 2), rotation_deg, 1.0)
+    scene = cv2.warpAffine(scene, turn, scene.shape[::-1], flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    photo = cv2.GaussianBlur(scene[pad:pad + rows, pad:pad + cols], (0, 0), 0.3 * D_PX)
+    return np.clip(photo + rng.normal(0, 0.02, photo.shape).astype(np.float32), 0, 1)
+
+@pytest.mark.parametrize("rotation_deg", [-4.0, -2.0, 3.0])
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_long_wall_outweighs_a_short_floor_with_rods_lying_on_it(rotation_deg, seed):
+    # the floor's few strips, stepped by the rods on it, lean by another angle than the wall's
+    cell = find_cell(_narrow_photo(rotation_deg, seed))
+    assert cell.found["right_wall"] and cell.rotation_found
+    assert cell.rotation_deg == pytest.approx(rotation_deg, abs=0.1)

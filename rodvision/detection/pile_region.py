@@ -34,7 +34,8 @@ is taken at the image edge.
 
 The camera rotation comes from the edges found, and only from them (never from the rods): the
 walls' slope dx/dy and the floor's slope -dy/dx, of lines fitted through their strips' edge
-points, are each tan(rotation), and their mean is taken. With no edge found it is 0 and
+points, are each tan(rotation), and their mean is taken, each weighted by the inverse square of its
+slope's standard error (a long straight edge counts more than a short one with rods lying on it). With no edge found it is 0 and
 reported as not found (:attr:`Cell.rotation_source` ``"none"``); a rotation given by the caller
 overrides it. If the cell leans, the photo is turned level by that angle and the edges are
 measured again there.
@@ -97,6 +98,8 @@ MIN_EDGE_POINTS = 4
 """An edge is a line through at least this many strips' points: three rod edges fall in line by chance too often."""
 MAX_GIVEN_ROTATION_DEG = 45.0
 """A camera rotation given by the caller is at most this: beyond it the walls and the floor swap roles."""
+EDGE_NOISE_PX = 0.1
+"""Least spread of a band's edge points about their line: sub-pixel edges are not surer than this."""
 MIN_ROTATION_DEG = 0.02
 """A smaller tilt is not turned out before the edges are measured (it moves them < 0.2 px per 600 px)."""
 MASK_BLOCK_ROWS = 64
@@ -453,8 +456,8 @@ def _cell_edges(image, seen=None, known=None, level=False):
     has corners it did not see); ``known`` (a ``found`` dict, optional) the edges found before
     it was turned; ``level`` whether it is turned level by their tilt (see :func:`_straight_edge`).
     Returns the left wall x, the right wall x, the floor y (pixels; an image
-    edge where none is found), the ``found`` dict, and the tilt in degrees of each edge found
-    whose strips give three points or more (a list).
+    edge where none is found), the ``found`` dict, and for each edge found whose strips give
+    three points or more its tilt in degrees and the standard error of its slope (a list of pairs).
     """
     rows, cols = image.shape
     known = {"left_wall": False, "right_wall": False, "floor": False} if known is None else known
@@ -479,28 +482,44 @@ def _cell_edges(image, seen=None, known=None, level=False):
     left_points, right_points = _strip_edges(image, 0, 0, floor - 1, wall_strip_px, seen) if any(found.values()) else ([], [])
     # a wall x = x0 + s y and the floor y = y0 + f x of a cell turned by rho have s = -f = tan(rho)
     edges = ((left_line, left_points, 1.0), (right_line, right_points, 1.0), (floor_line, floor_points, -1.0))
-    tilts_deg = []
+    tilts = []
     for line, points, sign in edges:
         kept = [] if line is None else line.near(points)
         if len(kept) >= 3:
-            tilts_deg.append(float(np.rad2deg(np.arctan(sign * _fit_slope(kept)))))
-    return left, right, floor, found, tilts_deg
+            slope, slope_se = _fit_slope(kept)
+            tilts.append((float(np.rad2deg(np.arctan(sign * slope))), slope_se))
+    return left, right, floor, found, tilts
 
 
 def _fit_slope(points):
-    """Slope of a least-squares line through (along, position) points, without the outliers.
+    """Slope of a least-squares line through (along, position) points, without the outliers, and
+    its standard error.
 
     The points are first fitted robustly (the median of the slopes between pairs of points); an
     outlier (a rod against a wall widens the band in its strip) then lies farther from that line
     than 3 robust standard deviations (1.4826 median absolute residuals) and than
-    :data:`FIT_TOLERANCE_PX`, and the least-squares line is fitted to the others.
+    :data:`FIT_TOLERANCE_PX`, and the least-squares line is fitted to the others. The standard
+    error is the residuals' spread (at least :data:`EDGE_NOISE_PX`) over the points' spread along
+    the edge: a long edge tells the tilt better than a short one.
     """
     along, position = np.asarray(points, dtype=float).T
     residual, median_slope = _robust_residuals(points)
     keep = residual <= max(FIT_TOLERANCE_PX, 3.0 * 1.4826 * float(np.median(residual)))
     if keep.sum() < 3:
-        return median_slope
-    return float(np.polyfit(along[keep], position[keep], 1)[0])
+        keep = np.ones_like(keep)
+        slope = median_slope
+        spread_px = 1.4826 * float(np.median(residual))
+    else:
+        slope, intercept = np.polyfit(along[keep], position[keep], 1)
+        spread_px = float(np.std(position[keep] - intercept - slope * along[keep], ddof=2)) if keep.sum() > 2 else 0.0
+    lever_px = float(np.sqrt(np.sum((along[keep] - along[keep].mean()) ** 2)))
+    return float(slope), max(spread_px, EDGE_NOISE_PX) / max(lever_px, 1.0)
+
+
+def _mean_tilt_deg(tilts):
+    """The inverse-variance weighted mean of (tilt in degrees, standard error of its slope) pairs."""
+    tilt_deg, slope_se = np.asarray(tilts, dtype=float).reshape(-1, 2).T
+    return float(np.average(tilt_deg, weights=slope_se ** -2.0))
 
 
 def find_cell(image, rotation_deg=None, polarity="auto"):
@@ -575,10 +594,10 @@ def _find_cell_with_bands(bands, rotation_deg, polarity):
     import cv2
 
     rows, cols = bands.shape
-    left, right, floor, found, tilts_deg = _cell_edges(bands)
+    left, right, floor, found, tilts = _cell_edges(bands)
     if rotation_deg is None:
-        source = "walls" if tilts_deg else "none"
-        rotation_deg = float(np.mean(tilts_deg)) if tilts_deg else 0.0
+        source = "walls" if tilts else "none"
+        rotation_deg = _mean_tilt_deg(tilts) if tilts else 0.0
     else:
         source, rotation_deg = "given", float(rotation_deg)
     origin = (left, floor)
@@ -587,10 +606,10 @@ def _find_cell_with_bands(bands, rotation_deg, polarity):
         to_level = cv2.getRotationMatrix2D(((cols - 1) / 2.0, (rows - 1) / 2.0), -rotation_deg, 1.0)
         level = cv2.warpAffine(bands, to_level, (cols, rows), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
         seen = cv2.warpAffine(np.ones_like(bands), to_level, (cols, rows), flags=cv2.INTER_LINEAR) > 0.999
-        left, right, floor, found, residual_deg = _cell_edges(level, seen, found, level=source == "walls")
+        left, right, floor, found, residuals = _cell_edges(level, seen, found, level=source == "walls")
         origin = cv2.invertAffineTransform(to_level) @ np.array([left, floor, 1.0])
         if source == "walls":
-            rotation_deg += float(np.mean(residual_deg)) if residual_deg else 0.0
+            rotation_deg += _mean_tilt_deg(residuals) if residuals else 0.0
     if source == "walls" and not any(found.values()):  # the level photo shows no edge after all
         return _window_cell(rows, cols)
     return Cell(
