@@ -269,3 +269,28 @@ def test_a_long_wall_outweighs_a_short_floor_with_rods_lying_on_it(rotation_deg,
     cell = find_cell(_narrow_photo(rotation_deg, seed))
     assert cell.found["right_wall"] and cell.rotation_found
     assert cell.rotation_deg == pytest.approx(rotation_deg, abs=0.1)
+
+
+def _walls_with_rods_against_them(rotation_deg, seed):
+    """A backlit photo of a cell's walls and floor with opaque rods as dark as the walls lying end
+    to end against each wall (a rod's width into the cell) along a quarter to a third of its
+    height, turned by ``rotation_deg``."""
+    rng = np.random.default_rng(seed)
+    pad, wall_px = 80, int(WALL_D * D_PX)
+    scene = np.full((ROWS + 2 * pad, COLS + 2 * pad), 0.8, np.float32)
+    scene[:, : pad + wall_px] = scene[:, pad + COLS - wall_px :] = scene[pad + ROWS - wall_px :] = 0.25
+    for inner, side in ((pad + wall_px, 1), (pad + COLS - wall_px, -1)):  # rods end to end, 4-8 L along each wall
+        top = pad + int(rng.uniform(0.1, 0.3) * ROWS)
+        scene[top : top + int(rng.uniform(0.25, 0.35) * ROWS), min(inner, inner + side * D_PX) : max(inner, inner + side * D_PX)] = 0.25
+    turn = cv2.getRotationMatrix2D(((scene.shape[1] - 1) / 2, (scene.shape[0] - 1) / 2), rotation_deg, 1.0)
+    scene = cv2.warpAffine(scene, turn, scene.shape[::-1], flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    photo = cv2.GaussianBlur(scene[pad : pad + ROWS, pad : pad + COLS], (0, 0), 0.3 * D_PX)
+    return np.clip(photo + rng.normal(0, 0.02, photo.shape).astype(np.float32), 0, 1)
+
+
+@pytest.mark.parametrize("rotation_deg", [0.0, 1.5, -3.0])
+@pytest.mark.parametrize("seed", [0, 1])
+def test_walls_are_found_where_rods_as_dark_as_they_lie_against_them(rotation_deg, seed):
+    cell = find_cell(_walls_with_rods_against_them(rotation_deg, seed))
+    assert cell.found == {"left_wall": True, "right_wall": True, "floor": True}
+    assert cell.rotation_deg == pytest.approx(rotation_deg, abs=0.1)

@@ -23,9 +23,10 @@ is found, or not, on its own, when the edge points of its strips lie on one line
   :data:`EDGE_TOLERANCE_PX`, points that span at least :data:`MIN_SPAN_FRACTION` of that
   stretch: a wall crosses the whole photo (or leaves it at a side when the camera is turned),
   where a rod of L = 60 D spans 300 px at 5 px/D, half of a 600 px side;
-- holds a point in at least :data:`MIN_COVER_FRACTION` of the strips along that span, and in
-  :data:`MIN_EDGE_POINTS` strips at least: a wall is dark all along, aligned rods line up only
-  piecewise.
+- is dark just outside its line in at least :data:`MIN_COVER_FRACTION` of the strips along that
+  span (where a rod lies against the band, its edge is hidden but the band is there), and holds
+  an edge point in :data:`MIN_EDGE_POINTS` strips at least: a wall is dark all along, aligned
+  rods line up only piecewise.
 
 No criterion is in D: the cell is found before the rods are measured. Bright bands (a
 front-lit photo) are looked for too when the dark ones do not show all three edges, and kept
@@ -89,7 +90,7 @@ MIN_VISIBLE_FRACTION = 0.5
 MIN_SPAN_FRACTION = 0.7
 """A band's points span this fraction of the stretch where its line lies inside the photo: much longer than rods."""
 MIN_COVER_FRACTION = 0.9
-"""Of the strips along that span, this fraction holds a point: a wall is dark all along, aligned rods only piecewise."""
+"""Of the strips along that span, this fraction is dark just outside the line: a wall is dark all along, aligned rods only piecewise."""
 FIT_TOLERANCE_PX = 1.0
 """An edge point this close to the fitted line is never an outlier: sub-pixel edges on a level photo."""
 MAX_LEVEL_TILT_DEG = 1.0
@@ -266,16 +267,18 @@ def _upper_percentile(values, percent, axis):
     return below + step * fraction if fraction < 0.5 else above - step * (1 - fraction)
 
 
-def _dark_runs(profile):
-    """Runs of a profile below half way between its dark and bright levels.
-
-    Returns a list of (first, last) index pairs (inclusive); none when the darkest value is not
-    at least :data:`MIN_BAND_CONTRAST` below the bright level (the median).
-    """
+def _dark_mask(profile):
+    """Where a profile lies below half way between its dark and bright levels (the median); all
+    False when the darkest value is not at least :data:`MIN_BAND_CONTRAST` below the bright level."""
     bright, dark = float(np.median(profile)), float(profile.min())
     if bright <= 0 or bright - dark < MIN_BAND_CONTRAST * bright:
-        return []
-    below = np.concatenate([[False], profile < 0.5 * (bright + dark), [False]])
+        return np.zeros(profile.shape, bool)
+    return profile < 0.5 * (bright + dark)
+
+
+def _dark_runs(profile):
+    """Runs of a profile's :func:`_dark_mask`: a list of (first, last) index pairs (inclusive)."""
+    below = np.concatenate([[False], _dark_mask(profile), [False]])
     starts = np.flatnonzero(~below[:-1] & below[1:])
     ends = np.flatnonzero(below[:-1] & ~below[1:]) - 1
     return list(zip(starts.tolist(), ends.tolist()))
@@ -347,16 +350,19 @@ def _strip_edges(image, axis, first, last, strip_px, seen=None):
     last-side band); for ``axis=1`` the strips are bands of columns and the edge is the floor's
     (last side). The edges are taken at :data:`STRIP_EDGE_LEVEL`. ``seen`` (boolean image, optional) marks the pixels the camera saw: an edge
     with unseen pixels within :data:`EDGE_TOLERANCE_PX` of it in its strip is dropped.
+    Also returns each strip's centre and :func:`_dark_mask` of its profile (a list of pairs).
     """
-    first_points, last_points = [], []
+    first_points, last_points, strips = [], [], []
     for start in range(int(first), int(last) + 1 - strip_px // 2, strip_px):
         stop = min(start + strip_px, int(last) + 1)
         block = image[start:stop] if axis == 0 else image[:, start:stop]
         centre = 0.5 * (start + stop - 1)
-        for edge, points in zip(_band_edges(_profile(block, axis), STRIP_EDGE_LEVEL), (first_points, last_points)):
+        profile = _profile(block, axis)
+        strips.append((centre, _dark_mask(profile)))
+        for edge, points in zip(_band_edges(profile, STRIP_EDGE_LEVEL), (first_points, last_points)):
             if edge is not None and (seen is None or _all_seen(seen, axis, start, stop, edge)):
                 points.append((centre, edge))
-    return first_points, last_points
+    return first_points, last_points, strips
 
 
 def _all_seen(seen, axis, start, stop, edge):
@@ -383,7 +389,7 @@ class _Line:
         return float(np.median(self.points[:, 1]))
 
 
-def _straight_edge(points, along_px, across_px, strip_px, known=False, level=False):
+def _straight_edge(points, along_px, across_px, strip_px, known=False, level=False, strips=(), outward=0):
     """The line that the edge points of a band's strips make, or None where they make none.
 
     ``points`` are (along, position) pairs from strips over ``along_px`` = (first, last) pixel
@@ -391,8 +397,10 @@ def _straight_edge(points, along_px, across_px, strip_px, known=False, level=Fal
     most points lie near (within :data:`EDGE_TOLERANCE_PX`, leaning at most
     :data:`MAX_ROTATION_DEG`) is fitted again to those points; it is an edge when it lies inside
     the photo along :data:`MIN_VISIBLE_FRACTION` of the side at least, its points span
-    :data:`MIN_SPAN_FRACTION` of that stretch and fill :data:`MIN_COVER_FRACTION` of the strips
-    along their span (see the module notes). An
+    :data:`MIN_SPAN_FRACTION` of that stretch and :data:`MIN_COVER_FRACTION` of the strips along
+    their span are dark just outside the line (by ``outward`` x :data:`EDGE_TOLERANCE_PX`, in
+    ``strips`` from :func:`_strip_edges`): a rod lying against a wall hides its edge in a strip,
+    but the band is there (see the module notes). An
     edge ``known`` to be there (found before the photo was turned level, which leaves strips
     unseen) needs three points on the line only. On a ``level`` photo (turned level by the
     edges' tilt) the line must lean by :data:`MAX_LEVEL_TILT_DEG` at most.
@@ -422,9 +430,25 @@ def _straight_edge(points, along_px, across_px, strip_px, known=False, level=Fal
         visible_px = int(inside.sum())
         span_px = kept[:, 0].max() - kept[:, 0].min() + strip_px
         if visible_px < MIN_VISIBLE_FRACTION * along.size or span_px < MIN_SPAN_FRACTION * visible_px \
-                or len(kept) < MIN_COVER_FRACTION * span_px / strip_px:
+                or _covered_strips(_Line(line.slope, line.intercept, kept), points, strips, outward) \
+                < MIN_COVER_FRACTION * span_px / strip_px:
             return None
     return _Line(line.slope, line.intercept, kept)
+
+
+def _covered_strips(line, points, strips, outward):
+    """How many strips between the first and last of the line's points show the band reaching
+    the line: dark just outside it, with the strip's edge on it or farther in (a rod against the
+    band); at least as many as hold a point on the line."""
+    first, last = line.points[:, 0].min(), line.points[:, 0].max()
+    edge_at = dict(map(tuple, points))
+    covered = 0
+    for centre, mask in strips:
+        if first <= centre <= last and centre in edge_at:
+            at_line = line.intercept + line.slope * centre
+            probe = int(np.clip(round(at_line + outward * EDGE_TOLERANCE_PX), 0, mask.size - 1))
+            covered += bool(mask[probe]) and outward * (edge_at[centre] - at_line) <= EDGE_TOLERANCE_PX
+    return max(covered, len(line.points))
 
 
 def _robust_residuals(points):
@@ -462,9 +486,9 @@ def _cell_edges(image, seen=None, known=None, level=False):
     rows, cols = image.shape
     known = {"left_wall": False, "right_wall": False, "floor": False} if known is None else known
     wall_strip_px = _strip_px(rows)
-    left_line, right_line = (_straight_edge(points, (0, rows - 1), cols, wall_strip_px, known[name], level)
-                             for points, name in
-                             zip(_strip_edges(image, 0, 0, rows - 1, wall_strip_px, seen), ("left_wall", "right_wall")))
+    left_points, right_points, wall_strips = _strip_edges(image, 0, 0, rows - 1, wall_strip_px, seen)
+    left_line, right_line = (_straight_edge(points, (0, rows - 1), cols, wall_strip_px, known[name], level, wall_strips, outward)
+                             for points, name, outward in ((left_points, "left_wall", -1), (right_points, "right_wall", 1)))
     profile_left, profile_right = _band_edges(_profile(image, 0))
     left = _edge_at(profile_left, left_line, -0.5)
     right = _edge_at(profile_right, right_line, cols - 0.5)
@@ -473,13 +497,14 @@ def _cell_edges(image, seen=None, known=None, level=False):
         left, right = -0.5, cols - 0.5
     first_col, last_col = int(np.ceil(left)), int(np.floor(right))
     floor_strip_px = _strip_px(last_col - first_col + 1)
-    _, floor_points = _strip_edges(image, 1, first_col, last_col, floor_strip_px, seen)
-    floor_line = _straight_edge(floor_points, (first_col, last_col), rows, floor_strip_px, known["floor"], level)
+    _, floor_points, floor_strips = _strip_edges(image, 1, first_col, last_col, floor_strip_px, seen)
+    floor_line = _straight_edge(floor_points, (first_col, last_col), rows, floor_strip_px, known["floor"], level,
+                                floor_strips, 1)
     _, profile_floor = _band_edges(_profile(image[:, first_col : last_col + 1], 1))
     floor = _edge_at(profile_floor, floor_line, rows - 0.5)
     found = {"left_wall": left_line is not None, "right_wall": right_line is not None, "floor": floor_line is not None}
     # the walls' tilt from strips that stop at the floor (below it the wall bands merge with its band)
-    left_points, right_points = _strip_edges(image, 0, 0, floor - 1, wall_strip_px, seen) if any(found.values()) else ([], [])
+    left_points, right_points, _ = _strip_edges(image, 0, 0, floor - 1, wall_strip_px, seen) if any(found.values()) else ([], [], [])
     # a wall x = x0 + s y and the floor y = y0 + f x of a cell turned by rho have s = -f = tan(rho)
     edges = ((left_line, left_points, 1.0), (right_line, right_points, 1.0), (floor_line, floor_points, -1.0))
     tilts = []
