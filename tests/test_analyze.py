@@ -157,6 +157,20 @@ def test_overlay_draws_each_rod_in_its_angle_colour_along_its_axis():
     np.testing.assert_array_equal(angle_colours_bgr([-89.9])[0], angle_colours_bgr([90.0])[0])
 
 
+def test_overlay_draws_the_walls_and_floor_found_and_no_side_that_was_not_seen():
+    from rodvision.detection.pile_region import Cell
+
+    image = np.full((60, 100), 0.8)
+    rods = pd.DataFrame(columns=["x_px", "y_px", "angle_deg", "length_px", "diameter_px"], dtype=float)
+    found = {"left_wall": True, "right_wall": False, "floor": True}
+    cell = Cell(origin_x_px=10.5, origin_y_px=50.5, width_px=89.0, rotation_deg=0.0, shape_px=(60, 100),
+                found=found, rotation_source="walls", polarity="dark")
+    canvas = draw_overlay(image, rods, cell).astype(int)
+    dimmed = round(0.8 * 255 * 0.6)
+    assert (canvas[30, 10] > dimmed + 50).all() and (canvas[50, 60] > dimmed + 50).all()  # left wall, floor
+    assert (canvas[30, 99] == dimmed).all()  # the right side, not seen, is the photo's edge: not drawn
+
+
 # --------------------------------------------------------------------------- analyze, end to end
 
 

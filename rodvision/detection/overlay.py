@@ -63,7 +63,7 @@ def draw_overlay(image, rods, cell=None):
     rods : pandas.DataFrame
         Rods with ``x_px``, ``y_px``, ``angle_deg``, ``length_px``, ``diameter_px``.
     cell : rodvision.detection.pile_region.Cell, optional
-        If given, its wall and floor edges are drawn.
+        If given, the walls and the floor it found are drawn (white lines); sides it did not see are not.
 
     Returns
     -------
@@ -77,7 +77,9 @@ def draw_overlay(image, rods, cell=None):
     shift = 4  # sub-pixel drawing: coordinates in 1/16 pixel
     scale = 1 << shift
     if cell is not None:
-        for start, end in cell.edges_px():
+        for (start, end), name in zip(cell.edges_px(), ("left_wall", "right_wall", "floor")):
+            if not cell.found[name]:  # a side not seen in the photo is not drawn
+                continue
             p0 = tuple(int(round(v * scale)) for v in start)
             p1 = tuple(int(round(v * scale)) for v in end)
             cv2.line(canvas, p0, p1, (255, 255, 255), 1, cv2.LINE_AA, shift)
