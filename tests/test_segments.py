@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from rodvision.detection.segments import (_group_medians, _half_angle, _neighbours, _select, _spread_about_lines,
+from rodvision.detection.segments import (_group_medians, _half_angle, _neighbours, _spread_about_lines,
                                 _strongest_first, _weighted_moments)
 
 
@@ -81,16 +81,6 @@ def test_moments_and_spread_about_lines_are_their_numpy_sums():
 def test_weighted_moments_want_labels_in_range():
     with pytest.raises(ValueError, match="out of range"):
         _weighted_moments(np.array([0, 3]), np.ones(2), np.zeros(2), np.zeros(2), 3)
-
-
-def test_select_is_the_kth_smallest():
-    rng = np.random.default_rng(7)
-    for size in (1, 2, 5, 64, 301):
-        values = rng.integers(0, 10, size).astype(float)
-        for k in (0, size // 2, size - 1):
-            shuffled = rng.permutation(values)
-            assert _select(shuffled, k) == np.sort(values)[k]
-            assert shuffled[k:].min() == shuffled[k] and np.array_equal(np.sort(shuffled), np.sort(values))
 
 
 def test_neighbours_are_the_points_of_each_window_row_by_row():

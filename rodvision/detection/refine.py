@@ -19,6 +19,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from rodvision.detection.order_stats import median_in_place, percentile_in_place
 from rodvision.detection.ridges import sample_bilinear
 from rodvision.detection.segments import _angle_as_seen_deg, bucket_order, fit_lines, line_geometry
 
@@ -112,11 +113,17 @@ def _cells_of(px, py, cell_px):
     """Grid cell of each point (cells ``cell_px`` wide) as a key, ordered row by row with a free
     column each side; the points' order by key, each key's first place in that order, and the
     grid's width in cells."""
-    cx = np.floor((px - px.min()) / cell_px).astype(np.int64)
-    cy = np.floor((py - py.min()) / cell_px).astype(np.int64)
-    width = cx.max() + 3
-    key = cy * width + cx + 1
-    order, start = bucket_order(key, (cy.max() + 2) * width + 1)  # stable: each cell's points keep their order
+    x_min, y_min = px.min(), py.min()
+    cx, cy = np.empty(px.size, np.int64), np.empty(px.size, np.int64)
+    width, height = 3, 2
+    for k in range(px.size):
+        cx[k] = np.floor((px[k] - x_min) / cell_px)
+        cy[k] = np.floor((py[k] - y_min) / cell_px)
+        width, height = max(width, cx[k] + 3), max(height, cy[k] + 2)
+    key = np.empty(px.size, np.int64)
+    for k in range(px.size):
+        key[k] = cy[k] * width + cx[k] + 1
+    order, start = bucket_order(key, height * width + 1)  # stable: each cell's points keep their order
     return key, order, start[:-1], width
 
 
@@ -248,7 +255,7 @@ def _cut_runs(profile, first_sample, stop_sample, inner_first, inner_stop, run_p
         lo, hi = first_sample[c], stop_sample[c]
         if inner_stop[c] <= inner_first[c]:
             continue
-        plateau = np.percentile(profile[inner_first[c]:inner_stop[c]], 75.0)
+        plateau = percentile_in_place(profile[inner_first[c]:inner_stop[c]].copy(), 75.0)
         if plateau <= 0.0:
             continue
         level = 0.5 * plateau
@@ -314,7 +321,7 @@ def _run_medians(values, a, b):
     """Median of ``values[a[k]:b[k]]`` for each run ``k``."""
     out = np.empty(a.size)
     for k in range(a.size):
-        out[k] = np.median(values[a[k]:b[k]])
+        out[k] = median_in_place(values[a[k]:b[k]].copy())
     return out
 
 
@@ -349,13 +356,23 @@ def _point_runs(chain, along, run_chain, s_first, s_last, n_chains):
     none), and the number of points of each run. The runs are in order of ``run_chain``, and of
     position along each chain (as :func:`_cut_runs` gives them), and those of one chain do not
     overlap."""
-    first_run = np.searchsorted(run_chain, np.arange(n_chains + 1))
+    first_run = np.zeros(n_chains + 1, np.int64)  # chain c's runs: first_run[c]:first_run[c + 1]
+    for c in run_chain:
+        first_run[c + 1] += 1
+    for c in range(n_chains):
+        first_run[c + 1] += first_run[c]
     point_run = np.full(chain.size, -1, np.int64)
     n_points = np.zeros(run_chain.size, np.int64)
     for k in range(chain.size):
         lo, hi = first_run[chain[k]], first_run[chain[k] + 1]
-        run = lo + np.searchsorted(s_first[lo:hi], along[k], side="right") - 1
-        if run >= lo and along[k] <= s_last[run]:
+        while lo < hi:  # bisect for the chain's last run starting at or before the point
+            middle = (lo + hi) // 2
+            if s_first[middle] <= along[k]:
+                lo = middle + 1
+            else:
+                hi = middle
+        run = lo - 1
+        if run >= first_run[chain[k]] and along[k] <= s_last[run]:
             point_run[k] = run
             n_points[run] += 1
     return point_run, n_points

@@ -11,6 +11,7 @@ import numpy as np
 import pandas as pd
 
 from rodsim.rodtable import normalize_angle_deg
+from rodvision.detection.order_stats import median_in_place
 
 #: Largest direction difference between a point and its segment, degrees.
 DIRECTION_TOL_DEG = 20.0
@@ -39,7 +40,7 @@ def _neighbours(rows, cols, shape, reach_px):
     later = np.empty(n * (2 * reach_px * (reach_px + 1)), np.int32)  # pages never written cost nothing
     later_start = np.zeros(n + 1, np.int64)  # point k's later neighbours: later[later_start[k]:later_start[k + 1]]
     n_earlier = np.zeros(n, np.int64)
-    m = 0
+    m = np.int64(0)  # not the literal 0, for which numba would compile _note_later once more
     for k in range(n):
         for c in range(cols[k] + 1, min(cols[k] + reach_px + 1, width)):  # the rest of its row
             m = _note_later(index[rows[k], c], later, m, n_earlier)
@@ -48,7 +49,8 @@ def _neighbours(rows, cols, shape, reach_px):
                 m = _note_later(index[r, c], later, m, n_earlier)
         later_start[k + 1] = m
     start = np.zeros(n + 1, np.int64)
-    start[1:] = np.cumsum(n_earlier + np.diff(later_start))
+    for k in range(n):
+        start[k + 1] = start[k] + n_earlier[k] + (later_start[k + 1] - later_start[k])
     found = np.empty(start[n], np.int32)
     earlier_placed = start[:-1].copy()
     for k in range(n):
@@ -328,11 +330,8 @@ def _group_medians(label, values, n_labels):
     by_group = values[order]  # the values, group after group
     medians = np.full(n_labels, np.nan)
     for g in range(n_labels):
-        size = start[g + 1] - start[g]
-        if size:
-            group = by_group[start[g]:start[g + 1]]
-            half = size // 2
-            medians[g] = _select(group, half) if size % 2 else (_select(group, half - 1) + group[half:].min()) / 2
+        if start[g + 1] > start[g]:
+            medians[g] = median_in_place(by_group[start[g]:start[g + 1]])
     return medians
 
 
@@ -351,30 +350,6 @@ def bucket_order(key, n_keys):
         order[place[key[i]]] = i
         place[key[i]] += 1
     return order, start
-
-
-@numba.njit(cache=True)
-def _select(values, k):
-    """The ``k``-th smallest of ``values`` (no NaN), by Wirth's selection in place: afterwards it
-    is ``values[k]``, none after it smaller."""
-    low, high = 0, values.size - 1
-    while low < high:
-        pivot = values[k]
-        i, j = low, high
-        while i <= j:
-            while values[i] < pivot:
-                i += 1
-            while pivot < values[j]:
-                j -= 1
-            if i <= j:
-                values[i], values[j] = values[j], values[i]
-                i += 1
-                j -= 1
-        if j < k:
-            low = i
-        if k < i:
-            high = j
-    return values[k]
 
 
 def _angle_as_seen_deg(ux, uy):

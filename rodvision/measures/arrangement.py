@@ -52,7 +52,19 @@ def union_rings(x, y, start):
     later = first < second
     pairs = np.column_stack([first[later], second[later]]).astype(np.int64)
     x, y = _anticlockwise(x, y, start)
-    rings, generic = _traced_rings(x, y, start, pairs, TOLERANCE_D)
+    geometry = _edge_geometry(x, y, start)
+    if geometry[1].size and geometry[1].min() <= TOLERANCE_D:
+        return None  # an edge of no length has no line to measure sides from
+    crossings = _crossings(x, y, start, geometry, pairs, TOLERANCE_D)
+    if not crossings[-1]:
+        return None
+    split_edge = crossings[0].ravel()
+    order = np.lexsort((crossings[1].ravel(), split_edge))  # by edge, then along it
+    first_split = np.searchsorted(split_edge[order], np.arange(x.size + 1))
+    pieces = _boundary_pieces(x, y, start, geometry, pairs, crossings, order, first_split, TOLERANCE_D)
+    if not pieces[-1]:
+        return None
+    rings, generic = _traced_rings(*pieces[:-1], TOLERANCE_D)
     return rings if generic else None
 
 
@@ -63,8 +75,9 @@ def _anticlockwise(x, y, start):
     for p in range(start.size - 1):
         lo, hi = start[p], start[p + 1]
         if signed_area(x, y, lo, hi) < 0.0:
-            x[lo:hi] = x[lo:hi][::-1].copy()
-            y[lo:hi] = y[lo:hi][::-1].copy()
+            for i in range((hi - lo) // 2):  # loops, not slice assignments: cheaper to compile
+                x[lo + i], x[hi - 1 - i] = x[hi - 1 - i], x[lo + i]
+                y[lo + i], y[hi - 1 - i] = y[hi - 1 - i], y[lo + i]
     return x, y
 
 
@@ -137,7 +150,9 @@ def _crossings(x, y, start, geometry, pairs, tol):
     params = np.empty((capacity, 2))
     entering = np.empty((capacity, 2), dtype=np.bool_)
     points = np.empty((capacity, 2))
-    most = np.diff(start).max() if start.size > 1 else 0
+    most = 0
+    for p in range(start.size - 1):
+        most = max(most, start[p + 1] - start[p])
     near_a, near_b = np.empty(most, dtype=np.int64), np.empty(most, dtype=np.int64)
     n = 0
     for k in range(pairs.shape[0]):
@@ -204,14 +219,16 @@ def _neighbour_lists(n_polygons, pairs):
 
 
 @numba.njit(cache=True)
-def _boundary_pieces(x, y, start, geometry, pairs, tol):
+def _boundary_pieces(x, y, start, geometry, pairs, crossings, order, first_split, tol):
     """The edges cut at their crossings into pieces, and which pieces are on the union's boundary.
 
-    Edge e holds pieces ``first_split[e] + e`` to ``first_split[e + 1] + e``, in order along
-    it. How many other polygons cover a piece is counted at each polygon's first vertex and
-    carried round the polygon, one up or down at each crossing (the polygons are convex: an
-    edge crosses into or out of the other polygon there); a piece covered by none is on the
-    boundary.
+    ``crossings`` is what :func:`_crossings` found; ``order`` the ends of the crossings
+    (``crossings[0].ravel()``) by edge, then along it; ``first_split`` where each edge's run
+    starts in ``order``. Edge e holds pieces ``first_split[e] + e`` to ``first_split[e + 1] + e``,
+    in order along it. How many other polygons cover a piece is counted at each polygon's first
+    vertex and carried round the polygon, one up or down at each crossing (the polygons are
+    convex: an edge crosses into or out of the other polygon there); a piece covered by none is
+    on the boundary.
 
     Returns
     -------
@@ -221,13 +238,11 @@ def _boundary_pieces(x, y, start, geometry, pairs, tol):
         False when the arrangement is not generic.
     """
     n_polygons, n_edges = start.size - 1, x.size
-    edges, params, entering, points, ok = _crossings(x, y, start, geometry, pairs, tol)
+    edges, _, entering, points, ok = crossings
     split_edge, crossing_entering = edges.ravel(), entering.ravel()
-    by_param = np.argsort(params.ravel(), kind="mergesort")
-    order = by_param[np.argsort(split_edge[by_param], kind="mergesort")]  # by edge, then along it
     position = np.empty(order.size, dtype=np.int64)  # where each end of a crossing sits in `order`
-    position[order] = np.arange(order.size)
-    first_split = np.searchsorted(split_edge[order], np.arange(n_edges + 1))
+    for rank in range(order.size):
+        position[order[rank]] = rank
     n_pieces = n_edges + order.size
     start_x, start_y = np.empty(n_pieces), np.empty(n_pieces)
     next_piece = np.empty(n_pieces, dtype=np.int64)
@@ -262,17 +277,11 @@ def _boundary_pieces(x, y, start, geometry, pairs, tol):
 
 
 @numba.njit(cache=True)
-def _traced_rings(x, y, start, pairs, tol):
-    """:func:`union_rings` on the anticlockwise polygons' vertex arrays and candidate pairs
-    (every pair, i < j, whose polygons may meet); with it, whether the arrangement is generic
-    (if not, the rings are empty)."""
+def _traced_rings(start_x, start_y, next_piece, on_boundary, tol):
+    """The rings followed through the boundary pieces of :func:`_boundary_pieces`, for
+    :func:`union_rings`; with them, whether the arrangement is generic (if not, the rings are
+    empty)."""
     no_rings = np.empty((0, 2)), np.empty(0, dtype=np.int64), np.empty(0)
-    geometry = _edge_geometry(x, y, start)
-    if geometry[1].size and geometry[1].min() <= tol:
-        return no_rings, False  # an edge of no length has no line to measure sides from
-    start_x, start_y, next_piece, on_boundary, ok = _boundary_pieces(x, y, start, geometry, pairs, tol)
-    if not ok:
-        return no_rings, False
     n_pieces = next_piece.size
     ring_of = np.full(n_pieces, -1, dtype=np.int64)
     vertices = np.empty((n_pieces, 2))

@@ -88,7 +88,7 @@ def _clipped(first_x, first_y, first_start, second_x, second_y, second_start):
     x, y = np.empty(capacity), np.empty(capacity)
     start = np.zeros(n_pairs + 1, dtype=np.int64)
     area = np.zeros(n_pairs)
-    size = 0
+    size = np.int64(0)  # not the literal 0, for which numba would compile signed_area once more
     for k in range(n_pairs):
         lo, hi = first_start[k], first_start[k + 1]
         clip_lo, clip_hi = second_start[k], second_start[k + 1]
@@ -96,7 +96,8 @@ def _clipped(first_x, first_y, first_start, second_x, second_y, second_start):
         px, py = np.empty(room), np.empty(room)
         qx, qy = np.empty(room), np.empty(room)
         n = hi - lo
-        px[:n], py[:n] = first_x[lo:hi], first_y[lo:hi]
+        for v in range(n):  # loops, not slice assignments: cheaper to compile
+            px[v], py[v] = first_x[lo + v], first_y[lo + v]
         sign = 1.0 if signed_area(second_x, second_y, clip_lo, clip_hi) > 0.0 else -1.0
         for v in range(clip_lo, clip_hi):
             if n == 0:
@@ -104,7 +105,8 @@ def _clipped(first_x, first_y, first_start, second_x, second_y, second_start):
             w = v + 1 if v + 1 < clip_hi else clip_lo
             n = _clip_by_line(px, py, n, second_x[v], second_y[v], second_x[w], second_y[w], sign, qx, qy)
             px, qx, py, qy = qx, px, qy, py
-        x[size : size + n], y[size : size + n] = px[:n], py[:n]
+        for v in range(n):
+            x[size + v], y[size + v] = px[v], py[v]
         area[k] = abs(signed_area(x, y, size, size + n)) if n >= 3 else 0.0
         size += n
         start[k + 1] = size

@@ -104,7 +104,7 @@ def _ks_scan(sorted_x, log_x, min_tail):
     n = sorted_x.size
     suffix_log = _suffix_sums(log_x)
     best_k, best_beta, best_d = -1, np.nan, np.inf
-    probe = -1
+    probe = np.int64(-1)  # not the literal -1, for which numba would compile _tail_ks once more
     for stride in (16, 1):
         for k in range((n - min_tail) // stride * stride, -1, -stride):
             if k > 0 and sorted_x[k] == sorted_x[k - 1]:
