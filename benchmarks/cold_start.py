@@ -8,25 +8,32 @@ folder, not the caches beside the package, which are left as they are. The diffe
 the two is the compiling; both include starting Python and importing the packages.
 
 It prints the wall time and the CPU time (user + system of the child process) of each run, and
-their ratios. Wall times depend on the machine's load; the CPU times less so.
+their ratios. Wall times depend on the machine's load; the CPU times less so. Then, from numba's
+``numba:compile`` events in the cold run, the CPU time spent compiling: in all, per module of
+``rodvision`` and ``rodsim``, and per kernel (each with what it compiled for itself: numba's
+own implementations of numpy functions it calls, and the kernels it calls, if no kernel compiled
+them before), the kernels compiled for more than one signature, and how many functions were
+compiled.
 
 Run::
 
-    python benchmarks/cold_start.py [--photo sample_images/alpha12_typical.png]
+    python benchmarks/cold_start.py [--photo sample_images/alpha12_typical.png] [--kernels 15]
 """
 
 import argparse
+import json
 import os
 import resource
 import subprocess
 import sys
 import tempfile
 import time
+from collections import defaultdict
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
 DEFAULT_PHOTO = REPO / "sample_images" / "alpha12_typical.png"
-ANALYZE = "import sys; from rodvision.cli import main; sys.argv[0] = 'rodvision'; main()"
+PROJECT_PACKAGES = ("rodvision", "rodsim")
 
 
 def _children_cpu_s():
@@ -35,8 +42,10 @@ def _children_cpu_s():
     return usage.ru_utime + usage.ru_stime
 
 
-def timed_analyze(photo, out_dir, cache_dir):
+def timed_analyze(photo, out_dir, cache_dir, compile_log):
     """Run ``rodvision analyze`` on ``photo`` in a child process; return (wall s, CPU s).
+
+    The child writes what it compiled to ``compile_log`` (see :func:`_record_compiles`).
 
     Raises
     ------
@@ -44,7 +53,8 @@ def timed_analyze(photo, out_dir, cache_dir):
         The command failed (its stderr is in the message).
     """
     env = {**os.environ, "NUMBA_CACHE_DIR": str(cache_dir)}
-    command = [sys.executable, "-c", ANALYZE, "analyze", str(photo), "--out", str(out_dir), "--no-progress"]
+    command = [sys.executable, str(Path(__file__).resolve()), "--child", str(compile_log),
+               "analyze", str(photo), "--out", str(out_dir), "--no-progress"]
     cpu_before_s = _children_cpu_s()
     start_s = time.perf_counter()
     done = subprocess.run(command, env=env, capture_output=True, text=True)
@@ -54,24 +64,115 @@ def timed_analyze(photo, out_dir, cache_dir):
     return wall_s, _children_cpu_s() - cpu_before_s
 
 
+def _record_compiles(compile_log, argv):
+    """In the child: run ``rodvision`` with ``argv``, writing one JSON record per numba compile
+    to ``compile_log`` at exit: the function, its signature, its depth of nesting, and the CPU
+    seconds of the compile, in all and without the compiles nested in it."""
+    import atexit
+
+    import numba.core.event as event
+
+    records, open_compiles = [], []
+
+    class Recorder(event.Listener):
+        def on_start(self, ev):
+            open_compiles.append([ev.data["dispatcher"].py_func, str(ev.data["args"]), time.process_time(), 0.0])
+
+        def on_end(self, ev):
+            func, signature, start_s, nested_s = open_compiles.pop()
+            total_s = time.process_time() - start_s
+            if open_compiles:
+                open_compiles[-1][3] += total_s
+            records.append({"module": func.__module__, "name": func.__qualname__, "signature": signature,
+                            "depth": len(open_compiles), "total_s": total_s, "own_s": total_s - nested_s})
+
+    event.register("numba:compile", Recorder())
+    atexit.register(lambda: Path(compile_log).write_text(json.dumps(records)))
+    from rodvision.cli import main
+
+    sys.argv = ["rodvision", *argv]
+    main()
+
+
+def _is_project(record):
+    return record["module"].split(".")[0] in PROJECT_PACKAGES
+
+
+def compile_figures(records):
+    """What the cold run compiled, from its records (:func:`_record_compiles`).
+
+    Returns
+    -------
+    dict
+        ``total_s`` (CPU s compiling), ``n_compiled`` (functions and numba implementations
+        compiled), ``n_kernels`` (of them, project kernels), ``per_module`` ({module: CPU s}),
+        ``per_kernel`` ([(module.name, CPU s)], most first), ``repeated`` ({module.name: number
+        of signatures} of the project kernels compiled more than once).
+
+    A compile's CPU time goes to the innermost project kernel whose compile it is part of
+    (numba's implementation of ``np.empty`` to the kernel that calls it), so that the figures
+    add up to ``total_s``.
+    """
+    per_kernel, signatures = defaultdict(float), defaultdict(set)
+    # Records end innermost first: a compile's own time waits for the project kernel around it.
+    waiting = defaultdict(float)  # depth -> CPU s of numba's compiles nested at that depth, not yet placed
+    for record in records:
+        depth, own_s = record["depth"], record["own_s"] + waiting.pop(record["depth"] + 1, 0.0)
+        if _is_project(record):
+            name = f"{record['module']}.{record['name']}"
+            per_kernel[name] += own_s
+            signatures[name].add(record["signature"])
+        else:
+            waiting[depth] += own_s
+    per_kernel["(numba, outside any kernel)"] += sum(waiting.values())
+    per_module = defaultdict(float)
+    for name, seconds in per_kernel.items():
+        per_module[name.rsplit(".", 1)[0]] += seconds
+    return {
+        "total_s": sum(record["total_s"] for record in records if record["depth"] == 0),
+        "n_compiled": len(records),
+        "n_kernels": sum(_is_project(record) for record in records),
+        "per_module": dict(sorted(per_module.items(), key=lambda item: -item[1])),
+        "per_kernel": sorted(per_kernel.items(), key=lambda item: -item[1]),
+        "repeated": {name: len(found) for name, found in signatures.items() if len(found) > 1},
+    }
+
+
 def main(argv=None):
-    """Time the cold and the warm run and print both with their ratios."""
+    """Time the cold and the warm run and print both with their ratios, then the compiling."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--photo", type=Path, default=DEFAULT_PHOTO, help="the photo to analyse")
+    parser.add_argument("--kernels", type=int, default=15, metavar="N", help="how many kernels to list (default: %(default)s)")
     args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory(prefix="rodpiles-cold-") as scratch:
-        cache_dir = Path(scratch) / "numba_cache"
+        scratch = Path(scratch)
+        cache_dir = scratch / "numba_cache"
         cache_dir.mkdir()
-        cold = timed_analyze(args.photo, Path(scratch) / "cold", cache_dir)
+        cold = timed_analyze(args.photo, scratch / "cold", cache_dir, scratch / "cold.json")
         n_cached = sum(1 for path in cache_dir.rglob("*.nbc"))
-        warm = timed_analyze(args.photo, Path(scratch) / "warm", cache_dir)
+        warm = timed_analyze(args.photo, scratch / "warm", cache_dir, scratch / "warm.json")
+        figures = compile_figures(json.loads((scratch / "cold.json").read_text()))
+        n_warm_compiled = len(json.loads((scratch / "warm.json").read_text()))
     print(f"rodvision analyze {args.photo.name}, each in a fresh process ({n_cached} .nbc files cached by the cold run)")
     print(f"{'':24}{'wall s':>10}{'CPU s':>10}")
     print(f"{'cold (empty cache)':24}{cold[0]:10.1f}{cold[1]:10.1f}")
     print(f"{'warm (cache filled)':24}{warm[0]:10.1f}{warm[1]:10.1f}")
     print(f"{'cold / warm':24}{cold[0] / warm[0]:10.2f}{cold[1] / warm[1]:10.2f}")
     print(f"{'cold - warm (compiling)':24}{cold[0] - warm[0]:10.1f}{cold[1] - warm[1]:10.1f}")
+    print(f"\ncold run: {figures['total_s']:.1f} s CPU in numba compiles: {figures['n_compiled']} functions compiled, "
+          f"{figures['n_kernels']} of them kernels of {' and '.join(PROJECT_PACKAGES)}; warm run: {n_warm_compiled} compiled")
+    print("CPU s compiling per module (numba's implementations counted with the kernel that calls them):")
+    for module, seconds in figures["per_module"].items():
+        print(f"  {seconds:6.2f}  {module}")
+    print(f"the {args.kernels} costliest kernels:")
+    for name, seconds in figures["per_kernel"][: args.kernels]:
+        print(f"  {seconds:6.2f}  {name}")
+    repeated = ", ".join(f"{name} ({n})" for name, n in figures["repeated"].items()) or "none"
+    print(f"kernels compiled for several signatures: {repeated}")
 
 
 if __name__ == "__main__":
-    main()
+    if len(sys.argv) > 2 and sys.argv[1] == "--child":
+        _record_compiles(sys.argv[2], sys.argv[3:])
+    else:
+        main()

@@ -35,6 +35,15 @@ def select(values, k):
 
 
 @numba.njit(cache=True)
+def _least(values, first):
+    """The smallest of ``values[first:]`` (not empty)."""
+    least = values[first]
+    for k in range(first + 1, values.size):
+        least = min(least, values[k])
+    return least
+
+
+@numba.njit(cache=True)
 def median_in_place(values):
     """``np.median`` of ``values`` (1-D, no NaN; NaN if empty), reordering them."""
     size = values.size
@@ -43,7 +52,7 @@ def median_in_place(values):
     half = size // 2
     if size % 2:
         return select(values, half)
-    return (select(values, half - 1) + values[half:].min()) / 2
+    return (select(values, half - 1) + _least(values, half)) / 2
 
 
 @numba.njit(cache=True)
@@ -56,5 +65,5 @@ def percentile_in_place(values, q):
     below = int(np.floor(rank)) - 1
     fraction = rank - np.floor(rank)
     lower = select(values, below)
-    upper = values[below + 1:].min()
+    upper = _least(values, below + 1)
     return lower * (1 - fraction) + upper * fraction

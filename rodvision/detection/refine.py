@@ -113,7 +113,9 @@ def _cells_of(px, py, cell_px):
     """Grid cell of each point (cells ``cell_px`` wide) as a key, ordered row by row with a free
     column each side; the points' order by key, each key's first place in that order, and the
     grid's width in cells."""
-    x_min, y_min = px.min(), py.min()
+    x_min, y_min = np.inf, np.inf
+    for k in range(px.size):
+        x_min, y_min = min(x_min, px[k]), min(y_min, py[k])
     cx, cy = np.empty(px.size, np.int64), np.empty(px.size, np.int64)
     width, height = 3, 2
     for k in range(px.size):
@@ -139,7 +141,8 @@ def _linked_pair_keys(x, y, ux, uy, half, reach_px, cos_tol, offset_tol_px, gap_
     key, order, first, width = _cells_of(px, py, reach_px * (1.0 + 1e-9))
     px, py, segment = px[order], py[order], order % n
     reach2 = reach_px * reach_px
-    keys = []
+    keys = np.empty(2 * n + 16, np.int64)  # doubled when full (an array: a list costs more to compile)
+    n_keys = 0
     for p in range(2 * n):
         # Each pair of ends once: the rest of this cell and the next, and the three cells of the next row.
         cell = key[order[p]]
@@ -150,8 +153,14 @@ def _linked_pair_keys(x, y, ux, uy, half, reach_px, cos_tol, offset_tol_px, gap_
                 a, b = min(segment[p], segment[q]), max(segment[p], segment[q])
                 aligned, lateral, gap = _pair_geometry(x, y, ux, uy, half, a, b, cos_tol)
                 if _is_link(aligned, lateral, gap, offset_tol_px, gap_max_px, overlap_max_px):
-                    keys.append(a * n + b)
-    return np.array(keys, dtype=np.int64)
+                    if n_keys == keys.size:
+                        grown = np.empty(2 * keys.size, np.int64)
+                        for k in range(n_keys):
+                            grown[k] = keys[k]
+                        keys = grown
+                    keys[n_keys] = a * n + b
+                    n_keys += 1
+    return keys[:n_keys]
 
 
 @numba.njit(cache=True)

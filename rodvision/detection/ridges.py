@@ -456,7 +456,9 @@ def _in_groups_reaching(rows, cols, member, reaches):
     union-find over the points, each joined to its member neighbours to the left and in the row
     above."""
     n = rows.size
-    parent = np.arange(n)
+    parent = np.empty(n, np.int64)
+    for k in range(n):
+        parent[k] = k
     above_start, above_end, row_start, p = 0, 0, 0, 0
     for k in range(n):
         if k == 0 or rows[k] != rows[k - 1]:

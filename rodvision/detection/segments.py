@@ -79,14 +79,16 @@ def _grow_regions(rows, cols, x_px, y_px, dir_x, dir_y, order, shape, reach_px, 
     ``dir_x``, ``dir_y``: the unit direction of each point's line (either sign)."""
     start, found = _neighbours(rows, cols, shape, reach_px)
     n = rows.size
-    label = -np.ones(n, np.int64)
+    label = np.full(n, -1, np.int64)
     queue = np.empty(n, np.int64)
     n_labels = 0
     cos_tol = np.cos(tol_rad)
     # Each point's direction vector at twice its angle, computed once (a point is looked at by
     # all its neighbours); the same for either sign of the direction.
-    double_x = dir_x * dir_x - dir_y * dir_y
-    double_y = 2.0 * dir_x * dir_y
+    double_x, double_y = np.empty(n), np.empty(n)
+    for k in range(n):
+        double_x[k] = dir_x[k] * dir_x[k] - dir_y[k] * dir_y[k]
+        double_y[k] = 2.0 * dir_x[k] * dir_y[k]
     for seed in order:
         if label[seed] >= 0:
             continue
@@ -343,7 +345,8 @@ def bucket_order(key, n_keys):
     start = np.zeros(n_keys + 1, np.int64)
     for k in key:
         start[k + 1] += 1
-    start = np.cumsum(start)
+    for k in range(n_keys):  # a loop, not np.cumsum: cheaper to compile
+        start[k + 1] += start[k]
     order = np.empty(key.size, np.int64)
     place = start[:-1].copy()
     for i in range(key.size):

@@ -91,15 +91,17 @@ def _edge_geometry(x, y, start):
     edge_box = np.empty((4, n_edges))
     polygon_box = np.empty((4, start.size - 1))
     for p in range(start.size - 1):
+        polygon_box[0, p] = polygon_box[2, p] = np.inf
+        polygon_box[1, p] = polygon_box[3, p] = -np.inf
         for v in range(start[p], start[p + 1]):
             w = v + 1 if v + 1 < start[p + 1] else start[p]
             end[v] = w
             length[v] = np.hypot(x[w] - x[v], y[w] - y[v])
             edge_box[0, v], edge_box[1, v] = min(x[v], x[w]), max(x[v], x[w])
             edge_box[2, v], edge_box[3, v] = min(y[v], y[w]), max(y[v], y[w])
-        for row in range(4):
-            polygon_box[row, p] = (edge_box[row, start[p] : start[p + 1]].min() if row % 2 == 0
-                                   else edge_box[row, start[p] : start[p + 1]].max())
+            for row in range(4):
+                polygon_box[row, p] = (min(polygon_box[row, p], edge_box[row, v]) if row % 2 == 0
+                                       else max(polygon_box[row, p], edge_box[row, v]))
     return end, length, edge_box, polygon_box
 
 
@@ -208,7 +210,8 @@ def _neighbour_lists(n_polygons, pairs):
     for k in range(pairs.shape[0]):
         offsets[pairs[k, 0] + 1] += 1
         offsets[pairs[k, 1] + 1] += 1
-    offsets = np.cumsum(offsets)
+    for p in range(n_polygons):  # a loop, not np.cumsum: cheaper to compile
+        offsets[p + 1] += offsets[p]
     neighbours = np.empty(2 * pairs.shape[0], dtype=np.int64)
     filled = offsets[:-1].copy()
     for k in range(pairs.shape[0]):
