@@ -124,7 +124,8 @@ def compile_figures(records):
             signatures[name].add(record["signature"])
         else:
             waiting[depth] += own_s
-    per_kernel["(numba, outside any kernel)"] += sum(waiting.values())
+    if any(waiting.values()):
+        per_kernel["(numba, outside any kernel)"] += sum(waiting.values())
     per_module = defaultdict(float)
     for name, seconds in per_kernel.items():
         per_module[name.rsplit(".", 1)[0]] += seconds
