@@ -6,7 +6,7 @@ import pytest
 from artificial import draw_photo, random_rods
 from rodsim.errors import InputError
 from rodvision.detection import detect_rods, detection_scores
-from rodvision.detection.look import learn_look
+from rodvision.detection.look import MAX_POLARITY_BLOCKS, POLARITY_BLOCK_PX, is_front_lit, learn_look
 
 
 def _photo(px_per_d, seed=21, n_rods=50, bundle_max=2, **look):
@@ -50,6 +50,18 @@ def test_opaque_rods_are_silhouettes_lit_from_either_side(px_per_d, front_lit):
     assert look.front_lit == front_lit
     assert look.kind == "silhouette"
     assert look.body_level < 0.25
+
+
+@pytest.mark.parametrize("front_lit", [False, True])
+def test_the_polarity_of_a_large_photo_is_judged_on_a_sample_of_it(front_lit):
+    # The photo tiled 4 x 4 holds 320 blocks, more than is_front_lit judges: the same answer.
+    image, _ = _photo(5.0, line_peak=0.0, body=0.15, blur_d=0.1, front_lit=front_lit)
+    big = np.tile(image, (4, 4))
+    assert (big.shape[0] // POLARITY_BLOCK_PX) * (big.shape[1] // POLARITY_BLOCK_PX) > MAX_POLARITY_BLOCKS
+    assert is_front_lit(image) == is_front_lit(big) == front_lit
+    inner = np.zeros(big.shape, bool)
+    inner[100:-100, 100:-100] = True
+    assert is_front_lit(big, inner) == front_lit
 
 
 @pytest.mark.parametrize("image", [np.full((200, 200), 128, np.uint8),

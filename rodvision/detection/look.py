@@ -30,6 +30,12 @@ AUTO = "auto"
 #: The photo is judged for polarity in square blocks this many pixels wide (a few rods each,
 #: so that most hold background).
 POLARITY_BLOCK_PX = 48
+#: At most this many blocks are judged, spread over the photo: plenty for the medians and means
+#: over blocks, and the cost does not grow with the photo.
+MAX_POLARITY_BLOCKS = 160
+#: The reach of OpenCV's Gaussian kernel of sigma 1 on float images (9 taps): a block blurred with
+#: this margin about it is as the whole photo blurred.
+SMOOTHING_REACH_PX = 4
 #: A level counts as darker or lighter than a block's most common level beyond this many
 #: pixel-noise units (of the photo smoothed over a pixel), or ``POLARITY_MIN_STEP`` of it.
 POLARITY_NOISE_UNITS = 4.0
@@ -153,48 +159,72 @@ def check_look(look):
 def is_front_lit(image, mask=None):
     """Whether the rods are lighter than the background (see ``FRONT_DARK_FRACTION``).
 
-    Per block of ``POLARITY_BLOCK_PX``: the most common level of the photo smoothed over a
-    pixel, and the fractions of pixels darker and lighter than it by a few noise units.
+    Per block of ``POLARITY_BLOCK_PX`` (at most ``MAX_POLARITY_BLOCKS`` of them, spread over the
+    photo or the mask, :func:`_polarity_blocks`): the most common level of the photo smoothed over
+    a pixel, and the fractions of pixels darker and lighter than it by a few noise units.
     """
     image = np.asarray(image, dtype=np.float32)
-    smoothed = cv2.GaussianBlur(image, (0, 0), 1.0)
-    level = float(np.median(image)) or 1.0
-    step = max(POLARITY_NOISE_UNITS * ridges.noise_sigma(image / level) / (2.0 * np.sqrt(np.pi)), POLARITY_MIN_STEP)
     block = int(min(POLARITY_BLOCK_PX, *image.shape))
-    rows, cols = image.shape[0] // block, image.shape[1] // block
-    # Every block as a row of its pixels (row-major blocks, row-major pixels within each).
-    blocks = smoothed[:rows * block, :cols * block].reshape(rows, block, cols, block).swapaxes(1, 2)
-    blocks = blocks.reshape(rows * cols, block * block)
-    if mask is not None:
-        cover = mask[:rows * block, :cols * block].reshape(rows, block, cols, block).mean(axis=(1, 3)).ravel()
-        blocks = blocks[cover > 0.5]
-    values = blocks / np.maximum(np.median(blocks, axis=1), 1e-6)[:, None]
-    if len(values) == 0:
+    corners = _polarity_blocks(image.shape, mask, block)
+    if len(corners) == 0:
         return False
+    # The level and the noise over the whole photo, mask or not (blocks stacked as rows of
+    # pixels: the noise from differences along rows within blocks).
+    raw = np.stack([image[top:top + block, left:left + block] for top, left in _polarity_blocks(image.shape, None, block)])
+    level = float(np.median(raw)) or 1.0
+    step = max(POLARITY_NOISE_UNITS * ridges.noise_sigma(raw.reshape(-1, block) / level) / (2.0 * np.sqrt(np.pi)),
+               POLARITY_MIN_STEP)
+    # Each block's smoothed levels in order: its median, percentiles, histogram and the pixels
+    # darker or lighter than a level all follow from them.
+    blocks = np.sort(np.stack([_smoothed_block(image, top, left, block) for top, left in corners]).reshape(len(corners), -1),
+                     axis=1)
+    values = blocks / np.maximum(np.median(blocks, axis=1), 1e-6)[:, None]
     low, high = np.percentile(values, [0.5, 99.5], axis=1)
-    counts, edges = _row_histograms(values, low, np.maximum(high, low + 1e-6), 64)
+    counts, edges = _sorted_row_histograms(values, low, np.maximum(high, low + 1e-6), 64)
     rows, peak = np.arange(len(values)), np.argmax(counts, axis=1)
     mode = 0.5 * (edges[rows, peak] + edges[rows, peak + 1])
-    darker = np.mean(values < (mode - step)[:, None], axis=1)
-    lighter = np.mean(values > (mode + step)[:, None], axis=1)
+    darker = np.array([np.searchsorted(row, level - step) for row, level in zip(values, mode)]) / values.shape[1]
+    lighter = 1.0 - np.array([np.searchsorted(row, level + step, side="right") for row, level in zip(values, mode)]) / values.shape[1]
     depth = mode - low
     return bool(np.median(darker) < FRONT_DARK_FRACTION and darker.mean() < FRONT_RATIO * lighter.mean()
                 and np.median(depth) < FRONT_DEPTH_NOISE / POLARITY_NOISE_UNITS * step)
 
 
-def _row_histograms(values, low, high, bins):
-    """``np.histogram(values[r], bins, range=(low[r], high[r]))`` of every row ``r`` at once:
-    the counts (rows x bins) and the edges (rows x bins + 1), bin for bin as numpy assigns them."""
+def _polarity_blocks(shape, mask, block):
+    """The top-left corners (n x 2) of the blocks ``block`` pixels wide that :func:`is_front_lit`
+    judges: of the photo's grid of blocks, those at least half in ``mask``, and of those at most
+    ``MAX_POLARITY_BLOCKS`` evenly spread in row-major order."""
+    rows, cols = shape[0] // block, shape[1] // block
+    if mask is None:
+        inside = np.arange(rows * cols)
+    else:
+        cover = mask[:rows * block, :cols * block].reshape(rows, block, cols, block).mean(axis=(1, 3)).ravel()
+        inside = np.flatnonzero(cover > 0.5)
+    if inside.size > MAX_POLARITY_BLOCKS:
+        inside = inside[np.linspace(0, inside.size - 1, MAX_POLARITY_BLOCKS).round().astype(np.intp)]
+    return np.column_stack([inside // cols * block, inside % cols * block])
+
+
+def _smoothed_block(image, top, left, block):
+    """The block of ``image`` at (``top``, ``left``) smoothed over a pixel (Gaussian sigma 1), as
+    it is in the whole photo so smoothed: blurred with a margin of the kernel's reach around it."""
+    margin = SMOOTHING_REACH_PX
+    y0, x0 = max(top - margin, 0), max(left - margin, 0)
+    patch = image[y0:top + block + margin, x0:left + block + margin]
+    smoothed = cv2.GaussianBlur(patch, (0, 0), 1.0)
+    return smoothed[top - y0:top - y0 + block, left - x0:left - x0 + block]
+
+
+def _sorted_row_histograms(values, low, high, bins):
+    """``np.histogram(values[r], bins, range=(low[r], high[r]))`` of every row ``r`` of
+    ``values``, each row sorted: the counts (rows x bins) and the edges (rows x bins + 1), as
+    numpy assigns values to bins (``edges[i] <= v < edges[i + 1]``, the last bin closed)."""
     dtype = np.result_type(low, high, values)
     edges = np.linspace(low, high, bins + 1, axis=1, dtype=dtype)
-    low, high = low[:, None].astype(dtype), high[:, None].astype(dtype)
-    rows = np.arange(len(values))[:, None]
-    index = np.clip((((values.astype(dtype) - low) / (high - low)) * bins).astype(np.intp), 0, bins - 1)
-    index[values < edges[rows, index]] -= 1  # numpy's corrections within an ulp of the edges
-    index[(values >= edges[rows, np.minimum(index + 1, bins)]) & (index != bins - 1)] += 1
-    inside = (values >= low) & (values <= high)
-    counts = np.bincount((rows * bins + index)[inside], minlength=len(values) * bins)
-    return counts.reshape(len(values), bins), edges
+    # How many of each row's values lie below each edge (at or below the last one).
+    below = np.array([np.searchsorted(row.astype(dtype), row_edges) for row, row_edges in zip(values, edges)])
+    below[:, -1] = [np.searchsorted(row.astype(dtype), edge, side="right") for row, edge in zip(values, edges[:, -1])]
+    return np.diff(below, axis=1), edges
 
 
 def working_image(image, front_lit):
