@@ -68,11 +68,13 @@ BESIDE_OFFSETS_D = {"level_beside_plus": 1.0, "level_beside_minus": -1.0, "level
 #: :func:`_extend_to_dark_extent`).
 DARK_FRACTION = 0.25
 
-def rod_candidates(image, diameter_px, length_px=None, mask=None, bodies=False):
+def rod_candidates(image, diameter_px, length_px=None, mask=None, bodies=False, body_look=True):
     """Every line the detector sees, before scoring (see :func:`rodvision.detection.refine.rods_from_chains`).
 
     With ``bodies`` the photo is looked at three times (:func:`_views`: as it is, averaged
     along the rods, and at the dark bodies) whatever the rods' width; else only thin rods are.
+    Without ``body_look`` the look at the dark bodies is left out (for a caller that would drop
+    its lines).
 
     A large photo is processed in overlapping tiles (so memory stays bounded): each tile's
     candidates are kept where their centre lies in the tile's own core, and the overlap is wide
@@ -85,7 +87,7 @@ def rod_candidates(image, diameter_px, length_px=None, mask=None, bodies=False):
     core_px = max(int(TILE_CORE_PX / zoom), 64)
     height, width = image.shape
     if height * width <= (core_px + 1) ** 2:
-        return _tile_candidates(image, diameter_px, length_px, mask, bodies)
+        return _tile_candidates(image, diameter_px, length_px, mask, bodies, body_look)
     overlap_px = int(np.ceil((length_px or 0.0) / 2.0 + 3.0 * diameter_px + BACKGROUND_BLOCK_D * diameter_px))
     found = []
     for top in range(0, height, core_px):
@@ -93,7 +95,7 @@ def rod_candidates(image, diameter_px, length_px=None, mask=None, bodies=False):
             rows = slice(max(top - overlap_px, 0), min(top + core_px + overlap_px, height))
             cols = slice(max(left - overlap_px, 0), min(left + core_px + overlap_px, width))
             tile = _tile_candidates(image[rows, cols], diameter_px, length_px, None if mask is None else mask[rows, cols],
-                                    bodies)
+                                    bodies, body_look)
             tile["x_px"] += cols.start
             tile["y_px"] += rows.start
             in_core = tile["x_px"].between(left - 0.5, left + core_px - 0.5, inclusive="left") & tile["y_px"].between(
@@ -102,18 +104,18 @@ def rod_candidates(image, diameter_px, length_px=None, mask=None, bodies=False):
     return pd.concat(found, ignore_index=True)
 
 
-def _tile_candidates(image, diameter_px, length_px, mask, bodies=False):
+def _tile_candidates(image, diameter_px, length_px, mask, bodies=False, body_look=True):
     """:func:`rod_candidates` on one piece of photo, each with the distance of its line from the
     edge of ``mask`` (``edge_distance_px``, see :func:`_edge_distance_px`)."""
-    found = _tile_lines(image, diameter_px, length_px, mask, bodies)
+    found = _tile_lines(image, diameter_px, length_px, mask, bodies, body_look)
     found["edge_distance_px"] = _edge_distance_px(mask, found)
     return found
 
 
-def _tile_lines(image, diameter_px, length_px, mask, bodies=False):
+def _tile_lines(image, diameter_px, length_px, mask, bodies=False, body_look=True):
     """The lines of :func:`_tile_candidates`: looked for on the photo upsampled first if the
     rods are thin (:func:`rodvision.detection.ridges.upsample_for_filter`), and with three looks
-    there or with ``bodies``."""
+    there or with ``bodies`` (two without ``body_look``)."""
     block_px = _background_block_px(diameter_px, length_px)
     big, big_mask, zoom = ridges.upsample_for_filter(image, diameter_px, mask)
     if zoom == 1 and not bodies:
@@ -126,7 +128,7 @@ def _tile_lines(image, diameter_px, length_px, mask, bodies=False):
     inside = _inside_px(big_mask) if length_px else None  # the same for every look
     found = pd.concat([_line_candidates(*view, *sizes, big_mask, zoom, inside).assign(look=look)
                        for look, view in _views(ridges.normalise_illumination(big, block_px * zoom), noise,
-                                                sizes[0], zoom, ring_d).items()], ignore_index=True)
+                                                sizes[0], zoom, ring_d, body_look).items()], ignore_index=True)
     return _on_photo_grid(found, zoom)
 
 
@@ -158,15 +160,15 @@ def _inside_px(mask):
     return None if mask is None else cv2.distanceTransform(mask.astype(np.uint8), cv2.DIST_L2, 5)
 
 
-def _views(normalised, noise, diameter_px, zoom, ring_d=1.0):
+def _views(normalised, noise, diameter_px, zoom, ring_d=1.0, body_look=True):
     """The looks (keys of ``LOOK_RANK``) at a photo of thin rods upsampled ``zoom`` times.
 
     Thin lines lie on few pixels: the photo is looked at as it is ("plain"); averaged along the
     rods ("along", :func:`rodvision.detection.ridges.smooth_along_lines`: weak lines show up, the noise
     falls by about the square root of the photo pixels averaged); and, averaged so, at the rods'
     dark bodies ("body", :func:`rodvision.detection.ridges.body_darkness` with its ring out to ``ring_d``
-    diameters, brightest on each rod's axis: for lines too weak to see). The overlap exclusion
-    keeps the best of a clash.
+    diameters, brightest on each rod's axis: for lines too weak to see; left out without
+    ``body_look``). The overlap exclusion keeps the best of a clash.
 
     Returns
     -------
@@ -177,8 +179,10 @@ def _views(normalised, noise, diameter_px, zoom, ring_d=1.0):
     along = ridges.smooth_along_lines(normalised, diameter_px)
     along_noise = noise / np.sqrt(2.0 * ridges.ALONG_SMOOTHING_D * diameter_px / zoom + 1.0)
     body_noise = along_noise / (0.5 * np.sqrt(np.pi) * diameter_px / zoom)
-    return {"plain": (normalised, noise, None), "along": (along, along_noise, None),
-            "body": (ridges.body_darkness(along, diameter_px, ring_d), body_noise, along)}
+    views = {"plain": (normalised, noise, None), "along": (along, along_noise, None)}
+    if body_look:
+        views["body"] = (ridges.body_darkness(along, diameter_px, ring_d), body_noise, along)
+    return views
 
 
 def _background_block_px(diameter_px, length_px):

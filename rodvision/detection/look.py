@@ -288,9 +288,7 @@ def look_at_diameter(seen, mask, diameter_px, front_lit=False):
     # the axes of the dark bodies (which a bright line would pull off the axis).
     from rodvision.detection.candidates import body_axes, rod_candidates
 
-    lines = rod_candidates(window, diameter_px, None, window_mask)
-    if "look" in lines:
-        lines = lines[lines["look"] != "body"]
+    lines = rod_candidates(window, diameter_px, None, window_mask, body_look=False)
     on_lines = cross_section(normalised, lines, diameter_px)
     on_bodies = cross_section(normalised, body_axes(normalised, diameter_px, window_mask), diameter_px)
     if on_lines[-1] >= max(MIN_PROFILE_LINES, LINE_AXES_FRACTION * on_bodies[-1]):
