@@ -257,6 +257,26 @@ def test_thin_rods_with_faint_lines_calibrate_and_come_back(dense_pile, conditio
     assert detection_scores(detection.rods, photo.truth)["f1"] >= min_f1
 
 
+@pytest.mark.parametrize("condition, suffice, min_f1", [("clean", True, 0.98), ("typical", False, 0.98), ("hard", False, 0.95)])
+def test_the_dark_bodies_are_left_out_only_where_every_rod_shows_its_line(dense_pile, condition, suffice, min_f1):
+    # At 5 px/D the look learned says whether every rod shows its line (typical: learned as a dark
+    # body, the line too faint to follow; hard: a faint line, many rods seen only on their dark
+    # bodies); where it does, the bodies would have added no rods, and the detector's table is
+    # that of the bright lines found with the bodies looked at too.
+    from rodvision.detection.find import SIZED_BODY_GAIN, bodies_help, find_rods, line_and_body_rods, lines_suffice
+    from rodvision.detection.look import learn_look
+
+    photo = render_photo(dense_pile.table, 5.0, box_width_d=dense_pile.meta["box_width"], seed=3, **CONDITIONS[condition])
+    look = learn_look(photo.image, diameter_px=5.0)
+    assert lines_suffice(look) == suffice
+    found = find_rods(photo.image, 5.0, 50.0, look=look)
+    if suffice:
+        on_lines, with_bodies = line_and_body_rods(photo.image, 5.0, 50.0, look=look)
+        assert not bodies_help(on_lines, with_bodies, SIZED_BODY_GAIN)
+        pd.testing.assert_frame_equal(found, on_lines)
+    assert detection_scores(found, photo.truth)["f1"] >= min_f1
+
+
 def test_long_rods_in_bundles_calibrate_to_one_rod_not_three():
     from rodsim.pile import build_pile
     from rodvision.analyze import detect_in_photo

@@ -1,11 +1,13 @@
 """The detector proper, for a known rod size: candidates, scored, overlaps resolved.
 
 On photos of thin rods the lines seen on the dark bodies are kept only where they add many rods
-to those seen on the bright lines (:func:`bodies_help`).
+to those seen on the bright lines (:func:`bodies_help`), and not looked for where the look learned
+says that every rod shows its line (:func:`lines_suffice`).
 """
 
 import pandas as pd
 
+from rodvision.detection import ridges
 from rodvision.detection.candidates import rod_candidates
 from rodvision.detection.levels import Levels
 from rodvision.detection.scoring import MIN_SCORE, score_candidates
@@ -22,6 +24,17 @@ BODY_GAIN = 1.4
 #: clean and typical ones at 5. (Without the length prior, as in the calibration's trials, this
 #: gain would take the bodies at too small a trial diameter on 8 px/D photos.)
 SIZED_BODY_GAIN = 1.15
+#: On photos upsampled for the filter at most this many times (rods 4.9 px wide and more), the
+#: look at the dark bodies is left out where the look learned has a bright line and saw a rod's
+#: cross-section across at least ``LINES_SUFFICE_FRACTION`` as many bright lines as dark bodies
+#: (:func:`lines_suffice`): there every rod shows its line, and the bodies add none (beside
+#: silhouettes the lines seen are slits between rods, however many). On the photos of
+#: ``benchmarks/detect_accuracy.py`` at 5 px/D, size given, the bodies found 1.00 to 1.04 times the
+#: lines' rods where that ratio was 1.01 to 1.13 (clean, typical), 2.2 and 2.4 times where it
+#: was 0.40 and 0.64 (hard). At 3 px/D (upsampled 3 times) they add rods at any ratio: a rod
+#: half a pixel off the grid shows no line.
+LINES_SUFFICE_ZOOM = 2.0
+LINES_SUFFICE_FRACTION = 0.9
 
 def find_rods(image, diameter_px, length_px=None, mask=None, look=None, min_score=MIN_SCORE, bodies_first=False):
     """The detector proper, for a known rod size (``length_px`` None: no length prior).
@@ -30,23 +43,26 @@ def find_rods(image, diameter_px, length_px=None, mask=None, look=None, min_scor
     :mod:`rodvision.detection.levels`) sets the bounds of a rod's line level; where its kind is
     not "line", the rods are looked for on the dark bodies too at any width. The rods found so
     are kept where they are many more than on the lines alone (:func:`bodies_help`), or always
-    with ``bodies_first``. ``min_score`` is the least score of a rod kept.
+    with ``bodies_first``; without it, not looked for where :func:`lines_suffice`. ``min_score``
+    is the least score of a rod kept.
 
     Returns the rod table of :class:`Detection` (``score`` included), plus a ``fill`` column.
     """
-    on_lines, with_bodies = line_and_body_rods(image, diameter_px, length_px, mask, look, min_score)
+    on_lines, with_bodies = line_and_body_rods(image, diameter_px, length_px, mask, look, min_score,
+                                               body_look=bodies_first or not lines_suffice(look))
     if bodies_first:
         return with_bodies
     gain = SIZED_BODY_GAIN if length_px else BODY_GAIN
     return with_bodies if bodies_help(on_lines, with_bodies, gain) else on_lines
 
 
-def line_and_body_rods(image, diameter_px, length_px=None, mask=None, look=None, min_score=MIN_SCORE):
+def line_and_body_rods(image, diameter_px, length_px=None, mask=None, look=None, min_score=MIN_SCORE, body_look=True):
     """The rods found on the bright lines alone, and those found with the dark bodies too
     (:func:`find_rods` keeps one of the two, see :func:`bodies_help`; the same table twice on
     photos of rods wide enough not to be looked at for bodies, unless ``look``'s kind is not
-    "line")."""
-    candidates = rod_candidates(image, diameter_px, length_px, mask, bodies=look is not None and look.kind != "line")
+    "line"; or without ``body_look``, see :func:`rodvision.detection.candidates.rod_candidates`)."""
+    candidates = rod_candidates(image, diameter_px, length_px, mask, bodies=look is not None and look.kind != "line",
+                                body_look=body_look)
     body = candidates["look"] == "body" if "look" in candidates else pd.Series(False, index=candidates.index)
     levels = Levels.of_look(look)
     on_lines = score_candidates(candidates[~body], diameter_px, length_px, levels, min_score)
@@ -57,3 +73,10 @@ def bodies_help(on_lines, with_bodies, gain=BODY_GAIN):
     """Whether the rods found with the dark bodies are to be kept: more than ``gain`` times as
     many as on the bright lines alone (``BODY_GAIN``, or ``SIZED_BODY_GAIN`` with a length prior)."""
     return len(with_bodies) > gain * len(on_lines)
+
+
+def lines_suffice(look):
+    """Whether the rods of a photo of ``look`` (None: unknown) are all seen on their bright lines, so
+    that the look at the dark bodies can be left out (see ``LINES_SUFFICE_FRACTION``)."""
+    return bool(look is not None and look.line_shows and 1.0 < ridges.filter_zoom(look.diameter_px) <= LINES_SUFFICE_ZOOM
+                and look.n_line_axes >= LINES_SUFFICE_FRACTION * look.n_body_axes > 0)

@@ -15,6 +15,7 @@ From those it names the look's ``kind``: "line" (a bright axial line shows), "bo
 body whose line is too weak to follow) or "silhouette" (an opaque body, no line).
 """
 
+import dataclasses
 from dataclasses import asdict, dataclass
 
 import cv2
@@ -112,6 +113,10 @@ class Look:
         The rod diameter the cross-section was sampled at.
     n_lines : int
         Rods whose cross-section went into the profile.
+    n_line_axes, n_body_axes : int
+        Of the bright lines and of the dark bodies' axes sampled, how many had a rod's
+        cross-section (:func:`cross_section`; 0 where no look was learned): where the lines'
+        are as many, every rod shows its line.
     """
 
     kind: str
@@ -126,6 +131,8 @@ class Look:
     noise: float
     diameter_px: float
     n_lines: int
+    n_line_axes: int = 0
+    n_body_axes: int = 0
 
     def to_dict(self):
         """The look as a JSON-able dict (NaN as None)."""
@@ -291,13 +298,14 @@ def look_at_diameter(seen, mask, diameter_px, front_lit=False):
     lines = rod_candidates(window, diameter_px, None, window_mask, body_look=False)
     on_lines = cross_section(normalised, lines, diameter_px)
     on_bodies = cross_section(normalised, body_axes(normalised, diameter_px, window_mask), diameter_px)
+    counts = {"n_line_axes": on_lines[-1], "n_body_axes": on_bodies[-1]}
     if on_lines[-1] >= max(MIN_PROFILE_LINES, LINE_AXES_FRACTION * on_bodies[-1]):
         look = _look_from_profile(*on_lines, diameter_px, front_lit, background, noise, strict=False)
         if look is not None and look.line_shows:
-            return look
+            return dataclasses.replace(look, **counts)
     if on_bodies[-1] < MIN_PROFILE_LINES:
         raise InputError("image: no rods seen (no straight bright lines found)")
-    return _look_from_profile(*on_bodies, diameter_px, front_lit, background, noise)
+    return dataclasses.replace(_look_from_profile(*on_bodies, diameter_px, front_lit, background, noise), **counts)
 
 
 def cross_section(normalised, axes, diameter_px):
