@@ -24,7 +24,8 @@ Photos of thin rods (under ``ridges.NATIVE_FROM_PX``, 7.9 px/D) are upsampled fo
 and looked at three times: as they are, averaged along the rods' direction so that weak lines
 show, and at the rods' dark bodies (a centre-surround filter whose ridges are the rods' axes)
 for lines too weak to see; the bodies' rods are kept where they are many more than the lines'
-(:func:`find_rods`). Large photos are processed in overlapping tiles so that memory stays
+(:func:`find_rods`), and not looked for where the look learned shows every rod's line
+(:func:`rodvision.detection.find.lines_suffice`). Large photos are processed in overlapping tiles so that memory stays
 bounded.
 
 Pixel coordinates: origin at the centre of the top-left pixel, y down; ``angle_deg`` in
