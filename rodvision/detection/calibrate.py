@@ -38,6 +38,8 @@ from rodsim.errors import InputError
 from rodvision.detection import ridges, segments
 from rodvision.detection.find import bodies_help, find_rods, line_and_body_rods
 from rodvision.detection.inputs import checked_image, checked_mask
+from rodvision.detection.look import look_at_diameter
+from rodvision.detection.silhouette import band_diameter_px, silhouette_length_px
 
 #: Trial diameters (pixels) of the coarse search.
 COARSE_DIAMETERS_PX = 2.5 * 1.3 ** np.arange(12)
@@ -189,6 +191,20 @@ def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
 
     image = checked_image(image)
     mask = checked_mask(mask, image.shape)
+    banded = _banded_diameter(image, mask) if diameter_px is None else None
+    if banded is not None:
+        # The rods' width from their bands; the length of the rods found at it.
+        try:
+            length = silhouette_length_px(image, banded[0], mask)
+        except InputError:
+            length = None
+        if length is None:
+            _, length_px, info = estimate_rod_size_px(image, mask, diameter_px=banded[0])
+        else:
+            info = {"length": {"source": "auto", "value_px": length[0], "spread_px": length[1], "n_used": length[2]}}
+        info["diameter"] = {"source": "auto", "value_px": banded[0], "spread_px": banded[1], "n_used": banded[2]}
+        info["coarse_diameter_px"] = None
+        return float(banded[0]), float(info["length"]["value_px"]), info
     info = {}
     darkness = _darkness_sums(image, mask)
     guess = None if diameter_px is not None else coarse_diameter_px(image, mask, darkness)
@@ -216,6 +232,18 @@ def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
         length_px, spread, n_used = length_from_lines(sample, lines, diameter_px)
     info["length"] = {"source": "auto", "value_px": length_px, "spread_px": spread, "n_used": n_used}
     return float(found[0]), float(length_px), info
+
+
+def _banded_diameter(image, mask):
+    """D from the widths of the dark bands and bundles (:func:`rodvision.detection.silhouette.band_diameter_px`),
+    where the look learned at it is not of a bright line (a rod's line splits its dark body into
+    two rims, whose bands are no rod's width: the lines are measured instead); None otherwise."""
+    try:
+        found = band_diameter_px(image, mask)
+        kind = look_at_diameter(image, mask, found[0]).kind
+    except InputError:
+        return None
+    return None if kind == "line" else found
 
 
 def _sample_lines(image, mask, darkness, size_px, diameter_px=None, guess_px=None):

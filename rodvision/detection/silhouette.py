@@ -95,6 +95,21 @@ MIN_EXPLAINED = 0.72
 WIDTH_BIN_PX = 0.25
 #: A width mode counts as the single rods' when it holds at least this fraction of the biggest.
 MODE_FRACTION = 0.1
+#: The comb of bundle widths (:func:`comb_step_px`): its step is looked for from 0.9 to 1.45
+#: times the single rods' width (soft rims and shading narrow a band by up to a third of D,
+#: blur widens it a little), on a grid of 0.2 % of it; a width lies on a tooth within 6 % of
+#: the single rods' width (the widths' own scatter), and the bundles' teeth must hold a few
+#: bands (fewer may be chance widths of other shapes).
+COMB_RANGE = (0.9, 1.45)
+COMB_GRID = 0.002
+COMB_TOOTH = 0.06
+COMB_MIN_BANDS = 5
+#: Two rims of a rod lie less than a rim's width apart where the rod's middle is lighter (a
+#: line 0.1-0.5 D wide between rims a quarter D wide or more): closed over 1.5 of the bands'
+#: widths they join, and the bands are then twice as wide, or more (rods side by side are
+#: whole rods already, and closing them joins only bundles: single rods keep their width).
+RIM_CLOSING = 1.5
+RIM_JUMP = 1.5
 
 
 def find_silhouette_rods(image, diameter_px, length_px=None, mask=None):
@@ -152,8 +167,9 @@ def find_silhouette_rods(image, diameter_px, length_px=None, mask=None):
 def estimate_silhouette_size_px(image, mask=None):
     """Estimate the diameter and length (pixels) of opaque rods darker than the background.
 
-    D is the smallest common width of the straight bands (bundles of touching rods are whole
-    multiples of it); L the median length of the rods then found at that D.
+    D from the widths of the straight bands, single rods and bundles of touching rods
+    (:func:`band_diameter_px`); L the most common length of the rods then found at that D
+    (:func:`silhouette_length_px`).
 
     Returns
     -------
@@ -169,24 +185,43 @@ def estimate_silhouette_size_px(image, mask=None):
     """
     image = checked_image(image)
     mask = checked_mask(mask, image.shape)
+    diameter_px, d_spread, d_used = band_diameter_px(image, mask)
+    length_px, l_spread, l_used = silhouette_length_px(image, diameter_px, mask)
+    info = {"diameter": {"source": "auto", "value_px": diameter_px, "spread_px": d_spread, "n_used": d_used},
+            "length": {"source": "auto", "value_px": length_px, "spread_px": l_spread, "n_used": l_used}}
+    return diameter_px, length_px, info
+
+
+def silhouette_length_px(image, diameter_px, mask=None):
+    """The rods' length (pixels): the most common length of the rods of single bands seen
+    whole (both ends in the light) that :func:`find_silhouette_rods` finds at ``diameter_px``,
+    refined by the median near it.
+
+    Returns
+    -------
+    length_px, spread_px : float
+    n_used : int
+
+    Raises
+    ------
+    InputError
+        The dark regions are not straight bands of the rods' width, or too few rods show whole.
+    """
+    image = checked_image(image)
+    mask = checked_mask(mask, image.shape)
     darkness = dark_bodies(image, mask)
-    diameter_px, d_spread, d_used = _band_width_px(darkness, mask)
     rods = find_silhouette_rods(image, diameter_px, None, mask)
     explained = _explained_fraction(rods, darkness >= HALF if mask is None else (darkness >= HALF) & mask)
     if explained < MIN_EXPLAINED:
         raise InputError(f"image: the dark regions are not rods ({explained:.0%} of them lie in straight bands "
                          f"of a common width)")
-    # The rods of single bands seen whole: both ends in the light, not cut by the border.
     single = rods[(rods["score"] >= MIN_SCORE) & (rods["fill"] > 0.95)]
     if len(single) < 3:
         raise InputError("image: too few straight dark bands to measure the rods' length on")
     lengths = single["length_px"].to_numpy()
     length_px = _mode(lengths, max(0.5 * diameter_px, 1.0))
     near = lengths[np.abs(lengths - length_px) < 0.25 * length_px]
-    length_px = float(np.median(near))
-    info = {"diameter": {"source": "auto", "value_px": diameter_px, "spread_px": d_spread, "n_used": d_used},
-            "length": {"source": "auto", "value_px": length_px, "spread_px": _robust_sd(near), "n_used": near.size}}
-    return diameter_px, length_px, info
+    return float(np.median(near)), _robust_sd(near), int(near.size)
 
 
 def _explained_fraction(rods, dark):
@@ -576,10 +611,12 @@ def _polygon_px(x_px, y_px, angle_deg, length_px, width_px):
     return np.array([c - hl * u - hw * n, c + hl * u - hw * n, c + hl * u + hw * n, c - hl * u + hw * n])
 
 
-def _band_width_px(darkness, mask):
-    """D from the widths behind the straight edges: the smallest common mode of the widths of
-    stretches of constant width (bundles are whole multiples of it), then the width of a
-    blurred bar fitted to the single bands' mean profile across (see :func:`_fitted_width_px`)."""
+def band_widths_px(darkness, mask=None):
+    """The widths (pixels) of the straight dark bands behind the straight edges, measured
+    across at half the darkness where they keep a constant width, each with the length it
+    holds it over (its weight), and the bands themselves (``(edge, along, centre offset)``).
+
+    Raises ``InputError`` where fewer than three bands are seen."""
     edges = edge_segments(darkness, PROBE_DIAMETER_PX, mask)
     smoothed = cv2.GaussianBlur(darkness, (0, 0), 0.5)
     values, weights, bands = [], [], []
@@ -598,7 +635,50 @@ def _band_width_px(darkness, mask):
             bands.append((edges[:, e], along[steady], 0.5 * (near + far)[steady]))
     if len(values) < 3:
         raise InputError("image: too few straight dark bands to measure the rods' width on")
-    values, weights = np.array(values), np.array(weights)
+    return np.array(values), np.array(weights), bands
+
+
+def band_diameter_px(image, mask=None):
+    """The rod diameter (pixels) from the widths of the photo's straight dark bands, single
+    rods and bundles of touching rods alike (:func:`comb_step_px`), without a first guess.
+
+    Where the rods' dark rims show as two bands beside a lighter middle (a line, or a body
+    paler than its rims), the bands are the rims': the darkness closed over ``RIM_CLOSING``
+    bands' widths joins the two rims of each rod, and where its bands are at least
+    ``RIM_JUMP`` times as wide, they are the rods'.
+
+    Returns
+    -------
+    diameter_px, spread_px : float
+    n_used : int
+        The bands that went into it.
+
+    Raises
+    ------
+    InputError
+        No dark bodies stand out, or too few straight bands show.
+    """
+    image = checked_image(image)
+    mask = checked_mask(mask, image.shape)
+    darkness = dark_bodies(image, mask)
+    found = _band_width_px(darkness, mask)
+    size = max(3, int(round(RIM_CLOSING * found[0])) | 1)
+    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
+    try:
+        joined = _band_width_px(cv2.morphologyEx(darkness, cv2.MORPH_CLOSE, kernel), mask)
+    except InputError:
+        return found
+    return joined if joined[0] >= RIM_JUMP * found[0] else found
+
+
+def _band_width_px(darkness, mask):
+    """D from the widths behind the straight edges (:func:`band_widths_px`): the smallest
+    common mode of the band widths is that of single rods; where bundles of touching rods show
+    too, D is the step between the widths of bundles of k and k + 1 rods (:func:`comb_step_px`:
+    the rim's softness and the blur narrow every band alike, so the step is the rods' full
+    width); where they do not, the width of a blurred bar fitted to the single bands' mean
+    profile across (see :func:`_fitted_width_px`)."""
+    values, weights, bands = band_widths_px(darkness, mask)
     counts, edges_px = np.histogram(values, bins=np.arange(0.0, values.max() + 2 * WIDTH_BIN_PX, WIDTH_BIN_PX),
                                     weights=weights)
     counts = np.convolve(counts, np.ones(5) / 5, mode="same")
@@ -606,11 +686,50 @@ def _band_width_px(darkness, mask):
                        & (counts >= np.roll(counts, -1)))[0]
     first = 0.5 * (edges_px[peaks[0]] + edges_px[peaks[0] + 1])
     near = np.abs(values - first) < max(0.2 * first, 0.5)
+    if not near.any():
+        raise InputError("image: the straight dark bands have no common width")
     half_width_px = float(np.average(values[near], weights=weights[near]))
+    step = comb_step_px(values, weights, half_width_px)
+    if step is not None:
+        return step[0], step[1], step[2]
     singles = [band for band, is_single in zip(bands, near) if is_single]
     diameter_px = _fitted_width_px(darkness, singles, half_width_px)
     spread = _robust_sd(values[near]) * diameter_px / half_width_px
     return diameter_px, spread, int(near.sum())
+
+
+def comb_step_px(values, weights, single_px):
+    """The rods' full width from the widths of bands of 1, 2, ... touching rods: bands of k
+    rods are ``k D + c`` wide (``c`` the narrowing by the rims' softness and the blur, the same
+    on every band), so the widths lie on a comb of step D whose first tooth is the single
+    rods' width ``single_px``.
+
+    The step is the one (from ``COMB_RANGE`` times ``single_px``) that puts the most weight of
+    the wider bands within ``COMB_TOOTH`` of a tooth; then D and ``c`` are fitted by least
+    squares to the teeth's mean widths (each weighed by the square root of its weight).
+
+    Returns
+    -------
+    (diameter_px, spread_px, n_used) or None
+        None where fewer than ``COMB_MIN_BANDS`` bands of two or more rods lie on its teeth.
+    """
+    tooth_px = COMB_TOOTH * single_px
+    steps = np.arange(COMB_RANGE[0], COMB_RANGE[1], COMB_GRID) * single_px
+    k = np.round((values[None, :] - single_px) / steps[:, None]) + 1.0
+    residual = values[None, :] - single_px - (k - 1.0) * steps[:, None]
+    wide = (k >= 2) & (k <= MAX_BAND_D)
+    scores = (wide * weights[None, :] * np.exp(-0.5 * (residual / tooth_px) ** 2)).sum(axis=1)
+    best = int(np.argmax(scores))
+    k, on_tooth = k[best], np.abs(residual[best]) <= 2.0 * tooth_px
+    if (wide[best] & on_tooth).sum() < COMB_MIN_BANDS:
+        return None
+    teeth = np.unique(k[on_tooth & (k <= MAX_BAND_D)])
+    tooth_weight = np.array([weights[on_tooth & (k == t)].sum() for t in teeth])
+    tooth_mean = np.array([np.average(values[on_tooth & (k == t)], weights=weights[on_tooth & (k == t)]) for t in teeth])
+    slope, intercept = np.polyfit(teeth, tooth_mean, 1, w=np.sqrt(tooth_weight))
+    used = on_tooth & (k <= MAX_BAND_D)
+    spread = _robust_sd(values[used] - intercept - k[used] * slope)
+    return float(slope), spread, int(used.sum())
 
 
 def _fitted_width_px(darkness, bands, width_px):
