@@ -147,6 +147,16 @@ SIDE_BY_SIDE_DEG = 8.0
 SIDE_BY_SIDE_OVERLAP = 0.4
 SIDE_BY_SIDE_SPACING = (0.75, 1.25)
 SIDE_BY_SIDE_RATIO = 4.0
+#: The spacing of the bright lines (:func:`spacing_diameter_px`) is measured at trials up to an
+#: eighth of the photo wide (a few rods across at least), beside lines ``SPACING_MIN_LINE_D``
+#: trials long (shorter ones are pieces and noise); a trial's mode needs ``SPACING_MIN_MODE``
+#: neighbours, and D ``SPACING_MIN_LINES`` lines (fewer are a few rods' chance); D is the median
+#: of the spacings within ``SPACING_NEAR`` of the mode (the scatter of a line's position).
+SPACING_WINDOW_TRIALS = 8
+SPACING_MIN_LINE_D = 3.0
+SPACING_MIN_MODE = 5
+SPACING_MIN_LINES = 10
+SPACING_NEAR = 0.04
 #: A 10 %-90 % climb of a step blurred by a Gaussian spans this many of its sigmas (2 x 1.2816):
 #: the blur's first guess from the edge width the photo shows (:func:`_steepest_beyond_edge_px`).
 EDGE_WIDTH_SIGMAS = 2.5631
@@ -207,6 +217,13 @@ def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
         return float(banded[0]), float(info["length"]["value_px"]), info
     info = {}
     darkness = _darkness_sums(image, mask)
+    spaced = spacing_diameter_px(image, mask, darkness) if diameter_px is None else None
+    if spaced is not None:
+        # The rods' width from their axes' spacing; the length measured at it.
+        _, length_px, info = estimate_rod_size_px(image, mask, diameter_px=spaced[0])
+        info["diameter"] = {"source": "auto", "value_px": spaced[0], "spread_px": spaced[1], "n_used": spaced[2]}
+        info["coarse_diameter_px"] = None
+        return float(spaced[0]), float(length_px), info
     guess = None if diameter_px is not None else coarse_diameter_px(image, mask, darkness)
     info["coarse_diameter_px"] = guess
     size_px = int(max(SAMPLE_WINDOW_PX, SAMPLE_WINDOW_D * (guess or diameter_px)))
@@ -232,6 +249,51 @@ def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
         length_px, spread, n_used = length_from_lines(sample, lines, diameter_px)
     info["length"] = {"source": "auto", "value_px": length_px, "spread_px": spread, "n_used": n_used}
     return float(found[0]), float(length_px), info
+
+
+def spacing_diameter_px(image, mask=None, darkness=None):
+    """D from how far apart the bright lines of rods lying side by side are: touching rods'
+    axes lie one diameter apart, whatever the optics.
+
+    At each trial diameter of the coarse grid (up to an eighth of the photo), the bright lines
+    are found on the darkest window (:func:`rodvision.detection.find.line_and_body_rods`), and
+    the distances from each long line to its nearest neighbour beside it
+    (:func:`_nearest_beside_px`) give a mode (:func:`_mode_of`). The bright lines lie on the
+    rods' axes at any trial up to the rods' width, so those modes agree; wider trials see
+    every second rod. D is the mode that the most lines, over all the trials whose modes agree
+    with it (within ``PLATEAU_FRACTION``), support.
+
+    Returns
+    -------
+    (diameter_px, spread_px, n_used) or None
+        None where fewer than ``SPACING_MIN_LINES`` lines support any mode.
+    """
+    if darkness is None:
+        darkness = _darkness_sums(image, mask)
+    modes = []
+    for trial_d in COARSE_DIAMETERS_PX:
+        if SPACING_WINDOW_TRIALS * trial_d > min(image.shape):
+            break
+        window, window_mask = _busiest_window(image, mask, int(max(SAMPLE_WINDOW_PX, SAMPLE_WINDOW_D * trial_d)), darkness)
+        on_lines = line_and_body_rods(window, trial_d, None, window_mask)[0]
+        nearest_px = _nearest_beside_px(on_lines[on_lines["length_px"] >= SPACING_MIN_LINE_D * trial_d])
+        nearest_px = nearest_px[np.isfinite(nearest_px)]
+        if nearest_px.size >= SPACING_MIN_MODE:
+            modes.append((*_mode_of(nearest_px, bin_px=0.05 * trial_d), nearest_px))
+    if not modes:
+        return None
+    values = np.array([mode[0] for mode in modes])
+    counts = np.array([mode[2] for mode in modes])
+    agree = [np.abs(values / value - 1.0) <= PLATEAU_FRACTION for value in values]
+    support = [counts[agreeing].sum() for agreeing in agree]
+    best = int(np.argmax(support))
+    if support[best] < SPACING_MIN_LINES:
+        return None
+    # The touching rods' spacing is the low edge of the spacings near the mode (rods a little
+    # apart or turned lie further): the median of those within SPACING_NEAR of it.
+    pooled = np.concatenate([mode[3] for mode, agreeing in zip(modes, agree[best]) if agreeing])
+    near = pooled[np.abs(pooled / values[best] - 1.0) <= SPACING_NEAR]
+    return float(np.median(near)), float(modes[best][1]), int(near.size)
 
 
 def _banded_diameter(image, mask):
