@@ -191,7 +191,8 @@ def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
     info : dict
         ``diameter`` and ``length``: dicts with ``source`` ("auto" or "given"), ``value_px``,
         ``spread_px`` (robust standard deviation of the individual measurements) and ``n_used``
-        (how many went in); and ``coarse_diameter_px``, the scale-space guess.
+        (how many went in); and ``coarse_diameter_px``, the first estimate of D (the bands' or
+        the lines' spacing where one of those gives D, else the scale-space guess).
 
     Raises
     ------
@@ -213,7 +214,7 @@ def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
         else:
             info = {"length": {"source": "auto", "value_px": length[0], "spread_px": length[1], "n_used": length[2]}}
         info["diameter"] = {"source": "auto", "value_px": banded[0], "spread_px": banded[1], "n_used": banded[2]}
-        info["coarse_diameter_px"] = None
+        info["coarse_diameter_px"] = banded[0]
         return float(banded[0]), float(info["length"]["value_px"]), info
     info = {}
     darkness = _darkness_sums(image, mask)
@@ -222,7 +223,7 @@ def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
         # The rods' width from their axes' spacing; the length measured at it.
         _, length_px, info = estimate_rod_size_px(image, mask, diameter_px=spaced[0])
         info["diameter"] = {"source": "auto", "value_px": spaced[0], "spread_px": spaced[1], "n_used": spaced[2]}
-        info["coarse_diameter_px"] = None
+        info["coarse_diameter_px"] = spaced[0]
         return float(spaced[0]), float(length_px), info
     guess = None if diameter_px is not None else coarse_diameter_px(image, mask, darkness)
     info["coarse_diameter_px"] = guess
