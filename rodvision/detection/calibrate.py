@@ -157,6 +157,9 @@ SPACING_MIN_LINE_D = 3.0
 SPACING_MIN_MODE = 5
 SPACING_MIN_LINES = 10
 SPACING_NEAR = 0.04
+#: Rods side by side: at least a quarter of the spacings lie near the mode (0.28-0.68 on the
+#: tune split's piles of alpha 8-60; 0.16-0.23 on 40 rods scattered apart).
+SPACING_MIN_FRACTION = 0.25
 #: A 10 %-90 % climb of a step blurred by a Gaussian spans this many of its sigmas (2 x 1.2816):
 #: the blur's first guess from the edge width the photo shows (:func:`_steepest_beyond_edge_px`).
 EDGE_WIDTH_SIGMAS = 2.5631
@@ -267,7 +270,8 @@ def spacing_diameter_px(image, mask=None, darkness=None):
     Returns
     -------
     (diameter_px, spread_px, n_used) or None
-        None where fewer than ``SPACING_MIN_LINES`` lines support any mode.
+        None where fewer than ``SPACING_MIN_LINES`` lines support any mode, or under
+        ``SPACING_MIN_FRACTION`` of the spacings lie near it (rods apart, not side by side).
     """
     if darkness is None:
         darkness = _darkness_sums(image, mask)
@@ -294,6 +298,8 @@ def spacing_diameter_px(image, mask=None, darkness=None):
     # apart or turned lie further): the median of those within SPACING_NEAR of it.
     pooled = np.concatenate([mode[3] for mode, agreeing in zip(modes, agree[best]) if agreeing])
     near = pooled[np.abs(pooled / values[best] - 1.0) <= SPACING_NEAR]
+    if near.size < SPACING_MIN_FRACTION * pooled.size:
+        return None  # rods apart: their spacings are the pile's, not the rods' width
     return float(np.median(near)), float(modes[best][1]), int(near.size)
 
 
