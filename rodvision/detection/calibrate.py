@@ -1,5 +1,18 @@
 """Rod diameter and length in pixels, from the photo alone.
 
+The diameter D comes from the first of these that gives one:
+
+a. The widths of the photo's straight dark bands (:func:`rodvision.detection.silhouette.band_diameter_px`),
+   where the look learned at that width (:func:`rodvision.detection.look.look_at_diameter`) is not
+   of a bright line: bands of k touching rods are k D + c wide, c the narrowing that soft rims,
+   shading and blur give every band alike, so the step of that comb is the rods' full width;
+   without bundles, a blurred bar fitted to the single bands. L is then the most common length
+   of the rods the silhouette finder finds at D (:func:`rodvision.detection.silhouette.silhouette_length_px`),
+   or, where it finds too few, step 3 below.
+b. The spacing of the bright lines of rods side by side (:func:`spacing_diameter_px`): touching
+   rods' axes lie one D apart, whatever the optics. L is then step 3 at that D.
+c. Steps 1-3:
+
 1. A first guess of the diameter D: the trial diameter (on a geometric grid) at which the rods'
    width measured beside the lines found (step 2) best agrees with the trial; lines found on
    the bright lines alone, or on the dark rod bodies too for thin rods whose line is faint
