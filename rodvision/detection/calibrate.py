@@ -10,7 +10,7 @@ a. The widths of the photo's straight dark bands (:func:`rodvision.detection.sil
    of the rods the silhouette finder finds at D (:func:`rodvision.detection.silhouette.silhouette_length_px`),
    or, where it finds too few, step 3 below.
 b. The spacing of the bright lines of rods side by side (:func:`spacing_diameter_px`): touching
-   rods' axes lie one D apart, whatever the optics. L is then step 3 at that D.
+   rods' axes lie one D apart, whatever the camera. L is then step 3 at that D.
 c. Steps 1-3:
 
 1. A first guess of the diameter D: the trial diameter (on a geometric grid) at which the rods'
@@ -270,7 +270,7 @@ def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
 
 def spacing_diameter_px(image, mask=None, darkness=None):
     """D from how far apart the bright lines of rods lying side by side are: touching rods'
-    axes lie one diameter apart, whatever the optics.
+    axes lie one diameter apart, whatever the camera.
 
     At each trial diameter of the coarse grid (up to an eighth of the photo), the bright lines
     are found on the darkest window (:func:`rodvision.detection.find.line_and_body_rods`), and
