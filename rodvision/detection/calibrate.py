@@ -1,5 +1,18 @@
 """Rod diameter and length in pixels, from the photo alone.
 
+The diameter D comes from the first of these that gives one:
+
+a. The widths of the photo's straight dark bands (:func:`rodvision.detection.silhouette.band_diameter_px`),
+   where the look learned at that width (:func:`rodvision.detection.look.look_at_diameter`) is not
+   of a bright line: bands of k touching rods are k D + c wide, c the narrowing that soft rims,
+   shading and blur give every band alike, so the step of that comb is the rods' full width;
+   without bundles, a blurred bar fitted to the single bands. L is then the most common length
+   of the rods the silhouette finder finds at D (:func:`rodvision.detection.silhouette.silhouette_length_px`),
+   or, where it finds too few, step 3 below.
+b. The spacing of the bright lines of rods side by side (:func:`spacing_diameter_px`): touching
+   rods' axes lie one D apart, whatever the camera. L is then step 3 at that D.
+c. Steps 1-3:
+
 1. A first guess of the diameter D: the trial diameter (on a geometric grid) at which the rods'
    width measured beside the lines found (step 2) best agrees with the trial; lines found on
    the bright lines alone, or on the dark rod bodies too for thin rods whose line is faint
@@ -38,6 +51,8 @@ from rodsim.errors import InputError
 from rodvision.detection import ridges, segments
 from rodvision.detection.find import bodies_help, find_rods, line_and_body_rods
 from rodvision.detection.inputs import checked_image, checked_mask
+from rodvision.detection.look import look_at_diameter
+from rodvision.detection.silhouette import band_diameter_px, silhouette_length_px
 
 #: Trial diameters (pixels) of the coarse search.
 COARSE_DIAMETERS_PX = 2.5 * 1.3 ** np.arange(12)
@@ -145,6 +160,19 @@ SIDE_BY_SIDE_DEG = 8.0
 SIDE_BY_SIDE_OVERLAP = 0.4
 SIDE_BY_SIDE_SPACING = (0.75, 1.25)
 SIDE_BY_SIDE_RATIO = 4.0
+#: The spacing of the bright lines (:func:`spacing_diameter_px`) is measured at trials up to an
+#: eighth of the photo wide (a few rods across at least), beside lines ``SPACING_MIN_LINE_D``
+#: trials long (shorter ones are pieces and noise); a trial's mode needs ``SPACING_MIN_MODE``
+#: neighbours, and D ``SPACING_MIN_LINES`` lines (fewer are a few rods' chance); D is the median
+#: of the spacings within ``SPACING_NEAR`` of the mode (the scatter of a line's position).
+SPACING_WINDOW_TRIALS = 8
+SPACING_MIN_LINE_D = 3.0
+SPACING_MIN_MODE = 5
+SPACING_MIN_LINES = 10
+SPACING_NEAR = 0.04
+#: Rods side by side: at least a quarter of the spacings lie near the mode (0.28-0.68 on the
+#: tune split's piles of alpha 8-60; 0.16-0.23 on 40 rods scattered apart).
+SPACING_MIN_FRACTION = 0.25
 #: A 10 %-90 % climb of a step blurred by a Gaussian spans this many of its sigmas (2 x 1.2816):
 #: the blur's first guess from the edge width the photo shows (:func:`_steepest_beyond_edge_px`).
 EDGE_WIDTH_SIGMAS = 2.5631
@@ -179,7 +207,8 @@ def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
     info : dict
         ``diameter`` and ``length``: dicts with ``source`` ("auto" or "given"), ``value_px``,
         ``spread_px`` (robust standard deviation of the individual measurements) and ``n_used``
-        (how many went in); and ``coarse_diameter_px``, the scale-space guess.
+        (how many went in); and ``coarse_diameter_px``, the first estimate of D (the bands' or
+        the lines' spacing where one of those gives D, else the scale-space guess).
 
     Raises
     ------
@@ -189,8 +218,29 @@ def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
 
     image = checked_image(image)
     mask = checked_mask(mask, image.shape)
+    banded = _banded_diameter(image, mask) if diameter_px is None else None
+    if banded is not None:
+        # The rods' width from their bands; the length of the rods found at it.
+        try:
+            length = silhouette_length_px(image, banded[0], mask)
+        except InputError:
+            length = None
+        if length is None:
+            _, length_px, info = estimate_rod_size_px(image, mask, diameter_px=banded[0])
+        else:
+            info = {"length": {"source": "auto", "value_px": length[0], "spread_px": length[1], "n_used": length[2]}}
+        info["diameter"] = {"source": "auto", "value_px": banded[0], "spread_px": banded[1], "n_used": banded[2]}
+        info["coarse_diameter_px"] = banded[0]
+        return float(banded[0]), float(info["length"]["value_px"]), info
     info = {}
     darkness = _darkness_sums(image, mask)
+    spaced = spacing_diameter_px(image, mask, darkness) if diameter_px is None else None
+    if spaced is not None:
+        # The rods' width from their axes' spacing; the length measured at it.
+        _, length_px, info = estimate_rod_size_px(image, mask, diameter_px=spaced[0])
+        info["diameter"] = {"source": "auto", "value_px": spaced[0], "spread_px": spaced[1], "n_used": spaced[2]}
+        info["coarse_diameter_px"] = spaced[0]
+        return float(spaced[0]), float(length_px), info
     guess = None if diameter_px is not None else coarse_diameter_px(image, mask, darkness)
     info["coarse_diameter_px"] = guess
     size_px = int(max(SAMPLE_WINDOW_PX, SAMPLE_WINDOW_D * (guess or diameter_px)))
@@ -216,6 +266,66 @@ def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
         length_px, spread, n_used = length_from_lines(sample, lines, diameter_px)
     info["length"] = {"source": "auto", "value_px": length_px, "spread_px": spread, "n_used": n_used}
     return float(found[0]), float(length_px), info
+
+
+def spacing_diameter_px(image, mask=None, darkness=None):
+    """D from how far apart the bright lines of rods lying side by side are: touching rods'
+    axes lie one diameter apart, whatever the camera.
+
+    At each trial diameter of the coarse grid (up to an eighth of the photo), the bright lines
+    are found on the darkest window (:func:`rodvision.detection.find.line_and_body_rods`), and
+    the distances from each long line to its nearest neighbour beside it
+    (:func:`_nearest_beside_px`) give a mode (:func:`_mode_of`). The bright lines lie on the
+    rods' axes at any trial up to the rods' width, so those modes agree; wider trials see
+    every second rod. D is the mode that the most lines, over all the trials whose modes agree
+    with it (within ``PLATEAU_FRACTION``), support.
+
+    Returns
+    -------
+    (diameter_px, spread_px, n_used) or None
+        None where fewer than ``SPACING_MIN_LINES`` lines support any mode, or under
+        ``SPACING_MIN_FRACTION`` of the spacings lie near it (rods apart, not side by side).
+    """
+    if darkness is None:
+        darkness = _darkness_sums(image, mask)
+    modes = []
+    for trial_d in COARSE_DIAMETERS_PX:
+        if SPACING_WINDOW_TRIALS * trial_d > min(image.shape):
+            break
+        window, window_mask = _busiest_window(image, mask, int(max(SAMPLE_WINDOW_PX, SAMPLE_WINDOW_D * trial_d)), darkness)
+        on_lines = line_and_body_rods(window, trial_d, None, window_mask)[0]
+        nearest_px = _nearest_beside_px(on_lines[on_lines["length_px"] >= SPACING_MIN_LINE_D * trial_d])
+        nearest_px = nearest_px[np.isfinite(nearest_px)]
+        if nearest_px.size >= SPACING_MIN_MODE:
+            modes.append((*_mode_of(nearest_px, bin_px=0.05 * trial_d), nearest_px))
+    if not modes:
+        return None
+    values = np.array([mode[0] for mode in modes])
+    counts = np.array([mode[2] for mode in modes])
+    agree = [np.abs(values / value - 1.0) <= PLATEAU_FRACTION for value in values]
+    support = [counts[agreeing].sum() for agreeing in agree]
+    best = int(np.argmax(support))
+    if support[best] < SPACING_MIN_LINES:
+        return None
+    # The touching rods' spacing is the low edge of the spacings near the mode (rods a little
+    # apart or turned lie further): the median of those within SPACING_NEAR of it.
+    pooled = np.concatenate([mode[3] for mode, agreeing in zip(modes, agree[best]) if agreeing])
+    near = pooled[np.abs(pooled / values[best] - 1.0) <= SPACING_NEAR]
+    if near.size < SPACING_MIN_FRACTION * pooled.size:
+        return None  # rods apart: their spacings are the pile's, not the rods' width
+    return float(np.median(near)), float(modes[best][1]), int(near.size)
+
+
+def _banded_diameter(image, mask):
+    """D from the widths of the dark bands and bundles (:func:`rodvision.detection.silhouette.band_diameter_px`),
+    where the look learned at it is not of a bright line (a rod's line splits its dark body into
+    two rims, whose bands are no rod's width: the lines are measured instead); None otherwise."""
+    try:
+        found = band_diameter_px(image, mask)
+        kind = look_at_diameter(image, mask, found[0]).kind
+    except InputError:
+        return None
+    return None if kind == "line" else found
 
 
 def _sample_lines(image, mask, darkness, size_px, diameter_px=None, guess_px=None):
