@@ -45,12 +45,13 @@ def _detect(table, px_per_d, box_d, condition="clean", seed=0, **given):
     return detect_rods(photo.image.astype(float), **given), photo
 
 
-# Margins below the benchmark targets, so that the tests are steady. Hard photos are below the
-# issue's targets (F1 0.95, Q within 0.01) at 8 px/D; their limits say what is reached.
+# Near what these 40-rod photos measure (all rods found; angle RMSE 0.007 / 0.05 / 0.075 deg,
+# centre RMSE 0.02 / 0.08 / 0.06 D, median length error 0.3 / 2.1 / 2.1 %, Q error < 0.001 for
+# clean / typical / hard): one rod missed still passes.
 LIMITS = {
-    "clean": {"f1": 0.97, "angle_rmse_deg": 0.3, "centre_rmse_d": 0.1, "length": 0.02, "q": 0.02},
-    "typical": {"f1": 0.95, "angle_rmse_deg": 0.5, "centre_rmse_d": 0.15, "length": 0.03, "q": 0.03},
-    "hard": {"f1": 0.85, "angle_rmse_deg": 0.5, "centre_rmse_d": 0.8, "length": 0.05, "q": 0.06},
+    "clean": {"f1": 0.98, "angle_rmse_deg": 0.05, "centre_rmse_d": 0.05, "length": 0.01, "q": 0.005},
+    "typical": {"f1": 0.98, "angle_rmse_deg": 0.1, "centre_rmse_d": 0.12, "length": 0.03, "q": 0.005},
+    "hard": {"f1": 0.98, "angle_rmse_deg": 0.15, "centre_rmse_d": 0.1, "length": 0.03, "q": 0.005},
 }
 
 
@@ -178,14 +179,14 @@ def test_thin_rods_of_a_clean_pile_are_found_on_their_bodies_where_their_line_do
     from rodvision.analyze import detect_in_photo
 
     # At 3 px/D a rod half a pixel off the pixel grid shows no bright line (each pixel averages
-    # line and rim): the dark bodies find it. Measured: recall 0.96, F1 0.92 (lines alone: 0.81
+    # line and rim): the dark bodies find it. Measured: recall 0.96, F1 0.93 (lines alone: 0.81
     # and 0.87).
     pile = build_pile(8, 1, width_d=32.0, n_rods=80)
     photo = render_photo(pile.table, 3.0, box_width_d=32.0, seed=1)
     _, detection = detect_in_photo(photo.image.astype(float) / 255.0, diameter_px=3.0, length_px=24.0)
     scores = detection_scores(detection.rods, photo.truth)
-    assert scores["recall"] >= 0.9
-    assert scores["f1"] >= 0.88
+    assert scores["recall"] >= 0.95
+    assert scores["f1"] >= 0.92
 
 
 def test_the_walls_of_the_cell_are_not_rods():
@@ -201,7 +202,7 @@ def test_the_walls_of_the_cell_are_not_rods():
     unmatched = detection.rods.drop(index=detection.rods.index[match.detected_index])
     wall_gap_px = np.minimum(unmatched["x_px"] - cell.origin_x_px, cell.origin_x_px + cell.width_px - unmatched["x_px"])
     assert (wall_gap_px > 2.5).all()  # a rod's axis lies half a diameter or more inside a wall
-    assert detection_scores(detection.rods, photo.truth)["precision"] >= 0.95
+    assert detection_scores(detection.rods, photo.truth)["precision"] >= 0.97  # measured 0.987
 
 
 def test_illumination_gradient_does_not_change_the_rods():
@@ -210,7 +211,7 @@ def test_illumination_gradient_does_not_change_the_rods():
     graded = render_photo(table, 6.0, box_width_d=35.0, gradient=0.6, gradient_angle_deg=30.0)
     for photo in (even, graded):
         rods = detect_rods(photo.image, diameter_px=6.0, length_px=60.0).rods
-        assert detection_scores(rods, photo.truth)["f1"] >= 0.95
+        assert detection_scores(rods, photo.truth)["f1"] >= 0.97  # measured 0.980 on both
 
 
 def test_an_empty_cell_gives_no_rods():
@@ -226,12 +227,12 @@ def test_calibration_recovers_rod_size(condition):
     table = _random_rods(40, 45.0, seed=3)
     photo = render_photo(table, px_per_d, box_width_d=45.0, seed=2, **CONDITIONS[condition])
     diameter_px, length_px, info = estimate_rod_size_px(photo.image)
-    assert diameter_px == pytest.approx(px_per_d, rel=0.06)
-    assert length_px == pytest.approx(ALPHA * px_per_d, rel=0.03)
+    assert diameter_px == pytest.approx(px_per_d, rel=0.03)  # measured +0.05 % clean, +1.7 % typical
+    assert length_px == pytest.approx(ALPHA * px_per_d, rel=0.01)  # measured +0.3 %, +0.2 %
     assert info["diameter"]["source"] == info["length"]["source"] == "auto"
     detection = detect_rods(photo.image)
     assert detection.calibration["diameter"]["source"] == "auto"
-    assert detection_scores(detection.rods, photo.truth)["f1"] >= 0.95
+    assert detection_scores(detection.rods, photo.truth)["f1"] >= 0.98
 
 
 @pytest.fixture(scope="module")
@@ -242,9 +243,9 @@ def dense_pile():
     return build_pile(10, 2, width_d=40.0, n_rods=80)
 
 
-# Floors below the targets (F1 0.95 hard, 0.9 at 3 px/D), where the detector is now.
+# Near what is measured: D +2.0 / +4.4 / +1.2 %, F1 0.969 / 0.943 / 0.943, L within 0.5 %.
 @pytest.mark.parametrize("condition, px_per_d, diameter_rel, min_f1", [
-    ("hard", 5.0, 0.06, 0.85), ("typical", 3.0, 0.12, 0.6), ("hard", 3.0, 0.12, 0.7),
+    ("hard", 5.0, 0.04, 0.95), ("typical", 3.0, 0.07, 0.92), ("hard", 3.0, 0.07, 0.92),
 ])
 def test_thin_rods_with_faint_lines_calibrate_and_come_back(dense_pile, condition, px_per_d, diameter_rel, min_f1):
     from rodvision.analyze import detect_in_photo
@@ -253,7 +254,7 @@ def test_thin_rods_with_faint_lines_calibrate_and_come_back(dense_pile, conditio
                          **CONDITIONS[condition])
     _, detection = detect_in_photo(photo.image.astype(float) / 255.0)
     assert detection.diameter_px == pytest.approx(px_per_d, rel=diameter_rel)
-    assert detection.length_px == pytest.approx(ALPHA * px_per_d, rel=0.2)
+    assert detection.length_px == pytest.approx(ALPHA * px_per_d, rel=0.03)
     assert detection_scores(detection.rods, photo.truth)["f1"] >= min_f1
 
 
@@ -284,9 +285,9 @@ def test_long_rods_in_bundles_calibrate_to_one_rod_not_three():
     pile = build_pile(40, 2, width_d=160.0, n_rods=60)
     photo = render_photo(pile.table, 5.0, box_width_d=pile.meta["box_width"], seed=3, **CONDITIONS["typical"])
     _, detection = detect_in_photo(photo.image.astype(float) / 255.0)
-    assert detection.diameter_px == pytest.approx(5.0, rel=0.06)
-    assert detection.length_px == pytest.approx(200.0, rel=0.05)
-    assert detection_scores(detection.rods, photo.truth)["f1"] >= 0.9
+    assert detection.diameter_px == pytest.approx(5.0, rel=0.03)  # measured +1.1 %
+    assert detection.length_px == pytest.approx(200.0, rel=0.01)  # measured +0.1 %
+    assert detection_scores(detection.rods, photo.truth)["f1"] >= 0.98  # measured 1.000
 
 
 def test_given_diameter_leaves_only_the_length_to_estimate():

@@ -145,5 +145,5 @@ def test_thin_rods_are_found_as_well_with_the_diameter_given_8_percent_large():
     for factor in (1.0, 1.08):
         _, detection = detect_in_photo(image, diameter_px=factor * PX_PER_D, length_px=0.95 * 8 * PX_PER_D)
         f1[factor] = detection_scores(detection.rods, photo.truth)["f1"]
-    assert f1[1.0] >= 0.88
+    assert f1[1.0] >= 0.89  # measured 0.906 at both
     assert f1[1.08] >= f1[1.0] - 0.03
