@@ -88,16 +88,12 @@ PLATEAU_FRACTION = 0.1
 #: (the grid's step, and a little): the rods' width lies between two trials, one step apart.
 NEAR_AGREEMENT_LOG = 0.3
 #: Steps 2 and 3 look at the darkest window of the photo this many pixels wide, or this many
-#: diameters if that is more (a few hundred rods; more would take longer, no better: on the
-#: benchmark photo of ``benchmarks/detect_speed.py``, 8 px/D, D came out 8.178 px on a 1024 px
-#: window, about 800 rods, and 8.179 px on this one).
+#: diameters if that is more: a few hundred rods; more take longer, no better (docs/decisions.md).
 SAMPLE_WINDOW_PX = 640
 SAMPLE_WINDOW_D = 80.0
 #: Where the first estimate of the length is over ``1 / SAMPLE_WINDOW_L`` of the sample window,
-#: steps 2 and 3 are done again on one ``LONG_SAMPLE_SCALE`` times as wide (1024 px or 128 D):
-#: on the calibration grid, D moved by 0.2 % at most (against that wider window) on windows 4
-#: rod lengths wide or more, by 0.4-0.8 % on windows 2.7-3.2 lengths wide, and on a clean
-#: 8 px/D photo of alpha-40 rods, 2 lengths wide, D came out 5.3 px, not 8.0.
+#: steps 2 and 3 are done again on one ``LONG_SAMPLE_SCALE`` times as wide (1024 px or 128 D): in
+#: a window under 4 rod lengths wide most rods are cut, and D drifts (docs/decisions.md).
 SAMPLE_WINDOW_L = 4.0
 LONG_SAMPLE_SCALE = 1.6
 #: The length is measured on a window at least this many (first estimates of the) rod lengths
@@ -121,27 +117,15 @@ MIN_FREE_TIPS = 10
 CONVERGED_FRACTION = 0.03
 MAX_REFINEMENTS = 3
 #: The coarse search stops once this many trials in a row find under a third of the most lines
-#: (with either look). One: waiting for a second (the largest trial of the search, on the largest
-#: window) changed no calibration of the 72 photos of the calibration grid (3-12 px/D, alpha
-#: 8-40, every condition), and saved 5 % of the calibration of the benchmark photo.
+#: (with either look): waiting for a second changed no calibration (docs/decisions.md).
 COARSE_PATIENCE = 1
 #: The coarse search runs up the grid from this trial (:func:`coarse_trials`); the smaller ones,
-#: the dearest (the detector upsamples a 2.5 px trial's window 4 times, a 3.25 px one's 3 times,
-#: and runs three looks on them), only where they may change the guess (:func:`_thinner_may_matter`):
-#: on the calibration grid the 2.5 px trial changed no guess of a photo of 5 px/D or more, and
-#: was a fifth of the coarse search's time; the 3.25 px trial changed none where the guess's
-#: lines lie side by side (``SINGLE_RODS_SIDE_BY_SIDE``), and was a fifth of the calibration's
-#: time on the benchmark photo; the 4.23 px trial, run the same way, changed no calibration of
-#: the grid (D and L identical on its 72 photos) and was a fifth of what was left; the 5.49 px
-#: trial (upsampled 1.66 times, three looks), run the same way, changed no guess of the grid's 72
-#: photos nor of 120 others (the same conditions and scales, other piles), and was 29 % of the
-#: calibration of the benchmark photo (8 px/D, where the 7.14 and 9.28 px trials settle it).
+#: the dearest (upsampled 1.7-4 times, three looks), only where they may change the guess
+#: (:func:`_thinner_may_matter`; docs/decisions.md).
 COARSE_FIRST_TRIAL = 4
 #: A coarse guess is the width of single rods, not of bundles of thinner ones, where at least
 #: this many lines lie side by side one of its widths apart (:func:`_most_side_by_side`: rods
-#: touch their neighbours, bundles seldom do). Without the 3.25 px trial, on the calibration
-#: grid's 3 px/D photos the guesses of bundles (7.9-23 px) had at most 4 such lines; those of
-#: rods of 5-12 px/D at least 24 (the rods' own width: the 3.25 px trial changed none of them).
+#: touch their neighbours, bundles seldom do; docs/decisions.md).
 SINGLE_RODS_SIDE_BY_SIDE = 10
 #: Lines shorter than this many diameters do not take part in the calibration.
 MIN_LINE_D = 4.0
@@ -596,11 +580,8 @@ def _coarse_trial(image, mask, darkness, trial_d):
 def _past_the_rods(on_lines, last):
     """Whether the coarse search has gone past the rods' width: the best of the bright lines'
     trials ``on_lines`` (:func:`_best_trial`) agrees with itself, and the ``last`` trial of them,
-    wider than its width, does not (``SELF_CONSISTENT_LOG``).
-
-    Larger trials changed no guess of the calibration grid's 72 photos (3-12 px/D, alpha 8-40,
-    every condition; nor did every trial of the grid, run to the largest), and were a sixth of
-    the coarse search's time on the benchmark photo (8 px/D).
+    wider than its width, does not (``SELF_CONSISTENT_LOG``); larger trials then change no
+    guess (docs/decisions.md).
     """
     best = _best_trial(on_lines)
     if best is None or not best[1] or last is None:
@@ -615,10 +596,7 @@ def _thinner_than_the_search(on_lines):
     ``NEAR_AGREEMENT_LOG`` thinner than itself.
 
     Wider trials then see bundles of rods, or nothing, and the thinner ones, run after
-    (:func:`_thinner_may_matter`), decide: on the calibration grid's 72 photos, 120 others (the
-    same conditions and scales, other piles) and the four bundled sample photos, the search
-    stopped so on 38 (3 and 5 px/D, the 7.14 px trial measuring 4.7-5.2 px) and no guess changed;
-    on a clean 3 px/D photo of alpha-12 rods it had run on to 34.5 px.
+    (:func:`_thinner_may_matter`), decide (docs/decisions.md).
     """
     return len(on_lines) == 1 and np.log(on_lines[0][0] / on_lines[0][2]) > NEAR_AGREEMENT_LOG
 

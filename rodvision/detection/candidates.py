@@ -45,14 +45,7 @@ MIN_CROSSING_DEG = 10.0
 #: bodies compares each pixel's disc with a ring out to this many diameters
 #: (:func:`rodvision.detection.ridges.body_darkness`), not one: out to one diameter the ring takes in the
 #: bright line of a neighbour touching the rod as soon as the diameter given is a few per cent
-#: too large, as the calibration measures it on blurred photos of thin rods (3.24-3.30 px for
-#: 3). On a typical 3 px/D photo of 80 alpha-8 rods, given 1.00, 1.08 and 1.10 times the true
-#: diameter: F1 0.847, 0.757, 0.765 out to one diameter; 0.906, 0.901, 0.910 out to 0.9. On
-#: ``benchmarks/detect_accuracy.py --full --scales 3`` (calibrated) F1 clean, typical, hard
-#: 0.912, 0.889, 0.945 -> 0.934, 0.935, 0.936: on hard photos, whose bright line is weak, a
-#: pair side by side shows as one dark band two diameters wide, which a ring out to one
-#: diameter measures better. (Without the prior, in the calibration's trials, the narrower ring
-#: cut the lines of short rods: a length a third short at alpha 8.)
+#: too large, as the calibration measures it on blurred photos of thin rods (docs/decisions.md).
 SIZED_BODY_RING_D = 0.9
 #: Rods thinner than this (pixels of the photo) are looked at with ``SIZED_BODY_RING_D``: those
 #: that the integer zoom ceil(8 / D), for which it was tuned, upsampled 3 times or more.

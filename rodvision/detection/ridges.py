@@ -37,21 +37,13 @@ ALONG_SMOOTHING_D = 0.75
 MIN_FILTER_DIAMETER_PX = 8.0
 #: Below ``MIN_FILTER_DIAMETER_PX``, :func:`filter_zoom` interpolates log-linearly between these
 #: zooms at these rod diameters (pixels of the photo); below the first, the filter sees the rods
-#: ``MIN_FILTER_DIAMETER_PX`` wide. The integer zoom ceil(8 / D) was tuned where photos of 3 and
-#: 5 px/D calibrate and are given (3 at 2.67-4 px, 2 at 4.9-5.5 px: the calibration's coarse
-#: trial of 5.49 px, upsampled 1.81 times instead of 2, took the bundles of a hard 3 px/D
-#: alpha-30 photo for rods, D 8.18 px; rods 5 px wide on hard photos upsampled 2.3-2.6 times
-#: lost the look at the dark bodies, 68-75 of 80 found instead of 78); between those it
-#: jumped. A zoom of 8 / D (the filter seeing every thin rod 8 px wide) lost F1 at 3 px/D
-#: (``benchmarks/detect_accuracy.py --full --scales 3``, calibrated: clean, typical, hard
-#: 0.947, 0.940, 0.932 with ceil(8 / D); 0.925, 0.915, 0.908).
+#: ``MIN_FILTER_DIAMETER_PX`` wide: the integer zoom ceil(8 / D) where photos of 3 and 5 px/D
+#: calibrate and are given, interpolated between (docs/decisions.md).
 ZOOM_KNOTS_PX = (8.0 / 3.0, 4.0, 4.9, 5.5, MIN_FILTER_DIAMETER_PX)
 ZOOM_KNOTS = (3.0, 3.0, 2.0, 2.0, 1.0)
 #: Rods at least this wide (pixels) are looked for on the photo as it is (zoom 1, one look), not
-#: upsampled the 1.0-1.013 times that ``MIN_FILTER_DIAMETER_PX`` asks for: on photos of 250 rods
-#: given D = 7.9 px (clean, typical, hard; alpha 12 and 30; seeds 1-7), the photo as it is gave
-#: mean F1 0.9998 / equal / 0.9991 against 0.9994 / 0.9996 / 0.9979 upsampled with three looks,
-#: at a fifth of the CPU (at 7.5 px it lost rods on 2 of 14 hard photos).
+#: upsampled the 1.0-1.013 times that ``MIN_FILTER_DIAMETER_PX`` asks for: as good, at a fifth
+#: of the CPU (docs/decisions.md).
 NATIVE_FROM_PX = 7.9
 
 
