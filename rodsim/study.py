@@ -6,7 +6,8 @@ pile is a :class:`rodsim.sweep.PileTask` and runs on the sweep's machinery
 (:func:`rodsim.sweep.run_pile_tasks`: Dask, resumable by each pile's ``done.json``)::
 
     study/
-      study.json      preset, knobs, alphas, piles, root seed, measuring step, per-pile status
+      study.json      preset, knobs, alphas, piles, root seed, pile options (for all piles and
+                      per alpha), measuring step, per-pile status
       piles.csv       one row per pile: setting, knob, value, alpha, pile, seed, status, measures
       summary.csv     per (knob, value, alpha, measure): n, mean, sd, se and the 95 % interval
       effects.csv     per knob value, alpha and measure: the change from the baseline, its
@@ -21,7 +22,7 @@ rows (knob ``baseline``, value the preset's name).
 """
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -109,8 +110,37 @@ def check_knobs(knobs, options):
             raise InputError(f"{keyword}: not a keyword of build_pile (the preset or a pile option)")
 
 
-def plan_study(out_dir, preset, knobs, alphas, piles, root_seed, base_options=None, measure=DEFAULT_MEASURE):
+def alpha_key(alpha):
+    """How an aspect ratio names its entry of ``alpha_options`` (``"1000"``, ``"12.5"``)."""
+    return f"{float(alpha):g}"
+
+
+def check_alpha_options(alpha_options, alphas, knobs):
+    """``alpha_options`` keyed by :func:`alpha_key`, refusing aspect ratios outside ``alphas``
+    and keywords that are varied.
+
+    Raises
+    ------
+    InputError
+        Naming ``alpha_options`` and the aspect ratio or keyword.
+    """
+    keyed = {alpha_key(alpha): dict(options) for alpha, options in (alpha_options or {}).items()}
+    unknown = sorted(set(keyed) - {alpha_key(alpha) for alpha in alphas})
+    if unknown:
+        raise InputError(f"alpha_options: aspect ratio {unknown[0]} is not one of the study's --alpha")
+    for key, options in keyed.items():
+        varied = sorted(set(options) & set(knobs))
+        if varied:
+            raise InputError(f"alpha_options {key}: {varied[0]} is a varied knob")
+    return keyed
+
+
+def plan_study(out_dir, preset, knobs, alphas, piles, root_seed, base_options=None, measure=DEFAULT_MEASURE,
+               alpha_options=None):
     """The settings of a study and the pile tasks of each.
+
+    ``alpha_options`` (aspect ratio -> build_pile keywords) adds keywords to the piles of one
+    aspect ratio in every setting, e.g. a narrower box where rods are long.
 
     Returns
     -------
@@ -118,13 +148,19 @@ def plan_study(out_dir, preset, knobs, alphas, piles, root_seed, base_options=No
         Setting by setting, each as :func:`rodsim.sweep.plan_sweep` lists its piles.
     """
     options = preset_options(preset, base_options)
-    return [(setting, task) for setting in study_settings(preset, knobs)
-            for task in plan_sweep(Path(out_dir) / setting.name, alphas, piles, root_seed,
-                                   setting.pile_options(options), measure)]
+    per_alpha = check_alpha_options(alpha_options, alphas, knobs)
+    planned = []
+    for setting in study_settings(preset, knobs):
+        for task in plan_sweep(Path(out_dir) / setting.name, alphas, piles, root_seed, setting.pile_options(options),
+                               measure):
+            extra = per_alpha.get(alpha_key(task.alpha))
+            planned.append((setting, task if not extra else
+                            replace(task, pile_options=setting.pile_options({**options, **extra}))))
+    return planned
 
 
 def run_study(out_dir, knobs, alphas, piles=10, root_seed=None, *, preset=PROJECT_PRESET, base_options=None,
-              measure=DEFAULT_MEASURE, jobs=1, scheduler=None, progress=True):
+              alpha_options=None, measure=DEFAULT_MEASURE, jobs=1, scheduler=None, progress=True):
     """Build and measure every pile of a study that is not already done; write its tables.
 
     Parameters
@@ -141,6 +177,9 @@ def run_study(out_dir, knobs, alphas, piles=10, root_seed=None, *, preset=PROJEC
         The protocol around which the knobs vary (:func:`preset_options`).
     base_options : dict, optional
         Further build_pile keywords for every pile (e.g. ``n_rods`` for small piles).
+    alpha_options : dict, optional
+        Aspect ratio -> further build_pile keywords for its piles in every setting (e.g.
+        ``{1000: {"width_d": 4000}}``: a box 4 L wide at alpha 1000); kept like ``base_options``.
     measure : str
         The measuring step, ``"module:function"``.
     jobs, scheduler, progress :
@@ -158,14 +197,19 @@ def run_study(out_dir, knobs, alphas, piles=10, root_seed=None, *, preset=PROJEC
     knobs = {knob: list(values) for knob, values in knobs.items()}
     base_options = dict(base_options or {})
     check_knobs(knobs, preset_options(preset, base_options))
+    alpha_options = check_alpha_options(alpha_options, alphas, knobs)
+    for options in alpha_options.values():
+        check_knobs(knobs, preset_options(preset, {**base_options, **options}))
     resolve_function(measure, "--measure")
     record_file = out_dir / STUDY_FILE
-    root_seed = kept_root_seed(record_file, root_seed, preset=preset, base_options=base_options, measure=measure)
-    planned = plan_study(out_dir, preset, knobs, alphas, piles, root_seed, base_options, measure)
+    root_seed = kept_root_seed(record_file, root_seed, preset=preset, base_options=base_options,
+                               alpha_options=alpha_options, measure=measure)
+    planned = plan_study(out_dir, preset, knobs, alphas, piles, root_seed, base_options, measure, alpha_options)
     tasks = [task for _, task in planned]
     parameters = {"root_seed": root_seed, "preset": preset, "knobs": knobs,
                   "alphas": list(dict.fromkeys(task.alpha for task in tasks)), "piles": piles,
-                  "base_options": base_options, "measure": measure, "version": __version__}
+                  "base_options": base_options, "alpha_options": alpha_options, "measure": measure,
+                  "version": __version__}
     start_s = time.perf_counter()
     rows = run_pile_tasks(tasks, jobs=jobs, scheduler=scheduler, progress=progress, before=lambda done: write_json(
         record_file, {**parameters, "state": "running", "tasks": _setting_records(planned, done, out_dir)}))

@@ -363,11 +363,11 @@ def kept_root_seed(record_file, root_seed, **fixed):
 def sweep_command(info):
     """The ``rodsim sweep`` command line that rebuilds a sweep from its ``sweep.json`` (``info``),
     ending in ``--out DIR.``; ``"unknown (no sweep.json)."`` without a root seed."""
-    from rodsim.commands.pile import PILE_OPTIONS
+    from rodsim.commands.pile import ENGINE_OPTIONS, PILE_OPTIONS
 
     if "root_seed" not in info:
         return "unknown (no sweep.json)."
-    flag_of = {keyword: "--" + dest.replace("_", "-") for dest, keyword in PILE_OPTIONS.items()}
+    flag_of = {keyword: "--" + dest.replace("_", "-") for dest, keyword in {**PILE_OPTIONS, **ENGINE_OPTIONS}.items()}
     words = ["rodsim sweep", "--alpha", ",".join(f"{alpha:g}" for alpha in info.get("alphas", [])),
              "--piles", str(info.get("piles")), "--seed", str(info["root_seed"])]
     for keyword, value in info.get("pile_options", {}).items():

@@ -119,6 +119,27 @@ def test_a_preset_other_than_the_project_is_passed_as_the_protocol(tmp_path):
     assert plan_study(tmp_path, "project", {"window": [100]}, [10.0], 1, 1)[0][1].pile_options == {}
 
 
+def test_options_of_one_alpha_go_to_its_piles_in_every_setting(tmp_path):
+    """alpha_options adds keywords to the piles of one aspect ratio only, in the baseline and in
+    every knob's setting; the study folder keeps them like its other fixed options."""
+    small = {2: {"n_rods": 20}}
+    table = run_study(tmp_path, {"group_size": [3]}, [1.0, 2.0], 1, 5, base_options=TINY, alpha_options=small,
+                      progress=False)
+    for row in table.itertuples():
+        meta = read_json(tmp_path / row.setting / pile_dir_name(row.alpha, row.pile) / "pile.json")
+        assert meta["rods"] == (20 if row.alpha == 2.0 else 50)
+    assert read_json(tmp_path / STUDY_FILE)["alpha_options"] == {"2": {"n_rods": 20}}
+    rerun = run_study(tmp_path, {"group_size": [3]}, [1.0, 2.0], 1, base_options=TINY, alpha_options=small,
+                      progress=False)
+    assert set(rerun["status"]) == {"skipped"}
+    with pytest.raises(InputError, match="alpha options"):
+        run_study(tmp_path, {"group_size": [3]}, [1.0, 2.0], 1, base_options=TINY, progress=False)
+    with pytest.raises(InputError, match="alpha_options: aspect ratio 5 is not one"):
+        plan_study(tmp_path, "project", {"group_size": [3]}, [1.0], 1, 1, alpha_options={5: {"n_rods": 20}})
+    with pytest.raises(InputError, match="alpha_options 1: group_size is a varied knob"):
+        plan_study(tmp_path, "project", {"group_size": [3]}, [1.0], 1, 1, alpha_options={1: {"group_size": 2}})
+
+
 @pytest.mark.parametrize("knobs, base, match", [
     ({"no_such_knob": [1]}, TINY, "--vary no_such_knob: not a keyword"),
     ({"n_rods": [20, 40]}, TINY, "also fixed"),
@@ -162,6 +183,23 @@ def test_friction_is_a_knob_of_a_study_on_the_rigid_engine(tmp_path):
         assert meta["engine"] == "rigid"
         frictions[meta_path.parts[-4]] = meta["friction"]
     assert sorted(frictions.values()) == [0.2, 0.5, 1.0]  # the baseline keeps build_rigid_pile's default
+
+
+def test_the_command_line_studies_friction_on_the_rigid_engine(tmp_path, capsys):
+    pytest.importorskip("pymunk")
+    argv = ["study", "--engine", "rigid", "--restitution", "0.2", "--vary", "friction=0,1", "--alpha", "5",
+            "--piles", "1", "--seed", "3", "--rods", "12", "--width-d", "30", "--jobs", "1", "--no-progress",
+            "--out", str(tmp_path)]
+    with pytest.raises(SystemExit) as exit_info:
+        rodsim_main(argv)
+    assert exit_info.value.code == 0 and "3 piles: 3 built" in capsys.readouterr().out
+    built = {}
+    for setting in ("baseline", "friction=0", "friction=1"):
+        meta = read_json(tmp_path / setting / pile_dir_name(5.0, 0) / "pile.json")
+        assert meta["engine"] == "rigid" and meta["restitution"] == 0.2
+        built[setting] = meta["friction"]
+    assert built == {"baseline": 0.5, "friction=0": 0.0, "friction=1": 1.0}
+    assert read_json(tmp_path / STUDY_FILE)["base_options"]["engine"] == "rigid"
 
 
 def test_a_knob_the_engine_does_not_take_is_refused(tmp_path):

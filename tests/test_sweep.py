@@ -182,3 +182,36 @@ def test_a_measuring_step_that_cannot_be_found_is_refused(tmp_path, name, match)
 def test_sweep_command_rebuilds_the_sweep():
     info = {"root_seed": 3, "alphas": [10.0, 20.0], "piles": 2, "pile_options": {"n_rods": 30, "periodic": True}}
     assert sweep_command(info) == "rodsim sweep --alpha 10,20 --piles 2 --seed 3 --rods 30 --periodic --out DIR."
+
+
+def test_the_command_line_sweeps_the_rigid_engine(tmp_path, capsys):
+    """``--engine rigid --friction F`` reaches every pile of a sweep and its record; the sweep's
+    command line is rebuilt with them."""
+    pytest.importorskip("pymunk")
+    argv = ["sweep", "--engine", "rigid", "--friction", "0.3", "--restitution", "0", "--alpha", "5", "--piles", "2",
+            "--seed", "4", "--rods", "12", "--width-d", "30", "--jobs", "1", "--no-progress", "--out", str(tmp_path)]
+    with pytest.raises(SystemExit) as exit_info:
+        rodsim_main(argv)
+    assert exit_info.value.code == 0 and "2 piles: 2 built" in capsys.readouterr().out
+    for index in range(2):
+        meta = read_json(tmp_path / pile_dir_name(5.0, index) / "pile.json")
+        assert (meta["engine"], meta["friction"], meta["restitution"], meta["rods"]) == ("rigid", 0.3, 0.0, 12)
+    record = read_json(tmp_path / SWEEP_FILE)
+    assert record["pile_options"] == {"n_rods": 12, "width_d": 30.0, "engine": "rigid", "friction": 0.3,
+                                      "restitution": 0.0}
+    assert "--engine rigid --friction 0.3 --restitution 0.0" in sweep_command(record)
+
+
+@pytest.mark.parametrize("command", ["sweep", "study"])
+@pytest.mark.parametrize("argv, named", [
+    (["--engine", "rigid", "--protocol", "paper"], "--protocol: a Monte-Carlo option"),
+    (["--engine", "rigid", "--periodic"], "--periodic: a Monte-Carlo option"),
+    (["--friction", "0.3"], "--friction: applies to --engine rigid only"),
+    (["--engine", "monte-carlo", "--restitution", "0.2"], "--restitution: applies to --engine rigid only"),
+])
+def test_batch_commands_refuse_options_of_the_other_engine(tmp_path, capsys, command, argv, named):
+    vary = ["--vary", "group_size=3"] if command == "study" else []
+    with pytest.raises(SystemExit) as exit_info:
+        rodsim_main([command, *vary, "--alpha", "5", "--piles", "1", "--jobs", "1", "--out", str(tmp_path / "o"), *argv])
+    assert exit_info.value.code == 2 and named in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()

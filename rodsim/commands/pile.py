@@ -61,10 +61,19 @@ def add_parser(subparsers):
     parser.set_defaults(func=run, pile_defaults={name: parser.get_default(name) for name in PILE_OPTIONS})
 
 
-def add_engine_options(parser):
-    """Add ``--engine`` and the rigid engine's ``--friction`` and ``--restitution``."""
-    parser.add_argument("--engine", choices=("monte-carlo", "rigid"), default="monte-carlo",
-                        help="monte-carlo (the paper's method, default) or rigid (pymunk, with friction)")
+ENGINE_OPTIONS = {"engine": "engine", "friction": "friction", "restitution": "restitution"}
+"""argparse destination -> pile-option keyword of the engine options (``engine`` picks the builder of
+:data:`rodsim.sweep.ENGINES`)."""
+
+
+def add_engine_options(parser, defaults_for_sweep=False):
+    """Add ``--engine`` and the rigid engine's ``--friction`` and ``--restitution``.
+
+    With ``defaults_for_sweep`` ``--engine`` defaults to None, so that a batch of Monte-Carlo
+    piles records no engine among its pile options (:func:`engine_options`).
+    """
+    parser.add_argument("--engine", choices=("monte-carlo", "rigid"), default=None if defaults_for_sweep else
+                        "monte-carlo", help="monte-carlo (the paper's method, default) or rigid (pymunk, with friction)")
     parser.add_argument("--friction", type=float, default=None, metavar="MU",
                         help="rigid engine: friction coefficient between rods and with the box (default 0.5)")
     parser.add_argument("--restitution", type=float, default=None, metavar="E",
@@ -115,6 +124,34 @@ def pile_options(args):
     return {keyword: getattr(args, name) for name, keyword in PILE_OPTIONS.items() if getattr(args, name) is not None}
 
 
+def engine_options(args, options):
+    """The pile options of a batch (sweep, study) with its engine's: ``options`` (those of
+    :func:`pile_options`) for the Monte Carlo, with ``engine``, ``friction`` and ``restitution``
+    (those given) for ``--engine rigid``.
+
+    Raises
+    ------
+    InputError
+        ``--friction`` or ``--restitution`` without ``--engine rigid``, or a Monte-Carlo option
+        with it (naming the option).
+    """
+    if args.engine != "rigid":
+        for name in ("friction", "restitution"):
+            if getattr(args, name) is not None:
+                raise InputError(f"--{name}: applies to --engine rigid only")
+        return dict(options)
+    from rodsim.rigid import build_rigid_pile
+
+    takes = inspect.signature(build_rigid_pile).parameters
+    flags = {keyword: name for name, keyword in PILE_OPTIONS.items()}
+    for keyword in options:
+        if keyword not in takes:
+            raise InputError(f"--{flags.get(keyword, keyword).replace('_', '-')}: a Monte-Carlo option, "
+                             "not used by --engine rigid")
+    return {**options, **{keyword: getattr(args, name) for name, keyword in ENGINE_OPTIONS.items()
+                          if getattr(args, name) is not None}}
+
+
 def run(args):
     """Build the pile, write it, print a one-line summary; return 0."""
     from rodsim.files import ensure_output_file
@@ -125,10 +162,8 @@ def run(args):
         pile = _build_rigid(args)
         work = f"{pile.meta['steps']} steps"
     else:
-        for name in ("friction", "restitution"):
-            if getattr(args, name) is not None:
-                raise InputError(f"--{name}: applies to --engine rigid only")
-        pile = build_pile(args.alpha, args.seed, **pile_options(args), progress=not args.no_progress)
+        pile = build_pile(args.alpha, args.seed, **engine_options(args, pile_options(args)),
+                          progress=not args.no_progress)
         work = f"{pile.meta['attempted_moves']} moves attempted"
     write_pile(pile, args.out)
     meta = pile.meta
@@ -137,18 +172,12 @@ def run(args):
 
 
 def _build_rigid(args):
-    """The rigid-body pile of ``args``: the pile options it takes, refusing Monte-Carlo options given."""
+    """The rigid-body pile of ``args``: the pile options given other than at their defaults, a
+    Monte-Carlo option among them refused (:func:`engine_options`)."""
     from rodsim.rigid import build_rigid_pile
 
-    takes = inspect.signature(build_rigid_pile).parameters
-    options = {}
-    for name, keyword in PILE_OPTIONS.items():
-        value = getattr(args, name)
-        if keyword in takes and value is not None:
-            options[keyword] = value
-        elif keyword not in takes and value != args.pile_defaults[name]:
-            raise InputError(f"--{name.replace('_', '-')}: a Monte-Carlo option, not used by --engine rigid")
-    for name in ("friction", "restitution"):
-        if getattr(args, name) is not None:
-            options[name] = getattr(args, name)
+    given = {keyword: getattr(args, name) for name, keyword in PILE_OPTIONS.items()
+             if getattr(args, name) is not None and getattr(args, name) != args.pile_defaults[name]}
+    options = engine_options(args, given)
+    options.pop("engine")
     return build_rigid_pile(args.alpha, args.seed, **options, progress=not args.no_progress)

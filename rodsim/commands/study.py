@@ -3,8 +3,7 @@
 import argparse
 import os
 
-from rodsim.commands.pile import pile_options
-from rodsim.commands.sweep import add_batch_options, jobs_of, measure_of, report_outcome
+from rodsim.commands.sweep import add_batch_options, batch_pile_options, jobs_of, measure_of, report_outcome
 
 DESCRIPTION = """\
 A sensitivity study: build and measure the piles of the preset (the baseline) and,
@@ -56,9 +55,10 @@ def run(args):
         if knob in knobs:
             raise InputError(f"--vary {knob}: given twice")
         knobs[knob] = values
+    options = batch_pile_options(args)
     ensure_output_folder(args.out)
     table = run_study(args.out, knobs, args.alpha, args.piles, args.seed, preset=args.preset,
-                      base_options=pile_options(args), measure=measure_of(args), jobs=jobs_of(args),
+                      base_options=options, measure=measure_of(args), jobs=jobs_of(args),
                       scheduler=args.scheduler, progress=not args.no_progress)
     return report_outcome("rodsim study", table, os.path.join(args.out, PILES_FILE))
 

@@ -4,7 +4,7 @@ import argparse
 import os
 
 from rodsim.cli_common import add_parallel_options, add_progress_option, print_batch_outcome
-from rodsim.commands.pile import add_pile_options, pile_options
+from rodsim.commands.pile import add_engine_options, add_pile_options, engine_options, pile_options
 
 
 DESCRIPTION = """\
@@ -57,6 +57,13 @@ def add_batch_options(parser, folder, alpha_example, piles_default, piles_help):
     add_progress_option(parser)
     piles = parser.add_argument_group("pile options (the same for every pile, as in `rodsim pile`; default: its defaults)")
     add_pile_options(piles, defaults_for_sweep=True)
+    add_engine_options(piles, defaults_for_sweep=True)
+
+
+def batch_pile_options(args):
+    """The pile options of a batch command: those given, with the engine's
+    (:func:`rodsim.commands.pile.engine_options`)."""
+    return engine_options(args, pile_options(args))
 
 
 def add_measure_option(parser):
@@ -84,8 +91,9 @@ def run(args):
     from rodsim.files import ensure_output_folder
     from rodsim.sweep import SUMMARY_FILE, run_sweep
 
+    options = batch_pile_options(args)
     ensure_output_folder(args.out)
-    summary = run_sweep(args.out, args.alpha, args.piles, args.seed, pile_options=pile_options(args),
+    summary = run_sweep(args.out, args.alpha, args.piles, args.seed, pile_options=options,
                         measure=measure_of(args), jobs=jobs_of(args), scheduler=args.scheduler,
                         progress=not args.no_progress)
     return report_outcome("rodsim sweep", summary, os.path.join(args.out, SUMMARY_FILE))
