@@ -2,29 +2,37 @@
 
 One protocol knob at a time around a preset, over aspect ratios, 10 piles a cell, on the
 machinery of ``rodsim study`` (:func:`rodsim.study.run_study`: the sweep's Dask tasks, resumable
-by each pile's ``done.json``). Three studies share one root seed (pile ``i`` of aspect ratio
+by each pile's ``done.json``). Four studies share one root seed (pile ``i`` of aspect ratio
 ``alpha`` has the same seed in all of them) and one local Dask cluster, one after the other (each
 study sends its longest piles first, so a core waits at the end of a study for a short pile at
 most):
 
 * ``project``: around the project preset, at alpha 1, 2, 5, 10, 12, 20, 50, 100, 1000 (12 is
-  added for the paper's alpha-12 numbers), each knob the issue names: pour cover and density
-  (``pour_cover`` 0.33, ``pour_rods_per_l2`` 8), group size (``group_rods_per_l`` 20: four times
-  larger), which rods move (``mobile`` all, ``mobile_depth_l`` 2), the energy window (``window``
-  5000, the paper's fixed window; ``energy_tol`` 1e-4), the lattice (``lattice_d`` 1, the
-  paper's: refused below alpha 6, where it is coarser than the L/6 step, so those piles are
-  reported as not run), the rotation size (``max_turn_deg`` 20), the floor (``sticky``), initial
-  angles (``aligned``), the pour zone (``funnel``: a heap, for the angle of repose) and the
-  ``experiment`` preset (``protocol``).
+  added for the paper's alpha-12 numbers): pour cover and density (``pour_cover`` 0.33,
+  ``pour_rods_per_l2`` 8), group size (``group_rods_per_l`` 20: four times larger), which rods
+  move (``mobile`` all, ``mobile_depth_l`` 2), the energy window (``window`` 5000, the paper's
+  fixed window; ``energy_tol`` 1e-4), the rotation size (``max_turn_deg`` 20), the floor
+  (``sticky``), initial angles (``aligned``) and the ``experiment`` preset (``protocol``).
+  Not here: the paper's lattice (``lattice_d`` 1) costs 27 times the baseline at alpha 100 (55 s
+  of CPU a pile) and is refused below alpha 6, so it is varied around ``paper``; the funnel
+  pour costs 10 times (heaps need twice the rods to be 7 L high at the walls), so it has its
+  own study at the aspect ratios of the repose claim.
 * ``paper``: around the paper preset, its lattice and stop rule (``lattice_stop`` drop,
-  ``lattice_d`` 0), at alpha 10, 12, 20, 50, 100 only: the preset refuses alpha < 6 (its 1 D
-  lattice is coarser than the step) and is 10-50 times slower than ``project`` (every rod moves,
-  a lattice move takes no fast path; measured below), so alpha 1000 is left out and the boxes
+  ``lattice_d`` 0), at alpha 10, 20, 50, 100 only: the preset refuses alpha < 6 (its 1 D
+  lattice is coarser than the L/6 step), and costs 7 (alpha 10) to 30 (alpha 100) times
+  ``project``'s CPU a rod (every rod moves and a lattice move takes no fast path: 6.7 s a pile
+  at alpha 20, 31 s at alpha 100 in a box 3 L wide), so alpha 1000 is left out and the boxes
   are narrower from alpha 50. Its baseline against ``project``'s is the ``protocol=paper`` effect.
+* ``heap``: the project preset poured through a funnel 2 L wide (``pour_zone`` funnel) at alpha
+  2, 5, 10, 12, 20, with the mobile rule for heaps (``mobile`` column) and the ``sticky`` floor;
+  its baseline against ``project``'s is the ``pour_zone=funnel`` effect.
 * ``rigid``: the frictional rigid-body engine (``engine`` rigid, :mod:`rodsim.rigid`), friction
-  0 / 0.5 (its default, the baseline) / 1, at alpha 1, 2, 5, 10, 12, 20, 50, 100 in boxes of
-  about 200-300 rods: the engine costs about 0.01 s of CPU a rod, 5-25 times the Monte Carlo.
-  Its baseline against ``project``'s is the ``engine=rigid`` effect.
+  0 / 0.5 (its default, the baseline) / 1, at alpha 2, 5 and 12 only, in boxes 5 L wide: the
+  engine costs 0.3 (alpha 2) to 8.7 s (alpha 20) of CPU a pile at friction 0.5, and friction 0
+  costs 14 times that at alpha 12 (50 s a pile: frictionless rods slide a long time before they
+  rest), so the whole engine's study at alpha 1-20 alone would take 2500 s of CPU. Its time step
+  is fixed in units of sqrt(D/g), so long rods cost more still (over 75 s a pile at alpha 50).
+  Its baseline against ``project``'s is the ``engine=rigid`` effect (other boxes: 5 L, not 10).
 
 Pile sizes, and why: the default box (10 L wide, piles 7 L high) holds about 70 N L^2 rods, so
 rod counts grow from 100 at alpha 1 to 1450 at alpha 1000, and alpha 1000 alone cost two thirds
@@ -33,20 +41,26 @@ minutes on 2 cores: 3600 CPU s) the box is narrowed where rods are many or slow,
 height of 7 L (the bulk window is 1 L inside walls, floor and surface, so a 4 L box keeps a
 2 x 5 L bulk; the stopping-rule benchmark found bulk measures flat in height from 5 L):
 ``project`` 4 L at alpha 1000 (540 rods instead of 1450); ``paper`` 4 L at alpha 50 and 3 L at
-alpha 100; ``rigid`` 5 L up to alpha 20, 3 L at alpha 50 and 100. A smaller box is a stronger
-wall effect; every cell of one aspect ratio has the same box in every setting, so effects are
-not confounded by it.
+alpha 100; ``rigid`` 5 L. A smaller box is a stronger wall effect; every cell of
+one aspect ratio has the same box in every setting of a study, so a study's effects are not
+confounded by it (the cross-study effects are where the boxes differ, marked below).
 
-Verdicts: a setting reproduces a claim when its 95 % interval (t over the piles) meets the
+The extrapolation (``--estimate``: one pile of each study's baseline at every alpha and of each
+setting at one alpha, CPU time, on the shared machine): project 1330, rigid 740, heap 170,
+paper 1020 s, in all about 3260 s of CPU, 27 minutes on 2 cores.
+
+Verdicts: a setting reproduces a claim (``yes``) when its mean over the piles lies within the
 paper's value +- a tolerance: the paper's own error where it gives one (phi 0.68 +- 0.03, beta
 2.37 +- 0.05), else the figure's reading (Q and Q~_inf +- 0.05, <c> +- 0.2, N L^2 "about 15"
-+- 2); the angle of repose (">= 90 degrees") is reproduced when the interval reaches 85
-degrees; friction "makes rods more vertical" when raising it lowers Q by more than 2 standard
-errors. Effects are each setting's mean less its study's baseline at the same alpha, with the
-Welch 95 % interval; ``*`` flags |effect| > 2 SE.
++- 2); the angle of repose (">= 90 degrees") when the mean is 85 degrees or more. ``within CI``:
+only the 95 % interval (Student t over the piles) meets that band. Friction "makes rods more
+vertical" where raising it lowers Q (or lowering it raises Q) by more than 2 standard errors and
+no change goes the other way. Effects are each setting's mean less its study's baseline at the
+same alpha, with the Welch 95 % interval; ``*`` flags |effect| > 2 SE; ``(other box)`` marks a
+cross-study effect whose two piles had different boxes.
 
 Run (prints the wall and CPU time, then one table per claim, and writes ``OUT/claims.md`` and
-the tidy ``OUT/piles.csv``, ``OUT/summary.csv``, ``OUT/effects.csv`` of all three studies)::
+the tidy ``OUT/piles.csv``, ``OUT/summary.csv``, ``OUT/effects.csv`` of all four studies)::
 
     /work/venv/bin/python benchmarks/protocol_study.py --out /tmp/protocol_study --jobs 2
     /work/venv/bin/python benchmarks/protocol_study.py --estimate      # time one pile a cell kind, extrapolate
@@ -99,15 +113,18 @@ PLANS = (
     Plan("project", "project", {
         "pour_cover": [0.33], "pour_rods_per_l2": [8.0], "group_rods_per_l": [20.0],
         "mobile": ["all"], "mobile_depth_l": [2.0], "window": [5000], "energy_tol": [1e-4],
-        "lattice_d": [1.0], "max_turn_deg": [20.0], "floor": ["sticky"], "initial_angles": ["aligned"],
-        "pour_zone": ["funnel"], "protocol": ["experiment"],
+        "max_turn_deg": [20.0], "floor": ["sticky"], "initial_angles": ["aligned"], "protocol": ["experiment"],
     }, ALPHAS, alpha_options=_box_l({1000: 4}), reference_alpha=100),
-    Plan("paper", "paper", {"lattice_stop": ["drop"], "lattice_d": [0.0]}, (10, 12, 20, 50, 100),
-         alpha_options=_box_l({50: 4, 100: 3}), reference_alpha=20),
-    Plan("rigid", "project", {"friction": [0.0, 1.0]}, (1, 2, 5, 10, 12, 20, 50, 100),
-         base_options={"engine": "rigid"}, alpha_options=_box_l({2: 5, 5: 5, 10: 5, 12: 5, 20: 5, 50: 3, 100: 3}),
+    Plan("rigid", "project", {"friction": [0.0, 1.0]}, (2, 5, 12),
+         base_options={"engine": "rigid"}, alpha_options=_box_l({2: 5, 5: 5, 12: 5}),
          reference_alpha=12),
+    Plan("heap", "project", {"mobile": ["column"], "floor": ["sticky"]}, (2, 5, 10, 12, 20),
+         base_options={"pour_zone": "funnel"}, reference_alpha=10),
+    Plan("paper", "paper", {"lattice_stop": ["drop"], "lattice_d": [0.0]}, (10, 20, 50, 100),
+         alpha_options=_box_l({50: 4, 100: 3}), reference_alpha=20),
 )
+CROSS = {"paper": ("protocol", "paper"), "heap": ("pour_zone", "funnel"), "rigid": ("engine", "rigid")}
+"""Each study whose baseline is compared with ``project``'s at the same alpha, as this knob value."""
 
 
 @dataclass(frozen=True)
@@ -137,10 +154,12 @@ CLAIMS = (
           note="only a heap has a repose angle: the `pour_zone=funnel` rows; a flat pile's flanks give a few degrees"),
 )
 FRICTION_MEASURE = "Q"
-CONTACT_CLAIM_VALUE = 4.5
+CONTACT_CURVES = ((1.0, 4.5, "<c> -> 4.5 as alpha -> 1 (discs, alpha 1)"),
+                  (50.0, 3.2, "<c> -> 3.2 by alpha 50"))
+"""(alpha, the paper's <c>, title): tables of <c> against the touching gap, and the gap that gives it."""
 
 
-def run_all(out_dir, piles, jobs, plans=PLANS):
+def run_all(out_dir, piles, jobs, plans=PLANS, progress=True):
     """Run every study of ``plans`` under ``out_dir`` on one cluster of ``jobs`` workers.
 
     Returns
@@ -160,9 +179,13 @@ def run_all(out_dir, piles, jobs, plans=PLANS):
         scheduler = cluster.scheduler_address
 
     def one(plan):
-        return plan.name, run_study(out_dir / plan.name, plan.knobs, plan.alphas, piles, ROOT_SEED, preset=plan.preset,
-                                    base_options=plan.base_options, alpha_options=plan.alpha_options,
-                                    jobs=1, scheduler=scheduler, progress=False)
+        table = run_study(out_dir / plan.name, plan.knobs, plan.alphas, piles, ROOT_SEED, preset=plan.preset,
+                          base_options=plan.base_options, alpha_options=plan.alpha_options, jobs=1,
+                          scheduler=scheduler, progress=progress)
+        counts = table["status"].value_counts()
+        print(f"{plan.name}: {len(table)} piles ({', '.join(f'{n} {k}' for k, n in counts.items())}), "
+              f"{time.perf_counter() - start_wall:.0f} s since the start", flush=True)
+        return plan.name, table
 
     try:
         tables = dict(map(one, plans))
@@ -235,19 +258,32 @@ def load(out_dir, plans=PLANS):
         effect_tables.append(effects(summary).assign(study=plan.name))
     summary = pd.concat(summaries, ignore_index=True)
     project = summary[(summary["study"] == "project") & (summary["knob"] == BASELINE)]
-    cross = {"paper": ("protocol", "paper"), "rigid": ("engine", "rigid")}
-    for name, (knob, value) in cross.items():
+    boxes = {plan.name: plan for plan in plans}
+    for name, (knob, value) in CROSS.items():
         other = summary[(summary["study"] == name) & (summary["knob"] == BASELINE)].assign(knob=knob, value=value)
-        if len(project) and len(other):
-            effect_tables.append(effects(pd.concat([project, other])).assign(study="project"))
+        if len(project) and len(other) and "project" in boxes:
+            cross = effects(pd.concat([project, other])).assign(study="project")
+            cross["box_differs"] = [_geometry(boxes["project"], alpha) != _geometry(boxes[name], alpha)
+                                    for alpha in cross["alpha"]]
+            effect_tables.append(cross)
     order = lambda frame: frame[["study", *[c for c in frame.columns if c != "study"]]]  # noqa: E731
     return (order(pd.concat(piles, ignore_index=True)), order(summary),
             order(pd.concat(effect_tables, ignore_index=True)))
 
 
+BASELINE_NAMES = {"heap": "pour_zone=funnel", "rigid": "engine=rigid, friction=0.5"}
+"""How a study's baseline is named where its preset's name would not say it (the rigid engine's default)."""
+
+
+def _geometry(plan, alpha):
+    """The box and size options of ``plan``'s piles at ``alpha``."""
+    options = {**plan.base_options, **plan.alpha_options.get(alpha, {})}
+    return {key: options.get(key) for key in ("width_d", "height_d", "n_rods")}
+
+
 def _label(study, knob, value):
     """``study: KNOB=VALUE``, or ``study: PRESET (baseline)``."""
-    return f"{study}: " + (f"{value} (baseline)" if knob == BASELINE else f"{knob}={value}")
+    return f"{study}: " + (f"{BASELINE_NAMES.get(study, value)} (baseline)" if knob == BASELINE else f"{knob}={value}")
 
 
 def _interval(mean, lo, hi, digits=2):
@@ -260,13 +296,16 @@ def _interval(mean, lo, hi, digits=2):
 
 
 def _verdict(claim, row):
-    """``yes`` when the row's 95 % interval meets the claim's value +- its tolerance, else ``no``."""
+    """``yes`` when the row's mean lies within the claim's value +- its tolerance, ``within CI``
+    when only its 95 % interval meets that band, else ``no`` (``n/a`` without a mean)."""
     if not np.isfinite(row.mean):
         return "n/a"
     lo, hi = (row.ci_lo, row.ci_hi) if np.isfinite(row.ci_lo) else (row.mean, row.mean)
-    if claim.one_sided:
-        return "yes" if hi >= claim.value - claim.tol else "no"
-    return "yes" if hi >= claim.value - claim.tol and lo <= claim.value + claim.tol else "no"
+    low_end = claim.value - claim.tol
+    high_end = np.inf if claim.one_sided else claim.value + claim.tol
+    if low_end <= row.mean <= high_end:
+        return "yes"
+    return "within CI" if hi >= low_end and lo <= high_end else "no"
 
 
 def claim_table(claim, summary, effect_table, extras=()):
@@ -277,8 +316,8 @@ def claim_table(claim, summary, effect_table, extras=()):
 
     Returns
     -------
-    (list of str, list of str, list of str)
-        The table's lines and the labels of the settings that reproduce / do not reproduce it.
+    (list of str, dict)
+        The table's lines, and verdict -> [(setting label, alpha)].
     """
     indexed = summary.set_index(["study", "knob", "value", "alpha", "measure"])
     rows = summary[(summary["measure"] == claim.measure) & summary["alpha"].isin(claim.alphas)]
@@ -287,19 +326,20 @@ def claim_table(claim, summary, effect_table, extras=()):
     headers = ["setting", "alpha", f"{claim.measure} [95 % CI]", "effect vs baseline [95 % CI]",
                *[header for header, _ in extras], "reproduces"]
     lines = ["| " + " | ".join(headers) + " |", "|---" * len(headers) + "|"]
-    yes, no = [], []
+    verdicts = {}
     for row in rows.itertuples():
         key = (row.study, row.knob, row.value, row.alpha)
         effect = effect_of.get(key)
         effect_text = "" if effect is None else (
-            _interval(effect.effect, effect.ci_lo, effect.ci_hi) + (" *" if effect.flagged else ""))
+            _interval(effect.effect, effect.ci_lo, effect.ci_hi) + (" *" if effect.flagged else "")
+            + (" (other box)" if getattr(effect, "box_differs", False) is True else ""))
         verdict = _verdict(claim, row)
         label = _label(row.study, row.knob, row.value)
-        (yes if verdict == "yes" else no).append(f"{label} at {row.alpha:g}")
+        verdicts.setdefault(verdict, []).append((label, row.alpha))
         cells = [label, f"{row.alpha:g}", _interval(row.mean, row.ci_lo, row.ci_hi), effect_text,
                  *[column(indexed, key) for _, column in extras], verdict]
         lines.append("| " + " | ".join(cells) + " |")
-    return lines, yes, no
+    return lines, verdicts
 
 
 def _measure_column(measure):
@@ -327,10 +367,10 @@ EXTRAS = {
 }
 
 
-def contact_gap_table(out_dir, piles, alpha=1.0):
+def contact_gap_table(out_dir, piles, alpha, target):
     """<c> of the bulk against the touching gap at ``alpha``, per setting (mean +- 95 % half-width
     over the piles, from each pile's ``contacts_vs_gap.csv``), and the gap at which the mean
-    reaches 4.5."""
+    reaches ``target``."""
     from scipy import stats
 
     done = piles[(piles["alpha"] == alpha) & piles["status"].isin(["done", "skipped"])]
@@ -341,12 +381,12 @@ def contact_gap_table(out_dir, piles, alpha=1.0):
         by_gap = pd.concat(curves).groupby("gap_d")["contact_number"]
         mean, sd, n = by_gap.mean(), by_gap.std(), by_gap.count()
         half = stats.t.ppf(0.975, np.maximum(n - 1, 1)) * sd / np.sqrt(n)
-        reach = np.interp(CONTACT_CLAIM_VALUE, mean.to_numpy(), mean.index.to_numpy(), left=np.nan, right=np.nan)
+        reach = np.interp(target, mean.to_numpy(), mean.index.to_numpy(), left=np.nan, right=np.nan)
         rows.append((_label(study, knob, value), mean, half, reach))
     if not rows:
         return []
     gaps = rows[0][1].index
-    lines = ["| setting | " + " | ".join(f"<c> at {g:g} D" for g in gaps) + " | gap where <c> = 4.5 |",
+    lines = ["| setting | " + " | ".join(f"<c> at {g:g} D" for g in gaps) + f" | gap where <c> = {target:g} |",
              "|---" * (len(gaps) + 2) + "|"]
     for label, mean, half, reach in rows:
         lines.append(f"| {label} | " + " | ".join(f"{m:.2f} +- {h:.2f}" for m, h in zip(mean, half))
@@ -360,7 +400,7 @@ def friction_lines(effect_table):
                         & (effect_table["measure"] == FRICTION_MEASURE)]
     lines = ["| alpha | Q at friction 0.5 | effect of friction 0 [95 % CI] | effect of friction 1 [95 % CI] |"
              " more vertical with friction |", "|---|---|---|---|---|"]
-    yes, no = [], []
+    verdicts = {}
     for alpha, group in rows.groupby("alpha"):
         by_value = {float(r.value): r for r in group.itertuples()}
         low, high = by_value.get(0.0), by_value.get(1.0)
@@ -369,9 +409,9 @@ def friction_lines(effect_table):
         steeper = any(r is not None and r.flagged and sign * r.effect > 0 for r, sign in ((low, 1), (high, -1)))
         flatter = any(r is not None and r.flagged and sign * r.effect < 0 for r, sign in ((low, 1), (high, -1)))
         verdict = "yes" if steeper and not flatter else ("no (flatter)" if flatter else "no (within 2 SE)")
-        (yes if verdict == "yes" else no).append(f"alpha {alpha:g}")
+        verdicts.setdefault("yes" if verdict == "yes" else "no", []).append(("rigid: friction 0 / 0.5 / 1", alpha))
         lines.append(f"| {alpha:g} | {group.iloc[0].baseline_mean:.2f} | {cells[0]} | {cells[1]} | {verdict} |")
-    return lines, yes, no
+    return lines, verdicts
 
 
 def report(out_dir, plans=PLANS):
@@ -381,17 +421,18 @@ def report(out_dir, plans=PLANS):
     write_csv(summary, out_dir / SUMMARY_FILE)
     write_csv(effect_table, out_dir / EFFECTS_FILE)
     refused = piles[piles["status"] == "failed"]
-    text, overview = [], ["| claim | reproduced by | not reproduced by |", "|---|---|---|"]
+    text, overview = [], ["| claim | reproduced by (mean within the tolerance) | within the 95 % CI only | not reproduced by |",
+                          "|---|---|---|---|"]
     for claim in CLAIMS:
-        lines, yes, no = claim_table(claim, summary, effect_table, EXTRAS.get(claim.measure, ()))
+        lines, verdicts = claim_table(claim, summary, effect_table, EXTRAS.get(claim.measure, ()))
         text += [f"### {claim.title}", "", *([claim.note, ""] if claim.note else []), *lines, ""]
-        overview.append(f"| {claim.title} | {_short(yes)} | {_short(no)} |")
-    gap_lines = contact_gap_table(out_dir, piles)
-    text += ["### <c> -> 4.5 as alpha -> 1 (discs, alpha 1): <c> of the bulk against the touching gap", "",
-             *gap_lines, ""]
-    lines, yes, no = friction_lines(effect_table)
+        overview.append(_overview_row(claim.title, verdicts))
+    for alpha, value, title in CONTACT_CURVES:
+        text += [f"### {title}: <c> of the bulk against the touching gap", "",
+                 *contact_gap_table(out_dir, piles, alpha, value), ""]
+    lines, verdicts = friction_lines(effect_table)
     text += ["### friction makes rods more vertical (rigid engine; Q falls as friction rises)", "", *lines, ""]
-    overview.append(f"| friction makes rods more vertical | {_short(yes)} | {_short(no)} |")
+    overview.append(_overview_row("friction makes rods more vertical", verdicts))
     if len(refused):
         reasons = refused.groupby(["study", "setting"])["alpha"].apply(lambda a: ", ".join(f"{x:g}" for x in a.unique()))
         text += ["Piles not built (refused by the builder): " + "; ".join(
@@ -401,8 +442,14 @@ def report(out_dir, plans=PLANS):
     return markdown
 
 
-def _short(labels):
-    return "; ".join(labels) if labels else "none"
+def _overview_row(title, verdicts):
+    """A row of the overview: the settings (with their alphas) of each verdict."""
+    def names(verdict):
+        alphas = {}
+        for label, alpha in verdicts.get(verdict, []):
+            alphas.setdefault(label, []).append(f"{alpha:g}")
+        return "; ".join(f"{label} ({', '.join(found)})" for label, found in alphas.items()) or "none"
+    return f"| {title} | {names('yes')} | {names('within CI')} | {names('no')} |"
 
 
 def main():
@@ -411,6 +458,7 @@ def main():
     parser.add_argument("--piles", type=int, default=PILES, help=f"piles a cell (default {PILES})")
     parser.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
     parser.add_argument("--only", nargs="+", choices=[plan.name for plan in PLANS], help="run these studies only")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar of piles")
     parser.add_argument("--estimate", action="store_true", help="time one pile a cell kind and extrapolate")
     parser.add_argument("--tables-only", action="store_true", help="build nothing: the tables of the study in --out")
     args = parser.parse_args()
@@ -420,7 +468,7 @@ def main():
         return
     args.out.mkdir(parents=True, exist_ok=True)
     if not args.tables_only:
-        wall_s, cpu_s, tables = run_all(args.out, args.piles, args.jobs, plans)
+        wall_s, cpu_s, tables = run_all(args.out, args.piles, args.jobs, plans, progress=not args.no_progress)
         built = sum(int((table["status"] == "done").sum()) for table in tables.values())
         print(f"wall {wall_s:.0f} s ({wall_s / 60:.1f} min) for {built} piles built now on {args.jobs} workers; "
               f"CPU {cpu_s:.0f} s (this process and every worker), {cpu_s / 2 / 60:.1f} min on 2 cores "
