@@ -51,7 +51,7 @@ paper 1020 s, in all about 3260 s of CPU, 27 minutes on 2 cores.
 
 Verdicts: a setting reproduces a claim (``yes``) when its mean over the piles lies within the
 paper's value +- a tolerance: the paper's own error where it gives one (phi 0.68 +- 0.03, beta
-2.37 +- 0.05), else the figure's reading (Q and Q~_inf +- 0.05, <c> +- 0.2, N L^2 "about 15"
+2.37 +- 0.05), else the figure's reading (Q and Q~_inf +- 0.05, `<c>` +- 0.2, N L^2 "about 15"
 +- 2); the angle of repose (">= 90 degrees") when the mean is 85 degrees or more. ``within CI``:
 only the 95 % interval (Student t over the piles) meets that band. Friction "makes rods more
 vertical" where raising it lowers Q (or lowering it raises Q) by more than 2 standard errors and
@@ -79,8 +79,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from rodsim.study import BASELINE, EFFECTS_FILE, PILES_FILE, SUMMARY_FILE, effects, run_study, summarise
-from rodsim.sweep import DEFAULT_MEASURE, MEASURES_DIR, pile_builder, pile_dir_name, write_csv
+from rodsim.files import read_json
+from rodsim.study import (
+    BASELINE, EFFECTS_FILE, PILES_FILE, STUDY_FILE, SUMMARY_FILE, effects, plan_study, run_study, summarise,
+)
+from rodsim.sweep import DEFAULT_MEASURE, MEASURES_DIR, finished_row, pile_builder, pile_dir_name, write_csv
 from rodsim.tasks import resolve_function
 
 ALPHAS = (1, 2, 5, 10, 12, 20, 50, 100, 1000)
@@ -115,13 +118,13 @@ PLANS = (
         "mobile": ["all"], "mobile_depth_l": [2.0], "window": [5000], "energy_tol": [1e-4],
         "max_turn_deg": [20.0], "floor": ["sticky"], "initial_angles": ["aligned"], "protocol": ["experiment"],
     }, ALPHAS, alpha_options=_box_l({1000: 4}), reference_alpha=100),
+    Plan("heap", "project", {"mobile": ["column"], "floor": ["sticky"]}, (2, 5, 10, 12, 20),
+         base_options={"pour_zone": "funnel"}, reference_alpha=10),
+    Plan("paper", "paper", {"lattice_stop": ["drop"], "lattice_d": [0.0]}, (10, 20, 50),
+         alpha_options=_box_l({50: 4}), reference_alpha=20),
     Plan("rigid", "project", {"friction": [0.0, 1.0]}, (2, 5, 12),
          base_options={"engine": "rigid"}, alpha_options=_box_l({2: 5, 5: 5, 12: 5}),
          reference_alpha=12),
-    Plan("heap", "project", {"mobile": ["column"], "floor": ["sticky"]}, (2, 5, 10, 12, 20),
-         base_options={"pour_zone": "funnel"}, reference_alpha=10),
-    Plan("paper", "paper", {"lattice_stop": ["drop"], "lattice_d": [0.0]}, (10, 20, 50, 100),
-         alpha_options=_box_l({50: 4, 100: 3}), reference_alpha=20),
 )
 CROSS = {"paper": ("protocol", "paper"), "heap": ("pour_zone", "funnel"), "rigid": ("engine", "rigid")}
 """Each study whose baseline is compared with ``project``'s at the same alpha, as this knob value."""
@@ -141,11 +144,11 @@ class Claim:
 
 
 CLAIMS = (
-    Claim("Q -> 0.3 at large alpha", "Q", (100, 1000), 0.3, 0.05),
-    Claim("<c> -> 3.2 by alpha 50 (gap 0.05 D)", "contact_number", (50, 100, 1000), 3.2, 0.2),
-    Claim("N L^2 about 15, above the random-contact value 10", "number_density_L2", (100, 1000), 15.0, 2.0,
-          note="beside it `N L^2 / (pi <c>)`: the random-contact model with the measured <c> gives pi <c> "
-               "(10 at <c> = 3.2); the paper's reading is about 1.5"),
+    Claim("Q -> 0.3 at large alpha", "Q", (50, 100, 1000), 0.3, 0.05),
+    Claim("`<c>` -> 3.2 by alpha 50 (gap 0.05 D)", "contact_number", (50, 100, 1000), 3.2, 0.2),
+    Claim("N L^2 about 15, above the random-contact value 10", "number_density_L2", (50, 100, 1000), 15.0, 2.0,
+          note="beside it `N L^2 / (pi `<c>`)`: the random-contact model with the measured `<c>` gives pi `<c>` "
+               "(10 at `<c>` = 3.2); the paper's reading is about 1.5"),
     Claim("Q~_inf = 0.53 (simulation)", "Q_inf", (10, 12, 20), 0.53, 0.05,
           note="beside it Q^2 + S^2 (Q2_plus_S2, Q~_inf without bins): Q~_inf >= Q^2, so 0.53 needs Q >= 0.73"),
     Claim("void exponent beta = 2.37 +- 0.05 (alpha 20)", "void_exponent", (20,), 2.37, 0.05),
@@ -154,9 +157,9 @@ CLAIMS = (
           note="only a heap has a repose angle: the `pour_zone=funnel` rows; a flat pile's flanks give a few degrees"),
 )
 FRICTION_MEASURE = "Q"
-CONTACT_CURVES = ((1.0, 4.5, "<c> -> 4.5 as alpha -> 1 (discs, alpha 1)"),
-                  (50.0, 3.2, "<c> -> 3.2 by alpha 50"))
-"""(alpha, the paper's <c>, title): tables of <c> against the touching gap, and the gap that gives it."""
+CONTACT_CURVES = ((1.0, 4.5, "`<c>` -> 4.5 as alpha -> 1 (discs, alpha 1)"),
+                  (50.0, 3.2, "`<c>` -> 3.2 by alpha 50"))
+"""(alpha, the paper's `<c>`, title): tables of `<c>` against the touching gap, and the gap that gives it."""
 
 
 def run_all(out_dir, piles, jobs, plans=PLANS, progress=True):
@@ -240,6 +243,24 @@ def estimate(plans=PLANS, piles=PILES):
           f"(target {TARGET_CPU_S / 2 / 60:.0f} min)")
 
 
+def done_piles(out_dir, plan, piles=PILES):
+    """The study's ``piles.csv`` once it has finished; while it runs (or after it was stopped), the
+    rows of the piles done so far, from their ``done.json`` markers (None when there are none)."""
+    folder = out_dir / plan.name
+    record = folder / STUDY_FILE
+    if not record.is_file():
+        return None
+    if read_json(record).get("state") == "finished" and (folder / PILES_FILE).is_file():
+        return pd.read_csv(folder / PILES_FILE, dtype={"value": str})
+    rows = []
+    for setting, task in plan_study(folder, plan.preset, plan.knobs, plan.alphas, piles, ROOT_SEED,
+                                    plan.base_options, alpha_options=plan.alpha_options):
+        row = finished_row(task)
+        if row is not None:
+            rows.append({"setting": setting.name, "knob": setting.knob, "value": str(setting.value), **row})
+    return pd.DataFrame(rows) if rows else None
+
+
 def load(out_dir, plans=PLANS):
     """The piles of every study (a ``study`` column first) and their summary and effects.
 
@@ -248,10 +269,9 @@ def load(out_dir, plans=PLANS):
     """
     piles, summaries, effect_tables = [], [], []
     for plan in plans:
-        folder = out_dir / plan.name
-        if not (folder / PILES_FILE).is_file():
+        table = done_piles(out_dir, plan)
+        if table is None:
             continue
-        table = pd.read_csv(folder / PILES_FILE, dtype={"value": str})
         piles.append(table.assign(study=plan.name))
         summary = summarise(table)
         summaries.append(summary.assign(study=plan.name))
@@ -353,7 +373,7 @@ def _measure_column(measure):
 
 
 def _rcm_ratio(cells, key):
-    """An ``extras`` column: N L^2 / (pi <c>), the density over the random-contact model's."""
+    """An ``extras`` column: N L^2 / (pi `<c>`), the density over the random-contact model's."""
     try:
         return f"{cells.loc[(*key, 'number_density_L2'), 'mean'] / (np.pi * cells.loc[(*key, 'contact_number'), 'mean']):.2f}"
     except KeyError:
@@ -361,14 +381,14 @@ def _rcm_ratio(cells, key):
 
 
 EXTRAS = {
-    "number_density_L2": (("<c>", _measure_column("contact_number")), ("N L^2 / (pi <c>)", _rcm_ratio)),
+    "number_density_L2": (("`<c>`", _measure_column("contact_number")), ("N L^2 / (pi `<c>`)", _rcm_ratio)),
     "Q_inf": (("Q^2 + S^2", _measure_column("Q2_plus_S2")), ("Q", _measure_column("Q"))),
-    "packing_fraction": (("<c>", _measure_column("contact_number")),),
+    "packing_fraction": (("`<c>`", _measure_column("contact_number")),),
 }
 
 
 def contact_gap_table(out_dir, piles, alpha, target):
-    """<c> of the bulk against the touching gap at ``alpha``, per setting (mean +- 95 % half-width
+    """`<c>` of the bulk against the touching gap at ``alpha``, per setting (mean +- 95 % half-width
     over the piles, from each pile's ``contacts_vs_gap.csv``), and the gap at which the mean
     reaches ``target``."""
     from scipy import stats
@@ -386,7 +406,7 @@ def contact_gap_table(out_dir, piles, alpha, target):
     if not rows:
         return []
     gaps = rows[0][1].index
-    lines = ["| setting | " + " | ".join(f"<c> at {g:g} D" for g in gaps) + f" | gap where <c> = {target:g} |",
+    lines = ["| setting | " + " | ".join(f"`<c>` at {g:g} D" for g in gaps) + f" | gap where `<c>` = {target:g} |",
              "|---" * (len(gaps) + 2) + "|"]
     for label, mean, half, reach in rows:
         lines.append(f"| {label} | " + " | ".join(f"{m:.2f} +- {h:.2f}" for m, h in zip(mean, half))
@@ -428,7 +448,7 @@ def report(out_dir, plans=PLANS):
         text += [f"### {claim.title}", "", *([claim.note, ""] if claim.note else []), *lines, ""]
         overview.append(_overview_row(claim.title, verdicts))
     for alpha, value, title in CONTACT_CURVES:
-        text += [f"### {title}: <c> of the bulk against the touching gap", "",
+        text += [f"### {title}: `<c>` of the bulk against the touching gap", "",
                  *contact_gap_table(out_dir, piles, alpha, value), ""]
     lines, verdicts = friction_lines(effect_table)
     text += ["### friction makes rods more vertical (rigid engine; Q falls as friction rises)", "", *lines, ""]
@@ -444,12 +464,15 @@ def report(out_dir, plans=PLANS):
 
 def _overview_row(title, verdicts):
     """A row of the overview: the settings (with their alphas) of each verdict."""
-    def names(verdict):
+    def names(verdict, baselines_only=False):
         alphas = {}
         for label, alpha in verdicts.get(verdict, []):
-            alphas.setdefault(label, []).append(f"{alpha:g}")
+            if not baselines_only or label.endswith("(baseline)"):
+                alphas.setdefault(label, []).append(f"{alpha:g}")
         return "; ".join(f"{label} ({', '.join(found)})" for label, found in alphas.items()) or "none"
-    return f"| {title} | {names('yes')} | {names('within CI')} | {names('no')} |"
+    count = len(verdicts.get("no", []))
+    others = f"{count} cells (per-claim table below), the baselines among them: {names('no', True)}" if count else "none"
+    return f"| {title} | {names('yes')} | {names('within CI')} | {others} |"
 
 
 def main():
