@@ -18,11 +18,12 @@ most):
   pour costs 10 times (heaps need twice the rods to be 7 L high at the walls), so it has its
   own study at the aspect ratios of the repose claim.
 * ``paper``: around the paper preset, its lattice and stop rule (``lattice_stop`` drop,
-  ``lattice_d`` 0), at alpha 10, 20, 50, 100 only: the preset refuses alpha < 6 (its 1 D
+  ``lattice_d`` 0), at alpha 10, 20, 50 only: the preset refuses alpha < 6 (its 1 D
   lattice is coarser than the L/6 step), and costs 7 (alpha 10) to 30 (alpha 100) times
   ``project``'s CPU a rod (every rod moves and a lattice move takes no fast path: 6.7 s a pile
-  at alpha 20, 31 s at alpha 100 in a box 3 L wide), so alpha 1000 is left out and the boxes
-  are narrower from alpha 50. Its baseline against ``project``'s is the ``protocol=paper`` effect.
+  at alpha 20, 16 s at alpha 50 in a box 4 L wide, 31-72 s at alpha 100 in a box 3 L wide), so
+  alpha 100 and 1000 are left out and the box is 4 L wide at alpha 50. Its baseline against
+  ``project``'s is the ``protocol=paper`` effect.
 * ``heap``: the project preset poured through a funnel 2 L wide (``pour_zone`` funnel) at alpha
   2, 5, 10, 12, 20, with the mobile rule for heaps (``mobile`` column) and the ``sticky`` floor;
   its baseline against ``project``'s is the ``pour_zone=funnel`` effect.
@@ -40,14 +41,16 @@ of a project pile set (9.6 of 13 s of CPU). To fit the issue's target (the full 
 minutes on 2 cores: 3600 CPU s) the box is narrowed where rods are many or slow, keeping the
 height of 7 L (the bulk window is 1 L inside walls, floor and surface, so a 4 L box keeps a
 2 x 5 L bulk; the stopping-rule benchmark found bulk measures flat in height from 5 L):
-``project`` 4 L at alpha 1000 (540 rods instead of 1450); ``paper`` 4 L at alpha 50 and 3 L at
-alpha 100; ``rigid`` 5 L. A smaller box is a stronger wall effect; every cell of
-one aspect ratio has the same box in every setting of a study, so a study's effects are not
-confounded by it (the cross-study effects are where the boxes differ, marked below).
+``project`` 4 L at alpha 1000 (540 rods instead of 1450); ``paper`` 4 L at alpha 50; ``rigid``
+5 L. A smaller box is a stronger wall effect; every cell of one aspect ratio has the same box in
+every setting of a study, so a study's effects are not confounded by it (the cross-study
+effects are where the boxes differ, marked below).
 
-The extrapolation (``--estimate``: one pile of each study's baseline at every alpha and of each
-setting at one alpha, CPU time, on the shared machine): project 1330, rigid 740, heap 170,
-paper 1020 s, in all about 3260 s of CPU, 27 minutes on 2 cores.
+The extrapolation: ``--estimate`` (one pile of each study's baseline at every alpha and of each
+setting at one alpha, CPU time) gave about 3260 s of CPU; a trial of the whole plan with one
+pile a cell (``--piles 1``, on the shared machine at load 10-14) took 417 s of CPU and 783 s
+wall, 27 % of it the paper preset at alpha 100 (72 s of CPU a pile, not the 31 s of the estimate's
+seed), which was then left out: about 3000 s of CPU for 10 piles, 25 minutes on 2 cores.
 
 Verdicts: a setting reproduces a claim (``yes``) when its mean over the piles lies within the
 paper's value +- a tolerance: the paper's own error where it gives one (phi 0.68 +- 0.03, beta
