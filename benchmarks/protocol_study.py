@@ -82,7 +82,6 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from rodsim.files import read_json
 from rodsim.study import (
     BASELINE, EFFECTS_FILE, PILES_FILE, STUDY_FILE, SUMMARY_FILE, effects, plan_study, run_study, summarise,
 )
@@ -247,20 +246,19 @@ def estimate(plans=PLANS, piles=PILES):
 
 
 def done_piles(out_dir, plan, piles=PILES):
-    """The study's ``piles.csv`` once it has finished; while it runs (or after it was stopped), the
-    rows of the piles done so far, from their ``done.json`` markers (None when there are none)."""
+    """The rows of the study's piles done so far (of the first ``piles`` of each cell), from their
+    ``done.json`` markers, as in its ``piles.csv``; None when there are none. Read so, a study
+    still running, stopped, or run with fewer piles a cell is summarised on what it has."""
     folder = out_dir / plan.name
-    record = folder / STUDY_FILE
-    if not record.is_file():
+    if not (folder / STUDY_FILE).is_file():
         return None
-    if read_json(record).get("state") == "finished" and (folder / PILES_FILE).is_file():
-        return pd.read_csv(folder / PILES_FILE, dtype={"value": str})
     rows = []
     for setting, task in plan_study(folder, plan.preset, plan.knobs, plan.alphas, piles, ROOT_SEED,
                                     plan.base_options, alpha_options=plan.alpha_options):
         row = finished_row(task)
         if row is not None:
-            rows.append({"setting": setting.name, "knob": setting.knob, "value": str(setting.value), **row})
+            rows.append({"setting": setting.name, "knob": setting.knob, "value": str(setting.value), **row,
+                         "status": "done"})
     return pd.DataFrame(rows) if rows else None
 
 
@@ -353,7 +351,10 @@ def claim_table(claim, summary, effect_table, extras=()):
     for row in rows.itertuples():
         key = (row.study, row.knob, row.value, row.alpha)
         effect = effect_of.get(key)
-        effect_text = "" if effect is None else (
+        against = ""
+        if row.knob == BASELINE and row.study in CROSS:  # another study's baseline: its effect against project's
+            effect, against = effect_of.get(("project", *CROSS[row.study], row.alpha)), "vs project: "
+        effect_text = "" if effect is None else against + (
             _interval(effect.effect, effect.ci_lo, effect.ci_hi) + (" *" if effect.flagged else "")
             + (" (other box)" if getattr(effect, "box_differs", False) is True else ""))
         verdict = _verdict(claim, row)
