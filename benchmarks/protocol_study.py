@@ -344,7 +344,7 @@ def claim_table(claim, summary, effect_table, extras=()):
     rows = summary[(summary["measure"] == claim.measure) & summary["alpha"].isin(claim.alphas)]
     effect_of = {(r.study, r.knob, r.value, r.alpha): r
                  for r in effect_table[effect_table["measure"] == claim.measure].itertuples()}
-    headers = ["setting", "alpha", f"{claim.measure} [95 % CI]", "effect vs baseline [95 % CI]",
+    headers = ["setting", "alpha", "piles", f"{claim.measure} [95 % CI]", "effect vs baseline [95 % CI]",
                *[header for header, _ in extras], "reproduces"]
     lines = ["| " + " | ".join(headers) + " |", "|---" * len(headers) + "|"]
     verdicts = {}
@@ -360,7 +360,7 @@ def claim_table(claim, summary, effect_table, extras=()):
         verdict = _verdict(claim, row)
         label = _label(row.study, row.knob, row.value)
         verdicts.setdefault(verdict, []).append((label, row.alpha))
-        cells = [label, f"{row.alpha:g}", _interval(row.mean, row.ci_lo, row.ci_hi), effect_text,
+        cells = [label, f"{row.alpha:g}", f"{row.n}", _interval(row.mean, row.ci_lo, row.ci_hi), effect_text,
                  *[column(indexed, key) for _, column in extras], verdict]
         lines.append("| " + " | ".join(cells) + " |")
     return lines, verdicts
@@ -414,8 +414,17 @@ def contact_gap_table(out_dir, piles, alpha, target):
              "|---" * (len(gaps) + 2) + "|"]
     for label, mean, half, reach in rows:
         lines.append(f"| {label} | " + " | ".join(f"{m:.2f} +- {h:.2f}" for m, h in zip(mean, half))
-                     + f" | {'not in 0.01-0.5 D' if not np.isfinite(reach) else f'{reach:.2f} D'} |")
+                     + f" | {_gap_text(reach, target, mean)} |")
     return lines
+
+
+def _gap_text(reach, target, mean):
+    """The gap at which the mean `<c>` reaches ``target``, or on which side of the gaps it lies."""
+    if np.isfinite(reach):
+        return f"{reach:.2f} D"
+    if not np.isfinite(mean.to_numpy()).any():
+        return "n/a"
+    return f"< {mean.index[0]:g} D" if target < mean.iloc[0] else f"> {mean.index[-1]:g} D"
 
 
 def friction_lines(effect_table):
