@@ -1,5 +1,7 @@
 """Which trials the coarse search of the rod diameter runs (rodvision.detection.calibrate.coarse_trials and
-coarse_diameter_px), and that it still finds the rods' width where it once went wrong."""
+coarse_diameter_px, the edge-width route of the calibration, called here directly: where the bands
+or the lines' spacing give D, estimate_rod_size_px does not run it), and that it still finds the
+rods' width where it once went wrong."""
 
 import numpy as np
 import pytest
@@ -98,9 +100,7 @@ WIDE = {"clean": ((8.0, 20.0, 250, "clean", 1), 3), "rims of wide rods": ((8.0, 
 def test_search_of_wide_rods_runs_none_of_the_smallest_trials_nor_far_past_the_rods(pile, smallest, trials_run):
     px_per_d, alpha, n_rods, condition, seed = pile
     image, mask = _photo_in_cell(alpha, n_rods, px_per_d, condition, seed=seed)
-    diameter_px, _, info = estimate_rod_size_px(image, mask)
-    assert diameter_px == pytest.approx(px_per_d, rel=0.06)
-    assert info["coarse_diameter_px"] == pytest.approx(px_per_d, rel=0.1)
+    assert calibrate.coarse_diameter_px(image, mask) == pytest.approx(px_per_d, rel=0.1)
     # The search runs up from the 7.14 px trial; of the four below, only those from ``smallest``.
     assert trials_run[0] == pytest.approx(calibrate.COARSE_DIAMETERS_PX[4])
     assert min(trials_run) == pytest.approx(calibrate.COARSE_DIAMETERS_PX[smallest])
@@ -112,9 +112,7 @@ def test_search_of_thin_rods_runs_no_trial_above_the_first(trials_run):
     # A clean 5 px/D photo: the 7.14 px trial measures the rods well under its own width; the
     # search runs down from there, not up (it once ran the 9.28 and 12.07 px trials too).
     image, mask = _photo_in_cell(12.0, 250, 5.0, "clean")
-    diameter_px, _, info = estimate_rod_size_px(image, mask)
-    assert diameter_px == pytest.approx(5.0, rel=0.03)
-    assert info["coarse_diameter_px"] == pytest.approx(5.0, rel=0.03)
+    assert calibrate.coarse_diameter_px(image, mask) == pytest.approx(5.0, rel=0.03)
     assert trials_run[0] == max(trials_run) == pytest.approx(calibrate.COARSE_DIAMETERS_PX[4])
 
 
@@ -128,10 +126,9 @@ THIN = {"rods side by side, in bundles": (3.0, 40.0, 250, "clean", 1),
 def test_search_of_thin_rods_runs_the_smallest_trial_and_finds_them(pile, trials_run):
     px_per_d, alpha, n_rods, condition, seed = pile
     image, mask = _photo_in_cell(alpha, n_rods, px_per_d, condition, seed=seed)
-    diameter_px, _, info = estimate_rod_size_px(image, mask)
+    assert calibrate.coarse_diameter_px(image, mask) == pytest.approx(px_per_d, rel=0.1)
     assert calibrate.COARSE_DIAMETERS_PX[0] in trials_run
-    assert info["coarse_diameter_px"] == pytest.approx(px_per_d, rel=0.1)
-    assert diameter_px == pytest.approx(px_per_d, rel=0.1)
+    assert estimate_rod_size_px(image, mask)[0] == pytest.approx(px_per_d, rel=0.1)
 
 
 def test_long_rods_are_measured_on_a_window_several_rods_long():

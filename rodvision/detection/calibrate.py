@@ -202,8 +202,8 @@ def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
 
     image = checked_image(image)
     mask = checked_mask(mask, image.shape)
-    banded = _banded_diameter(image, mask) if diameter_px is None else None
-    if banded is not None:
+    banded, kind = _banded_diameter(image, mask) if diameter_px is None else (None, None)
+    if banded is not None and kind != "line":
         # The rods' width from their bands; the length of the rods found at it.
         try:
             length = silhouette_length_px(image, banded[0], mask)
@@ -219,6 +219,8 @@ def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
     info = {}
     darkness = _darkness_sums(image, mask)
     spaced = spacing_diameter_px(image, mask, darkness) if diameter_px is None else None
+    if spaced is not None and banded is not None and abs(np.log(spaced[0] / banded[0])) > NEAR_AGREEMENT_LOG:
+        spaced = None  # the lines' spacing and the bands' width disagree: the edges are measured
     if spaced is not None:
         # The rods' width from their axes' spacing; the length measured at it.
         _, length_px, info = estimate_rod_size_px(image, mask, diameter_px=spaced[0])
@@ -301,15 +303,15 @@ def spacing_diameter_px(image, mask=None, darkness=None):
 
 
 def _banded_diameter(image, mask):
-    """D from the widths of the dark bands and bundles (:func:`rodvision.detection.silhouette.band_diameter_px`),
-    where the look learned at it is not of a bright line (a rod's line splits its dark body into
-    two rims, whose bands are no rod's width: the lines are measured instead); None otherwise."""
+    """D from the widths of the dark bands and bundles (:func:`rodvision.detection.silhouette.band_diameter_px`)
+    and the kind of look learned at it; (None, None) where no bands are measured. Where the kind
+    is "line", a rod's line may split its dark body into two rims, whose bands are no rod's width:
+    the lines are measured instead."""
     try:
         found = band_diameter_px(image, mask)
-        kind = look_at_diameter(image, mask, found[0]).kind
+        return found, look_at_diameter(image, mask, found[0]).kind
     except InputError:
-        return None
-    return None if kind == "line" else found
+        return None, None
 
 
 def _sample_lines(image, mask, darkness, size_px, diameter_px=None, guess_px=None):
