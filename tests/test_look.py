@@ -107,3 +107,31 @@ def test_a_higher_min_score_keeps_fewer_rods():
     strict = detect_rods(image, diameter_px=5.0, length_px=50.0, min_score=0.8)
     assert len(strict.rods) < len(loose.rods)
     assert (strict.rods["score"] >= 0.8 - 1e-9).all() or strict.rods.empty
+
+
+def _rods_drawn(shape, n_rods, diameter_px, length_px, rod, background, seed):
+    """``n_rods`` rods (overlapping as they fall) of level ``rod`` at random places and angles on
+    ``background``, drawn with numpy, with pixel noise 0.01."""
+    rng = np.random.default_rng(seed)
+    ys, xs = np.mgrid[:shape[0], :shape[1]].astype(np.float64)
+    covered = np.zeros(shape, bool)
+    for y, x, angle in zip(rng.uniform(0, shape[0], n_rods), rng.uniform(0, shape[1], n_rods), rng.uniform(0, np.pi, n_rods)):
+        along = (xs - x) * np.cos(angle) + (ys - y) * np.sin(angle)
+        across = -(xs - x) * np.sin(angle) + (ys - y) * np.cos(angle)
+        covered |= (np.abs(along) <= length_px / 2) & (np.abs(across) <= diameter_px / 2)
+    image = np.where(covered, rod, background) + rng.normal(0.0, 0.01, shape)
+    return image.astype(np.float32), covered.mean()
+
+
+@pytest.mark.parametrize("diameter_px", [3.0, 5.0])
+def test_the_polarity_holds_however_densely_the_rods_lie(diameter_px):
+    # Dark rods packed densely (most of the photo) on a bright background: the most common level
+    # is the rods', yet the background fills the pockets between them; sparse bright rods on a
+    # dark background are front-lit.
+    shape = (int(40 * diameter_px), int(50 * diameter_px))
+    dense, cover = _rods_drawn(shape, 400, diameter_px, 6 * diameter_px, rod=0.1, background=0.8, seed=5)
+    assert cover > 0.6
+    assert not is_front_lit(dense)
+    sparse, cover = _rods_drawn(shape, 25, diameter_px, 6 * diameter_px, rod=0.8, background=0.1, seed=6)
+    assert cover < 0.2
+    assert is_front_lit(sparse)

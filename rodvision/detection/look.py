@@ -49,6 +49,21 @@ POLARITY_MIN_STEP = 0.02
 FRONT_DARK_FRACTION = 0.02
 FRONT_RATIO = 0.6
 FRONT_DEPTH_NOISE = 6.0
+#: Dense piles: split at Otsu's level, the background is left in pockets between the rods, the
+#: rods forming a network. The levels then decide when one phase holds ``POCKET_RATIO`` times as
+#: many pockets (of ``MIN_POCKET_PX`` pixels or more, inside a block) as the other (plus one), and
+#: they are pockets rather than rods: the other phase's 90th-percentile distance to its edge
+#: over the pockets' half-width, times the pockets' median elongation, is under ``POCKET_SPREAD``
+#: (isolated rods are elongated and lie in wide background), and that elongation is under
+#: ``POCKET_MAX_ELONGATION`` (a rod alone is at least 5 D long; pockets are stubby polygons).
+POCKET_RATIO = 3.5
+MIN_POCKET_PX = 9
+POCKET_SPREAD = 14.0
+POCKET_MAX_ELONGATION = 4.0
+#: The pockets are sought in tiles this wide (wider than the blocks, so that fewer pockets are
+#: cut by a tile's edge), at most this many of them (as many pixels as the blocks).
+POCKET_TILE_PX = 128
+MAX_POCKET_TILES = 22
 #: The cross-section is sampled out to this many diameters from each axis, in steps of
 #: ``PROFILE_STEP_D``, over the middle ``PROFILE_ALONG`` of each line's length.
 PROFILE_REACH_D = 1.0
@@ -183,6 +198,9 @@ def is_front_lit(image, mask=None):
                POLARITY_MIN_STEP)
     # Each block's smoothed levels in order: its median, percentiles, histogram and the pixels
     # darker or lighter than a level all follow from them.
+    pockets = _pocket_polarity(image, mask)
+    if pockets is not None:
+        return pockets
     blocks = np.sort(np.stack([_smoothed_block(image, top, left, block) for top, left in corners]).reshape(len(corners), -1),
                      axis=1)
     values = blocks / np.maximum(np.median(blocks, axis=1), 1e-6)[:, None]
@@ -197,18 +215,80 @@ def is_front_lit(image, mask=None):
                 and np.median(depth) < FRONT_DEPTH_NOISE / POLARITY_NOISE_UNITS * step)
 
 
-def _polarity_blocks(shape, mask, block):
+def _pocket_polarity(image, mask):
+    """Whether the background is the darker phase, judged from the pockets (see ``POCKET_RATIO``)
+    in tiles of ``POCKET_TILE_PX`` (at most ``MAX_POCKET_TILES``) of ``image`` smoothed over a
+    pixel, or None when the pockets do not tell."""
+    block = int(min(POCKET_TILE_PX, *image.shape))
+    corners = _polarity_blocks(image.shape, mask, block, MAX_POCKET_TILES)
+    if len(corners) == 0:
+        return None
+    smoothed = np.stack([_smoothed_block(image, top, left, block) for top, left in corners])
+    n = len(smoothed)
+    values = smoothed.reshape(-1)
+    low, high = float(values.min()), float(values.max())
+    if high <= low:
+        return None
+    grey = np.round(255.0 * (smoothed - low) / (high - low)).astype(np.uint8)
+    level, _ = cv2.threshold(grey.reshape(1, -1), 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
+    # The blocks stacked with a row between each that belongs to neither phase.
+    bright = np.zeros((n, block + 1, block), np.uint8)
+    bright[:, :block] = grey > level
+    dark = np.zeros_like(bright)
+    dark[:, :block] = grey <= level
+    bright, dark = bright.reshape(-1, block), dark.reshape(-1, block)
+    found = {name: _pockets(phase, block) for name, phase in (("bright", bright), ("dark", dark))}
+    (n_bright, _, _), (n_dark, _, _) = found["bright"], found["dark"]
+    if n_dark >= POCKET_RATIO * (n_bright + 1):
+        name, other = "dark", bright
+    elif n_bright >= POCKET_RATIO * (n_dark + 1):
+        name, other = "bright", dark
+    else:
+        return None
+    _, half_width, elongation = found[name]
+    distance = cv2.distanceTransform(other, cv2.DIST_L2, 3)
+    spread = np.percentile(distance[other > 0], 90) / half_width * elongation if other.any() else np.inf
+    return name == "dark" if spread < POCKET_SPREAD and elongation < POCKET_MAX_ELONGATION else None
+
+
+def _pockets(phase, block):
+    """The pockets of ``phase`` (uint8 0/1, blocks ``block`` wide stacked with a row between):
+    its pieces of ``MIN_POCKET_PX`` pixels or more touching no block's edge. Their number, median
+    half-width (pixels, from the second moments) and median elongation (length over width)."""
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(phase, connectivity=4)
+    left, top, width, height, area = stats[:, 0], stats[:, 1], stats[:, 2], stats[:, 3], stats[:, 4]
+    row = top % (block + 1)
+    keep = (area >= MIN_POCKET_PX) & (left > 0) & (left + width < block) & (row > 0) & (row + height < block)
+    keep[0] = False
+    if not keep.any():
+        return 0, np.nan, np.nan
+    ys, xs = np.nonzero(keep[labels])
+    label = labels[ys, xs]
+    weight = area.astype(np.float64)
+    moment = {key: np.bincount(label, values, count)[keep] / weight[keep]
+              for key, values in (("x", xs), ("y", ys), ("xx", xs * xs), ("yy", ys * ys), ("xy", xs * ys))}
+    cxx = moment["xx"] - moment["x"] ** 2
+    cyy = moment["yy"] - moment["y"] ** 2
+    cxy = moment["xy"] - moment["x"] * moment["y"]
+    mean, det = 0.5 * (cxx + cyy), cxx * cyy - cxy ** 2
+    minor = np.maximum(mean - np.sqrt(np.maximum(mean ** 2 - det, 0.0)), 1e-6)
+    major = 2.0 * mean - minor
+    # A rectangle w wide has second moment w^2 / 12 across it.
+    return int(keep.sum()), float(np.median(np.sqrt(3.0 * minor))), float(np.median(np.sqrt(major / minor)))
+
+
+def _polarity_blocks(shape, mask, block, limit=MAX_POLARITY_BLOCKS):
     """The top-left corners (n x 2) of the blocks ``block`` pixels wide that :func:`is_front_lit`
     judges: of the photo's grid of blocks, those at least half in ``mask``, and of those at most
-    ``MAX_POLARITY_BLOCKS`` evenly spread in row-major order."""
+    ``limit`` evenly spread in row-major order."""
     rows, cols = shape[0] // block, shape[1] // block
     if mask is None:
         inside = np.arange(rows * cols)
     else:
         cover = mask[:rows * block, :cols * block].reshape(rows, block, cols, block).mean(axis=(1, 3)).ravel()
         inside = np.flatnonzero(cover > 0.5)
-    if inside.size > MAX_POLARITY_BLOCKS:
-        inside = inside[np.linspace(0, inside.size - 1, MAX_POLARITY_BLOCKS).round().astype(np.intp)]
+    if inside.size > limit:
+        inside = inside[np.linspace(0, inside.size - 1, limit).round().astype(np.intp)]
     return np.column_stack([inside // cols * block, inside % cols * block])
 
 
