@@ -51,7 +51,7 @@ FRONT_RATIO = 0.6
 FRONT_DEPTH_NOISE = 6.0
 #: Dense piles: split at Otsu's level, the background is left in pockets between the rods, the
 #: rods forming a network. The levels then decide when one phase holds ``POCKET_RATIO`` times as
-#: many pockets (of ``MIN_POCKET_PX`` pixels or more, inside a block) as the other (plus one), and
+#: many pockets (of ``MIN_POCKET_PX`` pixels or more, inside a tile) as the other (plus one), and
 #: they are pockets rather than rods: the other phase's 90th-percentile distance to its edge
 #: over the pockets' half-width, times the pockets' median elongation, is under ``POCKET_SPREAD``
 #: (isolated rods are elongated and lie in wide background), and that elongation is under
@@ -179,17 +179,22 @@ def check_look(look):
 
 
 def is_front_lit(image, mask=None):
-    """Whether the rods are lighter than the background (see ``FRONT_DARK_FRACTION``).
+    """Whether the rods are lighter than the background.
 
-    Per block of ``POLARITY_BLOCK_PX`` (at most ``MAX_POLARITY_BLOCKS`` of them, spread over the
-    photo or the mask, :func:`_polarity_blocks`): the most common level of the photo smoothed over
-    a pixel, and the fractions of pixels darker and lighter than it by a few noise units.
+    Where the rods lie densely, from the pockets of background between them (see
+    ``POCKET_RATIO``, :func:`_pocket_polarity`). Else (see ``FRONT_DARK_FRACTION``) per block of
+    ``POLARITY_BLOCK_PX`` (at most ``MAX_POLARITY_BLOCKS`` of them, spread over the photo or the
+    mask, :func:`_polarity_blocks`): the most common level of the photo smoothed over a pixel,
+    and the fractions of pixels darker and lighter than it by a few noise units.
     """
     image = np.asarray(image, dtype=np.float32)
     block = int(min(POLARITY_BLOCK_PX, *image.shape))
     corners = _polarity_blocks(image.shape, mask, block)
     if len(corners) == 0:
         return False
+    pockets = _pocket_polarity(image, mask)
+    if pockets is not None:
+        return pockets
     # The level and the noise over the whole photo, mask or not (blocks stacked as rows of
     # pixels: the noise from differences along rows within blocks).
     raw = np.stack([image[top:top + block, left:left + block] for top, left in _polarity_blocks(image.shape, None, block)])
@@ -198,9 +203,6 @@ def is_front_lit(image, mask=None):
                POLARITY_MIN_STEP)
     # Each block's smoothed levels in order: its median, percentiles, histogram and the pixels
     # darker or lighter than a level all follow from them.
-    pockets = _pocket_polarity(image, mask)
-    if pockets is not None:
-        return pockets
     blocks = np.sort(np.stack([_smoothed_block(image, top, left, block) for top, left in corners]).reshape(len(corners), -1),
                      axis=1)
     values = blocks / np.maximum(np.median(blocks, axis=1), 1e-6)[:, None]
@@ -231,7 +233,7 @@ def _pocket_polarity(image, mask):
         return None
     grey = np.round(255.0 * (smoothed - low) / (high - low)).astype(np.uint8)
     level, _ = cv2.threshold(grey.reshape(1, -1), 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
-    # The blocks stacked with a row between each that belongs to neither phase.
+    # The tiles stacked with a row between each that belongs to neither phase.
     bright = np.zeros((n, block + 1, block), np.uint8)
     bright[:, :block] = grey > level
     dark = np.zeros_like(bright)
@@ -252,8 +254,8 @@ def _pocket_polarity(image, mask):
 
 
 def _pockets(phase, block):
-    """The pockets of ``phase`` (uint8 0/1, blocks ``block`` wide stacked with a row between):
-    its pieces of ``MIN_POCKET_PX`` pixels or more touching no block's edge. Their number, median
+    """The pockets of ``phase`` (uint8 0/1, tiles ``block`` wide stacked with a row between):
+    its pieces of ``MIN_POCKET_PX`` pixels or more touching no tile's edge. Their number, median
     half-width (pixels, from the second moments) and median elongation (length over width)."""
     count, labels, stats, _ = cv2.connectedComponentsWithStats(phase, connectivity=4)
     left, top, width, height, area = stats[:, 0], stats[:, 1], stats[:, 2], stats[:, 3], stats[:, 4]
