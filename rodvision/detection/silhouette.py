@@ -748,9 +748,11 @@ def _fitted_width_px(darkness, bands, width_px):
     def bar(x, base, depth, width, sigma):
         return base + depth * (special.ndtr((x + 0.5 * width) / sigma) - special.ndtr((x - 0.5 * width) / sigma))
 
+    if width_px <= 0.2:  # no bar to fit: under a pixel, the sigma bounds would cross
+        return width_px
     try:
         (_, _, width, _), _ = optimize.curve_fit(
-            bar, across, profile, p0=(0.0, 1.0, width_px, 0.2 * width_px + 0.3),
+            bar, across, profile, p0=(0.0, 1.0, width_px, min(0.2 * width_px + 0.3, width_px)),
             bounds=([-0.5, MIN_FIT_DEPTH, 0.5 * width_px, 0.1], [0.5, 5.0, 1.5 * width_px, width_px]))
     except RuntimeError:
         return width_px
