@@ -203,7 +203,8 @@ def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
     image = checked_image(image)
     mask = checked_mask(mask, image.shape)
     banded, kind = _banded_diameter(image, mask) if diameter_px is None else (None, None)
-    if banded is not None and kind != "line":
+    darkness = _darkness_sums(image, mask)
+    if banded is not None and kind != "line" and not _rims_of_wider_rods(image, mask, darkness, banded[0]):
         # The rods' width from their bands; the length of the rods found at it.
         try:
             length = silhouette_length_px(image, banded[0], mask)
@@ -217,7 +218,6 @@ def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
         info["coarse_diameter_px"] = banded[0]
         return float(banded[0]), float(info["length"]["value_px"]), info
     info = {}
-    darkness = _darkness_sums(image, mask)
     spaced = spacing_diameter_px(image, mask, darkness) if diameter_px is None else None
     if spaced is not None and banded is not None and abs(np.log(spaced[0] / banded[0])) > NEAR_AGREEMENT_LOG:
         spaced = None  # the lines' spacing and the bands' width disagree: the edges are measured
@@ -312,6 +312,18 @@ def _banded_diameter(image, mask):
         return found, look_at_diameter(image, mask, found[0]).kind
     except InputError:
         return None, None
+
+
+def _rims_of_wider_rods(image, mask, darkness, band_px):
+    """Whether bands ``band_px`` wide are the dark rims of wider rods with a bright line: the
+    edge-width search finds rods wider by more than ``NEAR_AGREEMENT_LOG``, and at that width
+    the look learned shows a line (at the rims' own width no line shows between them)."""
+    try:
+        wider_px = coarse_diameter_px(image, mask, darkness)
+        return wider_px is not None and np.log(wider_px / band_px) > NEAR_AGREEMENT_LOG \
+            and look_at_diameter(image, mask, wider_px).kind == "line"
+    except InputError:
+        return False
 
 
 def _sample_lines(image, mask, darkness, size_px, diameter_px=None, guess_px=None):
