@@ -202,40 +202,58 @@ def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
 
     image = checked_image(image)
     mask = checked_mask(mask, image.shape)
-    banded, kind = _banded_diameter(image, mask) if diameter_px is None else (None, None)
     darkness = _darkness_sums(image, mask)
-    if banded is not None and kind != "line" and not _rims_of_wider_rods(image, mask, darkness, banded[0]):
-        # The rods' width from their bands; the length of the rods found at it.
+    if diameter_px is not None:
+        return _size_from_edges_px(image, mask, darkness, diameter_px=diameter_px)
+    banded, kind = _banded_diameter(image, mask)
+    guess = None  # the edge-width search's first guess: found at most once
+    if banded is not None and kind != "line":
         try:
-            length = silhouette_length_px(image, banded[0], mask)
+            guess = coarse_diameter_px(image, mask, darkness)
         except InputError:
-            length = None
-        if length is None:
-            _, length_px, info = estimate_rod_size_px(image, mask, diameter_px=banded[0])
-        else:
-            info = {"length": {"source": "auto", "value_px": length[0], "spread_px": length[1], "n_used": length[2]}}
-        info["diameter"] = {"source": "auto", "value_px": banded[0], "spread_px": banded[1], "n_used": banded[2]}
-        info["coarse_diameter_px"] = banded[0]
-        return float(banded[0]), float(info["length"]["value_px"]), info
-    info = {}
-    spaced = spacing_diameter_px(image, mask, darkness) if diameter_px is None else None
+            pass
+        if not _rims_of_wider_rods(image, mask, banded[0], guess):
+            # The rods' width from their bands; the length of the rods found at it.
+            try:
+                length = silhouette_length_px(image, banded[0], mask)
+            except InputError:
+                length = None
+            if length is None:
+                info = _size_from_edges_px(image, mask, darkness, diameter_px=banded[0])[2]
+            else:
+                info = {"length": {"source": "auto", "value_px": length[0], "spread_px": length[1], "n_used": length[2]}}
+            return _with_diameter(banded, info)
+    spaced = spacing_diameter_px(image, mask, darkness)
     if spaced is not None and banded is not None and abs(np.log(spaced[0] / banded[0])) > NEAR_AGREEMENT_LOG:
         spaced = None  # the lines' spacing and the bands' width disagree: the edges are measured
     if spaced is not None:
         # The rods' width from their axes' spacing; the length measured at it.
-        _, length_px, info = estimate_rod_size_px(image, mask, diameter_px=spaced[0])
-        info["diameter"] = {"source": "auto", "value_px": spaced[0], "spread_px": spaced[1], "n_used": spaced[2]}
-        info["coarse_diameter_px"] = spaced[0]
-        return float(spaced[0]), float(length_px), info
-    guess = None if diameter_px is not None else coarse_diameter_px(image, mask, darkness)
-    info["coarse_diameter_px"] = guess
-    size_px = int(max(SAMPLE_WINDOW_PX, SAMPLE_WINDOW_D * (guess or diameter_px)))
-    sample, sample_mask, lines, measured, lines_guess = _sample_lines(image, mask, darkness, size_px, diameter_px, guess)
+        return _with_diameter(spaced, _size_from_edges_px(image, mask, darkness, diameter_px=spaced[0])[2])
+    if guess is None:
+        guess = coarse_diameter_px(image, mask, darkness)
+    return _size_from_edges_px(image, mask, darkness, guess_px=guess)
+
+
+def _with_diameter(found, info):
+    """``estimate_rod_size_px``'s answer where D was ``found`` (value, spread, count) by the
+    bands or the lines' spacing, and ``info`` holds the length."""
+    info["diameter"] = {"source": "auto", "value_px": found[0], "spread_px": found[1], "n_used": found[2]}
+    info["coarse_diameter_px"] = found[0]
+    return float(found[0]), float(info["length"]["value_px"]), info
+
+
+def _size_from_edges_px(image, mask, darkness, diameter_px=None, guess_px=None):
+    """Steps 1-3 of the module notes after the first guess: D and L from the edges and tips of
+    the lines found at ``diameter_px`` (given) or from ``guess_px`` (the coarse search's);
+    returns what :func:`estimate_rod_size_px` does."""
+    info = {"coarse_diameter_px": guess_px}
+    size_px = int(max(SAMPLE_WINDOW_PX, SAMPLE_WINDOW_D * (guess_px or diameter_px)))
+    sample, sample_mask, lines, measured, lines_guess = _sample_lines(image, mask, darkness, size_px, diameter_px, guess_px)
     length_px, spread, n_used = length_from_lines(sample, lines, measured[0])
     if SAMPLE_WINDOW_L * length_px > min(sample.shape) and sample.shape != image.shape:
         # Long rods: most are cut by the window's edges, and few sides are free.
         sample, sample_mask, lines, measured, lines_guess = _sample_lines(
-            image, mask, darkness, int(LONG_SAMPLE_SCALE * size_px), diameter_px, guess)
+            image, mask, darkness, int(LONG_SAMPLE_SCALE * size_px), diameter_px, guess_px)
         length_px, spread, n_used = length_from_lines(sample, lines, measured[0])
     # The lines are found, and the length measured, at the width the photo shows; the rods' own
     # width is that less the blur's push (found at a narrower width, the lines of hard photos of
@@ -314,14 +332,15 @@ def _banded_diameter(image, mask):
         return None, None
 
 
-def _rims_of_wider_rods(image, mask, darkness, band_px):
+def _rims_of_wider_rods(image, mask, band_px, wider_px):
     """Whether bands ``band_px`` wide are the dark rims of wider rods with a bright line: the
-    edge-width search finds rods wider by more than ``NEAR_AGREEMENT_LOG``, and at that width
-    the look learned shows a line (at the rims' own width no line shows between them)."""
+    edge-width search found rods ``wider_px`` wide (None: none), wider by more than
+    ``NEAR_AGREEMENT_LOG``, and at that width the look learned shows a line (at the rims' own
+    width no line shows between them)."""
+    if wider_px is None or np.log(wider_px / band_px) <= NEAR_AGREEMENT_LOG:
+        return False
     try:
-        wider_px = coarse_diameter_px(image, mask, darkness)
-        return wider_px is not None and np.log(wider_px / band_px) > NEAR_AGREEMENT_LOG \
-            and look_at_diameter(image, mask, wider_px).kind == "line"
+        return look_at_diameter(image, mask, wider_px).kind == "line"
     except InputError:
         return False
 

@@ -536,7 +536,7 @@ def _fit_slope(points):
         spread_px = 1.4826 * float(np.median(residual))
     else:
         slope, intercept = np.polyfit(along[keep], position[keep], 1)
-        spread_px = float(np.std(position[keep] - intercept - slope * along[keep], ddof=2)) if keep.sum() > 2 else 0.0
+        spread_px = float(np.std(position[keep] - intercept - slope * along[keep], ddof=2))
     lever_px = float(np.sqrt(np.sum((along[keep] - along[keep].mean()) ** 2)))
     return float(slope), max(spread_px, EDGE_NOISE_PX) / max(lever_px, 1.0)
 
