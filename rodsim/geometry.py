@@ -1,6 +1,6 @@
 """Exact geometry of two-dimensional rods: distance, overlap, floor and walls.
 
-Every function here is a numba kernel (``@njit(cache=True)``) so that the Monte-Carlo simulator
+Every function here is a numba kernel (:data:`rodsim.jit.kernel`) so that the Monte-Carlo simulator
 and the pile measures share one definition of a rod. Units are rod diameters D; angles are in
 **radians** (the rod table holds degrees: convert with ``numpy.deg2rad``).
 
@@ -21,9 +21,9 @@ gap is the distance between the axis segments minus the two radii.
 """
 
 import numpy as np
-from numba import njit
 
 from rodsim.errors import InputError
+from rodsim.jit import kernel
 
 SHAPES = {"rectangle": 0, "spherocylinder": 1}
 RECTANGLE = SHAPES["rectangle"]
@@ -46,7 +46,7 @@ def shape_code(name):
 # --------------------------------------------------------------------------- helpers
 
 
-@njit(cache=True)
+@kernel
 def axis_half_length(length, diameter, shape):
     """Half length of the part of the rod's axis that the shape is built on.
 
@@ -58,7 +58,7 @@ def axis_half_length(length, diameter, shape):
     return 0.5 * max(length - diameter, 0.0)
 
 
-@njit(cache=True)
+@kernel
 def bounding_radius(length, diameter, shape):
     """Radius of the smallest disc about the centre that holds the rod."""
     if shape == RECTANGLE:
@@ -66,7 +66,7 @@ def bounding_radius(length, diameter, shape):
     return 0.5 * max(length, diameter)
 
 
-@njit(cache=True)
+@kernel
 def half_extents(theta, length, diameter, shape):
     """Half width and half height of the rod's axis-aligned bounding box (exact).
 
@@ -78,7 +78,7 @@ def half_extents(theta, length, diameter, shape):
     return half_extents_cs(np.cos(theta), np.sin(theta), length, diameter, shape)
 
 
-@njit(cache=True)
+@kernel
 def half_extents_cs(c, s, length, diameter, shape):
     """:func:`half_extents` with the angle given by its cosine and sine."""
     c = abs(c)
@@ -92,7 +92,7 @@ def half_extents_cs(c, s, length, diameter, shape):
     return c * ha + r, s * ha + r
 
 
-@njit(cache=True)
+@kernel
 def half_extents_of_all(theta, length, diameter, shape):
     """:func:`half_extents` of many rods (arrays of angles in radians, lengths, diameters)."""
     half_x = np.empty(theta.size)
@@ -102,13 +102,13 @@ def half_extents_of_all(theta, length, diameter, shape):
     return half_x, half_y
 
 
-@njit(cache=True)
+@kernel
 def lowest_point(y, theta, length, diameter, shape):
     """Height of the rod's lowest point (the floor is y = 0)."""
     return y - half_extents(theta, length, diameter, shape)[1]
 
 
-@njit(cache=True)
+@kernel
 def point_segment_distance(px, py, ax, ay, bx, by):
     """Distance from point ``p`` to the segment ``a``-``b`` (which may be a single point)."""
     ux = bx - ax
@@ -120,7 +120,7 @@ def point_segment_distance(px, py, ax, ay, bx, by):
     return np.hypot(px - ax - t * ux, py - ay - t * uy)
 
 
-@njit(cache=True)
+@kernel
 def segment_distance(ax, ay, bx, by, cx, cy, dx, dy):
     """Distance between segments ``a``-``b`` and ``c``-``d``; 0.0 when they cross or touch."""
     abx = bx - ax
@@ -143,7 +143,7 @@ def segment_distance(ax, ay, bx, by, cx, cy, dx, dy):
     )
 
 
-@njit(cache=True)
+@kernel
 def _corners_to_rectangle_distance2(xa, ya, ca, sa, hla, hda, xb, yb, cb, sb, hlb, hdb):
     """Smallest squared distance from a corner of rectangle A to the filled rectangle B."""
     best = np.inf
@@ -158,7 +158,7 @@ def _corners_to_rectangle_distance2(xa, ya, ca, sa, hla, hda, xb, yb, cb, sb, hl
     return best
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def _edge_normals(c1, s1, hl1, hd1, c2, s2, hl2, hd2):
     """The four edge normals of two rectangles (angle cosines and sines, half lengths and half
     widths), each as (ux, uy, reach): the unit normal and the sum of the two rectangles'
@@ -173,7 +173,7 @@ def _edge_normals(c1, s1, hl1, hd1, c2, s2, hl2, hd2):
     )
 
 
-@njit(cache=True)
+@kernel
 def _separating_axis(x1, y1, c1, s1, hl1, hd1, x2, y2, c2, s2, hl2, hd2):
     """Best separating axis of two rectangles.
 
@@ -197,7 +197,7 @@ def _separating_axis(x1, y1, c1, s1, hl1, hd1, x2, y2, c2, s2, hl2, hd2):
     return best, nx, ny
 
 
-@njit(cache=True)
+@kernel
 def _rectangle_separation(x1, y1, c1, s1, hl1, hd1, x2, y2, c2, s2, hl2, hd2):
     """Separating-axis margin of two rectangles: the margin of :func:`_separating_axis` (the same
     number), without its axis, as a maximum rather than a search."""
@@ -212,7 +212,7 @@ def _rectangle_separation(x1, y1, c1, s1, hl1, hd1, x2, y2, c2, s2, hl2, hd2):
     )
 
 
-@njit(cache=True)
+@kernel
 def _rectangle_gap_given_margin(margin, x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2, diameter2):
     """Exact gap of two rectangles whose separating-axis margin is ``margin`` (0.0 unless > 0)."""
     if margin <= 0.0:
@@ -231,7 +231,7 @@ def _rectangle_gap_given_margin(margin, x1, y1, c1, s1, length1, diameter1, x2, 
 # --------------------------------------------------------------------------- public kernels
 
 
-@njit(cache=True)
+@kernel
 def gap_lower_bound_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2, diameter2):
     """A cheap lower bound on the gap of two rods of either shape, with its direction.
 
@@ -249,7 +249,7 @@ def gap_lower_bound_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, lengt
     )
 
 
-@njit(cache=True)
+@kernel
 def gap_margin_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2, diameter2):
     """The margin of :func:`gap_lower_bound_cs` alone (the same number, found more cheaply)."""
     return _rectangle_separation(
@@ -257,7 +257,7 @@ def gap_margin_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2, d
     )
 
 
-@njit(cache=True)
+@kernel
 def rod_gap_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2, diameter2, shape):
     """:func:`rod_gap` with each angle given by its cosine and sine (the simulator keeps those)."""
     if shape == RECTANGLE:
@@ -271,7 +271,7 @@ def rod_gap_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2, diam
                - 0.5 * (diameter1 + diameter2), 0.0)
 
 
-@njit(cache=True)
+@kernel
 def rod_gap_given_bound_cs(margin, x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2, diameter2, shape):
     """:func:`rod_gap_cs` when ``margin``, what :func:`gap_lower_bound_cs` gives for these rods,
     is known already (rectangles then skip working it out again; the answer is the same)."""
@@ -282,7 +282,7 @@ def rod_gap_given_bound_cs(margin, x1, y1, c1, s1, length1, diameter1, x2, y2, c
     return rod_gap_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2, diameter2, shape)
 
 
-@njit(cache=True)
+@kernel
 def rod_separation_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2, diameter2, shape):
     """A signed separation of two rods (angles given by cosine and sine): negative exactly when
     they overlap (:func:`rods_overlap_cs` tests its sign).
@@ -300,13 +300,13 @@ def rod_separation_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length
     return axes - 0.5 * (diameter1 + diameter2)
 
 
-@njit(cache=True)
+@kernel
 def rods_overlap_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2, diameter2, shape):
     """:func:`rods_overlap` with each angle given by its cosine and sine."""
     return rod_separation_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2, diameter2, shape) < 0.0
 
 
-@njit(cache=True)
+@kernel
 def _axis_distance_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2, diameter2, shape):
     """Distance between the axis segments that two spherocylinders are built on."""
     h1 = axis_half_length(length1, diameter1, shape)
@@ -317,7 +317,7 @@ def _axis_distance_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length
     )
 
 
-@njit(cache=True)
+@kernel
 def rod_gap(x1, y1, theta1, length1, diameter1, x2, y2, theta2, length2, diameter2, shape):
     """Exact closest distance between two rods, 0.0 when they touch or overlap.
 
@@ -341,7 +341,7 @@ def rod_gap(x1, y1, theta1, length1, diameter1, x2, y2, theta2, length2, diamete
     )
 
 
-@njit(cache=True)
+@kernel
 def rods_overlap(x1, y1, theta1, length1, diameter1, x2, y2, theta2, length2, diameter2, shape):
     """True when two rods strictly overlap (share interior); touching is not overlap.
 
@@ -353,7 +353,7 @@ def rods_overlap(x1, y1, theta1, length1, diameter1, x2, y2, theta2, length2, di
     )
 
 
-@njit(cache=True)
+@kernel
 def rod_gaps(x, y, theta, length, diameter, shape, pairs):
     """Gaps of many rod pairs at once.
 
@@ -381,7 +381,7 @@ def rod_gaps(x, y, theta, length, diameter, shape, pairs):
     return gaps
 
 
-@njit(cache=True)
+@kernel
 def box_clearance(x, y, theta, length, diameter, shape, box_width, periodic):
     """Distance from a rod to the floor and, unless ``periodic``, the side walls.
 
@@ -392,7 +392,7 @@ def box_clearance(x, y, theta, length, diameter, shape, box_width, periodic):
     return box_clearance_extents(x, y, hx, hy, box_width, periodic)
 
 
-@njit(cache=True)
+@kernel
 def box_clearance_extents(x, y, hx, hy, box_width, periodic):
     """:func:`box_clearance` of a rod given by its centre and bounding-box half extents."""
     clearance = y - hy

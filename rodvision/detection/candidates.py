@@ -9,10 +9,10 @@ levels beside the line, distance from the region's edge).
 """
 
 import cv2
-import numba
 import numpy as np
 import pandas as pd
 
+from rodsim.jit import kernel
 from rodvision.detection import refine, ridges, segments
 
 
@@ -333,7 +333,7 @@ def median_along_middle(image, rods, across_px=0.0):
     return row_medians(ridges.sample_bilinear(image, xs, ys)).reshape(offsets_px.shape + (len(rods),))
 
 
-@numba.njit(cache=True)
+@kernel
 def _middle_positions(x, y, cos, sin, length, offsets_px, steps):
     """Where :func:`median_along_middle` samples: along each line (centre ``x``, ``y``,
     direction ``cos``, ``-sin``) at ``steps`` times its ``length``, the line moved by each of
@@ -351,7 +351,7 @@ def _middle_positions(x, y, cos, sin, length, offsets_px, steps):
     return xs, ys
 
 
-@numba.njit(cache=True)
+@kernel
 def row_medians(samples):
     """The median of each row of ``samples`` (an odd number of values a row, none NaN), in
     their dtype: the value with fewer than half the row below it and more than half at or below."""

@@ -6,11 +6,12 @@ interpolates linearly between the closest ranks as numba does, which can differ 
 the last bit), for float arrays without NaN.
 """
 
-import numba
 import numpy as np
 
+from rodsim.jit import kernel
 
-@numba.njit(cache=True)
+
+@kernel
 def select(values, k):
     """The ``k``-th smallest of ``values`` (no NaN), by Wirth's selection in place: afterwards it
     is ``values[k]``, none after it smaller."""
@@ -34,7 +35,7 @@ def select(values, k):
     return values[k]
 
 
-@numba.njit(cache=True)
+@kernel
 def _least(values, first):
     """The smallest of ``values[first:]`` (not empty)."""
     least = values[first]
@@ -43,7 +44,7 @@ def _least(values, first):
     return least
 
 
-@numba.njit(cache=True)
+@kernel
 def median_in_place(values):
     """``np.median`` of ``values`` (1-D, no NaN; NaN if empty), reordering them."""
     size = values.size
@@ -55,7 +56,7 @@ def median_in_place(values):
     return (select(values, half - 1) + _least(values, half)) / 2
 
 
-@numba.njit(cache=True)
+@kernel
 def percentile_in_place(values, q):
     """numba's ``np.percentile(values, q)`` (1-D, no NaN, not empty; ``0 < q < 100``), reordering them."""
     n = values.size

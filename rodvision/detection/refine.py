@@ -11,7 +11,6 @@ line are joined while together they stay within the length prior; a run much lon
 prior is cut into rods of about that length at the weakest points of the line.
 """
 
-import numba
 import numpy as np
 import pandas as pd
 from scipy.ndimage import gaussian_filter1d
@@ -19,6 +18,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from rodsim.jit import kernel
 from rodvision.detection.order_stats import median_in_place, percentile_in_place
 from rodvision.detection.ridges import sample_bilinear
 from rodvision.detection.segments import _angle_as_seen_deg, bucket_order, fit_lines, line_geometry
@@ -90,7 +90,7 @@ def chain_segments(segments, diameter_px, keep_side_by_side_apart=True):
     return _join_chains(n, i[order], j[order], apart)
 
 
-@numba.njit(cache=True)
+@kernel
 def _pair_geometry(x, y, ux, uy, half, a, b, cos_tol):
     """For segments ``a``, ``b``: whether they lie on one line (the cosine of the angle between
     them at least ``cos_tol``; each centre's offset from the other's line returned as the larger
@@ -102,13 +102,13 @@ def _pair_geometry(x, y, ux, uy, half, a, b, cos_tol):
     return cos_between >= cos_tol, lateral, gap
 
 
-@numba.njit(cache=True)
+@kernel
 def _is_link(aligned, lateral, gap, offset_tol_px, gap_max_px, overlap_max_px):
     """Whether two segments of :func:`_pair_geometry` are fragments of one line."""
     return aligned and lateral <= offset_tol_px and -overlap_max_px <= gap <= gap_max_px
 
 
-@numba.njit(cache=True)
+@kernel
 def _cells_of(px, py, cell_px):
     """Grid cell of each point (cells ``cell_px`` wide) as a key, ordered row by row with a free
     column each side; the points' order by key, each key's first place in that order, and the
@@ -129,17 +129,24 @@ def _cells_of(px, py, cell_px):
     return key, order, start[:-1], width
 
 
-@numba.njit(cache=True)
+@kernel
 def _linked_pair_keys(x, y, ux, uy, half, reach_px, cos_tol, offset_tol_px, gap_max_px, overlap_max_px):
     """Keys ``i * n + j`` (``i < j``, repeated where several of their ends are near) of the
     segment pairs with an end of one within ``reach_px`` of an end of the other that
     :func:`_is_link` links, found cell by cell of a grid ``reach_px`` wide."""
     n = len(x)
-    px = np.concatenate((x - half * ux, x + half * ux))
-    py = np.concatenate((y - half * uy, y + half * uy))
+    # The ends of the segments, first ends then second ends (loops: cheaper to compile than
+    # array expressions, np.concatenate and fancy indexing).
+    end_x, end_y = np.empty(2 * n), np.empty(2 * n)
+    for k in range(n):
+        end_x[k], end_y[k] = x[k] - half[k] * ux[k], y[k] - half[k] * uy[k]
+        end_x[n + k], end_y[n + k] = x[k] + half[k] * ux[k], y[k] + half[k] * uy[k]
     # Cells a hair wider than the reach: rounding never puts two ends within reach two cells apart.
-    key, order, first, width = _cells_of(px, py, reach_px * (1.0 + 1e-9))
-    px, py, segment = px[order], py[order], order % n
+    key, order, first, width = _cells_of(end_x, end_y, reach_px * (1.0 + 1e-9))
+    # The ends in the order of their cells.
+    px, py, segment = np.empty(2 * n), np.empty(2 * n), np.empty(2 * n, np.int64)
+    for p in range(2 * n):
+        px[p], py[p], segment[p] = end_x[order[p]], end_y[order[p]], order[p] % n
     reach2 = reach_px * reach_px
     keys = np.empty(2 * n + 16, np.int64)  # doubled when full (an array: a list costs more to compile)
     n_keys = 0
@@ -163,7 +170,7 @@ def _linked_pair_keys(x, y, ux, uy, half, reach_px, cos_tol, offset_tol_px, gap_
     return keys[:n_keys]
 
 
-@numba.njit(cache=True)
+@kernel
 def _pairs_geometry(x, y, ux, uy, half, i, j, cos_tol):
     """:func:`_pair_geometry` of each pair ``i[k]``, ``j[k]``, as three arrays."""
     aligned = np.zeros(len(i), np.bool_)
@@ -230,7 +237,7 @@ def _join_chains(n, i, j, apart):
     return np.unique(label, return_inverse=True)[1]
 
 
-@numba.njit(cache=True)
+@kernel
 def _cut_runs(profile, first_sample, stop_sample, inner_first, inner_stop, run_prior, window, max_gap):
     """Cut each chain's profile into runs above half its plateau, join runs of one rod, and
     split runs of several rods lying end to end, by the length prior.
@@ -292,7 +299,7 @@ def _cut_runs(profile, first_sample, stop_sample, inner_first, inner_stop, run_p
             start, stop = starts[m], stops[m]
             pieces = 1
             if run_prior > 0:
-                pieces = max(1, int(np.round((stop - start) / run_prior)))
+                pieces = max(1, int(np.rint((stop - start) / run_prior)))  # as np.round (half to even), cheaper to compile
             cut = start
             for piece in range(pieces):
                 if piece == pieces - 1:
@@ -302,8 +309,11 @@ def _cut_runs(profile, first_sample, stop_sample, inner_first, inner_stop, run_p
                     w_lo = max(cut + 1, int(guess - window))
                     w_hi = min(stop - 1, int(guess + window))
                     nxt = int(guess)
-                    if w_hi >= w_lo:
-                        nxt = w_lo + np.argmin(profile[w_lo:w_hi + 1])
+                    if w_hi >= w_lo:  # the first weakest point: np.argmin, as a loop cheaper to compile
+                        nxt = w_lo
+                        for m in range(w_lo + 1, w_hi + 1):
+                            if profile[m] < profile[nxt]:
+                                nxt = m
                 out_chain[n] = c
                 out_a[n] = cut
                 out_b[n] = nxt
@@ -315,7 +325,7 @@ def _cut_runs(profile, first_sample, stop_sample, inner_first, inner_stop, run_p
     return out_chain[:n], out_a[:n], out_b[:n], out_first[:n], out_last[:n], out_level[:n]
 
 
-@numba.njit(cache=True)
+@kernel
 def _crossing(profile, inside, outside, level):
     """Sub-sample position between indices ``inside`` and ``outside`` where the profile crosses ``level``."""
     a, b = profile[inside], profile[outside]
@@ -325,25 +335,23 @@ def _crossing(profile, inside, outside, level):
     return inside + fraction * (outside - inside)
 
 
-@numba.njit(cache=True)
-def _run_medians(values, a, b):
-    """Median of ``values[a[k]:b[k]]`` for each run ``k``."""
-    out = np.empty(a.size)
+@kernel
+def _run_measures(profile, brightness, a, b, level):
+    """Per run ``k`` (samples ``a[k]:b[k]``): the median of ``profile`` and of ``brightness``
+    over it, and the fraction of its ``profile`` samples at or above ``level[k]`` (one kernel,
+    not three: each costs its compiling)."""
+    strength, fill, line_level = np.empty(a.size), np.empty(a.size), np.empty(a.size)
     for k in range(a.size):
-        out[k] = median_in_place(values[a[k]:b[k]].copy())
-    return out
+        strength[k] = median_in_place(profile[a[k]:b[k]].copy())
+        line_level[k] = median_in_place(brightness[a[k]:b[k]].copy())
+        n_above = 0
+        for m in range(a[k], b[k]):
+            n_above += profile[m] >= level[k]
+        fill[k] = n_above / (b[k] - a[k]) if b[k] > a[k] else np.nan  # as np.mean
+    return strength, fill, line_level
 
 
-@numba.njit(cache=True)
-def _run_fill(profile, a, b, level):
-    """Fraction of each run's samples at or above its level."""
-    out = np.empty(a.size)
-    for k in range(a.size):
-        out[k] = np.mean(profile[a[k]:b[k]] >= level[k])
-    return out
-
-
-@numba.njit(cache=True)
+@kernel
 def _positions_along(x, y, chain, mx, my, ux, uy):
     """Each point's position along its chain's line (centre ``mx``, ``my``, direction ``ux``,
     ``uy``), and per chain the least and greatest of them (infinite for a chain without points)."""
@@ -358,7 +366,7 @@ def _positions_along(x, y, chain, mx, my, ux, uy):
     return along, s_min, s_max
 
 
-@numba.njit(cache=True)
+@kernel
 def _point_runs(chain, along, run_chain, s_first, s_last, n_chains):
     """The run of each point's chain that covers the point's position ``along`` the chain's
     line, from the run's first position ``s_first`` to its last ``s_last``, both included (-1:
@@ -387,7 +395,7 @@ def _point_runs(chain, along, run_chain, s_first, s_last, n_chains):
     return point_run, n_points
 
 
-@numba.njit(cache=True)
+@kernel
 def _squared_distances(x, y, point_run, mx, my, ux, uy):
     """Per run, the sum of the squared distances of its points (``point_run``; -1: none) from
     its line (centre ``mx``, ``my``, direction ``ux``, ``uy``)."""
@@ -400,13 +408,16 @@ def _squared_distances(x, y, point_run, mx, my, ux, uy):
     return total
 
 
-@numba.njit(cache=True)
+@kernel
 def _sample_positions(mx, my, ux, uy, s_start, n_samples, flank_px):
     """Where :func:`_line_profiles` samples: along each line (centre ``mx``, ``my``, direction
     ``ux``, ``uy``) from ``s_start`` in ``n_samples`` steps of ``PROFILE_STEP_PX``, on the line
     and ``flank_px`` to either side of it (rows 0, 1, 2: offsets 0, -``flank_px``, ``flank_px``
     along the normal (-uy, ux)); pixel positions ``x``, ``y`` (float32, three rows)."""
-    x = np.empty((3, n_samples.sum()), np.float32)
+    n_total = 0
+    for line in range(n_samples.size):  # a loop, not n_samples.sum(): cheaper to compile
+        n_total += n_samples[line]
+    x = np.empty((3, n_total), np.float32)
     y = np.empty_like(x)
     k = 0
     for line in range(n_samples.size):
@@ -420,7 +431,7 @@ def _sample_positions(mx, my, ux, uy, s_start, n_samples, flank_px):
     return x, y
 
 
-@numba.njit(cache=True)
+@kernel
 def _spread_profiles(centre, flanks, strength, n_samples, first, total):
     """The strength (where ``centre`` is flanked, see :func:`_line_profiles`; else 0) and
     brightness of each line's samples, spread out to the line's place from ``first`` in arrays
@@ -540,14 +551,15 @@ def rods_from_chains(field, points, point_chain, diameter_px, length_px=None, mi
     cx, cy = mx[run_chain] + mid * ux[run_chain], my[run_chain] + mid * uy[run_chain]
     t = (cx - fx) * fux + (cy - fy) * fuy
     residual = np.sqrt(_squared_distances(pts["x_px"], pts["y_px"], point_run, fx, fy, fux, fuy) / n_points)
+    strength, fill, line_level = _run_measures(profile, brightness, a, b, level)
     return pd.DataFrame({
         "x_px": fx + t * fux,
         "y_px": fy + t * fuy,
         "angle_deg": _angle_as_seen_deg(fux, fuy),
         "length_px": (s_last - s_first) + 2.0 * inset_px,
-        "strength": _run_medians(profile, a, b),
-        "fill": _run_fill(profile, a, b, level),
-        "line_level": _run_medians(brightness, a, b),
+        "strength": strength,
+        "fill": fill,
+        "line_level": line_level,
         "residual_px": residual,
         "n_points": n_points,
         "support": n_points / np.maximum(s_last - s_first, 1.0),

@@ -11,8 +11,9 @@ so an illumination gradient does not break lines apart.
 from dataclasses import dataclass
 
 import cv2
-import numba
 import numpy as np
+
+from rodsim.jit import kernel
 
 
 #: Standard deviation of the Gaussian of the ridge filter, in rod diameters.
@@ -136,7 +137,7 @@ def body_darkness(image, diameter_px, ring_d=1.0):
     return cv2.filter2D(np.asarray(image, dtype=np.float32), -1, kernel, borderType=cv2.BORDER_REFLECT)
 
 
-@numba.njit(cache=True, fastmath={"reassoc", "contract", "nsz", "arcp"})
+@kernel(fastmath={"reassoc", "contract", "nsz", "arcp"})
 def _average_along(image, tx, ty, reach):
     """Mean of bilinear samples at p + k t, k = -reach..reach, for every pixel p.
 
@@ -272,7 +273,7 @@ def ridge_field(image, sigma_px):
     return RidgeField(strength, nx, ny, offset, smoothed, float(sigma_px))
 
 
-@numba.njit(cache=True)
+@kernel
 def _hessian_ridges(smoothed):
     """Per pixel, from central differences of the smoothed image (the edge pixels repeated
     beyond the border): ridge strength (minus the most negative Hessian eigenvalue, where
@@ -295,7 +296,7 @@ def _hessian_ridges(smoothed):
     return strength, normal_x, normal_y, offset
 
 
-@numba.njit(cache=True)
+@kernel
 def _ridge_at(above, row, below, left, c, right):
     """:func:`_hessian_ridges` at column ``c`` of ``row`` (neighbour columns ``left`` and
     ``right``, neighbour rows ``above`` and ``below``): strength, normal x and y, and offset;
@@ -410,7 +411,7 @@ def noise_units(noise, sigma_px, zoom=1):
     return noise_strength(noise, sigma_photo_px) / zoom**2, noise / (2.0 * np.sqrt(np.pi) * sigma_photo_px)
 
 
-@numba.njit(cache=True)
+@kernel
 def _centres(strength, normal_x, normal_y, offset, low, mask):
     """The pixels stronger than ``low`` (and in ``mask``, if given) whose line through their
     sub-pixel centre crosses their square, in raster order: their rows and columns, sub-pixel
@@ -441,7 +442,7 @@ def _centres(strength, normal_x, normal_y, offset, low, mask):
     return centre_rows, centre_cols, x_px, y_px, nx, ny, centre_strength
 
 
-@numba.njit(cache=True)
+@kernel
 def _in_groups_reaching(rows, cols, member, reaches):
     """Which points (in raster order, rows and columns ``rows``, ``cols``) are ``member`` points
     of an 8-connected group of member points any of which ``reaches``; the groups are found by
@@ -477,7 +478,7 @@ def _in_groups_reaching(rows, cols, member, reaches):
     return keep
 
 
-@numba.njit(cache=True)
+@kernel
 def _root(parent, k):
     """The root of ``k``'s tree in the union-find forest ``parent`` (halving the path)."""
     while parent[k] != k:
@@ -486,7 +487,7 @@ def _root(parent, k):
     return k
 
 
-@numba.njit(cache=True)
+@kernel
 def _join(parent, i, j):
     """Join the trees of ``i`` and ``j`` in the union-find forest ``parent`` (the lower root
     becomes the root)."""
@@ -513,6 +514,8 @@ def ridge_points(field, low, high, flank_px, min_drop, mask=None, inside=None, o
         ``normal_x``, ``normal_y`` (unit normal across the line, pixel axes, y down; float32),
         ``strength``.
     """
+    # A contiguous mask, so that _centres compiles once for masks cut out of larger images too.
+    mask = None if mask is None else np.ascontiguousarray(mask)
     rows, cols, x_px, y_px, nx, ny, strength = _centres(field.strength, field.normal_x, field.normal_y,
                                                         field.offset_px, np.float32(low), mask)
     drop = _flank_drop(field.smoothed, x_px, y_px, nx, ny, flank_px, inside, one_rim_px)

@@ -6,10 +6,10 @@ their sub-pixel centre lies close to the segment's fitted line. Where two rods t
 their ridges meet, but the direction test keeps them apart.
 """
 
-import numba
 import numpy as np
 import pandas as pd
 
+from rodsim.jit import kernel
 from rodsim.rodtable import normalize_angle_deg
 from rodvision.detection.order_stats import median_in_place
 
@@ -17,7 +17,7 @@ from rodvision.detection.order_stats import median_in_place
 DIRECTION_TOL_DEG = 20.0
 
 
-@numba.njit(cache=True)
+@kernel
 def _neighbours(rows, cols, shape, reach_px):
     """The other points within ``reach_px`` rows and columns of each point, row by row: those of
     point ``k`` are ``found[start[k]:start[k + 1]]`` (a compact list, faster to go through
@@ -62,7 +62,7 @@ def _neighbours(rows, cols, shape, reach_px):
     return start, found
 
 
-@numba.njit(cache=True)
+@kernel
 def _note_later(j, later, m, n_earlier):
     """For :func:`_neighbours`: note point ``j`` (none if negative) at ``later[m]``, count one more
     earlier neighbour of it, and return where the next one goes."""
@@ -73,7 +73,7 @@ def _note_later(j, later, m, n_earlier):
     return m + 1
 
 
-@numba.njit(cache=True)
+@kernel
 def _grow_regions(rows, cols, x_px, y_px, dir_x, dir_y, order, shape, reach_px, max_offset_px, tol_rad, min_spread_px2):
     """Label ridge points by region growing; returns a segment label per point (-1: none).
     ``dir_x``, ``dir_y``: the unit direction of each point's line (either sign)."""
@@ -137,7 +137,7 @@ def _grow_regions(rows, cols, x_px, y_px, dir_x, dir_y, order, shape, reach_px, 
     return label
 
 
-@numba.njit(cache=True)
+@kernel
 def _half_angle(a, b):
     """A unit vector (either sign) at half the angle of the vector (``a``, ``b``), that is
     along ``atan2(b, a) / 2``, by the half-angle formulas (two square roots instead of
@@ -244,7 +244,7 @@ def fit_lines(points, label, n_labels):
     return mx, my, np.cos(theta), np.sin(theta)
 
 
-@numba.njit(cache=True)
+@kernel
 def _weighted_moments(label, w, x, y, n_labels):
     """For :func:`fit_lines`: per group, the weighted centroid and the weighted second moments
     about it (``cxx``, ``cyy``, ``cxy``, not normalised), each sum taken in the order of the
@@ -306,7 +306,7 @@ def fit_segments(points, label, min_points=3):
     return table[table["n_points"] >= min_points].reset_index(drop=True)
 
 
-@numba.njit(cache=True)
+@kernel
 def _spread_about_lines(label, x, y, mx, my, ux, uy):
     """For :func:`fit_segments`: per group (``label``: the group of each point), the least and
     greatest position of its points along its line (through ``mx``, ``my``, along ``ux``,
@@ -324,7 +324,7 @@ def _spread_about_lines(label, x, y, mx, my, ux, uy):
     return s_min, s_max, across_sq
 
 
-@numba.njit(cache=True)
+@kernel
 def _group_medians(label, values, n_labels):
     """The median of the values (float64, no NaN) of each group ``0 .. n_labels - 1``
     (``label``: the group of each value), as ``np.median`` gives it; NaN for an empty group."""
@@ -337,7 +337,7 @@ def _group_medians(label, values, n_labels):
     return medians
 
 
-@numba.njit(cache=True)
+@kernel
 def bucket_order(key, n_keys):
     """The indices of ``key`` (integers in ``0 .. n_keys - 1``) ordered by key, each key's in
     their own order (a stable counting sort), and where each key's run starts in that order

@@ -17,10 +17,10 @@ count of covering outlines comes out inconsistent), :func:`union_rings` returns 
 caller takes the general union instead.
 """
 
-import numba
 import numpy as np
 import shapely
 
+from rodsim.jit import kernel
 from rodvision.measures.convex import signed_area
 
 TOLERANCE_D = 1e-9
@@ -51,8 +51,7 @@ def union_rings(x, y, start):
     first, second = shapely.STRtree(boxes).query(boxes)
     later = first < second
     pairs = np.column_stack([first[later], second[later]]).astype(np.int64)
-    x, y = _anticlockwise(x, y, start)
-    geometry = _edge_geometry(x, y, start)
+    geometry = _edge_geometry(x, y, start)  # turns the polygons anticlockwise first
     if geometry[1].size and geometry[1].min() <= TOLERANCE_D:
         return None  # an edge of no length has no line to measure sides from
     crossings = _crossings(x, y, start, geometry, pairs, TOLERANCE_D)
@@ -61,30 +60,22 @@ def union_rings(x, y, start):
     split_edge = crossings[0].ravel()
     order = np.lexsort((crossings[1].ravel(), split_edge))  # by edge, then along it
     first_split = np.searchsorted(split_edge[order], np.arange(x.size + 1))
-    pieces = _boundary_pieces(x, y, start, geometry, pairs, crossings, order, first_split, TOLERANCE_D)
-    if not pieces[-1]:
-        return None
-    rings, generic = _traced_rings(*pieces[:-1], TOLERANCE_D)
+    rings, generic = _boundary_rings(x, y, start, geometry, pairs, crossings, order, first_split, TOLERANCE_D)
     return rings if generic else None
 
 
-@numba.njit(cache=True)
-def _anticlockwise(x, y, start):
-    """The polygons' vertices (concatenated, polygon p at ``start[p]:start[p + 1]``), each
-    polygon reversed where it runs clockwise."""
+@kernel
+def _edge_geometry(x, y, start):
+    """The polygons' vertices (concatenated, polygon p at ``start[p]:start[p + 1]``) turned in
+    place to run anticlockwise; then per edge (vertex v to the next vertex of its polygon): its
+    end vertex, length and bounding box; per polygon its bounding box (rows x_min, x_max,
+    y_min, y_max). One kernel, not two: each costs its compiling."""
     for p in range(start.size - 1):
         lo, hi = start[p], start[p + 1]
         if signed_area(x, y, lo, hi) < 0.0:
             for i in range((hi - lo) // 2):  # loops, not slice assignments: cheaper to compile
                 x[lo + i], x[hi - 1 - i] = x[hi - 1 - i], x[lo + i]
                 y[lo + i], y[hi - 1 - i] = y[hi - 1 - i], y[lo + i]
-    return x, y
-
-
-@numba.njit(cache=True)
-def _edge_geometry(x, y, start):
-    """Per edge (vertex v to the next vertex of its polygon): its end vertex, length and
-    bounding box; per polygon its bounding box (rows x_min, x_max, y_min, y_max)."""
     n_edges = x.size
     end = np.empty(n_edges, dtype=np.int64)
     length = np.empty(n_edges)
@@ -105,21 +96,21 @@ def _edge_geometry(x, y, start):
     return end, length, edge_box, polygon_box
 
 
-@numba.njit(cache=True)
+@kernel
 def _boxes_meet(box, i, other, j, tol):
     """Whether box column i of ``box`` and column j of ``other`` overlap, or come within ``tol``."""
     return not (box[1, i] < other[0, j] - tol or other[1, j] < box[0, i] - tol
                 or box[3, i] < other[2, j] - tol or other[3, j] < box[2, i] - tol)
 
 
-@numba.njit(cache=True)
+@kernel
 def _side(x, y, end, length, v, px, py):
     """Signed distance of (px, py) from the line of edge v (positive on the left)."""
     w = end[v]
     return ((x[w] - x[v]) * (py - y[v]) - (y[w] - y[v]) * (px - x[v])) / length[v]
 
 
-@numba.njit(cache=True)
+@kernel
 def _edges_near(start, edge_box, polygon_box, polygon, other, tol, near):
     """The edges of ``polygon`` whose boxes meet the box of ``other``: written into ``near``,
     their count returned."""
@@ -131,7 +122,7 @@ def _edges_near(start, edge_box, polygon_box, polygon, other, tol, near):
     return n
 
 
-@numba.njit(cache=True)
+@kernel
 def _crossings(x, y, start, geometry, pairs, tol):
     """Every crossing of an edge of one polygon of a pair with an edge of the other.
 
@@ -185,7 +176,7 @@ def _crossings(x, y, start, geometry, pairs, tol):
     return edges[:n], params[:n], entering[:n], points[:n], True
 
 
-@numba.njit(cache=True)
+@kernel
 def _covered(px, py, polygon, x, y, start, geometry, tol):
     """1 if the point lies inside the anticlockwise convex polygon, 0 if outside, -1 if
     within ``tol`` of its boundary."""
@@ -203,7 +194,7 @@ def _covered(px, py, polygon, x, y, start, geometry, tol):
     return -1 if near else 1
 
 
-@numba.njit(cache=True)
+@kernel
 def _neighbour_lists(n_polygons, pairs):
     """The other polygon of every pair, per polygon: (offsets, neighbours) in CSR form."""
     offsets = np.zeros(n_polygons + 1, dtype=np.int64)
@@ -221,9 +212,11 @@ def _neighbour_lists(n_polygons, pairs):
     return offsets, neighbours
 
 
-@numba.njit(cache=True)
-def _boundary_pieces(x, y, start, geometry, pairs, crossings, order, first_split, tol):
-    """The edges cut at their crossings into pieces, and which pieces are on the union's boundary.
+@kernel
+def _boundary_rings(x, y, start, geometry, pairs, crossings, order, first_split, tol):
+    """The rings of the union's boundary, for :func:`union_rings`: the edges cut at their
+    crossings into pieces, the pieces on the boundary, and the rings followed through them
+    (one kernel, not two: each costs its compiling).
 
     ``crossings`` is what :func:`_crossings` found; ``order`` the ends of the crossings
     (``crossings[0].ravel()``) by edge, then along it; ``first_split`` where each edge's run
@@ -231,14 +224,14 @@ def _boundary_pieces(x, y, start, geometry, pairs, crossings, order, first_split
     in order along it. How many other polygons cover a piece is counted at each polygon's first
     vertex and carried round the polygon, one up or down at each crossing (the polygons are
     convex: an edge crosses into or out of the other polygon there); a piece covered by none is
-    on the boundary.
+    on the boundary. From each piece on the boundary the ring goes on with the next piece along
+    the same polygon, or at a crossing along the other edge there.
 
     Returns
     -------
-    (start_x, start_y, next_piece, on_boundary, ok)
-        Where each piece starts, the piece the boundary goes on with after it (along the same
-        polygon, or at a crossing along the other edge), whether it is on the boundary; ``ok``
-        False when the arrangement is not generic.
+    ((vertices, ring_index, areas), generic)
+        As :func:`union_rings` returns them, and whether the arrangement is generic (if not,
+        the rings are empty).
     """
     n_polygons, n_edges = start.size - 1, x.size
     edges, _, entering, points, ok = crossings
@@ -276,16 +269,10 @@ def _boundary_pieces(x, y, start, geometry, pairs, crossings, order, first_split
                     cover += 1 if crossing_entering[order[s]] else -1
                     ok &= cover >= 0
         ok &= cover == first_cover
-    return start_x, start_y, next_piece, on_boundary, ok
-
-
-@numba.njit(cache=True)
-def _traced_rings(start_x, start_y, next_piece, on_boundary, tol):
-    """The rings followed through the boundary pieces of :func:`_boundary_pieces`, for
-    :func:`union_rings`; with them, whether the arrangement is generic (if not, the rings are
-    empty)."""
     no_rings = np.empty((0, 2)), np.empty(0, dtype=np.int64), np.empty(0)
-    n_pieces = next_piece.size
+    if not ok:
+        return no_rings, False
+    # The rings, followed through the pieces on the boundary.
     ring_of = np.full(n_pieces, -1, dtype=np.int64)
     vertices = np.empty((n_pieces, 2))
     ring_index = np.empty(n_pieces, dtype=np.int64)

@@ -6,9 +6,10 @@ the other's edges is exact for convex polygons and, for such small ones, far che
 general polygon intersection (GEOS) called once a pair.
 """
 
-import numba
 import numpy as np
 import shapely
+
+from rodsim.jit import kernel
 
 
 def convex_intersections(first, second):
@@ -47,7 +48,7 @@ def vertex_arrays(polygons):
     return coords[keep, 0].copy(), coords[keep, 1].copy(), np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
 
 
-@numba.njit(cache=True)
+@kernel
 def signed_area(x, y, lo, hi):
     """The signed area of the polygon of vertices ``lo:hi`` of ``x, y`` (positive when it
     runs anticlockwise)."""
@@ -58,7 +59,7 @@ def signed_area(x, y, lo, hi):
     return 0.5 * area
 
 
-@numba.njit(cache=True)
+@kernel
 def _clip_by_line(px, py, n, ax, ay, bx, by, sign, out_x, out_y):
     """Clip the polygon ``px[:n], py[:n]`` to the side of the line a -> b that ``sign`` gives
     (+1: the left); write it into ``out_x, out_y`` and return its vertex count."""
@@ -77,7 +78,7 @@ def _clip_by_line(px, py, n, ax, ay, bx, by, sign, out_x, out_y):
     return m
 
 
-@numba.njit(cache=True)
+@kernel
 def _clipped(first_x, first_y, first_start, second_x, second_y, second_start):
     """Each first polygon clipped by the edges of its second one; returns the vertices
     (concatenated: x, y, start) and the area of each result."""

@@ -9,12 +9,12 @@ ratio tests against a lognormal and an exponential tail are Vuong's (section 5.1
 
 from dataclasses import asdict, dataclass
 
-import numba
 import numpy as np
 from scipy import optimize, special
 from tqdm import tqdm
 
 from rodsim.errors import InputError
+from rodsim.jit import kernel
 
 
 @dataclass(frozen=True)
@@ -44,7 +44,7 @@ class PowerLawFit:
         return {f"{prefix}{key}": value for key, value in asdict(self).items()}
 
 
-@numba.njit(cache=True)
+@kernel
 def _point_distance(log_x, k, n_tail, log_xmin, beta, i):
     """The KS distance at the ``i``-th point of the tail ``x[k:]``: between the model CDF there
     and the empirical CDF on either side of the step."""
@@ -52,7 +52,7 @@ def _point_distance(log_x, k, n_tail, log_xmin, beta, i):
     return max(abs(model_cdf - (i - k) / n_tail), abs((i - k + 1.0) / n_tail - model_cdf))
 
 
-@numba.njit(cache=True)
+@kernel
 def _tail_ks(log_x, suffix_log, k, log_xmin, best_d, probe=-1):
     """MLE beta of the tail ``x[k:]`` of an ascending sample above x_min, and its KS distance;
     the distance is only computed until it reaches ``best_d`` (then that tail cannot win).
@@ -81,7 +81,7 @@ def _tail_ks(log_x, suffix_log, k, log_xmin, best_d, probe=-1):
     return beta, distance, probe
 
 
-@numba.njit(cache=True)
+@kernel
 def _suffix_sums(log_x):
     suffix_log = np.zeros(log_x.size + 1)
     for i in range(log_x.size - 1, -1, -1):
@@ -89,7 +89,7 @@ def _suffix_sums(log_x):
     return suffix_log
 
 
-@numba.njit(cache=True)
+@kernel
 def _ks_scan(sorted_x, log_x, min_tail):
     """For each distinct x_min leaving at least ``min_tail`` points: the MLE beta and the KS
     distance of the tail; return (best index, beta, KS) for the smallest KS distance.
