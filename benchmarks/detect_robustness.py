@@ -12,7 +12,8 @@ hundred rods each, box ``max(4 L, 40 D)`` wide) that imports.
 On each photo it runs
 
 - rodvision as ``rodvision analyze`` does (:func:`rodvision.analyze.detect_in_photo`: the cell
-  found by :func:`rodvision.detection.pile_region.find_cell`, rod size calibrated from the photo),
+  found by :func:`rodvision.detection.pile_region.find_cell`, rod size calibrated from the photo,
+  or with ``--size-given`` the true D and L passed as ``--diameter-px --length-px`` are),
 - OpenCV's LSD (``cv2.createLineSegmentDetector``, each segment a rod, in the same cell), and FLD
   (``cv2.ximgproc.createFastLineDetector``) if opencv-contrib is installed,
 
@@ -48,6 +49,7 @@ Run::
     /work/venv/bin/python benchmarks/detect_robustness.py                 # 216 photos, report seeds
     /work/venv/bin/python benchmarks/detect_robustness.py --quick         # 24 photos of smaller piles
     /work/venv/bin/python benchmarks/detect_robustness.py --split tune --photos 48 --csv robustness.csv
+    /work/venv/bin/python benchmarks/detect_robustness.py --split tune --size-given   # detection alone, true D and L
 """
 
 import argparse
@@ -173,8 +175,11 @@ def measure_differences(found, truth, cell, diameter_px, px_per_d):
     return row
 
 
-def measure_photo(k, pile, fld, look_seed_start):
-    """Render photo ``k`` of a pile, detect with rodvision, LSD and FLD; return its row of figures."""
+def measure_photo(k, pile, fld, look_seed_start, size_given=False):
+    """Render photo ``k`` of a pile, detect with rodvision, LSD and FLD; return its row of figures.
+
+    With ``size_given`` the true D and L (px) are passed to the detection, as ``rodvision analyze
+    --diameter-px --length-px`` does, so that the F1 is that of the detection alone."""
     generator, alpha, pile_seed, table, box_width_d = pile
     look_class = LOOK_CLASSES[k % len(LOOK_CLASSES)]
     scale = SCALES_PX_PER_D[(k // len(LOOK_CLASSES)) % len(SCALES_PX_PER_D)]
@@ -189,7 +194,8 @@ def measure_photo(k, pile, fld, look_seed_start):
            "rotation_true_deg": look["rotation_deg"], "error": ""}
     started = time.process_time()
     try:
-        cell, detection = detect_in_photo(image)
+        size_px = {"diameter_px": float(scale), "length_px": float(scale * alpha)} if size_given else {}
+        cell, detection = detect_in_photo(image, **size_px)
         found, diameter_px, length_px = detection.rods, detection.diameter_px, detection.length_px
     except Exception as error:  # noqa: BLE001 (InputError: e.g. no rods seen; anything else is a bug to report)
         cell, found, diameter_px, length_px = find_cell(image), truth.iloc[:0], np.nan, np.nan
@@ -306,6 +312,8 @@ def main(argv=None):
     parser.add_argument("--csv", default=None, metavar="PATH", help="write one row per photo to this CSV")
     parser.add_argument("--split", choices=tuple(LOOK_SEED_START), default="report",
                         help="look seeds: tune (10000 up; tune constants here only) or report (20000 up; quote these)")
+    parser.add_argument("--size-given", action="store_true",
+                        help="pass the true D and L to the detection (as analyze --diameter-px --length-px): detection alone")
     args = parser.parse_args(argv)
     grid = dict(QUICK if args.quick else DEFAULT)
     if args.photos is not None:
@@ -321,13 +329,14 @@ def main(argv=None):
           f"({time.perf_counter() - started:.0f} s)")
     look_seed_start = LOOK_SEED_START[args.split]
     print(f"photos: {grid['photos']}, split {args.split}: look seeds {look_seed_start} to "
-          f"{look_seed_start + grid['photos'] - 1}, scales {list(SCALES_PX_PER_D)} px/D; rod size calibrated from each "
-          f"photo; pile measures compared at >= {MEASURE_MIN_PX_PER_D} px/D")
+          f"{look_seed_start + grid['photos'] - 1}, scales {list(SCALES_PX_PER_D)} px/D; "
+          f"{'rod size GIVEN (true D and L)' if args.size_given else 'rod size calibrated from each photo'}; pile measures compared at >= {MEASURE_MIN_PX_PER_D} px/D")
     if fld is None:
         print("FLD: not available (cv2.ximgproc needs opencv-contrib, which is not installed)")
     rows = []
     for k in range(grid["photos"]):
-        rows.append(measure_photo(k, piles[(k + k // PHOTOS_PER_ROUND) % len(piles)], fld, look_seed_start))
+        rows.append(measure_photo(k, piles[(k + k // PHOTOS_PER_ROUND) % len(piles)], fld, look_seed_start,
+                                  args.size_given))
         row = rows[-1]
         print(f"  photo {k:3d} {row['look_class']:>10} {row['framing']:>7} {row['px_per_d']} px/D alpha {row['alpha']:>3} "
               f"{row['width_px']}x{row['height_px']} F1 {row['f1']:.3f} LSD {row['lsd_f1']:.3f} "
@@ -339,6 +348,7 @@ def main(argv=None):
         table.to_csv(args.csv, index=False)
         print(f"wrote {args.csv}")
     print(TARGETS)
+    print(f"rod size: {'GIVEN (true D and L passed to the detection)' if args.size_given else 'calibrated from each photo'}")
     summary = summarise(table)
     with pd.option_context("display.width", 300, "display.max_columns", 40, "display.float_format", "{:.3f}".format):
         print(summary.to_string(index=False))

@@ -135,3 +135,17 @@ def test_the_polarity_holds_however_densely_the_rods_lie(diameter_px):
     sparse, cover = _rods_drawn(shape, 25, diameter_px, 6 * diameter_px, rod=0.8, background=0.1, seed=6)
     assert cover < 0.2
     assert is_front_lit(sparse)
+
+
+@pytest.mark.parametrize("line_peak", [2.2, 2.6])
+def test_a_thin_line_as_bright_as_the_background_is_a_line(line_peak):
+    # A line 0.1 D wide, its peak above the background before the pixels average it, on dark
+    # bodies (0.13): averaged, it reads about as bright as the background, yet the photo beyond
+    # the rims is background, not a neighbour's body (a slit's). Measured: kind "line", body
+    # 0.13-0.14, F1 1.000 (0.925 at peak 2.6, and kind "body" at 2.2, when judged a slit).
+    image, truth = _photo(8.0, n_rods=50, bundle_max=1, line_fwhm_d=0.1, line_peak=line_peak, body=0.13, blur_d=0.05)
+    look = learn_look(image, diameter_px=8.0)
+    assert look.kind == "line" and look.line_shows
+    assert look.body_level == pytest.approx(0.13, abs=0.03)
+    found = detect_rods(image, diameter_px=8.0, length_px=80.0, mask=np.ones(image.shape, bool)).rods
+    assert detection_scores(found, truth)["f1"] >= 0.98

@@ -11,7 +11,8 @@ from rodsim.pile import build_pile
 from rodsim.render import render_photo
 from rodvision.detection.matching import detection_scores, match_rods
 from rodvision.detection.scoring import FOUND_COLUMNS
-from rodvision.detection.silhouette import estimate_silhouette_size_px, find_silhouette_rods
+from rodvision.detection.silhouette import (band_diameter_px, estimate_silhouette_size_px, find_silhouette_rods,
+                                            silhouette_length_px)
 
 
 def _scene_photo(seed, diameter_px, alpha=10.0, max_bundle=4, **look):
@@ -107,6 +108,33 @@ def test_rodsim_pile_without_line(alpha, n_rods, min_f1, max_angle_deg):
     assert l_px == pytest.approx(alpha * 5.0, rel=0.01)  # -0.2, -0.7 %
 
 
+def test_length_of_long_rods_broken_into_many_pieces():
+    # A dark-body look of alpha-60 rods at 3 px/D (look seed 509, no benchmark's): the finder
+    # breaks many rods into short pieces (the mode by number was 51.7 px); the whole rods'
+    # lengths cluster at L, the pieces' spread.
+    from rodsim.looks import draw_look, render_look_photo
+    from rodvision.detection.look import is_front_lit, working_image
+    from rodvision.detection.pile_region import find_cell
+
+    pile = build_pile(60.0, seed=3, n_rods=150, width_d=240.0)
+    photo = render_look_photo(pile.table, 3, draw_look(509, "body"), box_width_d=pile.meta["box_width"])
+    image = photo.image.astype(float) / np.iinfo(photo.image.dtype).max
+    mask = find_cell(image).interior_mask()
+    length_px = silhouette_length_px(working_image(image, is_front_lit(image, mask)), 3.0, mask)[0]
+    assert length_px == pytest.approx(180.0, rel=0.01)  # 179.7 px
+
+
+def test_dark_specks_without_straight_edges_raise_input_error():
+    # Dark enough to pass for bodies, but no straight edge at all: the one-line error, not a
+    # ValueError from sampling the (empty) edges.
+    rng = np.random.default_rng(0)
+    image = np.full((200, 200), 0.6)
+    image[tuple(rng.integers(0, 200, (2, 60)))] = 0.05
+    image += 0.002 * rng.standard_normal(image.shape)
+    with pytest.raises(InputError, match="too few straight dark bands"):
+        band_diameter_px(image)
+
+
 @pytest.mark.parametrize("kind", ["uniform", "noise", "blobs"])
 def test_photo_without_rods_raises(kind):
     rng = np.random.default_rng(7)
@@ -133,3 +161,21 @@ def test_detect_rods_forced_to_silhouettes_calibrates_and_finds_them():
     assert detection.diameter_px == pytest.approx(5.0, rel=0.03)
     assert detection.length_px == pytest.approx(50.0, rel=0.03)
     assert detection_scores(detection.rods, truth)["f1"] >= 0.95
+
+
+def test_the_rods_that_fill_the_dark_area_best_are_kept():
+    # A scene of opaque bundles at 8 px/D: with the size given and a pile region, detect_rods
+    # ("auto" look) keeps the table that fills the dark area best, here the silhouette finder's.
+    from rodvision.detection import detect_rods
+    from rodvision.detection.find import best_filling
+    from rodvision.detection.silhouette import dark_area, dark_area_agreement
+
+    image, truth = _scene_photo(1, 8.0)
+    mask = np.ones(image.shape, bool)
+    dark = dark_area(image, 8.0, mask)
+    assert dark_area_agreement(truth, dark) >= 0.95  # the true rods fill it (0.96)
+    doubled = truth.assign(x_px=truth["x_px"] + 4.0)
+    assert dark_area_agreement(doubled, dark) < dark_area_agreement(truth, dark) - 0.1
+    assert best_filling([doubled, truth], image, 8.0, mask) is truth
+    found = detect_rods(image, diameter_px=8.0, length_px=80.0, mask=mask).rods
+    assert detection_scores(found, truth)["f1"] >= 0.98  # 1.000 (0.654 on the lines and bodies alone)

@@ -147,3 +147,15 @@ def test_thin_rods_are_found_as_well_with_the_diameter_given_8_percent_large():
         f1[factor] = detection_scores(detection.rods, photo.truth)["f1"]
     assert f1[1.0] >= 0.89  # measured 0.906 at both
     assert f1[1.08] >= f1[1.0] - 0.03
+
+
+def test_the_slit_cut_keeps_thin_lines_whose_level_spreads_where_the_look_shows_lines():
+    # A thin bright line's level spreads with its place on the pixel grid (about 0.55 to 0.73 on a tune
+    # photo at 8 px/D): where the look shows the rods' line, most lines are rods' and the cut lies
+    # a margin above their median, keeping all of them; slits of background (0.95 to 1) still go.
+    rng = np.random.default_rng(3)
+    rods, _ = _levels(rng, [(200, 0.55, 0.73, False)])
+    with_slits, _ = _levels(rng, [(200, 0.55, 0.73, False), (30, 0.95, 1.0, False)])
+    assert slit_level_cut(rods, floor_percentile=50.0) > 0.73
+    assert slit_level_cut(rods) < 0.73  # at the lower quartile (no line learned) it cuts rods
+    assert 0.73 < slit_level_cut(with_slits, floor_percentile=50.0) < 0.95

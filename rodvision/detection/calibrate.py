@@ -102,10 +102,9 @@ LONG_SAMPLE_SCALE = 1.6
 LENGTH_WINDOW_L = 3.0
 #: A line's tip is looked for along its axis from ``TIP_REACH_IN_D`` diameters inside each of its
 #: ends to ``TIP_REACH_OUT_D`` beyond, on the photo averaged over ``TIP_ACROSS_D`` diameters either
-#: side of the axis (on a hard 5 px/D photo the lines on the weak bright line stop 2-3 px short
-#: of each tip, those on the dark bodies run 1-2 px past it); whether the photo climbs back to
-#: the background beyond it, over ``TIP_WIDTH_D`` either side (the whole rod, its dark rims
-#: with its bright line).
+#: side of the axis (lines on a weak bright line stop short of the tip, those on the dark bodies
+#: run past it; docs/decisions.md); whether the photo climbs back to the background beyond it,
+#: over ``TIP_WIDTH_D`` either side (the whole rod, its dark rims with its bright line).
 TIP_REACH_IN_D = 1.0
 TIP_REACH_OUT_D = 1.5
 TIP_ACROSS_D = 0.15
@@ -145,17 +144,21 @@ SIDE_BY_SIDE_OVERLAP = 0.4
 SIDE_BY_SIDE_SPACING = (0.75, 1.25)
 SIDE_BY_SIDE_RATIO = 4.0
 #: The spacing of the bright lines (:func:`spacing_diameter_px`) is measured at trials up to an
-#: eighth of the photo wide (a few rods across at least), beside lines ``SPACING_MIN_LINE_D``
+#: eighth of the photo wide (a few rods across at least), on the darkest window
+#: ``SPACING_WINDOW_D`` trials wide (the same work at every trial: thin trials are upsampled,
+#: wide ones shrunk, :func:`_trial_shrink`; a few hundred rods), doubled up to
+#: ``SAMPLE_WINDOW_PX`` where it holds few lines, beside lines ``SPACING_MIN_LINE_D``
 #: trials long (shorter ones are pieces and noise); a trial's mode needs ``SPACING_MIN_MODE``
 #: neighbours, and D ``SPACING_MIN_LINES`` lines (fewer are a few rods' chance); D is the median
 #: of the spacings within ``SPACING_NEAR`` of the mode (the scatter of a line's position).
 SPACING_WINDOW_TRIALS = 8
+SPACING_WINDOW_D = 80.0
 SPACING_MIN_LINE_D = 3.0
 SPACING_MIN_MODE = 5
 SPACING_MIN_LINES = 10
 SPACING_NEAR = 0.04
-#: Rods side by side: at least a quarter of the spacings lie near the mode (0.28-0.68 on the
-#: tune split's piles of alpha 8-60; 0.16-0.23 on 40 rods scattered apart).
+#: Rods side by side: at least a quarter of the spacings lie near the mode (fewer where rods lie
+#: scattered apart; docs/decisions.md).
 SPACING_MIN_FRACTION = 0.25
 #: A 10 %-90 % climb of a step blurred by a Gaussian spans this many of its sigmas (2 x 1.2816):
 #: the blur's first guess from the edge width the photo shows (:func:`_steepest_beyond_edge_px`).
@@ -167,8 +170,8 @@ LINE_WIDTHS = np.arange(0.15, 0.61, 0.05)
 PROFILE_REACH_D = 1.2
 #: The least push of the blur on D (as a fraction of D) that step 2 takes off: the edge's other
 #: errors (noise, JPEG, the illumination's normalisation) move the steepest climb by up to 1 %
-#: either way (hard 8 px/D photos, weak bright line, push 0.7-1 %), and the detector fails just
-#: below the true D, so a smaller push is not told from them and is left on.
+#: either way, and the detector fails just below the true D, so a smaller push is not told from
+#: them and is left on (docs/decisions.md).
 DEBLUR_MARGIN = 0.02
 
 
@@ -206,32 +209,27 @@ def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
     if diameter_px is not None:
         return _size_from_edges_px(image, mask, darkness, diameter_px=diameter_px)
     banded, kind = _banded_diameter(image, mask)
-    guess = None  # the edge-width search's first guess: found at most once
     if banded is not None and kind != "line":
+        # The rods' width from their bands; the length of the rods found at it.
         try:
-            guess = coarse_diameter_px(image, mask, darkness)
+            length = silhouette_length_px(image, banded[0], mask)
         except InputError:
-            pass
-        if not _rims_of_wider_rods(image, mask, banded[0], guess):
-            # The rods' width from their bands; the length of the rods found at it.
-            try:
-                length = silhouette_length_px(image, banded[0], mask)
-            except InputError:
-                length = None
-            if length is None:
-                info = _size_from_edges_px(image, mask, darkness, diameter_px=banded[0])[2]
-            else:
-                info = {"length": {"source": "auto", "value_px": length[0], "spread_px": length[1], "n_used": length[2]}}
-            return _with_diameter(banded, info)
-    spaced = spacing_diameter_px(image, mask, darkness)
+            length = None
+        if length is None:
+            info = _size_from_edges_px(image, mask, darkness, diameter_px=banded[0])[2]
+        else:
+            info = {"length": {"source": "auto", "value_px": length[0], "spread_px": length[1], "n_used": length[2]}}
+        return _with_diameter(banded, info)
+    # A spacing is taken only where it agrees with the bands' width, and a trial measures the
+    # rods' spacing only up to their width: wider trials cannot give one that is taken.
+    widest_px = None if banded is None else banded[0] * np.exp(NEAR_AGREEMENT_LOG)
+    spaced = spacing_diameter_px(image, mask, darkness, widest_px=widest_px)
     if spaced is not None and banded is not None and abs(np.log(spaced[0] / banded[0])) > NEAR_AGREEMENT_LOG:
         spaced = None  # the lines' spacing and the bands' width disagree: the edges are measured
     if spaced is not None:
         # The rods' width from their axes' spacing; the length measured at it.
         return _with_diameter(spaced, _size_from_edges_px(image, mask, darkness, diameter_px=spaced[0])[2])
-    if guess is None:
-        guess = coarse_diameter_px(image, mask, darkness)
-    return _size_from_edges_px(image, mask, darkness, guess_px=guess)
+    return _size_from_edges_px(image, mask, darkness, guess_px=coarse_diameter_px(image, mask, darkness))
 
 
 def _with_diameter(found, info):
@@ -257,7 +255,7 @@ def _size_from_edges_px(image, mask, darkness, diameter_px=None, guess_px=None):
         length_px, spread, n_used = length_from_lines(sample, lines, measured[0])
     # The lines are found, and the length measured, at the width the photo shows; the rods' own
     # width is that less the blur's push (found at a narrower width, the lines of hard photos of
-    # thin rods break up: hard 5 px/D alpha 40, L 30.6 px for 200).
+    # thin rods break up and L comes out short: docs/decisions.md).
     found = measured if diameter_px is not None else diameter_from_edges(sample, lines, lines_guess, deblur=True)
     info["diameter"] = {"source": "auto" if diameter_px is None else "given", "value_px": found[0],
                         "spread_px": found[1], "n_used": found[2]}
@@ -272,12 +270,12 @@ def _size_from_edges_px(image, mask, darkness, diameter_px=None, guess_px=None):
     return float(found[0]), float(length_px), info
 
 
-def spacing_diameter_px(image, mask=None, darkness=None):
+def spacing_diameter_px(image, mask=None, darkness=None, widest_px=None):
     """D from how far apart the bright lines of rods lying side by side are: touching rods'
     axes lie one diameter apart, whatever the camera.
 
-    At each trial diameter of the coarse grid (up to an eighth of the photo), the bright lines
-    are found on the darkest window (:func:`rodvision.detection.find.line_and_body_rods`), and
+    At each trial diameter of the coarse grid (up to an eighth of the photo, and ``widest_px``
+    if given), the bright lines are found on the darkest window (:func:`_spacing_lines`), and
     the distances from each long line to its nearest neighbour beside it
     (:func:`_nearest_beside_px`) give a mode (:func:`_mode_of`). The bright lines lie on the
     rods' axes at any trial up to the rods' width, so those modes agree; wider trials see
@@ -294,11 +292,9 @@ def spacing_diameter_px(image, mask=None, darkness=None):
         darkness = _darkness_sums(image, mask)
     modes = []
     for trial_d in COARSE_DIAMETERS_PX:
-        if SPACING_WINDOW_TRIALS * trial_d > min(image.shape):
+        if SPACING_WINDOW_TRIALS * trial_d > min(image.shape) or (widest_px is not None and trial_d > widest_px):
             break
-        window, window_mask = _busiest_window(image, mask, int(max(SAMPLE_WINDOW_PX, SAMPLE_WINDOW_D * trial_d)), darkness)
-        on_lines = line_and_body_rods(window, trial_d, None, window_mask)[0]
-        nearest_px = _nearest_beside_px(on_lines[on_lines["length_px"] >= SPACING_MIN_LINE_D * trial_d])
+        nearest_px = _nearest_beside_px(_spacing_lines(image, mask, darkness, trial_d))
         nearest_px = nearest_px[np.isfinite(nearest_px)]
         if nearest_px.size >= SPACING_MIN_MODE:
             modes.append((*_mode_of(nearest_px, bin_px=0.05 * trial_d), nearest_px))
@@ -320,6 +316,21 @@ def spacing_diameter_px(image, mask=None, darkness=None):
     return float(np.median(near)), float(modes[best][1]), int(near.size)
 
 
+def _spacing_lines(image, mask, darkness, trial_d):
+    """The long bright lines (``SPACING_MIN_LINE_D`` trials) that :func:`spacing_diameter_px`
+    measures at ``trial_d``: on the darkest window ``SPACING_WINDOW_D`` trials wide, doubled
+    while it holds fewer than ``COARSE_MIN_LINES`` of them, up to ``SAMPLE_WINDOW_PX``."""
+    size_px = int(SPACING_WINDOW_D * trial_d)
+    while True:
+        _, (on_lines, _), scale_xy, _ = _lines_in_window(image, mask, darkness, trial_d, _trial_shrink(trial_d), size_px,
+                                                         body_look=False)
+        on_lines = _scaled_lines(on_lines, *scale_xy)
+        on_lines = on_lines[on_lines["length_px"] >= SPACING_MIN_LINE_D * trial_d]
+        if len(on_lines) >= COARSE_MIN_LINES or size_px >= min(SAMPLE_WINDOW_PX, max(image.shape)):
+            return on_lines
+        size_px = 2 * size_px
+
+
 def _banded_diameter(image, mask):
     """D from the widths of the dark bands and bundles (:func:`rodvision.detection.silhouette.band_diameter_px`)
     and the kind of look learned at it; (None, None) where no bands are measured. Where the kind
@@ -330,19 +341,6 @@ def _banded_diameter(image, mask):
         return found, look_at_diameter(image, mask, found[0]).kind
     except InputError:
         return None, None
-
-
-def _rims_of_wider_rods(image, mask, band_px, wider_px):
-    """Whether bands ``band_px`` wide are the dark rims of wider rods with a bright line: the
-    edge-width search found rods ``wider_px`` wide (None: none), wider by more than
-    ``NEAR_AGREEMENT_LOG``, and at that width the look learned shows a line (at the rims' own
-    width no line shows between them)."""
-    if wider_px is None or np.log(wider_px / band_px) <= NEAR_AGREEMENT_LOG:
-        return False
-    try:
-        return look_at_diameter(image, mask, wider_px).kind == "line"
-    except InputError:
-        return False
 
 
 def _sample_lines(image, mask, darkness, size_px, diameter_px=None, guess_px=None):
@@ -375,8 +373,7 @@ def lines_and_diameter_px(image, guess_px, mask=None):
     Of the two tables of :func:`rodvision.detection.find.line_and_body_rods` (bright lines alone, dark
     bodies too), the one whose measured diameter is nearer the guess (in ratio) is kept: on
     photos of clean thin rods the dark-body look can find many more "rods" than there are (in
-    the gaps between them), and the width beside those is no rod's (a clean 5 px/D photo of
-    alpha 20 rods measured D as 1.7 px beside them, 5.0 px beside the bright lines).
+    the gaps between them), and the width beside those is no rod's (docs/decisions.md).
 
     Returns
     -------
@@ -406,22 +403,15 @@ def coarse_diameter_px(image, mask=None, darkness=None):
     The bodies show thin rods whose bright line is too faint, but on wide rods a small trial
     takes each of the two dark rims beside the line for a rod. So the bodies' guess is taken
     where the lines give none, one under ``BODY_SEARCH_BELOW_PX``, or one that no trial agrees
-    with (it rests on support alone: on a typical 3 px/D photo of alpha-40 rods lying in bundles
-    of three, no trial of the lines measured its own width, and the bundles' 9.3 px, at five
-    trials on 93 long lines, outweighed the 4.7 px of the two smallest on 81, while the bodies
-    measured 3.3 px at three trials on 239); there, the bodies' guess is the width whose lines
-    lie side by side most (:func:`_most_side_by_side_px`). But not one wider than the lines' that
-    rests on support alone too: the bodies show bundles of thin rods whole (on a clean 3 px/D
-    photo of alpha-40 rods in bundles, the 2.5 and 3.25 px trials measured 4.7 px beside 81 and
-    77 lines, rods touching their neighbours, and the bodies of the 4.23-7.14 px trials the
-    bundles' 9.27 px beside 40-50, no credible trial agreeing with itself; D was 9.23 px, and
-    from the lines' 4.7 px it is 3.20 px; every wider bodies' guess taken on the calibration
-    grid and 120 other photos agreed with itself). Otherwise the bodies' guess among
-    trials below half the lines' guess. A bodies' guess under half the lines' (rims, or single
-    rods of bundles that the lines see whole) is taken only where more lines lie side by side
-    one of its widths apart than one of the lines' widths apart (:func:`_lies_side_by_side`):
-    touching rods do, in bundles or not; a rod's two rims lie two of their widths apart, and
-    bundles seldom touch.
+    with (it rests on support alone, and may be the width of bundles of thin rods); there, the
+    bodies' guess is the width whose lines lie side by side most (:func:`_most_side_by_side_px`).
+    But not one wider than the lines' that rests on support alone too: the bodies show bundles
+    of thin rods whole. Otherwise the bodies' guess among trials below half the lines' guess. A
+    bodies' guess under half the lines' (rims, or single rods of bundles that the lines see
+    whole) is taken only where many more lines lie side by side one of its widths apart than
+    one of the lines' widths apart (:func:`_lies_side_by_side`): touching rods do, in bundles or
+    not; a rod's two rims lie two of their widths apart, and bundles seldom touch. The photos
+    behind these rules are in docs/decisions.md.
 
     The trials below ``COARSE_FIRST_TRIAL`` are run, one at a time and the smallest last, only
     while they may change the guess (:func:`_thinner_may_matter`).
@@ -452,10 +442,9 @@ def _thinner_may_matter(trials, guess, smallest_d, thinner_d):
     lines lie side by side one guessed width apart (single rods, not bundles), and the trial of
     ``smallest_d`` found fewer long lines than another with each look.
 
-    A guess resting on support alone may change with the support of a thinner trial: on a clean
-    3 px/D photo of alpha-30 rods, the 2.5 and 3.25 px trials found 65 and 66 of the bright
-    lines, measuring 4.85 px; without the 2.5 px trial, the 9.26 px that the 4.23 px trial
-    measured beside bundles of rods, on 55, outweighed it, and the guess was 9.25 px, not 3.2.
+    A guess resting on support alone may change with the support of a thinner trial: the lines
+    that the smallest trials find on thin rods can outweigh a width that a wider trial measured
+    beside bundles of them (docs/decisions.md).
     """
     on_lines = _best_trial(trials["lines"])
     if guess is None or on_lines is None or not on_lines[1] or np.log(guess / thinner_d) <= NEAR_AGREEMENT_LOG:
@@ -494,14 +483,9 @@ def _most_side_by_side_px(bodies, trials, best_px, above_px):
 
     Thin rods touching a neighbour climb, on that side, towards its bright line, so the smallest
     trials measure them half as wide again, and the trials that measure their width may not be
-    the ones nearest it: on a clean 3 px/D photo of alpha-30 rods, the trials of 2.5 and
-    3.25 px measured 4.85 px, the 4.23 px trial 3.26 px on 140 long lines, and the 7.14 px one
-    6.25 px, agreeing with itself, on 57; 43 lines lie side by side 3.26 px apart, 19 6.25 px
-    (D was once 9.25 px, F1 0.16). A trial twice the width it measures sees no rods of that
-    width (on a typical 3 px/D photo of alpha-8 rods, the 5.49 px trial measured 2.73 px, and
-    52 lines of the 2.5 px trial lie side by side that far apart, the rods' own 3.2 px among
-    them); and rims, under half the lines' guess (``above_px``), lie side by side as often as wide
-    rods do (on a hard 5 px/D photo of alpha-8 rods, 45 lines 2.13 px apart, 29 5 px apart).
+    the ones nearest it. A trial twice the width it measures sees no rods of that width; and
+    rims, under half the lines' guess (``above_px``), lie side by side as often as wide rods do
+    (docs/decisions.md).
     """
     widths_px = [width for trial_d, _, width, _ in _credible(bodies)
                  if abs(np.log(width / trial_d)) <= NEAR_AGREEMENT_LOG
@@ -515,18 +499,11 @@ def _lies_side_by_side(trials, thinner_px, wider_px):
     by side one thinner width apart as one wider width apart, and one more
     (:func:`_most_side_by_side`): whether the rods have the thinner width.
 
-    Touching rods lie so, wherever rods lie close, and bundles of them seldom: on a clean
-    3 px/D photo of alpha-40 rods, many in bundles of three, 36 of the 46 long lines of the
-    3.25 px trial have their nearest neighbour one rod width (3.15 px) to the side, none of the
-    20 of the 9.3 px trial one bundle width. But the rims of wide rods lying side by side do
-    too, a little less often than the rods: a hard 12 px/D photo of alpha-30 rods, 71 lines
-    one rim width (4.2 px) apart, 53 one rod width (12.1 px); a typical 8 px/D photo of
-    alpha-20 rods, 3 and 28. On 13 photos (3-12 px/D, alpha 8-40) the thinner width was the
-    rods' where the ratio was 13 or more, the rims' where it was 1.4 or less. The lines found
-    do not tell them apart (the bundles' 43, the rods' 118, under three times as many, and D
-    was once taken as 9.27 px), nor always the widths measured beside them: on a typical 3 px/D
-    photo of alpha-40 rods, the trials that resolve rods side by side measured 4.7 px, a side
-    touching another rod climbing towards its bright line.
+    Touching rods lie so, wherever rods lie close, and bundles of them seldom. The rims of wide
+    rods lying side by side do too, but a little less often than the rods, so only a much
+    larger count is the rods' (``SIDE_BY_SIDE_RATIO``). The numbers of lines found do not tell
+    rods from bundles, nor always the widths measured beside them: a thin rod's side touching
+    another rod climbs towards its bright line (docs/decisions.md).
     """
     return _most_side_by_side(trials, thinner_px) > SIDE_BY_SIDE_RATIO * (_most_side_by_side(trials, wider_px) + 1)
 
@@ -540,13 +517,9 @@ def _most_side_by_side(trials, width_px):
     The trial nearest the width, because a trial finds no two lines much closer than itself:
     trials wider than the rods find every second or third one, smaller trials break wide rods'
     lines apart. Not one that measured thinner rods: its lines one width apart are every second
-    or third of those rods, not rods of that width side by side (on a hard 3 px/D photo of
-    alpha-20 rods, the dark bodies' look of the 7.14 px trial measured 3.19 px beside 87 lines,
-    14 of them 8.01 px apart, and the 8.01 px that the 9.28 px trial measured beside 12 lines
-    along bundles passed for single rods, the thinner trials were not run and D was 8.3 px; its
-    bright lines, measuring 8.88 px, have none so). A trial that measured them wider
-    counts: a thin rod's side touching another climbs towards its bright line (see
-    :func:`_lies_side_by_side`).
+    or third of those rods, not rods of that width side by side (docs/decisions.md). A trial
+    that measured them wider counts: a thin rod's side touching another climbs towards its
+    bright line (see :func:`_lies_side_by_side`).
     """
     trials = [trial for trial in trials if np.log(width_px / trial[2]) <= NEAR_AGREEMENT_LOG]
     if not trials:
@@ -637,8 +610,7 @@ def _thinner_than_the_search(on_lines):
 def _trial_in_window(image, mask, darkness, trial_d, shrink, size_px):
     """One trial of :func:`coarse_trials` on the darkest window ``size_px`` wide: its lines found
     on the window shrunk ``shrink`` times (:func:`_trial_shrink`), the rods' width measured
-    beside them on the window itself (on a 7.1 px trial's window shrunk to 4 px, the width of the
-    8 px rods of the benchmark photo came out 8.4 px, against 8.1 px on the window as it is).
+    beside them on the window itself (on the shrunk window it came out wider: docs/decisions.md).
 
     Returns
     -------
@@ -648,6 +620,21 @@ def _trial_in_window(image, mask, darkness, trial_d, shrink, size_px):
         Whether the window is too small for the rods (:func:`_cut_by_window`).
     """
 
+    window, (on_lines, with_bodies), scale_xy, work_px = _lines_in_window(image, mask, darkness, trial_d, shrink, size_px)
+    seen = _edge_profile_image(window, trial_d)
+    measured = {"lines": _measured_trial(seen, _scaled_lines(on_lines, *scale_xy), trial_d)}
+    # Where the bodies do not help, find_rods keeps the lines alone: the same measurement.
+    measured["bodies"] = (_measured_trial(seen, _scaled_lines(with_bodies, *scale_xy), trial_d)
+                          if bodies_help(on_lines, with_bodies) else measured["lines"])
+    return measured, _cut_by_window([on_lines, with_bodies], trial_d / shrink, work_px)
+
+
+def _lines_in_window(image, mask, darkness, trial_d, shrink, size_px, body_look=True):
+    """The darkest window ``size_px`` wide (:func:`_busiest_window`), and the two tables of
+    :func:`rodvision.detection.find.line_and_body_rods` found at ``trial_d`` on it shrunk
+    ``shrink`` times (in the shrunk window's pixels; without ``body_look`` the dark bodies are
+    not looked at, and the second table is the first), the scales (x, y) back to the window's
+    pixels (:func:`_scaled_lines`) and the shrunk window's smaller side."""
     window, window_mask = _busiest_window(image, mask, size_px, darkness)
     work, work_mask = window, window_mask
     if shrink > 1:
@@ -655,14 +642,8 @@ def _trial_in_window(image, mask, darkness, trial_d, shrink, size_px):
         work = cv2.resize(window, shape, interpolation=cv2.INTER_AREA)
         if window_mask is not None:
             work_mask = cv2.resize(window_mask.astype(np.uint8), shape, interpolation=cv2.INTER_NEAREST) > 0
-    on_lines, with_bodies = line_and_body_rods(work, trial_d / shrink, None, work_mask)
-    scale_xy = (window.shape[1] / work.shape[1], window.shape[0] / work.shape[0])
-    seen = _edge_profile_image(window, trial_d)
-    measured = {"lines": _measured_trial(seen, _scaled_lines(on_lines, *scale_xy), trial_d)}
-    # Where the bodies do not help, find_rods keeps the lines alone: the same measurement.
-    measured["bodies"] = (_measured_trial(seen, _scaled_lines(with_bodies, *scale_xy), trial_d)
-                          if bodies_help(on_lines, with_bodies) else measured["lines"])
-    return measured, _cut_by_window([on_lines, with_bodies], trial_d / shrink, min(work.shape))
+    found = line_and_body_rods(work, trial_d / shrink, None, work_mask, body_look=body_look)
+    return window, found, (window.shape[1] / work.shape[1], window.shape[0] / work.shape[0]), min(work.shape)
 
 
 def _trial_shrink(trial_d):
@@ -671,14 +652,10 @@ def _trial_shrink(trial_d):
     ``rodvision.detection.ridges.MIN_FILTER_DIAMETER_PX`` pixels (which it does not upsample): a 15.7 px
     trial on a quarter of the pixels.
 
-    Not below: the counts of long lines of the thinner trials decide between close calls. Shrunk
-    by 1.16, the 9.3 px trial on a typical 3 px/D photo of alpha-30 rods found 19 lines along
-    bundles of rods instead of 12, and the calibration took the bundles for rods (D 9.3 px);
-    looked at unzoomed on a window enlarged 1.12 times, the 7.1 px trial (which the detector
-    upsamples twice) lost its look at the dark bodies, and so did the calibration of a hard
-    3 px/D photo of alpha-40 rods (D 7.9 px); shrunk to 4 px and upsampled twice, trials of 5.5
-    and 7.1 px on a clean 5 px/D photo blurred the rods' lines, found a third as many long lines
-    at 7.1 px and measured 4.8 px beside them at 5.5 px (5.0 px as they are).
+    Not below: the counts of long lines of the thinner trials decide between close calls, and
+    shrunk, or looked at without the detector's upsampling, those trials found more lines along
+    bundles of rods, lost the look at the dark bodies, or blurred the rods' lines
+    (docs/decisions.md).
     """
     if trial_d < COARSE_SHRINK_FROM_PX:
         return 1.0

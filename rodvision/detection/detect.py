@@ -94,7 +94,8 @@ def detect_rods(image, *, diameter_px=None, length_px=None, mask=None, look=AUTO
         found by their straight edges and bands split by their width in D, and sized so
         (:mod:`rodvision.detection.silhouette`). A photo learned to be of silhouettes ("auto")
         is looked at as "body": the learner still takes some photos of rods with a clear line for
-        silhouettes, where the edge finder misses rods. The levels learned bound the rods' line
+        silhouettes, where the edge finder misses rods; with a mask, though, the edge finder's rods
+        are kept where they fill the photo's dark area best (:func:`rodvision.detection.find.find_rods`). The levels learned bound the rods' line
         levels whatever the kind.
     min_score : float, optional
         Rods scoring below this (0..1) are dropped (default

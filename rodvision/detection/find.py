@@ -2,15 +2,19 @@
 
 On photos of thin rods the lines seen on the dark bodies are kept only where they add many rods
 to those seen on the bright lines (:func:`bodies_help`), and not looked for where the look learned
-says that every rod shows its line (:func:`lines_suffice`).
+says that every rod shows its line (:func:`lines_suffice`). With the size given, the rods on the
+lines, with the bodies, and as opaque silhouettes are compared by how well they fill the photo's
+dark area (:func:`best_filling`).
 """
 
 import pandas as pd
 
+from rodsim.errors import InputError
 from rodvision.detection import ridges
 from rodvision.detection.candidates import rod_candidates
 from rodvision.detection.levels import Levels
 from rodvision.detection.scoring import MIN_SCORE, score_candidates
+from rodvision.detection.silhouette import dark_area, dark_area_agreement, find_silhouette_rods
 
 
 #: The lines seen on the dark rod bodies are used only if with them this many times more rods
@@ -53,7 +57,32 @@ def find_rods(image, diameter_px, length_px=None, mask=None, look=None, min_scor
     if bodies_first:
         return with_bodies
     gain = SIZED_BODY_GAIN if length_px else BODY_GAIN
-    return with_bodies if bodies_help(on_lines, with_bodies, gain) else on_lines
+    chosen = with_bodies if bodies_help(on_lines, with_bodies, gain) else on_lines
+    if not length_px or look is None:
+        return chosen
+    tables = [on_lines, with_bodies] if with_bodies is not on_lines else [on_lines]
+    # Without the pile region, the silhouette finder takes walls for rods; where every rod shows
+    # its line, the rods are not opaque.
+    if mask is not None and not lines_on_every_rod(look):
+        try:
+            tables.append(find_silhouette_rods(image, diameter_px, length_px, mask))
+        except InputError:  # no dark bodies stand out: rods with a bright line only
+            pass
+    return chosen if len(tables) == 1 else best_filling(tables, image, diameter_px, mask, chosen)
+
+
+def best_filling(tables, image, diameter_px, mask=None, default=None):
+    """Of several rod tables found on one photo, the one whose rods fill its dark area best
+    (:func:`rodvision.detection.silhouette.dark_area_agreement`): rods missed leave dark pixels
+    bare, rods found twice (a rod's two rims taken for two rods) or on background cover pixels
+    twice or light ones; ``default`` where the photo shows no dark area (rods lighter than the
+    background at their middle only)."""
+    try:
+        dark = dark_area(image, diameter_px, mask)
+    except InputError:
+        return default
+    scores = [dark_area_agreement(table, dark) for table in tables]
+    return tables[max(range(len(tables)), key=scores.__getitem__)]
 
 
 def line_and_body_rods(image, diameter_px, length_px=None, mask=None, look=None, min_score=MIN_SCORE, body_look=True):
@@ -77,6 +106,11 @@ def bodies_help(on_lines, with_bodies, gain=BODY_GAIN):
 
 def lines_suffice(look):
     """Whether the rods of a photo of ``look`` (None: unknown) are all seen on their bright lines, so
-    that the look at the dark bodies can be left out (see ``LINES_SUFFICE_FRACTION``)."""
-    return bool(look is not None and look.line_shows and 1.0 < ridges.filter_zoom(look.diameter_px) <= LINES_SUFFICE_ZOOM
-                and look.n_line_axes >= LINES_SUFFICE_FRACTION * look.n_body_axes > 0)
+    that the look at the dark bodies can be left out (see ``LINES_SUFFICE_ZOOM``)."""
+    return bool(lines_on_every_rod(look) and 1.0 < ridges.filter_zoom(look.diameter_px) <= LINES_SUFFICE_ZOOM)
+
+
+def lines_on_every_rod(look):
+    """Whether ``look`` (None: unknown) has a bright line, and a rod's cross-section was seen across
+    at least ``LINES_SUFFICE_FRACTION`` as many bright lines as dark bodies."""
+    return bool(look is not None and look.line_shows and look.n_line_axes >= LINES_SUFFICE_FRACTION * look.n_body_axes > 0)

@@ -17,6 +17,8 @@ def check_size_px(name, value):
 
 
 def checked_image(image):
+    """The photo as a float32 array (no copy if it is one); raise InputError unless it is a finite,
+    numeric, 2-D array at least 8 pixels on each side."""
     array = np.asarray(image)
     if array.ndim != 2:
         raise InputError(f"image: must be a 2-D array (grey photo), got {array.ndim} dimension(s)")
@@ -31,6 +33,7 @@ def checked_image(image):
 
 
 def checked_mask(mask, shape):
+    """The mask as a bool array (None stays None); raise InputError unless it has the photo's ``shape``."""
     if mask is None:
         return None
     mask = np.asarray(mask)

@@ -42,11 +42,14 @@ class Levels:
         look did not make out: the bodies' look sees a pair side by side as one band, and its
         axis as the seam). Wider rods without a line, and silhouettes, are darker on their axis
         than at their edges, which would pass for seams beside a brighter axis.
+    line_shows : bool
+        Whether the look learned shows the rods' bright line (False for the fixed levels).
     """
 
     min_line: float = MIN_LINE_LEVEL
     max_line: float = MAX_LINE_LEVEL
     seams: bool = True
+    line_shows: bool = False
 
     @classmethod
     def of_look(cls, look):
@@ -57,7 +60,9 @@ class Levels:
         # Against the background of the normalised photo, 1: the learned background level is
         # the median of the brighter sides beside the rods, which in dense piles are neighbours.
         slits_told = look.line_level + SLIT_MARGIN < 1.0
-        return cls(min_line=float(min_line), max_line=MAX_LINE_LEVEL if slits_told else np.inf, seams=bool(look.line_shows or (look.kind == "body" and not look.diameter_px >= NATIVE_FROM_PX)))
+        return cls(min_line=float(min_line), max_line=MAX_LINE_LEVEL if slits_told else np.inf,
+                   seams=bool(look.line_shows or (look.kind == "body" and not look.diameter_px >= NATIVE_FROM_PX)),
+                   line_shows=bool(look.line_shows))
 
     @property
     def tells_slits(self):

@@ -83,7 +83,8 @@ ROD_NOISE_UNITS = 3.0
 #: follows noise along it), on at least ``LINE_AXES_FRACTION`` as many lines as there are dark
 #: bodies (beside silhouettes the ridge filter finds a few slits between rods, no lines), and
 #: its peak level at least ``rodvision.detection.levels.SLIT_MARGIN`` from the background's (a
-#: slit of background between two rods is as bright as the background).
+#: slit of background between two rods is as bright as the background) or the photo beyond
+#: its rims out to the rod's edge over half way back to the background (a slit has rods there).
 LINE_NOISE_UNITS = 1.0
 LINE_CONTRAST = 0.1
 LINE_AXES_FRACTION = 0.3
@@ -456,8 +457,13 @@ def _look_from_profile(radii_px, profile, level, n_lines, diameter_px, front_lit
             return None
         raise InputError("image: no rods seen (no straight bright lines found)")
     peak = centre - body
+    # A line as bright as the background is a rod's (not a slit of background between two rods)
+    # where the photo beyond the rims, out to the rod's edge, climbs over half way back to the
+    # background: a slit has the neighbours' dark bodies there.
+    beyond = (radii_px >= 0.5 * diameter_px) & (radii_px <= EDGE_AT_D[1] * diameter_px)
+    clear_beside = bool(np.median(profile[beyond]) >= 0.5 * (body + level))
     line_shows = (peak >= max(LINE_NOISE_UNITS * noise, LINE_CONTRAST * (level - body)) and rim_at > 0
-                  and abs(centre - level) >= SLIT_MARGIN)
+                  and (abs(centre - level) >= SLIT_MARGIN or clear_beside))
     fwhm_px = np.nan
     if line_shows:
         half = body + 0.5 * peak

@@ -35,6 +35,11 @@ MIN_SCORE = 0.3
 #: A line of the dark bodies stretched to this fraction of the length prior or more spans a
 #: whole rod (see :func:`score_candidates`).
 WHOLE_ROD_FRACTION = 0.95
+#: The slit cut lies at least ``SLIT_MARGIN`` above the lower quartile of the line levels, or
+#: above their median where the look learned shows the rods' line (most lines seen are then
+#: rods', whose level spreads with a thin line's place on the pixel grid; without a line, most
+#: lines seen may be slits).
+SLIT_FLOOR_PERCENTILE = {False: 25.0, True: 50.0}
 
 def score_candidates(candidates, diameter_px, length_px, levels=DEFAULT, min_score=MIN_SCORE):
     """Score candidates, drop fragments, weak lines and duplicates; return the rod table.
@@ -70,7 +75,8 @@ def score_candidates(candidates, diameter_px, length_px, levels=DEFAULT, min_sco
     # apart in the cut: there it took a trial diameter a third of the rods' on a photo at 8 px/D.
     judged = seen_long if seen_long.any() else np.ones(len(rods), bool)
     on_bodies = looks_of(rods).to_numpy()[judged] == "body" if length_px else None
-    cut = slit_level_cut(rods["line_level"].to_numpy()[judged], on_bodies) if levels.tells_slits else np.inf
+    cut = (slit_level_cut(rods["line_level"].to_numpy()[judged], on_bodies, SLIT_FLOOR_PERCENTILE[levels.line_shows])
+           if levels.tells_slits else np.inf)
     below_cut = rods["line_level"].to_numpy() <= cut
     rods, whole = rods[below_cut], whole[below_cut]
     if rods.empty:
@@ -138,13 +144,14 @@ def _reference_strength(rods):
     return reference
 
 
-def slit_level_cut(line_level, on_bodies=None):
+def slit_level_cut(line_level, on_bodies=None, floor_percentile=SLIT_FLOOR_PERCENTILE[False]):
     """Brightness above which a line is a slit of background between two rods, not a rod's line.
 
     A rod's line, seen through the rod, is dimmer than the clear background (1 after the
     illumination is divided out) and about equally bright on every rod; a slit is the
     background itself. The cut is Otsu's threshold between the two groups, kept between ``SLIT_MARGIN``
-    above the rods' level (the lower quartile of all lines) and halfway from it to the background,
+    above the ``floor_percentile`` of all lines (see ``SLIT_FLOOR_PERCENTILE``) and halfway from
+    the rods' level (their lower quartile) to the background,
     and never above ``rodvision.detection.levels.MAX_LINE_LEVEL``. Where Otsu's threshold parts rods whose line does not show
     (seen on the dark bodies, ``on_bodies``: per line, whether it was) from the rods' lines
     (:func:`_parts_bodies`), the cut is judged again on the lines above it.
@@ -152,13 +159,14 @@ def slit_level_cut(line_level, on_bodies=None):
     from skimage.filters import threshold_otsu
 
     rod_level = float(np.percentile(line_level, 25))
-    low, high = rod_level + SLIT_MARGIN, min(0.5 * (rod_level + 1.0), DEFAULT.max_line)
+    low = float(np.percentile(line_level, floor_percentile)) + SLIT_MARGIN
+    high = min(0.5 * (rod_level + 1.0), DEFAULT.max_line)
     if len(line_level) < 4 or np.ptp(line_level) < 1e-6:
         return high
     threshold = threshold_otsu(line_level)
     if on_bodies is not None and _parts_bodies(line_level, on_bodies, threshold):
         above = line_level > threshold
-        return slit_level_cut(line_level[above], on_bodies[above])
+        return slit_level_cut(line_level[above], on_bodies[above], floor_percentile)
     return float(min(np.clip(threshold, low, max(low, high)), DEFAULT.max_line))
 
 

@@ -46,8 +46,10 @@ MIN_EDGE_PX = 4.0
 #: may be and still count as that many rods side by side.
 MAX_BAND_D = 10.5
 WIDTH_TOLERANCE_D = 0.3
-#: Bands are first measured across out to this (diameters), the rest out to ``MAX_BAND_D``.
+#: Bands are first measured across out to this (diameters), the rest on reaches this many
+#: times longer each time, out to ``MAX_BAND_D``.
 FIRST_REACH_D = 2.6
+REACH_GROWTH = 4.0
 #: A stretch of constant width must run along its edge at least this long (diameters).
 MIN_STRETCH_D = 1.0
 #: A stretch whose edge strays this far (RMS, diameters) from its fitted line scores half: a
@@ -91,6 +93,9 @@ FIT_REACH = 0.5
 #: 1.00 on rodsim piles of alpha 5 to 30 at 3 and 5 px/D and on drawn scenes; at most 0.64 on
 #: textures of Gaussian blobs 3 to 9 px wide).
 MIN_EXPLAINED = 0.72
+#: The bands' widths are measured behind at most this many edges, spread over the photo: a
+#: thousand bands or so are plenty for the modes and the comb, and the cost stays bounded.
+MAX_BAND_EDGES = 2000
 #: Widths of single bands are binned this fine (pixels) to find their mode.
 WIDTH_BIN_PX = 0.25
 #: A width mode counts as the single rods' when it holds at least this fraction of the biggest.
@@ -110,6 +115,9 @@ COMB_MIN_BANDS = 5
 #: whole rods already, and closing them joins only bundles: single rods keep their width).
 RIM_CLOSING = 1.5
 RIM_JUMP = 1.5
+#: The dark area that rods found are judged to fill (:func:`dark_area`) is closed over this
+#: fraction of D: a rod's bright axial line (0.1 to 0.5 D wide) belongs to its body.
+LINE_CLOSING_D = 0.6
 
 
 def find_silhouette_rods(image, diameter_px, length_px=None, mask=None):
@@ -193,9 +201,9 @@ def estimate_silhouette_size_px(image, mask=None):
 
 
 def silhouette_length_px(image, diameter_px, mask=None):
-    """The rods' length (pixels): the most common length of the rods of single bands seen
-    whole (both ends in the light) that :func:`find_silhouette_rods` finds at ``diameter_px``,
-    refined by the median near it.
+    """The rods' length (pixels): the most common length of the rods of single bands filled
+    (``fill`` over 0.95) that :func:`find_silhouette_rods` finds at ``diameter_px``, counted by
+    number or by length, refined by the median near it.
 
     Returns
     -------
@@ -219,18 +227,45 @@ def silhouette_length_px(image, diameter_px, mask=None):
     if len(single) < 3:
         raise InputError("image: too few straight dark bands to measure the rods' length on")
     lengths = single["length_px"].to_numpy()
-    length_px = _mode(lengths, max(0.5 * diameter_px, 1.0))
-    near = lengths[np.abs(lengths - length_px) < 0.25 * length_px]
+    # The mode counted by number, or by length (pieces of long rods cut at crossings are many,
+    # and short), whichever more lengths lie near (whole rods' lengths cluster, pieces' spread).
+    modes = [_mode(lengths, max(0.5 * diameter_px, 1.0), weights=weights) for weights in (None, lengths)]
+    near = max((lengths[np.abs(lengths - mode) < 0.25 * mode] for mode in modes), key=len)
     return float(np.median(near)), _robust_sd(near), int(near.size)
 
 
 def _explained_fraction(rods, dark):
     """The fraction of the dark pixels that lie inside the rods found."""
-    inside = np.zeros(dark.shape, np.uint8)
+    return float((_footprint(rods, dark.shape) & dark).sum() / max(dark.sum(), 1))
+
+
+def dark_area_agreement(rods, dark):
+    """How well the rods found fill the dark area ``dark`` (bool image; :func:`dark_area`): the
+    Dice overlap 2 |rods & dark| / (|rods| + |dark|) of the rods' footprints and it, 0 to 1.
+    Rods missed leave dark pixels outside; rods found twice, or on background, cover pixels
+    twice or light ones."""
+    inside = _footprint(rods, dark.shape)
+    return float(2.0 * (inside & dark).sum() / max(int(inside.sum()) + int(dark.sum()), 1))
+
+
+def dark_area(image, diameter_px, mask=None):
+    """The pixels darker than half the rods' darkness (:func:`dark_bodies`), closed over
+    ``LINE_CLOSING_D`` diameters (a rod's bright axial line lies inside its body), in ``mask``.
+
+    Raises ``InputError`` as :func:`dark_bodies` does."""
+    dark = (dark_bodies(image, mask) >= HALF).astype(np.uint8)
+    size = max(3, int(round(LINE_CLOSING_D * diameter_px)) | 1)
+    dark = cv2.morphologyEx(dark, cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))) > 0
+    return dark if mask is None else dark & mask
+
+
+def _footprint(rods, shape):
+    """The pixels (bool image of ``shape``) inside the rods' rectangles."""
+    inside = np.zeros(shape, np.uint8)
     for rod in rods.itertuples():
         corners = _polygon_px(rod.x_px, rod.y_px, rod.angle_deg, rod.length_px, rod.diameter_px)
         cv2.fillPoly(inside, [np.round(corners * 16).astype(np.int32)], 1, shift=4)
-    return float((inside.astype(bool) & dark).sum() / max(dark.sum(), 1))
+    return inside.astype(bool)
 
 
 def dark_bodies(image, mask=None):
@@ -262,9 +297,11 @@ def slits_opened(darkness, diameter_px):
     return (2.0 * darkness - cv2.morphologyEx(darkness, cv2.MORPH_CLOSE, kernel)).astype(np.float32)
 
 
-def _mode(values, bin_width):
-    """The most common value (histogram of ``bin_width``, smoothed over three bins)."""
-    counts, edges = np.histogram(values, bins=np.arange(values.min(), values.max() + 2 * bin_width, bin_width))
+def _mode(values, bin_width, weights=None):
+    """The most common value (histogram of ``bin_width``, smoothed over three bins; each value
+    counted by its weight if given)."""
+    counts, edges = np.histogram(values, bins=np.arange(values.min(), values.max() + 2 * bin_width, bin_width),
+                                 weights=weights)
     i = int(np.argmax(np.convolve(counts, np.ones(3), mode="same")))
     return float(0.5 * (edges[i] + edges[i + 1]))
 
@@ -364,9 +401,12 @@ def _widths_along(darkness, edges, diameter_px, max_width_px=None, raw=None):
     along = np.concatenate(alongs) if alongs else np.zeros(0)
     near = np.full(along.size, np.nan)
     far = np.full(along.size, np.nan)
-    # Most bands are one or two rods wide: those are measured on a short reach first.
+    # Most bands are one or two rods wide: those are measured on a short reach first, the rest
+    # on reaches growing REACH_GROWTH times (a band's sides, once seen, are where a longer reach
+    # sees them).
     todo = np.arange(along.size)
-    for span in (min(reach, FIRST_REACH_D * diameter_px), reach):
+    span = min(reach, FIRST_REACH_D * diameter_px)
+    while todo.size:
         for rows in _chunks(todo, int(span / STEP_PX) + 4):
             e, s = edge[rows], along[rows]
             near[rows], far[rows] = _band_sides(darkness, x0[e] + s * ux[e], y0[e] + s * uy[e], ux[e], uy[e],
@@ -374,6 +414,7 @@ def _widths_along(darkness, edges, diameter_px, max_width_px=None, raw=None):
         todo = todo[np.isnan(far[todo])]
         if span >= reach:
             break
+        span = min(reach, REACH_GROWTH * span)
     if raw is not None:
         rows = np.nonzero(np.isfinite(near))[0]
         e, s = edge[rows], along[rows]
@@ -618,6 +659,7 @@ def band_widths_px(darkness, mask=None):
 
     Raises ``InputError`` where fewer than three bands are seen."""
     edges = edge_segments(darkness, PROBE_DIAMETER_PX, mask)
+    edges = edges[:, ::max(1, -(-edges.shape[1] // MAX_BAND_EDGES))]  # every k-th: at most MAX_BAND_EDGES
     smoothed = cv2.GaussianBlur(darkness, (0, 0), 0.5)
     values, weights, bands = [], [], []
     for e, (along, near, far) in enumerate(_widths_along(smoothed, edges, PROBE_DIAMETER_PX,
