@@ -98,9 +98,8 @@ def write_overlay(path, canvas):
     """Write an overlay image (as from :func:`draw_overlay`) to a PNG file, atomically.
 
     The PNG is stored without deflate compression or row filters: the dimmed photo's noise
-    barely compresses (with OpenCV's default deflate the benchmark's 3.5 Mpx overlay is 5.9 MB, stored 10.6 MB)
-    and deflating it takes about five times as long as the rest of the writing. The pixels are
-    the same either way.
+    barely compresses, and deflating it takes about five times as long as the rest of the
+    writing (docs/decisions.md). The pixels are the same either way.
     """
     import cv2
 
