@@ -179,3 +179,32 @@ def test_the_rods_that_fill_the_dark_area_best_are_kept():
     assert best_filling([doubled, truth], image, 8.0, mask) is truth
     found = detect_rods(image, diameter_px=8.0, length_px=80.0, mask=mask).rods
     assert detection_scores(found, truth)["f1"] >= 0.98  # 1.000 (0.654 on the lines and bodies alone)
+
+
+@pytest.fixture(scope="module")
+def rigid_bundles():
+    """A rigid-engine pile of 200 rods of alpha 5, aligned in bundles (pymunk)."""
+    from rodsim.rigid import build_rigid_pile
+
+    return build_rigid_pile(5.0, 3, n_rods=200, width_d=40.0)
+
+
+@pytest.mark.parametrize("look_seed, min_f1", [(613, 0.78), (654, 0.89), (667, 0.73)])
+def test_dense_bundles_of_dark_bodies_are_judged_backlit(rigid_bundles, look_seed, min_f1):
+    # Drawn "body" looks (no benchmark's seeds) of bundles covering about half the photo at
+    # 8 px/D: the most common level is the rods', and the blocks' judge took the photos for
+    # front-lit (F1 0.09-0.23 with the size given, D 1.2-2.4 px calibrated). The straight bands
+    # tell: measured F1 0.810, 0.913, 0.752; D within 0.8 %.
+    from rodsim.looks import draw_look, render_look_photo
+    from rodvision.detection import detect_rods
+    from rodvision.detection.look import is_front_lit
+    from rodvision.detection.pile_region import find_cell
+
+    photo = render_look_photo(rigid_bundles.table, 8, draw_look(look_seed, "body"),
+                              box_width_d=rigid_bundles.meta["box_width"])
+    image = photo.image.astype(float) / np.iinfo(photo.image.dtype).max
+    mask = find_cell(image).interior_mask()
+    assert not is_front_lit(image, mask)
+    found = detect_rods(image, diameter_px=8.0, length_px=40.0, mask=mask).rods
+    assert detection_scores(found, photo.truth)["f1"] >= min_f1
+    assert detect_rods(image, mask=mask).diameter_px == pytest.approx(8.0, rel=0.02)

@@ -64,6 +64,23 @@ POCKET_MAX_ELONGATION = 4.0
 #: cut by a tile's edge), at most this many of them (as many pixels as the blocks).
 POCKET_TILE_PX = 128
 MAX_POCKET_TILES = 22
+#: Where the rods cover much of the photo, its most common level may be theirs: there (both
+#: phases at Otsu's level, smoothed over a pixel, at least ``BAND_PHASE_FRACTION`` of the window
+#: with the most edges, ``POLARITY_WINDOW_PX`` wide) the straight bands judge first. The rods'
+#: phase shows many bands of one width (single rods and bundles), the other phase (gaps and
+#: pockets between rods) few: the polarity whose bands
+#: (:func:`rodvision.detection.silhouette.band_diameter_px`) outnumber the other's
+#: ``BAND_POLARITY_RATIO`` times, and number ``BAND_POLARITY_MIN`` at least, is taken, unless
+#: they are under ``BAND_POLARITY_WIDTH`` of the other's width or ``BAND_POLARITY_MIN_PX`` wide
+#: (the rods' bright lines, turned over, are thin dark bands; rods are 3 px wide at least), or
+#: the other polarity shows no band at all (the band finder does not see this look's rods; a
+#: rod's pale middle between dark rims, turned over, is a band; docs/decisions.md).
+BAND_PHASE_FRACTION = 0.25
+BAND_POLARITY_RATIO = 2.0
+BAND_POLARITY_MIN = 20
+BAND_POLARITY_WIDTH = 0.7
+BAND_POLARITY_MIN_PX = 2.0
+POLARITY_WINDOW_PX = 384
 #: The cross-section is sampled out to this many diameters from each axis, in steps of
 #: ``PROFILE_STEP_D``, over the middle ``PROFILE_ALONG`` of each line's length.
 PROFILE_REACH_D = 1.0
@@ -182,8 +199,10 @@ def check_look(look):
 def is_front_lit(image, mask=None):
     """Whether the rods are lighter than the background.
 
-    Where the rods lie densely, from the pockets of background between them (see
-    ``POCKET_RATIO``, :func:`_pocket_polarity`). Else (see ``FRONT_DARK_FRACTION``) per block of
+    Where the rods cover much of the photo, from the straight bands of either polarity where one
+    outnumbers the other (see ``BAND_PHASE_FRACTION``, :func:`_band_polarity`). Else, where the
+    rods lie densely, from the pockets of background between them (see ``POCKET_RATIO``,
+    :func:`_pocket_polarity`). Else (see ``FRONT_DARK_FRACTION``) per block of
     ``POLARITY_BLOCK_PX`` (at most ``MAX_POLARITY_BLOCKS`` of them, spread over the photo or the
     mask, :func:`_polarity_blocks`): the most common level of the photo smoothed over a pixel,
     and the fractions of pixels darker and lighter than it by a few noise units.
@@ -193,6 +212,9 @@ def is_front_lit(image, mask=None):
     corners = _polarity_blocks(image.shape, mask, block)
     if len(corners) == 0:
         return False
+    bands = _band_polarity(image, mask)
+    if bands is not None:
+        return bands
     pockets = _pocket_polarity(image, mask)
     if pockets is not None:
         return pockets
@@ -216,6 +238,42 @@ def is_front_lit(image, mask=None):
     depth = mode - low
     return bool(np.median(darker) < FRONT_DARK_FRACTION and darker.mean() < FRONT_RATIO * lighter.mean()
                 and np.median(depth) < FRONT_DEPTH_NOISE / POLARITY_NOISE_UNITS * step)
+
+
+def _band_polarity(image, mask):
+    """Whether the rods are lighter than the background, from how many straight bands of one
+    width each polarity shows (see ``BAND_PHASE_FRACTION``), or None where one phase fills the
+    window or neither polarity's bands outnumber the other's."""
+    from rodvision.detection.calibrate import _busiest_window
+    from rodvision.detection.silhouette import band_diameter_px
+
+    edges = cv2.magnitude(cv2.Sobel(image, cv2.CV_32F, 1, 0), cv2.Sobel(image, cv2.CV_32F, 0, 1))
+    if mask is not None:
+        edges[~mask] = 0.0
+    # the window least "dark" in minus the edge strength: the one with the most edges
+    window, window_mask = _busiest_window(image, mask, POLARITY_WINDOW_PX, cv2.integral(-edges, sdepth=cv2.CV_64F))
+    smoothed = cv2.GaussianBlur(window, (0, 0), 1.0)
+    seen = smoothed if window_mask is None else smoothed[window_mask]
+    low, high = float(seen.min()), float(seen.max())
+    if high <= low:
+        return None
+    grey = np.round(255.0 * (seen - low) / (high - low)).astype(np.uint8).reshape(1, -1)
+    level, _ = cv2.threshold(grey, 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
+    dark_fraction = float(np.mean(grey <= level))
+    if min(dark_fraction, 1.0 - dark_fraction) < BAND_PHASE_FRACTION:
+        return None  # one phase fills the window: its level is the background's, as the blocks judge
+    found = []  # (bands counted, their width) with the photo as it is, then turned over
+    for front_lit in (False, True):
+        try:
+            width_px, _, count = band_diameter_px(working_image(window, front_lit), window_mask)
+            found.append((count, width_px))
+        except InputError:
+            found.append((0, 0.0))
+    for front_lit, ((count, width_px), (other_count, other_px)) in ((True, found[::-1]), (False, found)):
+        if (other_count > 0 and count >= max(BAND_POLARITY_MIN, BAND_POLARITY_RATIO * other_count)
+                and width_px >= max(BAND_POLARITY_MIN_PX, BAND_POLARITY_WIDTH * other_px)):
+            return front_lit
+    return None
 
 
 def _pocket_polarity(image, mask):
