@@ -4,8 +4,11 @@ import functools
 
 import numba
 
-#: ``numba.njit`` with the project's options: cached on disk, and without the C-callback
-#: wrapper numba builds by default for each compiled signature (for first-class function use,
-#: which no kernel has; about 6% of the LLVM IR a first ``rodvision analyze`` compiles). Use as
-#: ``@kernel`` or ``@kernel(fastmath=...)``.
-kernel = functools.partial(numba.njit, cache=True, no_cfunc_wrapper=True)
+#: ``numba.njit`` with the project's options: cached on disk; without the C-callback wrapper
+#: numba builds by default for each compiled signature (for first-class function use, which no
+#: kernel has; about 6% of the LLVM IR a first ``rodvision analyze`` compiles); and with numpy's
+#: error model (a float division by zero gives inf or nan, as in numpy, instead of raising
+#: ZeroDivisionError, which no kernel relies on): without the check and exception path at each
+#: division, a first ``rodvision analyze`` compiles 9% less CPU time. Use as ``@kernel`` or
+#: ``@kernel(fastmath=...)``.
+kernel = functools.partial(numba.njit, cache=True, no_cfunc_wrapper=True, error_model="numpy")

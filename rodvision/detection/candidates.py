@@ -339,7 +339,7 @@ def _middle_positions(x, y, cos, sin, length, offsets_px, steps):
     direction ``cos``, ``-sin``) at ``steps`` times its ``length``, the line moved by each of
     ``offsets_px`` along its normal; x and y (float32), one row per offset and line."""
     xs = np.empty((offsets_px.size * x.size, steps.size), np.float32)
-    ys = np.empty_like(xs)
+    ys = np.empty((offsets_px.size * x.size, steps.size), np.float32)
     for o in range(offsets_px.size):
         for r in range(x.size):
             row = o * x.size + r

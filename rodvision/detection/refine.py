@@ -170,14 +170,14 @@ def _linked_pair_keys(x, y, ux, uy, half, reach_px, cos_tol, offset_tol_px, gap_
     return keys[:n_keys]
 
 
-@kernel
 def _pairs_geometry(x, y, ux, uy, half, i, j, cos_tol):
-    """:func:`_pair_geometry` of each pair ``i[k]``, ``j[k]``, as three arrays."""
-    aligned = np.zeros(len(i), np.bool_)
-    lateral, gap = np.zeros(len(i)), np.zeros(len(i))
-    for k in range(len(i)):
-        aligned[k], lateral[k], gap[k] = _pair_geometry(x, y, ux, uy, half, i[k], j[k], cos_tol)
-    return aligned, lateral, gap
+    """:func:`_pair_geometry` of each pair ``i[k]``, ``j[k]``, as three arrays (array arithmetic,
+    the same operations)."""
+    cos_between = np.abs(ux[i] * ux[j] + uy[i] * uy[j])
+    dx, dy = x[j] - x[i], y[j] - y[i]
+    lateral = np.maximum(np.abs(-dx * uy[i] + dy * ux[i]), np.abs(-dx * uy[j] + dy * ux[j]))
+    gap = np.abs(dx * ux[i] + dy * uy[i]) - half[i] - half[j]
+    return cos_between >= cos_tol, lateral, gap
 
 
 def _chain_cos_tol():
@@ -356,8 +356,8 @@ def _positions_along(x, y, chain, mx, my, ux, uy):
     """Each point's position along its chain's line (centre ``mx``, ``my``, direction ``ux``,
     ``uy``), and per chain the least and greatest of them (infinite for a chain without points)."""
     along = np.empty(x.size)
-    s_min = np.full(mx.size, np.inf)
-    s_max = np.full(mx.size, -np.inf)
+    s_min, s_max = np.empty(mx.size), np.empty(mx.size)  # and fills: np.full compiles two functions more
+    s_min[:], s_max[:] = np.inf, -np.inf
     for k in range(x.size):
         c = chain[k]
         along[k] = (x[k] - mx[c]) * ux[c] + (y[k] - my[c]) * uy[c]
@@ -373,13 +373,18 @@ def _point_runs(chain, along, run_chain, s_first, s_last, n_chains):
     none), and the number of points of each run. The runs are in order of ``run_chain``, and of
     position along each chain (as :func:`_cut_runs` gives them), and those of one chain do not
     overlap."""
-    first_run = np.zeros(n_chains + 1, np.int64)  # chain c's runs: first_run[c]:first_run[c + 1]
+    # np.empty and fills: np.zeros and np.full compile functions of their own. Chain c's runs:
+    # first_run[c]:first_run[c + 1].
+    first_run = np.empty(n_chains + 1, np.int64)
+    first_run[:] = 0
     for c in run_chain:
         first_run[c + 1] += 1
     for c in range(n_chains):
         first_run[c + 1] += first_run[c]
-    point_run = np.full(chain.size, -1, np.int64)
-    n_points = np.zeros(run_chain.size, np.int64)
+    point_run = np.empty(chain.size, np.int64)
+    point_run[:] = -1
+    n_points = np.empty(run_chain.size, np.int64)
+    n_points[:] = 0
     for k in range(chain.size):
         lo, hi = first_run[chain[k]], first_run[chain[k] + 1]
         while lo < hi:  # bisect for the chain's last run starting at or before the point
@@ -395,17 +400,13 @@ def _point_runs(chain, along, run_chain, s_first, s_last, n_chains):
     return point_run, n_points
 
 
-@kernel
 def _squared_distances(x, y, point_run, mx, my, ux, uy):
     """Per run, the sum of the squared distances of its points (``point_run``; -1: none) from
-    its line (centre ``mx``, ``my``, direction ``ux``, ``uy``)."""
-    total = np.zeros(mx.size)
-    for k in range(x.size):
-        r = point_run[k]
-        if r >= 0:
-            distance = (x[k] - mx[r]) * uy[r] - (y[k] - my[r]) * ux[r]
-            total[r] += distance * distance
-    return total
+    its line (centre ``mx``, ``my``, direction ``ux``, ``uy``), in the order of the points."""
+    on_run = point_run >= 0
+    r = point_run[on_run]
+    distance = (x[on_run] - mx[r]) * uy[r] - (y[on_run] - my[r]) * ux[r]
+    return np.bincount(r, distance * distance, mx.size)
 
 
 @kernel
@@ -418,7 +419,7 @@ def _sample_positions(mx, my, ux, uy, s_start, n_samples, flank_px):
     for line in range(n_samples.size):  # a loop, not n_samples.sum(): cheaper to compile
         n_total += n_samples[line]
     x = np.empty((3, n_total), np.float32)
-    y = np.empty_like(x)
+    y = np.empty((3, n_total), np.float32)
     k = 0
     for line in range(n_samples.size):
         for offset in range(n_samples[line]):
@@ -436,8 +437,10 @@ def _spread_profiles(centre, flanks, strength, n_samples, first, total):
     """The strength (where ``centre`` is flanked, see :func:`_line_profiles`; else 0) and
     brightness of each line's samples, spread out to the line's place from ``first`` in arrays
     ``total`` long, zero between the lines."""
-    profile = np.zeros(total)
-    brightness = np.zeros(total)
+    profile = np.empty(total)
+    profile[:] = 0
+    brightness = np.empty(total)
+    brightness[:] = 0
     tolerance = np.float32(FLANK_TOLERANCE)
     k = 0
     for line in range(n_samples.size):

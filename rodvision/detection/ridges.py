@@ -145,7 +145,7 @@ def _average_along(image, tx, ty, reach):
     float32 means are those of the sum in order, but for a rare last bit.
     """
     rows, cols = image.shape
-    out = np.empty_like(image)
+    out = np.empty(image.shape, np.float32)  # not np.empty_like: one function less to compile
     for r in range(rows):
         for c in range(cols):
             total = 0.0
@@ -418,7 +418,8 @@ def _centres(strength, normal_x, normal_y, offset, low, mask):
     centres ``x_px``, ``y_px`` (float64 of the float32 offset along the normal), normals and
     strengths."""
     rows, cols = strength.shape
-    is_centre = np.zeros((rows, cols), np.bool_)
+    is_centre = np.empty((rows, cols), np.bool_)  # and a fill: np.zeros compiles two functions more
+    is_centre[:] = False
     n = 0
     for r in range(rows):
         for c in range(cols):
@@ -468,11 +469,12 @@ def _in_groups_reaching(rows, cols, member, reaches):
             if member[q]:
                 _join(parent, k, q)
             q += 1
-    group_reaches = np.zeros(n, np.bool_)
+    group_reaches = np.empty(n, np.bool_)
+    group_reaches[:] = False
     for k in range(n):
         if member[k] and reaches[k]:
             group_reaches[_root(parent, k)] = True
-    keep = np.zeros(n, np.bool_)
+    keep = np.empty(n, np.bool_)
     for k in range(n):
         keep[k] = member[k] and group_reaches[_root(parent, k)]
     return keep

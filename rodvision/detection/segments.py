@@ -34,12 +34,15 @@ def _neighbours(rows, cols, shape, reach_px):
     for k in range(1, n):
         if rows[k] < rows[k - 1] or (rows[k] == rows[k - 1] and cols[k] <= cols[k - 1]):
             raise ValueError("ridge points not in raster order")
-    index = np.full((height, width), -1, np.int32)
+    index = np.empty((height, width), np.int32)  # and fills: np.full and np.zeros compile functions of their own
+    index[:] = -1
     for k in range(n):
         index[rows[k], cols[k]] = k
     later = np.empty(n * (2 * reach_px * (reach_px + 1)), np.int32)  # pages never written cost nothing
-    later_start = np.zeros(n + 1, np.int64)  # point k's later neighbours: later[later_start[k]:later_start[k + 1]]
-    n_earlier = np.zeros(n, np.int64)
+    later_start = np.empty(n + 1, np.int64)  # point k's later neighbours: later[later_start[k]:later_start[k + 1]]
+    later_start[:] = 0
+    n_earlier = np.empty(n, np.int64)
+    n_earlier[:] = 0
     m = np.int64(0)  # not the literal 0, for which numba would compile _note_later once more
     for k in range(n):
         for c in range(cols[k] + 1, min(cols[k] + reach_px + 1, width)):  # the rest of its row
@@ -48,7 +51,8 @@ def _neighbours(rows, cols, shape, reach_px):
             for c in range(max(cols[k] - reach_px, 0), min(cols[k] + reach_px + 1, width)):
                 m = _note_later(index[r, c], later, m, n_earlier)
         later_start[k + 1] = m
-    start = np.zeros(n + 1, np.int64)
+    start = np.empty(n + 1, np.int64)
+    start[:] = 0
     for k in range(n):
         start[k + 1] = start[k] + n_earlier[k] + (later_start[k + 1] - later_start[k])
     found = np.empty(start[n], np.int32)
@@ -79,7 +83,8 @@ def _grow_regions(rows, cols, x_px, y_px, dir_x, dir_y, order, shape, reach_px, 
     ``dir_x``, ``dir_y``: the unit direction of each point's line (either sign)."""
     start, found = _neighbours(rows, cols, shape, reach_px)
     n = rows.size
-    label = np.full(n, -1, np.int64)
+    label = np.empty(n, np.int64)
+    label[:] = -1
     queue = np.empty(n, np.int64)
     n_labels = 0
     cos_tol = np.cos(tol_rad)
@@ -244,30 +249,18 @@ def fit_lines(points, label, n_labels):
     return mx, my, np.cos(theta), np.sin(theta)
 
 
-@kernel
 def _weighted_moments(label, w, x, y, n_labels):
     """For :func:`fit_lines`: per group, the weighted centroid and the weighted second moments
     about it (``cxx``, ``cyy``, ``cxy``, not normalised), each sum taken in the order of the
-    points (as ``np.bincount`` takes it); an empty or weightless group has weight 1."""
-    for g in label:
-        if g < 0 or g >= n_labels:
-            raise ValueError("label out of range")
-    weight, sum_x, sum_y = np.zeros(n_labels), np.zeros(n_labels), np.zeros(n_labels)
-    for i in range(label.size):
-        weight[label[i]] += w[i]
-        sum_x[label[i]] += w[i] * x[i]
-        sum_y[label[i]] += w[i] * y[i]
-    for g in range(n_labels):
-        if not weight[g] > 0:
-            weight[g] = 1.0
-    mx, my = sum_x / weight, sum_y / weight
-    cxx, cyy, cxy = np.zeros(n_labels), np.zeros(n_labels), np.zeros(n_labels)
-    for i in range(label.size):
-        dx, dy = x[i] - mx[label[i]], y[i] - my[label[i]]
-        cxx[label[i]] += w[i] * dx * dx
-        cyy[label[i]] += w[i] * dy * dy
-        cxy[label[i]] += w[i] * dx * dy
-    return mx, my, cxx, cyy, cxy
+    points (by ``np.bincount``); an empty or weightless group has weight 1."""
+    if label.size and (label.min() < 0 or label.max() >= n_labels):
+        raise ValueError("label out of range")
+    weight = np.bincount(label, w, n_labels)
+    weight[~(weight > 0)] = 1.0
+    mx, my = np.bincount(label, w * x, n_labels) / weight, np.bincount(label, w * y, n_labels) / weight
+    dx, dy = x - mx[label], y - my[label]
+    return (mx, my, np.bincount(label, w * dx * dx, n_labels), np.bincount(label, w * dy * dy, n_labels),
+            np.bincount(label, w * dx * dy, n_labels))
 
 
 def fit_segments(points, label, min_points=3):
@@ -306,22 +299,18 @@ def fit_segments(points, label, min_points=3):
     return table[table["n_points"] >= min_points].reset_index(drop=True)
 
 
-@kernel
 def _spread_about_lines(label, x, y, mx, my, ux, uy):
     """For :func:`fit_segments`: per group (``label``: the group of each point), the least and
     greatest position of its points along its line (through ``mx``, ``my``, along ``ux``,
-    ``uy``; inf and -inf for an empty group) and the sum of their squared distances from it."""
-    n_labels = mx.size
-    s_min, s_max, across_sq = np.full(n_labels, np.inf), np.full(n_labels, -np.inf), np.zeros(n_labels)
-    for i in range(label.size):
-        g = label[i]
-        dx, dy = x[i] - mx[g], y[i] - my[g]
-        along = dx * ux[g] + dy * uy[g]
-        across = -dx * uy[g] + dy * ux[g]
-        s_min[g] = min(s_min[g], along)
-        s_max[g] = max(s_max[g], along)
-        across_sq[g] += across * across
-    return s_min, s_max, across_sq
+    ``uy``; inf and -inf for an empty group) and the sum of their squared distances from it
+    (in the order of the points)."""
+    dx, dy = x - mx[label], y - my[label]
+    along = dx * ux[label] + dy * uy[label]
+    across = -dx * uy[label] + dy * ux[label]
+    s_min, s_max = np.full(mx.size, np.inf), np.full(mx.size, -np.inf)
+    np.minimum.at(s_min, label, along)
+    np.maximum.at(s_max, label, along)
+    return s_min, s_max, np.bincount(label, across * across, mx.size)
 
 
 @kernel
@@ -330,7 +319,8 @@ def _group_medians(label, values, n_labels):
     (``label``: the group of each value), as ``np.median`` gives it; NaN for an empty group."""
     order, start = bucket_order(label, n_labels)
     by_group = values[order]  # the values, group after group
-    medians = np.full(n_labels, np.nan)
+    medians = np.empty(n_labels)
+    medians[:] = np.nan
     for g in range(n_labels):
         if start[g + 1] > start[g]:
             medians[g] = median_in_place(by_group[start[g]:start[g + 1]])
@@ -342,7 +332,8 @@ def bucket_order(key, n_keys):
     """The indices of ``key`` (integers in ``0 .. n_keys - 1``) ordered by key, each key's in
     their own order (a stable counting sort), and where each key's run starts in that order
     (``n_keys + 1`` entries, the last the number of keys)."""
-    start = np.zeros(n_keys + 1, np.int64)
+    start = np.empty(n_keys + 1, np.int64)
+    start[:] = 0
     for k in key:
         start[k + 1] += 1
     for k in range(n_keys):  # a loop, not np.cumsum: cheaper to compile

@@ -21,7 +21,6 @@ import numpy as np
 import shapely
 
 from rodsim.jit import kernel
-from rodvision.measures.convex import signed_area
 
 TOLERANCE_D = 1e-9
 """Distance (D) within which a vertex, a crossing or a midpoint counts as on another edge."""
@@ -64,35 +63,24 @@ def union_rings(x, y, start):
     return rings if generic else None
 
 
-@kernel
 def _edge_geometry(x, y, start):
     """The polygons' vertices (concatenated, polygon p at ``start[p]:start[p + 1]``) turned in
     place to run anticlockwise; then per edge (vertex v to the next vertex of its polygon): its
     end vertex, length and bounding box; per polygon its bounding box (rows x_min, x_max,
-    y_min, y_max). One kernel, not two: each costs its compiling."""
-    for p in range(start.size - 1):
-        lo, hi = start[p], start[p + 1]
-        if signed_area(x, y, lo, hi) < 0.0:
-            for i in range((hi - lo) // 2):  # loops, not slice assignments: cheaper to compile
-                x[lo + i], x[hi - 1 - i] = x[hi - 1 - i], x[lo + i]
-                y[lo + i], y[hi - 1 - i] = y[hi - 1 - i], y[lo + i]
-    n_edges = x.size
-    end = np.empty(n_edges, dtype=np.int64)
-    length = np.empty(n_edges)
-    edge_box = np.empty((4, n_edges))
-    polygon_box = np.empty((4, start.size - 1))
-    for p in range(start.size - 1):
-        polygon_box[0, p] = polygon_box[2, p] = np.inf
-        polygon_box[1, p] = polygon_box[3, p] = -np.inf
-        for v in range(start[p], start[p + 1]):
-            w = v + 1 if v + 1 < start[p + 1] else start[p]
-            end[v] = w
-            length[v] = np.hypot(x[w] - x[v], y[w] - y[v])
-            edge_box[0, v], edge_box[1, v] = min(x[v], x[w]), max(x[v], x[w])
-            edge_box[2, v], edge_box[3, v] = min(y[v], y[w]), max(y[v], y[w])
-            for row in range(4):
-                polygon_box[row, p] = (min(polygon_box[row, p], edge_box[row, v]) if row % 2 == 0
-                                       else max(polygon_box[row, p], edge_box[row, v]))
+    y_min, y_max). Array arithmetic, not a kernel (which costs its compiling)."""
+    first, size = start[:-1], np.diff(start)
+    polygon = np.repeat(np.arange(size.size), size)
+    rank = np.arange(x.size) - first[polygon]  # of each vertex in its polygon
+    end = np.where(rank + 1 < size[polygon], np.arange(x.size) + 1, first[polygon])
+    twice_area = np.add.reduceat(x * y[end] - x[end] * y, first) if x.size else np.zeros(0)
+    turned = np.where((twice_area < 0.0)[polygon], first[polygon] + size[polygon] - 1 - rank, np.arange(x.size))
+    x[:], y[:] = x[turned], y[turned]
+    length = np.hypot(x[end] - x, y[end] - y)
+    edge_box = np.stack([np.minimum(x, x[end]), np.maximum(x, x[end]), np.minimum(y, y[end]), np.maximum(y, y[end])])
+    if x.size == 0:
+        return end, length, edge_box, np.empty((4, size.size))
+    polygon_box = np.stack([np.minimum.reduceat(x, first), np.maximum.reduceat(x, first),
+                            np.minimum.reduceat(y, first), np.maximum.reduceat(y, first)])
     return end, length, edge_box, polygon_box
 
 
@@ -197,7 +185,8 @@ def _covered(px, py, polygon, x, y, start, geometry, tol):
 @kernel
 def _neighbour_lists(n_polygons, pairs):
     """The other polygon of every pair, per polygon: (offsets, neighbours) in CSR form."""
-    offsets = np.zeros(n_polygons + 1, dtype=np.int64)
+    offsets = np.empty(n_polygons + 1, np.int64)  # and a fill: np.zeros compiles two functions more
+    offsets[:] = 0
     for k in range(pairs.shape[0]):
         offsets[pairs[k, 0] + 1] += 1
         offsets[pairs[k, 1] + 1] += 1
@@ -273,10 +262,12 @@ def _boundary_rings(x, y, start, geometry, pairs, crossings, order, first_split,
     if not ok:
         return no_rings, False
     # The rings, followed through the pieces on the boundary.
-    ring_of = np.full(n_pieces, -1, dtype=np.int64)
+    ring_of = np.empty(n_pieces, np.int64)
+    ring_of[:] = -1
     vertices = np.empty((n_pieces, 2))
     ring_index = np.empty(n_pieces, dtype=np.int64)
-    areas = np.zeros(n_pieces)
+    areas = np.empty(n_pieces)
+    areas[:] = 0
     n_vertices, n_rings = 0, 0
     for piece in range(n_pieces):
         if not on_boundary[piece] or ring_of[piece] >= 0:

@@ -87,8 +87,10 @@ def _clipped(first_x, first_y, first_start, second_x, second_y, second_start):
     for k in range(n_pairs):
         capacity += (first_start[k + 1] - first_start[k]) + (second_start[k + 1] - second_start[k])
     x, y = np.empty(capacity), np.empty(capacity)
-    start = np.zeros(n_pairs + 1, dtype=np.int64)
-    area = np.zeros(n_pairs)
+    start = np.empty(n_pairs + 1, np.int64)  # and fills: np.zeros compiles two functions more
+    start[:] = 0
+    area = np.empty(n_pairs)
+    area[:] = 0
     size = np.int64(0)  # not the literal 0, for which numba would compile signed_area once more
     for k in range(n_pairs):
         lo, hi = first_start[k], first_start[k + 1]

@@ -83,7 +83,8 @@ def _tail_ks(log_x, suffix_log, k, log_xmin, best_d, probe=-1):
 
 @kernel
 def _suffix_sums(log_x):
-    suffix_log = np.zeros(log_x.size + 1)
+    suffix_log = np.empty(log_x.size + 1)  # not np.zeros, which compiles two functions more
+    suffix_log[log_x.size] = 0.0
     for i in range(log_x.size - 1, -1, -1):
         suffix_log[i] = suffix_log[i + 1] + log_x[i]
     return suffix_log
