@@ -91,24 +91,6 @@ def chain_segments(segments, diameter_px, keep_side_by_side_apart=True):
 
 
 @kernel
-def _pair_geometry(x, y, ux, uy, half, a, b, cos_tol):
-    """For segments ``a``, ``b``: whether they lie on one line (the cosine of the angle between
-    them at least ``cos_tol``; each centre's offset from the other's line returned as the larger
-    one, in pixels), and the gap between their ends along ``a``."""
-    cos_between = abs(ux[a] * ux[b] + uy[a] * uy[b])
-    dx, dy = x[b] - x[a], y[b] - y[a]
-    lateral = max(abs(-dx * uy[a] + dy * ux[a]), abs(-dx * uy[b] + dy * ux[b]))
-    gap = abs(dx * ux[a] + dy * uy[a]) - half[a] - half[b]
-    return cos_between >= cos_tol, lateral, gap
-
-
-@kernel
-def _is_link(aligned, lateral, gap, offset_tol_px, gap_max_px, overlap_max_px):
-    """Whether two segments of :func:`_pair_geometry` are fragments of one line."""
-    return aligned and lateral <= offset_tol_px and -overlap_max_px <= gap <= gap_max_px
-
-
-@kernel
 def _cells_of(px, py, cell_px):
     """Grid cell of each point (cells ``cell_px`` wide) as a key, ordered row by row with a free
     column each side; the points' order by key, each key's first place in that order, and the
@@ -132,8 +114,11 @@ def _cells_of(px, py, cell_px):
 @kernel
 def _linked_pair_keys(x, y, ux, uy, half, reach_px, cos_tol, offset_tol_px, gap_max_px, overlap_max_px):
     """Keys ``i * n + j`` (``i < j``, repeated where several of their ends are near) of the
-    segment pairs with an end of one within ``reach_px`` of an end of the other that
-    :func:`_is_link` links, found cell by cell of a grid ``reach_px`` wide."""
+    segment pairs with an end of one within ``reach_px`` of an end of the other that are
+    fragments of one line (:func:`_pairs_geometry`: aligned, their centres within
+    ``offset_tol_px`` of each other's line, the gap between their ends at most ``gap_max_px``
+    and their overlap at most ``overlap_max_px``), found cell by cell of a grid ``reach_px``
+    wide."""
     n = len(x)
     # The ends of the segments, first ends then second ends (loops: cheaper to compile than
     # array expressions, np.concatenate and fancy indexing).
@@ -158,8 +143,13 @@ def _linked_pair_keys(x, y, ux, uy, half, reach_px, cos_tol, offset_tol_px, gap_
                 if segment[q] == segment[p] or (px[q] - px[p]) ** 2 + (py[q] - py[p]) ** 2 > reach2:
                     continue
                 a, b = min(segment[p], segment[q]), max(segment[p], segment[q])
-                aligned, lateral, gap = _pair_geometry(x, y, ux, uy, half, a, b, cos_tol)
-                if _is_link(aligned, lateral, gap, offset_tol_px, gap_max_px, overlap_max_px):
+                # Linked if on one line (see _pairs_geometry), here rather than in kernels of
+                # their own, which cost their compiling.
+                dx, dy = x[b] - x[a], y[b] - y[a]
+                lateral = max(abs(-dx * uy[a] + dy * ux[a]), abs(-dx * uy[b] + dy * ux[b]))
+                gap = abs(dx * ux[a] + dy * uy[a]) - half[a] - half[b]
+                if (abs(ux[a] * ux[b] + uy[a] * uy[b]) >= cos_tol and lateral <= offset_tol_px
+                        and -overlap_max_px <= gap <= gap_max_px):
                     if n_keys == keys.size:
                         grown = np.empty(2 * keys.size, np.int64)
                         for k in range(n_keys):
@@ -171,8 +161,9 @@ def _linked_pair_keys(x, y, ux, uy, half, reach_px, cos_tol, offset_tol_px, gap_
 
 
 def _pairs_geometry(x, y, ux, uy, half, i, j, cos_tol):
-    """:func:`_pair_geometry` of each pair ``i[k]``, ``j[k]``, as three arrays (array arithmetic,
-    the same operations)."""
+    """For each pair of segments ``i[k]``, ``j[k]``: whether they lie on one line (the cosine of
+    the angle between them at least ``cos_tol``; each centre's offset from the other's line
+    returned as the larger one, in pixels), and the gap between their ends along ``i[k]``."""
     cos_between = np.abs(ux[i] * ux[j] + uy[i] * uy[j])
     dx, dy = x[j] - x[i], y[j] - y[i]
     lateral = np.maximum(np.abs(-dx * uy[i] + dy * ux[i]), np.abs(-dx * uy[j] + dy * ux[j]))
@@ -199,7 +190,7 @@ def _collinear_links(x, y, ux, uy, half, diameter_px):
 def _side_by_side_pairs(x, y, ux, uy, half, reach, diameter_px):
     """Pairs of segments of one group of ``reach`` (linked through any path) and within
     ``2 * (longest half) + D`` of each other that cannot lie in one chain: overlapping along by
-    more than half a diameter, but not on one line (see :func:`_pair_geometry`). Returns, per
+    more than half a diameter, but not on one line (see :func:`_pairs_geometry`). Returns, per
     segment, the set of those it pairs with."""
     grouped = np.flatnonzero(np.bincount(reach)[reach] > 1)
     radius_px = 2.0 * half[grouped].max() + diameter_px

@@ -59,7 +59,9 @@ def union_rings(x, y, start):
     split_edge = crossings[0].ravel()
     order = np.lexsort((crossings[1].ravel(), split_edge))  # by edge, then along it
     first_split = np.searchsorted(split_edge[order], np.arange(x.size + 1))
-    rings, generic = _boundary_rings(x, y, start, geometry, pairs, crossings, order, first_split, TOLERANCE_D)
+    offsets, neighbours = _neighbour_lists(start.size - 1, pairs)
+    rings, generic = _boundary_rings(x, y, start, geometry, offsets, neighbours, crossings, order, first_split,
+                                     TOLERANCE_D)
     return rings if generic else None
 
 
@@ -182,31 +184,21 @@ def _covered(px, py, polygon, x, y, start, geometry, tol):
     return -1 if near else 1
 
 
-@kernel
 def _neighbour_lists(n_polygons, pairs):
-    """The other polygon of every pair, per polygon: (offsets, neighbours) in CSR form."""
-    offsets = np.empty(n_polygons + 1, np.int64)  # and a fill: np.zeros compiles two functions more
-    offsets[:] = 0
-    for k in range(pairs.shape[0]):
-        offsets[pairs[k, 0] + 1] += 1
-        offsets[pairs[k, 1] + 1] += 1
-    for p in range(n_polygons):  # a loop, not np.cumsum: cheaper to compile
-        offsets[p + 1] += offsets[p]
-    neighbours = np.empty(2 * pairs.shape[0], dtype=np.int64)
-    filled = offsets[:-1].copy()
-    for k in range(pairs.shape[0]):
-        for a, b in ((pairs[k, 0], pairs[k, 1]), (pairs[k, 1], pairs[k, 0])):
-            neighbours[filled[a]] = b
-            filled[a] += 1
-    return offsets, neighbours
+    """The other polygon of every pair, per polygon, each polygon's in the order of the pairs:
+    (offsets, neighbours) in CSR form."""
+    order = np.argsort(pairs.ravel(), kind="stable")
+    offsets = np.concatenate([[0], np.cumsum(np.bincount(pairs.ravel(), minlength=n_polygons))])
+    return offsets, pairs[:, ::-1].ravel()[order]
 
 
 @kernel
-def _boundary_rings(x, y, start, geometry, pairs, crossings, order, first_split, tol):
+def _boundary_rings(x, y, start, geometry, offsets, neighbours, crossings, order, first_split, tol):
     """The rings of the union's boundary, for :func:`union_rings`: the edges cut at their
     crossings into pieces, the pieces on the boundary, and the rings followed through them
     (one kernel, not two: each costs its compiling).
 
+    ``offsets``, ``neighbours``: the polygons each polygon pairs with (:func:`_neighbour_lists`);
     ``crossings`` is what :func:`_crossings` found; ``order`` the ends of the crossings
     (``crossings[0].ravel()``) by edge, then along it; ``first_split`` where each edge's run
     starts in ``order``. Edge e holds pieces ``first_split[e] + e`` to ``first_split[e + 1] + e``,
@@ -232,7 +224,6 @@ def _boundary_rings(x, y, start, geometry, pairs, crossings, order, first_split,
     start_x, start_y = np.empty(n_pieces), np.empty(n_pieces)
     next_piece = np.empty(n_pieces, dtype=np.int64)
     on_boundary = np.empty(n_pieces, dtype=np.bool_)
-    offsets, neighbours = _neighbour_lists(n_polygons, pairs)
     for p in range(n_polygons):
         if not ok:
             break

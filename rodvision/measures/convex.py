@@ -60,28 +60,10 @@ def signed_area(x, y, lo, hi):
 
 
 @kernel
-def _clip_by_line(px, py, n, ax, ay, bx, by, sign, out_x, out_y):
-    """Clip the polygon ``px[:n], py[:n]`` to the side of the line a -> b that ``sign`` gives
-    (+1: the left); write it into ``out_x, out_y`` and return its vertex count."""
-    m = 0
-    for i in range(n):
-        j = i - 1 if i > 0 else n - 1  # the edge from vertex j to vertex i
-        side_j = sign * ((bx - ax) * (py[j] - ay) - (by - ay) * (px[j] - ax))
-        side_i = sign * ((bx - ax) * (py[i] - ay) - (by - ay) * (px[i] - ax))
-        if (side_i >= 0.0) != (side_j >= 0.0):
-            t = side_j / (side_j - side_i)
-            out_x[m], out_y[m] = px[j] + t * (px[i] - px[j]), py[j] + t * (py[i] - py[j])
-            m += 1
-        if side_i >= 0.0:
-            out_x[m], out_y[m] = px[i], py[i]
-            m += 1
-    return m
-
-
-@kernel
 def _clipped(first_x, first_y, first_start, second_x, second_y, second_start):
-    """Each first polygon clipped by the edges of its second one; returns the vertices
-    (concatenated: x, y, start) and the area of each result."""
+    """Each first polygon clipped by the edges of its second one (Sutherland-Hodgman, the
+    clipping by each edge written out here: a kernel of its own costs its compiling); returns
+    the vertices (concatenated: x, y, start) and the area of each result."""
     n_pairs = first_start.size - 1
     capacity = 0
     for k in range(n_pairs):
@@ -106,7 +88,22 @@ def _clipped(first_x, first_y, first_start, second_x, second_y, second_start):
             if n == 0:
                 break
             w = v + 1 if v + 1 < clip_hi else clip_lo
-            n = _clip_by_line(px, py, n, second_x[v], second_y[v], second_x[w], second_y[w], sign, qx, qy)
+            # Clip px[:n], py[:n] to the side of the line v -> w that `sign` gives (+1: the
+            # left) into qx, qy.
+            ax, ay, bx, by = second_x[v], second_y[v], second_x[w], second_y[w]
+            m = 0
+            for i in range(n):
+                j = i - 1 if i > 0 else n - 1  # the edge from vertex j to vertex i
+                side_j = sign * ((bx - ax) * (py[j] - ay) - (by - ay) * (px[j] - ax))
+                side_i = sign * ((bx - ax) * (py[i] - ay) - (by - ay) * (px[i] - ax))
+                if (side_i >= 0.0) != (side_j >= 0.0):
+                    t = side_j / (side_j - side_i)
+                    qx[m], qy[m] = px[j] + t * (px[i] - px[j]), py[j] + t * (py[i] - py[j])
+                    m += 1
+                if side_i >= 0.0:
+                    qx[m], qy[m] = px[i], py[i]
+                    m += 1
+            n = m
             px, qx, py, qy = qx, px, qy, py
         for v in range(n):
             x[size + v], y[size + v] = px[v], py[v]
