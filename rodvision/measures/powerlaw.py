@@ -81,19 +81,17 @@ def _tail_ks(log_x, suffix_log, k, log_xmin, best_d, probe=-1):
     return beta, distance, probe
 
 
-@kernel
 def _suffix_sums(log_x):
-    suffix_log = np.empty(log_x.size + 1)  # not np.zeros, which compiles two functions more
-    suffix_log[log_x.size] = 0.0
-    for i in range(log_x.size - 1, -1, -1):
-        suffix_log[i] = suffix_log[i + 1] + log_x[i]
-    return suffix_log
+    """``suffix_log[i]``: the sum of ``log_x[i:]``, each taken from the end (``log_x.size + 1``
+    entries, the last 0)."""
+    return np.append(np.cumsum(log_x[::-1])[::-1], 0.0)
 
 
 @kernel
-def _ks_scan(sorted_x, log_x, min_tail):
+def _ks_scan(sorted_x, log_x, suffix_log, min_tail):
     """For each distinct x_min leaving at least ``min_tail`` points: the MLE beta and the KS
     distance of the tail; return (best index, beta, KS) for the smallest KS distance.
+    ``log_x``: the logarithms of ``sorted_x``, ``suffix_log``: their :func:`_suffix_sums`.
 
     A coarse pass over every 16th candidate first finds a good distance, so that the full pass
     can abandon most tails after a few points, each tail first looked at where the one before
@@ -103,7 +101,6 @@ def _ks_scan(sorted_x, log_x, min_tail):
     the end. Of two tails at exactly the same distance the smaller is kept.
     """
     n = sorted_x.size
-    suffix_log = _suffix_sums(log_x)
     best_k, best_beta, best_d = -1, np.nan, np.inf
     probe = np.int64(-1)  # not the literal -1, for which numba would compile _tail_ks once more
     for stride in (16, 1):
@@ -118,7 +115,8 @@ def _ks_scan(sorted_x, log_x, min_tail):
 
 def _fit_tail(sorted_x, min_tail):
     """(x_min, beta, KS distance, n_tail) of the best x_min of an ascending sample."""
-    k, beta, distance = _ks_scan(sorted_x, np.log(sorted_x), min_tail)
+    log_x = np.log(sorted_x)
+    k, beta, distance = _ks_scan(sorted_x, log_x, _suffix_sums(log_x), min_tail)
     if k < 0:
         return np.nan, np.nan, np.nan, 0
     return sorted_x[k], beta, distance, sorted_x.size - k
