@@ -23,7 +23,7 @@ gap is the distance between the axis segments minus the two radii.
 import numpy as np
 
 from rodsim.errors import InputError
-from rodsim.jit import kernel
+from rodsim.jit import inner_kernel, kernel
 
 SHAPES = {"rectangle": 0, "spherocylinder": 1}
 RECTANGLE = SHAPES["rectangle"]
@@ -174,7 +174,7 @@ def _edge_normals(c1, s1, hl1, hd1, c2, s2, hl2, hd2):
     )
 
 
-@kernel
+@inner_kernel
 def _separating_axis(x1, y1, c1, s1, hl1, hd1, x2, y2, c2, s2, hl2, hd2):
     """Best separating axis of two rectangles.
 
@@ -307,7 +307,7 @@ def rods_overlap_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2,
     return rod_separation_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2, diameter2, shape) < 0.0
 
 
-@kernel
+@inner_kernel
 def _axis_distance_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2, diameter2, shape):
     """Distance between the axis segments that two spherocylinders are built on."""
     h1 = axis_half_length(length1, diameter1, shape)

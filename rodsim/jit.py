@@ -12,3 +12,10 @@ import numba
 #: division, a first ``rodvision analyze`` compiles 9% less CPU time. Use as ``@kernel`` or
 #: ``@kernel(fastmath=...)``.
 kernel = functools.partial(numba.njit, cache=True, no_cfunc_wrapper=True, error_model="numpy")
+
+#: :data:`kernel` for small kernels that only other kernels call: without the CPython wrapper
+#: (the code that unboxes Python arguments and boxes the result), about half the compiling of a
+#: small kernel; such a kernel cannot be called from Python. The numba implementations it calls
+#: (``min``, ``max``, ``np.empty``...) compile once more for it, under its options: it saves
+#: compiling only in kernels that call none.
+inner_kernel = functools.partial(kernel, no_cpython_wrapper=True)

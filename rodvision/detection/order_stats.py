@@ -8,7 +8,7 @@ the last bit), for float arrays without NaN.
 
 import numpy as np
 
-from rodsim.jit import kernel
+from rodsim.jit import inner_kernel, kernel
 
 
 @kernel
@@ -35,12 +35,13 @@ def select(values, k):
     return values[k]
 
 
-@kernel
+@inner_kernel
 def _least(values, first):
     """The smallest of ``values[first:]`` (not empty)."""
     least = values[first]
     for k in range(first + 1, values.size):
-        least = min(least, values[k])
+        if values[k] < least:  # not min: in an inner kernel it would compile once more
+            least = values[k]
     return least
 
 

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from rodsim.jit import kernel
+from rodsim.jit import inner_kernel, kernel
 
 
 #: Standard deviation of the Gaussian of the ridge filter, in rod diameters.
@@ -296,7 +296,7 @@ def _hessian_ridges(smoothed):
     return strength, normal_x, normal_y, offset
 
 
-@kernel
+@inner_kernel
 def _ridge_at(above, row, below, left, c, right):
     """:func:`_hessian_ridges` at column ``c`` of ``row`` (neighbour columns ``left`` and
     ``right``, neighbour rows ``above`` and ``below``): strength, normal x and y, and offset;
@@ -480,7 +480,7 @@ def _in_groups_reaching(rows, cols, member, reaches):
     return keep
 
 
-@kernel
+@inner_kernel
 def _root(parent, k):
     """The root of ``k``'s tree in the union-find forest ``parent`` (halving the path)."""
     while parent[k] != k:
@@ -489,13 +489,15 @@ def _root(parent, k):
     return k
 
 
-@kernel
+@inner_kernel
 def _join(parent, i, j):
     """Join the trees of ``i`` and ``j`` in the union-find forest ``parent`` (the lower root
     becomes the root)."""
     i, j = _root(parent, i), _root(parent, j)
-    if i != j:
-        parent[max(i, j)] = min(i, j)
+    if i < j:  # not min and max: in an inner kernel each would compile once more
+        parent[j] = i
+    elif j < i:
+        parent[i] = j
 
 
 def ridge_points(field, low, high, flank_px, min_drop, mask=None, inside=None, one_rim_px=0.0):

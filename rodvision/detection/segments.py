@@ -9,7 +9,7 @@ their ridges meet, but the direction test keeps them apart.
 import numpy as np
 import pandas as pd
 
-from rodsim.jit import kernel
+from rodsim.jit import inner_kernel, kernel
 from rodsim.rodtable import normalize_angle_deg
 from rodvision.detection.order_stats import median_in_place
 
@@ -66,7 +66,7 @@ def _neighbours(rows, cols, shape, reach_px):
     return start, found
 
 
-@kernel
+@inner_kernel
 def _note_later(j, later, m, n_earlier):
     """For :func:`_neighbours`: note point ``j`` (none if negative) at ``later[m]``, count one more
     earlier neighbour of it, and return where the next one goes."""

@@ -20,7 +20,7 @@ caller takes the general union instead.
 import numpy as np
 import shapely
 
-from rodsim.jit import kernel
+from rodsim.jit import inner_kernel, kernel
 
 TOLERANCE_D = 1e-9
 """Distance (D) within which a vertex, a crossing or a midpoint counts as on another edge."""
@@ -86,21 +86,21 @@ def _edge_geometry(x, y, start):
     return end, length, edge_box, polygon_box
 
 
-@kernel
+@inner_kernel
 def _boxes_meet(box, i, other, j, tol):
     """Whether box column i of ``box`` and column j of ``other`` overlap, or come within ``tol``."""
     return not (box[1, i] < other[0, j] - tol or other[1, j] < box[0, i] - tol
                 or box[3, i] < other[2, j] - tol or other[3, j] < box[2, i] - tol)
 
 
-@kernel
+@inner_kernel
 def _side(x, y, end, length, v, px, py):
     """Signed distance of (px, py) from the line of edge v (positive on the left)."""
     w = end[v]
     return ((x[w] - x[v]) * (py - y[v]) - (y[w] - y[v]) * (px - x[v])) / length[v]
 
 
-@kernel
+@inner_kernel
 def _edges_near(start, edge_box, polygon_box, polygon, other, tol, near):
     """The edges of ``polygon`` whose boxes meet the box of ``other``: written into ``near``,
     their count returned."""
@@ -166,7 +166,7 @@ def _crossings(x, y, start, geometry, pairs, tol):
     return edges[:n], params[:n], entering[:n], points[:n], True
 
 
-@kernel
+@inner_kernel
 def _covered(px, py, polygon, x, y, start, geometry, tol):
     """1 if the point lies inside the anticlockwise convex polygon, 0 if outside, -1 if
     within ``tol`` of its boundary."""

@@ -9,7 +9,7 @@ general polygon intersection (GEOS) called once a pair.
 import numpy as np
 import shapely
 
-from rodsim.jit import kernel
+from rodsim.jit import inner_kernel, kernel
 
 
 def convex_intersections(first, second):
@@ -48,7 +48,7 @@ def vertex_arrays(polygons):
     return coords[keep, 0].copy(), coords[keep, 1].copy(), np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
 
 
-@kernel
+@inner_kernel
 def signed_area(x, y, lo, hi):
     """The signed area of the polygon of vertices ``lo:hi`` of ``x, y`` (positive when it
     runs anticlockwise)."""
