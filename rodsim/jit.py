@@ -9,8 +9,8 @@ import numba
 #: kernel has; about 6% of the LLVM IR a first ``rodvision analyze`` compiles); and with numpy's
 #: error model (a float division by zero gives inf or nan, as in numpy, instead of raising
 #: ZeroDivisionError, which no kernel relies on): without the check and exception path at each
-#: division, a first ``rodvision analyze`` compiles 9% less CPU time. Use as ``@kernel`` or
-#: ``@kernel(fastmath=...)``.
+#: division, a first ``rodvision analyze`` compiled 18.3 s of CPU instead of 20.1 s (one pair of
+#: runs of ``benchmarks/cold_start.py``). Use as ``@kernel`` or ``@kernel(fastmath=...)``.
 kernel = functools.partial(numba.njit, cache=True, no_cfunc_wrapper=True, error_model="numpy")
 
 #: :data:`kernel` for small kernels that only other kernels call: without the CPython wrapper
