@@ -23,7 +23,7 @@ gap is the distance between the axis segments minus the two radii.
 import numpy as np
 
 from rodsim.errors import InputError
-from rodsim.jit import kernel
+from rodsim.jit import inner_kernel, kernel
 
 SHAPES = {"rectangle": 0, "spherocylinder": 1}
 RECTANGLE = SHAPES["rectangle"]
@@ -92,14 +92,15 @@ def half_extents_cs(c, s, length, diameter, shape):
     return c * ha + r, s * ha + r
 
 
-@kernel
 def half_extents_of_all(theta, length, diameter, shape):
-    """:func:`half_extents` of many rods (arrays of angles in radians, lengths, diameters)."""
-    half_x = np.empty(theta.size)
-    half_y = np.empty(theta.size)
-    for k in range(theta.size):
-        half_x[k], half_y[k] = half_extents(theta[k], length[k], diameter[k], shape)
-    return half_x, half_y
+    """:func:`half_extents` of many rods (arrays of angles in radians, lengths, diameters), by
+    array arithmetic (the same operations; a kernel would cost its compiling)."""
+    c, s = np.abs(np.cos(theta)), np.abs(np.sin(theta))
+    if shape == RECTANGLE:
+        hl, hd = 0.5 * length, 0.5 * diameter
+        return c * hl + s * hd, s * hl + c * hd
+    ha, r = 0.5 * np.maximum(length - diameter, 0.0), 0.5 * diameter
+    return c * ha + r, s * ha + r
 
 
 @kernel
@@ -173,7 +174,7 @@ def _edge_normals(c1, s1, hl1, hd1, c2, s2, hl2, hd2):
     )
 
 
-@kernel
+@inner_kernel
 def _separating_axis(x1, y1, c1, s1, hl1, hd1, x2, y2, c2, s2, hl2, hd2):
     """Best separating axis of two rectangles.
 
@@ -306,7 +307,7 @@ def rods_overlap_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2,
     return rod_separation_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2, diameter2, shape) < 0.0
 
 
-@kernel
+@inner_kernel
 def _axis_distance_cs(x1, y1, c1, s1, length1, diameter1, x2, y2, c2, s2, length2, diameter2, shape):
     """Distance between the axis segments that two spherocylinders are built on."""
     h1 = axis_half_length(length1, diameter1, shape)

@@ -91,24 +91,6 @@ def chain_segments(segments, diameter_px, keep_side_by_side_apart=True):
 
 
 @kernel
-def _pair_geometry(x, y, ux, uy, half, a, b, cos_tol):
-    """For segments ``a``, ``b``: whether they lie on one line (the cosine of the angle between
-    them at least ``cos_tol``; each centre's offset from the other's line returned as the larger
-    one, in pixels), and the gap between their ends along ``a``."""
-    cos_between = abs(ux[a] * ux[b] + uy[a] * uy[b])
-    dx, dy = x[b] - x[a], y[b] - y[a]
-    lateral = max(abs(-dx * uy[a] + dy * ux[a]), abs(-dx * uy[b] + dy * ux[b]))
-    gap = abs(dx * ux[a] + dy * uy[a]) - half[a] - half[b]
-    return cos_between >= cos_tol, lateral, gap
-
-
-@kernel
-def _is_link(aligned, lateral, gap, offset_tol_px, gap_max_px, overlap_max_px):
-    """Whether two segments of :func:`_pair_geometry` are fragments of one line."""
-    return aligned and lateral <= offset_tol_px and -overlap_max_px <= gap <= gap_max_px
-
-
-@kernel
 def _cells_of(px, py, cell_px):
     """Grid cell of each point (cells ``cell_px`` wide) as a key, ordered row by row with a free
     column each side; the points' order by key, each key's first place in that order, and the
@@ -132,8 +114,11 @@ def _cells_of(px, py, cell_px):
 @kernel
 def _linked_pair_keys(x, y, ux, uy, half, reach_px, cos_tol, offset_tol_px, gap_max_px, overlap_max_px):
     """Keys ``i * n + j`` (``i < j``, repeated where several of their ends are near) of the
-    segment pairs with an end of one within ``reach_px`` of an end of the other that
-    :func:`_is_link` links, found cell by cell of a grid ``reach_px`` wide."""
+    segment pairs with an end of one within ``reach_px`` of an end of the other that are
+    fragments of one line (:func:`_pairs_geometry`: aligned, their centres within
+    ``offset_tol_px`` of each other's line, the gap between their ends at most ``gap_max_px``
+    and their overlap at most ``overlap_max_px``), found cell by cell of a grid ``reach_px``
+    wide."""
     n = len(x)
     # The ends of the segments, first ends then second ends (loops: cheaper to compile than
     # array expressions, np.concatenate and fancy indexing).
@@ -158,8 +143,13 @@ def _linked_pair_keys(x, y, ux, uy, half, reach_px, cos_tol, offset_tol_px, gap_
                 if segment[q] == segment[p] or (px[q] - px[p]) ** 2 + (py[q] - py[p]) ** 2 > reach2:
                     continue
                 a, b = min(segment[p], segment[q]), max(segment[p], segment[q])
-                aligned, lateral, gap = _pair_geometry(x, y, ux, uy, half, a, b, cos_tol)
-                if _is_link(aligned, lateral, gap, offset_tol_px, gap_max_px, overlap_max_px):
+                # Linked if on one line (see _pairs_geometry), here rather than in kernels of
+                # their own, which cost their compiling.
+                dx, dy = x[b] - x[a], y[b] - y[a]
+                lateral = max(abs(-dx * uy[a] + dy * ux[a]), abs(-dx * uy[b] + dy * ux[b]))
+                gap = abs(dx * ux[a] + dy * uy[a]) - half[a] - half[b]
+                if (abs(ux[a] * ux[b] + uy[a] * uy[b]) >= cos_tol and lateral <= offset_tol_px
+                        and -overlap_max_px <= gap <= gap_max_px):
                     if n_keys == keys.size:
                         grown = np.empty(2 * keys.size, np.int64)
                         for k in range(n_keys):
@@ -170,14 +160,15 @@ def _linked_pair_keys(x, y, ux, uy, half, reach_px, cos_tol, offset_tol_px, gap_
     return keys[:n_keys]
 
 
-@kernel
 def _pairs_geometry(x, y, ux, uy, half, i, j, cos_tol):
-    """:func:`_pair_geometry` of each pair ``i[k]``, ``j[k]``, as three arrays."""
-    aligned = np.zeros(len(i), np.bool_)
-    lateral, gap = np.zeros(len(i)), np.zeros(len(i))
-    for k in range(len(i)):
-        aligned[k], lateral[k], gap[k] = _pair_geometry(x, y, ux, uy, half, i[k], j[k], cos_tol)
-    return aligned, lateral, gap
+    """For each pair of segments ``i[k]``, ``j[k]``: whether they lie on one line (the cosine of
+    the angle between them at least ``cos_tol``; each centre's offset from the other's line
+    returned as the larger one, in pixels), and the gap between their ends along ``i[k]``."""
+    cos_between = np.abs(ux[i] * ux[j] + uy[i] * uy[j])
+    dx, dy = x[j] - x[i], y[j] - y[i]
+    lateral = np.maximum(np.abs(-dx * uy[i] + dy * ux[i]), np.abs(-dx * uy[j] + dy * ux[j]))
+    gap = np.abs(dx * ux[i] + dy * uy[i]) - half[i] - half[j]
+    return cos_between >= cos_tol, lateral, gap
 
 
 def _chain_cos_tol():
@@ -199,7 +190,7 @@ def _collinear_links(x, y, ux, uy, half, diameter_px):
 def _side_by_side_pairs(x, y, ux, uy, half, reach, diameter_px):
     """Pairs of segments of one group of ``reach`` (linked through any path) and within
     ``2 * (longest half) + D`` of each other that cannot lie in one chain: overlapping along by
-    more than half a diameter, but not on one line (see :func:`_pair_geometry`). Returns, per
+    more than half a diameter, but not on one line (see :func:`_pairs_geometry`). Returns, per
     segment, the set of those it pairs with."""
     grouped = np.flatnonzero(np.bincount(reach)[reach] > 1)
     radius_px = 2.0 * half[grouped].max() + diameter_px
@@ -356,8 +347,8 @@ def _positions_along(x, y, chain, mx, my, ux, uy):
     """Each point's position along its chain's line (centre ``mx``, ``my``, direction ``ux``,
     ``uy``), and per chain the least and greatest of them (infinite for a chain without points)."""
     along = np.empty(x.size)
-    s_min = np.full(mx.size, np.inf)
-    s_max = np.full(mx.size, -np.inf)
+    s_min, s_max = np.empty(mx.size), np.empty(mx.size)  # and fills: np.full compiles two functions more
+    s_min[:], s_max[:] = np.inf, -np.inf
     for k in range(x.size):
         c = chain[k]
         along[k] = (x[k] - mx[c]) * ux[c] + (y[k] - my[c]) * uy[c]
@@ -373,13 +364,18 @@ def _point_runs(chain, along, run_chain, s_first, s_last, n_chains):
     none), and the number of points of each run. The runs are in order of ``run_chain``, and of
     position along each chain (as :func:`_cut_runs` gives them), and those of one chain do not
     overlap."""
-    first_run = np.zeros(n_chains + 1, np.int64)  # chain c's runs: first_run[c]:first_run[c + 1]
+    # np.empty and fills: np.zeros and np.full compile functions of their own. Chain c's runs:
+    # first_run[c]:first_run[c + 1].
+    first_run = np.empty(n_chains + 1, np.int64)
+    first_run[:] = 0
     for c in run_chain:
         first_run[c + 1] += 1
     for c in range(n_chains):
         first_run[c + 1] += first_run[c]
-    point_run = np.full(chain.size, -1, np.int64)
-    n_points = np.zeros(run_chain.size, np.int64)
+    point_run = np.empty(chain.size, np.int64)
+    point_run[:] = -1
+    n_points = np.empty(run_chain.size, np.int64)
+    n_points[:] = 0
     for k in range(chain.size):
         lo, hi = first_run[chain[k]], first_run[chain[k] + 1]
         while lo < hi:  # bisect for the chain's last run starting at or before the point
@@ -395,17 +391,13 @@ def _point_runs(chain, along, run_chain, s_first, s_last, n_chains):
     return point_run, n_points
 
 
-@kernel
 def _squared_distances(x, y, point_run, mx, my, ux, uy):
     """Per run, the sum of the squared distances of its points (``point_run``; -1: none) from
-    its line (centre ``mx``, ``my``, direction ``ux``, ``uy``)."""
-    total = np.zeros(mx.size)
-    for k in range(x.size):
-        r = point_run[k]
-        if r >= 0:
-            distance = (x[k] - mx[r]) * uy[r] - (y[k] - my[r]) * ux[r]
-            total[r] += distance * distance
-    return total
+    its line (centre ``mx``, ``my``, direction ``ux``, ``uy``), in the order of the points."""
+    on_run = point_run >= 0
+    r = point_run[on_run]
+    distance = (x[on_run] - mx[r]) * uy[r] - (y[on_run] - my[r]) * ux[r]
+    return np.bincount(r, distance * distance, mx.size)
 
 
 @kernel
@@ -418,7 +410,7 @@ def _sample_positions(mx, my, ux, uy, s_start, n_samples, flank_px):
     for line in range(n_samples.size):  # a loop, not n_samples.sum(): cheaper to compile
         n_total += n_samples[line]
     x = np.empty((3, n_total), np.float32)
-    y = np.empty_like(x)
+    y = np.empty((3, n_total), np.float32)
     k = 0
     for line in range(n_samples.size):
         for offset in range(n_samples[line]):
@@ -436,8 +428,10 @@ def _spread_profiles(centre, flanks, strength, n_samples, first, total):
     """The strength (where ``centre`` is flanked, see :func:`_line_profiles`; else 0) and
     brightness of each line's samples, spread out to the line's place from ``first`` in arrays
     ``total`` long, zero between the lines."""
-    profile = np.zeros(total)
-    brightness = np.zeros(total)
+    profile = np.empty(total)
+    profile[:] = 0
+    brightness = np.empty(total)
+    brightness[:] = 0
     tolerance = np.float32(FLANK_TOLERANCE)
     k = 0
     for line in range(n_samples.size):

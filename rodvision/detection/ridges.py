@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from rodsim.jit import kernel
+from rodsim.jit import inner_kernel, kernel
 
 
 #: Standard deviation of the Gaussian of the ridge filter, in rod diameters.
@@ -145,7 +145,7 @@ def _average_along(image, tx, ty, reach):
     float32 means are those of the sum in order, but for a rare last bit.
     """
     rows, cols = image.shape
-    out = np.empty_like(image)
+    out = np.empty(image.shape, np.float32)  # not np.empty_like: one function less to compile
     for r in range(rows):
         for c in range(cols):
             total = 0.0
@@ -296,7 +296,7 @@ def _hessian_ridges(smoothed):
     return strength, normal_x, normal_y, offset
 
 
-@kernel
+@inner_kernel
 def _ridge_at(above, row, below, left, c, right):
     """:func:`_hessian_ridges` at column ``c`` of ``row`` (neighbour columns ``left`` and
     ``right``, neighbour rows ``above`` and ``below``): strength, normal x and y, and offset;
@@ -418,7 +418,8 @@ def _centres(strength, normal_x, normal_y, offset, low, mask):
     centres ``x_px``, ``y_px`` (float64 of the float32 offset along the normal), normals and
     strengths."""
     rows, cols = strength.shape
-    is_centre = np.zeros((rows, cols), np.bool_)
+    is_centre = np.empty((rows, cols), np.bool_)  # and a fill: np.zeros compiles two functions more
+    is_centre[:] = False
     n = 0
     for r in range(rows):
         for c in range(cols):
@@ -468,17 +469,18 @@ def _in_groups_reaching(rows, cols, member, reaches):
             if member[q]:
                 _join(parent, k, q)
             q += 1
-    group_reaches = np.zeros(n, np.bool_)
+    group_reaches = np.empty(n, np.bool_)
+    group_reaches[:] = False
     for k in range(n):
         if member[k] and reaches[k]:
             group_reaches[_root(parent, k)] = True
-    keep = np.zeros(n, np.bool_)
+    keep = np.empty(n, np.bool_)
     for k in range(n):
         keep[k] = member[k] and group_reaches[_root(parent, k)]
     return keep
 
 
-@kernel
+@inner_kernel
 def _root(parent, k):
     """The root of ``k``'s tree in the union-find forest ``parent`` (halving the path)."""
     while parent[k] != k:
@@ -487,13 +489,15 @@ def _root(parent, k):
     return k
 
 
-@kernel
+@inner_kernel
 def _join(parent, i, j):
     """Join the trees of ``i`` and ``j`` in the union-find forest ``parent`` (the lower root
     becomes the root)."""
     i, j = _root(parent, i), _root(parent, j)
-    if i != j:
-        parent[max(i, j)] = min(i, j)
+    if i < j:  # not min and max: in an inner kernel each would compile once more
+        parent[j] = i
+    elif j < i:
+        parent[i] = j
 
 
 def ridge_points(field, low, high, flank_px, min_drop, mask=None, inside=None, one_rim_px=0.0):

@@ -20,8 +20,7 @@ caller takes the general union instead.
 import numpy as np
 import shapely
 
-from rodsim.jit import kernel
-from rodvision.measures.convex import signed_area
+from rodsim.jit import inner_kernel, kernel
 
 TOLERANCE_D = 1e-9
 """Distance (D) within which a vertex, a crossing or a midpoint counts as on another edge."""
@@ -60,57 +59,48 @@ def union_rings(x, y, start):
     split_edge = crossings[0].ravel()
     order = np.lexsort((crossings[1].ravel(), split_edge))  # by edge, then along it
     first_split = np.searchsorted(split_edge[order], np.arange(x.size + 1))
-    rings, generic = _boundary_rings(x, y, start, geometry, pairs, crossings, order, first_split, TOLERANCE_D)
+    offsets, neighbours = _neighbour_lists(start.size - 1, pairs)
+    rings, generic = _boundary_rings(x, y, start, geometry, offsets, neighbours, crossings, order, first_split,
+                                     TOLERANCE_D)
     return rings if generic else None
 
 
-@kernel
 def _edge_geometry(x, y, start):
     """The polygons' vertices (concatenated, polygon p at ``start[p]:start[p + 1]``) turned in
     place to run anticlockwise; then per edge (vertex v to the next vertex of its polygon): its
     end vertex, length and bounding box; per polygon its bounding box (rows x_min, x_max,
-    y_min, y_max). One kernel, not two: each costs its compiling."""
-    for p in range(start.size - 1):
-        lo, hi = start[p], start[p + 1]
-        if signed_area(x, y, lo, hi) < 0.0:
-            for i in range((hi - lo) // 2):  # loops, not slice assignments: cheaper to compile
-                x[lo + i], x[hi - 1 - i] = x[hi - 1 - i], x[lo + i]
-                y[lo + i], y[hi - 1 - i] = y[hi - 1 - i], y[lo + i]
-    n_edges = x.size
-    end = np.empty(n_edges, dtype=np.int64)
-    length = np.empty(n_edges)
-    edge_box = np.empty((4, n_edges))
-    polygon_box = np.empty((4, start.size - 1))
-    for p in range(start.size - 1):
-        polygon_box[0, p] = polygon_box[2, p] = np.inf
-        polygon_box[1, p] = polygon_box[3, p] = -np.inf
-        for v in range(start[p], start[p + 1]):
-            w = v + 1 if v + 1 < start[p + 1] else start[p]
-            end[v] = w
-            length[v] = np.hypot(x[w] - x[v], y[w] - y[v])
-            edge_box[0, v], edge_box[1, v] = min(x[v], x[w]), max(x[v], x[w])
-            edge_box[2, v], edge_box[3, v] = min(y[v], y[w]), max(y[v], y[w])
-            for row in range(4):
-                polygon_box[row, p] = (min(polygon_box[row, p], edge_box[row, v]) if row % 2 == 0
-                                       else max(polygon_box[row, p], edge_box[row, v]))
+    y_min, y_max). Array arithmetic, not a kernel (which costs its compiling)."""
+    first, size = start[:-1], np.diff(start)
+    polygon = np.repeat(np.arange(size.size), size)
+    rank = np.arange(x.size) - first[polygon]  # of each vertex in its polygon
+    end = np.where(rank + 1 < size[polygon], np.arange(x.size) + 1, first[polygon])
+    twice_area = np.add.reduceat(x * y[end] - x[end] * y, first) if x.size else np.zeros(0)
+    turned = np.where((twice_area < 0.0)[polygon], first[polygon] + size[polygon] - 1 - rank, np.arange(x.size))
+    x[:], y[:] = x[turned], y[turned]
+    length = np.hypot(x[end] - x, y[end] - y)
+    edge_box = np.stack([np.minimum(x, x[end]), np.maximum(x, x[end]), np.minimum(y, y[end]), np.maximum(y, y[end])])
+    if x.size == 0:
+        return end, length, edge_box, np.empty((4, size.size))
+    polygon_box = np.stack([np.minimum.reduceat(x, first), np.maximum.reduceat(x, first),
+                            np.minimum.reduceat(y, first), np.maximum.reduceat(y, first)])
     return end, length, edge_box, polygon_box
 
 
-@kernel
+@inner_kernel
 def _boxes_meet(box, i, other, j, tol):
     """Whether box column i of ``box`` and column j of ``other`` overlap, or come within ``tol``."""
     return not (box[1, i] < other[0, j] - tol or other[1, j] < box[0, i] - tol
                 or box[3, i] < other[2, j] - tol or other[3, j] < box[2, i] - tol)
 
 
-@kernel
+@inner_kernel
 def _side(x, y, end, length, v, px, py):
     """Signed distance of (px, py) from the line of edge v (positive on the left)."""
     w = end[v]
     return ((x[w] - x[v]) * (py - y[v]) - (y[w] - y[v]) * (px - x[v])) / length[v]
 
 
-@kernel
+@inner_kernel
 def _edges_near(start, edge_box, polygon_box, polygon, other, tol, near):
     """The edges of ``polygon`` whose boxes meet the box of ``other``: written into ``near``,
     their count returned."""
@@ -176,7 +166,7 @@ def _crossings(x, y, start, geometry, pairs, tol):
     return edges[:n], params[:n], entering[:n], points[:n], True
 
 
-@kernel
+@inner_kernel
 def _covered(px, py, polygon, x, y, start, geometry, tol):
     """1 if the point lies inside the anticlockwise convex polygon, 0 if outside, -1 if
     within ``tol`` of its boundary."""
@@ -194,30 +184,21 @@ def _covered(px, py, polygon, x, y, start, geometry, tol):
     return -1 if near else 1
 
 
-@kernel
 def _neighbour_lists(n_polygons, pairs):
-    """The other polygon of every pair, per polygon: (offsets, neighbours) in CSR form."""
-    offsets = np.zeros(n_polygons + 1, dtype=np.int64)
-    for k in range(pairs.shape[0]):
-        offsets[pairs[k, 0] + 1] += 1
-        offsets[pairs[k, 1] + 1] += 1
-    for p in range(n_polygons):  # a loop, not np.cumsum: cheaper to compile
-        offsets[p + 1] += offsets[p]
-    neighbours = np.empty(2 * pairs.shape[0], dtype=np.int64)
-    filled = offsets[:-1].copy()
-    for k in range(pairs.shape[0]):
-        for a, b in ((pairs[k, 0], pairs[k, 1]), (pairs[k, 1], pairs[k, 0])):
-            neighbours[filled[a]] = b
-            filled[a] += 1
-    return offsets, neighbours
+    """The other polygon of every pair, per polygon, each polygon's in the order of the pairs:
+    (offsets, neighbours) in CSR form."""
+    order = np.argsort(pairs.ravel(), kind="stable")
+    offsets = np.concatenate([[0], np.cumsum(np.bincount(pairs.ravel(), minlength=n_polygons))])
+    return offsets, pairs[:, ::-1].ravel()[order]
 
 
 @kernel
-def _boundary_rings(x, y, start, geometry, pairs, crossings, order, first_split, tol):
+def _boundary_rings(x, y, start, geometry, offsets, neighbours, crossings, order, first_split, tol):
     """The rings of the union's boundary, for :func:`union_rings`: the edges cut at their
     crossings into pieces, the pieces on the boundary, and the rings followed through them
     (one kernel, not two: each costs its compiling).
 
+    ``offsets``, ``neighbours``: the polygons each polygon pairs with (:func:`_neighbour_lists`);
     ``crossings`` is what :func:`_crossings` found; ``order`` the ends of the crossings
     (``crossings[0].ravel()``) by edge, then along it; ``first_split`` where each edge's run
     starts in ``order``. Edge e holds pieces ``first_split[e] + e`` to ``first_split[e + 1] + e``,
@@ -243,7 +224,6 @@ def _boundary_rings(x, y, start, geometry, pairs, crossings, order, first_split,
     start_x, start_y = np.empty(n_pieces), np.empty(n_pieces)
     next_piece = np.empty(n_pieces, dtype=np.int64)
     on_boundary = np.empty(n_pieces, dtype=np.bool_)
-    offsets, neighbours = _neighbour_lists(n_polygons, pairs)
     for p in range(n_polygons):
         if not ok:
             break
@@ -273,10 +253,12 @@ def _boundary_rings(x, y, start, geometry, pairs, crossings, order, first_split,
     if not ok:
         return no_rings, False
     # The rings, followed through the pieces on the boundary.
-    ring_of = np.full(n_pieces, -1, dtype=np.int64)
+    ring_of = np.empty(n_pieces, np.int64)
+    ring_of[:] = -1
     vertices = np.empty((n_pieces, 2))
     ring_index = np.empty(n_pieces, dtype=np.int64)
-    areas = np.zeros(n_pieces)
+    areas = np.empty(n_pieces)
+    areas[:] = 0
     n_vertices, n_rings = 0, 0
     for piece in range(n_pieces):
         if not on_boundary[piece] or ring_of[piece] >= 0:
