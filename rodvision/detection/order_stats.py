@@ -40,7 +40,7 @@ def _least(values, first):
     """The smallest of ``values[first:]`` (not empty)."""
     least = values[first]
     for k in range(first + 1, values.size):
-        if values[k] < least:  # not min: in an inner kernel it would compile once more
+        if values[k] < least:  # noqa: PLR1730 (min would compile once more in an inner kernel)
             least = values[k]
     return least
 
