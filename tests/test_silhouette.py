@@ -1,6 +1,8 @@
 """The silhouette detector (opaque rods, no axial line) on photos drawn without rodsim's optics
 (tests/silhouettes.py) and on rodsim.render photos with no bright line."""
 
+import functools
+
 import cv2
 import numpy as np
 import pytest
@@ -181,30 +183,34 @@ def test_the_rods_that_fill_the_dark_area_best_are_kept():
     assert detection_scores(found, truth)["f1"] >= 0.98  # 1.000 (0.654 on the lines and bodies alone)
 
 
-@pytest.fixture(scope="module")
-def rigid_bundles():
-    """A rigid-engine pile of 200 rods of alpha 5, aligned in bundles (pymunk)."""
+
+@functools.cache
+def _rigid_bundles(alpha):
+    """A rigid-engine pile of 200 rods of ``alpha`` in a box 4 L (at least 40 D) wide, aligned in
+    bundles (pymunk)."""
     from rodsim.rigid import build_rigid_pile
 
-    return build_rigid_pile(5.0, 3, n_rods=200, width_d=40.0)
+    return build_rigid_pile(alpha, 3, n_rods=200, width_d=max(4.0 * alpha, 40.0))
 
 
-@pytest.mark.parametrize("look_seed, min_f1", [(613, 0.78), (654, 0.89), (667, 0.73)])
-def test_dense_bundles_of_dark_bodies_are_judged_backlit(rigid_bundles, look_seed, min_f1):
-    # Drawn "body" looks (no benchmark's seeds) of bundles covering about half the photo at
-    # 8 px/D: the most common level is the rods', and the blocks' judge took the photos for
-    # front-lit (F1 0.09-0.23 with the size given, D 1.2-2.4 px calibrated). The straight bands
-    # tell: measured F1 0.810, 0.913, 0.752; D within 0.8 %.
+@pytest.mark.parametrize("alpha, look_class, px_per_d, look_seed, min_f1", [
+    (5.0, "body", 8, 613, 0.78), (5.0, "body", 8, 654, 0.89), (5.0, "body", 8, 667, 0.73),
+    (20.0, "front_lit", 5, 603, 0.93), (20.0, "front_lit", 5, 606, 0.92)])
+def test_dense_bundles_are_judged_for_polarity_by_their_bands(alpha, look_class, px_per_d, look_seed, min_f1):
+    # Drawn looks (no benchmark's seeds) of aligned bundles covering much of the photo: the most
+    # common level is the rods', and the blocks' judge took the body looks for front-lit and the
+    # front-lit ones for backlit (F1 0.00-0.23 with the size given, D calibrated 1.2-4.6 px). The
+    # straight bands tell: measured F1 0.810, 0.913, 0.752, 0.951, 0.940; D within 2.4 %.
     from rodsim.looks import draw_look, render_look_photo
     from rodvision.detection import detect_rods
     from rodvision.detection.look import is_front_lit
     from rodvision.detection.pile_region import find_cell
 
-    photo = render_look_photo(rigid_bundles.table, 8, draw_look(look_seed, "body"),
-                              box_width_d=rigid_bundles.meta["box_width"])
+    pile = _rigid_bundles(alpha)
+    photo = render_look_photo(pile.table, px_per_d, draw_look(look_seed, look_class), box_width_d=pile.meta["box_width"])
     image = photo.image.astype(float) / np.iinfo(photo.image.dtype).max
     mask = find_cell(image).interior_mask()
-    assert not is_front_lit(image, mask)
-    found = detect_rods(image, diameter_px=8.0, length_px=40.0, mask=mask).rods
+    assert is_front_lit(image, mask) == (look_class == "front_lit")
+    found = detect_rods(image, diameter_px=float(px_per_d), length_px=alpha * px_per_d, mask=mask).rods
     assert detection_scores(found, photo.truth)["f1"] >= min_f1
-    assert detect_rods(image, mask=mask).diameter_px == pytest.approx(8.0, rel=0.02)
+    assert detect_rods(image, mask=mask).diameter_px == pytest.approx(px_per_d, rel=0.03)
