@@ -68,6 +68,11 @@ CASES = {
     "lines short of the tips, and past them": ((5.0, 12.0, 250, "hard", 2), (None, 0.06, 0.02)),
     # clean 3 px/D, alpha 8: the lines stop short of the tips (L was once 21.6 px).
     "short thin rods": ((3.0, 8.0, 250, "clean", 1), (None, 0.1, 0.02)),
+    # typical 12 px/D: the bands are the rims (5.0 px); closed over them, the darkness shows the
+    # rods' 12.1 px, but the closing drew thin bands of its own along the mask's edge, which
+    # outnumbered them (D was once 5.0 px, F1 0.56): the closing is measured inside the mask
+    # shrunk by its kernel. Measured D +0.2 %, L +0.2 %.
+    "rims of wide rods beside the walls": ((12.0, 12.0, 300, "typical", 1), (None, 0.01, 0.01)),
 }
 
 

@@ -706,8 +706,11 @@ def band_diameter_px(image, mask=None):
     found = _band_width_px(darkness, mask)
     size = max(3, int(round(RIM_CLOSING * found[0])) | 1)
     kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
+    # the closing is measured where its kernel stays in the mask: at the mask's edge it draws
+    # thin straight bands of its own along it
+    inside = None if mask is None else cv2.erode(mask.astype(np.uint8), kernel).astype(bool)
     try:
-        joined = _band_width_px(cv2.morphologyEx(darkness, cv2.MORPH_CLOSE, kernel), mask)
+        joined = _band_width_px(cv2.morphologyEx(darkness, cv2.MORPH_CLOSE, kernel), inside)
     except InputError:
         return found
     return joined if joined[0] >= RIM_JUMP * found[0] else found
