@@ -253,12 +253,10 @@ def _band_polarity(image, mask):
     # the window least "dark" in minus the edge strength: the one with the most edges
     window, window_mask = _busiest_window(image, mask, POLARITY_WINDOW_PX, cv2.integral(-edges, sdepth=cv2.CV_64F))
     smoothed = cv2.GaussianBlur(window, (0, 0), 1.0)
-    seen = smoothed if window_mask is None else smoothed[window_mask]
-    low, high = float(seen.min()), float(seen.max())
-    if high <= low:
+    split = _otsu_grey(smoothed if window_mask is None else smoothed[window_mask])
+    if split is None:
         return None
-    grey = np.round(255.0 * (seen - low) / (high - low)).astype(np.uint8).reshape(1, -1)
-    level, _ = cv2.threshold(grey, 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
+    grey, level = split
     dark_fraction = float(np.mean(grey <= level))
     if min(dark_fraction, 1.0 - dark_fraction) < BAND_PHASE_FRACTION:
         return None  # one phase fills the window: its level is the background's, as the blocks judge
@@ -286,12 +284,10 @@ def _pocket_polarity(image, mask):
         return None
     smoothed = np.stack([_smoothed_block(image, top, left, block) for top, left in corners])
     n = len(smoothed)
-    values = smoothed.reshape(-1)
-    low, high = float(values.min()), float(values.max())
-    if high <= low:
+    split = _otsu_grey(smoothed)
+    if split is None:
         return None
-    grey = np.round(255.0 * (smoothed - low) / (high - low)).astype(np.uint8)
-    level, _ = cv2.threshold(grey.reshape(1, -1), 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
+    grey, level = split
     # The tiles stacked with a row between each that belongs to neither phase.
     bright = np.zeros((n, block + 1, block), np.uint8)
     bright[:, :block] = grey > level
@@ -310,6 +306,17 @@ def _pocket_polarity(image, mask):
     distance = cv2.distanceTransform(other, cv2.DIST_L2, 3)
     spread = np.percentile(distance[other > 0], 90) / half_width * elongation if other.any() else np.inf
     return name == "dark" if spread < POCKET_SPREAD and elongation < POCKET_MAX_ELONGATION else None
+
+
+def _otsu_grey(values):
+    """``values`` scaled to 0-255 (uint8, same shape) over their range, and Otsu's level of
+    them; None where they are all equal."""
+    low, high = float(values.min()), float(values.max())
+    if high <= low:
+        return None
+    grey = np.round(255.0 * (values - low) / (high - low)).astype(np.uint8)
+    level, _ = cv2.threshold(grey.reshape(1, -1), 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
+    return grey, level
 
 
 def _pockets(phase, block):
