@@ -92,15 +92,14 @@ def half_extents_cs(c, s, length, diameter, shape):
     return c * ha + r, s * ha + r
 
 
+@kernel
 def half_extents_of_all(theta, length, diameter, shape):
-    """:func:`half_extents` of many rods (arrays of angles in radians, lengths, diameters), by
-    array arithmetic (the same operations; a kernel would cost its compiling)."""
-    c, s = np.abs(np.cos(theta)), np.abs(np.sin(theta))
-    if shape == RECTANGLE:
-        hl, hd = 0.5 * length, 0.5 * diameter
-        return c * hl + s * hd, s * hl + c * hd
-    ha, r = 0.5 * np.maximum(length - diameter, 0.0), 0.5 * diameter
-    return c * ha + r, s * ha + r
+    """:func:`half_extents` of many rods (arrays of angles in radians, lengths, diameters)."""
+    half_x = np.empty(theta.size)
+    half_y = np.empty(theta.size)
+    for k in range(theta.size):
+        half_x[k], half_y[k] = half_extents(theta[k], length[k], diameter[k], shape)
+    return half_x, half_y
 
 
 @kernel
