@@ -112,13 +112,10 @@ def _cells_of(px, py, cell_px):
 
 
 @kernel
-def _linked_pair_keys(x, y, ux, uy, half, reach_px, cos_tol, offset_tol_px, gap_max_px, overlap_max_px):
+def _near_end_pair_keys(x, y, ux, uy, half, reach_px):
     """Keys ``i * n + j`` (``i < j``, repeated where several of their ends are near) of the
-    segment pairs with an end of one within ``reach_px`` of an end of the other that are
-    fragments of one line (:func:`_pairs_geometry`: aligned, their centres within
-    ``offset_tol_px`` of each other's line, the gap between their ends at most ``gap_max_px``
-    and their overlap at most ``overlap_max_px``), found cell by cell of a grid ``reach_px``
-    wide."""
+    segment pairs with an end of one within ``reach_px`` of an end of the other, found cell by
+    cell of a grid ``reach_px`` wide."""
     n = len(x)
     # The ends of the segments, first ends then second ends (loops: cheaper to compile than
     # array expressions, np.concatenate and fancy indexing).
@@ -142,21 +139,13 @@ def _linked_pair_keys(x, y, ux, uy, half, reach_px, cos_tol, offset_tol_px, gap_
             for q in range(start, stop):
                 if segment[q] == segment[p] or (px[q] - px[p]) ** 2 + (py[q] - py[p]) ** 2 > reach2:
                     continue
-                a, b = min(segment[p], segment[q]), max(segment[p], segment[q])
-                # Linked if on one line (see _pairs_geometry), here rather than in kernels of
-                # their own, which cost their compiling.
-                dx, dy = x[b] - x[a], y[b] - y[a]
-                lateral = max(abs(-dx * uy[a] + dy * ux[a]), abs(-dx * uy[b] + dy * ux[b]))
-                gap = abs(dx * ux[a] + dy * uy[a]) - half[a] - half[b]
-                if (abs(ux[a] * ux[b] + uy[a] * uy[b]) >= cos_tol and lateral <= offset_tol_px
-                        and -overlap_max_px <= gap <= gap_max_px):
-                    if n_keys == keys.size:
-                        grown = np.empty(2 * keys.size, np.int64)
-                        for k in range(n_keys):
-                            grown[k] = keys[k]
-                        keys = grown
-                    keys[n_keys] = a * n + b
-                    n_keys += 1
+                if n_keys == keys.size:
+                    grown = np.empty(2 * keys.size, np.int64)
+                    for k in range(n_keys):
+                        grown[k] = keys[k]
+                    keys = grown
+                keys[n_keys] = min(segment[p], segment[q]) * n + max(segment[p], segment[q])
+                n_keys += 1
     return keys[:n_keys]
 
 
@@ -180,11 +169,13 @@ def _collinear_links(x, y, ux, uy, half, diameter_px):
     """Pairs ``i < j`` of segments that are fragments of one line (an end of one within
     ``CHAIN_GAP_D + 0.5`` diameters of an end of the other, on one line, overlapping by at most
     half a diameter), in the order of ``i * n + j``, and the gap between their ends (pixels)."""
-    n, cos_tol = len(x), _chain_cos_tol()
-    keys = np.unique(_linked_pair_keys(x, y, ux, uy, half, (CHAIN_GAP_D + 0.5) * diameter_px, cos_tol,
-                                       CHAIN_OFFSET_TOL_D * diameter_px, CHAIN_GAP_D * diameter_px, 0.5 * diameter_px))
+    n = len(x)
+    keys = np.unique(_near_end_pair_keys(x, y, ux, uy, half, (CHAIN_GAP_D + 0.5) * diameter_px))
     i, j = keys // n, keys % n
-    return i, j, _pairs_geometry(x, y, ux, uy, half, i, j, cos_tol)[2]
+    aligned, lateral, gap = _pairs_geometry(x, y, ux, uy, half, i, j, _chain_cos_tol())
+    linked = (aligned & (lateral <= CHAIN_OFFSET_TOL_D * diameter_px)
+              & (gap >= -0.5 * diameter_px) & (gap <= CHAIN_GAP_D * diameter_px))
+    return i[linked], j[linked], gap[linked]
 
 
 def _side_by_side_pairs(x, y, ux, uy, half, reach, diameter_px):
