@@ -1,8 +1,7 @@
 """The numba passes of rodvision.detection.refine and the bookkeeping of rodvision.detection.detect against plain
 numpy (each written the obvious way), on random inputs: positions along the chains, each
-point's run, the grid of segment ends, the line levels beside the lines, the medians of their
-samples, the near pairs of the lines kept after the crossing clashes, and the walk out to the
-end of a rod's dark body."""
+point's run, the grid of segment ends, the line levels beside the lines, the near pairs of
+the lines kept after the crossing clashes, and the walk out to the end of a rod's dark body."""
 
 import numpy as np
 import pandas as pd
@@ -96,17 +95,6 @@ def test_near_pairs_of_the_lines_kept_are_those_found_among_them(seed):
     for got, expected in zip(lines, expected_lines):
         assert np.array_equal(got, expected)
     assert set(zip(i.tolist(), j.tolist())) == set(zip(expected_i.tolist(), expected_j.tolist()))
-
-
-@pytest.mark.parametrize("n", [1, 3, 11])
-def test_row_medians_are_numpys_medians_ties_included(n):
-    rng = np.random.default_rng(n)
-    samples = rng.random((500, n)).astype(np.float32)
-    samples[::3, 0] = samples[::3, -1]
-    samples[::5] = np.round(samples[::5] * 3.0) / 3.0  # few values, many ties
-    got = candidates.row_medians(samples)
-    assert got.dtype == np.float32
-    assert np.array_equal(got, np.median(samples, axis=1))
 
 
 @pytest.mark.parametrize("with_inside", [False, True])

@@ -12,7 +12,6 @@ import cv2
 import numpy as np
 import pandas as pd
 
-from rodsim.jit import kernel
 from rodvision.detection import refine, ridges, segments
 
 
@@ -328,47 +327,14 @@ def median_along_middle(image, rods, across_px=0.0):
     offsets_px = np.asarray(across_px, dtype=float)
     if len(rods) == 0:
         return np.zeros(offsets_px.shape + (0,))
-    xs, ys = _middle_positions(rods["x_px"].to_numpy(), rods["y_px"].to_numpy(), np.cos(theta), np.sin(theta),
-                               rods["length_px"].to_numpy(), offsets_px.reshape(-1), np.linspace(-0.25, 0.25, 11))
-    return row_medians(ridges.sample_bilinear(image, xs, ys)).reshape(offsets_px.shape + (len(rods),))
-
-
-@kernel
-def _middle_positions(x, y, cos, sin, length, offsets_px, steps):
-    """Where :func:`median_along_middle` samples: along each line (centre ``x``, ``y``,
-    direction ``cos``, ``-sin``) at ``steps`` times its ``length``, the line moved by each of
-    ``offsets_px`` along its normal; x and y (float32), one row per offset and line."""
-    xs = np.empty((offsets_px.size * x.size, steps.size), np.float32)
-    ys = np.empty((offsets_px.size * x.size, steps.size), np.float32)
-    for o in range(offsets_px.size):
-        for r in range(x.size):
-            row = o * x.size + r
-            moved_x, moved_y = x[r] + offsets_px[o] * sin[r], y[r] + offsets_px[o] * cos[r]
-            for k in range(steps.size):
-                along = steps[k] * length[r]
-                xs[row, k] = moved_x + along * cos[r]
-                ys[row, k] = moved_y - along * sin[r]
-    return xs, ys
-
-
-@kernel
-def row_medians(samples):
-    """The median of each row of ``samples`` (an odd number of values a row, none NaN), in
-    their dtype: the value with fewer than half the row below it and more than half at or below."""
-    half = samples.shape[1] // 2
-    assert samples.shape[1] % 2 == 1
-    out = np.empty(samples.shape[0], samples.dtype)
-    for r in range(samples.shape[0]):
-        for k in range(samples.shape[1]):
-            below = 0
-            equal = 0
-            for m in range(samples.shape[1]):
-                below += samples[r, m] < samples[r, k]
-                equal += samples[r, m] == samples[r, k]
-            if below <= half < below + equal:
-                out[r] = samples[r, k]
-                break
-    return out
+    cos, sin = np.cos(theta), np.sin(theta)
+    moved_x = rods["x_px"].to_numpy() + offsets_px.reshape(-1, 1) * sin  # one row per offset
+    moved_y = rods["y_px"].to_numpy() + offsets_px.reshape(-1, 1) * cos
+    along = rods["length_px"].to_numpy()[:, None] * np.linspace(-0.25, 0.25, 11)  # one row per rod
+    xs = (moved_x[..., None] + along * cos[:, None]).astype(np.float32)
+    ys = (moved_y[..., None] - along * sin[:, None]).astype(np.float32)
+    # an odd number of samples: each median is one of them
+    return np.median(ridges.sample_bilinear(image, xs, ys), axis=2).reshape(offsets_px.shape + (len(rods),))
 
 
 def _edge_distance_px(mask, rods):
