@@ -8,8 +8,9 @@ folder, not the caches beside the package, which are left as they are. The diffe
 the two is the compiling; both include starting Python and importing the packages.
 
 It prints the wall time and the CPU time (user + system of the child process) of each run, and
-their ratios. Wall times depend on the machine's load; the CPU times less so. Then, from numba's
-``numba:compile`` events in the cold run, the CPU time spent compiling: in all, per module of
+their ratios: medians of ``--repeats`` pairs of runs, each pair with a new cache (the machine's
+load moves one run by several seconds; the CPU times less so). Then, from numba's
+``numba:compile`` events in the cold run of median wall time, the CPU time spent compiling: in all, per module of
 ``rodvision`` and ``rodsim``, and per kernel (each with what it compiled for itself: numba's
 own implementations of numpy functions it calls, and the kernels it calls, if no kernel compiled
 them before), the kernels compiled for more than one signature, and how many functions were
@@ -17,7 +18,7 @@ compiled.
 
 Run::
 
-    python benchmarks/cold_start.py [--photo sample_images/alpha12_typical.png] [--kernels 15]
+    python benchmarks/cold_start.py [--photo sample_images/alpha12_typical.png] [--kernels 15] [--repeats 3]
 """
 
 import argparse
@@ -30,6 +31,8 @@ import tempfile
 import time
 from collections import defaultdict
 from pathlib import Path
+
+import numpy as np
 
 REPO = Path(__file__).resolve().parent.parent
 DEFAULT_PHOTO = REPO / "sample_images" / "alpha12_typical.png"
@@ -139,28 +142,44 @@ def compile_figures(records):
     }
 
 
+def _cold_and_warm(photo, scratch):
+    """One cold and one warm run (:func:`timed_analyze`) with a new, empty numba cache in
+    ``scratch``: ((wall s, CPU s) of each, .nbc files the cold run cached, its compile records,
+    how many functions the warm run compiled)."""
+    cache_dir = scratch / "numba_cache"
+    cache_dir.mkdir()
+    cold = timed_analyze(photo, scratch / "cold", cache_dir, scratch / "cold.json")
+    n_cached = sum(1 for path in cache_dir.rglob("*.nbc"))
+    warm = timed_analyze(photo, scratch / "warm", cache_dir, scratch / "warm.json")
+    records = json.loads((scratch / "cold.json").read_text())
+    return cold, warm, n_cached, records, len(json.loads((scratch / "warm.json").read_text()))
+
+
 def main(argv=None):
     """Time the cold and the warm run and print both with their ratios, then the compiling."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--photo", type=Path, default=DEFAULT_PHOTO, help="the photo to analyse")
     parser.add_argument("--kernels", type=int, default=15, metavar="N", help="how many kernels to list (default: %(default)s)")
+    parser.add_argument("--repeats", type=int, default=3, metavar="N",
+                        help="pairs of cold and warm runs, each with a new cache; medians printed (default: %(default)s)")
     args = parser.parse_args(argv)
-    with tempfile.TemporaryDirectory(prefix="rodpiles-cold-") as scratch:
-        scratch = Path(scratch)
-        cache_dir = scratch / "numba_cache"
-        cache_dir.mkdir()
-        cold = timed_analyze(args.photo, scratch / "cold", cache_dir, scratch / "cold.json")
-        n_cached = sum(1 for path in cache_dir.rglob("*.nbc"))
-        warm = timed_analyze(args.photo, scratch / "warm", cache_dir, scratch / "warm.json")
-        figures = compile_figures(json.loads((scratch / "cold.json").read_text()))
-        n_warm_compiled = len(json.loads((scratch / "warm.json").read_text()))
-    print(f"rodvision analyze {args.photo.name}, each in a fresh process ({n_cached} .nbc files cached by the cold run)")
+    runs = []
+    for _ in range(args.repeats):
+        with tempfile.TemporaryDirectory(prefix="rodpiles-cold-") as scratch:
+            runs.append(_cold_and_warm(args.photo, Path(scratch)))
+    cold, warm = np.median([run[0] for run in runs], axis=0), np.median([run[1] for run in runs], axis=0)
+    cold_walls_s = ", ".join(f"{run[0][0]:.1f}" for run in runs)
+    # the compiling of the run whose cold wall time is the median (the lower middle one of an even number)
+    _, _, n_cached, records, n_warm_compiled = sorted(runs, key=lambda run: run[0][0])[(len(runs) - 1) // 2]
+    figures = compile_figures(records)
+    print(f"rodvision analyze {args.photo.name}, each in a fresh process ({n_cached} .nbc files cached by a cold run); "
+          f"medians of {len(runs)} pairs of runs (cold wall s: {cold_walls_s})")
     print(f"{'':24}{'wall s':>10}{'CPU s':>10}")
     print(f"{'cold (empty cache)':24}{cold[0]:10.1f}{cold[1]:10.1f}")
     print(f"{'warm (cache filled)':24}{warm[0]:10.1f}{warm[1]:10.1f}")
     print(f"{'cold / warm':24}{cold[0] / warm[0]:10.2f}{cold[1] / warm[1]:10.2f}")
     print(f"{'cold - warm (compiling)':24}{cold[0] - warm[0]:10.1f}{cold[1] - warm[1]:10.1f}")
-    print(f"\ncold run: {figures['total_s']:.1f} s CPU in numba compiles: {figures['n_compiled']} functions compiled, "
+    print(f"\nthe median cold run: {figures['total_s']:.1f} s CPU in numba compiles: {figures['n_compiled']} functions compiled, "
           f"{figures['n_kernels']} of them kernels of {' and '.join(PROJECT_PACKAGES)}; warm run: {n_warm_compiled} compiled")
     print("CPU s compiling per module (numba's implementations counted with the kernel that calls them):")
     for module, seconds in figures["per_module"].items():
