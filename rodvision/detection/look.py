@@ -263,7 +263,8 @@ def _band_polarity(image, mask):
     found = []  # (bands counted, their width) with the photo as it is, then turned over
     for front_lit in (False, True):
         try:
-            width_px, _, count = band_diameter_px(working_image(window, front_lit), window_mask)
+            # the bands as they show: joining the rims of each rod serves measuring D, not counting bands
+            width_px, _, count = band_diameter_px(working_image(window, front_lit), window_mask, join_rims=False)
             found.append((count, width_px))
         except InputError:
             found.append((0, 0.0))

@@ -680,14 +680,15 @@ def band_widths_px(darkness, mask=None):
     return np.array(values), np.array(weights), bands
 
 
-def band_diameter_px(image, mask=None):
+def band_diameter_px(image, mask=None, join_rims=True):
     """The rod diameter (pixels) from the widths of the photo's straight dark bands, single
     rods and bundles of touching rods alike (:func:`comb_step_px`), without a first guess.
 
     Where the rods' dark rims show as two bands beside a lighter middle (a line, or a body
     paler than its rims), the bands are the rims': the darkness closed over ``RIM_CLOSING``
     bands' widths joins the two rims of each rod, and where its bands are at least
-    ``RIM_JUMP`` times as wide, they are the rods'.
+    ``RIM_JUMP`` times as wide, they are the rods'. With ``join_rims`` false, the bands as they
+    show (half the work).
 
     Returns
     -------
@@ -704,6 +705,8 @@ def band_diameter_px(image, mask=None):
     mask = checked_mask(mask, image.shape)
     darkness = dark_bodies(image, mask)
     found = _band_width_px(darkness, mask)
+    if not join_rims:
+        return found
     size = max(3, int(round(RIM_CLOSING * found[0])) | 1)
     kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
     # the closing is measured where its kernel stays in the mask: at the mask's edge it draws
