@@ -10,11 +10,11 @@ the two is the compiling; both include starting Python and importing the package
 It prints the wall time and the CPU time (user + system of the child process) of each run, and
 their ratios: medians of ``--repeats`` pairs of runs, each pair with a new cache (the machine's
 load moves one run by several seconds; the CPU times less so). Then, from numba's
-``numba:compile`` events in the cold run of median wall time, the CPU time spent compiling: in all, per module of
-``rodvision`` and ``rodsim``, and per kernel (each with what it compiled for itself: numba's
-own implementations of numpy functions it calls, and the kernels it calls, if no kernel compiled
-them before), the kernels compiled for more than one signature, and how many functions were
-compiled.
+``numba:compile`` events in the cold run of median wall time, the CPU time spent compiling: in
+all, per module of ``rodvision`` and ``rodsim``, and per kernel (each with what it compiled for
+itself: numba's own implementations of numpy functions it calls, and the kernels it calls, if no
+kernel compiled them before), the kernels compiled for more than one signature, and how many
+functions were compiled.
 
 Run::
 

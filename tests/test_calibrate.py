@@ -10,6 +10,7 @@ from rodsim.rodtable import normalize_angle_deg
 from rodvision.detection import calibrate
 from rodvision.detection.calibrate import estimate_rod_size_px
 from rodvision.detection.pile_region import find_cell, mirror_outside_cell
+from rodvision.detection.silhouette import band_diameter_px
 
 
 def _photo_in_cell(alpha, n_rods, px_per_d, condition, seed=1):
@@ -88,6 +89,17 @@ def test_rod_size_is_calibrated_where_it_once_went_wrong(pile, tolerances):
         assert info["coarse_diameter_px"] == pytest.approx(px_per_d, rel=coarse_rel)
     if length_rel is not None:
         assert length_px == pytest.approx(alpha * px_per_d, rel=length_rel)
+
+
+def test_the_bands_as_they_show_are_the_rims_until_joined():
+    # typical 12 px/D: the rods' dark rims beside their bright line are the straight bands; the
+    # rims' closing joins each rod's two into one band D wide
+    image, mask = _photo_in_cell(12.0, 300, 12.0, "typical")
+    rims_px, _, n_rims = band_diameter_px(image, mask, join_rims=False)
+    rods_px, _, n_rods = band_diameter_px(image, mask)
+    assert rods_px == pytest.approx(12.0, rel=0.02)
+    assert rims_px == pytest.approx(5.0, rel=0.1)  # each rim about 0.4 D wide
+    assert n_rims > 2 * n_rods
 
 
 def test_lines_beside_each_other_are_measured_across():
