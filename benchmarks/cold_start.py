@@ -163,6 +163,8 @@ def main(argv=None):
     parser.add_argument("--repeats", type=int, default=3, metavar="N",
                         help="pairs of cold and warm runs, each with a new cache; medians printed (default: %(default)s)")
     args = parser.parse_args(argv)
+    if args.repeats < 1:
+        parser.error(f"--repeats: must be at least 1, got {args.repeats}")
     runs = []
     for _ in range(args.repeats):
         with tempfile.TemporaryDirectory(prefix="rodpiles-cold-") as scratch:
