@@ -53,6 +53,7 @@ from rodvision.detection.find import bodies_help, find_rods, line_and_body_rods
 from rodvision.detection.inputs import checked_image, checked_mask
 from rodvision.detection.look import look_at_diameter
 from rodvision.detection.silhouette import band_diameter_px, silhouette_length_px
+from rodvision.detection.windows import busiest_window, darkness_sums
 
 #: Trial diameters (pixels) of the coarse search.
 COARSE_DIAMETERS_PX = 2.5 * 1.3 ** np.arange(12)
@@ -205,7 +206,7 @@ def estimate_rod_size_px(image, mask=None, *, diameter_px=None):
 
     image = checked_image(image)
     mask = checked_mask(mask, image.shape)
-    darkness = _darkness_sums(image, mask)
+    darkness = darkness_sums(image, mask)
     if diameter_px is not None:
         return _size_from_edges_px(image, mask, darkness, diameter_px=diameter_px)
     banded, kind = _banded_diameter(image, mask)
@@ -263,7 +264,7 @@ def _size_from_edges_px(image, mask, darkness, diameter_px=None, guess_px=None):
     size_px = int(LENGTH_WINDOW_L * length_px)
     if size_px > min(sample.shape) and sample.shape != image.shape:
         # Rods this long are mostly cut by the sample window's edges, their lines shorter.
-        sample, sample_mask = _busiest_window(image, mask, size_px, darkness)
+        sample, sample_mask = busiest_window(image, mask, size_px, darkness)
         lines = find_rods(sample, diameter_px, None, sample_mask)
         length_px, spread, n_used = length_from_lines(sample, lines, diameter_px)
     info["length"] = {"source": "auto", "value_px": length_px, "spread_px": spread, "n_used": n_used}
@@ -289,7 +290,7 @@ def spacing_diameter_px(image, mask=None, darkness=None, widest_px=None):
         ``SPACING_MIN_FRACTION`` of the spacings lie near it (rods apart, not side by side).
     """
     if darkness is None:
-        darkness = _darkness_sums(image, mask)
+        darkness = darkness_sums(image, mask)
     modes = []
     for trial_d in COARSE_DIAMETERS_PX:
         if SPACING_WINDOW_TRIALS * trial_d > min(image.shape) or (widest_px is not None and trial_d > widest_px):
@@ -344,14 +345,14 @@ def _banded_diameter(image, mask):
 
 
 def _sample_lines(image, mask, darkness, size_px, diameter_px=None, guess_px=None):
-    """Steps 2 and 3 on the darkest window ``size_px`` wide (:func:`_busiest_window`): the
-    window and its mask, the lines found there (at ``diameter_px`` if given, else at the
-    diameter measured beside them, refined from ``guess_px``), that diameter as
-    :func:`diameter_from_edges` gives it (``diameter_px`` itself, spread 0, none used, if given),
-    and the diameter the lines were found at.
+    """Steps 2 and 3 on the darkest window ``size_px`` wide
+    (:func:`~rodvision.detection.windows.busiest_window`): the window and its mask, the lines
+    found there (at ``diameter_px`` if given, else at the diameter measured beside them, refined
+    from ``guess_px``), that diameter as :func:`diameter_from_edges` gives it (``diameter_px``
+    itself, spread 0, none used, if given), and the diameter the lines were found at.
     """
 
-    sample, sample_mask = _busiest_window(image, mask, size_px, darkness)
+    sample, sample_mask = busiest_window(image, mask, size_px, darkness)
     if diameter_px is not None:
         return (sample, sample_mask, find_rods(sample, diameter_px, None, sample_mask), (float(diameter_px), 0.0, 0),
                 float(diameter_px))
@@ -416,10 +417,11 @@ def coarse_diameter_px(image, mask=None, darkness=None):
     The trials below ``COARSE_FIRST_TRIAL`` are run, one at a time and the smallest last, only
     while they may change the guess (:func:`_thinner_may_matter`).
 
-    ``darkness`` is :func:`_darkness_sums` of the photo and mask, if already computed.
+    ``darkness`` is :func:`~rodvision.detection.windows.darkness_sums` of the photo and mask, if
+    already computed.
     """
     if darkness is None:
-        darkness = _darkness_sums(image, mask)
+        darkness = darkness_sums(image, mask)
     trials = coarse_trials(image, mask, darkness)
     guess = _guess_from_trials(trials)
     for smallest in range(COARSE_FIRST_TRIAL, 0, -1):
@@ -542,8 +544,8 @@ def coarse_trials(image, mask=None, darkness=None):
     until it holds enough of them. The search runs up the grid from ``COARSE_FIRST_TRIAL``, and
     stops once larger trials find few lines either way, once it is past the rods' width
     (:func:`_past_the_rods`), or at its first trial where the rods are thinner than that
-    (:func:`_thinner_than_the_search`). ``darkness`` is :func:`_darkness_sums` of the photo and mask, if
-    already computed.
+    (:func:`_thinner_than_the_search`). ``darkness`` is
+    :func:`~rodvision.detection.windows.darkness_sums` of the photo and mask, if already computed.
 
     Returns
     -------
@@ -554,7 +556,7 @@ def coarse_trials(image, mask=None, darkness=None):
     """
     trials = {"lines": [], "bodies": []}
     if darkness is None:
-        darkness = _darkness_sums(image, mask)
+        darkness = darkness_sums(image, mask)
     for trial_d in COARSE_DIAMETERS_PX[COARSE_FIRST_TRIAL:]:
         if 4 * trial_d > min(image.shape):
             break
@@ -630,12 +632,13 @@ def _trial_in_window(image, mask, darkness, trial_d, shrink, size_px):
 
 
 def _lines_in_window(image, mask, darkness, trial_d, shrink, size_px, body_look=True):
-    """The darkest window ``size_px`` wide (:func:`_busiest_window`), and the two tables of
-    :func:`rodvision.detection.find.line_and_body_rods` found at ``trial_d`` on it shrunk
-    ``shrink`` times (in the shrunk window's pixels; without ``body_look`` the dark bodies are
-    not looked at, and the second table is the first), the scales (x, y) back to the window's
-    pixels (:func:`_scaled_lines`) and the shrunk window's smaller side."""
-    window, window_mask = _busiest_window(image, mask, size_px, darkness)
+    """The darkest window ``size_px`` wide (:func:`~rodvision.detection.windows.busiest_window`),
+    and the two tables of :func:`rodvision.detection.find.line_and_body_rods` found at
+    ``trial_d`` on it shrunk ``shrink`` times (in the shrunk window's pixels; without
+    ``body_look`` the dark bodies are not looked at, and the second table is the first), the
+    scales (x, y) back to the window's pixels (:func:`_scaled_lines`) and the shrunk window's
+    smaller side."""
+    window, window_mask = busiest_window(image, mask, size_px, darkness)
     work, work_mask = window, window_mask
     if shrink > 1:
         shape = (max(int(round(window.shape[1] / shrink)), 1), max(int(round(window.shape[0] / shrink)), 1))
@@ -757,34 +760,6 @@ def _is_credible(trials):
     """Per trial, whether it found at least a third as many long lines as the one that found most."""
     most = max(trial[1] for trial in trials)
     return [trial[1] >= most / 3.0 for trial in trials]
-
-
-def _darkness_sums(image, mask):
-    """Integral image (:func:`cv2.integral`) of the photo's brightness, the brightest value
-    outside the mask: what :func:`_busiest_window` sums windows of."""
-    scored = image if mask is None else np.where(mask, image, image.max())
-    return cv2.integral(scored, sdepth=cv2.CV_64F)
-
-
-def _busiest_window(image, mask, size_px, sums=None):
-    """The square window (at most ``size_px`` wide) of the photo darkest on average: most rods.
-
-    ``sums`` is :func:`_darkness_sums` of the photo and mask, if already computed (it is the
-    slow part, so a caller looking at several window sizes computes it once).
-    """
-    height, width = image.shape
-    size_y, size_x = min(size_px, height), min(size_px, width)
-    if sums is None:
-        sums = _darkness_sums(image, mask)
-    step = max(size_px // 4, 1)
-    tops = np.arange(0, height - size_y + 1, step)
-    lefts = np.arange(0, width - size_x + 1, step)
-    t, l = np.meshgrid(tops, lefts, indexing="ij")
-    totals = sums[t + size_y, l + size_x] - sums[t, l + size_x] - sums[t + size_y, l] + sums[t, l]
-    best = np.unravel_index(np.argmin(totals), totals.shape)
-    top, left = int(tops[best[0]]), int(lefts[best[1]])
-    crop = (slice(top, top + size_y), slice(left, left + size_x))
-    return image[crop], None if mask is None else mask[crop]
 
 
 def _edge_profile_image(image, guess_px):

@@ -24,6 +24,8 @@ import numpy as np
 from rodsim.errors import InputError
 from rodvision.detection import ridges
 from rodvision.detection.levels import SLIT_MARGIN
+from rodvision.detection.silhouette import band_diameter_px
+from rodvision.detection.windows import busiest_window
 
 #: The kinds of look, and the value of ``look`` that lets :func:`learn_look` choose.
 KINDS = ("line", "body", "silhouette")
@@ -244,14 +246,11 @@ def _band_polarity(image, mask):
     """Whether the rods are lighter than the background, from how many straight bands of one
     width each polarity shows (see ``BAND_PHASE_FRACTION``), or None where one phase fills the
     window or neither polarity's bands outnumber the other's."""
-    from rodvision.detection.calibrate import _busiest_window
-    from rodvision.detection.silhouette import band_diameter_px
-
     edges = cv2.magnitude(cv2.Sobel(image, cv2.CV_32F, 1, 0), cv2.Sobel(image, cv2.CV_32F, 0, 1))
     if mask is not None:
         edges[~mask] = 0.0
     # the window least "dark" in minus the edge strength: the one with the most edges
-    window, window_mask = _busiest_window(image, mask, POLARITY_WINDOW_PX, cv2.integral(-edges, sdepth=cv2.CV_64F))
+    window, window_mask = busiest_window(image, mask, POLARITY_WINDOW_PX, cv2.integral(-edges, sdepth=cv2.CV_64F))
     smoothed = cv2.GaussianBlur(window, (0, 0), 1.0)
     split = _otsu_grey(smoothed if window_mask is None else smoothed[window_mask])
     if split is None:
@@ -431,9 +430,7 @@ def learn_look(image, mask=None, diameter_px=None, *, front_lit=None):
 
 def look_at_diameter(seen, mask, diameter_px, front_lit=False):
     """:func:`learn_look` on the working image ``seen`` (:func:`working_image`) at a known diameter."""
-    from rodvision.detection.calibrate import _busiest_window
-
-    window, window_mask = _busiest_window(seen, mask, int(max(WINDOW_PX, WINDOW_D * diameter_px)))
+    window, window_mask = busiest_window(seen, mask, int(max(WINDOW_PX, WINDOW_D * diameter_px)))
     normalised = ridges.normalise_illumination(window, BACKGROUND_BLOCK_D * diameter_px)
     background_pixels = window[normalised > 0.9]
     background = float(np.median(background_pixels)) if background_pixels.size else float(np.median(window))
