@@ -1,20 +1,23 @@
 """Cold start: the first ``rodvision analyze`` of one photo with an empty numba cache, beside a warm one.
 
-Both runs are the same command in a fresh Python process (``rodvision analyze PHOTO --out DIR
---no-progress``), with ``NUMBA_CACHE_DIR`` pointing to one temporary folder: empty for the first
-run, so that every ``cache=True`` kernel it reaches is compiled (as on a fresh install), and
-filled by that run for the second, which loads them. numba then reads and writes only that
-folder, not the caches beside the package, which are left as they are. The difference between
-the two is the compiling; both include starting Python and importing the packages.
+Every run is the same command in a fresh Python process (``rodvision analyze PHOTO --out DIR
+--no-progress``), with ``NUMBA_CACHE_DIR`` pointing to a temporary folder: empty for a cold run,
+so that every ``cache=True`` kernel it reaches is compiled (as on a fresh install), and filled by
+a cold run for the warm one, which loads them. numba then reads and writes only that folder, not
+the caches beside the package, which are left as they are. Two cold runs, each with its own
+cache: as ``analyze`` runs on a fresh install, compiling the measures' kernels in a child process
+beside the detection (:mod:`rodvision.measures.warmup`), and the baseline without that warm-up,
+all in one process. The difference between a cold and the warm run is the compiling; all
+include starting Python and importing the packages.
 
-It prints the wall time and the CPU time (user + system of the child process) of each run, and
-their ratios: medians of ``--repeats`` pairs of runs, each pair with a new cache (the machine's
-load moves one run by several seconds; the CPU times less so). Then, from numba's
-``numba:compile`` events in the cold run of median wall time, the CPU time spent compiling: in
-all, per module of ``rodvision`` and ``rodsim``, and per kernel (each with what it compiled for
-itself: numba's own implementations of numpy functions it calls, and the kernels it calls, if no
-kernel compiled them before), the kernels compiled for more than one signature, and how many
-functions were compiled.
+It prints the wall time and the CPU time (user + system of the process and of the processes it
+started) of each run, and their ratios: medians of ``--repeats`` runs of each kind (the
+machine's load moves one run by several seconds; the CPU times less so). Then, from numba's
+``numba:compile`` events in the cold run without warm-up of median wall time, the CPU time spent
+compiling: in all, per module of ``rodvision`` and ``rodsim``, and per kernel (each with what it
+compiled for itself: numba's own implementations of numpy functions it calls, and the kernels it
+calls, if no kernel compiled them before), the kernels compiled for more than one signature, and
+how many functions were compiled.
 
 Run::
 
@@ -45,10 +48,11 @@ def _children_cpu_s():
     return usage.ru_utime + usage.ru_stime
 
 
-def timed_analyze(photo, out_dir, cache_dir, compile_log):
+def timed_analyze(photo, out_dir, cache_dir, compile_log, warm_up=True):
     """Run ``rodvision analyze`` on ``photo`` in a child process; return (wall s, CPU s).
 
-    The child writes what it compiled to ``compile_log`` (see :func:`_record_compiles`).
+    The child writes what it compiled to ``compile_log`` (see :func:`_record_compiles`); without
+    ``warm_up`` it starts no warm-up of the measures' kernels.
 
     Raises
     ------
@@ -56,7 +60,7 @@ def timed_analyze(photo, out_dir, cache_dir, compile_log):
         The command failed (its stderr is in the message).
     """
     env = {**os.environ, "NUMBA_CACHE_DIR": str(cache_dir)}
-    command = [sys.executable, str(Path(__file__).resolve()), "--child", str(compile_log),
+    command = [sys.executable, str(Path(__file__).resolve()), "--child", str(compile_log), str(int(warm_up)),
                "analyze", str(photo), "--out", str(out_dir), "--no-progress"]
     cpu_before_s = _children_cpu_s()
     start_s = time.perf_counter()
@@ -67,13 +71,19 @@ def timed_analyze(photo, out_dir, cache_dir, compile_log):
     return wall_s, _children_cpu_s() - cpu_before_s
 
 
-def _record_compiles(compile_log, argv):
+def _record_compiles(compile_log, warm_up, argv):
     """In the child: run ``rodvision`` with ``argv``, writing one JSON record per numba compile
     to ``compile_log`` at exit: the function, its signature, its depth of nesting, and the CPU
-    seconds of the compile, in all and without the compiles nested in it."""
+    seconds of the compile, in all and without the compiles nested in it. Without ``warm_up``,
+    the measures' warm-up takes the cache as filled and starts nothing."""
     import atexit
 
     import numba.core.event as event
+
+    if not warm_up:
+        import rodvision.measures.warmup
+
+        rodvision.measures.warmup.kernels_cached = lambda: True
 
     records, open_compiles = [], []
 
@@ -142,46 +152,52 @@ def compile_figures(records):
     }
 
 
-def _cold_and_warm(photo, scratch):
-    """One cold and one warm run (:func:`timed_analyze`) with a new, empty numba cache in
-    ``scratch``: ((wall s, CPU s) of each, .nbc files the cold run cached, its compile records,
-    how many functions the warm run compiled)."""
-    cache_dir = scratch / "numba_cache"
-    cache_dir.mkdir()
-    cold = timed_analyze(photo, scratch / "cold", cache_dir, scratch / "cold.json")
-    n_cached = sum(1 for path in cache_dir.rglob("*.nbc"))
-    warm = timed_analyze(photo, scratch / "warm", cache_dir, scratch / "warm.json")
-    records = json.loads((scratch / "cold.json").read_text())
-    return cold, warm, n_cached, records, len(json.loads((scratch / "warm.json").read_text()))
+def _cold_and_warm(photo, scratch, warmed_first):
+    """Two cold runs (:func:`timed_analyze`), without and with the measures' warm-up (in that
+    order unless ``warmed_first``), each with a new, empty numba cache in ``scratch``, then a
+    warm run: ((wall s, CPU s) of each, .nbc files the cold run without warm-up cached, its
+    compile records, how many functions the warm run compiled)."""
+    cold = {}
+    for warm_up in (True, False) if warmed_first else (False, True):
+        folder = scratch / ("warmed" if warm_up else "plain")
+        folder.mkdir()
+        cold[warm_up] = timed_analyze(photo, folder / "out", folder / "cache", folder / "compiles.json", warm_up=warm_up)
+    plain, warmed = cold[False], cold[True]
+    n_cached = sum(1 for path in (scratch / "plain" / "cache").rglob("*.nbc"))
+    warm = timed_analyze(photo, scratch / "warm", scratch / "plain" / "cache", scratch / "warm.json")
+    records = json.loads((scratch / "plain" / "compiles.json").read_text())
+    return plain, warmed, warm, n_cached, records, len(json.loads((scratch / "warm.json").read_text()))
 
 
 def main(argv=None):
-    """Time the cold and the warm run and print both with their ratios, then the compiling."""
+    """Time the cold runs and the warm one and print them with their ratios, then the compiling."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--photo", type=Path, default=DEFAULT_PHOTO, help="the photo to analyse")
     parser.add_argument("--kernels", type=int, default=15, metavar="N", help="how many kernels to list (default: %(default)s)")
     parser.add_argument("--repeats", type=int, default=3, metavar="N",
-                        help="pairs of cold and warm runs, each with a new cache; medians printed (default: %(default)s)")
+                        help="runs of each kind, each cold run with a new cache; medians printed (default: %(default)s)")
     args = parser.parse_args(argv)
     if args.repeats < 1:
         parser.error(f"--repeats: must be at least 1, got {args.repeats}")
     runs = []
-    for _ in range(args.repeats):
+    for index in range(args.repeats):
         with tempfile.TemporaryDirectory(prefix="rodpiles-cold-") as scratch:
-            runs.append(_cold_and_warm(args.photo, Path(scratch)))
-    cold, warm = np.median([run[0] for run in runs], axis=0), np.median([run[1] for run in runs], axis=0)
-    cold_walls_s = ", ".join(f"{run[0][0]:.1f}" for run in runs)
-    # the compiling of the run whose cold wall time is the median (the lower middle one of an even number)
-    _, _, n_cached, records, n_warm_compiled = sorted(runs, key=lambda run: run[0][0])[(len(runs) - 1) // 2]
+            runs.append(_cold_and_warm(args.photo, Path(scratch), warmed_first=index % 2 == 1))
+    plain, warmed, warm = (np.median([run[which] for run in runs], axis=0) for which in range(3))
+    walls_s = {which: ", ".join(f"{run[which][0]:.1f}" for run in runs) for which in range(2)}
+    # the compiling of the run whose cold wall time without warm-up is the median (the lower middle one of an even number)
+    _, _, _, n_cached, records, n_warm_compiled = sorted(runs, key=lambda run: run[0][0])[(len(runs) - 1) // 2]
     figures = compile_figures(records)
     print(f"rodvision analyze {args.photo.name}, each in a fresh process ({n_cached} .nbc files cached by a cold run); "
-          f"medians of {len(runs)} pairs of runs (cold wall s: {cold_walls_s})")
-    print(f"{'':24}{'wall s':>10}{'CPU s':>10}")
-    print(f"{'cold (empty cache)':24}{cold[0]:10.1f}{cold[1]:10.1f}")
-    print(f"{'warm (cache filled)':24}{warm[0]:10.1f}{warm[1]:10.1f}")
-    print(f"{'cold / warm':24}{cold[0] / warm[0]:10.2f}{cold[1] / warm[1]:10.2f}")
-    print(f"{'cold - warm (compiling)':24}{cold[0] - warm[0]:10.1f}{cold[1] - warm[1]:10.1f}")
-    print(f"\nthe median cold run: {figures['total_s']:.1f} s CPU in numba compiles: {figures['n_compiled']} functions compiled, "
+          f"medians of {len(runs)} runs of each (cold wall s without warm-up: {walls_s[0]}; with: {walls_s[1]})")
+    print(f"{'':34}{'wall s':>10}{'CPU s':>10}")
+    rows = [("cold, no warm-up (empty cache)", plain), ("cold, measures warmed beside", warmed), ("warm (cache filled)", warm)]
+    for name, (wall_s, cpu_s) in rows:
+        print(f"{name:34}{wall_s:10.1f}{cpu_s:10.1f}")
+    for name, cold in rows[:2]:
+        print(f"{name.split(' (')[0] + ' / warm':34}{cold[0] / warm[0]:10.2f}{cold[1] / warm[1]:10.2f}")
+    print(f"{'with warm-up / without':34}{warmed[0] / plain[0]:10.2f}{warmed[1] / plain[1]:10.2f}")
+    print(f"\nthe median cold run without warm-up: {figures['total_s']:.1f} s CPU in numba compiles: {figures['n_compiled']} functions compiled, "
           f"{figures['n_kernels']} of them kernels of {' and '.join(PROJECT_PACKAGES)}; warm run: {n_warm_compiled} compiled")
     print("CPU s compiling per module (numba's implementations counted with the kernel that calls them):")
     for module, seconds in figures["per_module"].items():
@@ -195,6 +211,6 @@ def main(argv=None):
 
 if __name__ == "__main__":
     if len(sys.argv) > 2 and sys.argv[1] == "--child":
-        _record_compiles(sys.argv[2], sys.argv[3:])
+        _record_compiles(sys.argv[2], sys.argv[3] == "1", sys.argv[4:])
     else:
         main()

@@ -78,20 +78,23 @@ def run(args):
     """Analyse the photos; return 0 if all succeeded, 1 if any failed."""
     from rodsim.files import ensure_output_folder
     from rodvision.analyze import analyze_batch
+    from rodvision.measures.warmup import compiling_in_background
 
     ensure_output_folder(args.out)
-    summary = analyze_batch(
-        args.photos,
-        args.out,
-        diameter_px=args.diameter_px,
-        length_px=args.length_px,
-        rotation_deg=args.rotation_deg,
-        look=args.look,
-        min_score=args.min_score,
-        jobs=args.jobs,
-        scheduler=args.scheduler,
-        progress=not args.no_progress,
-    )
+    # on a fresh install, the measures' kernels compile on another core while the first photo is detected
+    with compiling_in_background():
+        summary = analyze_batch(
+            args.photos,
+            args.out,
+            diameter_px=args.diameter_px,
+            length_px=args.length_px,
+            rotation_deg=args.rotation_deg,
+            look=args.look,
+            min_score=args.min_score,
+            jobs=args.jobs,
+            scheduler=args.scheduler,
+            progress=not args.no_progress,
+        )
     n_ok = len(summary.rows) - summary.n_failed
     print_batch_outcome(
         "rodvision analyze",
