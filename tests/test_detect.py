@@ -265,7 +265,7 @@ def test_the_dark_bodies_are_left_out_only_where_every_rod_shows_its_line(dense_
     # bodies); where it does, the bodies would have added no rods, and the detector's table is
     # that of the bright lines found with the bodies looked at too.
     from rodvision.detection.find import SIZED_BODY_GAIN, bodies_help, find_rods, line_and_body_rods, lines_suffice
-    from rodvision.detection.look import learn_look
+    from rodvision.detection import learn_look
 
     photo = render_photo(dense_pile.table, 5.0, box_width_d=dense_pile.meta["box_width"], seed=3, **CONDITIONS[condition])
     look = learn_look(photo.image, diameter_px=5.0)

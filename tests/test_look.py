@@ -5,8 +5,8 @@ import pytest
 
 from artificial import draw_photo, random_rods
 from rodsim.errors import InputError
-from rodvision.detection import detect_rods, detection_scores
-from rodvision.detection.look import MAX_POLARITY_BLOCKS, POLARITY_BLOCK_PX, is_front_lit, learn_look
+from rodvision.detection import detect_rods, detection_scores, learn_look
+from rodvision.detection.look import MAX_POLARITY_BLOCKS, POLARITY_BLOCK_PX, is_front_lit
 
 
 def _photo(px_per_d, seed=21, n_rods=50, bundle_max=2, **look):

@@ -138,7 +138,7 @@ def _on_photo_grid(found, zoom):
 def body_axes(normalised, diameter_px, mask=None):
     """The axes of the rods' dark bodies on an illumination-normalised photo, whatever their
     bright line does (:func:`rodvision.detection.ridges.body_darkness`, no length prior), in the
-    photo's pixels: what :func:`rodvision.detection.look.learn_look` samples the cross-section across."""
+    photo's pixels: what :func:`rodvision.detection.detect.learn_look` samples the cross-section across."""
     big, big_mask, zoom = ridges.upsample_for_filter(normalised, diameter_px, mask)
     body_noise = ridges.noise_sigma(normalised) / (0.5 * np.sqrt(np.pi) * diameter_px)
     found = _line_candidates(ridges.body_darkness(big, diameter_px * zoom), body_noise, big, diameter_px * zoom, None,

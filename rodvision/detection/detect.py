@@ -86,7 +86,7 @@ def detect_rods(image, *, diameter_px=None, length_px=None, mask=None, look=AUTO
     mask : numpy.ndarray of bool, optional
         Where to look (the pile region); rods are reported only where their line lies in it.
     look : {"auto", "line", "body", "silhouette"}
-        What a rod looks like: learned from the photo ("auto", :func:`rodvision.detection.look.learn_look`),
+        What a rod looks like: learned from the photo ("auto", :func:`learn_look`),
         or forced: "line", a bright axial line (followed by a ridge filter; thin rods are also
         looked for on their dark bodies); "body", a dark body whose line is too faint (the rods
         are looked for on the bodies too, at any width, and those kept; learned, they are kept
@@ -148,6 +148,40 @@ def detect_rods(image, *, diameter_px=None, length_px=None, mask=None, look=AUTO
     rods = find_rods(seen, float(diameter_px), float(length_px), mask, None if source == "fixed" and look == AUTO else learned,
                      min_score, bodies_first=look in ("body", "silhouette"))
     return Detection(rods=rods, diameter_px=float(diameter_px), length_px=float(length_px), calibration=calibration)
+
+
+def learn_look(image, mask=None, diameter_px=None, *, front_lit=None):
+    """Learn what a rod looks like in this photo: its polarity, then the rod diameter when not
+    given, then the look at that diameter (:mod:`rodvision.detection.look`).
+
+    Parameters
+    ----------
+    image : numpy.ndarray
+        2-D photo (backlit or front-lit).
+    mask : numpy.ndarray of bool, optional
+        Where the pile is.
+    diameter_px : float, optional
+        The rod diameter; calibrated from the photo when not given
+        (:func:`rodvision.detection.calibrate.estimate_rod_size_px`, the dearest part).
+    front_lit : bool, optional
+        The polarity, if known (default: :func:`rodvision.detection.look.is_front_lit`).
+
+    Returns
+    -------
+    rodvision.detection.look.Look
+
+    Raises
+    ------
+    InputError
+        No rods are seen (a uniform photo, or noise alone).
+    """
+    image = checked_image(image)
+    mask = checked_mask(mask, image.shape)
+    front_lit = is_front_lit(image, mask) if front_lit is None else bool(front_lit)
+    seen = working_image(image, front_lit)
+    if diameter_px is None:
+        diameter_px = estimate_rod_size_px(seen, mask)[0]
+    return look_at_diameter(seen, mask, float(diameter_px), front_lit)
 
 
 def _checked_min_score(min_score):

@@ -2,7 +2,7 @@
 
 Fixed values suit photos whose rods pass a tenth of the light or more at their rims and whose
 bright line, seen through the rod, is dimmer than the background; :meth:`Levels.of_look` sets
-them from the look learned on the photo (:func:`rodvision.detection.look.learn_look`).
+them from the look learned on the photo (:func:`rodvision.detection.detect.learn_look`).
 """
 
 from dataclasses import dataclass

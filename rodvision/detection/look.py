@@ -1,6 +1,7 @@
 """What a rod looks like in one photo, learned from the photo itself.
 
-:func:`learn_look` measures, without any model of the camera:
+:func:`is_front_lit` and :func:`look_at_diameter` measure, without any model of the camera (and
+:func:`rodvision.detection.detect.learn_look` calls both, with the diameter calibrated between):
 
 - the polarity: rods darker than the background (backlit), or lighter than a dark background
   (front-lit: then the detector works on the photo turned over, :func:`working_image`);
@@ -23,7 +24,8 @@ import numpy as np
 
 from rodsim.errors import InputError
 from rodvision.detection import ridges
-from rodvision.detection.levels import SLIT_MARGIN
+from rodvision.detection.candidates import body_axes, rod_candidates
+from rodvision.detection.levels import MIN_LINE_LEVEL, SLIT_MARGIN
 from rodvision.detection.silhouette import band_diameter_px
 from rodvision.detection.windows import busiest_window
 
@@ -184,11 +186,9 @@ def fixed_look(kind="line", diameter_px=float("nan"), front_lit=False):
     """The look assumed where none is learned (too few rods): the fixed levels of
     :mod:`rodvision.detection.levels` (rims at twice ``MIN_LINE_LEVEL``, a line dimmer than the
     background), ``kind`` as given."""
-    from rodvision.detection.levels import MIN_LINE_LEVEL, SLIT_MARGIN as margin
-
     nan = float("nan")
     return Look(kind=kind, front_lit=bool(front_lit), line_shows=kind == "line", line_fwhm_px=nan,
-                line_peak=0.0, body_level=2.0 * MIN_LINE_LEVEL, background_level=1.0 + margin, edge_width_px=nan,
+                line_peak=0.0, body_level=2.0 * MIN_LINE_LEVEL, background_level=1.0 + SLIT_MARGIN, edge_width_px=nan,
                 background=nan, noise=nan, diameter_px=float(diameter_px), n_lines=0)
 
 
@@ -391,45 +391,15 @@ def working_image(image, front_lit):
     return float(image.max()) * 1.02 + 1e-6 - image
 
 
-def learn_look(image, mask=None, diameter_px=None, *, front_lit=None):
-    """Learn what a rod looks like in this photo.
-
-    Parameters
-    ----------
-    image : numpy.ndarray
-        2-D photo (backlit or front-lit).
-    mask : numpy.ndarray of bool, optional
-        Where the pile is.
-    diameter_px : float, optional
-        The rod diameter; calibrated from the photo when not given
-        (:func:`rodvision.detection.calibrate.estimate_rod_size_px`, the dearest part).
-    front_lit : bool, optional
-        The polarity, if known (default: :func:`is_front_lit`).
-
-    Returns
-    -------
-    Look
+def look_at_diameter(seen, mask, diameter_px, front_lit=False):
+    """The look of the rods of diameter ``diameter_px`` on the working image ``seen``
+    (:func:`working_image`), front-lit or not (:func:`is_front_lit`).
 
     Raises
     ------
     InputError
         No rods are seen (a uniform photo, or noise alone).
     """
-    from rodvision.detection.inputs import checked_image, checked_mask
-
-    image = checked_image(image)
-    mask = checked_mask(mask, image.shape)
-    front_lit = is_front_lit(image, mask) if front_lit is None else bool(front_lit)
-    seen = working_image(image, front_lit)
-    if diameter_px is None:
-        from rodvision.detection.calibrate import estimate_rod_size_px
-
-        diameter_px = estimate_rod_size_px(seen, mask)[0]
-    return look_at_diameter(seen, mask, float(diameter_px), front_lit)
-
-
-def look_at_diameter(seen, mask, diameter_px, front_lit=False):
-    """:func:`learn_look` on the working image ``seen`` (:func:`working_image`) at a known diameter."""
     window, window_mask = busiest_window(seen, mask, int(max(WINDOW_PX, WINDOW_D * diameter_px)))
     normalised = ridges.normalise_illumination(window, BACKGROUND_BLOCK_D * diameter_px)
     background_pixels = window[normalised > 0.9]
@@ -439,8 +409,6 @@ def look_at_diameter(seen, mask, diameter_px, front_lit=False):
         background = float(seen.max()) * 1.02 + 1e-6 - background  # in the photo's own units
     # Across the bright lines first: where a line shows, they are the rods' axes; else across
     # the axes of the dark bodies (which a bright line would pull off the axis).
-    from rodvision.detection.candidates import body_axes, rod_candidates
-
     lines = rod_candidates(window, diameter_px, None, window_mask, body_look=False)
     on_lines = cross_section(normalised, lines, diameter_px)
     on_bodies = cross_section(normalised, body_axes(normalised, diameter_px, window_mask), diameter_px)

@@ -61,6 +61,7 @@ import numpy as np
 from rodsim.errors import InputError
 from rodsim.frame import ImageFrame
 from rodvision.detection.inputs import check_size_px
+from rodvision.detection.ridges import normalise_illumination
 
 BAND_QUANTILE = 95
 """Percentile of each row or column that the band profiles use (a band is dark all along)."""
@@ -693,8 +694,6 @@ def surface_rows(image, interior, diameter_px):
     opened away; the rows are given back in the photo's pixels.
     """
     import cv2
-
-    from rodvision.detection.ridges import normalise_illumination
 
     rows, cols = interior.shape
     factor = max(1, int(diameter_px // 2))
