@@ -214,3 +214,16 @@ def test_dense_bundles_are_judged_for_polarity_by_their_bands(alpha, look_class,
     found = detect_rods(image, diameter_px=float(px_per_d), length_px=alpha * px_per_d, mask=mask).rods
     assert detection_scores(found, photo.truth)["f1"] >= min_f1
     assert detect_rods(image, mask=mask).diameter_px == pytest.approx(px_per_d, rel=0.03)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_few_opaque_rods_too_few_to_learn_their_look_from_are_found_with_the_size_given(seed):
+    # Six rods show too few cross-sections to learn a look from: with nothing learned, the rods
+    # are looked for on their dark bodies and as silhouettes too, not only on bright lines.
+    from rodvision.detection import detect_rods
+
+    truth = silhouettes.scene(seed, 5.0, 12.0, shape=(300, 300), n_groups=6)
+    image = silhouettes.draw(truth, (300, 300))
+    detection = detect_rods(image, diameter_px=5.0, length_px=60.0, mask=np.ones(image.shape, bool))
+    assert detection.calibration["look"]["source"] == "fixed"
+    assert detection_scores(detection.rods, truth)["f1"] == 1.0

@@ -137,16 +137,19 @@ def detect_rods(image, *, diameter_px=None, length_px=None, mask=None, look=AUTO
     try:
         learned, source = look_at_diameter(seen, mask, float(diameter_px), front_lit), "auto"
     except InputError:
-        # Too few rods to learn from (the size given): the fixed look; an empty photo gives no rods.
-        learned, source = fixed_look(diameter_px=diameter_px, front_lit=front_lit), "fixed"
+        # Too few rods to learn from (the size given): the fixed levels, and as nothing is known of
+        # the look, the rods looked for on their dark bodies and as silhouettes too, not on their
+        # bright lines alone (kind "body"); an empty photo gives no rods.
+        learned = dataclasses.replace(fixed_look(diameter_px=diameter_px, front_lit=front_lit), kind="body")
+        source = "fixed"
     if look != AUTO:
         learned, source = dataclasses.replace(learned, kind=look), "given"
     calibration["look"] = {"source": source, **learned.to_dict()}
     if look == "silhouette":
         rods = find_silhouette_rods(seen, float(diameter_px), float(length_px), mask)
         return Detection(rods=rods, diameter_px=float(diameter_px), length_px=float(length_px), calibration=calibration)
-    rods = find_rods(seen, float(diameter_px), float(length_px), mask, None if source == "fixed" and look == AUTO else learned,
-                     min_score, bodies_first=look in ("body", "silhouette"))
+    rods = find_rods(seen, float(diameter_px), float(length_px), mask, learned, min_score,
+                     bodies_first=look in ("body", "silhouette"))
     return Detection(rods=rods, diameter_px=float(diameter_px), length_px=float(length_px), calibration=calibration)
 
 
