@@ -56,3 +56,17 @@ def test_the_warm_up_starts_on_an_empty_cache_and_leaves_it_holding_what_a_pile_
     assert _python(cache_dir, "-c", MEASURE_COUNTING_COMPILES, str(SAMPLE.with_suffix(".truth.csv")), str(box_width_d)) == ["0"]
     # and then nothing is started
     assert _python(cache_dir, "-c", START_AND_LEAVE) == ["True", "False", "False"]
+
+
+def test_where_no_process_can_be_started_the_block_runs_without_one(monkeypatch):
+    from rodvision.measures import warmup
+
+    def refused(*args, **kwargs):
+        raise OSError("no processes left")
+
+    monkeypatch.setattr(warmup, "kernels_cached", lambda: False)
+    monkeypatch.setattr(warmup.subprocess, "Popen", refused)
+    ran = []
+    with warmup.compiling_in_background() as child:
+        ran.append(child)
+    assert ran == [None]

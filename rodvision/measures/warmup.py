@@ -4,7 +4,8 @@ On a fresh install the first ``rodvision analyze`` compiles the measures' kernel
 CPU) only after it has found the rods of the first photo. Started beside the detection, in a
 second process on another core, that compiling is done and in numba's cache by the time the
 first photo is measured, which then loads it: the first run is shorter by about that much, for
-the same CPU time. Nothing is started once the cache holds the kernels.
+a little more CPU time (the child's Python and imports). Nothing is started once the cache holds
+the kernels, nor where no process can be started.
 
 Run as ``python -m rodvision.measures.warmup``: measures a small random pile, as ``analyze``
 measures a photo's rods, and exits.
@@ -23,6 +24,8 @@ from rodvision.measures import arrangement, convex, measure_pile, powerlaw
 #: The modules all of whose kernels a photo's measures compile (they compile some of
 #: ``rodsim.geometry``'s too, which the simulator shares).
 KERNEL_MODULES = (arrangement, convex, powerlaw)
+#: Width (D) of the box of the practice pile.
+PRACTICE_BOX_D = 100.0
 
 
 def _kernels_of(module):
@@ -49,8 +52,11 @@ def compiling_in_background():
     them; the child is stopped when the block ends, if it has not finished."""
     child = None
     if not kernels_cached():
-        child = subprocess.Popen([sys.executable, "-m", __name__], stdin=subprocess.DEVNULL,
-                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        try:
+            child = subprocess.Popen([sys.executable, "-m", __name__], stdin=subprocess.DEVNULL,
+                                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        except OSError:  # no process to be had: the command compiles them itself, as without
+            child = None
     try:
         yield child
     finally:
@@ -59,7 +65,7 @@ def compiling_in_background():
             child.wait()
 
 
-def practice_pile(n_rods=300, length_d=12.0, width_d=100.0, height_d=40.0, seed=0):
+def practice_pile(n_rods=300, length_d=12.0, width_d=PRACTICE_BOX_D, height_d=40.0, seed=0):
     """A rod table of ``n_rods`` rods at random places and angles in a box (they may cross):
     enough voids, contacts and bulk rods for every kernel that :func:`measure_pile` reaches."""
     rng = np.random.default_rng(seed)
@@ -74,7 +80,7 @@ def practice_pile(n_rods=300, length_d=12.0, width_d=100.0, height_d=40.0, seed=
 
 def main():
     """Measure :func:`practice_pile` as ``rodvision analyze`` measures a photo's rods."""
-    measure_pile(practice_pile(), box_width_d=100.0, with_curves=False, n_bootstrap=1)
+    measure_pile(practice_pile(), box_width_d=PRACTICE_BOX_D, with_curves=False, n_bootstrap=1)
 
 
 if __name__ == "__main__":
