@@ -137,11 +137,8 @@ def detect_rods(image, *, diameter_px=None, length_px=None, mask=None, look=AUTO
     try:
         learned, source = look_at_diameter(seen, mask, float(diameter_px), front_lit), "auto"
     except InputError:
-        # Too few rods to learn from (the size given): the fixed levels, and as nothing is known of
-        # the look, the rods looked for on their dark bodies and as silhouettes too, not on their
-        # bright lines alone (kind "body"); an empty photo gives no rods.
-        learned = dataclasses.replace(fixed_look(diameter_px=diameter_px, front_lit=front_lit), kind="body")
-        source = "fixed"
+        # Too few rods to learn from (the size given): the fixed look; an empty photo gives no rods.
+        learned, source = fixed_look(diameter_px, front_lit), "fixed"
     if look != AUTO:
         learned, source = dataclasses.replace(learned, kind=look), "given"
     calibration["look"] = {"source": source, **learned.to_dict()}

@@ -29,7 +29,8 @@ from rodvision.detection.levels import MIN_LINE_LEVEL, SLIT_MARGIN
 from rodvision.detection.silhouette import band_diameter_px
 from rodvision.detection.windows import busiest_window
 
-#: The kinds of look, and the value of ``look`` that lets :func:`learn_look` choose.
+#: The kinds of look, and the value of ``look`` that lets the detector learn it
+#: (:func:`rodvision.detection.detect.learn_look`).
 KINDS = ("line", "body", "silhouette")
 AUTO = "auto"
 #: The photo is judged for polarity in square blocks this many pixels wide (a few rods each,
@@ -182,12 +183,13 @@ class Look:
         return self.body_level + (self.line_peak if self.line_shows else 0.0)
 
 
-def fixed_look(kind="line", diameter_px=float("nan"), front_lit=False):
-    """The look assumed where none is learned (too few rods): the fixed levels of
-    :mod:`rodvision.detection.levels` (rims at twice ``MIN_LINE_LEVEL``, a line dimmer than the
-    background), ``kind`` as given."""
+def fixed_look(diameter_px=float("nan"), front_lit=False):
+    """The look assumed where none is learned (too few rods, or too little contrast): the fixed
+    levels of :mod:`rodvision.detection.levels` (rims at twice ``MIN_LINE_LEVEL``, a line dimmer
+    than the background); as nothing is known of it, kind "body", so that the rods are looked for
+    on their dark bodies and as silhouettes too, not on their bright lines alone."""
     nan = float("nan")
-    return Look(kind=kind, front_lit=bool(front_lit), line_shows=kind == "line", line_fwhm_px=nan,
+    return Look(kind="body", front_lit=bool(front_lit), line_shows=True, line_fwhm_px=nan,
                 line_peak=0.0, body_level=2.0 * MIN_LINE_LEVEL, background_level=1.0 + SLIT_MARGIN, edge_width_px=nan,
                 background=nan, noise=nan, diameter_px=float(diameter_px), n_lines=0)
 
